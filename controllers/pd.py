@@ -1,0 +1,38 @@
+"""Computed-torque PD: the simplest controller that exercises the interface.
+
+``w = m (a_d + kp e + kd e' - g)`` with ``e = p_d - p``. It knows nothing of the limits: the
+actuator saturates what it asks for.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import Command, ControlContext, Controller, ControllerParams, Observation
+
+
+class PDParams(ControllerParams):
+    """Gains per DOF (a scalar applies to every DOF)."""
+
+    kp: float | list[float] = 400.0  # 1/s^2
+    kd: float | list[float] = 40.0   # 1/s
+
+
+class ComputedTorquePD(Controller):
+    """Computed-torque PD with gravity compensation and reference feed-forward."""
+
+    name = "pd"
+    output = "wrench"
+    Params = PDParams
+
+    def reset(self, ctx: ControlContext) -> None:
+        n = ctx.rig.n_dof
+        self._m = ctx.rig.mass
+        self._g = ctx.rig.g_vec
+        self._kp = np.broadcast_to(np.asarray(self.params.kp, float), (n,)).copy()
+        self._kd = np.broadcast_to(np.asarray(self.params.kd, float), (n,)).copy()
+
+    def step(self, obs: Observation) -> Command:
+        e, de = obs.ref.p - obs.p, obs.ref.v - obs.v
+        w = self._m * (obs.ref.a + self._kp * e + self._kd * de - self._g)
+        return Command(w, "wrench")

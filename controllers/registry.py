@@ -1,0 +1,103 @@
+"""Where controllers are found: built-ins by name, a user's class by ``module:Class``, and
+installed packages through the ``cdr_study.controllers`` entry-point group.
+
+Built-ins are registered as lazy ``module:Class`` strings so that importing the registry does not
+import CasADi or OSQP; the class is imported when it is first used.
+
+Importing a user's ``module:Class`` runs that module's code: that is the point of it, and the
+only place a study file can cause code to run.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from importlib.metadata import entry_points
+
+from .base import Controller
+
+__all__ = ["BUILTINS", "ControllerLookupError", "ControllerInfo", "available", "resolve",
+           "make_controller"]
+
+ENTRY_POINT_GROUP = "cdr_study.controllers"
+
+BUILTINS: dict[str, str] = {
+    "pd": "controllers.pd:ComputedTorquePD",
+    "envelope": "controllers.envelope:EnvelopeController",
+    "mpc_linear": "controllers.mpc_linear:LinearMPC",
+    "mpc_tension": "controllers.mpc_tension:TensionMPC",
+    "mpc_nonlinear": "controllers.mpc_nonlinear:NonlinearMPC",
+}
+
+
+class ControllerLookupError(LookupError):
+    """A controller name that does not resolve to a :class:`Controller` subclass."""
+
+
+@dataclass(frozen=True)
+class ControllerInfo:
+    name: str
+    target: str
+    source: str  # "built-in", "entry point (dist)", "module:Class"
+
+
+def _entry_points() -> dict[str, tuple[str, str]]:
+    out = {}
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        dist = getattr(ep.dist, "name", "?") if ep.dist is not None else "?"
+        out[ep.name] = (ep.value, dist)
+    return out
+
+
+def available() -> list[ControllerInfo]:
+    """Every controller known by name: built-ins, then installed entry points."""
+    infos = [ControllerInfo(n, t, "built-in") for n, t in BUILTINS.items()]
+    for name, (target, dist) in _entry_points().items():
+        infos.append(ControllerInfo(name, target, f"entry point ({dist})"))
+    return infos
+
+
+def _import_target(target: str) -> type:
+    module_name, _, attr = target.partition(":")
+    if not module_name or not attr:
+        raise ControllerLookupError(f"{target!r} is not of the form 'module:Class'")
+    try:
+        module = importlib.import_module(module_name)
+    except Exception as exc:  # ImportError, or the user's module raising on import
+        raise ControllerLookupError(
+            f"cannot import module {module_name!r} for controller {target!r}: "
+            f"{type(exc).__name__}: {exc}"
+        ) from exc
+    obj = module
+    for part in attr.split("."):
+        try:
+            obj = getattr(obj, part)
+        except AttributeError:
+            raise ControllerLookupError(
+                f"module {module_name!r} has no attribute {attr!r}"
+            ) from None
+    return obj
+
+
+def resolve(name: str) -> type[Controller]:
+    """The controller class for a registry name, an entry-point name or ``module:Class``."""
+    if name in BUILTINS:
+        cls = _import_target(BUILTINS[name])
+    elif ":" in name:
+        cls = _import_target(name)
+    else:
+        eps = _entry_points()
+        if name not in eps:
+            known = ", ".join(sorted(set(BUILTINS) | set(eps)))
+            raise ControllerLookupError(
+                f"unknown controller {name!r}; known: {known} (or give 'module:Class')"
+            )
+        cls = _import_target(eps[name][0])
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        raise ControllerLookupError(f"{name!r} is not a subclass of controllers.Controller")
+    return cls
+
+
+def make_controller(name: str, params: dict | None = None) -> Controller:
+    """Instantiate a controller by name with validated ``params``."""
+    return resolve(name)(params or {})

@@ -1,0 +1,123 @@
+"""The actuator: applies the limits to whatever a controller commands.
+
+A controller commands either a generalised force ``w`` (n_dof,) N or cable tensions ``F``
+(n_cables,) N. The actuator turns that into the tensions the cables really carry:
+
+* a commanded ``w`` is boxed by the :class:`~plants.limits.BoxLimit` (if any), then distributed
+  into tensions within the tension bounds; when that is impossible, the nearest reachable
+  wrench is applied and the step is flagged ``reachable=False``;
+* commanded tensions are clipped to the tension bounds (the motor driver's hard limit); if a box
+  limit is set and their wrench leaves the box, the boxed wrench is redistributed.
+
+The tension bounds are the rig's ``tension_min`` (cables only pull) intersected with the
+:class:`~plants.limits.TensionLimit` (if any), both possibly time varying.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .limits import BoxLimit, TensionLimit
+from .rig import Rig
+from .tension import TensionDistributor
+
+__all__ = ["Limits", "Actuator", "Actuation"]
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The limits in force on a rig: either, both or none of the two kinds."""
+
+    box: BoxLimit | None = None
+    tension: TensionLimit | None = None
+
+    def describe(self) -> dict:
+        return {
+            "box": None if self.box is None else self.box.describe(),
+            "tension": None if self.tension is None else self.tension.describe(),
+        }
+
+
+@dataclass(frozen=True)
+class Actuation:
+    """What the actuator delivered for one command.
+
+    Attributes
+    ----------
+    tension : (n_cables,) array, N
+        Applied tensions, inside the bounds.
+    w_applied : (n_dof,) array, N
+        Their generalised force, ``W(p) @ tension``.
+    reachable : bool
+        False when the (boxed) command could not be realised within the tension bounds.
+    """
+
+    tension: np.ndarray
+    w_applied: np.ndarray
+    reachable: bool
+
+
+class Actuator:
+    """Applies :class:`Limits` to commands on one rig.
+
+    Parameters
+    ----------
+    rig : Rig
+    limits : Limits
+    """
+
+    def __init__(self, rig: Rig, limits: Limits | None = None) -> None:
+        self.rig = rig
+        self.limits = limits or Limits()
+        n, m = rig.n_dof, rig.n_cables
+        if self.limits.box is not None:
+            lo, hi = self.limits.box.bounds(0.0)
+            if lo.shape != (n,) or hi.shape != (n,):
+                raise ValueError(f"box limit has shape {lo.shape}, rig {rig.name!r} has {n} DOF")
+        if self.limits.tension is not None:
+            lo, hi = self.limits.tension.bounds(0.0)
+            if lo.shape != (m,) or hi.shape != (m,):
+                raise ValueError(
+                    f"tension limit has shape {lo.shape}, rig {rig.name!r} has {m} cables"
+                )
+        self.distributor = TensionDistributor(n, m, rig.preload)
+        self._tmin = np.full(m, rig.tension_min)
+        self._tinf = np.full(m, np.inf)
+        self._ninf = np.full(n, np.inf)
+
+    def tension_bounds(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(lower, upper)`` tension bounds in force at ``t`` s, each (n_cables,) N."""
+        if self.limits.tension is None:
+            return self._tmin, self._tinf
+        lo, hi = self.limits.tension.bounds(t)
+        return np.maximum(lo, self._tmin), hi
+
+    def box_bounds(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(lower, upper)`` box on the generalised force at ``t`` s, each (n_dof,) N."""
+        if self.limits.box is None:
+            return -self._ninf, self._ninf
+        return self.limits.box.bounds(t)
+
+    def from_wrench(self, t: float, W: np.ndarray, w_cmd: np.ndarray) -> Actuation:
+        """Realise a commanded generalised force ``w_cmd`` (n_dof,) N at wrench matrix ``W``."""
+        w = w_cmd
+        if self.limits.box is not None:
+            lo, hi = self.limits.box.bounds(t)
+            w = np.minimum(np.maximum(w_cmd, lo), hi)
+        tlo, thi = self.tension_bounds(t)
+        d = self.distributor.distribute(W, w, tlo, thi)
+        return Actuation(d.tension, d.wrench, d.reachable)
+
+    def from_tension(self, t: float, W: np.ndarray, f_cmd: np.ndarray) -> Actuation:
+        """Realise commanded tensions ``f_cmd`` (n_cables,) N at wrench matrix ``W``."""
+        tlo, thi = self.tension_bounds(t)
+        F = np.minimum(np.maximum(f_cmd, tlo), thi)
+        w = W @ F
+        if self.limits.box is not None:
+            lo, hi = self.limits.box.bounds(t)
+            if np.any(w < lo - 1e-9) or np.any(w > hi + 1e-9):
+                d = self.distributor.distribute(W, np.minimum(np.maximum(w, lo), hi), tlo, thi)
+                return Actuation(d.tension, d.wrench, d.reachable)
+        return Actuation(F, w, True)

@@ -1,0 +1,260 @@
+"""The general point-mass cable-driven robot: geometry, wrench matrix and dynamics.
+
+A rig is ``m`` cables pulling a point mass with ``n`` translational DOF (n = 1 for the
+vertical one-cable rig, n = 2 for the planar rigs). The model is the corrected form of the
+paper's Eq. (2)/(9) (see ``shared/spec/rigs-and-study.md``, problem 1)::
+
+    m p'' = W(p) F + m g
+
+with ``W(p)`` the wrench matrix whose column ``j`` is the unit vector from the platform to
+anchor ``j``, ``F >= 0`` the cable tensions and ``g`` the gravity vector (z up, so
+``g = (0, -9.8)`` on a planar rig).
+
+The rig carries no state: :func:`study.simulate` owns the state and calls
+:meth:`Rig.dynamics` / :meth:`Rig.rk4_step`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Rig", "RigError", "RigGeometryError"]
+
+#: Distance (m) below which the platform is considered to sit on an anchor.
+MIN_CABLE_LENGTH = 1e-6
+
+
+class RigError(ValueError):
+    """A rig description that cannot be built (bad mass, anchors, frame...)."""
+
+
+class RigGeometryError(ValueError):
+    """The platform is somewhere the model does not hold (on an anchor, outside the frame)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Rig:
+    """A point-mass CDR with ``n_cables`` cables and ``n_dof`` translational DOF.
+
+    Parameters
+    ----------
+    name : str
+        Human-readable name (``"two_cable"``).
+    anchors : (n_cables, n_dof) array_like, m
+        Cable exit points in the world frame.
+    mass : float, kg
+        Platform mass, > 0.
+    gravity : float, m/s^2
+        Magnitude of gravity; it acts along ``-axis`` of the last DOF (z up). The paper uses 9.8.
+    dof_names : tuple of str
+        Names of the DOF, e.g. ``("x", "z")``; the last one is vertical.
+    frame_lower, frame_upper : (n_dof,) array_like, m
+        The box the platform must stay in (the rig's frame). Default: the anchors' bounding box
+        (a 1-DOF rig's frame then reaches down to z = 0).
+    tension_min : float, N
+        The smallest tension a cable may carry (cables only pull); default 0.
+    preload : float, N
+        The tension that the redundancy of an over-constrained rig is spent on approaching
+        (see :class:`plants.tension.TensionDistributor`).
+    """
+
+    name: str
+    anchors: np.ndarray
+    mass: float
+    gravity: float = 9.8
+    dof_names: tuple[str, ...] = ("x", "z")
+    frame_lower: np.ndarray | None = None
+    frame_upper: np.ndarray | None = None
+    tension_min: float = 0.0
+    preload: float = 0.0
+    g_vec: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        anchors = np.atleast_2d(np.asarray(self.anchors, dtype=float))
+        if anchors.ndim != 2 or anchors.size == 0:
+            raise RigError(f"rig {self.name!r}: anchors must be a (n_cables, n_dof) array")
+        n_cables, n_dof = anchors.shape
+        if not np.all(np.isfinite(anchors)):
+            raise RigError(f"rig {self.name!r}: anchors must be finite numbers")
+        if not (np.isfinite(self.mass) and self.mass > 0):
+            raise RigError(f"rig {self.name!r}: mass must be a positive number of kg, got {self.mass}")
+        if not (np.isfinite(self.gravity) and self.gravity >= 0):
+            raise RigError(f"rig {self.name!r}: gravity must be >= 0 m/s^2, got {self.gravity}")
+        if len(self.dof_names) != n_dof:
+            raise RigError(
+                f"rig {self.name!r}: {len(self.dof_names)} dof_names for anchors with {n_dof} "
+                "coordinates"
+            )
+        for i in range(n_cables):
+            for j in range(i + 1, n_cables):
+                if np.linalg.norm(anchors[i] - anchors[j]) < MIN_CABLE_LENGTH:
+                    raise RigError(
+                        f"rig {self.name!r}: anchors {i} and {j} coincide at {anchors[i].tolist()}"
+                    )
+        if n_cables < n_dof:
+            # A suspended rig uses gravity as an extra "cable", but it still needs one cable per
+            # DOF for W(p) to have full row rank.
+            raise RigError(
+                f"rig {self.name!r}: {n_cables} cable(s) cannot control {n_dof} DOF; "
+                f"need at least {n_dof}"
+            )
+        if self.tension_min < 0 or self.preload < self.tension_min:
+            raise RigError(
+                f"rig {self.name!r}: need 0 <= tension_min <= preload, got "
+                f"tension_min={self.tension_min}, preload={self.preload}"
+            )
+        lo = anchors.min(axis=0) if self.frame_lower is None else np.asarray(self.frame_lower, float)
+        hi = anchors.max(axis=0) if self.frame_upper is None else np.asarray(self.frame_upper, float)
+        if self.frame_lower is None and n_dof == 1:
+            lo = np.minimum(lo, 0.0)
+        if lo.shape != (n_dof,) or hi.shape != (n_dof,) or np.any(lo >= hi):
+            raise RigError(
+                f"rig {self.name!r}: frame must be two ({n_dof},) vectors with lower < upper, "
+                f"got {lo.tolist()} and {hi.tolist()}"
+            )
+        g_vec = np.zeros(n_dof)
+        g_vec[-1] = -self.gravity
+        object.__setattr__(self, "anchors", anchors)
+        object.__setattr__(self, "frame_lower", lo)
+        object.__setattr__(self, "frame_upper", hi)
+        object.__setattr__(self, "g_vec", g_vec)
+        anchors.setflags(write=False)
+        g_vec.setflags(write=False)
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def n_dof(self) -> int:
+        """Number of translational DOF."""
+        return self.anchors.shape[1]
+
+    @property
+    def n_cables(self) -> int:
+        """Number of cables."""
+        return self.anchors.shape[0]
+
+    @property
+    def weight(self) -> float:
+        """The platform's weight m g, N."""
+        return self.mass * self.gravity
+
+    @property
+    def hover_wrench(self) -> np.ndarray:
+        """(n_dof,) generalised force that holds the platform still, ``-m g``, N."""
+        return -self.mass * self.g_vec
+
+    def inside_frame(self, p: np.ndarray, margin: float = 0.0) -> bool:
+        """True when ``p`` (n_dof,) m lies in the frame grown by ``margin`` m."""
+        return bool(np.all(p >= self.frame_lower - margin) and np.all(p <= self.frame_upper + margin))
+
+    def cable_vectors(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Vectors from the platform to each anchor and their lengths.
+
+        Returns
+        -------
+        d : (n_cables, n_dof) array, m
+        length : (n_cables,) array, m
+        """
+        d = self.anchors - p
+        length = np.sqrt((d * d).sum(axis=1))
+        return d, length
+
+    def wrench_matrix(self, p: np.ndarray, check: bool = True) -> np.ndarray:
+        """The wrench matrix W(p).
+
+        Parameters
+        ----------
+        p : (n_dof,) array, m
+            Platform position.
+        check : bool
+            Raise :class:`RigGeometryError` when the platform sits on an anchor.
+
+        Returns
+        -------
+        W : (n_dof, n_cables) array, dimensionless
+            Column ``j`` is the unit vector from the platform towards anchor ``j``, so
+            ``W @ F`` is the cables' force on the platform, N.
+        """
+        d, length = self.cable_vectors(p)
+        if check and length.min() < MIN_CABLE_LENGTH:
+            j = int(length.argmin())
+            raise RigGeometryError(
+                f"rig {self.name!r}: platform at {np.asarray(p).tolist()} sits on anchor {j}"
+            )
+        return (d / length[:, None]).T
+
+    def check_position(self, p: np.ndarray, margin: float = 1e-9) -> None:
+        """Raise :class:`RigGeometryError` if ``p`` is outside the frame or on an anchor."""
+        if not np.all(np.isfinite(p)):
+            raise RigGeometryError(f"rig {self.name!r}: platform position {p} is not finite")
+        if not self.inside_frame(p, margin):
+            raise RigGeometryError(
+                f"rig {self.name!r}: platform at {np.asarray(p).tolist()} is outside the frame "
+                f"[{self.frame_lower.tolist()}, {self.frame_upper.tolist()}]"
+            )
+        self.wrench_matrix(p, check=True)
+
+    # ------------------------------------------------------------------ dynamics
+    def dynamics(self, t: float, x: np.ndarray, tension: np.ndarray) -> np.ndarray:
+        """State derivative of the rig.
+
+        Parameters
+        ----------
+        t : float, s
+            Time (unused: the rig is time invariant; kept for the ``f(t, x, u)`` convention).
+        x : (2 n_dof,) array
+            State ``[p (m), p' (m/s)]``.
+        tension : (n_cables,) array, N
+            Cable tensions.
+
+        Returns
+        -------
+        (2 n_dof,) array
+            ``[p', p'']`` in m/s and m/s^2.
+        """
+        n = self.n_dof
+        p = x[:n]
+        acc = self.wrench_matrix(p, check=False) @ tension / self.mass + self.g_vec
+        return np.concatenate((x[n:], acc))
+
+    def acceleration(self, wrench: np.ndarray) -> np.ndarray:
+        """Acceleration (n_dof,) m/s^2 produced by a generalised force ``wrench`` (n_dof,) N."""
+        return wrench / self.mass + self.g_vec
+
+    def rk4_step(self, x: np.ndarray, tension: np.ndarray, dt: float) -> np.ndarray:
+        """Advance the state by ``dt`` s with the tensions held constant (classical RK4).
+
+        Written out rather than through :meth:`dynamics` because this is the simulator's hot
+        path: it avoids four ``concatenate`` calls and the geometry check per stage.
+        """
+        n = self.n_dof
+        a, g, inv_m = self.anchors, self.g_vec, 1.0 / self.mass
+
+        def acc(p: np.ndarray) -> np.ndarray:
+            d = a - p
+            length = np.sqrt((d * d).sum(axis=1))
+            return (tension / length) @ d * inv_m + g
+
+        p, v = x[:n], x[n:]
+        k1v = acc(p)
+        k2p, k2v = v + 0.5 * dt * k1v, acc(p + 0.5 * dt * v)
+        k3p, k3v = v + 0.5 * dt * k2v, acc(p + 0.5 * dt * k2p)
+        k4p, k4v = v + dt * k3v, acc(p + dt * k3p)
+        p_new = p + dt / 6.0 * (v + 2.0 * k2p + 2.0 * k3p + k4p)
+        v_new = v + dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+        return np.concatenate((p_new, v_new))
+
+    def describe(self) -> dict:
+        """Plain-data description (for records and manifests)."""
+        return {
+            "name": self.name,
+            "anchors": self.anchors.tolist(),
+            "mass": self.mass,
+            "gravity": self.gravity,
+            "dof_names": list(self.dof_names),
+            "frame_lower": self.frame_lower.tolist(),
+            "frame_upper": self.frame_upper.tolist(),
+            "tension_min": self.tension_min,
+            "preload": self.preload,
+        }

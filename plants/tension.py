@@ -1,0 +1,155 @@
+"""Tension distribution: the cable tensions that realise a wrench within the tension bounds.
+
+Given the wrench matrix ``W`` (n_dof, n_cables), a wrench ``w`` (n_dof,) N and bounds
+``lo <= F <= hi`` (n_cables,) N, find ``F`` with ``W F = w``:
+
+* square ``W`` (as many cables as DOF): the unique ``F = W^-1 w``;
+* redundant ``W`` (more cables than DOF): the ``F`` nearest the rig's preload,
+  ``min ||F - F_pre||^2  s.t.  W F = w, lo <= F <= hi`` - a small QP solved by OSQP, set up once
+  and then only updated (matrix values in place, bounds, linear term). When no bound is active
+  the answer is the closed form ``F_pre + W^+ (w - W F_pre)``, which is tried first.
+
+When ``w`` is not reachable within the bounds this is *reported*, never silently clipped: the
+result carries ``reachable=False`` and the nearest reachable wrench, from
+``min ||W F - w||^2 + delta ||F - F_pre||^2  s.t.  lo <= F <= hi``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+__all__ = ["Distribution", "TensionDistributor"]
+
+_OSQP_SETTINGS = dict(
+    verbose=False,
+    eps_abs=1e-10,
+    eps_rel=1e-10,
+    eps_prim_inf=1e-9,
+    polishing=True,
+    max_iter=20000,
+    warm_starting=True,
+)
+# Regularisation of the nearest-wrench problem: small enough not to move the wrench by more
+# than ~1e-6 of the preload scale, large enough to make the problem strictly convex.
+_DELTA = 1e-8
+# Bound violation (N) up to which the closed-form answer counts as inside the bounds.
+_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """The result of a tension distribution.
+
+    Attributes
+    ----------
+    tension : (n_cables,) array, N
+        Tensions inside the bounds.
+    wrench : (n_dof,) array, N
+        The wrench they produce, ``W @ tension``; equals the request when ``reachable``.
+    reachable : bool
+        Whether the requested wrench can be produced within the bounds.
+    method : str
+        ``"exact"`` (closed form), ``"qp"`` (bounds active) or ``"nearest"`` (unreachable).
+    """
+
+    tension: np.ndarray
+    wrench: np.ndarray
+    reachable: bool
+    method: str
+
+
+class TensionDistributor:
+    """Distributes wrenches into tensions for one rig size; reuse it across steps.
+
+    Parameters
+    ----------
+    n_dof, n_cables : int
+        Problem size; ``n_cables >= n_dof``.
+    preload : float or (n_cables,) array, N
+        The tension the redundancy is spent on approaching.
+    """
+
+    def __init__(self, n_dof: int, n_cables: int, preload: float | np.ndarray = 0.0) -> None:
+        if n_cables < n_dof:
+            raise ValueError(f"{n_cables} cables cannot realise {n_dof}-DOF wrenches")
+        self.n_dof, self.n_cables = n_dof, n_cables
+        self.preload = np.broadcast_to(np.asarray(preload, float), (n_cables,)).copy()
+        self._eq: osqp.OSQP | None = None
+        self._near: osqp.OSQP | None = None
+        # Upper triangle of P in OSQP's CSC order (column by column), for in-place updates.
+        cols = [(i, j) for j in range(n_cables) for i in range(j + 1)]
+        self._p_rows = np.array([i for i, _ in cols])
+        self._p_cols = np.array([j for _, j in cols])
+
+    # ------------------------------------------------------------------ OSQP set-up (once)
+    def _setup_eq(self) -> osqp.OSQP:
+        n, m = self.n_dof, self.n_cables
+        # A = [W; I] with a dense W block. Built from a pattern of ones so that no entry of W
+        # that happens to be zero at set-up is dropped from the sparsity pattern.
+        A = sp.csc_matrix(np.vstack((np.ones((n, m)), np.eye(m))))
+        prob = osqp.OSQP()
+        inf = np.full(n + m, np.inf)
+        prob.setup(sp.eye(m, format="csc"), -self.preload, A, -inf, inf, **_OSQP_SETTINGS)
+        return prob
+
+    def _setup_near(self) -> osqp.OSQP:
+        m = self.n_cables
+        P = sp.csc_matrix(np.triu(np.ones((m, m))))
+        prob = osqp.OSQP()
+        inf = np.full(m, np.inf)
+        prob.setup(P, np.zeros(m), sp.eye(m, format="csc"), -inf, inf, **_OSQP_SETTINGS)
+        return prob
+
+    # ------------------------------------------------------------------ solve
+    def distribute(self, W: np.ndarray, w: np.ndarray, lo: np.ndarray, hi: np.ndarray
+                   ) -> Distribution:
+        """Tensions realising ``w`` at wrench matrix ``W`` within ``[lo, hi]``.
+
+        Parameters
+        ----------
+        W : (n_dof, n_cables) array
+            Wrench matrix at the current pose.
+        w : (n_dof,) array, N
+            Requested wrench (generalised force of the cables).
+        lo, hi : (n_cables,) array, N
+            Tension bounds (``hi`` may be ``inf``).
+        """
+        n, m = self.n_dof, self.n_cables
+        if n == m:
+            F = np.linalg.solve(W, w)
+        else:
+            # Closed-form minimiser of ||F - F_pre|| on W F = w (bounds ignored).
+            F = self.preload + W.T @ np.linalg.solve(W @ W.T, w - W @ self.preload)
+        if np.all(F >= lo - _TOL) and np.all(F <= hi + _TOL):
+            F = np.minimum(np.maximum(F, lo), hi)
+            return Distribution(F, W @ F, True, "exact")
+        if n < m:
+            if self._eq is None:
+                self._eq = self._setup_eq()
+            ax = np.vstack((W, np.ones((1, m)))).ravel(order="F")
+            self._eq.update(Ax=ax, l=np.concatenate((w, lo)), u=np.concatenate((w, hi)))
+            res = self._eq.solve()
+            if res.info.status_val == osqp.SolverStatus.OSQP_SOLVED:
+                F = np.minimum(np.maximum(res.x, lo), hi)
+                if np.allclose(W @ F, w, atol=1e-7, rtol=0):
+                    return Distribution(F, W @ F, True, "qp")
+        return self._nearest(W, w, lo, hi)
+
+    def _nearest(self, W, w, lo, hi) -> Distribution:
+        if self._near is None:
+            self._near = self._setup_near()
+        P = W.T @ W + _DELTA * np.eye(self.n_cables)
+        q = -(W.T @ w + _DELTA * self.preload)
+        self._near.update(Px=P[self._p_rows, self._p_cols], q=q, l=lo, u=hi)
+        res = self._near.solve()
+        if res.info.status_val not in (osqp.SolverStatus.OSQP_SOLVED,
+                                       osqp.SolverStatus.OSQP_SOLVED_INACCURATE):
+            raise RuntimeError(f"tension distribution failed: OSQP status {res.info.status}")
+        F = np.minimum(np.maximum(res.x, lo), hi)
+        wrench = W @ F
+        reachable = bool(np.allclose(wrench, w, atol=1e-6, rtol=0))
+        return Distribution(F, wrench, reachable, "qp" if reachable else "nearest")

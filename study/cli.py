@@ -1,0 +1,96 @@
+"""The ``cdr-study`` command line.
+
+Errors in the user's input (a bad config, an unknown controller) print one message and exit
+with code 2; ``--debug`` shows the traceback as well.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import traceback
+from pathlib import Path
+
+import numpy as np
+
+from .yamlio import ConfigError
+
+EXIT_USAGE = 2
+
+
+def _cmd_simulate(args) -> int:
+    from .config import load_scenario
+    from .simulate import simulate
+
+    scenario, lines = load_scenario(args.config)
+    rig, limits, controller, reference = scenario.build(str(args.config), lines)
+    x0 = None if scenario.x0 is None else np.asarray(scenario.x0)
+    rec = simulate(rig, limits, controller, reference, scenario.duration, scenario.dt,
+                   period=scenario.period, hold=scenario.hold, x0=x0,
+                   meta={"scenario": scenario.model_dump(mode="json")})
+    out = Path(args.out) if args.out else Path("results") / f"{scenario.name}.npz"
+    rec.save(out)
+    err = np.abs(rec.error)
+    names = rig.dof_names
+    print(f"{scenario.name}: status {rec.status} after {rec.t[-1] + scenario.dt if len(rec.t) else 0:.3f} s")
+    if rec.message:
+        print(f"  {rec.message.splitlines()[0]}")
+    if len(rec.t):
+        print("  max |error| " + ", ".join(f"{d} {e:.3g} m" for d, e in zip(names, err.max(0), strict=True)))
+        print("  max tension " + ", ".join(f"{f:.3g} N" for f in np.nanmax(rec.tension, 0)))
+        print(f"  median step {np.nanmedian(rec.solve_time) * 1e6:.1f} us")
+    print(f"  record: {out}")
+    return 0 if rec.status == "ok" else 1
+
+
+def _cmd_list(args) -> int:
+    from controllers.registry import available
+    from plants.presets import PRESETS
+
+    print("rigs:")
+    for name, factory in PRESETS.items():
+        rig = factory()
+        print(f"  {name:<12} {rig.n_cables} cable(s), DOF {','.join(rig.dof_names)}, "
+              f"{rig.mass} kg")
+    print("references:")
+    for kind in ("constant", "sinusoid", "quintic", "waypoints", "stack", "sum"):
+        print(f"  {kind}")
+    print("controllers:")
+    for info in available():
+        print(f"  {info.name:<14} {info.target:<48} {info.source}")
+    print("  (or any 'module:Class' subclass of controllers.Controller)")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cdr-study", description=__doc__.splitlines()[0])
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("simulate", help="run one scenario file and save its record")
+    p.add_argument("config", help="scenario YAML")
+    p.add_argument("--out", help="record path (.npz); default results/<name>.npz")
+    p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("list", help="rigs, references and controllers known to the registry")
+    p.set_defaults(func=_cmd_list)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ConfigError as exc:
+        if args.debug:
+            traceback.print_exc()
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

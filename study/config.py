@@ -1,0 +1,400 @@
+"""The scenario schema: rig, limits, reference, controller, timing - validated before anything runs.
+
+Every model forbids unknown keys and non-finite numbers, so a typo or a ``.nan`` in a study file
+is an error naming its key, never a silently ignored value. :func:`load_scenario` turns a file
+(or a dict) into a :class:`Scenario`; :meth:`Scenario.build` into the objects
+:func:`study.simulate` takes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import (BaseModel, ConfigDict, Field, ValidationError, field_validator,
+                      model_validator)
+
+from controllers.registry import ControllerLookupError, resolve
+from plants import (BoxLimit, Constant, LimitError, Limits, Quintic, Reference, Rig, RigError,
+                    Schedule, Sinusoid, Stack, Sum, TensionLimit, Waypoints, make_rig)
+from plants.presets import PRESETS
+
+from .yamlio import ConfigError, KeyPath, load_yaml
+
+__all__ = ["Scenario", "load_scenario", "validate_scenario", "ConfigError", "pydantic_to_config_error"]
+
+PosFloat = Annotated[float, Field(gt=0)]
+Vector = float | list[float]
+MaybeVector = list[float | None]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+# ---------------------------------------------------------------------------- rig
+class RigSpec(Strict):
+    """A preset by name with optional overrides, or a custom rig (no preset)."""
+
+    preset: str | None = Field(None, description="one_cable, two_cable or four_cable")
+    name: str | None = None
+    anchors: list[list[float]] | None = Field(None, description="(n_cables, n_dof) m")
+    mass: PosFloat | None = Field(None, description="kg")
+    gravity: Annotated[float, Field(ge=0)] | None = Field(None, description="m/s^2")
+    dof_names: list[str] | None = None
+    frame_lower: list[float] | None = Field(None, description="m")
+    frame_upper: list[float] | None = Field(None, description="m")
+    tension_min: Annotated[float, Field(ge=0)] | None = Field(None, description="N")
+    preload: Annotated[float, Field(ge=0)] | None = Field(None, description="N")
+
+    @field_validator("preset")
+    @classmethod
+    def _known(cls, v):
+        if v is not None and v not in PRESETS:
+            raise ValueError(f"unknown rig preset {v!r}; known: {', '.join(PRESETS)}")
+        return v
+
+    @model_validator(mode="after")
+    def _complete(self):
+        if self.preset is None and (self.anchors is None or self.mass is None):
+            raise ValueError("a custom rig (no 'preset') needs at least 'anchors' and 'mass'")
+        return self
+
+    def build(self) -> Rig:
+        kw = {k: v for k, v in self.model_dump(exclude={"preset"}).items() if v is not None}
+        if "dof_names" in kw:
+            kw["dof_names"] = tuple(kw["dof_names"])
+        if self.preset is not None:
+            return make_rig(self.preset, **kw)
+        kw.setdefault("name", "custom")
+        if "dof_names" not in kw:
+            n = np.asarray(kw["anchors"]).shape[-1]
+            kw["dof_names"] = ("x", "y", "z")[-n:] if n <= 3 else tuple(f"q{i}" for i in range(n))
+        return Rig(**kw)
+
+
+# ---------------------------------------------------------------------------- limits
+def _bound_vec(values, fill: float) -> np.ndarray:
+    return np.array([fill if v is None else v for v in values], dtype=float)
+
+
+class BoxSpec(Strict):
+    """Per-DOF box on the generalised force, N; ``null`` means unlimited.
+
+    Constant: ``lower: [null, 28.9]``. Time varying: ``times: [0, 10]`` and one row per time,
+    ``upper: [[null, 29.42], [null, 29.2]]`` (linear in between).
+    """
+
+    lower: MaybeVector | list[MaybeVector] | None = None
+    upper: MaybeVector | list[MaybeVector] | None = None
+    times: list[float] | None = Field(None, description="s, strictly increasing")
+
+    def build(self, n_dof: int) -> BoxLimit:
+        def sched(vals, fill):
+            if vals is None:
+                return Schedule.constant(np.full(n_dof, fill))
+            if self.times is None:
+                if any(isinstance(v, list) for v in vals):
+                    raise ValueError("a table of bounds needs 'times'")
+                return Schedule.constant(_bound_vec(vals, fill))
+            rows = [_bound_vec(r if isinstance(r, list) else [r], fill) for r in vals]
+            return Schedule(np.asarray(self.times), np.vstack(rows))
+
+        lo, hi = sched(self.lower, -np.inf), sched(self.upper, np.inf)
+        for s, key in ((lo, "lower"), (hi, "upper")):
+            if s.values.shape[-1] != n_dof:
+                raise _Where((key,), f"expected {n_dof} entries (one per DOF), "
+                                     f"got {s.values.shape[-1]}")
+        return BoxLimit(lo, hi)
+
+
+class BatterySpec(Strict):
+    """A battery whose voltage scales the motors' torque limit: ``T(t) = T * V(t) / nominal``."""
+
+    times: list[float] = Field(description="s")
+    voltage: list[PosFloat] = Field(description="V")
+    nominal: PosFloat = Field(24.0, description="V at which the torque limit is quoted")
+
+    @model_validator(mode="after")
+    def _same_length(self):
+        if len(self.times) != len(self.voltage):
+            raise ValueError(f"{len(self.times)} times for {len(self.voltage)} voltages")
+        return self
+
+
+class TensionSpec(Strict):
+    """Per-cable tension bounds, N, given directly or from a motor torque and a drum radius.
+
+    Exactly one of ``upper`` (N), ``torque_max`` (N m) or ``torque_index`` (percent of
+    ``rated_torque``) sets the cap; the torque forms need ``drum_radius`` (m).
+    """
+
+    lower: Annotated[float, Field(ge=0)] | list[Annotated[float, Field(ge=0)]] = 0.0
+    upper: PosFloat | list[PosFloat] | None = None
+    torque_max: PosFloat | list[PosFloat] | None = None
+    torque_index: PosFloat | list[PosFloat] | None = None
+    rated_torque: PosFloat = 1.01
+    drum_radius: PosFloat | None = None
+    battery: BatterySpec | None = None
+
+    @model_validator(mode="after")
+    def _one_cap(self):
+        given = [k for k in ("upper", "torque_max", "torque_index") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError("give exactly one of 'upper' (N), 'torque_max' (N m) or "
+                             f"'torque_index' (%), got {given or 'none'}")
+        if given[0] != "upper" and self.drum_radius is None:
+            raise ValueError(f"'{given[0]}' needs 'drum_radius' (m)")
+        return self
+
+    def build(self, n_cables: int) -> TensionLimit:
+        def vec(v, key):
+            arr = np.asarray(v, dtype=float).reshape(-1)
+            if arr.size not in (1, n_cables):
+                raise _Where((key,), f"expected a number or {n_cables} numbers (one per cable), "
+                                     f"got {arr.size}")
+            return np.broadcast_to(arr, (n_cables,)).copy()
+
+        lower = vec(self.lower, "lower")
+        if self.upper is not None:
+            cap, r = vec(self.upper, "upper"), self.drum_radius
+            torque = cap * r if r else None
+        elif self.torque_max is not None:
+            torque = vec(self.torque_max, "torque_max")
+        else:
+            torque = vec(self.torque_index, "torque_index") / 100.0 * self.rated_torque
+        if self.battery is not None:
+            scale = np.asarray(self.battery.voltage) / self.battery.nominal
+            base = torque if torque is not None else cap
+            sched = Schedule(np.asarray(self.battery.times), scale[:, None] * base[None, :])
+        else:
+            sched = torque if torque is not None else cap
+        if torque is not None:
+            return TensionLimit.from_torque(sched, self.drum_radius, lower=lower,
+                                            n_cables=n_cables, rated_torque=self.rated_torque)
+        return TensionLimit(lower, sched, n_cables=n_cables)
+
+
+class LimitsSpec(Strict):
+    box: BoxSpec | None = None
+    tension: TensionSpec | None = None
+
+    def build(self, rig: Rig) -> Limits:
+        box = tension = None
+        try:
+            if self.box is not None:
+                box = self.box.build(rig.n_dof)
+        except _Where as w:
+            raise _Where(("box", *w.path), w.message) from None
+        except (LimitError, ValueError) as exc:
+            raise _Where(("box",), str(exc)) from None
+        try:
+            if self.tension is not None:
+                tension = self.tension.build(rig.n_cables)
+        except _Where as w:
+            raise _Where(("tension", *w.path), w.message) from None
+        except (LimitError, ValueError) as exc:
+            raise _Where(("tension",), str(exc)) from None
+        return Limits(box, tension)
+
+
+# ---------------------------------------------------------------------------- references
+class ConstantRef(Strict):
+    kind: Literal["constant"]
+    position: Vector = Field(description="m, one per DOF")
+
+    def build(self) -> Reference:
+        return Constant(self.position)
+
+
+class SinusoidRef(Strict):
+    kind: Literal["sinusoid"]
+    offset: Vector = Field(description="m")
+    amplitude: Vector = Field(description="m")
+    frequency: Vector = Field(description="Hz")
+    phase: Vector = Field(0.0, description="rad")
+
+    def build(self) -> Reference:
+        return Sinusoid(self.offset, self.amplitude, self.frequency, self.phase)
+
+
+class QuinticRef(Strict):
+    kind: Literal["quintic"]
+    start: Vector = Field(description="m")
+    end: Vector = Field(description="m")
+    t0: Annotated[float, Field(ge=0)] = Field(0.0, description="s")
+    t1: PosFloat = Field(description="s")
+
+    def build(self) -> Reference:
+        return Quintic(self.start, self.end, self.t0, self.t1)
+
+
+class WaypointsRef(Strict):
+    kind: Literal["waypoints"]
+    times: list[float] = Field(description="s, strictly increasing")
+    points: list[list[float]] | list[float] = Field(description="m, one row per time")
+
+    def build(self) -> Reference:
+        return Waypoints(self.times, self.points)
+
+
+class StackRef(Strict):
+    kind: Literal["stack"]
+    parts: list[RefSpec] = Field(min_length=1, description="one reference per DOF group")
+
+    def build(self) -> Reference:
+        return Stack(tuple(p.build() for p in self.parts))
+
+
+class SumRef(Strict):
+    kind: Literal["sum"]
+    parts: list[RefSpec] = Field(min_length=1)
+
+    def build(self) -> Reference:
+        return Sum(tuple(p.build() for p in self.parts))
+
+
+RefSpec = Annotated[
+    ConstantRef | SinusoidRef | QuinticRef | WaypointsRef | StackRef | SumRef,
+    Field(discriminator="kind"),
+]
+StackRef.model_rebuild()
+SumRef.model_rebuild()
+
+
+# ---------------------------------------------------------------------------- controller
+class ControllerSpec(Strict):
+    name: str = Field(description="registry name, entry-point name or 'module:Class'")
+    label: str | None = Field(None, description="name shown in tables and figures")
+    params: dict[str, Any] = Field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------------- scenario
+class Scenario(Strict):
+    """One closed-loop run: what ``cdr-study simulate`` takes."""
+
+    name: str = "scenario"
+    description: str = ""
+    rig: str | RigSpec
+    limits: LimitsSpec = LimitsSpec()
+    reference: RefSpec
+    controller: ControllerSpec
+    duration: PosFloat = Field(description="s")
+    dt: PosFloat = Field(0.001, description="plant step, s")
+    period: PosFloat | None = Field(None, description="control period, s (default: controller's)")
+    hold: Literal["tension", "wrench"] = "tension"
+    x0: list[float] | None = Field(None, description="initial [p, p'] (default: reference at rest)")
+
+    @field_validator("rig")
+    @classmethod
+    def _rig(cls, v):
+        return RigSpec(preset=v) if isinstance(v, str) else v
+
+    @model_validator(mode="after")
+    def _period(self):
+        if self.period is not None:
+            r = self.period / self.dt
+            if abs(r - round(r)) > 1e-9 * max(1.0, r) or round(r) < 1:
+                raise ValueError(f"period {self.period} s is not a whole multiple of dt {self.dt} s")
+        return self
+
+    def build(self, file: str = "<dict>", lines: dict | None = None):
+        """Build ``(rig, limits, controller, reference)``; errors name their key."""
+        lines = lines or {}
+        rig = _at(file, lines, ("rig",), self.rig.build)
+        limits = _at(file, lines, ("limits",), lambda: self.limits.build(rig))
+        reference = _at(file, lines, ("reference",), self.reference.build)
+        if reference.n_dof != rig.n_dof:
+            raise _error(file, lines, ("reference",),
+                         f"reference has {reference.n_dof} DOF, rig {rig.name!r} has {rig.n_dof}")
+        p0 = reference.sample(0.0).p if self.x0 is None else np.asarray(self.x0[: rig.n_dof])
+        if self.x0 is not None and len(self.x0) != 2 * rig.n_dof:
+            raise _error(file, lines, ("x0",), f"expected {2 * rig.n_dof} numbers [p, p']")
+        if not rig.inside_frame(p0):
+            raise _error(file, lines, ("reference",) if self.x0 is None else ("x0",),
+                         f"starts at {np.round(p0, 6).tolist()}, outside the frame of rig "
+                         f"{rig.name!r} [{rig.frame_lower.tolist()}, {rig.frame_upper.tolist()}]")
+        controller = build_controller(self.controller, file, lines, ("controller",))
+        return rig, limits, controller, reference
+
+
+class _Where(Exception):
+    """Internal: a build error with a key path relative to the part being built."""
+
+    def __init__(self, path: KeyPath, message: str):
+        self.path, self.message = tuple(path), message
+
+
+def _line(lines: dict, path: KeyPath) -> int | None:
+    for i in range(len(path), -1, -1):
+        if path[:i] in lines:
+            return lines[path[:i]]
+    return None
+
+
+def _error(file, lines, path, message) -> ConfigError:
+    return ConfigError(file, path, message, _line(lines, path))
+
+
+def _at(file, lines, base: KeyPath, fn):
+    try:
+        return fn()
+    except _Where as w:
+        raise _error(file, lines, (*base, *w.path), w.message) from None
+    except (RigError, LimitError, ValueError) as exc:
+        raise _error(file, lines, base, str(exc)) from None
+
+
+def build_controller(spec: ControllerSpec, file: str, lines: dict, base: KeyPath):
+    """Resolve and instantiate a controller, mapping its parameter errors to key paths."""
+    try:
+        cls = resolve(spec.name)
+    except ControllerLookupError as exc:
+        raise _error(file, lines, (*base, "name"), str(exc)) from None
+    try:
+        return cls(spec.params)
+    except ValidationError as exc:
+        raise pydantic_to_config_error(exc, file, lines, (*base, "params")) from None
+
+
+def _describe_error(err: dict) -> str:
+    msg = err["msg"]
+    if err["type"] == "extra_forbidden":
+        return "unknown key (not in the schema: check its spelling)"
+    if err["type"] == "missing":
+        return "required key is missing"
+    inp = err.get("input")
+    if inp is not None and not isinstance(inp, dict | list) and err["type"] != "value_error":
+        msg = f"{msg}, got {inp!r}"
+    return msg
+
+
+def pydantic_to_config_error(exc: ValidationError, file: str, lines: dict,
+                             base: KeyPath = ()) -> ConfigError:
+    """The first error of a pydantic ``ValidationError`` as a :class:`ConfigError`."""
+    err = exc.errors()[0]
+    # Drop pydantic's union/discriminator tags from the path so it matches the YAML keys.
+    path = tuple(p for p in err["loc"] if not (isinstance(p, str) and (
+        p in {"constant", "sinusoid", "quintic", "waypoints", "stack", "sum"}
+        or p.startswith(("list[", "float", "str", "RigSpec", "function-")))))
+    full = (*base, *path)
+    extra = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
+    return _error(file, lines, full, _describe_error(err) + extra)
+
+
+def validate_scenario(data: Any, file: str = "<dict>", lines: dict | None = None) -> Scenario:
+    """Validate a scenario mapping; raise :class:`ConfigError` naming the key on failure."""
+    lines = lines or {}
+    if not isinstance(data, dict):
+        raise ConfigError(file, (), f"expected a mapping of keys, got {type(data).__name__}")
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise pydantic_to_config_error(exc, file, lines) from None
+
+
+def load_scenario(path: str | Path) -> tuple[Scenario, dict]:
+    """Load and validate a scenario file; returns the scenario and its key -> line map."""
+    data, lines = load_yaml(path)
+    return validate_scenario(data, str(path), lines), lines

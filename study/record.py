@@ -1,0 +1,129 @@
+"""The record of one run: plain, time-major numpy arrays with documented names and units.
+
+Plant-rate arrays have one row per plant step ``k`` (time ``t[k] = k dt``): the state at the
+start of the step and the input applied during it. Controller-rate arrays have one row per
+control step. Saved as one ``.npz`` (no pickle): strings are stored as unicode arrays and the
+metadata as a JSON string.
+
+=================  ====================  =======  ==========================================
+name               shape                 unit     meaning
+=================  ====================  =======  ==========================================
+t                  (K,)                  s        plant time
+x, xdot            (K, n_dof)            m, m/s   platform position, velocity
+xd, xd_dot, xd_ddot (K, n_dof)           m, ...   reference position, velocity, acceleration
+w_cmd              (K, n_dof)            N        generalised force commanded (held)
+w_applied          (K, n_dof)            N        generalised force the cables delivered
+tension            (K, n_cables)         N        applied tensions
+tension_lower/upper (K, n_cables)        N        tension bounds in force
+box_lower/upper    (K, n_dof)            N        box on w in force (+-inf if none)
+limit_active       (K, n_dof)            bool     delivered differs from commanded
+unreachable        (K,)                  bool     command not realisable within the bounds
+env_lower/upper    (K, n_dof)            m        envelope on the error ``x - xd`` (NaN if none)
+t_ctrl             (J,)                  s        control-step times
+solve_time         (J,)                  s        wall time of each ``controller.step``
+solver_time        (J,)                  s        the solver's own timing (NaN if none)
+ctrl_status        (J,)                  -        controller status per step
+sig_<name>         (J, ...)              -        the controller's own signals
+=================  ====================  =======  ==========================================
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Record", "PLANT_FIELDS", "CTRL_FIELDS", "STATUSES"]
+
+PLANT_FIELDS = ("t", "x", "xdot", "xd", "xd_dot", "xd_ddot", "w_cmd", "w_applied", "tension",
+                "tension_lower", "tension_upper", "box_lower", "box_upper", "limit_active",
+                "unreachable", "env_lower", "env_upper")
+CTRL_FIELDS = ("t_ctrl", "solve_time", "solver_time", "ctrl_status")
+#: Run statuses. ``ok`` runs finished; the others say why a run stopped or what went wrong.
+STATUSES = ("ok", "diverged", "controller_error", "solver_failed", "envelope_violation")
+
+
+@dataclass(frozen=True, eq=False)
+class Record:
+    """One run's results; see the module docstring for every field's shape and unit."""
+
+    arrays: dict[str, np.ndarray]
+    status: str = "ok"
+    message: str = ""
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        # Named access to the arrays (rec.x, rec.tension ...) without a field per signal.
+        arrays = object.__getattribute__(self, "arrays")
+        if name in arrays:
+            return arrays[name]
+        raise AttributeError(f"record has no field {name!r}")
+
+    @property
+    def signals(self) -> dict[str, np.ndarray]:
+        """The controller's own signals, by name (without the ``sig_`` prefix)."""
+        return {k[4:]: v for k, v in self.arrays.items() if k.startswith("sig_")}
+
+    @property
+    def error(self) -> np.ndarray:
+        """Tracking error ``x - xd``, (K, n_dof) m."""
+        return self.arrays["x"] - self.arrays["xd"]
+
+    @property
+    def env_lower_abs(self) -> np.ndarray:
+        """Lower envelope as an absolute position ``xd + env_lower``, (K, n_dof) m."""
+        return self.arrays["xd"] + self.arrays["env_lower"]
+
+    @property
+    def env_upper_abs(self) -> np.ndarray:
+        """Upper envelope as an absolute position ``xd + env_upper``, (K, n_dof) m."""
+        return self.arrays["xd"] + self.arrays["env_upper"]
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the record as ``.npz`` atomically (temp file in the same folder, then rename)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        buf = io.BytesIO()
+        np.savez_compressed(
+            buf,
+            **self.arrays,
+            _status=np.array(self.status),
+            _message=np.array(self.message),
+            _meta=np.array(json.dumps(self.meta, default=_json_default)),
+        )
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(buf.getvalue())
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> Record:
+        """Read a record written by :meth:`save` (never unpickles)."""
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files if not k.startswith("_")}
+            status = str(data["_status"])
+            message = str(data["_message"])
+            meta = json.loads(str(data["_meta"]))
+        return cls(arrays, status, message, meta)
+
+
+def _json_default(obj):
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")

@@ -1,0 +1,281 @@
+"""The closed loop: plant integrated at ``dt``, controller called at its own period.
+
+Reads like the block diagram: reference -> controller -> actuator (limits) -> rig -> state.
+The loop knows nothing about any particular controller; it times every controller the same
+way, records what the actuator delivered, and stops cleanly (with a status) when the
+controller fails or the state diverges.
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+from collections.abc import Mapping
+
+import numpy as np
+
+from controllers.base import Command, ControlContext, Controller, Observation
+from plants import Actuator, Limits, Reference, Rig
+
+from .record import CTRL_FIELDS, PLANT_FIELDS, Record
+
+__all__ = ["simulate", "SimulationError"]
+
+HOLDS = ("tension", "wrench")
+
+
+class SimulationError(ValueError):
+    """Arguments to :func:`simulate` that cannot make a run."""
+
+
+def _control_ratio(period: float, dt: float) -> int:
+    ratio = period / dt
+    r = int(round(ratio))
+    if r < 1 or abs(ratio - r) > 1e-9 * max(1.0, ratio):
+        raise SimulationError(f"control period {period} s is not a whole multiple of dt {dt} s")
+    return r
+
+
+def simulate(
+    rig: Rig,
+    limits: Limits | None,
+    controller: Controller,
+    reference: Reference,
+    duration: float,
+    dt: float = 1e-3,
+    *,
+    period: float | None = None,
+    hold: str = "tension",
+    x0: np.ndarray | None = None,
+    meta: Mapping | None = None,
+) -> Record:
+    """Run one closed-loop simulation.
+
+    Parameters
+    ----------
+    rig : plants.Rig
+    limits : plants.Limits or None
+        Applied by the actuator to every command.
+    controller : controllers.Controller
+    reference : plants.Reference
+        Target trajectory with ``n_dof == rig.n_dof``.
+    duration : float, s
+    dt : float, s
+        Plant integration step (fixed-step RK4), default 1 ms.
+    period : float, s, optional
+        Control period; default the controller's own ``period``, else ``dt``. Must be a whole
+        multiple of ``dt``. The command is held between control steps (zero-order hold).
+    hold : {"tension", "wrench"}
+        What is held between control steps: the tensions (as a winch holds them; the default)
+        or the generalised force (re-distributed into tensions every plant step).
+    x0 : (2 n_dof,) array, optional
+        Initial state ``[p, p']``; default the reference's position at rest.
+
+    Returns
+    -------
+    Record
+        ``status`` is ``"ok"`` for a run that finished, ``"diverged"`` or
+        ``"controller_error"`` for one that stopped (its arrays are cut at that step).
+    """
+    if not (np.isfinite(duration) and duration > 0):
+        raise SimulationError(f"duration must be > 0 s, got {duration}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise SimulationError(f"dt must be > 0 s, got {dt}")
+    if hold not in HOLDS:
+        raise SimulationError(f"hold must be one of {HOLDS}, got {hold!r}")
+    if reference.n_dof != rig.n_dof:
+        raise SimulationError(
+            f"reference has {reference.n_dof} DOF, rig {rig.name!r} has {rig.n_dof}"
+        )
+    limits = limits or Limits()
+    period = period or controller.period or dt
+    ratio = _control_ratio(period, dt)
+    n, m = rig.n_dof, rig.n_cables
+    K = int(round(duration / dt))
+    t_grid = np.arange(K) * dt
+    ref = reference.sample(t_grid)
+    if x0 is None:
+        x0 = np.concatenate((ref.p[0], np.zeros(n)))
+    x = np.asarray(x0, dtype=float).copy()
+    if x.shape != (2 * n,):
+        raise SimulationError(f"x0 must have shape ({2 * n},), got {x.shape}")
+    rig.check_position(x[:n])  # a clear error before anything runs
+
+    actuator = Actuator(rig, limits)
+    ctx = ControlContext(rig, limits, reference, period, dt, duration, hold)
+    controller.reset(ctx)
+
+    J = (K + ratio - 1) // ratio
+    nan = np.nan
+    A = {
+        "t": t_grid,
+        "x": np.full((K, n), nan), "xdot": np.full((K, n), nan),
+        "xd": ref.p, "xd_dot": ref.v, "xd_ddot": ref.a,
+        "w_cmd": np.full((K, n), nan), "w_applied": np.full((K, n), nan),
+        "tension": np.full((K, m), nan),
+        "tension_lower": np.full((K, m), nan), "tension_upper": np.full((K, m), nan),
+        "box_lower": np.full((K, n), nan), "box_upper": np.full((K, n), nan),
+        "limit_active": np.zeros((K, n), bool), "unreachable": np.zeros(K, bool),
+        "env_lower": np.full((K, n), nan), "env_upper": np.full((K, n), nan),
+        "t_ctrl": t_grid[::ratio].copy(), "solve_time": np.full(J, nan),
+        "solver_time": np.full(J, nan), "ctrl_status": np.full(J, "", dtype="<U24"),
+    }
+    signals: dict[str, np.ndarray] = {}
+    status, message = "ok", ""
+    w_last = np.full(n, nan)
+    f_last = np.full(m, nan)
+    w_cmd = f_hold = None
+    env_lo = env_hi = np.full(n, nan)
+    wrench_hold = hold == "wrench"
+    tension_varies = limits.tension is not None and limits.tension.time_varying
+    k_done = 0
+
+    for k in range(K):
+        t = t_grid[k]
+        p, v = x[:n], x[n:]
+        reason = _divergence(rig, x)
+        if reason:
+            status, message = "diverged", f"t={t:.6g} s: {reason}"
+            break
+        W = rig.wrench_matrix(p, check=False)
+        act = None
+        if k % ratio == 0:
+            j = k // ratio
+            obs = Observation(j, t, p.copy(), v.copy(), _row(ref, k), w_last, f_last)
+            t0 = time.perf_counter()
+            try:
+                cmd = controller.step(obs)
+            except Exception as exc:  # a user's controller may raise anything
+                status = "controller_error"
+                message = (f"{type(controller).__name__} raised at control step {j} "
+                           f"(t={t:.6g} s): {type(exc).__name__}: {exc}\n"
+                           + traceback.format_exc(limit=-3))
+                break
+            A["solve_time"][j] = time.perf_counter() - t0
+            cmd = _as_command(cmd, controller)
+            problem = _check_command(cmd, n, m)
+            if problem:
+                status = "controller_error"
+                message = (f"{type(controller).__name__} at control step {j} (t={t:.6g} s): "
+                           f"{problem}")
+                break
+            A["solver_time"][j] = cmd.solve_time
+            A["ctrl_status"][j] = cmd.status[:24]
+            _store_signals(signals, cmd.signals, j, J)
+            env_lo = np.asarray(cmd.signals.get("env_lower", env_lo), float)
+            env_hi = np.asarray(cmd.signals.get("env_upper", env_hi), float)
+            if cmd.kind == "wrench":
+                w_cmd = np.asarray(cmd.value, float)
+                act = actuator.from_wrench(t, W, w_cmd)
+                f_hold = act.tension
+            else:
+                f_hold = np.asarray(cmd.value, float)
+                w_cmd = W @ f_hold
+                act = actuator.from_tension(t, W, f_hold)
+        if act is None:
+            if wrench_hold and cmd.kind == "wrench":
+                act = actuator.from_wrench(t, W, w_cmd)
+            elif tension_varies or limits.box is not None:
+                act = actuator.from_tension(t, W, f_hold)
+            else:
+                # Held tensions stay inside constant bounds: no need to re-apply them.
+                act = _Held(f_hold, W @ f_hold)
+        A["x"][k], A["xdot"][k] = p, v
+        A["w_cmd"][k], A["w_applied"][k], A["tension"][k] = w_cmd, act.w_applied, act.tension
+        A["limit_active"][k] = np.abs(act.w_applied - w_cmd) > 1e-6 * (1.0 + np.abs(w_cmd))
+        A["unreachable"][k] = not act.reachable
+        A["env_lower"][k], A["env_upper"][k] = env_lo, env_hi
+        w_last, f_last = act.w_applied, act.tension
+        x = rig.rk4_step(x, act.tension, dt)
+        k_done = k + 1
+
+    _fill_bounds(A, actuator, k_done)
+    if k_done < K:
+        for key in PLANT_FIELDS:
+            A[key] = A[key][:k_done]
+        j_done = (k_done + ratio - 1) // ratio
+        for key in CTRL_FIELDS:
+            A[key] = A[key][:j_done]
+        signals = {s: a[:j_done] for s, a in signals.items()}
+    A.update({f"sig_{s}": a for s, a in signals.items()})
+    info = {
+        "rig": rig.describe(),
+        "limits": limits.describe(),
+        "controller": {"name": controller.name or type(controller).__name__,
+                       "class": f"{type(controller).__module__}:{type(controller).__qualname__}",
+                       "params": controller.params.model_dump(mode="json")},
+        "dt": dt, "period": period, "duration": duration, "hold": hold,
+    }
+    info.update(meta or {})
+    return Record(A, status, message, info)
+
+
+class _Held:
+    __slots__ = ("tension", "w_applied", "reachable")
+
+    def __init__(self, tension, w_applied):
+        self.tension, self.w_applied, self.reachable = tension, w_applied, True
+
+
+def _row(ref, k):
+    return type(ref)(ref.p[k], ref.v[k], ref.a[k])
+
+
+def _as_command(cmd, controller) -> Command:
+    if isinstance(cmd, Command):
+        return cmd
+    return Command(np.asarray(cmd, dtype=float), controller.output)
+
+
+def _check_command(cmd: Command, n: int, m: int) -> str:
+    if cmd.kind not in ("wrench", "tension"):
+        return f"command kind must be 'wrench' or 'tension', got {cmd.kind!r}"
+    want = n if cmd.kind == "wrench" else m
+    try:
+        value = np.asarray(cmd.value, dtype=float)
+    except (TypeError, ValueError):
+        return f"command {cmd.value!r} is not numeric"
+    if value.shape != (want,):
+        return f"{cmd.kind} command has shape {value.shape}, expected ({want},)"
+    if not np.all(np.isfinite(value)):
+        return f"{cmd.kind} command is not finite: {value.tolist()}"
+    return ""
+
+
+def _store_signals(store: dict, sig: Mapping, j: int, J: int) -> None:
+    for key, val in sig.items():
+        arr = np.asarray(val, dtype=float)
+        if key not in store:
+            store[key] = np.full((J, *arr.shape), np.nan)
+        if store[key].shape[1:] == arr.shape:
+            store[key][j] = arr
+
+
+def _divergence(rig: Rig, x: np.ndarray) -> str:
+    if not np.all(np.isfinite(x)):
+        return "state is not finite"
+    p = x[: rig.n_dof]
+    if not rig.inside_frame(p, margin=1e-9):
+        return f"platform left the frame at {np.round(p, 6).tolist()}"
+    _, length = rig.cable_vectors(p)
+    if length.min() < 1e-6:
+        return f"cable {int(length.argmin())} reached zero length"
+    return ""
+
+
+def _fill_bounds(A: dict, actuator: Actuator, k_done: int) -> None:
+    # The bounds are functions of time only: evaluate them once at the end, not in the loop.
+    lims = actuator.limits
+    t = A["t"][:k_done]
+    if (lims.tension is None or not lims.tension.time_varying) and k_done:
+        lo, hi = actuator.tension_bounds(0.0)
+        A["tension_lower"][:k_done], A["tension_upper"][:k_done] = lo, hi
+    else:
+        for k, tk in enumerate(t):
+            A["tension_lower"][k], A["tension_upper"][k] = actuator.tension_bounds(tk)
+    if (lims.box is None or not lims.box.time_varying) and k_done:
+        lo, hi = actuator.box_bounds(0.0)
+        A["box_lower"][:k_done], A["box_upper"][:k_done] = lo, hi
+    else:
+        for k, tk in enumerate(t):
+            A["box_lower"][k], A["box_upper"][k] = actuator.box_bounds(tk)
