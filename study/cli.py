@@ -20,18 +20,13 @@ EXIT_USAGE = 2
 
 def _cmd_simulate(args) -> int:
     from .config import load_scenario
-    from .simulate import simulate
 
     scenario, lines = load_scenario(args.config)
-    rig, limits, controller, reference = scenario.build(str(args.config), lines)
-    x0 = None if scenario.x0 is None else np.asarray(scenario.x0)
-    rec = simulate(rig, limits, controller, reference, scenario.duration, scenario.dt,
-                   period=scenario.period, hold=scenario.hold, x0=x0,
-                   meta={"scenario": scenario.model_dump(mode="json")})
+    rec = scenario.run(str(args.config), lines)
+    names = rec.meta["rig"]["dof_names"]
     out = Path(args.out) if args.out else Path("results") / f"{scenario.name}.npz"
     rec.save(out)
     err = np.abs(rec.error)
-    names = rig.dof_names
     print(f"{scenario.name}: status {rec.status} after {rec.t[-1] + scenario.dt if len(rec.t) else 0:.3f} s")
     if rec.message:
         print(f"  {rec.message.splitlines()[0]}")

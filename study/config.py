@@ -271,6 +271,13 @@ class ControllerSpec(Strict):
 
 
 # ---------------------------------------------------------------------------- scenario
+class NoiseSpec(Strict):
+    """Gaussian measurement noise on what the controller observes (the plant is exact)."""
+
+    position_std: Annotated[float, Field(ge=0)] = Field(0.0, description="m")
+    velocity_std: Annotated[float, Field(ge=0)] = Field(0.0, description="m/s")
+
+
 class Scenario(Strict):
     """One closed-loop run: what ``cdr-study simulate`` takes."""
 
@@ -285,6 +292,8 @@ class Scenario(Strict):
     period: PosFloat | None = Field(None, description="control period, s (default: controller's)")
     hold: Literal["tension", "wrench"] = "tension"
     x0: list[float] | None = Field(None, description="initial [p, p'] (default: reference at rest)")
+    noise: NoiseSpec = NoiseSpec()
+    seed: Annotated[int, Field(ge=0)] = Field(0, description="seed of the measurement noise")
 
     @field_validator("rig")
     @classmethod
@@ -317,6 +326,19 @@ class Scenario(Strict):
                          f"{rig.name!r} [{rig.frame_lower.tolist()}, {rig.frame_upper.tolist()}]")
         controller = build_controller(self.controller, file, lines, ("controller",))
         return rig, limits, controller, reference
+
+    def run(self, file: str = "<dict>", lines: dict | None = None, meta: dict | None = None):
+        """Build and simulate this scenario; returns the :class:`~study.record.Record`."""
+        from .simulate import simulate
+
+        rig, limits, controller, reference = self.build(file, lines)
+        x0 = None if self.x0 is None else np.asarray(self.x0, dtype=float)
+        info = {"scenario": self.model_dump(mode="json")}
+        info.update(meta or {})
+        return simulate(rig, limits, controller, reference, self.duration, self.dt,
+                        period=self.period, hold=self.hold, x0=x0,
+                        noise=(self.noise.position_std, self.noise.velocity_std),
+                        seed=self.seed, meta=info)
 
 
 class _Where(Exception):

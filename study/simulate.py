@@ -47,6 +47,8 @@ def simulate(
     period: float | None = None,
     hold: str = "tension",
     x0: np.ndarray | None = None,
+    noise: tuple[float, float] = (0.0, 0.0),
+    seed: int = 0,
     meta: Mapping | None = None,
 ) -> Record:
     """Run one closed-loop simulation.
@@ -70,6 +72,11 @@ def simulate(
         or the generalised force (re-distributed into tensions every plant step).
     x0 : (2 n_dof,) array, optional
         Initial state ``[p, p']``; default the reference's position at rest.
+    noise : (float, float)
+        Standard deviations of Gaussian measurement noise on the position (m) and velocity
+        (m/s) the controller observes; the plant is not affected.
+    seed : int
+        Seed of the noise generator: the same seed gives bit-identical runs.
 
     Returns
     -------
@@ -129,6 +136,9 @@ def simulate(
     wrench_hold = hold == "wrench"
     tension_varies = limits.tension is not None and limits.tension.time_varying
     k_done = 0
+    rng = np.random.default_rng(seed)
+    p_std, v_std = (float(s) for s in noise)
+    noisy = p_std > 0 or v_std > 0
 
     for k in range(K):
         t = t_grid[k]
@@ -141,7 +151,11 @@ def simulate(
         act = None
         if k % ratio == 0:
             j = k // ratio
-            obs = Observation(j, t, p.copy(), v.copy(), _row(ref, k), w_last, f_last)
+            p_obs, v_obs = p.copy(), v.copy()
+            if noisy:
+                p_obs += p_std * rng.standard_normal(n)
+                v_obs += v_std * rng.standard_normal(n)
+            obs = Observation(j, t, p_obs, v_obs, _row(ref, k), w_last, f_last)
             t0 = time.perf_counter()
             try:
                 cmd = controller.step(obs)
@@ -205,6 +219,7 @@ def simulate(
                        "class": f"{type(controller).__module__}:{type(controller).__qualname__}",
                        "params": controller.params.model_dump(mode="json")},
         "dt": dt, "period": period, "duration": duration, "hold": hold,
+        "noise": [p_std, v_std], "seed": seed,
     }
     info.update(meta or {})
     return Record(A, status, message, info)
