@@ -38,8 +38,9 @@ def wrench(rig: Rig) -> ca.Function:
     p = ca.SX.sym("p", rig.n_dof)
     F = ca.SX.sym("F", rig.n_cables)
     w = _wrench_expr(rig, p, F)
-    return ca.Function("wrench", [p, F], [w, ca.jacobian(w, F), ca.jacobian(w, p)],
-                       ["p", "F"], ["w", "W", "dw_dp"])
+    return ca.Function(
+        "wrench", [p, F], [w, ca.jacobian(w, F), ca.jacobian(w, p)], ["p", "F"], ["w", "W", "dw_dp"]
+    )
 
 
 def dynamics(rig: Rig) -> ca.Function:
@@ -86,5 +87,10 @@ def linearization(rig: Rig, h: float, steps: int = 1) -> ca.Function:
     F = ca.SX.sym("F", rig.n_cables)
     xn = phi(x, F)
     w, W, dw = wfun(x[: rig.n_dof], F)
-    return ca.Function("lin", [x, F], [xn, ca.jacobian(xn, x), ca.jacobian(xn, F), w, W, dw],
-                       ["x", "F"], ["x_next", "A", "B", "w", "W", "dw_dp"])
+    return ca.Function(
+        "lin",
+        [x, F],
+        [xn, ca.jacobian(xn, x), ca.jacobian(xn, F), w, W, dw],
+        ["x", "F"],
+        ["x_next", "A", "B", "w", "W", "dw_dp"],
+    )

@@ -23,8 +23,9 @@ def test_dynamics_matches_rig(name):
     rng = np.random.default_rng(1)
     for _ in range(20):
         x, F = _random_state(rig, rng)
-        np.testing.assert_allclose(np.asarray(f(x, F)).ravel(), rig.dynamics(0.0, x, F),
-                                   rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            np.asarray(f(x, F)).ravel(), rig.dynamics(0.0, x, F), rtol=1e-12, atol=1e-12
+        )
 
 
 @pytest.mark.parametrize("name", RIGS)
