@@ -3,5 +3,15 @@
 from .base import Command, ControlContext, Controller, ControllerParams, Observation
 from .registry import BUILTINS, ControllerLookupError, available, make_controller, resolve
 
-__all__ = ["Command", "ControlContext", "Controller", "ControllerParams", "Observation",
-           "BUILTINS", "ControllerLookupError", "available", "make_controller", "resolve"]
+__all__ = [
+    "Command",
+    "ControlContext",
+    "Controller",
+    "ControllerParams",
+    "Observation",
+    "BUILTINS",
+    "ControllerLookupError",
+    "available",
+    "make_controller",
+    "resolve",
+]

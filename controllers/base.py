@@ -21,7 +21,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from plants import Limits, RefSample, Reference, Rig
+from plants import Limits, Reference, RefSample, Rig
 
 __all__ = ["ControlContext", "Observation", "Command", "Controller", "ControllerParams"]
 

@@ -15,7 +15,7 @@ class PDParams(ControllerParams):
     """Gains per DOF (a scalar applies to every DOF)."""
 
     kp: float | list[float] = 400.0  # 1/s^2
-    kd: float | list[float] = 40.0   # 1/s
+    kd: float | list[float] = 40.0  # 1/s
 
 
 class ComputedTorquePD(Controller):

@@ -16,8 +16,14 @@ from importlib.metadata import entry_points
 
 from .base import Controller
 
-__all__ = ["BUILTINS", "ControllerLookupError", "ControllerInfo", "available", "resolve",
-           "make_controller"]
+__all__ = [
+    "BUILTINS",
+    "ControllerLookupError",
+    "ControllerInfo",
+    "available",
+    "resolve",
+    "make_controller",
+]
 
 ENTRY_POINT_GROUP = "cdr_study.controllers"
 

@@ -147,8 +147,14 @@ class TensionLimit:
     drum_radius: float | None = None
     rated_torque: float = 1.01
 
-    def __init__(self, lower, upper, n_cables: int | None = None,
-                 drum_radius: float | None = None, rated_torque: float = 1.01) -> None:
+    def __init__(
+        self,
+        lower,
+        upper,
+        n_cables: int | None = None,
+        drum_radius: float | None = None,
+        rated_torque: float = 1.01,
+    ) -> None:
         lo = _as_schedule(lower, n_cables, "lower")
         hi = _as_schedule(upper, n_cables, "upper")
         object.__setattr__(self, "lower", lo)
@@ -167,8 +173,14 @@ class TensionLimit:
                 )
 
     @classmethod
-    def from_torque(cls, torque_max, drum_radius: float, lower=0.0, n_cables: int | None = None,
-                    rated_torque: float = 1.01) -> TensionLimit:
+    def from_torque(
+        cls,
+        torque_max,
+        drum_radius: float,
+        lower=0.0,
+        n_cables: int | None = None,
+        rated_torque: float = 1.01,
+    ) -> TensionLimit:
         """A tension cap from a motor torque cap.
 
         Parameters
@@ -184,8 +196,9 @@ class TensionLimit:
             raise LimitError(f"tension limit: drum_radius must be > 0 m, got {drum_radius}")
         torque = _as_schedule(torque_max, n_cables, "torque_max")
         upper = Schedule(torque.times, torque.values / drum_radius)
-        return cls(lower, upper, n_cables=n_cables, drum_radius=drum_radius,
-                   rated_torque=rated_torque)
+        return cls(
+            lower, upper, n_cables=n_cables, drum_radius=drum_radius, rated_torque=rated_torque
+        )
 
     @property
     def time_varying(self) -> bool:

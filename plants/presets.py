@@ -27,25 +27,47 @@ A3, A4 = (-0.5554, 0.0), (0.5554, 0.0)
 
 def one_cable(**overrides) -> Rig:
     """0.51 kg on one vertical cable; the 1-DOF (z) case of the general model."""
-    kw = dict(name="one_cable", anchors=[[2.5]], mass=0.51, gravity=G, dof_names=("z",),
-              frame_lower=[0.0], frame_upper=[2.5])
+    kw = dict(
+        name="one_cable",
+        anchors=[[2.5]],
+        mass=0.51,
+        gravity=G,
+        dof_names=("z",),
+        frame_lower=[0.0],
+        frame_upper=[2.5],
+    )
     kw.update(overrides)
     return Rig(**kw)
 
 
 def two_cable(**overrides) -> Rig:
     """3 kg suspended from A1 and A2 (gravity is the "third cable"); DOF x, z."""
-    kw = dict(name="two_cable", anchors=[A1, A2], mass=3.0, gravity=G, dof_names=("x", "z"),
-              frame_lower=[A1[0], 0.0], frame_upper=[A2[0], A1[1]])
+    kw = dict(
+        name="two_cable",
+        anchors=[A1, A2],
+        mass=3.0,
+        gravity=G,
+        dof_names=("x", "z"),
+        frame_lower=[A1[0], 0.0],
+        frame_upper=[A2[0], A1[1]],
+    )
     kw.update(overrides)
     return Rig(**kw)
 
 
 def four_cable(**overrides) -> Rig:
     """3 kg held by four cables (fully constrained, redundant); DOF x, z."""
-    kw = dict(name="four_cable", anchors=[A1, A2, A3, A4], mass=3.0, gravity=G,
-              dof_names=("x", "z"), frame_lower=[A3[0], 0.0], frame_upper=[A4[0], A1[1]],
-              tension_min=1.0, preload=20.0)
+    kw = dict(
+        name="four_cable",
+        anchors=[A1, A2, A3, A4],
+        mass=3.0,
+        gravity=G,
+        dof_names=("x", "z"),
+        frame_lower=[A3[0], 0.0],
+        frame_upper=[A4[0], A1[1]],
+        tension_min=1.0,
+        preload=20.0,
+    )
     kw.update(overrides)
     return Rig(**kw)
 

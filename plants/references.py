@@ -13,8 +13,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-__all__ = ["RefSample", "Reference", "Constant", "Sinusoid", "Quintic", "Waypoints", "Stack",
-           "Sum"]
+__all__ = ["RefSample", "Reference", "Constant", "Sinusoid", "Quintic", "Waypoints", "Stack", "Sum"]
 
 
 class RefSample(NamedTuple):
@@ -86,8 +85,9 @@ class Sinusoid(Reference):
     phase: np.ndarray = field(default_factory=lambda: np.zeros(1))
 
     def __post_init__(self):
-        arrs = np.broadcast_arrays(*(_vec(getattr(self, k), k)
-                                     for k in ("offset", "amplitude", "frequency", "phase")))
+        arrs = np.broadcast_arrays(
+            *(_vec(getattr(self, k), k) for k in ("offset", "amplitude", "frequency", "phase"))
+        )
         for k, a in zip(("offset", "amplitude", "frequency", "phase"), arrs, strict=True):
             object.__setattr__(self, k, a.copy())
 
@@ -99,8 +99,11 @@ class Sinusoid(Reference):
         w = 2.0 * np.pi * self.frequency
         arg = w * t + self.phase
         s, c = np.sin(arg), np.cos(arg)
-        return (self.offset + self.amplitude * s, self.amplitude * w * c,
-                -self.amplitude * w * w * s)
+        return (
+            self.offset + self.amplitude * s,
+            self.amplitude * w * c,
+            -self.amplitude * w * w * s,
+        )
 
 
 @dataclass(frozen=True, eq=False)

@@ -79,7 +79,9 @@ class Rig:
         if not np.all(np.isfinite(anchors)):
             raise RigError(f"rig {self.name!r}: anchors must be finite numbers")
         if not (np.isfinite(self.mass) and self.mass > 0):
-            raise RigError(f"rig {self.name!r}: mass must be a positive number of kg, got {self.mass}")
+            raise RigError(
+                f"rig {self.name!r}: mass must be a positive number of kg, got {self.mass}"
+            )
         if not (np.isfinite(self.gravity) and self.gravity >= 0):
             raise RigError(f"rig {self.name!r}: gravity must be >= 0 m/s^2, got {self.gravity}")
         if len(self.dof_names) != n_dof:
@@ -105,8 +107,12 @@ class Rig:
                 f"rig {self.name!r}: need 0 <= tension_min <= preload, got "
                 f"tension_min={self.tension_min}, preload={self.preload}"
             )
-        lo = anchors.min(axis=0) if self.frame_lower is None else np.asarray(self.frame_lower, float)
-        hi = anchors.max(axis=0) if self.frame_upper is None else np.asarray(self.frame_upper, float)
+        lo = (
+            anchors.min(axis=0) if self.frame_lower is None else np.asarray(self.frame_lower, float)
+        )
+        hi = (
+            anchors.max(axis=0) if self.frame_upper is None else np.asarray(self.frame_upper, float)
+        )
         if self.frame_lower is None and n_dof == 1:
             lo = np.minimum(lo, 0.0)
         if lo.shape != (n_dof,) or hi.shape != (n_dof,) or np.any(lo >= hi):
@@ -146,7 +152,9 @@ class Rig:
 
     def inside_frame(self, p: np.ndarray, margin: float = 0.0) -> bool:
         """True when ``p`` (n_dof,) m lies in the frame grown by ``margin`` m."""
-        return bool(np.all(p >= self.frame_lower - margin) and np.all(p <= self.frame_upper + margin))
+        return bool(
+            np.all(p >= self.frame_lower - margin) and np.all(p <= self.frame_upper + margin)
+        )
 
     def cable_vectors(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Vectors from the platform to each anchor and their lengths.

@@ -105,8 +105,9 @@ class TensionDistributor:
         return prob
 
     # ------------------------------------------------------------------ solve
-    def distribute(self, W: np.ndarray, w: np.ndarray, lo: np.ndarray, hi: np.ndarray
-                   ) -> Distribution:
+    def distribute(
+        self, W: np.ndarray, w: np.ndarray, lo: np.ndarray, hi: np.ndarray
+    ) -> Distribution:
         """Tensions realising ``w`` at wrench matrix ``W`` within ``[lo, hi]``.
 
         Parameters
@@ -132,7 +133,7 @@ class TensionDistributor:
                 self._eq = self._setup_eq()
             ax = np.vstack((W, np.ones((1, m)))).ravel(order="F")
             self._eq.update(Ax=ax, l=np.concatenate((w, lo)), u=np.concatenate((w, hi)))
-            res = self._eq.solve()
+            res = self._eq.solve(raise_error=False)
             if res.info.status_val == osqp.SolverStatus.OSQP_SOLVED:
                 F = np.minimum(np.maximum(res.x, lo), hi)
                 if np.allclose(W @ F, w, atol=1e-7, rtol=0):
@@ -145,9 +146,11 @@ class TensionDistributor:
         P = W.T @ W + _DELTA * np.eye(self.n_cables)
         q = -(W.T @ w + _DELTA * self.preload)
         self._near.update(Px=P[self._p_rows, self._p_cols], q=q, l=lo, u=hi)
-        res = self._near.solve()
-        if res.info.status_val not in (osqp.SolverStatus.OSQP_SOLVED,
-                                       osqp.SolverStatus.OSQP_SOLVED_INACCURATE):
+        res = self._near.solve(raise_error=False)
+        if res.info.status_val not in (
+            osqp.SolverStatus.OSQP_SOLVED,
+            osqp.SolverStatus.OSQP_SOLVED_INACCURATE,
+        ):
             raise RuntimeError(f"tension distribution failed: OSQP status {res.info.status}")
         F = np.minimum(np.maximum(res.x, lo), hi)
         wrench = W @ F

@@ -27,11 +27,15 @@ def _cmd_simulate(args) -> int:
     out = Path(args.out) if args.out else Path("results") / f"{scenario.name}.npz"
     rec.save(out)
     err = np.abs(rec.error)
-    print(f"{scenario.name}: status {rec.status} after {rec.t[-1] + scenario.dt if len(rec.t) else 0:.3f} s")
+    t_end = rec.t[-1] + scenario.dt if len(rec.t) else 0.0
+    print(f"{scenario.name}: status {rec.status} after {t_end:.3f} s")
     if rec.message:
         print(f"  {rec.message.splitlines()[0]}")
     if len(rec.t):
-        print("  max |error| " + ", ".join(f"{d} {e:.3g} m" for d, e in zip(names, err.max(0), strict=True)))
+        print(
+            "  max |error| "
+            + ", ".join(f"{d} {e:.3g} m" for d, e in zip(names, err.max(0), strict=True))
+        )
         print("  max tension " + ", ".join(f"{f:.3g} N" for f in np.nanmax(rec.tension, 0)))
         print(f"  median step {np.nanmedian(rec.solve_time) * 1e6:.1f} us")
     print(f"  record: {out}")
@@ -45,8 +49,7 @@ def _cmd_list(args) -> int:
     print("rigs:")
     for name, factory in PRESETS.items():
         rig = factory()
-        print(f"  {name:<12} {rig.n_cables} cable(s), DOF {','.join(rig.dof_names)}, "
-              f"{rig.mass} kg")
+        print(f"  {name:<12} {rig.n_cables} cable(s), DOF {','.join(rig.dof_names)}, {rig.mass} kg")
     print("references:")
     for kind in ("constant", "sinusoid", "quintic", "waypoints", "stack", "sum"):
         print(f"  {kind}")

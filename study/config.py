@@ -12,17 +12,37 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import (BaseModel, ConfigDict, Field, ValidationError, field_validator,
-                      model_validator)
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from controllers.registry import ControllerLookupError, resolve
-from plants import (BoxLimit, Constant, LimitError, Limits, Quintic, Reference, Rig, RigError,
-                    Schedule, Sinusoid, Stack, Sum, TensionLimit, Waypoints, make_rig)
+from plants import (
+    BoxLimit,
+    Constant,
+    LimitError,
+    Limits,
+    Quintic,
+    Reference,
+    Rig,
+    RigError,
+    Schedule,
+    Sinusoid,
+    Stack,
+    Sum,
+    TensionLimit,
+    Waypoints,
+    make_rig,
+)
 from plants.presets import PRESETS
 
 from .yamlio import ConfigError, KeyPath, load_yaml
 
-__all__ = ["Scenario", "load_scenario", "validate_scenario", "ConfigError", "pydantic_to_config_error"]
+__all__ = [
+    "Scenario",
+    "load_scenario",
+    "validate_scenario",
+    "ConfigError",
+    "pydantic_to_config_error",
+]
 
 PosFloat = Annotated[float, Field(gt=0)]
 Vector = float | list[float]
@@ -104,8 +124,9 @@ class BoxSpec(Strict):
         lo, hi = sched(self.lower, -np.inf), sched(self.upper, np.inf)
         for s, key in ((lo, "lower"), (hi, "upper")):
             if s.values.shape[-1] != n_dof:
-                raise _Where((key,), f"expected {n_dof} entries (one per DOF), "
-                                     f"got {s.values.shape[-1]}")
+                raise _Where(
+                    (key,), f"expected {n_dof} entries (one per DOF), got {s.values.shape[-1]}"
+                )
         return BoxLimit(lo, hi)
 
 
@@ -142,8 +163,10 @@ class TensionSpec(Strict):
     def _one_cap(self):
         given = [k for k in ("upper", "torque_max", "torque_index") if getattr(self, k) is not None]
         if len(given) != 1:
-            raise ValueError("give exactly one of 'upper' (N), 'torque_max' (N m) or "
-                             f"'torque_index' (%), got {given or 'none'}")
+            raise ValueError(
+                "give exactly one of 'upper' (N), 'torque_max' (N m) or "
+                f"'torque_index' (%), got {given or 'none'}"
+            )
         if given[0] != "upper" and self.drum_radius is None:
             raise ValueError(f"'{given[0]}' needs 'drum_radius' (m)")
         return self
@@ -152,8 +175,10 @@ class TensionSpec(Strict):
         def vec(v, key):
             arr = np.asarray(v, dtype=float).reshape(-1)
             if arr.size not in (1, n_cables):
-                raise _Where((key,), f"expected a number or {n_cables} numbers (one per cable), "
-                                     f"got {arr.size}")
+                raise _Where(
+                    (key,),
+                    f"expected a number or {n_cables} numbers (one per cable), got {arr.size}",
+                )
             return np.broadcast_to(arr, (n_cables,)).copy()
 
         lower = vec(self.lower, "lower")
@@ -171,8 +196,13 @@ class TensionSpec(Strict):
         else:
             sched = torque if torque is not None else cap
         if torque is not None:
-            return TensionLimit.from_torque(sched, self.drum_radius, lower=lower,
-                                            n_cables=n_cables, rated_torque=self.rated_torque)
+            return TensionLimit.from_torque(
+                sched,
+                self.drum_radius,
+                lower=lower,
+                n_cables=n_cables,
+                rated_torque=self.rated_torque,
+            )
         return TensionLimit(lower, sched, n_cables=n_cables)
 
 
@@ -283,7 +313,7 @@ class Scenario(Strict):
 
     name: str = "scenario"
     description: str = ""
-    rig: str | RigSpec
+    rig: RigSpec = Field(description="a preset name, or a mapping (preset + overrides, or custom)")
     limits: LimitsSpec = LimitsSpec()
     reference: RefSpec
     controller: ControllerSpec
@@ -295,17 +325,24 @@ class Scenario(Strict):
     noise: NoiseSpec = NoiseSpec()
     seed: Annotated[int, Field(ge=0)] = Field(0, description="seed of the measurement noise")
 
-    @field_validator("rig")
+    @field_validator("rig", mode="before")
     @classmethod
     def _rig(cls, v):
-        return RigSpec(preset=v) if isinstance(v, str) else v
+        # A bare preset name is short for {preset: name}.
+        if isinstance(v, str):
+            if v not in PRESETS:
+                raise ValueError(f"unknown rig preset {v!r}; known: {', '.join(PRESETS)}")
+            return {"preset": v}
+        return v
 
     @model_validator(mode="after")
     def _period(self):
         if self.period is not None:
             r = self.period / self.dt
             if abs(r - round(r)) > 1e-9 * max(1.0, r) or round(r) < 1:
-                raise ValueError(f"period {self.period} s is not a whole multiple of dt {self.dt} s")
+                raise ValueError(
+                    f"period {self.period} s is not a whole multiple of dt {self.dt} s"
+                )
         return self
 
     def build(self, file: str = "<dict>", lines: dict | None = None):
@@ -315,15 +352,23 @@ class Scenario(Strict):
         limits = _at(file, lines, ("limits",), lambda: self.limits.build(rig))
         reference = _at(file, lines, ("reference",), self.reference.build)
         if reference.n_dof != rig.n_dof:
-            raise _error(file, lines, ("reference",),
-                         f"reference has {reference.n_dof} DOF, rig {rig.name!r} has {rig.n_dof}")
+            raise _error(
+                file,
+                lines,
+                ("reference",),
+                f"reference has {reference.n_dof} DOF, rig {rig.name!r} has {rig.n_dof}",
+            )
         p0 = reference.sample(0.0).p if self.x0 is None else np.asarray(self.x0[: rig.n_dof])
         if self.x0 is not None and len(self.x0) != 2 * rig.n_dof:
             raise _error(file, lines, ("x0",), f"expected {2 * rig.n_dof} numbers [p, p']")
         if not rig.inside_frame(p0):
-            raise _error(file, lines, ("reference",) if self.x0 is None else ("x0",),
-                         f"starts at {np.round(p0, 6).tolist()}, outside the frame of rig "
-                         f"{rig.name!r} [{rig.frame_lower.tolist()}, {rig.frame_upper.tolist()}]")
+            raise _error(
+                file,
+                lines,
+                ("reference",) if self.x0 is None else ("x0",),
+                f"starts at {np.round(p0, 6).tolist()}, outside the frame of rig "
+                f"{rig.name!r} [{rig.frame_lower.tolist()}, {rig.frame_upper.tolist()}]",
+            )
         controller = build_controller(self.controller, file, lines, ("controller",))
         return rig, limits, controller, reference
 
@@ -335,10 +380,20 @@ class Scenario(Strict):
         x0 = None if self.x0 is None else np.asarray(self.x0, dtype=float)
         info = {"scenario": self.model_dump(mode="json")}
         info.update(meta or {})
-        return simulate(rig, limits, controller, reference, self.duration, self.dt,
-                        period=self.period, hold=self.hold, x0=x0,
-                        noise=(self.noise.position_std, self.noise.velocity_std),
-                        seed=self.seed, meta=info)
+        return simulate(
+            rig,
+            limits,
+            controller,
+            reference,
+            self.duration,
+            self.dt,
+            period=self.period,
+            hold=self.hold,
+            x0=x0,
+            noise=(self.noise.position_std, self.noise.velocity_std),
+            seed=self.seed,
+            meta=info,
+        )
 
 
 class _Where(Exception):
@@ -392,14 +447,25 @@ def _describe_error(err: dict) -> str:
     return msg
 
 
-def pydantic_to_config_error(exc: ValidationError, file: str, lines: dict,
-                             base: KeyPath = ()) -> ConfigError:
+def pydantic_to_config_error(
+    exc: ValidationError, file: str, lines: dict, base: KeyPath = ()
+) -> ConfigError:
     """The first error of a pydantic ``ValidationError`` as a :class:`ConfigError`."""
-    err = exc.errors()[0]
+    errors = exc.errors()
+    # An unknown key is usually the cause of the rest (a typo makes a required key "missing").
+    err = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
     # Drop pydantic's union/discriminator tags from the path so it matches the YAML keys.
-    path = tuple(p for p in err["loc"] if not (isinstance(p, str) and (
-        p in {"constant", "sinusoid", "quintic", "waypoints", "stack", "sum"}
-        or p.startswith(("list[", "float", "str", "RigSpec", "function-")))))
+    path = tuple(
+        p
+        for p in err["loc"]
+        if not (
+            isinstance(p, str)
+            and (
+                p in {"constant", "sinusoid", "quintic", "waypoints", "stack", "sum"}
+                or p.startswith(("list[", "float", "str", "RigSpec", "function-"))
+            )
+        )
+    )
     full = (*base, *path)
     extra = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
     return _error(file, lines, full, _describe_error(err) + extra)

@@ -41,9 +41,25 @@ import numpy as np
 
 __all__ = ["Record", "PLANT_FIELDS", "CTRL_FIELDS", "STATUSES"]
 
-PLANT_FIELDS = ("t", "x", "xdot", "xd", "xd_dot", "xd_ddot", "w_cmd", "w_applied", "tension",
-                "tension_lower", "tension_upper", "box_lower", "box_upper", "limit_active",
-                "unreachable", "env_lower", "env_upper")
+PLANT_FIELDS = (
+    "t",
+    "x",
+    "xdot",
+    "xd",
+    "xd_dot",
+    "xd_ddot",
+    "w_cmd",
+    "w_applied",
+    "tension",
+    "tension_lower",
+    "tension_upper",
+    "box_lower",
+    "box_upper",
+    "limit_active",
+    "unreachable",
+    "env_lower",
+    "env_upper",
+)
 CTRL_FIELDS = ("t_ctrl", "solve_time", "solver_time", "ctrl_status")
 #: Run statuses. ``ok`` runs finished; the others say why a run stopped or what went wrong.
 STATUSES = ("ok", "diverged", "controller_error", "solver_failed", "envelope_violation")

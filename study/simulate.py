@@ -116,16 +116,26 @@ def simulate(
     nan = np.nan
     A = {
         "t": t_grid,
-        "x": np.full((K, n), nan), "xdot": np.full((K, n), nan),
-        "xd": ref.p, "xd_dot": ref.v, "xd_ddot": ref.a,
-        "w_cmd": np.full((K, n), nan), "w_applied": np.full((K, n), nan),
+        "x": np.full((K, n), nan),
+        "xdot": np.full((K, n), nan),
+        "xd": ref.p,
+        "xd_dot": ref.v,
+        "xd_ddot": ref.a,
+        "w_cmd": np.full((K, n), nan),
+        "w_applied": np.full((K, n), nan),
         "tension": np.full((K, m), nan),
-        "tension_lower": np.full((K, m), nan), "tension_upper": np.full((K, m), nan),
-        "box_lower": np.full((K, n), nan), "box_upper": np.full((K, n), nan),
-        "limit_active": np.zeros((K, n), bool), "unreachable": np.zeros(K, bool),
-        "env_lower": np.full((K, n), nan), "env_upper": np.full((K, n), nan),
-        "t_ctrl": t_grid[::ratio].copy(), "solve_time": np.full(J, nan),
-        "solver_time": np.full(J, nan), "ctrl_status": np.full(J, "", dtype="<U24"),
+        "tension_lower": np.full((K, m), nan),
+        "tension_upper": np.full((K, m), nan),
+        "box_lower": np.full((K, n), nan),
+        "box_upper": np.full((K, n), nan),
+        "limit_active": np.zeros((K, n), bool),
+        "unreachable": np.zeros(K, bool),
+        "env_lower": np.full((K, n), nan),
+        "env_upper": np.full((K, n), nan),
+        "t_ctrl": t_grid[::ratio].copy(),
+        "solve_time": np.full(J, nan),
+        "solver_time": np.full(J, nan),
+        "ctrl_status": np.full(J, "", dtype="<U24"),
     }
     signals: dict[str, np.ndarray] = {}
     status, message = "ok", ""
@@ -161,17 +171,19 @@ def simulate(
                 cmd = controller.step(obs)
             except Exception as exc:  # a user's controller may raise anything
                 status = "controller_error"
-                message = (f"{type(controller).__name__} raised at control step {j} "
-                           f"(t={t:.6g} s): {type(exc).__name__}: {exc}\n"
-                           + traceback.format_exc(limit=-3))
+                message = (
+                    f"{type(controller).__name__} raised at control step {j} "
+                    f"(t={t:.6g} s): {type(exc).__name__}: {exc}\n" + traceback.format_exc(limit=-3)
+                )
                 break
             A["solve_time"][j] = time.perf_counter() - t0
             cmd = _as_command(cmd, controller)
             problem = _check_command(cmd, n, m)
             if problem:
                 status = "controller_error"
-                message = (f"{type(controller).__name__} at control step {j} (t={t:.6g} s): "
-                           f"{problem}")
+                message = (
+                    f"{type(controller).__name__} at control step {j} (t={t:.6g} s): {problem}"
+                )
                 break
             A["solver_time"][j] = cmd.solve_time
             A["ctrl_status"][j] = cmd.status[:24]
@@ -215,11 +227,17 @@ def simulate(
     info = {
         "rig": rig.describe(),
         "limits": limits.describe(),
-        "controller": {"name": controller.name or type(controller).__name__,
-                       "class": f"{type(controller).__module__}:{type(controller).__qualname__}",
-                       "params": controller.params.model_dump(mode="json")},
-        "dt": dt, "period": period, "duration": duration, "hold": hold,
-        "noise": [p_std, v_std], "seed": seed,
+        "controller": {
+            "name": controller.name or type(controller).__name__,
+            "class": f"{type(controller).__module__}:{type(controller).__qualname__}",
+            "params": controller.params.model_dump(mode="json"),
+        },
+        "dt": dt,
+        "period": period,
+        "duration": duration,
+        "hold": hold,
+        "noise": [p_std, v_std],
+        "seed": seed,
     }
     info.update(meta or {})
     return Record(A, status, message, info)

@@ -1,0 +1,238 @@
+"""The closed loop, the record, the scenario schema and the CLI."""
+
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from controllers.base import Command, Controller
+from controllers.pd import ComputedTorquePD
+from plants import Constant, Limits, Quintic, four_cable, one_cable, two_cable
+from study import Record, SimulationError, simulate
+from study.cli import main
+from study.config import ConfigError, load_scenario, validate_scenario
+
+
+class ZeroTension(Controller):
+    name = "zero"
+    output = "tension"
+
+    def reset(self, ctx):
+        self.m = ctx.rig.n_cables
+
+    def step(self, obs):
+        return np.zeros(self.m)
+
+
+class Hover(Controller):
+    """Commands the hover wrench; the actuator distributes it."""
+
+    name = "hover"
+
+    def reset(self, ctx):
+        self.w = ctx.rig.hover_wrench
+
+    def step(self, obs):
+        return Command(self.w, signals={"k": obs.k})
+
+
+class Faulty(Controller):
+    name = "faulty"
+
+    def __init__(self, mode, at=5):
+        super().__init__()
+        self.mode, self.at = mode, at
+
+    def reset(self, ctx):
+        self.w = ctx.rig.hover_wrench
+
+    def step(self, obs):
+        if obs.k < self.at:
+            return self.w
+        if self.mode == "raise":
+            raise RuntimeError("boom")
+        if self.mode == "nan":
+            return np.full_like(self.w, np.nan)
+        return np.zeros(len(self.w) + 1)
+
+
+def test_free_fall_in_the_loop():
+    rig = one_cable()
+    rec = simulate(rig, None, ZeroTension(), Constant([2.0]), 0.5)
+    assert rec.status == "ok"
+    np.testing.assert_allclose(rec.x[:, 0], 2.0 - 9.8 * rec.t**2 / 2, atol=1e-12)
+    np.testing.assert_allclose(rec.tension, 0.0)
+
+
+@pytest.mark.parametrize("rig", [one_cable(), two_cable(), four_cable()], ids=lambda r: r.name)
+@pytest.mark.parametrize("hold", ["tension", "wrench"])
+def test_hover_with_distributed_tensions_stays_put(rig, hold):
+    p0 = np.array([1.0]) if rig.n_dof == 1 else np.array([0.1, 0.7])
+    rec = simulate(rig, None, Hover(), Constant(p0), 1.0, period=0.01, hold=hold)
+    assert rec.status == "ok"
+    np.testing.assert_allclose(rec.x, np.broadcast_to(p0, rec.x.shape), atol=1e-9)
+    np.testing.assert_allclose(
+        rec.w_applied, np.broadcast_to(rig.hover_wrench, rec.x.shape), atol=1e-7
+    )
+    assert rec.t_ctrl.size == 100 and rec.sig_k[-1] == 99
+
+
+def test_two_cable_hover_tension_is_paper_value():
+    rig = two_cable()
+    rec = simulate(rig, None, Hover(), Constant([0.0, 0.7813]), 0.1)
+    np.testing.assert_allclose(rec.tension[0], [23.4, 23.4], atol=0.02)
+
+
+def test_zero_order_hold_at_control_period():
+    rig = two_cable()
+    rec = simulate(
+        rig, None, ComputedTorquePD(period=0.01), Quintic([0, 0.7], [0.1, 0.8], 0, 1), 1.0
+    )
+    blocks = rec.w_cmd.reshape(100, 10, 2)
+    assert np.all(blocks == blocks[:, :1])  # held for 10 plant steps
+    assert rec.solve_time.shape == (100,) and np.all(rec.solve_time > 0)
+
+
+@pytest.mark.parametrize(
+    "mode, words", [("raise", "boom"), ("nan", "not finite"), ("shape", "shape")]
+)
+def test_controller_faults_end_the_run_with_status(mode, words):
+    rec = simulate(two_cable(), None, Faulty(mode), Constant([0.0, 0.7]), 1.0)
+    assert rec.status == "controller_error"
+    assert words in rec.message and "step 5" in rec.message
+    assert rec.t.size == 5 and rec.x.shape == (5, 2)  # the record up to that step is kept
+
+
+def test_divergence_is_a_status():
+    rec = simulate(one_cable(), None, ZeroTension(), Constant([0.5]), 2.0)
+    assert rec.status == "diverged" and "left the frame" in rec.message
+    assert 0.3 < rec.t[-1] < 0.33  # falls 0.5 m in sqrt(2 * 0.5 / 9.8) = 0.319 s
+
+
+def test_bad_arguments():
+    with pytest.raises(SimulationError, match="multiple"):
+        simulate(two_cable(), None, Hover(), Constant([0, 0.7]), 1.0, period=0.0015)
+    with pytest.raises(SimulationError, match="DOF"):
+        simulate(two_cable(), None, Hover(), Constant([0.7]), 1.0)
+    with pytest.raises(ValueError, match="outside the frame"):
+        simulate(two_cable(), None, Hover(), Constant([0, 2.0]), 1.0)
+
+
+def test_record_round_trip(tmp_path):
+    rec = simulate(two_cable(), Limits(), Hover(), Constant([0.0, 0.7]), 0.2, period=0.01)
+    path = rec.save(tmp_path / "runs" / "a.npz")
+    back = Record.load(path)
+    assert back.status == rec.status and back.meta["rig"]["name"] == "two_cable"
+    for k, v in rec.arrays.items():
+        np.testing.assert_array_equal(back.arrays[k], v)
+    assert not list((tmp_path / "runs").glob("*.tmp"))
+    np.load(path, allow_pickle=False)  # never needs pickle
+
+
+def test_noise_is_seeded():
+    ref = Quintic([0, 0.7], [0.1, 0.8], 0, 1)
+    runs = [
+        simulate(two_cable(), None, ComputedTorquePD(), ref, 0.5, noise=(1e-3, 1e-2), seed=s)
+        for s in (3, 3, 4)
+    ]
+    np.testing.assert_array_equal(runs[0].x, runs[1].x)
+    assert not np.array_equal(runs[0].x, runs[2].x)
+
+
+SCENARIO = """\
+name: cli_demo
+rig: two_cable
+limits:
+  box: {lower: [null, 28.9], upper: [null, 29.42]}
+reference:
+  kind: stack
+  parts:
+    - {kind: constant, position: 0.0}
+    - {kind: quintic, start: 0.78, end: 0.85, t0: 0.2, t1: 1.0}
+controller: {name: pd, params: {kp: 400}}
+duration: 1.0
+"""
+
+
+def test_cli_simulate_and_list(tmp_path, capsys):
+    cfg = tmp_path / "s.yaml"
+    cfg.write_text(SCENARIO)
+    assert main(["simulate", str(cfg), "--out", str(tmp_path / "r.npz")]) == 0
+    rec = Record.load(tmp_path / "r.npz")
+    assert rec.limit_active[:, 1].any()
+    assert rec.box_upper[0, 1] == 29.42
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert "two_cable" in out and "pd" in out and "built-in" in out
+
+
+@pytest.mark.parametrize(
+    "patch, key",
+    [
+        ("duration: 1.0", "duration"),  # missing
+        ("duration: -1.0", "duration"),  # out of range
+        ("duration: .nan", "duration"),  # not finite
+        ("durration: 1.0", "durration"),  # unknown key
+        ("rig: {preset: two_cable, mass: -3}", "rig.mass"),
+        ("rig: three_cable", "rig"),
+        ("controller: {name: nope}", "controller.name"),
+        ("controller: {name: 'nomodule_xyz:Foo'}", "controller.name"),
+        ("controller: {name: pd, params: {kq: 1}}", "controller.params.kq"),
+        ("controller: {name: pd, params: {kp: abc}}", "controller.params.kp"),
+    ],
+)
+def test_bad_scenarios_name_the_key(tmp_path, patch, key):
+    text = SCENARIO
+    field = patch.split(":")[0]
+    lines = [ln for ln in text.splitlines() if not ln.startswith(field.replace("durr", "dur"))]
+    if patch != "duration: 1.0":
+        lines.append(patch)
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ConfigError) as info:
+        sc, lines_ = load_scenario(cfg)
+        sc.build(str(cfg), lines_)
+    assert info.value.key == key
+    assert str(cfg) in str(info.value)
+
+
+def test_inverted_box_and_outside_start():
+    base = dict(
+        rig="two_cable",
+        controller={"name": "pd"},
+        duration=1.0,
+        reference={"kind": "constant", "position": [0.0, 0.7]},
+    )
+    sc = validate_scenario({**base, "limits": {"box": {"lower": [0, 30], "upper": [0, 29]}}})
+    with pytest.raises(ConfigError, match="exceeds") as info:
+        sc.build()
+    assert info.value.key == "limits.box"
+    sc = validate_scenario({**base, "reference": {"kind": "constant", "position": [0.0, 3.0]}})
+    with pytest.raises(ConfigError, match="outside the frame"):
+        sc.build()
+
+
+def test_cli_bad_config_exits_2_without_traceback(tmp_path):
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text(SCENARIO.replace("duration: 1.0", "duration: [1, 2]"))
+    proc = subprocess.run(
+        [sys.executable, "-m", "study", "simulate", str(cfg)], capture_output=True, text=True
+    )
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert "duration" in proc.stderr and "line 11" in proc.stderr
+
+
+def test_yaml_syntax_error_has_line(tmp_path):
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text(
+        textwrap.dedent("""\
+        name: x
+        rig: [two_cable
+        duration: 1
+        """)
+    )
+    with pytest.raises(ConfigError, match="line"):
+        load_scenario(cfg)
