@@ -29,6 +29,8 @@ ENTRY_POINT_GROUP = "cdr_study.controllers"
 
 BUILTINS: dict[str, str] = {
     "pd": "controllers.pd:ComputedTorquePD",
+    "pid": "controllers.pid:PID",
+    "lqr": "controllers.lqr:SaturatedLQR",
     "envelope": "controllers.envelope:EnvelopeController",
     "mpc_linear": "controllers.mpc_linear:LinearMPC",
     "mpc_tension": "controllers.mpc_tension:TensionMPC",
