@@ -1,0 +1,24 @@
+# Section IV-A, four-cable rig, no limit: the envelope controller with the paper's parameters
+# (the tension distribution spends the redundancy on the rig's 20 N preload).
+name: s4a_four_cable_nolimit
+description: four-cable rig, no limit, envelope controller (paper's parameters)
+rig: four_cable
+# Reference (the paper prints none): x a 0.1 m, 0.2 Hz sinusoid about 0 (never limited),
+# phased to start at rest at x = -0.1 m (a start in motion would kick the platform at t = 0);
+# z from 0.6 m (mid-frame) a quintic lift of 0.1 m over t = 1 .. 3 s and a quintic descent of
+# 0.1 m over t = 8 .. 9.5 s (peak 0.14 and 0.26 m/s^2), holds in between and to 16 s. With
+# the feasible box (0.067 m/s^2 upward) the upper bound binds through the lift and again while
+# the descent is braked; each time the limit stops binding the envelope contracts back.
+reference:
+  kind: stack
+  parts:
+    - {kind: sinusoid, offset: 0.0, amplitude: 0.1, frequency: 0.2, phase: -1.5707963267948966}  # x: m, m, Hz, rad
+    - kind: sum                                                        # z: m, s
+      parts:
+        - {kind: quintic, start: 0.6, end: 0.7, t0: 1.0, t1: 3.0}
+        - {kind: quintic, start: 0.0, end: -0.1, t0: 8.0, t1: 9.5}
+controller:
+  name: envelope
+  params: {preset: four_cable}
+duration: 16.0
+dt: 0.001

@@ -1,0 +1,393 @@
+"""Tracking control with an adjustable trajectory envelope (the paper's Section III).
+
+Per DOF ``k``, in acceleration units (``shared/spec/envelope-controller.md`` restates every
+symbol; the names below follow it)::
+
+    x1' = x2,   x2' = v + f,   v = what the actuator delivers for the desired control u
+
+* inherent envelope (13): ``rho = bA exp(-xi t) + bB``;
+* variable envelopes (14)-(16), n = 2: ``g1m, g2m`` widen the lower bound while the actuator
+  delivers less than asked (``u > v``), ``g1p, g2p`` the upper bound while it delivers more;
+* error bounds (18): ``-Lm < phi < Lp`` with ``Lm = rho + g1m``, ``Lp = rho + g1p``;
+* transformation (17) and its inverse ``z1 = tan(theta)``, ``theta = pi (2 phi - Lp + Lm) / 2D``;
+* virtual control ``ubar``, first-order filter ``eps w_f' + w_f = ubar`` (A.8), ``z2`` (A.10) and
+  the control law (19), with the known drift ``-f`` (gravity) compensated unless
+  ``compensate_gravity=False`` (the printed form).
+
+The commanded generalised force is ``w = m u`` (N). All DOF are handled at once with numpy; the
+controller needs only the desired ``u`` and the delivered ``v = w_applied / m`` per DOF, so it
+works the same under a per-DOF box and under tension limits.
+
+If the error reaches a bound, ``tan`` wraps and the law turns destabilising. That is detected,
+``theta`` is clamped just inside ``(-pi/2, pi/2)`` so the run goes on, and it is recorded: per-step
+signals ``violation``/``excess``, ``Command.status == "violation"`` and a
+:class:`ViolationSummary` on the controller (:attr:`EnvelopeController.violations`) or from a
+record (:func:`violation_summary`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import ConfigDict, Field, model_validator
+
+from .base import Command, ControlContext, Controller, ControllerParams, Observation
+from .envelope_presets import PAPER_PARAMS
+
+__all__ = [
+    "EnvelopeParams",
+    "EnvelopeController",
+    "ViolationSummary",
+    "violation_summary",
+    "inherent_envelope",
+    "z1_of_error",
+    "error_of_z1",
+    "partials",
+]
+
+HALF_PI = 0.5 * np.pi
+
+Pos = Annotated[float, Field(gt=0)]
+NonNeg = Annotated[float, Field(ge=0)]
+Gamma = Annotated[float, Field(gt=0, le=1)]
+PosVec = Pos | Annotated[list[Pos], Field(min_length=1)]
+NonNegVec = NonNeg | Annotated[list[NonNeg], Field(min_length=1)]
+GammaVec = Gamma | Annotated[list[Gamma], Field(min_length=1)]
+
+#: The per-DOF parameters, in the order of the paper's table.
+PER_DOF = (
+    "bA",
+    "bB",
+    "xi",
+    "lam1_plus",
+    "lam1_minus",
+    "lam2_plus",
+    "lam2_minus",
+    "gam",
+    "d1",
+    "s1",
+    "d2",
+    "s2",
+    "eps",
+)
+
+
+# ---------------------------------------------------------------------------- closed forms
+def inherent_envelope(t: float | np.ndarray, bA, bB, xi) -> tuple[np.ndarray, np.ndarray]:
+    """Inherent envelope (13) and its time derivative.
+
+    Parameters
+    ----------
+    t : float or array, s
+    bA, bB : float or (n_dof,) array, m
+    xi : float or (n_dof,) array, 1/s
+
+    Returns
+    -------
+    rho, rho_dot : arrays, m and m/s
+    """
+    e = bA * np.exp(-xi * np.asarray(t, float))
+    return e + bB, -xi * e
+
+
+def z1_of_error(phi, Lm, Lp) -> np.ndarray:
+    """The inverse of (17): ``z1 = tan(pi (2 phi - Lp + Lm) / (2 (Lp + Lm)))``.
+
+    Parameters
+    ----------
+    phi : array, m
+        Tracking error ``x1 - xd``, inside ``(-Lm, Lp)``.
+    Lm, Lp : arrays, m
+        Lower and upper bound magnitudes (both > 0).
+    """
+    return np.tan(np.pi * (2.0 * phi - Lp + Lm) / (2.0 * (Lp + Lm)))
+
+
+def error_of_z1(z1, Lm, Lp) -> np.ndarray:
+    """(17): ``phi = (Lp + Lm)/2 * (2/pi) atan(z1) + (Lp - Lm)/2``, m."""
+    return (Lp + Lm) / np.pi * np.arctan(z1) + 0.5 * (Lp - Lm)
+
+
+def partials(z1, phi, Lm, Lp) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(Zphi, Zm, Zp)``: the partial derivatives of ``z1`` in ``phi``, ``Lm`` and ``Lp``.
+
+    The simplified (A.1)-(A.4): all carry ``(1 + z1^2)``; ``Zphi > 0``, and inside the envelope
+    ``Zm > 0``, ``Zp < 0``. Units 1/m.
+    """
+    D = Lp + Lm
+    s = np.pi * (1.0 + z1 * z1) / D
+    return s, s * (Lp - phi) / D, -s * (phi + Lm) / D
+
+
+def _spow(x: np.ndarray, gam: np.ndarray) -> np.ndarray:
+    """``sign(x) |x|^gam``."""
+    return np.sign(x) * np.abs(x) ** gam
+
+
+# ---------------------------------------------------------------------------- parameters
+class EnvelopeParams(ControllerParams):
+    """Every parameter of the paper, each a scalar (all DOF) or a list (one per DOF).
+
+    The defaults are the paper's one-cable values. ``preset: two_cable`` (or ``one_cable``,
+    ``four_cable``) fills every parameter not given explicitly with the paper's values for that
+    rig (:data:`controllers.envelope_presets.PAPER_PARAMS`). The paper asks for positive values;
+    zero is accepted where the law stays well defined (``bA``, ``xi``, ``s1``, ``s2``).
+    """
+
+    model_config = ConfigDict(allow_inf_nan=False)
+
+    preset: Literal["one_cable", "two_cable", "four_cable"] | None = Field(
+        None, description="fill unset parameters with the paper's values for this rig"
+    )
+    bA: NonNegVec = Field(0.32, description="inherent envelope amplitude, m")
+    bB: PosVec = Field(0.04, description="inherent envelope bias (final half-width), m")
+    xi: NonNegVec = Field(1.0, description="inherent envelope decay rate, 1/s")
+    lam1_plus: PosVec = Field(2.0, description="upper variable envelope, stage 1, 1/s")
+    lam1_minus: PosVec = Field(2.0, description="lower variable envelope, stage 1, 1/s")
+    lam2_plus: PosVec = Field(2.0, description="upper variable envelope, stage 2, 1/s")
+    lam2_minus: PosVec = Field(2.0, description="lower variable envelope, stage 2, 1/s")
+    gam: GammaVec = Field(0.75, description="exponent of the finite-time terms, 0 < gam <= 1")
+    d1: PosVec = Field(10.0, description="linear gain on z1")
+    s1: NonNegVec = Field(1.0, description="finite-time gain on z1")
+    d2: PosVec = Field(3.0, description="linear gain on z2, 1/s")
+    s2: NonNegVec = Field(1.0, description="finite-time gain on z2")
+    eps: PosVec = Field(0.01, description="time constant of the first-order filter (A.8), s")
+    compensate_gravity: bool = Field(
+        True, description="add -f (gravity) to u; False is the printed (19)"
+    )
+    theta_margin: Annotated[float, Field(gt=0, lt=0.5)] = Field(
+        1e-3, description="on a violation theta is clamped to +-(pi/2)(1 - theta_margin)"
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _fill_from_preset(cls, data: Any) -> Any:
+        if isinstance(data, dict) and data.get("preset") in PAPER_PARAMS:
+            return {**PAPER_PARAMS[data["preset"]], **data}
+        return data
+
+    @model_validator(mode="after")
+    def _same_lengths(self):
+        sizes = {k: len(v) for k in PER_DOF if isinstance(v := getattr(self, k), list)}
+        if len(set(sizes.values())) > 1:
+            raise ValueError(f"per-DOF lists of different lengths: {sizes}")
+        return self
+
+    def per_dof(self, n_dof: int) -> dict[str, np.ndarray]:
+        """Every per-DOF parameter as an ``(n_dof,)`` array; a clear error on a wrong length."""
+        out = {}
+        for key in PER_DOF:
+            arr = np.asarray(getattr(self, key), dtype=float).reshape(-1)
+            if arr.size not in (1, n_dof):
+                raise ValueError(
+                    f"envelope parameter {key!r} has {arr.size} values for a rig "
+                    f"with {n_dof} DOF (give one number or {n_dof})"
+                )
+            out[key] = np.broadcast_to(arr, (n_dof,)).copy()
+        return out
+
+
+# ---------------------------------------------------------------------------- violations
+@dataclass
+class ViolationSummary:
+    """Envelope violations of one run (the error reaching or leaving a bound).
+
+    Attributes
+    ----------
+    count : int
+        Control steps on which at least one DOF violated its envelope.
+    per_dof : (n_dof,) int array
+        Violating steps per DOF.
+    first_time : float or None, s
+    first_dof : str or None
+    worst_excess : float, m
+        Largest distance of the error beyond a bound (0 if none).
+    worst_time : float or None, s
+    worst_dof : str or None
+    """
+
+    count: int = 0
+    per_dof: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    first_time: float | None = None
+    first_dof: str | None = None
+    worst_excess: float = 0.0
+    worst_time: float | None = None
+    worst_dof: str | None = None
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain types, for tables and JSON."""
+        return {
+            "count": self.count,
+            "per_dof": [int(c) for c in self.per_dof],
+            "first_time": self.first_time,
+            "first_dof": self.first_dof,
+            "worst_excess": self.worst_excess,
+            "worst_time": self.worst_time,
+            "worst_dof": self.worst_dof,
+        }
+
+
+def violation_summary(rec) -> ViolationSummary:
+    """The :class:`ViolationSummary` of a recorded run of the envelope controller.
+
+    Parameters
+    ----------
+    rec : study.record.Record
+        Needs the signals ``sig_violation`` and ``sig_excess`` ((J, n_dof)) and ``t_ctrl``.
+    """
+    viol = np.asarray(rec.arrays["sig_violation"]) > 0.5
+    excess = np.asarray(rec.arrays["sig_excess"], float)
+    t = np.asarray(rec.arrays["t_ctrl"], float)
+    names = list(rec.meta.get("rig", {}).get("dof_names", [str(i) for i in range(viol.shape[1])]))
+    out = ViolationSummary(per_dof=viol.sum(0).astype(int))
+    steps = np.flatnonzero(viol.any(1))
+    out.count = int(steps.size)
+    if steps.size:
+        j = int(steps[0])
+        out.first_time, out.first_dof = float(t[j]), names[int(np.argmax(viol[j]))]
+        j, i = np.unravel_index(int(np.nanargmax(excess)), excess.shape)
+        out.worst_excess = float(excess[j, i])
+        out.worst_time, out.worst_dof = float(t[j]), names[int(i)]
+    return out
+
+
+# ---------------------------------------------------------------------------- controller
+class EnvelopeController(Controller):
+    """The paper's tracking controller with an adjustable trajectory envelope.
+
+    Outputs the generalised force ``w = m u`` (N). Recorded signals, each (n_dof,) per control
+    step: ``env_lower = -Lm`` and ``env_upper = Lp`` (m, bounds on the error ``x - xd``), ``rho``
+    (m), ``g1m, g1p`` (m), ``g2m, g2p`` (m/s), ``w_f``, ``ubar`` (m/s), ``z1`` (-), ``z2``
+    (m/s), ``u`` (m/s^2, the desired control), ``violation`` (0/1), ``excess`` (m beyond a
+    bound, 0 inside) and ``clamped`` (0/1: theta was clamped, i.e. the error was within
+    ``theta_margin`` of a bound or beyond it).
+    """
+
+    name = "envelope"
+    output = "wrench"
+    Params = EnvelopeParams
+
+    def reset(self, ctx: ControlContext) -> None:
+        rig = ctx.rig
+        n = rig.n_dof
+        P = self.params.per_dof(n)
+        self._P = P
+        self._names = list(rig.dof_names)
+        self._m = float(rig.mass)
+        self._minus_f = -rig.g_vec if self.params.compensate_gravity else np.zeros(n)
+        self._h = float(ctx.period)
+        # The law is continuous-time; its states are integrated at the control period h.
+        # Explicit Euler is used for the filter and g2: their rates 1/eps and lam2 are constant
+        # (100/s and 2/s with the paper's values, so h*rate <= 0.1 at 1 ms: accurate, stable,
+        # and g2 stays >= 0 as Remark 2 needs), and Euler keeps the filter's step equal to
+        # the w_f' that u uses. g1's rate lam1 D/(Lp - phi) is state dependent and unbounded as
+        # the error nears the opposite bound, where Euler could step g1 below zero; there the
+        # exact solution for frozen coefficients (exponential Euler, equal to Euler to first
+        # order in h) is used, which keeps g1 >= 0 for any step.
+        worst = self._h * np.maximum(1.0 / P["eps"], np.maximum(P["lam2_plus"], P["lam2_minus"]))
+        if np.any(worst > 1.0):
+            raise ValueError(
+                f"control period {self._h} s is too long for the envelope "
+                f"controller's explicit Euler: need period <= eps and period <= "
+                f"1/lam2 (eps={P['eps'].tolist()})"
+            )
+        self._tmax = HALF_PI * (1.0 - self.params.theta_margin)
+        z = np.zeros(n)
+        self._g1m, self._g2m, self._g1p, self._g2p = z.copy(), z.copy(), z.copy(), z.copy()
+        self._wf = z.copy()
+        self._prev: tuple | None = None  # what the next step needs to finish the integration
+        self.violations = ViolationSummary(per_dof=np.zeros(n, int))
+
+    def _advance(self, v: np.ndarray) -> None:
+        """Integrate the states over the last control period, given the delivered ``v``."""
+        u, ubar, wfd, D, a_m, a_p = self._prev
+        P, h = self._P, self._h
+        g3m = np.maximum(u - v, 0.0)
+        g3p = np.maximum(v - u, 0.0)
+        g2m, g2p = self._g2m, self._g2p
+        # g1' = a (g2 - lam1 g1), a = D/(Lp - phi) or D/(phi + Lm): exact for frozen a, g2.
+        lm, lp = P["lam1_minus"], P["lam1_plus"]
+        self._g1m = g2m / lm + (self._g1m - g2m / lm) * np.exp(-a_m * lm * h)
+        self._g1p = g2p / lp + (self._g1p - g2p / lp) * np.exp(-a_p * lp * h)
+        self._g2m = g2m + h * (g3m - P["lam2_minus"] * g2m)
+        self._g2p = g2p + h * (g3p - P["lam2_plus"] * g2p)
+        self._wf = self._wf + h * wfd
+
+    def step(self, obs: Observation) -> Command:
+        P = self._P
+        if self._prev is not None:
+            self._advance(obs.w_applied / self._m)
+        phi = obs.p - obs.ref.p
+        e = P["bA"] * np.exp(-P["xi"] * obs.t)
+        rho, rho_d = e + P["bB"], -P["xi"] * e
+        g1m, g2m, g1p, g2p = self._g1m, self._g2m, self._g1p, self._g2p
+        Lm, Lp = rho + g1m, rho + g1p
+        D = Lm + Lp
+        theta = np.pi * (2.0 * phi - Lp + Lm) / (2.0 * D)
+        # Envelope check: outside (or on) a bound, tan would wrap. Clamp theta just inside and
+        # use the error that the clamped theta stands for, so every term stays consistent.
+        excess = np.maximum(np.maximum(-Lm - phi, phi - Lp), 0.0)
+        violation = (phi <= -Lm) | (phi >= Lp)
+        clamped = np.abs(theta) > self._tmax
+        if clamped.any():
+            theta = np.clip(theta, -self._tmax, self._tmax)
+            phi = 0.5 * (Lp - Lm) + D * theta / np.pi
+        z1 = np.tan(theta)
+        s = 1.0 + z1 * z1
+        Zphi = np.pi * s / D
+        gam = P["gam"]
+        ubar = (
+            obs.ref.v
+            - (P["lam1_plus"] * g1p - P["lam1_minus"] * g1m)
+            - ((Lp - phi) - (phi + Lm)) * rho_d / D
+            - D / (np.pi * s) * (P["d1"] * z1 + P["s1"] * _spow(z1, gam))
+        )
+        if self._prev is None:
+            self._wf = ubar.copy()  # the filter starts at the first virtual control
+        wf = self._wf
+        wfd = (ubar - wf) / P["eps"]
+        z2 = obs.v + g2m - g2p - wf
+        u = (
+            self._minus_f
+            + P["lam2_minus"] * g2m
+            - P["lam2_plus"] * g2p
+            + wfd
+            - Zphi * z1
+            - P["d2"] * z2
+            - P["s2"] * _spow(z2, gam)
+        )
+        self._prev = (u, ubar, wfd, D, D / (Lp - phi), D / (phi + Lm))
+        status = "ok"
+        if violation.any():
+            status = "violation"
+            self._note_violation(obs.t, violation, excess)
+        signals = {
+            "env_lower": -Lm,
+            "env_upper": Lp,
+            "rho": rho,
+            "g1m": g1m,
+            "g2m": g2m,
+            "g1p": g1p,
+            "g2p": g2p,
+            "w_f": wf,
+            "ubar": ubar,
+            "z1": z1,
+            "z2": z2,
+            "u": u,
+            "violation": violation.astype(float),
+            "excess": excess,
+            "clamped": clamped.astype(float),
+        }
+        return Command(self._m * u, "wrench", status, signals=signals)
+
+    def _note_violation(self, t: float, violation: np.ndarray, excess: np.ndarray) -> None:
+        s = self.violations
+        s.count += 1
+        s.per_dof += violation
+        if s.first_time is None:
+            s.first_time, s.first_dof = float(t), self._names[int(np.argmax(violation))]
+        i = int(np.argmax(excess))
+        if excess[i] > s.worst_excess or s.worst_time is None:
+            s.worst_excess, s.worst_time, s.worst_dof = float(excess[i]), float(t), self._names[i]
