@@ -17,6 +17,7 @@ The rig carries no state: :func:`study.simulate` owns the state and calls
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from math import sqrt
 
 import numpy as np
 
@@ -126,6 +127,9 @@ class Rig:
         object.__setattr__(self, "frame_lower", lo)
         object.__setattr__(self, "frame_upper", hi)
         object.__setattr__(self, "g_vec", g_vec)
+        # Plain-float copies for the RK4 hot path (see rk4_step).
+        object.__setattr__(self, "_anchor_rows", tuple(tuple(r) for r in anchors.tolist()))
+        object.__setattr__(self, "_g_row", tuple(g_vec.tolist()))
         anchors.setflags(write=False)
         g_vec.setflags(write=False)
 
@@ -233,13 +237,91 @@ class Rig:
     def rk4_step(self, x: np.ndarray, tension: np.ndarray, dt: float) -> np.ndarray:
         """Advance the state by ``dt`` s with the tensions held constant (classical RK4).
 
-        Written out rather than through :meth:`dynamics` because this is the simulator's hot
-        path: it avoids four ``concatenate`` calls and the geometry check per stage.
+        Parameters
+        ----------
+        x : (2 n_dof,) array
+            State ``[p (m), p' (m/s)]``.
+        tension : (n_cables,) array, N
+        dt : float, s
+
+        Returns
+        -------
+        (2 n_dof,) array
+            The state at ``t + dt``.
+
+        Notes
+        -----
+        This is the simulator's hot path (four force evaluations per plant step). For the planar
+        rigs (n_dof = 2, a handful of cables) plain Python floats are several times faster than
+        numpy, whose per-call overhead dominates arrays of two elements; other sizes use the
+        numpy form. Both are tested against :meth:`dynamics`.
         """
+        n = self.n_dof
+        if n == 1:
+            return self._rk4_vertical(x, tension, dt)
+        if n != 2:
+            return self._rk4_numpy(x, tension, dt)
+        anchors = self._anchor_rows
+        g0, g1 = self._g_row
+        inv_m = 1.0 / self.mass
+        cables = [
+            (a0, a1, float(F) * inv_m)
+            for (a0, a1), F in zip(anchors, tension, strict=True)
+            if F != 0.0
+        ]
+        px, pz, vx, vz = x.tolist()
+
+        def acc(qx, qz):
+            ax, az = g0, g1
+            for a0, a1, fj in cables:
+                dx, dz = a0 - qx, a1 - qz
+                s = fj / sqrt(dx * dx + dz * dz)
+                ax += s * dx
+                az += s * dz
+            return ax, az
+
+        h = 0.5 * dt
+        k1x, k1z = acc(px, pz)
+        k2px, k2pz = vx + h * k1x, vz + h * k1z
+        k2x, k2z = acc(px + h * vx, pz + h * vz)
+        k3px, k3pz = vx + h * k2x, vz + h * k2z
+        k3x, k3z = acc(px + h * k2px, pz + h * k2pz)
+        k4px, k4pz = vx + dt * k3x, vz + dt * k3z
+        k4x, k4z = acc(px + dt * k3px, pz + dt * k3pz)
+        c = dt / 6.0
+        return np.array(
+            (
+                px + c * (vx + 2.0 * (k2px + k3px) + k4px),
+                pz + c * (vz + 2.0 * (k2pz + k3pz) + k4pz),
+                vx + c * (k1x + 2.0 * (k2x + k3x) + k4x),
+                vz + c * (k1z + 2.0 * (k2z + k3z) + k4z),
+            )
+        )
+
+    def _rk4_vertical(self, x: np.ndarray, tension: np.ndarray, dt: float) -> np.ndarray:
+        # 1 DOF: each cable pulls with +-F towards its anchor (the unit vector is a sign).
+        inv_m, g = 1.0 / self.mass, self._g_row[0]
+        cables = [(a[0], float(F) * inv_m) for a, F in zip(self._anchor_rows, tension, strict=True)]
+        p, v = x.tolist()
+
+        def acc(q):
+            return g + sum(fj if a > q else -fj for a, fj in cables)
+
+        h = 0.5 * dt
+        k1v = acc(p)
+        k2p, k2v = v + h * k1v, acc(p + h * v)
+        k3p, k3v = v + h * k2v, acc(p + h * k2p)
+        k4p, k4v = v + dt * k3v, acc(p + dt * k3p)
+        c = dt / 6.0
+        return np.array(
+            (p + c * (v + 2.0 * (k2p + k3p) + k4p), v + c * (k1v + 2.0 * (k2v + k3v) + k4v))
+        )
+
+    def _rk4_numpy(self, x: np.ndarray, tension: np.ndarray, dt: float) -> np.ndarray:
         n = self.n_dof
         a, g, inv_m = self.anchors, self.g_vec, 1.0 / self.mass
 
-        def acc(p: np.ndarray) -> np.ndarray:
+        def acc(p):
             d = a - p
             length = np.sqrt((d * d).sum(axis=1))
             return (tension / length) @ d * inv_m + g

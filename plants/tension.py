@@ -120,12 +120,27 @@ class TensionDistributor:
             Tension bounds (``hi`` may be ``inf``).
         """
         n, m = self.n_dof, self.n_cables
-        if n == m:
+        if n == m == 1:
+            F = w / W[0]
+        elif n == m == 2:
+            # Closed-form 2x2 inverse: this runs every plant step, and np.linalg.solve's
+            # overhead is ten times the arithmetic here.
+            a, b, c, dd = W[0, 0], W[0, 1], W[1, 0], W[1, 1]
+            det = a * dd - b * c
+            F = np.array([dd * w[0] - b * w[1], a * w[1] - c * w[0]]) / det
+        elif n == m:
             F = np.linalg.solve(W, w)
         else:
             # Closed-form minimiser of ||F - F_pre|| on W F = w (bounds ignored).
-            F = self.preload + W.T @ np.linalg.solve(W @ W.T, w - W @ self.preload)
-        if np.all(F >= lo - _TOL) and np.all(F <= hi + _TOL):
+            r = w - W @ self.preload
+            G = W @ W.T
+            if n == 2:  # closed-form 2x2 solve, as above
+                det = G[0, 0] * G[1, 1] - G[0, 1] * G[1, 0]
+                y = np.array([G[1, 1] * r[0] - G[0, 1] * r[1], G[0, 0] * r[1] - G[1, 0] * r[0]])
+                F = self.preload + W.T @ (y / det)
+            else:
+                F = self.preload + W.T @ np.linalg.solve(G, r)
+        if (F >= lo - _TOL).all() and (F <= hi + _TOL).all():
             F = np.minimum(np.maximum(F, lo), hi)
             return Distribution(F, W @ F, True, "exact")
         if n < m:

@@ -150,14 +150,22 @@ def simulate(
     p_std, v_std = (float(s) for s in noise)
     noisy = p_std > 0 or v_std > 0
 
+    anchors, frame_lo, frame_hi = rig.anchors, rig.frame_lower - 1e-9, rig.frame_upper + 1e-9
     for k in range(K):
         t = t_grid[k]
         p, v = x[:n], x[n:]
-        reason = _divergence(rig, x)
-        if reason:
-            status, message = "diverged", f"t={t:.6g} s: {reason}"
+        d = anchors - p
+        length = np.sqrt((d * d).sum(axis=1))
+        # One cheap test per step; the reason is worked out only when it fails.
+        if not (
+            np.isfinite(x).all()
+            and (p >= frame_lo).all()
+            and (p <= frame_hi).all()
+            and length.min() >= 1e-6
+        ):
+            status, message = "diverged", f"t={t:.6g} s: {_divergence(rig, x)}"
             break
-        W = rig.wrench_matrix(p, check=False)
+        W = (d / length[:, None]).T
         act = None
         if k % ratio == 0:
             j = k // ratio
@@ -208,14 +216,18 @@ def simulate(
                 act = _Held(f_hold, W @ f_hold)
         A["x"][k], A["xdot"][k] = p, v
         A["w_cmd"][k], A["w_applied"][k], A["tension"][k] = w_cmd, act.w_applied, act.tension
-        A["limit_active"][k] = np.abs(act.w_applied - w_cmd) > 1e-6 * (1.0 + np.abs(w_cmd))
-        A["unreachable"][k] = not act.reachable
+        if not act.reachable:
+            A["unreachable"][k] = True
         A["env_lower"][k], A["env_upper"][k] = env_lo, env_hi
         w_last, f_last = act.w_applied, act.tension
         x = rig.rk4_step(x, act.tension, dt)
         k_done = k + 1
 
     _fill_bounds(A, actuator, k_done)
+    # Vectorised after the loop rather than per step: a DOF is "at the limit" when the
+    # delivered generalised force differs from the commanded one.
+    wc, wa = A["w_cmd"][:k_done], A["w_applied"][:k_done]
+    A["limit_active"][:k_done] = np.abs(wa - wc) > 1e-6 * (1.0 + np.abs(wc))
     if k_done < K:
         for key in PLANT_FIELDS:
             A[key] = A[key][:k_done]

@@ -94,3 +94,17 @@ def test_platform_on_anchor_or_outside_frame():
     with pytest.raises(RigGeometryError, match="outside the frame"):
         rig.check_position(np.array([0.0, -0.1]))
     rig.check_position(np.array([0.0, 0.78]))
+
+
+@pytest.mark.parametrize("rig", [one_cable(), two_cable(), four_cable()], ids=lambda r: r.name)
+def test_fast_rk4_matches_numpy_rk4(rig):
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        p = rig.frame_lower + (0.2 + 0.6 * rng.random(rig.n_dof)) * (
+            rig.frame_upper - rig.frame_lower
+        )
+        x = np.concatenate((p, rng.normal(0, 0.3, rig.n_dof)))
+        F = rng.uniform(0, 40, rig.n_cables)
+        np.testing.assert_allclose(
+            rig.rk4_step(x, F, 1e-3), rig._rk4_numpy(x, F, 1e-3), rtol=1e-13, atol=1e-13
+        )
