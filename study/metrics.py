@@ -1,0 +1,255 @@
+"""Per-run metrics of a :class:`~study.record.Record`, and the demand check of a reference.
+
+:func:`run_metrics` returns a flat ``{name: float}`` mapping (one ``summary.csv`` column each).
+``<d>`` is a DOF name (``x``, ``z``), ``<j>`` a cable number counted from 1:
+
+===================  ======  ================================================================
+name                 unit    meaning
+===================  ======  ================================================================
+max_err_<d>          m       max |x - xd|
+rms_err_<d>          m       root mean square of x - xd over the plant steps
+iae_<d>              m s     integral of |x - xd| dt (rectangle rule on the plant grid)
+limit_time_<d>       s       time with the limit binding on DOF d (``limit_active[:, d]``)
+limit_time           s       time with the limit binding on any DOF
+recovery_<d>         s       worst time, over the instants the limit stops binding (on any
+                             DOF), until |x_d - xd_d| is first within ``band`` again; 0 if it
+                             already is; NaN if the limit never binds, or binds until the end, or
+                             the error does not return within the band before the run ends
+unreachable_time     s       time the actuator could not realise the (boxed) command
+env_violations       -       control steps whose ``sig_violation`` signal is non-zero (the
+                             controller's own count; 0 if it emits none)
+env_outside_time     s       time the error was outside a finite recorded envelope
+                             ``[env_lower, env_upper]`` (0 without an envelope)
+tension_max_<j>      N       max tension of cable j
+tension_mean_<j>     N       mean tension of cable j
+tension_rate_max     N/s     max |dF/dt| over all cables (first differences on the plant grid)
+effort               N^2 s   integral of ||w_applied||^2 dt
+effort_dyn           N^2 s   integral of ||w_applied + m g||^2 dt: the effort beyond holding
+                             the weight (``m g`` is the gravity force, so ``-m g`` is hover)
+solve_median/p95/max s       of the wall time of each ``controller.step``
+t_end                s       time simulated (the run may stop early)
+===================  ======  ================================================================
+
+:func:`demand_check` asks, before any controller runs, whether the reference itself can be
+tracked: the generalised force its own feed-forward needs, ``w_ff = m (xd'' - g)`` (n_dof,) N,
+checked against the box limits and, through the tension distribution, against the tension
+bounds at the reference's pose. Where it fails, no controller can track the reference exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .record import Record
+
+__all__ = ["run_metrics", "metric_names", "DemandResult", "demand_check", "intervals"]
+
+
+def _dt(rec: Record) -> float:
+    dt = rec.meta.get("dt")
+    if dt is None:
+        t = rec.t
+        dt = float(t[1] - t[0]) if len(t) > 1 else float("nan")
+    return float(dt)
+
+
+def intervals(mask: np.ndarray, t: np.ndarray, dt: float) -> list[tuple[float, float]]:
+    """Maximal runs of ``True`` in ``mask`` (K,) as ``[(t_start, t_end), ...]`` s.
+
+    A step ``k`` covers ``[t[k], t[k] + dt)``.
+    """
+    mask = np.asarray(mask, bool)
+    if not mask.any():
+        return []
+    edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return [(float(t[s]), float(t[e - 1] + dt)) for s, e in zip(starts, ends, strict=True)]
+
+
+def _recovery(err: np.ndarray, active: np.ndarray, band: float, dt: float) -> float:
+    """Worst time from a release of the limit to |err| <= band; see the module table."""
+    releases = np.flatnonzero(active[:-1] & ~active[1:]) + 1  # first free step after binding
+    if releases.size == 0 or active[-1]:
+        return float("nan")
+    inside = np.abs(err) <= band
+    worst = 0.0
+    for r in releases:
+        hit = np.flatnonzero(inside[r:])
+        if hit.size == 0:
+            return float("nan")
+        worst = max(worst, hit[0] * dt)
+    return float(worst)
+
+
+def run_metrics(rec: Record, band: float = 0.01) -> dict[str, float]:
+    """The metrics of one run (see the module docstring for each name and unit).
+
+    Parameters
+    ----------
+    rec : Record
+        A run's record; a run that stopped early is measured over what it recorded.
+    band : float, m
+        The recovery band.
+    """
+    names = list(
+        rec.meta.get("rig", {}).get("dof_names") or [f"q{i}" for i in range(rec.x.shape[1])]
+    )
+    dt = _dt(rec)
+    K = len(rec.t)
+    out: dict[str, float] = {}
+    e = rec.error if K else np.zeros((0, len(names)))
+    abs_e = np.abs(e)
+    active = np.asarray(rec.limit_active, bool)
+    any_active = active.any(axis=1) if K else np.zeros(0, bool)
+    for i, d in enumerate(names):
+        out[f"max_err_{d}"] = float(abs_e[:, i].max()) if K else np.nan
+        out[f"rms_err_{d}"] = float(np.sqrt(np.mean(e[:, i] ** 2))) if K else np.nan
+        out[f"iae_{d}"] = float(abs_e[:, i].sum() * dt)
+        out[f"limit_time_{d}"] = float(active[:, i].sum() * dt) if K else 0.0
+    out["limit_time"] = float(any_active.sum() * dt)
+    for i, d in enumerate(names):
+        out[f"recovery_{d}"] = _recovery(e[:, i], any_active, band, dt) if K else np.nan
+    out["unreachable_time"] = float(np.asarray(rec.unreachable, bool).sum() * dt)
+
+    viol = rec.arrays.get("sig_violation")
+    if viol is None or viol.size == 0:
+        out["env_violations"] = 0.0
+    else:
+        v = np.nan_to_num(np.asarray(viol, float).reshape(len(viol), -1))
+        out["env_violations"] = float(np.count_nonzero(np.any(v != 0, axis=1)))
+    lo, hi = rec.env_lower, rec.env_upper
+    with np.errstate(invalid="ignore"):
+        outside = (np.isfinite(lo) & (e < lo)) | (np.isfinite(hi) & (e > hi))
+    out["env_outside_time"] = float(np.any(outside, axis=1).sum() * dt) if K else 0.0
+
+    F = rec.tension
+    for j in range(F.shape[1]):
+        out[f"tension_max_{j + 1}"] = float(np.nanmax(F[:, j])) if K else np.nan
+        out[f"tension_mean_{j + 1}"] = float(np.nanmean(F[:, j])) if K else np.nan
+    rate = np.abs(np.diff(F, axis=0)) / dt if K > 1 else np.zeros((0, F.shape[1]))
+    out["tension_rate_max"] = float(np.nanmax(rate)) if rate.size else np.nan
+
+    w = rec.w_applied
+    rig = rec.meta.get("rig", {})
+    m, g = float(rig.get("mass", np.nan)), float(rig.get("gravity", np.nan))
+    g_vec = np.zeros(len(names))
+    g_vec[-1] = -g
+    out["effort"] = float(np.nansum(w**2) * dt)
+    out["effort_dyn"] = float(np.nansum((w + m * g_vec) ** 2) * dt)
+
+    st = rec.solve_time[np.isfinite(rec.solve_time)]
+    out["solve_median"] = float(np.median(st)) if st.size else np.nan
+    out["solve_p95"] = float(np.percentile(st, 95)) if st.size else np.nan
+    out["solve_max"] = float(st.max()) if st.size else np.nan
+    out["t_end"] = float(rec.t[-1] + dt) if K else 0.0
+    return out
+
+
+#: Metrics that are wall-clock timings (differ from run to run; excluded from determinism checks).
+TIMING_METRICS = ("solve_median", "solve_p95", "solve_max")
+
+
+def metric_names(dof_names, n_cables: int) -> list[str]:
+    """The metric names :func:`run_metrics` returns for a rig, in order."""
+    names = []
+    names += [f"{k}_{d}" for d in dof_names for k in ("max_err", "rms_err", "iae", "limit_time")]
+    names += ["limit_time"] + [f"recovery_{d}" for d in dof_names]
+    names += ["unreachable_time", "env_violations", "env_outside_time"]
+    names += [f"tension_{k}_{j + 1}" for j in range(n_cables) for k in ("max", "mean")]
+    names += ["tension_rate_max", "effort", "effort_dyn", *TIMING_METRICS, "t_end"]
+    return names
+
+
+# ---------------------------------------------------------------------------- demand check
+@dataclass(frozen=True)
+class DemandResult:
+    """Where a reference's own feed-forward cannot be delivered.
+
+    Attributes
+    ----------
+    t : (K,) array, s
+        Plant time grid.
+    w_ff : (K, n_dof) array, N
+        ``m (xd'' - g)``, the generalised force exact tracking needs.
+    box_low, box_high : (K, n_dof) bool
+        ``w_ff`` below the box's lower / above its upper bound.
+    tension_unreachable : (K,) bool
+        ``w_ff`` (unboxed) not realisable within the tension bounds at the reference's pose.
+    infeasible : (K,) bool
+        Any of the above.
+    intervals : list of dict
+        ``{"start": s, "end": s, "reason": ...}``, reasons ``"box_upper:z"``,
+        ``"box_lower:z"``, ``"tension"`` and ``"any"`` (the union).
+    """
+
+    t: np.ndarray
+    w_ff: np.ndarray
+    box_low: np.ndarray
+    box_high: np.ndarray
+    tension_unreachable: np.ndarray
+    infeasible: np.ndarray
+    intervals: list[dict] = field(default_factory=list)
+    dt: float = 1e-3
+
+    @property
+    def infeasible_time(self) -> float:
+        """Total time, s, where no controller can track the reference exactly."""
+        return float(self.infeasible.sum() * self.dt)
+
+    def to_json(self) -> dict:
+        return {
+            "infeasible_time": self.infeasible_time,
+            "n_intervals": sum(1 for i in self.intervals if i["reason"] == "any"),
+            "intervals": self.intervals,
+        }
+
+
+def demand_check(
+    rig, limits, reference, duration: float, dt: float = 1e-3, tol: float = 1e-9
+) -> DemandResult:
+    """Check the reference's feed-forward ``m (xd'' - g)`` against the limits.
+
+    Parameters
+    ----------
+    rig : plants.Rig
+    limits : plants.Limits or None
+    reference : plants.Reference
+    duration, dt : float, s
+        The run's plant grid ``t_k = k dt``, ``k < round(duration / dt)``.
+    tol : float, N
+        Slack on the box bounds (numerical noise is not a violation).
+    """
+    from plants import Actuator, Limits
+
+    limits = limits or Limits()
+    K = int(round(duration / dt))
+    t = np.arange(K) * dt
+    ref = reference.sample(t)
+    w_ff = rig.mass * (ref.a - rig.g_vec[None, :])
+    act = Actuator(rig, limits)
+    n = rig.n_dof
+    low = np.zeros((K, n), bool)
+    high = np.zeros((K, n), bool)
+    unreach = np.zeros(K, bool)
+    box_const = limits.box is None or not limits.box.time_varying
+    lo_b, hi_b = act.box_bounds(0.0)
+    for k in range(K):
+        if not box_const:
+            lo_b, hi_b = act.box_bounds(t[k])
+        low[k] = w_ff[k] < lo_b - tol
+        high[k] = w_ff[k] > hi_b + tol
+        tlo, thi = act.tension_bounds(t[k])
+        W = rig.wrench_matrix(ref.p[k], check=False)
+        unreach[k] = not act.distributor.distribute(W, w_ff[k], tlo, thi).reachable
+    infeasible = low.any(axis=1) | high.any(axis=1) | unreach
+    out = []
+    for i, d in enumerate(rig.dof_names):
+        for mask, side in ((high[:, i], "box_upper"), (low[:, i], "box_lower")):
+            out += [
+                {"start": a, "end": b, "reason": f"{side}:{d}"} for a, b in intervals(mask, t, dt)
+            ]
+    out += [{"start": a, "end": b, "reason": "tension"} for a, b in intervals(unreach, t, dt)]
+    out += [{"start": a, "end": b, "reason": "any"} for a, b in intervals(infeasible, t, dt)]
+    return DemandResult(t, w_ff, low, high, unreach, infeasible, out, dt)

@@ -1,0 +1,605 @@
+"""Study files: a scenario, the controllers to compare, a sweep - resolved into validated runs.
+
+A study file (YAML, ``yaml.safe_load`` only) looks like::
+
+    name: demo                       # names the default output folder results/<name>/
+    description: ...
+    extends: base.yaml               # optional; relative to this file; deep merge, this file wins
+    scenario:                        # the keys of a scenario file (study.config.Scenario)
+      rig: two_cable
+      limits: {box: {lower: [null, 28.9], upper: [null, 29.42]}}
+      reference: {kind: constant, position: [0.0, 0.78]}
+      duration: 2.0
+    controllers:                     # each run is the scenario with one of these as controller
+      - {name: pd, label: PD-soft, params: {kp: 100}}
+      - {name: pd, label: PD-stiff, params: {kp: 900}}
+    sweep:
+      grid: {limits.box.upper: [[null, 29.42], [null, 29.6]]}   # cartesian product
+      zip: {rig.mass: [3.0, 3.1], duration: [2.0, 2.5]}         # lock-step lists, equal length
+      cases: [{label: printed, set: {limits.box.upper: [null, 29.42]}}]
+      seeds: [0, 1]                  # sets the scenario's 'seed' (measurement noise)
+    metrics: {band: 0.01}            # recovery band, m
+
+Sweep keys are key paths into one run's resolved scenario (``controller.params.kp``,
+``limits.box.upper[1]`` or ``limits.box.upper.1``, ``rig.mass``). A key prefixed by a controller
+label, ``"PD-stiff:controller.params.kp"``, applies to that controller's runs only; the other
+controllers' runs ignore it, and since identical resolved runs get one id they run once.
+Runs are the product controllers x cases x grid x zip x seeds, in that order. ``scenario`` may
+hold a single ``controller`` instead of the ``controllers`` list.
+
+``--set key.path=value`` (:func:`apply_overrides`) edits the study document after ``extends``;
+its values are read with ``yaml.safe_load``. Under ``sweep.grid`` / ``sweep.zip`` /
+``sweep.cases[i].set`` the rest of the path is one sweep key:
+``--set sweep.grid.controller.params.kp=[100,400]``.
+
+Every run is validated with :class:`~study.config.Scenario` *and built* (rig, limits, reference,
+controller) by :func:`load_study`, so bad input fails before anything runs with one
+:class:`~study.yamlio.ConfigError` naming the file, the key path and the line. A run's id is a
+short hash of its fully resolved scenario (controller parameters with their defaults filled in),
+so it is stable across machines and package versions and safe as a file name.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import re
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from .config import ControllerSpec, Scenario, pydantic_to_config_error
+from .yamlio import ConfigError, KeyPath, format_path, load_yaml
+
+__all__ = [
+    "Study",
+    "StudyRun",
+    "ResolvedStudy",
+    "load_study",
+    "apply_overrides",
+    "parse_key_path",
+    "run_id",
+    "expand_sweep",
+]
+
+#: Where a key came from: key path -> (file, line or None).
+Origins = dict[KeyPath, tuple[str, int | None]]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+class CaseSpec(_Strict):
+    """One explicit case of a sweep: a label and the key paths it sets."""
+
+    label: str = Field(min_length=1)
+    set: dict[str, Any] = Field(default_factory=dict, description="key path -> value")
+
+
+class SweepSpec(_Strict):
+    grid: dict[str, Annotated[list[Any], Field(min_length=1)]] = Field(
+        default_factory=dict, description="key path -> values; cartesian product"
+    )
+    zip: dict[str, Annotated[list[Any], Field(min_length=1)]] = Field(
+        default_factory=dict, description="key path -> values; lock-step, equal lengths"
+    )
+    cases: list[CaseSpec] = Field(default_factory=list)
+    seeds: Annotated[list[Annotated[int, Field(ge=0)]], Field(min_length=1)] | None = None
+
+    @field_validator("cases")
+    @classmethod
+    def _unique_cases(cls, v):
+        labels = [c.label for c in v]
+        dup = {x for x in labels if labels.count(x) > 1}
+        if dup:
+            raise ValueError(f"case labels must be unique, repeated: {sorted(dup)}")
+        return v
+
+
+class MetricsSpec(_Strict):
+    band: Annotated[float, Field(gt=0)] = Field(0.01, description="recovery band, m")
+
+
+class Study(_Strict):
+    """The schema of a study file (after ``extends`` and ``--set`` are applied)."""
+
+    name: str = Field(
+        min_length=1,
+        pattern=r"^[A-Za-z0-9_.-]+$",
+        description="letters, digits, '_', '.', '-' (names the output folder)",
+    )
+    description: str = ""
+    scenario: dict[str, Any] = Field(description="the keys of a scenario file")
+    controllers: list[ControllerSpec] | None = Field(None, min_length=1)
+    sweep: SweepSpec = SweepSpec()
+    metrics: MetricsSpec = MetricsSpec()
+
+
+@dataclass(frozen=True)
+class StudyRun:
+    """One resolved run of a study.
+
+    Attributes
+    ----------
+    id : str
+        12 hex digits of the SHA-256 of ``scenario`` (canonical JSON).
+    scenario : dict
+        The fully resolved scenario (``Scenario.model_dump(mode="json")``, controller
+        parameters with defaults): what the worker runs.
+    label : str
+        The controller's label.
+    case : str
+        The sweep case's label ("" if the sweep has no cases).
+    params : dict
+        The sweep values applied to this run, by sweep key (``seed`` included when swept).
+    """
+
+    id: str
+    scenario: dict
+    label: str
+    case: str = ""
+    params: dict = field(default_factory=dict)
+
+    @property
+    def title(self) -> str:
+        """A short human description: label, case and swept values."""
+        parts = [self.label] + ([self.case] if self.case else [])
+        parts += [f"{k.rpartition(':')[2]}={_short(v)}" for k, v in self.params.items()]
+        return " / ".join(parts)
+
+
+@dataclass(frozen=True)
+class ResolvedStudy:
+    """A validated study: its document, its unique runs and the sweep keys that vary."""
+
+    study: Study
+    document: dict
+    runs: list[StudyRun]
+    sweep_keys: list[str]
+    file: str = "<dict>"
+
+    @property
+    def name(self) -> str:
+        return self.study.name
+
+
+# ---------------------------------------------------------------------------- key paths
+def parse_key_path(key: str) -> KeyPath:
+    """``"limits.box.upper[1]"`` (or ``"limits.box.upper.1"``) -> ``("limits", "box", "upper", 1)``.
+
+    Raises
+    ------
+    ValueError
+        For an empty or malformed path.
+    """
+    if not isinstance(key, str) or not key.strip():
+        raise ValueError("empty key path")
+    text = re.sub(r"\[(-?\d+)\]", r".\1", key.strip())
+    parts = text.split(".")
+    if any(not p or "[" in p or "]" in p for p in parts):
+        raise ValueError(f"malformed key path {key!r}")
+    return tuple(int(p) if re.fullmatch(r"-?\d+", p) else p for p in parts)
+
+
+def _set_path(doc: Any, path: KeyPath, value: Any) -> None:
+    """Set ``doc[path] = value`` creating missing mappings; raises ``KeyError`` with a reason."""
+    node = doc
+    for i, part in enumerate(path):
+        last = i == len(path) - 1
+        where = format_path(path[:i]) or "<top level>"
+        if isinstance(node, list):
+            if not isinstance(part, int):
+                raise KeyError(f"{where} is a list: expected an index, got {part!r}")
+            if not -len(node) <= part < len(node):
+                raise KeyError(f"index {part} out of range: {where} has {len(node)} entries")
+        elif isinstance(node, dict):
+            if isinstance(part, int):
+                raise KeyError(f"{where} is a mapping: expected a key, got index {part}")
+        else:
+            raise KeyError(f"{where} is {type(node).__name__} {node!r}, not a mapping or list")
+        if last:
+            node[part] = copy.deepcopy(value)
+            return
+        nxt = node[part] if (isinstance(node, list) or part in node) else None
+        if nxt is None:
+            if isinstance(path[i + 1], int):
+                raise KeyError(
+                    f"{format_path(path[: i + 1])} is not set, so it has no entry "
+                    f"[{path[i + 1]}]; set the whole list instead"
+                )
+            nxt = {}
+            node[part] = nxt
+        elif isinstance(nxt, str) and path[: i + 1] == ("rig",):
+            # ``rig: two_cable`` is shorthand for ``rig: {preset: two_cable}``.
+            nxt = {"preset": nxt}
+            node[part] = nxt
+        node = nxt
+
+
+# ---------------------------------------------------------------------------- documents
+def _deep_merge(base: Any, top: Any) -> Any:
+    if isinstance(base, dict) and isinstance(top, dict):
+        out = dict(base)
+        for k, v in top.items():
+            out[k] = _deep_merge(base[k], v) if k in base else v
+        return out
+    return top
+
+
+def _origins(file: str, lines: Mapping[KeyPath, int]) -> Origins:
+    return {p: (file, ln) for p, ln in lines.items()}
+
+
+def _load_document(path: Path, seen: tuple[Path, ...] = ()) -> tuple[dict, Origins]:
+    """Load a study file and the files it ``extends`` (deep merge, the extending file wins)."""
+    data, lines = load_yaml(path)
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(str(path), (), f"expected a mapping of keys, got {type(data).__name__}")
+    origins = _origins(str(path), lines)
+    base_ref = data.pop("extends", None)
+    if base_ref is None:
+        return data, origins
+    if not isinstance(base_ref, str):
+        raise ConfigError(
+            str(path),
+            ("extends",),
+            "expected a file name (relative to this file)",
+            lines.get(("extends",)),
+        )
+    base_path = (path.parent / base_ref).resolve()
+    if base_path in seen or base_path == path.resolve():
+        chain = " -> ".join(str(p) for p in (*seen, path.resolve(), base_path))
+        raise ConfigError(
+            str(path), ("extends",), f"circular extends: {chain}", lines.get(("extends",))
+        )
+    if not base_path.is_file():
+        raise ConfigError(
+            str(path), ("extends",), f"no such file: {base_path}", lines.get(("extends",))
+        )
+    base, base_origins = _load_document(base_path, (*seen, path.resolve()))
+    merged = _deep_merge(base, data)
+    # A key's origin is the file that set it last; keys only in the base keep the base's.
+    base_origins.update({p: o for p, o in origins.items() if p != ("extends",)})
+    return merged, base_origins
+
+
+def _override_path(key: str) -> KeyPath:
+    """Key path of a ``--set`` key; under sweep.grid/zip/cases[i].set the rest is one key."""
+    path = parse_key_path(key)
+    if len(path) > 2 and path[0] == "sweep" and path[1] in ("grid", "zip"):
+        rest = key.split(f"{path[1]}.", 1)[1]
+        return ("sweep", path[1], rest)
+    if len(path) > 4 and path[:2] == ("sweep", "cases") and path[3] == "set":
+        rest = re.split(r"\bset\.", key, maxsplit=1)[1]
+        return (*path[:4], rest)
+    return path
+
+
+def apply_overrides(doc: dict, overrides: Iterable[str], origins: Origins | None = None) -> dict:
+    """Apply ``key.path=value`` overrides (values parsed by ``yaml.safe_load``) to a document.
+
+    Returns a new document; ``origins`` (if given) records ``("--set", None)`` for each key.
+    """
+    doc = copy.deepcopy(doc)
+    for item in overrides:
+        key, sep, text = str(item).partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ConfigError("--set", (), f"expected key.path=value, got {item!r}")
+        try:
+            path = _override_path(key)
+        except ValueError as exc:
+            raise ConfigError("--set", (), str(exc)) from None
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ConfigError("--set", path, f"cannot read the value {text!r}: {exc}") from None
+        try:
+            _set_path(doc, path, value)
+        except KeyError as exc:
+            raise ConfigError("--set", path, exc.args[0]) from None
+        if origins is not None:
+            for p in [p for p in origins if p[: len(path)] == path]:
+                del origins[p]
+            origins[path] = ("--set", None)
+    return doc
+
+
+def _where(origins: Origins, path: KeyPath, default_file: str) -> tuple[str, int | None]:
+    for i in range(len(path), -1, -1):
+        if path[:i] in origins:
+            return origins[path[:i]]
+    return default_file, None
+
+
+def _relocate(
+    err: ConfigError, origins: Origins, default_file: str, prefix: KeyPath = ()
+) -> ConfigError:
+    path = (*prefix, *err.path)
+    file, line = _where(origins, path, default_file)
+    return ConfigError(file, path, err.message, line)
+
+
+# ---------------------------------------------------------------------------- sweeps
+def _sweep_points(sweep: SweepSpec) -> list[tuple[str, dict[str, Any], dict[str, KeyPath]]]:
+    """``(case label, {sweep key: value}, {sweep key: its path in the study document})``."""
+    grid_keys = list(sweep.grid)
+    grid = [
+        dict(zip(grid_keys, vals, strict=True))
+        for vals in itertools.product(*(sweep.grid[k] for k in grid_keys))
+    ]
+    zip_keys = list(sweep.zip)
+    lengths = {k: len(v) for k, v in sweep.zip.items()}
+    if len(set(lengths.values())) > 1:
+        raise _SweepError(
+            ("sweep", "zip", zip_keys[-1]), f"zip lists must have equal lengths, got {lengths}"
+        )
+    n_zip = next(iter(lengths.values()), 1)
+    zipped = [{k: sweep.zip[k][i] for k in zip_keys} for i in range(n_zip)]
+    cases = [(c.label, c.set, i) for i, c in enumerate(sweep.cases)] or [("", {}, None)]
+    out = []
+    for label, sets, ci in cases:
+        for g in grid:
+            for z in zipped:
+                point = {**sets, **g, **z}
+                where = {k: ("sweep", "cases", ci, "set", k) for k in sets}
+                where.update({k: ("sweep", "grid", k) for k in g})
+                where.update({k: ("sweep", "zip", k) for k in z})
+                out.append((label, point, where))
+    return out
+
+
+def expand_sweep(sweep: SweepSpec) -> int:
+    """Number of sweep points (cases x grid x zip), before controllers and seeds."""
+    return len(_sweep_points(sweep))
+
+
+class _SweepError(Exception):
+    def __init__(self, path: KeyPath, message: str):
+        self.path, self.message = path, message
+
+
+def run_id(scenario: Mapping) -> str:
+    """12 hex digits of the SHA-256 of a resolved scenario's canonical JSON."""
+    text = json.dumps(
+        scenario, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False
+    )
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def _short(v: Any) -> str:
+    return json.dumps(v, separators=(",", ":")) if not isinstance(v, str) else v
+
+
+def _target(key: str, labels: Sequence[str]) -> tuple[str | None, str]:
+    label, sep, path = key.rpartition(":")
+    if not sep:
+        return None, key
+    if label not in labels:
+        raise ValueError(
+            f"sweep key {key!r} names controller label {label!r}; the labels are {list(labels)}"
+        )
+    return label, path
+
+
+# ---------------------------------------------------------------------------- resolution
+def load_study(
+    source: str | Path | Mapping, overrides: Sequence[str] = (), base_dir: str | Path | None = None
+) -> ResolvedStudy:
+    """Load, compose, validate and expand a study; build every run once to fail fast.
+
+    Parameters
+    ----------
+    source : path or mapping
+        A study file, or an in-memory study document (its ``extends`` is relative to
+        ``base_dir``, default the working directory).
+    overrides : sequence of str
+        ``key.path=value`` edits (``--set``) applied after ``extends``.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file, the key path (and line) of the first problem found.
+    """
+    if isinstance(source, Mapping):
+        file = "<dict>"
+        doc = copy.deepcopy(dict(source))
+        base_ref = doc.pop("extends", None)
+        origins: Origins = {}
+        if base_ref is not None:
+            base_path = Path(base_dir or ".") / str(base_ref)
+            if not base_path.is_file():
+                raise ConfigError(file, ("extends",), f"no such file: {base_path}")
+            base, origins = _load_document(base_path)
+            doc = _deep_merge(base, doc)
+    else:
+        file = str(source)
+        doc, origins = _load_document(Path(source))
+    doc = apply_overrides(doc, overrides, origins)
+    try:
+        study = Study.model_validate(doc)
+    except ValidationError as exc:
+        raise _relocate(pydantic_to_config_error(exc, file, {}), origins, file) from None
+    runs, keys = _resolve_runs(study, origins, file)
+    return ResolvedStudy(study, doc, runs, keys, file)
+
+
+def _resolve_runs(study: Study, origins: Origins, file: str) -> tuple[list[StudyRun], list[str]]:
+    base = copy.deepcopy(study.scenario)
+    if isinstance(base.get("rig"), str):
+        base["rig"] = {"preset": base["rig"]}
+    if study.controllers is None:
+        if "controller" not in base:
+            raise _relocate(
+                ConfigError(
+                    file, ("controllers",), "required key is missing (or give scenario.controller)"
+                ),
+                origins,
+                file,
+            )
+        try:
+            specs = [ControllerSpec.model_validate(base.pop("controller"))]
+        except ValidationError as exc:
+            raise _relocate(
+                pydantic_to_config_error(exc, file, {}, ("scenario", "controller")), origins, file
+            ) from None
+        ctrl_paths: list[KeyPath] = [("scenario", "controller")]
+    else:
+        if "controller" in base:
+            raise _relocate(
+                ConfigError(
+                    file,
+                    ("scenario", "controller"),
+                    "give either scenario.controller or the controllers list, not both",
+                ),
+                origins,
+                file,
+            )
+        specs = list(study.controllers)
+        ctrl_paths = [("controllers", i) for i in range(len(specs))]
+    labels = [s.label or s.name for s in specs]
+    for i, lab in enumerate(labels):
+        if labels.index(lab) != i:
+            raise _relocate(
+                ConfigError(
+                    file,
+                    (*ctrl_paths[i], "label"),
+                    f"controller label {lab!r} is used twice; give each "
+                    "controller a distinct 'label'",
+                ),
+                origins,
+                file,
+            )
+    try:
+        points = _sweep_points(study.sweep)
+    except _SweepError as exc:
+        raise _relocate(ConfigError(file, exc.path, exc.message), origins, file) from None
+
+    # Parse every sweep key once (errors name the key where it is written).
+    parsed: dict[str, tuple[str | None, KeyPath]] = {}
+    for _, point, where in points:
+        for key in point:
+            if key in parsed:
+                continue
+            try:
+                label, path = _target(key, labels)
+                parsed[key] = (label, parse_key_path(path))
+            except ValueError as exc:
+                raise _relocate(ConfigError(file, where[key], str(exc)), origins, file) from None
+    sweep_keys = list(parsed)
+    seeds = study.sweep.seeds
+    if seeds is not None:
+        sweep_keys.append("seed")
+
+    runs: dict[str, StudyRun] = {}
+    for spec, label, cpath in zip(specs, labels, ctrl_paths, strict=True):
+        for case, point, where in points:
+            for seed in seeds or [None]:
+                scen = copy.deepcopy(base)
+                scen.setdefault("name", study.name)
+                scen["controller"] = {
+                    "name": spec.name,
+                    "label": label,
+                    "params": copy.deepcopy(spec.params),
+                }
+                applied: dict[str, Any] = {}
+                for key, value in point.items():
+                    target, path = parsed[key]
+                    if target is not None and target != label:
+                        continue
+                    try:
+                        _set_path(scen, path, value)
+                    except KeyError as exc:
+                        raise _relocate(
+                            ConfigError(file, where[key], f"sweep key {key!r}: {exc.args[0]}"),
+                            origins,
+                            file,
+                        ) from None
+                    applied[key] = value
+                if seed is not None:
+                    scen["seed"] = seed
+                    applied["seed"] = seed
+                ctx = _RunContext(file, origins, cpath, parsed, where, applied, label)
+                resolved = _validate_and_build(scen, ctx)
+                rid = run_id(resolved)
+                if rid not in runs:
+                    runs[rid] = StudyRun(rid, resolved, label, case, applied)
+    return list(runs.values()), sweep_keys
+
+
+@dataclass
+class _RunContext:
+    file: str
+    origins: Origins
+    ctrl_path: KeyPath
+    parsed: dict[str, tuple[str | None, KeyPath]]
+    where: dict[str, KeyPath]
+    applied: dict[str, Any]
+    label: str
+
+    def locate(self, err: ConfigError) -> ConfigError:
+        """Map an error in a run's scenario to where the user wrote the offending value."""
+        p = err.path
+        for key, value in self.applied.items():
+            if key == "seed":
+                if p[:1] == ("seed",):
+                    return _relocate(
+                        ConfigError(
+                            self.file, ("sweep", "seeds"), f"seed {value!r}: {err.message}"
+                        ),
+                        self.origins,
+                        self.file,
+                    )
+                continue
+            kp = self.parsed[key][1]
+            n = min(len(kp), len(p))
+            if n and kp[:n] == p[:n]:
+                where = ", ".join(f"{k}={_short(v)}" for k, v in self.applied.items())
+                shown = f"{format_path(p)}: " if len(p) > len(kp) else ""
+                msg = f"{shown}{err.message} (run {self.label}: {where})"
+                return _relocate(
+                    ConfigError(self.file, self.where[key], msg), self.origins, self.file
+                )
+        if p[:1] == ("controller",):
+            rest = p[1:]
+            if rest[:1] == ("label",):
+                rest = ("label",)
+            return _relocate(
+                ConfigError(self.file, rest, err.message), self.origins, self.file, self.ctrl_path
+            )
+        return _relocate(
+            ConfigError(self.file, p, err.message), self.origins, self.file, ("scenario",)
+        )
+
+
+def _validate_and_build(scen: dict, ctx: _RunContext) -> dict:
+    """Validate one run's scenario, build its objects, return its fully resolved dict."""
+    try:
+        scenario = Scenario.model_validate(scen)
+    except ValidationError as exc:
+        raise ctx.locate(pydantic_to_config_error(exc, ctx.file, {})) from None
+    try:
+        _, _, controller, _ = scenario.build(ctx.file, {})
+    except ConfigError as exc:
+        raise ctx.locate(exc) from None
+    except Exception as exc:  # a user's controller may raise anything while being built
+        raise ctx.locate(
+            ConfigError(
+                ctx.file,
+                ("controller",),
+                f"building the controller raised {type(exc).__name__}: {exc}",
+            )
+        ) from None
+    resolved = scenario.model_dump(mode="json")
+    # Fill in the controller's defaults, so 'kp: 400' and an omitted default kp are one run.
+    resolved["controller"]["params"] = controller.params.model_dump(mode="json")
+    return resolved
