@@ -1,0 +1,81 @@
+"""The out-of-tree example controller: runs from its own folder, and the tutorial is its code."""
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from study import Record
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "time_scaling"
+
+
+def test_tutorial_code_is_the_example_code():
+    doc = (ROOT / "docs" / "tutorial-add-a-controller.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", doc, flags=re.S)
+    assert blocks[0] == (EXAMPLE / "time_scaling.py").read_text()
+    yaml_blocks = re.findall(r"```yaml\n(.*?)```", doc, flags=re.S)
+    assert yaml_blocks[0] == (EXAMPLE / "scenario.yaml").read_text()
+
+
+def test_example_runs_from_its_folder_with_pythonpath(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env["PYTHONPATH"] = "."
+    out = tmp_path / "ts.npz"
+    proc = subprocess.run(
+        [sys.executable, "-m", "study", "simulate", "scenario.yaml", "--out", str(out)],
+        cwd=EXAMPLE,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+    rec = Record.load(out)
+    assert rec.meta["controller"]["class"] == "time_scaling:TimeScalingPD"
+    rate = rec.signals["rate"]
+    assert rate.min() < 0.6 and rate[-1] > 0.99  # slowed down while saturated, then recovered
+    assert np.all(rec.w_applied[:, 0] <= 5.03 + 1e-9)
+
+
+def test_example_passes_the_conformance_check(monkeypatch):
+    monkeypatch.syspath_prepend(str(EXAMPLE))
+    from time_scaling import TimeScalingPD
+
+    from controllers.check import check_controller
+
+    check_controller(TimeScalingPD)
+
+
+def test_bad_parameter_of_a_user_controller_is_a_clear_error(tmp_path):
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text(
+        (EXAMPLE / "scenario.yaml").read_text().replace("slow_down: 5.0", "slow_down: -1")
+    )
+    env = {**os.environ, "PYTHONPATH": str(EXAMPLE)}
+    proc = subprocess.run(
+        [sys.executable, "-m", "study", "simulate", str(cfg)],
+        env=env,
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
+    assert proc.returncode == 2
+    assert "controller.params.slow_down" in proc.stderr and "greater than 0" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_module_that_does_not_import_is_a_clear_error(tmp_path):
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text((EXAMPLE / "scenario.yaml").read_text().replace("time_scaling:", "no_such_mod:"))
+    proc = subprocess.run(
+        [sys.executable, "-m", "study", "simulate", str(cfg)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
+    assert proc.returncode == 2
+    assert "controller.name" in proc.stderr and "no_such_mod" in proc.stderr
