@@ -1,0 +1,231 @@
+"""Benchmarks: measured, compared in one run, written to ``docs/benchmarks.md``.
+
+``cdr-study bench [--quick]`` runs every item below on this machine and writes the Markdown file
+with the machine, the versions and, for each item, the median and p95 over repeats. Speed is
+measured here, never in timed tests.
+
+Items
+-----
+* per control step, each controller's cost on the Section IV-B scenarios, and the simulator's
+  own per-step overhead (a controller that does nothing);
+* the MPC solve-time distributions and the same QP solved the naive way (qpsolvers rebuilding
+  it every step), through :mod:`study.bench_mpc` when it is available;
+* real-time factor of one run (simulated seconds per wall second);
+* the whole ``configs/section4b.yaml`` study with 1 and with 2 workers, when the runner is
+  available;
+* the batched one-cable envelope sweep against the same cases one by one, when available.
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from collections.abc import Callable
+from datetime import UTC, datetime
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from controllers.base import Command, Controller
+from controllers.registry import resolve
+from plants import BoxLimit, Limits, Quintic, Sinusoid, Stack, four_cable, one_cable, two_cable
+
+from .simulate import simulate
+
+__all__ = ["run_benchmarks", "write_markdown"]
+
+
+class _Idle(Controller):
+    """Commands the hover wrench: measures the loop, not a controller."""
+
+    name = "idle"
+
+    def reset(self, ctx):
+        self.w = ctx.rig.hover_wrench
+
+    def step(self, obs):
+        return Command(self.w)
+
+
+def _ref(n_dof: int):
+    if n_dof == 1:
+        return Quintic([1.0], [1.5], 1.0, 4.0)
+    return Stack((Sinusoid([0.0], [0.1], [0.2]), Quintic([0.78], [0.88], 1.0, 3.0)))
+
+
+def _scenarios():
+    two, four = two_cable(), four_cable()
+    return {
+        "two_cable": (two, Limits(box=BoxLimit([-np.inf, 28.9], [np.inf, 29.42]))),
+        "four_cable": (four, Limits(box=BoxLimit([-np.inf, 28.34], [np.inf, 29.60]))),
+    }
+
+
+def _stats(x: np.ndarray) -> dict:
+    x = np.asarray(x, float)
+    x = x[np.isfinite(x)]
+    return {"median": float(np.median(x)), "p95": float(np.percentile(x, 95)), "n": int(x.size)}
+
+
+CONTROLLERS: dict[str, dict] = {
+    "envelope": {},
+    "mpc_linear": {},
+    "mpc_tension": {},
+    "mpc_nonlinear": {},
+    "pid": {},
+    "lqr": {"period": 0.01},
+    "pd": {},
+}
+
+
+def bench_controllers(duration: float, repeats: int) -> list[dict]:
+    """Per-step controller cost (wall time of ``step``) and whole-run wall time."""
+    rows = []
+    for scen, (rig, limits) in _scenarios().items():
+        for name, params in CONTROLLERS.items():
+            try:
+                cls = resolve(name)
+            except Exception as exc:  # a controller not built yet must not stop the bench
+                rows.append({"item": f"{name} on {scen}", "error": str(exc)})
+                continue
+            steps, walls, status = [], [], ""
+            for _ in range(repeats):
+                ctrl = cls(params)
+                t0 = time.perf_counter()
+                rec = simulate(rig, limits, ctrl, _ref(rig.n_dof), duration)
+                walls.append(time.perf_counter() - t0)
+                steps.append(rec.solve_time)
+                status = rec.status
+            rows.append(
+                {
+                    "item": f"{name} on {scen}",
+                    "period_ms": rec.meta["period"] * 1e3,
+                    "step_us": _stats(np.concatenate(steps) * 1e6),
+                    "run_s": _stats(np.array(walls)),
+                    "rtf": duration / float(np.median(walls)),
+                    "status": status,
+                }
+            )
+    return rows
+
+
+def bench_loop(duration: float, repeats: int) -> list[dict]:
+    """The simulator's own per-step overhead and real-time factor, with an idle controller."""
+    rows = []
+    for rig in (one_cable(), two_cable(), four_cable()):
+        walls = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            rec = simulate(rig, None, _Idle(), _ref(rig.n_dof), duration)
+            walls.append(time.perf_counter() - t0)
+        K = rec.t.size
+        per_step = np.array(walls) / K * 1e6 - np.median(rec.solve_time) * 1e6
+        rows.append(
+            {
+                "item": f"loop overhead on {rig.name}",
+                "step_us": _stats(per_step),
+                "rtf": duration / float(np.median(walls)),
+            }
+        )
+    return rows
+
+
+def _optional(fn: Callable[[], list[dict]], what: str) -> list[dict]:
+    try:
+        return fn()
+    except (ImportError, AttributeError, FileNotFoundError) as exc:
+        return [{"item": what, "error": f"not available: {exc}"}]
+
+
+def run_benchmarks(quick: bool = False) -> dict:
+    """Run every benchmark item; returns the machine description and the rows per section."""
+    duration = 3.0 if quick else 10.0
+    repeats = 1 if quick else 3
+    sections: dict[str, list[dict]] = {}
+    sections["Simulator"] = bench_loop(duration, repeats)
+    sections["Controllers (per control step)"] = bench_controllers(duration, repeats)
+
+    def mpc():
+        from .bench_mpc import bench_mpc
+
+        return bench_mpc(quick=quick)
+
+    sections["MPC solvers"] = _optional(mpc, "bench_mpc")
+    for extra in ("bench_study", "bench_batched"):
+        fn = globals().get(extra)
+        if fn is not None:
+            sections[fn.__doc__.splitlines()[0].rstrip(".")] = _optional(
+                lambda fn=fn: fn(quick), extra
+            )
+    return {"machine": _machine(), "quick": quick, "sections": sections}
+
+
+def _machine() -> dict:
+    versions = {}
+    for dist in (
+        "cdr-study",
+        "numpy",
+        "scipy",
+        "osqp",
+        "casadi",
+        "qpsolvers",
+        "clarabel",
+        "do-mpc",
+    ):
+        try:
+            versions[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            pass
+    try:
+        import os
+
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cores = None
+    return {
+        "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cores": cores,
+        "versions": versions,
+    }
+
+
+def _fmt(v) -> str:
+    if isinstance(v, dict) and "median" in v:
+        return f"{v['median']:.4g} / {v['p95']:.4g}"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def write_markdown(result: dict, path: str | Path) -> Path:
+    """Write the benchmark result as Markdown tables (median / p95 where a distribution)."""
+    m = result["machine"]
+    lines = [
+        "# Benchmarks",
+        "",
+        "Written by `cdr-study bench" + (" --quick" if result["quick"] else "") + "`; "
+        "do not edit by hand. Cells with two numbers are median / p95 over repeats.",
+        "",
+        f"- date: {m['date']}",
+        f"- machine: {m['platform']}, {m['processor']}, {m['cores']} cores, Python {m['python']}",
+        "- versions: " + ", ".join(f"{k} {v}" for k, v in m["versions"].items()),
+        "",
+    ]
+    for title, rows in result["sections"].items():
+        lines += [f"## {title}", ""]
+        cols: list[str] = []
+        for r in rows:
+            cols += [c for c in r if c not in cols]
+        lines.append("| " + " | ".join(cols) + " |")
+        lines.append("|" + "---|" * len(cols))
+        for r in rows:
+            lines.append("| " + " | ".join(_fmt(r.get(c, "")) for c in cols) + " |")
+        lines.append("")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines))
+    return path
