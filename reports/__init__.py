@@ -1,0 +1,23 @@
+"""Reports: paper-ready figures, tables and a PDF report from a study's results folder.
+
+``make_report(results_dir, gif=False)`` writes ``results_dir/report/`` (see
+:mod:`reports.report`); :mod:`reports.figures` and :mod:`reports.tables` are usable on their
+own (figures take data and return a matplotlib ``Figure``; they never write files).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["make_report"]
+
+
+def make_report(results_dir: Path | str, *, gif: bool = False) -> Path:
+    """Write the report of a results folder and return the path of its ``report.pdf``.
+
+    See :func:`reports.report.make_report`. Imported lazily so that ``import reports`` does
+    not pull in matplotlib's PDF backend.
+    """
+    from .report import make_report as _make
+
+    return _make(results_dir, gif=gif)

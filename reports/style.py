@@ -1,0 +1,134 @@
+"""One look for every figure: IEEE column widths, fonts, and one colour per controller label.
+
+IEEE Transactions columns are 3.5 in (single) and 7.16 in (double) wide; figures are made at
+those widths so that their fonts print at the size they are set to (8 pt text, 7 pt ticks).
+Colours come from a colour-blind-safe palette (Okabe-Ito); a label keeps its colour across every
+figure of a report: known controller names get fixed colours, any other label gets the next
+free colour in the order it was first asked for.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+
+import matplotlib as mpl
+import numpy as np
+
+__all__ = [
+    "SINGLE",
+    "DOUBLE",
+    "RC",
+    "Palette",
+    "style",
+    "figsize",
+    "decimate",
+    "TARGET_STYLE",
+    "LIMIT_STYLE",
+    "BAND_ALPHA",
+    "SHADE_COLOR",
+]
+
+#: IEEE column widths, in.
+SINGLE = 3.5
+DOUBLE = 7.16
+
+RC = {
+    "font.size": 8,
+    "font.family": "serif",
+    "font.serif": ["DejaVu Serif", "Times New Roman", "Times"],
+    "mathtext.fontset": "dejavuserif",
+    "axes.labelsize": 8,
+    "axes.titlesize": 8,
+    "legend.fontsize": 7,
+    "xtick.labelsize": 7,
+    "ytick.labelsize": 7,
+    "lines.linewidth": 1.0,
+    "axes.linewidth": 0.6,
+    "grid.linewidth": 0.4,
+    "grid.alpha": 0.5,
+    "axes.grid": True,
+    "legend.frameon": False,
+    "savefig.dpi": 300,
+    "savefig.bbox": "tight",
+    "savefig.pad_inches": 0.02,
+    "pdf.fonttype": 42,  # TrueType in the PDFs, as IEEE's PDF checker wants
+    "ps.fonttype": 42,
+}
+
+# Okabe-Ito, without yellow (too light on white paper) and black (kept for the target).
+_OKABE_ITO = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#882255",
+              "#117733")
+#: Fixed colours for the controllers the study compares (matched on the label's prefix).
+_KNOWN = {"envelope": "#0072B2", "mpc": "#D55E00", "pd": "#009E73"}
+
+TARGET_STYLE = {"color": "black", "linestyle": "--", "linewidth": 0.9}
+LIMIT_STYLE = {"color": "#444444", "linestyle": ":", "linewidth": 1.0}
+BAND_ALPHA = 0.18
+SHADE_COLOR = "#BBBBBB"
+
+
+class Palette:
+    """Colour per controller label, stable within one palette (one report).
+
+    Labels starting with a known controller name (``envelope``, ``mpc``, ``pd``) get that
+    controller's colour the first time; a second label with the same prefix (two MPC tunings)
+    and any other label get the next unused palette colour.
+    """
+
+    def __init__(self) -> None:
+        self._colors: dict[str, str] = {}
+
+    def __call__(self, label: str) -> str:
+        if label in self._colors:
+            return self._colors[label]
+        used = set(self._colors.values())
+        key = label.lower()
+        color = next((c for name, c in _KNOWN.items() if key.startswith(name) and c not in used),
+                     None)
+        if color is None:
+            free = [c for c in _OKABE_ITO if c not in used]
+            color = free[0] if free else _OKABE_ITO[len(self._colors) % len(_OKABE_ITO)]
+        self._colors[label] = color
+        return color
+
+    def colors(self) -> dict[str, str]:
+        """Label -> colour, for every label seen so far."""
+        return dict(self._colors)
+
+
+@contextlib.contextmanager
+def style() -> Iterator[None]:
+    """Context in which figures get the paper style (matplotlib rcParams, restored after)."""
+    with mpl.rc_context(RC):
+        yield
+
+
+def figsize(width: str | float = "single", aspect: float = 0.62,
+            rows: int = 1) -> tuple[float, float]:
+    """Figure size (in) at an IEEE column width.
+
+    Parameters
+    ----------
+    width : {"single", "double"} or float
+        Column width, or a width in inches.
+    aspect : float
+        Height / width of one row of axes.
+    rows : int
+        Number of rows of axes stacked vertically.
+    """
+    w = {"single": SINGLE, "double": DOUBLE}.get(width, width) if isinstance(width, str) else width
+    if isinstance(w, str):
+        raise ValueError(f"width must be 'single', 'double' or inches, got {width!r}")
+    row_h = (SINGLE if w > SINGLE else w) * aspect
+    return float(w), float(row_h * rows + 0.15)
+
+
+def decimate(n: int, max_points: int = 2000) -> slice:
+    """A slice that keeps at most about ``max_points`` of ``n`` samples (and the last one).
+
+    Long runs at 1 kHz have tens of thousands of samples per line; plotting every one makes
+    big vector files and slow reports without changing what the eye sees.
+    """
+    step = max(1, int(np.ceil(n / max_points)))
+    return slice(0, n, step)

@@ -1,0 +1,166 @@
+"""A short generated summary of what a study's numbers say, in sentences.
+
+Per rig (and per sweep point when there are few): which controller had the lower max error
+(the worst DOF's ``max |x - xd|``) and the faster recovery (the worst DOF's recovery time), and
+by how much; runs that did not finish; and, when the study has an envelope controller and an
+MPC, how often the paper's Section IV-B claims hold here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+from .paper import SECTION_4B_CLAIMS
+from .tables import Column, classify_columns, row_value
+
+__all__ = ["summarise", "compare_group"]
+
+#: Up to this many sweep points per rig get a sentence each; more are counted.
+DETAIL_GROUPS = 3
+
+
+def _worst_error(row: Mapping, cols: Sequence[Column]) -> float:
+    vals = [row_value(row, c) for c in cols]
+    vals = [v for v in vals if math.isfinite(v)]
+    return max(vals) if vals else math.nan
+
+
+def _worst_recovery(row: Mapping, cols: Sequence[Column]) -> float:
+    # NaN on every DOF: no recovery to speak of (the limit never bound and released). NaN on
+    # some DOF only: that DOF never came back within the band, so the run did not recover.
+    vals = [row_value(row, c) for c in cols]
+    if not vals or all(math.isnan(v) for v in vals):
+        return math.nan
+    return math.inf if any(math.isnan(v) for v in vals) else max(vals)
+
+
+def compare_group(rows: Sequence[Mapping], label_key: str, err_cols: Sequence[Column],
+                  rec_cols: Sequence[Column]) -> dict:
+    """Rank the controllers of one sweep point.
+
+    Returns
+    -------
+    dict
+        ``error``: list of (label, worst max error m) sorted ascending (finite only);
+        ``recovery``: list of (label, worst recovery s, inf = not recovered) sorted ascending.
+    """
+    err = sorted(((str(r.get(label_key)), _worst_error(r, err_cols)) for r in rows),
+                 key=lambda p: p[1])
+    rec = sorted(((str(r.get(label_key)), _worst_recovery(r, rec_cols)) for r in rows),
+                 key=lambda p: p[1])
+    return {"error": [p for p in err if math.isfinite(p[1])],
+            "recovery": [p for p in rec if not math.isnan(p[1])]}
+
+
+def _error_sentence(ranked) -> str:
+    if len(ranked) < 2:
+        return ""
+    (b, vb), (n, vn) = ranked[0], ranked[1]
+    ratio = f"{vn / vb:.2g}x lower" if vb > 0 else "zero error"
+    est = "lower" if len(ranked) == 2 else "lowest"
+    text = f"{b} had the {est} max error ({vb:.3g} m vs {vn:.3g} m for {n}, {ratio})"
+    if len(ranked) > 2:
+        text += "; then " + ", ".join(f"{lab} {v:.3g} m" for lab, v in ranked[2:])
+    return text
+
+
+def _recovery_sentence(ranked) -> str:
+    if not ranked:
+        return ""
+    (b, vb) = ranked[0]
+    if math.isinf(vb):
+        return "no controller's error came back within the recovery band after the limit"
+    if len(ranked) < 2:
+        return f"{b} recovered in {vb:.3g} s"
+    n, vn = ranked[1]
+    if math.isinf(vn):
+        return (f"{b} recovered in {vb:.3g} s while {n} did not come back within the band "
+                "before the run ended")
+    return f"{b} recovered faster ({vb:.3g} s vs {vn:.3g} s for {n}, {vn - vb:.3g} s sooner)"
+
+
+def summarise(rows: Sequence[Mapping]) -> list[str]:
+    """Sentences (one paragraph each) on what the summary rows say; see the module docstring."""
+    if not rows:
+        return ["The study has no runs."]
+    roles = classify_columns(rows)
+    lab, rig_key, st = roles["label"], roles["rig"], roles["status"]
+    err_cols = [c for c in roles["metrics"] if c.kind == "max_error"]
+    rec_cols = [c for c in roles["metrics"] if c.kind == "recovery"]
+    out: list[str] = []
+    bad = [r for r in rows if st and r.get(st) not in ("ok", None)]
+    n = len(rows)
+    out.append(f"{n} run{'s' * (n != 1)}; "
+               + ("all finished." if not bad else f"{len(bad)} did not finish: " + "; ".join(
+                   f"{r.get(lab)} on {r.get(rig_key)} ({r.get(st)})" for r in bad[:6])
+                  + (" ..." if len(bad) > 6 else "") + "."))
+    if not lab or not err_cols:
+        out.append("The summary has no controller label or max-error column to compare.")
+        return out
+    rigs = list(dict.fromkeys(str(r.get(rig_key)) for r in rows)) if rig_key else [""]
+    claims = {"error": [0, 0], "recovery": [0, 0]}
+    for rig in rigs:
+        rrows = [r for r in rows if not rig_key or str(r.get(rig_key)) == rig]
+        groups: dict[tuple, list] = {}
+        for r in rrows:
+            groups.setdefault(tuple(repr(r.get(p)) for p in roles["params"]), []).append(r)
+        ranked = {k: compare_group(g, lab, err_cols, rec_cols) for k, g in groups.items()}
+        for res in ranked.values():
+            _count_claims(res, claims)
+        if len({str(r.get(lab)) for r in rrows}) < 2:
+            only = rrows[0].get(lab)
+            worst = max((_worst_error(r, err_cols) for r in rrows), default=math.nan)
+            out.append(f"{rig}: only {only} ran (worst max error {worst:.3g} m).")
+            continue
+        if len(groups) <= DETAIL_GROUPS:
+            for key, res in ranked.items():
+                where = _point_name(roles["params"], groups[key][0])
+                parts = [p for p in (_error_sentence(res["error"]),
+                                     _recovery_sentence(res["recovery"])) if p]
+                out.append(f"{rig}{where}: " + "; ".join(parts) + ".")
+        else:
+            out.append(_count_sentence(rig, ranked))
+    for kind, claim in zip(("error", "recovery"), SECTION_4B_CLAIMS, strict=True):
+        holds, total = claims[kind]
+        if total:
+            out.append(f"Paper, Sec. IV-B: \"{claim}\": holds in {holds} of {total} "
+                       f"envelope-vs-MPC comparison{'s' * (total != 1)} here.")
+    return out
+
+
+def _point_name(params: Sequence[str], row: Mapping) -> str:
+    vals = [f"{p}={row.get(p)}" for p in params if row.get(p) not in (None, "")]
+    return f" ({', '.join(vals)})" if vals else ""
+
+
+def _count_sentence(rig: str, ranked: dict) -> str:
+    wins: dict[str, int] = {}
+    ratios = []
+    for res in ranked.values():
+        e = res["error"]
+        if len(e) >= 2:
+            wins[e[0][0]] = wins.get(e[0][0], 0) + 1
+            if e[0][1] > 0:
+                ratios.append(e[1][1] / e[0][1])
+    total = sum(wins.values())
+    if not total:
+        return f"{rig}: no sweep point had two controllers with a finite max error."
+    best = max(wins, key=wins.get)
+    ratios.sort()
+    med = ratios[len(ratios) // 2] if ratios else math.nan
+    return (f"{rig}: {best} had the lowest max error at {wins[best]} of {total} sweep points "
+            f"(median margin over the next best {med:.2g}x).")
+
+
+def _count_claims(res: dict, claims: dict) -> None:
+    # The paper's claims compare the envelope controller with "the MPC": each MPC label here.
+    for kind in ("error", "recovery"):
+        vals = dict(res[kind])
+        env = [v for k, v in vals.items() if k.lower().startswith("envelope")]
+        mpcs = [v for k, v in vals.items() if k.lower().startswith("mpc")]
+        if not env:
+            continue
+        for m in mpcs:
+            claims[kind][1] += 1
+            claims[kind][0] += int(env[0] < m)
