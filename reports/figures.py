@@ -25,7 +25,6 @@ from .style import (
     BAND_ALPHA,
     LIMIT_STYLE,
     SHADE_COLOR,
-    SINGLE,
     TARGET_STYLE,
     Palette,
     decimate,
@@ -91,16 +90,18 @@ def _as_mapping(records: Records) -> dict[str, Record]:
     return out
 
 
-def _new_figure(fig: Figure | None, nrows: int, ncols: int = 1, *, width="double",
-                aspect=0.42, sharex=True) -> tuple[Figure, np.ndarray]:
+def _new_figure(
+    fig: Figure | None, nrows: int, ncols: int = 1, *, width="double", aspect=0.42, sharex=True
+) -> tuple[Figure, np.ndarray]:
     if fig is None:
         fig = Figure(figsize=figsize(width, aspect, rows=nrows), layout="constrained")
     axes = fig.subplots(nrows, ncols, sharex=sharex, squeeze=False)
     return fig, axes
 
 
-def limit_intervals(t: np.ndarray, mask: np.ndarray, min_gap: float | None = None
-                    ) -> list[tuple[float, float]]:
+def limit_intervals(
+    t: np.ndarray, mask: np.ndarray, min_gap: float | None = None
+) -> list[tuple[float, float]]:
     """Intervals where ``mask`` is true, as ``(start, width)`` in s.
 
     Parameters
@@ -167,8 +168,9 @@ def recovery_instants(rec: Record, band: float = 0.01) -> np.ndarray:
     return out
 
 
-def _shade_limits(ax: Axes, rec: Record, d: int, color: str, slot: int, nslots: int,
-                  label: str | None) -> None:
+def _shade_limits(
+    ax: Axes, rec: Record, d: int, color: str, slot: int, nslots: int, label: str | None
+) -> None:
     ivals = limit_intervals(rec.t, rec.limit_active[:, d])
     if not ivals:
         return
@@ -176,8 +178,16 @@ def _shade_limits(ax: Axes, rec: Record, d: int, color: str, slot: int, nslots: 
         y, h, c, a = 0.0, 1.0, SHADE_COLOR, 0.45
     else:  # several: one thin strip per run along the bottom, in its colour
         y, h, c, a = 0.03 * slot, 0.03, color, 0.8
-    coll = ax.broken_barh(ivals, (y, h), transform=ax.get_xaxis_transform(), facecolors=c,
-                          alpha=a, edgecolor="none", zorder=0.5, label=label)
+    coll = ax.broken_barh(
+        ivals,
+        (y, h),
+        transform=ax.get_xaxis_transform(),
+        facecolors=c,
+        alpha=a,
+        edgecolor="none",
+        zorder=0.5,
+        label=label,
+    )
     coll.set_gid("limit-active")
 
 
@@ -192,8 +202,7 @@ def _finite_any(a: np.ndarray) -> bool:
 def _limit_line(ax: Axes, t: np.ndarray, y: np.ndarray, label: str | None, **kw) -> None:
     if not _finite_any(y):
         return
-    (line,) = ax.plot(t, np.where(np.isfinite(y), y, np.nan), label=label,
-                      **{**LIMIT_STYLE, **kw})
+    (line,) = ax.plot(t, np.where(np.isfinite(y), y, np.nan), label=label, **{**LIMIT_STYLE, **kw})
     line.set_gid("limit")
 
 
@@ -205,14 +214,24 @@ def _legend(fig: Figure, axes: np.ndarray, ncol: int | None = None) -> None:
                 handles[lab] = h
                 labels.append(lab)
     if handles:
-        fig.legend([handles[k] for k in labels], labels, loc="outside upper center",
-                   ncol=ncol or min(len(labels), 4))
+        fig.legend(
+            [handles[k] for k in labels],
+            labels,
+            loc="outside upper center",
+            ncol=ncol or min(len(labels), 4),
+        )
 
 
 # ---------------------------------------------------------------------------- trajectories
-def plot_trajectory(records: Records, *, dofs: Sequence[int] | None = None,
-                    palette: Palette | None = None, fig: Figure | None = None,
-                    width: str = "double", title: str | None = None) -> Figure:
+def plot_trajectory(
+    records: Records,
+    *,
+    dofs: Sequence[int] | None = None,
+    palette: Palette | None = None,
+    fig: Figure | None = None,
+    width: str = "double",
+    title: str | None = None,
+) -> Figure:
     """Trajectory against the target per DOF (Figs. 5, 7, 10, 13).
 
     Draws, per DOF axes: the target ``xd`` (dashed black), each record's position ``x`` in its
@@ -237,21 +256,33 @@ def plot_trajectory(records: Records, *, dofs: Sequence[int] | None = None,
         for row, d in enumerate(dofs):
             ax = axes[row, 0]
             sl = decimate(first.t.size)
-            (tl,) = ax.plot(first.t[sl], first.xd[sl, d], label="target", **TARGET_STYLE,
-                            zorder=3)
+            (tl,) = ax.plot(first.t[sl], first.xd[sl, d], label="target", **TARGET_STYLE, zorder=3)
             tl.set_gid("target")
             for i, (label, rec) in enumerate(recs.items()):
                 c = palette(label)
                 sl = decimate(rec.t.size)
                 t = rec.t[sl]
                 if _finite_any(rec.env_lower[:, d]) and _finite_any(rec.env_upper[:, d]):
-                    band = ax.fill_between(t, rec.env_lower_abs[sl, d], rec.env_upper_abs[sl, d],
-                                           color=c, alpha=BAND_ALPHA, linewidth=0,
-                                           label=_band_label(label))
+                    band = ax.fill_between(
+                        t,
+                        rec.env_lower_abs[sl, d],
+                        rec.env_upper_abs[sl, d],
+                        color=c,
+                        alpha=BAND_ALPHA,
+                        linewidth=0,
+                        label=_band_label(label),
+                    )
                     band.set_gid("envelope")
                 ax.plot(t, rec.x[sl, d], color=c, label=label, zorder=2)
-                _shade_limits(ax, rec, d, c, i, len(recs),
-                              "limit binds" if len(recs) == 1 else f"{label}: limit binds")
+                _shade_limits(
+                    ax,
+                    rec,
+                    d,
+                    c,
+                    i,
+                    len(recs),
+                    "limit binds" if len(recs) == 1 else f"{label}: limit binds",
+                )
             ax.set_ylabel(f"${names[d]}$ (m)")
         axes[-1, 0].set_xlabel("time (s)")
         if title:
@@ -260,10 +291,16 @@ def plot_trajectory(records: Records, *, dofs: Sequence[int] | None = None,
     return fig
 
 
-def plot_error(records: Records, *, marks: Mapping[str, float] | None = None,
-               dofs: Sequence[int] | None = None, palette: Palette | None = None,
-               fig: Figure | None = None, width: str = "double",
-               title: str | None = None) -> Figure:
+def plot_error(
+    records: Records,
+    *,
+    marks: Mapping[str, float] | None = None,
+    dofs: Sequence[int] | None = None,
+    palette: Palette | None = None,
+    fig: Figure | None = None,
+    width: str = "double",
+    title: str | None = None,
+) -> Figure:
     """Tracking error ``x - xd`` against time per DOF, in mm, with recovery times marked.
 
     Parameters
@@ -290,28 +327,42 @@ def plot_error(records: Records, *, marks: Mapping[str, float] | None = None,
     return fig
 
 
-def _draw_error(ax: Axes, recs: dict[str, Record], d: int, name: str, marks: dict,
-                palette: Palette) -> None:
+def _draw_error(
+    ax: Axes, recs: dict[str, Record], d: int, name: str, marks: dict, palette: Palette
+) -> None:
     for i, (label, rec) in enumerate(recs.items()):
         c = palette(label)
         sl = decimate(rec.t.size)
         ax.plot(rec.t[sl], 1e3 * rec.error[sl, d], color=c, label=label)
-        _shade_limits(ax, rec, d, c, i, len(recs),
-                      "limit binds" if len(recs) == 1 else f"{label}: limit binds")
+        _shade_limits(
+            ax,
+            rec,
+            d,
+            c,
+            i,
+            len(recs),
+            "limit binds" if len(recs) == 1 else f"{label}: limit binds",
+        )
         tr = marks.get(label)
         if tr is not None and np.ndim(tr) > 0:  # one instant per DOF
             tr = np.asarray(tr, float)[d] if d < np.size(tr) else None
         if tr is not None and np.isfinite(tr):
-            line = ax.axvline(tr, color=c, linestyle="-.", linewidth=0.8,
-                              label=f"{label} recovered")
+            line = ax.axvline(
+                tr, color=c, linestyle="-.", linewidth=0.8, label=f"{label} recovered"
+            )
             line.set_gid("recovery")
     ax.axhline(0.0, color="black", linewidth=0.5)
     ax.set_ylabel(f"$e_{{{name}}}$ (mm)")
 
 
-def plot_comparison(records: Records, *, marks: Mapping[str, float] | None = None,
-                    palette: Palette | None = None, fig: Figure | None = None,
-                    title: str | None = None) -> Figure:
+def plot_comparison(
+    records: Records,
+    *,
+    marks: Mapping[str, float] | None = None,
+    palette: Palette | None = None,
+    fig: Figure | None = None,
+    title: str | None = None,
+) -> Figure:
     """Controllers on the same axes, one rig (Fig. 13): left column the trajectories against
     the target (with each envelope band), right column the tracking errors with the recovery
     times marked; one row per DOF. Double-column width."""
@@ -324,18 +375,24 @@ def plot_comparison(records: Records, *, marks: Mapping[str, float] | None = Non
         for d in range(len(names)):
             ax = axes[d, 0]
             sl = decimate(first.t.size)
-            (tl,) = ax.plot(first.t[sl], first.xd[sl, d], label="target", **TARGET_STYLE,
-                            zorder=3)
+            (tl,) = ax.plot(first.t[sl], first.xd[sl, d], label="target", **TARGET_STYLE, zorder=3)
             tl.set_gid("target")
             for label, rec in recs.items():
                 c = palette(label)
                 sl = decimate(rec.t.size)
                 if _finite_any(rec.env_lower[:, d]) and _finite_any(rec.env_upper[:, d]):
-                    band = ax.fill_between(rec.t[sl], rec.env_lower_abs[sl, d],
-                                           rec.env_upper_abs[sl, d], color=c, alpha=BAND_ALPHA,
-                                           linewidth=0, label=_band_label(label))
+                    band = ax.fill_between(
+                        rec.t[sl],
+                        rec.env_lower_abs[sl, d],
+                        rec.env_upper_abs[sl, d],
+                        color=c,
+                        alpha=BAND_ALPHA,
+                        linewidth=0,
+                        label=_band_label(label),
+                    )
                     band.set_gid("envelope")
                 ax.plot(rec.t[sl], rec.x[sl, d], color=c, label=label)
+            _fit_to_paths(ax, [first.xd[:, d]] + [r.x[:, d] for r in recs.values()])
             ax.set_ylabel(f"${names[d]}$ (m)")
             _draw_error(axes[d, 1], recs, d, names[d], dict(marks or {}), palette)
         for ax in axes[-1]:
@@ -346,10 +403,25 @@ def plot_comparison(records: Records, *, marks: Mapping[str, float] | None = Non
     return fig
 
 
+def _fit_to_paths(ax: Axes, paths: list[np.ndarray]) -> None:
+    # A wide envelope (0.3 m at t = 0) would squash the trajectories being compared: frame
+    # the paths; the band is drawn in full in the per-controller trajectory figures.
+    lo = min(float(np.nanmin(p)) for p in paths)
+    hi = max(float(np.nanmax(p)) for p in paths)
+    pad = max(0.3 * (hi - lo), 0.005)
+    cur = ax.get_ylim()
+    ax.set_ylim(max(cur[0], lo - pad), min(cur[1], hi + pad))
+
+
 # ---------------------------------------------------------------------------- forces
-def plot_tensions(records: Records, *, palette: Palette | None = None,
-                  fig: Figure | None = None, width: str = "double",
-                  title: str | None = None) -> Figure:
+def plot_tensions(
+    records: Records,
+    *,
+    palette: Palette | None = None,
+    fig: Figure | None = None,
+    width: str = "double",
+    title: str | None = None,
+) -> Figure:
     """Cable tensions over time, one axes per cable, one line per controller (Figs. 8, 11,
     14, 15), with the tension limits (``tension_upper``, and ``tension_lower`` when above 0 N)
     drawn where finite."""
@@ -360,8 +432,10 @@ def plot_tensions(records: Records, *, palette: Palette | None = None,
     nrows = int(np.ceil(m / ncols))
     with style():
         if fig is None:
-            fig = Figure(figsize=figsize(width, 0.42 if ncols == 1 else 0.55, rows=nrows),
-                         layout="constrained")
+            fig = Figure(
+                figsize=figsize(width, 0.42 if ncols == 1 else 0.55, rows=nrows),
+                layout="constrained",
+            )
         axes = fig.subplots(nrows, ncols, sharex=True, squeeze=False)
         for j in range(nrows * ncols):
             ax = axes.flat[j]
@@ -378,8 +452,11 @@ def plot_tensions(records: Records, *, palette: Palette | None = None,
                 if not any(b.shape == up.shape and np.array_equal(b, up) for b in drawn):
                     _limit_line(ax, t, up, "tension limit")
                     drawn.append(up)
-                if _finite_any(lo) and np.nanmax(lo) > 0 and not any(
-                        b.shape == lo.shape and np.array_equal(b, lo) for b in drawn):
+                if (
+                    _finite_any(lo)
+                    and np.nanmax(lo) > 0
+                    and not any(b.shape == lo.shape and np.array_equal(b, lo) for b in drawn)
+                ):
                     _limit_line(ax, t, lo, "tension limit")
                     drawn.append(lo)
             ax.set_ylabel(f"$F_{{{j + 1}}}$ (N)")
@@ -415,9 +492,14 @@ def torque_index(rec: Record, tension: np.ndarray) -> np.ndarray:
     return 100.0 * np.asarray(tension, float) * r / rated
 
 
-def plot_torque_index(records: Records, *, palette: Palette | None = None,
-                      fig: Figure | None = None, width: str = "double",
-                      title: str | None = None) -> Figure:
+def plot_torque_index(
+    records: Records,
+    *,
+    palette: Palette | None = None,
+    fig: Figure | None = None,
+    width: str = "double",
+    title: str | None = None,
+) -> Figure:
     """Motor torque index over time, one axes per motor, where the limit is a torque limit
     (Figs. 6, 9, 12); the driver's limit (the tension cap as an index) is drawn where finite.
 
@@ -439,8 +521,7 @@ def plot_torque_index(records: Records, *, palette: Palette | None = None,
             for label, rec in recs.items():
                 sl = decimate(rec.t.size)
                 t = rec.t[sl]
-                ax.plot(t, torque_index(rec, rec.tension[sl, j]), color=palette(label),
-                        label=label)
+                ax.plot(t, torque_index(rec, rec.tension[sl, j]), color=palette(label), label=label)
                 up = torque_index(rec, rec.tension_upper[sl, j])
                 if not any(np.array_equal(b, up) for b in drawn):
                     _limit_line(ax, t, up, "torque limit")
@@ -453,9 +534,14 @@ def plot_torque_index(records: Records, *, palette: Palette | None = None,
     return fig
 
 
-def plot_control_input(records: Records, *, palette: Palette | None = None,
-                       fig: Figure | None = None, width: str = "double",
-                       title: str | None = None) -> Figure:
+def plot_control_input(
+    records: Records,
+    *,
+    palette: Palette | None = None,
+    fig: Figure | None = None,
+    width: str = "double",
+    title: str | None = None,
+) -> Figure:
     """Generalised force per DOF: delivered (solid) and commanded (thin, where it differs),
     with the box limits drawn where finite and the binding intervals shaded."""
     recs = _as_mapping(records)
@@ -472,8 +558,14 @@ def plot_control_input(records: Records, *, palette: Palette | None = None,
                 t = rec.t[sl]
                 ax.plot(t, rec.w_applied[sl, d], color=c, label=f"{label} delivered")
                 if rec.limit_active[:, d].any():
-                    ax.plot(t, rec.w_cmd[sl, d], color=c, linewidth=0.5, alpha=0.6,
-                            label=f"{label} commanded")
+                    ax.plot(
+                        t,
+                        rec.w_cmd[sl, d],
+                        color=c,
+                        linewidth=0.5,
+                        alpha=0.6,
+                        label=f"{label} commanded",
+                    )
                 for b in (rec.box_lower[sl, d], rec.box_upper[sl, d]):
                     if not any(np.array_equal(b, o) for o in drawn):
                         _limit_line(ax, t, b, "box limit")
@@ -494,10 +586,18 @@ def plot_control_input(records: Records, *, palette: Palette | None = None,
 
 
 # ---------------------------------------------------------------------------- studies
-def plot_sweep(rows: Sequence[Mapping], param: str, metric: str, *, by: str = "label",
-               ax: Axes | None = None, palette: Palette | None = None,
-               ylabel: str | None = None, xlabel: str | None = None,
-               logx: bool = False) -> Figure:
+def plot_sweep(
+    rows: Sequence[Mapping],
+    param: str,
+    metric: str,
+    *,
+    by: str = "label",
+    ax: Axes | None = None,
+    palette: Palette | None = None,
+    ylabel: str | None = None,
+    xlabel: str | None = None,
+    logx: bool = False,
+) -> Figure:
     """A metric against a swept parameter, one line per controller (Figs. A1-A3 style).
 
     Parameters
@@ -529,8 +629,14 @@ def plot_sweep(rows: Sequence[Mapping], param: str, metric: str, *, by: str = "l
         for label, pts in groups.items():
             xs = [cats.index(x) if x in cats else float(x) for x, _ in pts]
             order = np.argsort(xs, kind="stable")
-            ax.plot(np.asarray(xs)[order], np.asarray([y for _, y in pts])[order], marker="o",
-                    markersize=3, color=palette(label), label=label)
+            ax.plot(
+                np.asarray(xs)[order],
+                np.asarray([y for _, y in pts])[order],
+                marker="o",
+                markersize=3,
+                color=palette(label),
+                label=label,
+            )
         if cats:
             ax.set_xticks(range(len(cats)), [str(c) for c in cats])
         if logx and not cats:
@@ -549,8 +655,12 @@ def _is_finite(v) -> bool:
         return False
 
 
-def plot_solve_times(data: Records | Mapping[str, np.ndarray], *, ax: Axes | None = None,
-                     palette: Palette | None = None) -> Figure:
+def plot_solve_times(
+    data: Records | Mapping[str, np.ndarray],
+    *,
+    ax: Axes | None = None,
+    palette: Palette | None = None,
+) -> Figure:
     """Distribution of the controller's step time per controller: an empirical CDF on a log
     time axis (ms), one line per controller, median marked.
 
@@ -600,8 +710,9 @@ def _anchors(rec: Record) -> np.ndarray:
     return _planar(rec, a)
 
 
-def plot_rig(record: Record, *, ax: Axes | None = None, palette: Palette | None = None,
-             snapshots: int = 4) -> Figure:
+def plot_rig(
+    record: Record, *, ax: Axes | None = None, palette: Palette | None = None, snapshots: int = 4
+) -> Figure:
     """The rig drawn in its plane: frame, anchors, the cables at a few instants, and the
     platform's path over the run beside the target path (single-column width)."""
     palette = palette or Palette()
@@ -623,17 +734,23 @@ def plot_rig(record: Record, *, ax: Axes | None = None, palette: Palette | None 
         for n, k in enumerate(idx):
             alpha = 0.25 + 0.6 * (n + 1) / len(idx)
             for j, a in enumerate(A):
-                (cl,) = ax.plot([a[0], path[k, 0]], [a[1], path[k, 1]], color="#777777",
-                                linewidth=0.6, alpha=alpha,
-                                label="cables" if (n == 0 and j == 0) else "_")
+                (cl,) = ax.plot(
+                    [a[0], path[k, 0]],
+                    [a[1], path[k, 1]],
+                    color="#777777",
+                    linewidth=0.6,
+                    alpha=alpha,
+                    label="cables" if (n == 0 and j == 0) else "_",
+                )
                 cl.set_gid("cable")
         (tl,) = ax.plot(target[:, 0], target[:, 1], label="target", **TARGET_STYLE)
         tl.set_gid("target")
         (pl,) = ax.plot(path[:, 0], path[:, 1], color=palette(label), label=f"{label} path")
         pl.set_gid("path")
         ax.plot(*path[-1], marker="s", color=palette(label), markersize=4, linestyle="none")
-        an = ax.scatter(A[:, 0], A[:, 1], marker="^", s=22, color="black", zorder=4,
-                        label="anchors")
+        an = ax.scatter(
+            A[:, 0], A[:, 1], marker="^", s=22, color="black", zorder=4, label="anchors"
+        )
         an.set_gid("anchor")
         for j, a in enumerate(A):
             ax.annotate(f"A{j + 1}", a, xytext=(3, 3), textcoords="offset points", fontsize=6)
@@ -648,14 +765,20 @@ def plot_rig(record: Record, *, ax: Axes | None = None, palette: Palette | None 
 def _rect(lo, hi):
     from matplotlib.patches import Rectangle
 
-    r = Rectangle((lo[0], lo[1]), hi[0] - lo[0], hi[1] - lo[1], fill=False,
-                  edgecolor="#999999", linewidth=0.6, linestyle="--")
+    r = Rectangle(
+        (lo[0], lo[1]),
+        hi[0] - lo[0],
+        hi[1] - lo[1],
+        fill=False,
+        edgecolor="#999999",
+        linewidth=0.6,
+        linestyle="--",
+    )
     r.set_gid("frame")
     return r
 
 
-def animate_run(record: Record, *, frames: int = 60, fps: int = 15,
-                fig: Figure | None = None):
+def animate_run(record: Record, *, frames: int = 60, fps: int = 15, fig: Figure | None = None):
     """An animation of one run: the platform moving, its cables coloured by tension (and
     labelled in N), the target as a cross. Small by design (``frames`` frames).
 
@@ -677,7 +800,9 @@ def animate_run(record: Record, *, frames: int = 60, fps: int = 15,
     norm, cmap = Normalize(0.0, max(fmax, 1e-9)), colormaps["viridis"]
     with style():
         if fig is None:
-            fig = Figure(figsize=(SINGLE, SINGLE * 0.85), dpi=80, layout="constrained")
+            # A fixed layout: re-solving a constrained layout on every frame triples the time.
+            fig = Figure(figsize=(4.4, 3.4), dpi=100)
+            fig.subplots_adjust(left=0.14, right=0.98, bottom=0.13, top=0.92)
         ax = fig.subplots()
         pts = np.vstack((A, P, T))
         pad = 0.05 * max(np.ptp(pts[:, 0]), np.ptp(pts[:, 1]), 0.1)
@@ -688,12 +813,18 @@ def animate_run(record: Record, *, frames: int = 60, fps: int = 15,
         ax.set_ylabel("$z$ (m)")
         ax.scatter(A[:, 0], A[:, 1], marker="^", color="black", s=20)
         cables = [ax.plot([], [], linewidth=2.0)[0] for _ in A]
-        texts = [ax.text(0, 0, "", fontsize=6) for _ in A]
-        (plat,) = ax.plot([], [], marker="s", color=Palette()(record_label(record)),
-                          markersize=6, linestyle="none")
+        texts = [ax.text(0, 0, "", fontsize=7) for _ in A]
+        (plat,) = ax.plot(
+            [],
+            [],
+            marker="s",
+            color=Palette()(record_label(record)),
+            markersize=6,
+            linestyle="none",
+        )
         (targ,) = ax.plot([], [], marker="x", color="black", markersize=6, linestyle="none")
         clock = ax.set_title("", loc="left", pad=2)
-        fig.colorbar(_Mappable(norm, cmap), ax=ax, label="tension (N)", shrink=0.8)
+        fig.colorbar(_Mappable(norm, cmap), ax=ax, label="tension (N)", shrink=0.7)
 
         def draw(n):
             k = idx[n]
@@ -716,4 +847,3 @@ def _Mappable(norm, cmap):
     from matplotlib.cm import ScalarMappable
 
     return ScalarMappable(norm=norm, cmap=cmap)
-

@@ -55,6 +55,8 @@ __all__ = ["make_report", "ReportError", "MAX_PANELS"]
 MAX_PANELS = 8
 #: Controllers per panel drawn at most.
 MAX_LABELS = 6
+#: Frames of each animation (``gif=True``): a few seconds of encoding per panel.
+GIF_FRAMES = 40
 #: Table rows per PDF page.
 ROWS_PER_PAGE = 28
 
@@ -115,8 +117,10 @@ def make_report(results_dir: Path | str, *, gif: bool = False) -> Path:
     records, missing = _load(results_dir, panels)
     entries = _figures(panels, records, rows, roles, palette, band)
 
-    contents = [{"kind": "summary", "name": "summary", "title": f"Study {name}"},
-                {"kind": "config", "name": "config", "title": "Configuration"}]
+    contents = [
+        {"kind": "summary", "name": "summary", "title": f"Study {name}"},
+        {"kind": "config", "name": "config", "title": "Configuration"},
+    ]
     slugs = ["tracking", "effort"][: len(tables) - 1] + ["paper"]
     if len(tables) - 1 > 2:  # results_tables grew: name the extra ones by title
         slugs = [_slug(t.title) for t in tables[:-1]] + ["paper"]
@@ -124,20 +128,24 @@ def make_report(results_dir: Path | str, *, gif: bool = False) -> Path:
     for slug, tab in tables:
         (out / "tables" / f"{slug}.md").write_text(tab.to_markdown(), encoding="utf-8")
         (out / "tables" / f"{slug}.csv").write_text(tab.to_csv(), encoding="utf-8")
-        (out / "tables" / f"{slug}.tex").write_text(tab.to_latex(f"tab:{slug}"),
-                                                    encoding="utf-8")
+        (out / "tables" / f"{slug}.tex").write_text(tab.to_latex(f"tab:{slug}"), encoding="utf-8")
     notes = [f"Run {rid}: record not found or unreadable ({why})." for rid, why in missing]
     if left_out:
-        notes.append(f"{len(left_out)} panel(s) not drawn (over {MAX_PANELS}): "
-                     + ", ".join(left_out) + ".")
+        notes.append(
+            f"{len(left_out)} panel(s) not drawn (over {MAX_PANELS}): " + ", ".join(left_out) + "."
+        )
 
     pdf_path = out / "report.pdf"
-    with PdfPages(pdf_path, metadata={"Title": f"cdr-study report: {name}",
-                                      "Subject": "Section IV-B comparison"}) as pdf:
-        pdf.savefig(_text_page(f"Study {name}", _summary_text(config, manifest, rows,
-                                                              sentences, notes)))
-        pdf.savefig(_text_page("Configuration (resolved, in brief)", _config_brief(config),
-                               mono=True))
+    with PdfPages(
+        pdf_path,
+        metadata={"Title": f"cdr-study report: {name}", "Subject": "Section IV-B comparison"},
+    ) as pdf:
+        pdf.savefig(
+            _text_page(f"Study {name}", _summary_text(config, manifest, rows, sentences, notes))
+        )
+        pdf.savefig(
+            _text_page("Configuration (resolved, in brief)", _config_brief(config), mono=True)
+        )
         for slug, tab in tables:
             for k, page in enumerate(_table_pages(tab)):
                 pdf.savefig(page)
@@ -149,8 +157,9 @@ def make_report(results_dir: Path | str, *, gif: bool = False) -> Path:
             contents.append({"kind": "figure", "name": e.name, "title": e.title})
     gifs = _gifs(out, panels, records) if gif else []
     (out / "contents.json").write_text(json.dumps(contents, indent=1) + "\n", encoding="utf-8")
-    (out / "index.md").write_text(_index(name, sentences, notes, tables, entries, gifs),
-                                  encoding="utf-8")
+    (out / "index.md").write_text(
+        _index(name, sentences, notes, tables, entries, gifs), encoding="utf-8"
+    )
     return pdf_path
 
 
@@ -232,32 +241,65 @@ def _figures(panels, records, rows, roles, palette, band) -> list[_Entry]:
             continue
         title = pname.replace("_", " ")
         marks = {lab: F.recovery_instants(r, band) for lab, r in recs.items()}
-        entries.append(_Entry(f"compare_{pname}",
-                              f"{title}: controllers on the same axes, trajectories and errors "
-                              f"(recovery band {band:g} m)",
-                              F.plot_comparison(recs, marks=marks, palette=palette)))
+        entries.append(
+            _Entry(
+                f"compare_{pname}",
+                f"{title}: controllers on the same axes, trajectories and errors "
+                f"(recovery band {band:g} m)",
+                F.plot_comparison(recs, marks=marks, palette=palette),
+            )
+        )
         for lab, rec in recs.items():
-            entries.append(_Entry(f"trajectory_{pname}_{_slug(lab)}",
-                                  f"{title}: {lab}, trajectory vs target",
-                                  F.plot_trajectory({lab: rec}, palette=palette)))
-        entries.append(_Entry(f"tensions_{pname}", f"{title}: cable tensions",
-                              F.plot_tensions(recs, palette=palette)))
+            entries.append(
+                _Entry(
+                    f"trajectory_{pname}_{_slug(lab)}",
+                    f"{title}: {lab}, trajectory vs target",
+                    F.plot_trajectory({lab: rec}, palette=palette),
+                )
+            )
+        entries.append(
+            _Entry(
+                f"tensions_{pname}",
+                f"{title}: cable tensions",
+                F.plot_tensions(recs, palette=palette),
+            )
+        )
         if any(F.has_torque_index(r) for r in recs.values()):
-            entries.append(_Entry(f"torque_index_{pname}", f"{title}: motor torque index",
-                                  F.plot_torque_index(recs, palette=palette)))
-        if any(np.isfinite(r.box_lower).any() or np.isfinite(r.box_upper).any()
-               for r in recs.values()):
-            entries.append(_Entry(f"control_input_{pname}",
-                                  f"{title}: generalised force and the box limits",
-                                  F.plot_control_input(recs, palette=palette)))
-        entries.append(_Entry(f"rig_{pname}", f"{title}: the rig and each controller's path",
-                              _rig_figure(recs, palette)))
+            entries.append(
+                _Entry(
+                    f"torque_index_{pname}",
+                    f"{title}: motor torque index",
+                    F.plot_torque_index(recs, palette=palette),
+                )
+            )
+        if any(
+            np.isfinite(r.box_lower).any() or np.isfinite(r.box_upper).any() for r in recs.values()
+        ):
+            entries.append(
+                _Entry(
+                    f"control_input_{pname}",
+                    f"{title}: generalised force and the box limits",
+                    F.plot_control_input(recs, palette=palette),
+                )
+            )
+        entries.append(
+            _Entry(
+                f"rig_{pname}",
+                f"{title}: the rig and each controller's path",
+                _rig_figure(recs, palette),
+            )
+        )
         for lab, rec in recs.items():
             all_solve.setdefault(lab, []).append(rec.solve_time)
     if all_solve:
         data = {lab: np.concatenate(v) for lab, v in all_solve.items()}
-        entries.append(_Entry("solve_times", "controller step time per controller",
-                              F.plot_solve_times(data, palette=palette)))
+        entries.append(
+            _Entry(
+                "solve_times",
+                "controller step time per controller",
+                F.plot_solve_times(data, palette=palette),
+            )
+        )
     entries += _sweep_figures(rows, roles, palette)
     return entries
 
@@ -287,24 +329,40 @@ def _sweep_figures(rows, roles, palette) -> list[_Entry]:
         others = [q for q in roles["params"] if q != p]
         ref = rows[0]
         # The other swept keys held at the first run's values, so each line is one sweep.
-        sel = [r for r in rows if all(repr(r.get(q)) == repr(ref.get(q)) for q in others)
-               and _is_num(r.get(p))]
+        sel = [
+            r
+            for r in rows
+            if all(repr(r.get(q)) == repr(ref.get(q)) for q in others) and _is_num(r.get(p))
+        ]
         for rig in dict.fromkeys(str(r.get(rig_k)) for r in sel) if rig_k else [""]:
             rr = [r for r in sel if not rig_k or str(r.get(rig_k)) == rig]
-            derived = [{"label": r.get(lab_k), p: r.get(p),
-                        "max_error": _worst_error(r, err),
-                        "recovery": _worst_recovery(r, rec)} for r in rr]
+            derived = [
+                {
+                    "label": r.get(lab_k),
+                    p: r.get(p),
+                    "max_error": _worst_error(r, err),
+                    "recovery": _worst_recovery(r, rec),
+                }
+                for r in rr
+            ]
             with style():
                 fig = Figure(figsize=(DOUBLE, 2.3), layout="constrained")
                 a1, a2 = fig.subplots(1, 2)
-                F.plot_sweep(derived, p, "max_error", ax=a1, palette=palette,
-                             ylabel="worst max |e| (m)")
-                F.plot_sweep(derived, p, "recovery", ax=a2, palette=palette,
-                             ylabel="worst recovery (s)")
+                F.plot_sweep(
+                    derived, p, "max_error", ax=a1, palette=palette, ylabel="worst max |e| (m)"
+                )
+                F.plot_sweep(
+                    derived, p, "recovery", ax=a2, palette=palette, ylabel="worst recovery (s)"
+                )
                 fixed = ", ".join(f"{q}={ref.get(q)}" for q in others)
                 fig.suptitle(f"{rig}: sweep of {p}" + (f" ({fixed})" if fixed else ""))
-            entries.append(_Entry(f"sweep_{_slug(p)}_{_slug(rig)}",
-                                  f"{rig}: max error and recovery against {p}", fig))
+            entries.append(
+                _Entry(
+                    f"sweep_{_slug(p)}_{_slug(rig)}",
+                    f"{rig}: max error and recovery against {p}",
+                    fig,
+                )
+            )
     return entries
 
 
@@ -321,9 +379,9 @@ def _gifs(out: Path, panels, records) -> list[Path]:
         if not recs:
             continue
         rec = next(iter(recs.values()))
-        anim = F.animate_run(rec, frames=48)
+        anim = F.animate_run(rec, frames=GIF_FRAMES)
         path = out / f"anim_{pname}.gif"
-        anim.save(path, writer=PillowWriter(fps=12), dpi=70)
+        anim.save(path, writer=PillowWriter(fps=12), dpi=100)
         paths.append(path)
     return paths
 
@@ -336,8 +394,15 @@ _LANDSCAPE = (11.0, 8.5)
 def _text_page(title: str, text: str, mono: bool = False) -> Figure:
     fig = Figure(figsize=_PAGE)
     fig.text(0.07, 0.95, title, fontsize=14, weight="bold", va="top")
-    fig.text(0.07, 0.92, text, fontsize=7.5 if mono else 9, va="top",
-             family="monospace" if mono else "serif", linespacing=1.35)
+    fig.text(
+        0.07,
+        0.92,
+        text,
+        fontsize=7.5 if mono else 9,
+        va="top",
+        family="monospace" if mono else "serif",
+        linespacing=1.35,
+    )
     return fig
 
 
@@ -349,8 +414,10 @@ def _summary_text(config, manifest, rows, sentences, notes) -> str:
     lines.append(f"Results of {stamp}; report made {time.strftime('%Y-%m-%d %H:%M')}.")
     git = manifest.get("git") or {}
     if git.get("commit"):
-        lines.append(f"Code: commit {str(git['commit'])[:12]}"
-                     + (" (uncommitted changes)" if git.get("dirty") else ""))
+        lines.append(
+            f"Code: commit {str(git['commit'])[:12]}"
+            + (" (uncommitted changes)" if git.get("dirty") else "")
+        )
     lines += ["", "What the numbers say:", ""]
     for s in sentences:
         lines += textwrap.wrap(s, 100, initial_indent="- ", subsequent_indent="  ")
@@ -358,29 +425,36 @@ def _summary_text(config, manifest, rows, sentences, notes) -> str:
         lines += ["", "Notes:"]
         for s in notes:
             lines += textwrap.wrap(s, 100, initial_indent="- ", subsequent_indent="  ")
-    lines += ["", "Definitions: max |e| = max |x - xd| per DOF; recovery = worst time, over the "
-              "instants the", "limit stops binding, until the error is back within the band; "
-              "at limit = time the delivered", "force differs from the commanded one. The "
-              "paper's numbers are its envelope controller's."]
+    lines += [
+        "",
+        "Definitions: max |e| = max |x - xd| per DOF; recovery = worst time, over the instants the",
+        "limit stops binding, until the error is back within the band; "
+        "at limit = time the delivered",
+        "force differs from the commanded one. The paper's numbers are its envelope controller's.",
+    ]
     return "\n".join(lines)
 
 
 def _config_brief(config: Mapping, max_lines: int = 90) -> str:
     if not config:
         return "(no config.resolved.yaml in the results folder)"
-    brief = {k: config[k] for k in ("name", "description", "scenario", "controllers", "sweep",
-                                    "metrics") if k in config}
+    brief = {
+        k: config[k]
+        for k in ("name", "description", "scenario", "controllers", "sweep", "metrics")
+        if k in config
+    }
     text = yaml.safe_dump(brief, sort_keys=False, default_flow_style=None, width=110)
     lines = text.splitlines()
     if len(lines) > max_lines:
-        lines = lines[:max_lines] + [f"... ({len(lines) - max_lines} more lines in "
-                                     "config.resolved.yaml)"]
+        lines = lines[:max_lines] + [
+            f"... ({len(lines) - max_lines} more lines in config.resolved.yaml)"
+        ]
     return "\n".join(line if len(line) <= 120 else line[:117] + "..." for line in lines)
 
 
 def _table_pages(tab: Table) -> list[Figure]:
     pages = []
-    chunks = [tab.rows[i:i + ROWS_PER_PAGE] for i in range(0, len(tab.rows), ROWS_PER_PAGE)]
+    chunks = [tab.rows[i : i + ROWS_PER_PAGE] for i in range(0, len(tab.rows), ROWS_PER_PAGE)]
     for k, chunk in enumerate(chunks or [[]]):
         fig = Figure(figsize=_LANDSCAPE)
         title = tab.title + (f" ({k + 1}/{len(chunks)})" if len(chunks) > 1 else "")
@@ -399,8 +473,14 @@ def _table_pages(tab: Table) -> list[Figure]:
                 cell.set_height(cell.get_height() * 2.2)
                 cell.set_facecolor("#EEEEEE")
         if tab.notes:
-            fig.text(0.04, 0.06, "\n".join(textwrap.wrap(" ".join(tab.notes), 160)),
-                     fontsize=7, va="top", style="italic")
+            fig.text(
+                0.04,
+                0.06,
+                "\n".join(textwrap.wrap(" ".join(tab.notes), 160)),
+                fontsize=7,
+                va="top",
+                style="italic",
+            )
         pages.append(fig)
     return pages
 
@@ -410,13 +490,20 @@ def _index(name, sentences, notes, tables, entries, gifs) -> str:
     out += [f"- {s}" for s in sentences + notes]
     out += ["", "## Tables", ""]
     for slug, tab in tables:
-        out.append(f"- {tab.title}: [Markdown](tables/{slug}.md), "
-                   f"[CSV](tables/{slug}.csv), [LaTeX](tables/{slug}.tex)")
+        out.append(
+            f"- {tab.title}: [Markdown](tables/{slug}.md), "
+            f"[CSV](tables/{slug}.csv), [LaTeX](tables/{slug}.tex)"
+        )
     out += ["", "## Figures", ""]
     for e in entries:
-        out += [f"### {e.title}", "",
-                f"![{e.title}](figures/{e.name}.png)", "",
-                f"[PNG](figures/{e.name}.png) · [PDF](figures/{e.name}.pdf)", ""]
+        out += [
+            f"### {e.title}",
+            "",
+            f"![{e.title}](figures/{e.name}.png)",
+            "",
+            f"[PNG](figures/{e.name}.png) · [PDF](figures/{e.name}.pdf)",
+            "",
+        ]
     if gifs:
         out += ["## Animations", ""] + [f"![{p.stem}]({p.name})" for p in gifs] + [""]
     return "\n".join(out)

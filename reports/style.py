@@ -57,8 +57,16 @@ RC = {
 }
 
 # Okabe-Ito, without yellow (too light on white paper) and black (kept for the target).
-_OKABE_ITO = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#882255",
-              "#117733")
+_OKABE_ITO = (
+    "#0072B2",
+    "#D55E00",
+    "#009E73",
+    "#CC79A7",
+    "#E69F00",
+    "#56B4E9",
+    "#882255",
+    "#117733",
+)
 #: Fixed colours for the controllers the study compares (matched on the label's prefix).
 _KNOWN = {"envelope": "#0072B2", "mpc": "#D55E00", "pd": "#009E73"}
 
@@ -84,8 +92,9 @@ class Palette:
             return self._colors[label]
         used = set(self._colors.values())
         key = label.lower()
-        color = next((c for name, c in _KNOWN.items() if key.startswith(name) and c not in used),
-                     None)
+        color = next(
+            (c for name, c in _KNOWN.items() if key.startswith(name) and c not in used), None
+        )
         if color is None:
             free = [c for c in _OKABE_ITO if c not in used]
             color = free[0] if free else _OKABE_ITO[len(self._colors) % len(_OKABE_ITO)]
@@ -104,8 +113,9 @@ def style() -> Iterator[None]:
         yield
 
 
-def figsize(width: str | float = "single", aspect: float = 0.62,
-            rows: int = 1) -> tuple[float, float]:
+def figsize(
+    width: str | float = "single", aspect: float = 0.62, rows: int = 1
+) -> tuple[float, float]:
     """Figure size (in) at an IEEE column width.
 
     Parameters

@@ -35,8 +35,9 @@ def _worst_recovery(row: Mapping, cols: Sequence[Column]) -> float:
     return math.inf if any(math.isnan(v) for v in vals) else max(vals)
 
 
-def compare_group(rows: Sequence[Mapping], label_key: str, err_cols: Sequence[Column],
-                  rec_cols: Sequence[Column]) -> dict:
+def compare_group(
+    rows: Sequence[Mapping], label_key: str, err_cols: Sequence[Column], rec_cols: Sequence[Column]
+) -> dict:
     """Rank the controllers of one sweep point.
 
     Returns
@@ -45,24 +46,32 @@ def compare_group(rows: Sequence[Mapping], label_key: str, err_cols: Sequence[Co
         ``error``: list of (label, worst max error m) sorted ascending (finite only);
         ``recovery``: list of (label, worst recovery s, inf = not recovered) sorted ascending.
     """
-    err = sorted(((str(r.get(label_key)), _worst_error(r, err_cols)) for r in rows),
-                 key=lambda p: p[1])
-    rec = sorted(((str(r.get(label_key)), _worst_recovery(r, rec_cols)) for r in rows),
-                 key=lambda p: p[1])
-    return {"error": [p for p in err if math.isfinite(p[1])],
-            "recovery": [p for p in rec if not math.isnan(p[1])]}
+    # NaN is dropped before sorting: it compares false with everything and would scramble it.
+    err = [(str(r.get(label_key)), _worst_error(r, err_cols)) for r in rows]
+    rec = [(str(r.get(label_key)), _worst_recovery(r, rec_cols)) for r in rows]
+    return {
+        "error": sorted((p for p in err if math.isfinite(p[1])), key=lambda p: p[1]),
+        "recovery": sorted((p for p in rec if not math.isnan(p[1])), key=lambda p: p[1]),
+    }
 
 
 def _error_sentence(ranked) -> str:
     if len(ranked) < 2:
         return ""
     (b, vb), (n, vn) = ranked[0], ranked[1]
-    ratio = f"{vn / vb:.2g}x lower" if vb > 0 else "zero error"
+    ratio = _margin(vb, vn)
     est = "lower" if len(ranked) == 2 else "lowest"
     text = f"{b} had the {est} max error ({vb:.3g} m vs {vn:.3g} m for {n}, {ratio})"
     if len(ranked) > 2:
         text += "; then " + ", ".join(f"{lab} {v:.3g} m" for lab, v in ranked[2:])
     return text
+
+
+def _margin(best: float, other: float) -> str:
+    if best <= 0:
+        return "zero error"
+    r = other / best
+    return f"{r:.2g}x lower" if r >= 2 else f"{100 * (1 - best / other):.2g}% lower"
 
 
 def _recovery_sentence(ranked) -> str:
@@ -75,8 +84,10 @@ def _recovery_sentence(ranked) -> str:
         return f"{b} recovered in {vb:.3g} s"
     n, vn = ranked[1]
     if math.isinf(vn):
-        return (f"{b} recovered in {vb:.3g} s while {n} did not come back within the band "
-                "before the run ended")
+        return (
+            f"{b} recovered in {vb:.3g} s while {n} did not come back within the band "
+            "before the run ended"
+        )
     return f"{b} recovered faster ({vb:.3g} s vs {vn:.3g} s for {n}, {vn - vb:.3g} s sooner)"
 
 
@@ -91,10 +102,17 @@ def summarise(rows: Sequence[Mapping]) -> list[str]:
     out: list[str] = []
     bad = [r for r in rows if st and r.get(st) not in ("ok", None)]
     n = len(rows)
-    out.append(f"{n} run{'s' * (n != 1)}; "
-               + ("all finished." if not bad else f"{len(bad)} did not finish: " + "; ".join(
-                   f"{r.get(lab)} on {r.get(rig_key)} ({r.get(st)})" for r in bad[:6])
-                  + (" ..." if len(bad) > 6 else "") + "."))
+    out.append(
+        f"{n} run{'s' * (n != 1)}; "
+        + (
+            "all finished."
+            if not bad
+            else f"{len(bad)} did not finish: "
+            + "; ".join(f"{r.get(lab)} on {r.get(rig_key)} ({r.get(st)})" for r in bad[:6])
+            + (" ..." if len(bad) > 6 else "")
+            + "."
+        )
+    )
     if not lab or not err_cols:
         out.append("The summary has no controller label or max-error column to compare.")
         return out
@@ -116,16 +134,29 @@ def summarise(rows: Sequence[Mapping]) -> list[str]:
         if len(groups) <= DETAIL_GROUPS:
             for key, res in ranked.items():
                 where = _point_name(roles["params"], groups[key][0])
-                parts = [p for p in (_error_sentence(res["error"]),
-                                     _recovery_sentence(res["recovery"])) if p]
+                parts = [
+                    p
+                    for p in (_error_sentence(res["error"]), _recovery_sentence(res["recovery"]))
+                    if p
+                ]
+                none = [
+                    str(r.get(lab)) for r in groups[key] if math.isnan(_worst_recovery(r, rec_cols))
+                ]
+                if rec_cols and none:
+                    parts.append(
+                        f"no recovery time for {', '.join(none)} (the limit never "
+                        "bound, or still bound at the end)"
+                    )
                 out.append(f"{rig}{where}: " + "; ".join(parts) + ".")
         else:
             out.append(_count_sentence(rig, ranked))
     for kind, claim in zip(("error", "recovery"), SECTION_4B_CLAIMS, strict=True):
         holds, total = claims[kind]
         if total:
-            out.append(f"Paper, Sec. IV-B: \"{claim}\": holds in {holds} of {total} "
-                       f"envelope-vs-MPC comparison{'s' * (total != 1)} here.")
+            out.append(
+                f'Paper, Sec. IV-B: "{claim}": holds in {holds} of {total} '
+                f"envelope-vs-MPC comparison{'s' * (total != 1)} here."
+            )
     return out
 
 
@@ -149,8 +180,10 @@ def _count_sentence(rig: str, ranked: dict) -> str:
     best = max(wins, key=wins.get)
     ratios.sort()
     med = ratios[len(ratios) // 2] if ratios else math.nan
-    return (f"{rig}: {best} had the lowest max error at {wins[best]} of {total} sweep points "
-            f"(median margin over the next best {med:.2g}x).")
+    return (
+        f"{rig}: {best} had the lowest max error at {wins[best]} of {total} sweep points "
+        f"(median margin over the next best {med:.2g}x)."
+    )
 
 
 def _count_claims(res: dict, claims: dict) -> None:

@@ -36,32 +36,61 @@ __all__ = [
 # (kind, pattern on the column name, default unit, header text). First match wins, so the
 # specific patterns come before the loose ones.
 METRIC_KINDS: tuple[tuple[str, str, str, str], ...] = (
-    ("solve_median", r"(solve|step|ctrl|compute).*(median|p50|med)|(median|p50).*(solve|step)",
-     "s", "median step"),
+    (
+        "solve_median",
+        r"(solve|step|ctrl|compute).*(median|p50|med)|(median|p50).*(solve|step)",
+        "s",
+        "median step",
+    ),
     ("solve_p95", r"(solve|step|ctrl|compute).*(p95|95)|p95.*(solve|step)", "s", "p95 step"),
-    ("envelope_violations", r"env(elope)?_?(viol|exit|breach)", "", "env. violations"),
+    (
+        "envelope_violations",
+        r"env(elope)?_?(viol(ations?)?|exits?|breach(es)?)",
+        "",
+        "env. violations",
+    ),
     ("envelope_outside", r"env(elope)?_?outside", "s", "outside env."),
-    ("time_at_limit", r"(time|frac|fraction|share)_?(at|on|in)_?(the_)?limit|limit_?(time|frac)"
-     r"|t_?at_?limit|saturat", "s", "at limit"),
+    (
+        "time_at_limit",
+        r"(time|frac|fraction|share)_?(at|on|in)_?(the_)?limit|limit_?(time|frac)"
+        r"|t_?at_?limit|saturat",
+        "s",
+        "at limit",
+    ),
     ("recovery", r"recover(y|ed)?(_?time)?", "s", "recovery"),
     ("rms_error", r"rms", "m", "RMS e"),
-    ("max_error", r"(max|peak).*err|err.*(max|peak)", "m", "max |e|"),
-    ("max_tension", r"(max|peak)_?(tension|force|cable)|(tension|force)_?(max|peak)", "N",
-     "max F"),
+    ("max_error", r"(max|peak).*err(or)?|err(or)?.*(max|peak)", "m", "max |e|"),
+    ("max_tension", r"(max|peak)_?(tension|force|cable)|(tension|force)_?(max|peak)", "N", "max F"),
 )
 _ORDER = [k for k, *_ in METRIC_KINDS]
-_DISPLAY_ORDER = ("max_error", "rms_error", "recovery", "time_at_limit", "envelope_violations",
-                  "envelope_outside", "max_tension", "solve_median", "solve_p95")
+_DISPLAY_ORDER = (
+    "max_error",
+    "rms_error",
+    "recovery",
+    "time_at_limit",
+    "envelope_violations",
+    "envelope_outside",
+    "max_tension",
+    "solve_median",
+    "solve_p95",
+)
 _UNIT_SUFFIX = re.compile(r"(?:_|\[|\()(m|mm|s|ms|us|n|pct|percent|frac)\)?\]?$", re.I)
-_SCALE_TO_BASE = {"m": ("m", 1.0), "mm": ("m", 1e-3), "s": ("s", 1.0), "ms": ("s", 1e-3),
-                  "us": ("s", 1e-6), "n": ("N", 1.0), "pct": ("%", 1.0),
-                  "percent": ("%", 1.0), "frac": ("", 1.0)}
+_SCALE_TO_BASE = {
+    "m": ("m", 1.0),
+    "mm": ("m", 1e-3),
+    "s": ("s", 1.0),
+    "ms": ("s", 1e-3),
+    "us": ("s", 1e-6),
+    "n": ("N", 1.0),
+    "pct": ("%", 1.0),
+    "percent": ("%", 1.0),
+    "frac": ("", 1.0),
+}
 _ID_KEYS = ("id", "run_id", "run", "name")
 _LABEL_KEYS = ("label", "controller_label", "controller", "controller_name")
 _RIG_KEYS = ("rig", "rig_name", "plant")
 _META_KEYS = {"status", "message", "error", "path", "record", "file", "traceback", "seed_used"}
-_IGNORED = re.compile(r"(path|file|record|message|wall|elapsed|hash|created|host|traceback)",
-                      re.I)
+_IGNORED = re.compile(r"(path|file|record|message|wall|elapsed|hash|created|host|traceback)", re.I)
 
 
 @dataclass(frozen=True)
@@ -129,8 +158,9 @@ def read_summary(path: str | Path) -> list[dict]:
     """Rows of a ``summary.csv`` as dicts, numbers converted (ints, floats, nan, inf), empty
     cells as ``None``, other text kept."""
     with open(path, newline="", encoding="utf-8") as fh:
-        return [{k: _convert(v) for k, v in row.items() if k is not None}
-                for row in csv.DictReader(fh)]
+        return [
+            {k: _convert(v) for k, v in row.items() if k is not None} for row in csv.DictReader(fh)
+        ]
 
 
 def _first_key(names: Iterable[str], keys: Sequence[str]) -> str | None:
@@ -156,8 +186,7 @@ def _parse_metric(name: str, dof_hint: Sequence[str]) -> Column | None:
                 u, scale = su, sscale
             else:  # not a unit of this metric ("_m" on a tension): part of the name
                 base = name
-        comp = "" if kind == "envelope_violations" else _component(base[m.end():], base,
-                                                                   kind, dof_hint)
+        comp = _component(base[m.end() :], base, kind, dof_hint)
         return Column(name, kind, comp, u, scale)
     return None
 
@@ -175,8 +204,22 @@ def _component(rest: str, base: str, kind: str, dof_hint: Sequence[str]) -> str:
     if kind == "max_tension":
         digits = re.sub(r"^(cable|c|f)", "", tok, flags=re.I)
         return digits if digits.isdigit() else tok
-    if tok.lower() in ("abs", "error", "err", "max", "time", "s", "t", "fraction", "frac",
-                       "share", "at", "limit", "count", "n"):
+    if tok.lower() in (
+        "abs",
+        "error",
+        "err",
+        "max",
+        "time",
+        "s",
+        "t",
+        "fraction",
+        "frac",
+        "share",
+        "at",
+        "limit",
+        "count",
+        "n",
+    ):
         return ""
     return tok
 
@@ -191,8 +234,12 @@ def classify_columns(rows: Sequence[Mapping]) -> dict:
         :class:`Column`, in display order), ``params`` (swept parameter names).
     """
     names = list(rows[0].keys()) if rows else []
-    roles = {"id": _first_key(names, _ID_KEYS), "label": _first_key(names, _LABEL_KEYS),
-             "rig": _first_key(names, _RIG_KEYS), "status": _first_key(names, ("status",))}
+    roles = {
+        "id": _first_key(names, _ID_KEYS),
+        "label": _first_key(names, _LABEL_KEYS),
+        "rig": _first_key(names, _RIG_KEYS),
+        "status": _first_key(names, ("status",)),
+    }
     taken = {v for v in roles.values() if v}
     # The controller's registry name beside its label is a description, not a metric or sweep.
     taken |= {n for n in names if n.lower() in ("controller", "controller_name")}
@@ -217,9 +264,15 @@ def _params(rows, names: list[str], used: set[str]) -> list[str]:
     extra = [n for n in names if n.lower() in ("case", "seed") and _varies(rows, n)]
     if "message" in lower and "wall_time" in lower:
         i, j = lower.index("message"), lower.index("wall_time")
-        return extra + [n for n in names[i + 1:j] if n not in used]
-    return [n for n in names if n not in used and n.lower() not in _META_KEYS
-            and not _IGNORED.search(n) and _varies(rows, n)]
+        return extra + [n for n in names[i + 1 : j] if n not in used]
+    return [
+        n
+        for n in names
+        if n not in used
+        and n.lower() not in _META_KEYS
+        and not _IGNORED.search(n)
+        and _varies(rows, n)
+    ]
 
 
 def _comp_key(comp: str):
@@ -309,8 +362,12 @@ class Table:
     def to_markdown(self) -> str:
         """GitHub-flavoured Markdown, with the title as a heading and the notes below."""
         esc = lambda s: s.replace("|", r"\|")  # noqa: E731
-        lines = [f"### {self.title}", "", "| " + " | ".join(map(esc, self.headers)) + " |",
-                 "|" + "|".join("---" for _ in self.headers) + "|"]
+        lines = [
+            f"### {self.title}",
+            "",
+            "| " + " | ".join(map(esc, self.headers)) + " |",
+            "|" + "|".join("---" for _ in self.headers) + "|",
+        ]
         lines += ["| " + " | ".join(esc(self.cell(v)) for v in r) + " |" for r in self.rows]
         if self.notes:
             lines += [""] + [f"*{n}*" for n in self.notes]
@@ -322,8 +379,14 @@ class Table:
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(self.headers)
         for r in self.rows:
-            w.writerow(["" if v is None or (isinstance(v, float) and math.isnan(v)) else
-                        (repr(v) if isinstance(v, float) else v) for v in r])
+            w.writerow(
+                [
+                    ""
+                    if v is None or (isinstance(v, float) and math.isnan(v))
+                    else (repr(v) if isinstance(v, float) else v)
+                    for v in r
+                ]
+            )
         return buf.getvalue()
 
     def to_latex(self, label: str | None = None) -> str:
@@ -332,8 +395,13 @@ class Table:
         out = [r"\begin{table}[t]", r"\centering", rf"\caption{{{_tex(self.title)}}}"]
         if label:
             out.append(rf"\label{{{label}}}")
-        out += [r"\small", rf"\begin{{tabular}}{{{align}}}", r"\toprule",
-                " & ".join(_tex(h) for h in self.headers) + r" \\", r"\midrule"]
+        out += [
+            r"\small",
+            rf"\begin{{tabular}}{{{align}}}",
+            r"\toprule",
+            " & ".join(_tex(h) for h in self.headers) + r" \\",
+            r"\midrule",
+        ]
         out += [" & ".join(_tex(self.cell(v)) for v in r) + r" \\" for r in self.rows]
         out += [r"\bottomrule", r"\end{tabular}"]
         for n in self.notes:
@@ -343,13 +411,26 @@ class Table:
 
     def _numeric(self, j: int) -> bool:
         vals = [r[j] for r in self.rows if r[j] is not None]
-        return bool(vals) and all(isinstance(v, int | float) and not isinstance(v, bool)
-                                  for v in vals)
+        return bool(vals) and all(
+            isinstance(v, int | float) and not isinstance(v, bool) for v in vals
+        )
 
 
-_TEX = {"&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_", "{": r"\{", "}": r"\}",
-        "~": r"\textasciitilde{}", "^": r"\textasciicircum{}", "\\": r"\textbackslash{}",
-        "–": "--", "∞": r"$\infty$", "|": r"$|$"}
+_TEX = {
+    "&": r"\&",
+    "%": r"\%",
+    "$": r"\$",
+    "#": r"\#",
+    "_": r"\_",
+    "{": r"\{",
+    "}": r"\}",
+    "~": r"\textasciitilde{}",
+    "^": r"\textasciicircum{}",
+    "\\": r"\textbackslash{}",
+    "–": "--",
+    "∞": r"$\infty$",
+    "|": r"$|$",
+}
 
 
 def _tex(s: str) -> str:
@@ -359,8 +440,10 @@ def _tex(s: str) -> str:
 
 # ---------------------------------------------------------------------------- study tables
 def _sort_key(roles, row):
-    vals = [str(row.get(roles["rig"], "")) if roles["rig"] else "",
-            str(row.get(roles["label"], "")) if roles["label"] else ""]
+    vals = [
+        str(row.get(roles["rig"], "")) if roles["rig"] else "",
+        str(row.get(roles["label"], "")) if roles["label"] else "",
+    ]
     vals += [_sortable(row.get(p)) for p in roles["params"]]
     return vals
 
@@ -381,11 +464,19 @@ def results_tables(rows: Sequence[Mapping]) -> list[Table]:
         return []
     roles = classify_columns(rows)
     groups = {
-        "Tracking per rig and controller": ("max_error", "rms_error", "recovery",
-                                            "time_at_limit", "envelope_violations",
-                                            "envelope_outside"),
+        "Tracking per rig and controller": (
+            "max_error",
+            "rms_error",
+            "recovery",
+            "time_at_limit",
+            "envelope_violations",
+            "envelope_outside",
+        ),
         "Cable tensions and controller step time per rig and controller": (
-            "max_tension", "solve_median", "solve_p95"),
+            "max_tension",
+            "solve_median",
+            "solve_p95",
+        ),
     }
     ordered = sorted(rows, key=lambda r: _sort_key(roles, r))
     tables = []
@@ -396,10 +487,12 @@ def results_tables(rows: Sequence[Mapping]) -> list[Table]:
         headers = ["rig", "controller", *roles["params"], "status", *[c.header for c in cols]]
         table = Table(title, headers)
         for r in ordered:
-            cells = [r.get(roles["rig"]) if roles["rig"] else None,
-                     r.get(roles["label"]) if roles["label"] else None,
-                     *[r.get(p) for p in roles["params"]],
-                     r.get(roles["status"]) if roles["status"] else None]
+            cells = [
+                r.get(roles["rig"]) if roles["rig"] else None,
+                r.get(roles["label"]) if roles["label"] else None,
+                *[r.get(p) for p in roles["params"]],
+                r.get(roles["status"]) if roles["status"] else None,
+            ]
             for c in cols:
                 v = _num(r.get(c.name))
                 cells.append(math.nan if v is None else c.display(v))
@@ -421,22 +514,34 @@ def paper_table(rows: Sequence[Mapping], controller: str | None = "envelope") ->
         Our runs to compare: those whose controller label starts with this (the paper's
         numbers are its envelope controller's); None for every run.
     """
-    roles = classify_columns(rows) if rows else {"metrics": [], "rig": None, "label": None,
-                                                 "id": None, "params": []}
+    roles = (
+        classify_columns(rows)
+        if rows
+        else {"metrics": [], "rig": None, "label": None, "id": None, "params": []}
+    )
     rigs = {str(r.get(roles["rig"])) for r in rows} if roles["rig"] else set()
-    table = Table("Our results beside the paper's printed numbers",
-                  ["rig", "quantity", "paper case", "source", "paper", "ours", "our run"])
+    table = Table(
+        "Our results beside the paper's printed numbers",
+        ["rig", "quantity", "paper case", "source", "paper", "ours", "our run"],
+    )
     for pv in PAPER_VALUES:
         if pv.rig not in rigs:
             continue
         unit = "m" if pv.kind == "max_error" else "N"
-        what = (f"max |e| {pv.component} ({unit})" if pv.kind == "max_error"
-                else f"max F{pv.component} ({unit})")
+        what = (
+            f"max |e| {pv.component} ({unit})"
+            if pv.kind == "max_error"
+            else f"max F{pv.component} ({unit})"
+        )
         cols = [c for c in roles["metrics"] if c.kind == pv.kind and c.component == pv.component]
         if not cols and pv.rig == "one_cable" and pv.kind == "max_error":
             cols = [c for c in roles["metrics"] if c.kind == "max_error" and not c.component]
-        ours = [r for r in rows if str(r.get(roles["rig"])) == pv.rig and (
-            controller is None or str(r.get(roles["label"], "")).startswith(controller))]
+        ours = [
+            r
+            for r in rows
+            if str(r.get(roles["rig"])) == pv.rig
+            and (controller is None or str(r.get(roles["label"], "")).startswith(controller))
+        ]
         base = [pv.rig, what, pv.case, source_label(pv.source), pv.value]
         if not ours or not cols:
             table.rows.append([*base, None, None])
@@ -446,7 +551,8 @@ def paper_table(rows: Sequence[Mapping], controller: str | None = "envelope") ->
     table.notes.append(
         "Paper values: the paper's envelope controller (Sec. IV-A); 'paper (exp)' is its "
         "experiment, 'paper (sim)' its simulation, 'paper' where it does not say. The paper's "
-        "two- and four-cable tensions are the levels printed in its text (Figs. 8, 11).")
+        "two- and four-cable tensions are the levels printed in its text (Figs. 8, 11)."
+    )
     return table
 
 
