@@ -6,9 +6,11 @@ rig: four_cable
 # Reference (the paper prints none): x a 0.1 m, 0.2 Hz sinusoid about 0 (never limited),
 # phased to start at rest at x = -0.1 m (a start in motion would kick the platform at t = 0);
 # z from 0.6 m (mid-frame) a quintic lift of 0.1 m over t = 1 .. 3 s and a quintic descent of
-# 0.1 m over t = 8 .. 9.5 s (peak 0.14 and 0.26 m/s^2), holds in between and to 16 s. With
-# the feasible box (0.067 m/s^2 upward) the upper bound binds through the lift and again while
-# the descent is braked; each time the limit stops binding the envelope contracts back.
+# 0.1 m over t = 8 .. 9 s (peak 0.14 and 0.58 m/s^2), holds in between and after. With the
+# feasible box (+0.067 / -0.35 m/s^2 about hover) the upper bound binds through the lift; the
+# descent binds the lower bound while it speeds up and the upper one while it brakes, so both
+# sides of the envelope widen (the weak upward headroom lets the platform overshoot ~0.23 m
+# below). Each time the limit stops binding, the envelope contracts back to the inherent one.
 reference:
   kind: stack
   parts:
@@ -16,9 +18,9 @@ reference:
     - kind: sum                                                        # z: m, s
       parts:
         - {kind: quintic, start: 0.6, end: 0.7, t0: 1.0, t1: 3.0}
-        - {kind: quintic, start: 0.0, end: -0.1, t0: 8.0, t1: 9.5}
+        - {kind: quintic, start: 0.0, end: -0.1, t0: 8.0, t1: 9.0}
 controller:
   name: envelope
   params: {preset: four_cable}
-duration: 16.0
+duration: 18.0
 dt: 0.001
