@@ -12,12 +12,14 @@ iae_<d>              m s     integral of |x - xd| dt (rectangle rule on the plan
 limit_time_<d>       s       time with the limit binding on DOF d (``limit_active[:, d]``)
 limit_time           s       time with the limit binding on any DOF
 recovery_<d>         s       worst time, over the instants the limit stops binding (on any
-                             DOF), until |x_d - xd_d| is first within ``band`` again; 0 if it
-                             already is; NaN if the limit never binds, or binds until the end, or
-                             the error does not return within the band before the run ends
+                             DOF), until |x_d - xd_d| is first within ``band`` again (a release
+                             followed by a new binding before that return is superseded by the
+                             next release); 0 if it already is; NaN if the limit never binds, or
+                             binds until the end, or the error does not return before the end
 unreachable_time     s       time the actuator could not realise the (boxed) command
 env_violations       -       control steps whose ``sig_violation`` signal is non-zero (the
-                             controller's own count; 0 if it emits none)
+                             controller's own count; 0 if it emits none); and per DOF,
+                             ``env_violations_<d>``, when the signal has one entry per DOF
 env_outside_time     s       time the error was outside a finite recorded envelope
                              ``[env_lower, env_upper]`` (0 without an envelope)
 tension_max_<j>      N       max tension of cable j
@@ -44,7 +46,7 @@ import numpy as np
 
 from .record import Record
 
-__all__ = ["run_metrics", "metric_names", "DemandResult", "demand_check", "intervals"]
+__all__ = ["run_metrics", "TIMING_METRICS", "DemandResult", "demand_check", "intervals"]
 
 
 def _dt(rec: Record) -> float:
@@ -73,12 +75,16 @@ def _recovery(err: np.ndarray, active: np.ndarray, band: float, dt: float) -> fl
     releases = np.flatnonzero(active[:-1] & ~active[1:]) + 1  # first free step after binding
     if releases.size == 0 or active[-1]:
         return float("nan")
+    onsets = np.flatnonzero(~active[:-1] & active[1:]) + 1
     inside = np.abs(err) <= band
     worst = 0.0
     for r in releases:
         hit = np.flatnonzero(inside[r:])
         if hit.size == 0:
             return float("nan")
+        h = r + hit[0]
+        if np.any((onsets > r) & (onsets <= h)):
+            continue  # the limit bound again before the error returned: the next release counts
         worst = max(worst, hit[0] * dt)
     return float(worst)
 
@@ -119,6 +125,9 @@ def run_metrics(rec: Record, band: float = 0.01) -> dict[str, float]:
     else:
         v = np.nan_to_num(np.asarray(viol, float).reshape(len(viol), -1))
         out["env_violations"] = float(np.count_nonzero(np.any(v != 0, axis=1)))
+        if v.shape[1] == len(names):  # per DOF, as the envelope controller emits it
+            for i, d in enumerate(names):
+                out[f"env_violations_{d}"] = float(np.count_nonzero(v[:, i]))
     lo, hi = rec.env_lower, rec.env_upper
     with np.errstate(invalid="ignore"):
         outside = (np.isfinite(lo) & (e < lo)) | (np.isfinite(hi) & (e > hi))
@@ -149,17 +158,6 @@ def run_metrics(rec: Record, band: float = 0.01) -> dict[str, float]:
 
 #: Metrics that are wall-clock timings (differ from run to run; excluded from determinism checks).
 TIMING_METRICS = ("solve_median", "solve_p95", "solve_max")
-
-
-def metric_names(dof_names, n_cables: int) -> list[str]:
-    """The metric names :func:`run_metrics` returns for a rig, in order."""
-    names = []
-    names += [f"{k}_{d}" for d in dof_names for k in ("max_err", "rms_err", "iae", "limit_time")]
-    names += ["limit_time"] + [f"recovery_{d}" for d in dof_names]
-    names += ["unreachable_time", "env_violations", "env_outside_time"]
-    names += [f"tension_{k}_{j + 1}" for j in range(n_cables) for k in ("max", "mean")]
-    names += ["tension_rate_max", "effort", "effort_dyn", *TIMING_METRICS, "t_end"]
-    return names
 
 
 # ---------------------------------------------------------------------------- demand check

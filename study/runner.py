@@ -217,6 +217,8 @@ def _run_dask(
             "processes": True,
         }
         kw.update(cluster_kwargs or {})
+        if not kw["processes"]:
+            kw.pop("host")  # threads in this process talk over inproc://, no network at all
         cluster = LocalCluster(**kw)
         client = Client(cluster)
     try:

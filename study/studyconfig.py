@@ -495,7 +495,9 @@ def _resolve_runs(study: Study, origins: Origins, file: str) -> tuple[list[Study
                 parsed[key] = (label, parse_key_path(path))
             except ValueError as exc:
                 raise _relocate(ConfigError(file, where[key], str(exc)), origins, file) from None
-    sweep_keys = list(parsed)
+    # Column order: grid keys, zip keys, then the keys the cases set, then seed.
+    case_keys = [k for c in study.sweep.cases for k in c.set]
+    sweep_keys = list(dict.fromkeys([*study.sweep.grid, *study.sweep.zip, *case_keys]))
     seeds = study.sweep.seeds
     if seeds is not None:
         sweep_keys.append("seed")

@@ -1,0 +1,236 @@
+"""Run metrics against closed forms, and the demand check against analytic intervals and an LP."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import linprog
+
+from plants import BoxLimit, Limits, Sinusoid, Stack, TensionLimit, four_cable, one_cable
+from study.metrics import demand_check, intervals, run_metrics
+from study.record import Record
+
+DT = 1e-3
+
+
+def record(
+    e,
+    *,
+    active=None,
+    tension=None,
+    w=None,
+    signals=None,
+    env=None,
+    solve=None,
+    mass=0.51,
+    gravity=9.8,
+    dof=("z",),
+) -> Record:
+    """A synthetic record with tracking error ``e`` (K, n) around a constant reference."""
+    e = np.asarray(e, float)
+    e = e.reshape(len(e), -1) if e.size else np.zeros((0, 1))
+    K, n = e.shape
+    xd = np.ones((K, n))
+    arrays = {
+        "t": np.arange(K) * DT,
+        "x": xd + e,
+        "xd": xd,
+        "limit_active": np.zeros((K, n), bool) if active is None else active.reshape(K, n),
+        "unreachable": np.zeros(K, bool),
+        "env_lower": np.full((K, n), np.nan) if env is None else np.full((K, n), -env),
+        "env_upper": np.full((K, n), np.nan) if env is None else np.full((K, n), env),
+        "tension": np.full((K, 1), 5.0) if tension is None else tension.reshape(K, -1),
+        "w_applied": np.full((K, n), mass * gravity) if w is None else w.reshape(K, n),
+        "solve_time": np.full(K, 1e-5) if solve is None else solve,
+    }
+    for k, v in (signals or {}).items():
+        arrays[f"sig_{k}"] = v
+    meta = {"dt": DT, "rig": {"dof_names": list(dof), "mass": mass, "gravity": gravity}}
+    return Record(arrays, "ok", "", meta)
+
+
+def test_error_metrics_of_a_sine():
+    A, f, periods = 0.02, 2.0, 3
+    t = np.arange(int(periods / f / DT)) * DT
+    m = run_metrics(record(A * np.sin(2 * np.pi * f * t)))
+    assert m["max_err_z"] == pytest.approx(A, rel=1e-4)
+    assert m["rms_err_z"] == pytest.approx(A / np.sqrt(2), rel=1e-9)  # exact on whole periods
+    assert m["iae_z"] == pytest.approx(periods * 2 * A / (np.pi * f), rel=1e-4)
+    assert m["t_end"] == pytest.approx(periods / f)
+
+
+def test_limit_time_and_recovery_against_an_exponential():
+    t = np.arange(4000) * DT
+    tau, band = 0.2, 0.01
+    e = np.where(t < 2.0, 0.05, 0.05 * np.exp(-(t - 2.0) / tau))
+    active = (t >= 1.0) & (t < 2.0)
+    m = run_metrics(record(e, active=active), band=band)
+    assert m["limit_time_z"] == pytest.approx(1.0, abs=DT)
+    assert m["limit_time"] == m["limit_time_z"]
+    assert m["recovery_z"] == pytest.approx(tau * np.log(0.05 / band), abs=DT)
+    # a release followed by a new binding before the return is superseded by the next one
+    active2 = active | ((t >= 0.2) & (t < 0.3))
+    assert run_metrics(record(e, active=active2), band=band)["recovery_z"] == m["recovery_z"]
+
+
+@pytest.mark.parametrize(
+    "case, expected",
+    [
+        ("never binds", np.nan),
+        ("binds to the end", np.nan),
+        ("never recovers", np.nan),
+        ("already inside", 0.0),
+    ],
+)
+def test_recovery_edge_cases(case, expected):
+    t = np.arange(1000) * DT
+    e = np.full_like(t, 0.05)
+    active = (t > 0.2) & (t < 0.4)
+    if case == "never binds":
+        active[:] = False
+    elif case == "binds to the end":
+        active = t > 0.2
+        e[t > 0.5] = 0.0
+    elif case == "already inside":
+        e[:] = 0.001
+    got = run_metrics(record(e, active=active))["recovery_z"]
+    assert (np.isnan(got) and np.isnan(expected)) or got == expected
+
+
+def test_tension_effort_envelope_and_solve_time():
+    K = 2000
+    t = np.arange(K) * DT
+    om = 2 * np.pi * 1.5
+    F = np.stack((10 + 2 * np.sin(om * t), np.full(K, 3.0)), axis=1)
+    mass, g = 3.0, 9.8
+    w = np.tile([0.5, mass * g + 1.0], (K, 1))
+    e = np.zeros((K, 2))
+    e[100:150, 1] = 0.03  # 50 steps outside a 2 cm envelope
+    J = K
+    viol = np.zeros((J, 2))
+    viol[[3, 7, 9], 1] = 1.0
+    viol[9, 0] = 1.0
+    solve = np.linspace(1e-6, 1e-4, K)
+    rec = record(
+        e,
+        tension=F,
+        w=w,
+        signals={"violation": viol},
+        env=0.02,
+        solve=solve,
+        mass=mass,
+        gravity=g,
+        dof=("x", "z"),
+    )
+    m = run_metrics(rec)
+    assert m["tension_max_1"] == pytest.approx(12.0, abs=1e-4)
+    assert m["tension_mean_1"] == pytest.approx(10.0, abs=1e-9)  # 3 whole periods
+    assert m["tension_max_2"] == m["tension_mean_2"] == 3.0
+    assert m["tension_rate_max"] == pytest.approx(2 * om, rel=1e-3)
+    T = K * DT
+    assert m["effort"] == pytest.approx((0.25 + (mass * g + 1) ** 2) * T)
+    assert m["effort_dyn"] == pytest.approx((0.25 + 1.0) * T)  # beyond holding the weight
+    assert m["env_violations"] == 3 and m["env_violations_z"] == 3 and m["env_violations_x"] == 1
+    assert m["env_outside_time"] == pytest.approx(50 * DT)
+    assert m["solve_max"] == pytest.approx(1e-4)
+    assert m["solve_median"] == pytest.approx(np.median(solve))
+
+
+def test_no_violation_signal_counts_zero_and_empty_record_is_nan():
+    assert run_metrics(record(np.zeros(10)))["env_violations"] == 0
+    m = run_metrics(record(np.zeros((0, 1))))
+    assert np.isnan(m["max_err_z"]) and m["t_end"] == 0.0
+
+
+def test_intervals():
+    t = np.arange(6) * 0.5
+    assert intervals(np.array([0, 1, 1, 0, 1, 1], bool), t, 0.5) == [(0.5, 1.5), (2.0, 3.0)]
+    assert intervals(np.zeros(6, bool), t, 0.5) == []
+
+
+# ---------------------------------------------------------------------------- demand check
+def _sine_intervals(level, A, om, T):
+    """Analytic intervals where ``sin(om t) < level`` (level in (-1, 0)) over [0, T)."""
+    a = np.arcsin(-level)
+    out, k = [], 0
+    while (k * 2 * np.pi + np.pi + a) / om < T:
+        out.append(((k * 2 * np.pi + np.pi + a) / om, (k * 2 * np.pi + 2 * np.pi - a) / om))
+        k += 1
+    return out
+
+
+@pytest.mark.parametrize("kind", ["box", "tension"])
+def test_demand_of_a_sine_against_an_upper_limit(kind):
+    rig = one_cable()
+    A, f, U, T = 0.1, 1.0, 6.0, 2.0
+    om = 2 * np.pi * f
+    ref = Sinusoid(1.0, A, f)
+    limits = (
+        Limits(box=BoxLimit([-np.inf], [U]))
+        if kind == "box"
+        else Limits(tension=TensionLimit(0.0, U, n_cables=1))
+    )
+    res = demand_check(rig, limits, ref, T, DT)
+    # m (g - A om^2 sin) > U  <=>  sin < (g - U/m) / (A om^2)
+    expect = _sine_intervals((rig.gravity - U / rig.mass) / (A * om**2), A, om, T)
+    reason = "box_upper:z" if kind == "box" else "tension"
+    got = [(i["start"], i["end"]) for i in res.intervals if i["reason"] == reason]
+    assert len(got) == len(expect) == 2
+    for (a, b), (c, d) in zip(got, expect, strict=True):
+        assert a == pytest.approx(c, abs=1.5 * DT) and b == pytest.approx(d, abs=1.5 * DT)
+    assert res.infeasible_time == pytest.approx(sum(d - c for c, d in expect), abs=4 * DT)
+    assert res.to_json()["n_intervals"] == 2
+
+
+def test_demand_cables_cannot_push():
+    rig = one_cable()
+    A, f = 0.3, 1.5  # A om^2 = 26.6 m/s^2 > g: the cable would have to push near the top
+    om = 2 * np.pi * f
+    res = demand_check(rig, None, Sinusoid(1.0, A, f), 1.0, DT)
+    w_ff = rig.mass * (rig.gravity - A * om**2 * np.sin(om * res.t))
+    np.testing.assert_allclose(res.w_ff[:, 0], w_ff, atol=1e-9)
+    np.testing.assert_array_equal(res.tension_unreachable, w_ff < 0)
+    assert not res.box_high.any() and not res.box_low.any()
+
+
+def _lp_margin(W, w, lo, hi):
+    """Largest s with W F = w, lo + s <= F <= hi - s (an independent LP, HiGHS)."""
+    n, m = W.shape
+    c = np.zeros(m + 1)
+    c[-1] = -1.0
+    A_eq = np.hstack((W, np.zeros((n, 1))))
+    A_ub = np.vstack(
+        (np.hstack((-np.eye(m), np.ones((m, 1)))), np.hstack((np.eye(m), np.ones((m, 1)))))
+    )
+    b_ub = np.concatenate((-lo, hi))
+    res = linprog(
+        c,
+        A_ub=A_ub,
+        b_ub=b_ub,
+        A_eq=A_eq,
+        b_eq=w,
+        bounds=[(None, None)] * m + [(-100, 100)],
+        method="highs",
+    )
+    assert res.status == 0
+    return -res.fun
+
+
+def test_demand_tension_reachability_matches_an_lp_on_the_four_cable_rig():
+    rig = four_cable()
+    ref = Stack((Sinusoid(0.0, 0.15, 0.8), Sinusoid(0.6, 0.1, 1.2)))
+    cap = 28.0
+    limits = Limits(tension=TensionLimit(0.0, cap, n_cables=4))
+    dt, T = 0.005, 2.0
+    res = demand_check(rig, limits, ref, T, dt)
+    assert 0 < res.tension_unreachable.sum() < len(res.t)  # the cap binds some of the time
+    sample = ref.sample(res.t)
+    decided = 0
+    for k in range(len(res.t)):
+        W = rig.wrench_matrix(sample.p[k])
+        lo, hi = np.full(4, rig.tension_min), np.full(4, cap)
+        s = _lp_margin(W, res.w_ff[k], lo, hi)
+        if abs(s) > 1e-4:  # leave out the few steps on the boundary
+            decided += 1
+            assert res.tension_unreachable[k] == (s < 0), (k, s)
+    assert decided > 0.9 * len(res.t)

@@ -1,0 +1,336 @@
+"""The study runner: results layout, resume after an interruption, failures, determinism, Dask."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import study
+from controllers.base import Command, Controller
+from study.cli import main
+from study.metrics import TIMING_METRICS
+from study.record import Record
+from study.runner import LockError, StudyLock
+from study.studyconfig import load_study
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+# ---------------------------------------------------------------------------- test controllers
+class _Hover(Controller):
+    name = "hover"
+
+    def reset(self, ctx):
+        self._w = ctx.rig.mass * -ctx.rig.g_vec
+
+    def step(self, obs):
+        if obs.k == 5:
+            self.at_five()
+        return Command(self._w)
+
+    def at_five(self):
+        pass
+
+
+class RaiseAt5(_Hover):
+    """Raises in step 5: the loop records a controller_error and a truncated record."""
+
+    def at_five(self):
+        raise RuntimeError("boom at step 5")
+
+
+class RaiseInReset(_Hover):
+    """Raises outside the loop's step guard: an exception in the worker."""
+
+    def reset(self, ctx):
+        raise ValueError("cannot reset")
+
+
+class DieAt5(_Hover):
+    """Kills its worker process (as a segfault in native code would)."""
+
+    def at_five(self):
+        os._exit(3)
+
+
+def here(cls) -> str:
+    return f"{__name__}:{cls.__name__}"
+
+
+def small_study(**extra) -> dict:
+    doc = {
+        "name": "small",
+        "scenario": {
+            "rig": "one_cable",
+            "limits": {"box": {"upper": [5.2]}},
+            "reference": {"kind": "sinusoid", "offset": 1.0, "amplitude": 0.05, "frequency": 1.0},
+            "duration": 0.5,
+            "noise": {"position_std": 1e-4},
+        },
+        "controllers": [
+            {"name": "pd", "label": "soft", "params": {"kp": 100.0, "kd": 20.0}},
+            {"name": "pd", "label": "stiff", "params": {"kp": 900.0, "kd": 60.0}},
+        ],
+        "sweep": {"grid": {"limits.box.upper[0]": [5.05, 5.3]}, "seeds": [0, 1]},
+    }
+    doc.update(extra)
+    return doc
+
+
+def comparable(rows: list[dict]) -> list[dict]:
+    """Summary rows without wall-clock columns."""
+    drop = {"wall_time", *TIMING_METRICS}
+    return [{k: v for k, v in r.items() if k not in drop} for r in rows]
+
+
+def same(a, b) -> bool:
+    return json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+
+
+# ---------------------------------------------------------------------------- layout
+def test_results_layout_and_resume(tmp_path):
+    out = tmp_path / "out"
+    res = study.run(small_study(), out=out, jobs=2)
+    assert len(res) == 8 and res.counts() == {"ok": 8}
+    for name in ("config.resolved.yaml", "manifest.json", "summary.csv", "demand.json"):
+        assert (out / name).is_file(), name
+    assert not (out / ".lock").exists()
+    assert sorted(p.stem for p in (out / "runs").glob("*.npz")) == sorted(res.ids)
+
+    # the summary: id, swept keys, controller, rig, status, every metric
+    row = res.rows[0]
+    for col in (
+        "id",
+        "label",
+        "controller",
+        "rig",
+        "status",
+        "limits.box.upper[0]",
+        "seed",
+        "max_err_z",
+        "rms_err_z",
+        "iae_z",
+        "recovery_z",
+        "tension_max_1",
+        "effort",
+        "solve_p95",
+        "demand_time",
+    ):
+        assert col in row, col
+    assert row["rig"] == "one_cable" and row["controller"] == "pd"
+    # the metrics agree with the record they came from
+    rec = res.record(row["id"])
+    assert row["max_err_z"] == float(np.abs(rec.x - rec.xd).max())
+    assert rec.meta["run_id"] == row["id"]
+
+    # the resolved config is itself a study with the same runs
+    again = load_study(out / "config.resolved.yaml")
+    assert sorted(r.id for r in again.runs) == sorted(res.ids)
+
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["versions"]["cdr-study"] and man["versions"]["numpy"]
+    assert "commit" in man["git"] and man["host"] and man["started"] <= man["ended"]
+    assert all(man["runs"][i]["wall_time"] > 0 for i in res.ids)
+
+    # resume: lose two records (and leave a stray temp file), corrupt a third; rerun
+    ids = res.ids
+    (out / "runs" / f"{ids[1]}.npz").unlink()
+    (out / "runs" / f"{ids[6]}.npz").unlink()
+    (out / "runs" / f"{ids[3]}.npz").write_bytes(b"not a zip")
+    (out / "runs" / f".{ids[1]}.npz.abc.tmp").write_bytes(b"partial")
+    res2 = study.run(small_study(), out=out, jobs=2)
+    man2 = json.loads((out / "manifest.json").read_text())
+    assert man2["n_resumed"] == 5
+    rerun = {i for i, r in man2["runs"].items() if not r["resumed"]}
+    assert rerun == {ids[1], ids[3], ids[6]}
+    assert same(comparable(res2.rows), comparable(res.rows))
+    # the resumed runs keep their wall time from the first manifest
+    assert man2["runs"][ids[0]]["wall_time"] == man["runs"][ids[0]]["wall_time"]
+
+
+def test_interrupted_then_resumed_equals_uninterrupted(tmp_path):
+    doc = small_study()
+    doc["scenario"]["duration"] = 3.0
+    doc["sweep"]["seeds"] = [0, 1, 2]  # 12 runs
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    full = study.run(path, out=tmp_path / "full", jobs=2)
+
+    out = tmp_path / "cut"
+    cmd = [
+        sys.executable,
+        "-m",
+        "study",
+        "run",
+        str(path),
+        "--out",
+        str(out),
+        "--jobs",
+        "1",
+        "--quiet",
+        "--no-report",
+    ]
+    proc = subprocess.Popen(
+        cmd, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not list((out / "runs").glob("*.npz")):
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)  # kill -9 the runner and its workers
+    proc.wait()
+    done = {p.stem for p in (out / "runs").glob("*.npz")}
+    assert 1 <= len(done) < 12
+    assert (out / ".lock").exists()  # left behind by the killed runner: stale, taken over
+
+    res = study.run(path, out=out, jobs=2)
+    man = json.loads((out / "manifest.json").read_text())
+    assert {i for i, r in man["runs"].items() if r["resumed"]} == done
+    assert same(comparable(res.rows), comparable(full.rows))
+    for rid in full.ids:
+        a = Record.load(tmp_path / "full" / "runs" / f"{rid}.npz")
+        b = Record.load(out / "runs" / f"{rid}.npz")
+        for k in a.arrays:
+            if k not in ("solve_time", "solver_time"):
+                np.testing.assert_array_equal(a.arrays[k], b.arrays[k], err_msg=k)
+
+
+# ---------------------------------------------------------------------------- failures
+def test_failing_runs_do_not_stop_the_sweep(tmp_path):
+    doc = small_study()
+    doc["controllers"] += [
+        {"name": here(RaiseAt5), "label": "raises"},
+        {"name": here(RaiseInReset), "label": "reset"},
+        {"name": here(DieAt5), "label": "dies"},
+    ]
+    doc["sweep"] = {"seeds": [0]}
+    res = study.run(doc, out=tmp_path / "o", jobs=2)
+    status = {r["label"]: r["status"] for r in res.rows}
+    assert status == {
+        "soft": "ok",
+        "stiff": "ok",
+        "raises": "controller_error",
+        "reset": "error",
+        "dies": "crashed",
+    }
+    msg = {r["label"]: r["message"] for r in res.rows}
+    assert "boom at step 5" in msg["raises"] and "cannot reset" in msg["reset"]
+    assert "worker process died" in msg["dies"]
+    # the controller error is a result: its record is kept, cut at step 5
+    raises = next(r for r in res.rows if r["label"] == "raises")
+    assert len(res.record(raises["id"]).t) == 5 and raises["t_end"] == pytest.approx(0.005)
+    runs = {p.stem for p in (tmp_path / "o" / "runs").glob("*.npz")}
+    assert len(runs) == 3  # soft, stiff, raises; 'reset' and 'dies' will be tried on a rerun
+    assert len(res.failed) == 3
+
+
+def test_lock_stops_a_second_runner(tmp_path, capsys):
+    out = tmp_path / "o"
+    with StudyLock(out):
+        with pytest.raises(LockError, match="in use by another runner"):
+            study.run(small_study(sweep={}), out=out)
+        path = tmp_path / "s.yaml"
+        path.write_text(yaml.safe_dump(small_study(sweep={})))
+        assert main(["run", str(path), "--out", str(out), "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert "in use by another runner" in err and "Traceback" not in err
+    # a lock left by a process that no longer exists is stale
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    (out / ".lock").write_text(json.dumps({"pid": dead.pid, "host": os.uname().nodename}))
+    assert len(study.run(small_study(sweep={}), out=out)) == 2
+
+
+# ---------------------------------------------------------------------------- determinism
+def test_same_study_and_seeds_give_bit_identical_records(tmp_path):
+    a = study.run(small_study(), out=tmp_path / "a", jobs=2)
+    b = study.run(small_study(), out=tmp_path / "b", jobs=1)
+    assert a.ids == b.ids
+    for rid in a.ids:
+        ra = Record.load(tmp_path / "a" / "runs" / f"{rid}.npz")
+        rb = Record.load(tmp_path / "b" / "runs" / f"{rid}.npz")
+        assert ra.arrays.keys() == rb.arrays.keys()
+        for k in ra.arrays:
+            if k not in ("solve_time", "solver_time"):  # wall-clock timings
+                assert ra.arrays[k].tobytes() == rb.arrays[k].tobytes(), k
+    # and the seed matters: the noise differs between seeds
+    s0 = [r for r in a.rows if r["seed"] == 0 and r["label"] == "soft"][0]
+    s1 = [
+        r
+        for r in a.rows
+        if r["seed"] == 1
+        and r["label"] == "soft"
+        and r["limits.box.upper[0]"] == s0["limits.box.upper[0]"]
+    ][0]
+    assert s0["rms_err_z"] != s1["rms_err_z"]
+
+
+# ---------------------------------------------------------------------------- dask
+def test_dask_local_cluster_matches_the_local_executor(tmp_path):
+    pytest.importorskip("dask.distributed")
+    doc = small_study(sweep={"seeds": [0]})
+    doc["controllers"] = doc["controllers"][:1] + [{"name": here(RaiseAt5), "label": "raises"}]
+    local = study.run(doc, out=tmp_path / "local", jobs=1)
+    dask = study.run(
+        doc, out=tmp_path / "dask", executor="dask", jobs=1, cluster_kwargs={"processes": False}
+    )
+    assert len(dask) == 2
+    assert same(comparable(dask.rows), comparable(local.rows))
+    assert json.loads((tmp_path / "dask" / "manifest.json").read_text())["executor"] == "dask"
+
+
+# ---------------------------------------------------------------------------- command line
+def test_cli_run_with_set(tmp_path, capsys):
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(small_study()))
+    out = tmp_path / "o"
+    rc = main(
+        [
+            "run",
+            str(path),
+            "--out",
+            str(out),
+            "--jobs",
+            "2",
+            "--no-report",
+            "--set",
+            "sweep.seeds=[5]",
+            "--set",
+            "scenario.duration=0.2",
+        ]
+    )
+    assert rc == 0
+    printed = capsys.readouterr().out
+    assert "4 runs (4 ok)" in printed and "summary.csv" in printed
+    res = study.load_results(out)
+    assert {r["seed"] for r in res.rows} == {5.0} and {r["t_end"] for r in res.rows} == {0.2}
+
+
+def test_cli_bad_study_is_one_message_exit_2(tmp_path, capsys):
+    doc = small_study()
+    doc["scenario"]["duration"] = -1
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    assert main(["run", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "scenario.duration" in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists()  # nothing ran, nothing was written
+    assert main(["run", str(path), "--set", "scenario.duration=1", "--set", "nope"]) == 2
+    assert "key.path=value" in capsys.readouterr().err
+
+
+def test_cli_failed_runs_exit_1(tmp_path, capsys):
+    doc = small_study(sweep={})
+    doc["controllers"] = [{"name": here(RaiseAt5), "label": "raises"}]
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    assert main(["run", str(path), "--out", str(tmp_path / "o"), "--jobs", "1"]) == 1
+    assert "controller_error" in capsys.readouterr().out
