@@ -1,0 +1,344 @@
+"""Shared pieces of the MPCs: parameters, horizons, QP solver bridges and the box-QP solver.
+
+Every QP here is in OSQP's form ``min 1/2 z'Pz + q'z  s.t.  l <= A z <= u``. It is solved by
+OSQP's own API (set up once, updated in place), or handed to any solver of ``qpsolvers``
+(:func:`solve_qpsolvers`, which converts the two-sided rows into equalities and inequalities),
+or, for the condensed linear MPC whose only constraints are bounds, by the dense primal
+active-set method :func:`box_qp` (exact, a few small Cholesky solves per step).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+import scipy.sparse as sp
+from pydantic import Field
+
+from plants import RefSample, Rig
+
+from .base import ControlContext, ControllerParams, Observation
+
+__all__ = [
+    "MPCParams", "QPResult", "OSQP_ACCURATE", "osqp_result", "solve_qpsolvers", "box_qp",
+    "BlockPattern", "zoh_point_mass", "per_dof", "horizon_reference", "wrench_reference",
+    "distribute", "bounds_over", "PlanMemory",
+]
+
+#: OSQP settings that make the first input match an exact QP solution to well under 1e-2 N
+#: with tracking weights like Q = 1e4 against R = 1e-2 (OSQP's defaults, eps = 1e-3, leave it
+#: off by tenths of a newton). Polishing solves the KKT system of the guessed active set, which
+#: makes the answer exact whenever the guess is right; the tight eps make the guess right.
+OSQP_ACCURATE: dict[str, Any] = dict(
+    verbose=False,
+    eps_abs=1e-6,
+    eps_rel=1e-6,
+    polishing=True,
+    polish_refine_iter=3,
+    max_iter=4000,
+    warm_starting=True,
+    check_termination=10,
+)
+
+Vec = float | list[float]
+
+
+class MPCParams(ControllerParams):
+    """Parameters common to every MPC (weights per DOF: a scalar applies to every DOF).
+
+    The cost is ``J = 1/2 sum_k (x_k - r_k)' Q (x_k - r_k) + (u_k - u_ref,k)' R (u_k - u_ref,k)``
+    over ``k = 1..N`` for the states (the terminal one weighted by ``P_N``) and ``k = 0..N-1``
+    for the inputs.
+    """
+
+    period: float | None = Field(0.01, gt=0, description="control period and model step, s")
+    horizon: int = Field(30, ge=1, le=1000, description="N, number of model steps")
+    q_pos: Vec = Field(1e4, description="weight on the position error, 1/m^2 per DOF")
+    q_vel: Vec = Field(1e2, description="weight on the velocity error, s^2/m^2 per DOF")
+    r: Vec = Field(1e-2, description="weight on the input's deviation from u_ref, 1/N^2")
+    preview: bool = Field(True, description="see the reference over the horizon")
+    extrapolation: Literal["acceleration", "velocity", "hold"] = Field(
+        "acceleration",
+        description="without preview: extrapolate the present reference sample with constant "
+        "acceleration, constant velocity, or hold its position",
+    )
+    input_reference: Literal["feedforward", "hover", "zero"] = Field(
+        "feedforward",
+        description="u_ref: the reference's feed-forward m (a_d - g), the hover force -m g, or 0",
+    )
+    solver_options: dict[str, Any] = Field(default_factory=dict,
+                                           description="passed to the solver as they are")
+
+
+@dataclass
+class QPResult:
+    """One QP solve: primal ``x``, dual ``y`` (or None), status word, success, timing."""
+
+    x: np.ndarray
+    y: np.ndarray | None
+    status: str
+    ok: bool
+    iterations: int
+    solve_time: float  # s, the solver's own (or wall clock around it when it has none)
+    obj: float
+
+
+def osqp_result(res) -> QPResult:
+    """Turn an OSQP 1.x result into a :class:`QPResult` (``ok`` only for "solved")."""
+    info = res.info
+    status = str(info.status).replace(" ", "_")
+    ok = info.status_val == 1  # OSQP_SOLVED
+    if info.status_val == 7 or "maximum_iterations" in status:
+        status = "max_iter"
+    return QPResult(np.asarray(res.x), np.asarray(res.y), "ok" if ok else status, ok,
+                    int(info.iter), float(info.run_time), float(info.obj_val))
+
+
+def solve_qpsolvers(P, q, A, l, u, solver: str, **options) -> QPResult:
+    """Solve ``min 1/2 z'Pz + q'z, l <= Az <= u`` with a solver of ``qpsolvers``.
+
+    Rows with ``l == u`` become equalities, finite ``u`` rows ``G z <= h``, finite ``l`` rows
+    ``-G z <= -l``. The matrices are converted on every call: this is the bridge for
+    cross-checks and for users with a favourite solver, not the fast path.
+    """
+    import qpsolvers
+
+    A = sp.csr_matrix(A)
+    eq = l == u
+    up = ~eq & np.isfinite(u)
+    lo = ~eq & np.isfinite(l)
+    G = sp.vstack((A[up], -A[lo]), format="csc")
+    h = np.concatenate((u[up], -l[lo]))
+    prob = qpsolvers.Problem(sp.csc_matrix(P), q, G if h.size else None, h if h.size else None,
+                             sp.csc_matrix(A[eq]) if eq.any() else None,
+                             l[eq] if eq.any() else None)
+    t0 = time.perf_counter()
+    sol = qpsolvers.solve_problem(prob, solver=solver, **options)
+    wall = time.perf_counter() - t0
+    if sol.x is None or not sol.found:
+        n = q.size
+        return QPResult(np.full(n, np.nan), None, f"{solver}_failed", False, 0, wall, np.nan)
+    x = np.asarray(sol.x)
+    return QPResult(x, None, "ok", True, 0, wall, float(0.5 * x @ (P @ x) + q @ x))
+
+
+def box_qp(H: np.ndarray, f: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+           x0: np.ndarray | None = None, max_iter: int = 200) -> tuple[np.ndarray, int, bool]:
+    """``min 1/2 x'Hx + f'x  s.t.  lo <= x <= hi`` by a primal active-set method.
+
+    Nocedal & Wright, Algorithm 16.3, specialised to bounds: the working set is a set of
+    variables fixed at a bound, each iteration solves the equality-constrained QP in the free
+    variables, steps as far as feasibility allows, and releases the bound whose multiplier has
+    the wrong sign. Exact (to round-off) on termination; warm-started from ``x0`` and its bounds.
+
+    Parameters
+    ----------
+    H : (n, n) array
+        Symmetric positive definite Hessian.
+    f : (n,) array
+    lo, hi : (n,) arrays
+        Bounds, ``-inf`` / ``inf`` allowed, ``lo <= hi``.
+    x0 : (n,) array, optional
+        Starting guess; clipped into the bounds, the bounds it touches are the first working set.
+
+    Returns
+    -------
+    x : (n,) array
+    iterations : int
+    converged : bool
+        False when ``max_iter`` was reached (``x`` is then feasible but not optimal).
+    """
+    n = f.size
+    if x0 is None:
+        x = np.clip(-np.linalg.solve(H, f), lo, hi)
+    else:
+        x = np.clip(x0, lo, hi)
+    at_lo = x <= lo
+    at_hi = (x >= hi) & ~at_lo
+    scale = 1.0 + np.abs(f).max()
+    for it in range(1, max_iter + 1):
+        free = ~(at_lo | at_hi)
+        xt = x.copy()
+        if free.any():
+            fixed = ~free
+            rhs = -(f[free] + H[np.ix_(free, fixed)] @ x[fixed]) if fixed.any() else -f
+            xt[free] = np.linalg.solve(H[np.ix_(free, free)], rhs)
+        step = xt - x
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(step < 0, (lo - x) / step, np.where(step > 0, (hi - x) / step, np.inf))
+        ratio[~free] = np.inf
+        j = int(np.argmin(ratio))
+        if ratio[j] >= 1.0:
+            x = xt
+            g = H @ x + f
+            lam = np.where(at_lo, g, np.where(at_hi, -g, np.inf))
+            k = int(np.argmin(lam))
+            if lam[k] >= -1e-12 * scale:
+                return x, it, True
+            at_lo[k] = at_hi[k] = False
+        else:
+            x = x + ratio[j] * step
+            if step[j] < 0:
+                x[j], at_lo[j] = lo[j], True
+            else:
+                x[j], at_hi[j] = hi[j], True
+    return x, max_iter, n == 0
+
+
+class BlockPattern:
+    """A sparse matrix assembled from dense blocks, with a fixed CSC pattern for OSQP updates.
+
+    Add blocks with :meth:`add` (their zero entries stay in the pattern), call :meth:`build`
+    once, then turn the blocks' current values into OSQP's ``Ax`` with :meth:`values`.
+    """
+
+    def __init__(self, shape: tuple[int, int]) -> None:
+        self.shape = shape
+        self._rows: list[np.ndarray] = []
+        self._cols: list[np.ndarray] = []
+        self._sizes: list[int] = []
+        self._perm: np.ndarray | None = None
+
+    def add(self, row: int, col: int, block_shape: tuple[int, int]) -> int:
+        """Reserve a dense block at ``(row, col)``; returns its index for :meth:`values`."""
+        r, c = np.meshgrid(np.arange(block_shape[0]), np.arange(block_shape[1]), indexing="ij")
+        self._rows.append((row + r).ravel())
+        self._cols.append((col + c).ravel())
+        self._sizes.append(block_shape[0] * block_shape[1])
+        return len(self._sizes) - 1
+
+    def add_diag(self, row: int, col: int, size: int) -> int:
+        """Reserve a diagonal block (only its diagonal in the pattern); values are (size,)."""
+        idx = np.arange(size)
+        self._rows.append(row + idx)
+        self._cols.append(col + idx)
+        self._sizes.append(size)
+        return len(self._sizes) - 1
+
+    def build(self, blocks: list[np.ndarray]) -> sp.csc_matrix:
+        """The matrix with the given block values; fixes the permutation to CSC order."""
+        rows, cols = np.concatenate(self._rows), np.concatenate(self._cols)
+        tag = sp.coo_matrix((np.arange(1, rows.size + 1, dtype=float), (rows, cols)),
+                            shape=self.shape).tocsc()
+        tag.sort_indices()
+        if tag.nnz != rows.size:
+            raise ValueError("overlapping blocks in the pattern")
+        self._perm = tag.data.astype(np.int64) - 1
+        mat = tag.copy()
+        mat.data = self.values(blocks)
+        return mat
+
+    def values(self, blocks: list[np.ndarray]) -> np.ndarray:
+        """The data array in CSC order for block values given in the order they were added."""
+        flat = np.concatenate([np.asarray(b, float).ravel() for b in blocks])
+        return flat[self._perm]
+
+
+def zoh_point_mass(n: int, mass: float, g: np.ndarray, h: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation of ``m p'' = w + m g`` over ``h`` s.
+
+    Returns ``A`` (2n, 2n), ``B`` (2n, n) and ``c`` (2n,) with ``x+ = A x + B w + c`` for the
+    state ``x = [p, p']``.
+    """
+    eye = np.eye(n)
+    A = np.block([[eye, h * eye], [np.zeros((n, n)), eye]])
+    B = np.vstack((0.5 * h * h / mass * eye, h / mass * eye))
+    c = np.concatenate((0.5 * h * h * g, h * g))
+    return A, B, c
+
+
+def per_dof(value, n: int, what: str = "weight") -> np.ndarray:
+    """Broadcast a scalar or list to (n,), checking the length."""
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.size == 1:
+        return np.full(n, arr[0])
+    if arr.size != n:
+        raise ValueError(f"{what} has {arr.size} entries for {n} DOF")
+    return arr
+
+
+def horizon_reference(ctx: ControlContext, obs: Observation, times: np.ndarray, preview: bool,
+                      extrapolation: str) -> RefSample:
+    """The reference at ``obs.t + times`` (K,), each field (K, n_dof).
+
+    With ``preview`` the whole reference is sampled; without it only ``obs.ref`` is used,
+    extrapolated with constant acceleration, constant velocity, or held.
+    """
+    if preview:
+        return ctx.reference.sample(obs.t + times)
+    tau = times[:, None]
+    p, v, a = obs.ref
+    if extrapolation == "acceleration":
+        return RefSample(p + v * tau + 0.5 * a * tau**2, v + a * tau,
+                         np.broadcast_to(a, (times.size, p.size)).copy())
+    zero = np.zeros((times.size, p.size))
+    if extrapolation == "velocity":
+        return RefSample(p + v * tau, np.broadcast_to(v, zero.shape).copy(), zero)
+    return RefSample(np.broadcast_to(p, zero.shape).copy(), zero, zero.copy())
+
+
+def wrench_reference(kind: str, rig: Rig, acc: np.ndarray) -> np.ndarray:
+    """The input reference in generalised force, (K, n_dof) N, for reference accelerations
+    ``acc`` (K, n_dof) m/s^2: ``m (a_d - g)``, ``-m g`` or zero."""
+    if kind == "feedforward":
+        return rig.mass * (acc - rig.g_vec)
+    if kind == "hover":
+        return np.broadcast_to(rig.hover_wrench, acc.shape).copy()
+    return np.zeros_like(acc)
+
+
+def distribute(rig: Rig, p: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Tensions realising ``w`` (K, n_dof) N at positions ``p`` (K, n_dof) m, bounds ignored.
+
+    The closed form ``F = F_pre + W' (W W')^-1 (w - W F_pre)`` (``W^-1 w`` for a square W),
+    batched over K; returns (K, n_cables) N.
+    """
+    d = rig.anchors[None, :, :] - p[:, None, :]
+    W = np.swapaxes(d / np.sqrt((d * d).sum(axis=2))[:, :, None], 1, 2)  # (K, n, m)
+    pre = np.full(rig.n_cables, rig.preload)
+    resid = w - W @ pre
+    lam = np.linalg.solve(W @ np.swapaxes(W, 1, 2), resid[:, :, None])[:, :, 0]
+    return pre + (np.swapaxes(W, 1, 2) @ lam[:, :, None])[:, :, 0]
+
+
+def bounds_over(fn, times: np.ndarray, varies: bool, cache: list) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds ``fn(t)`` stacked over ``times`` (K,) -> two (K, d) arrays.
+
+    When the limit does not vary in time the first evaluation is cached in ``cache``
+    (a one-element list), so the per-step cost is nil.
+    """
+    if not varies:
+        if not cache:
+            lo, hi = fn(0.0)
+            cache.append((np.asarray(lo, float), np.asarray(hi, float)))
+        lo, hi = cache[0]
+        return np.broadcast_to(lo, (times.size, lo.size)), np.broadcast_to(hi, (times.size,
+                                                                                 hi.size))
+    pairs = [fn(float(t)) for t in times]
+    return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
+
+
+class PlanMemory:
+    """The last successful plan, for the fallback: step ``j`` after it, apply its input ``j``.
+
+    The plan is an (N, n_u) array of inputs starting at the control step it was made.
+    """
+
+    def __init__(self) -> None:
+        self.plan: np.ndarray | None = None
+        self.age = 0
+
+    def store(self, plan: np.ndarray) -> None:
+        self.plan, self.age = plan, 0
+
+    def next_input(self) -> np.ndarray | None:
+        """The shifted previous plan's input for this step, or None when it is used up."""
+        if self.plan is None:
+            return None
+        self.age += 1
+        if self.age >= self.plan.shape[0]:
+            return None
+        return self.plan[self.age]
