@@ -1,0 +1,615 @@
+"""Reports: figure functions on synthetic records, tables against their summary, the PDF."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import re
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from matplotlib.collections import PolyCollection  # noqa: E402
+
+from controllers.pd import ComputedTorquePD  # noqa: E402
+from plants import Limits  # noqa: E402
+from plants.limits import BoxLimit, TensionLimit  # noqa: E402
+from plants.presets import one_cable, two_cable  # noqa: E402
+from plants.references import Quintic, Sinusoid, Stack  # noqa: E402
+from reports import figures as F  # noqa: E402
+from reports import make_report  # noqa: E402
+from reports.style import Palette  # noqa: E402
+from reports.summary import summarise  # noqa: E402
+from reports.tables import (  # noqa: E402
+    Table,
+    _parse_metric,
+    classify_columns,
+    paper_table,
+    read_summary,
+)
+from study import simulate  # noqa: E402
+from study.record import Record  # noqa: E402
+
+DT = 0.01
+DRUM, RATED = 0.03, 1.01
+ANCHORS = [[-0.5435, 1.2199], [0.5435, 1.2199]]
+
+
+# ---------------------------------------------------------------------------- synthetic data
+def synthetic(
+    label="envelope", *, envelope=True, K=300, err=0.02, active=(1.0, 1.5), drum=DRUM, seed=0
+) -> Record:
+    """A two-DOF, two-cable record with known numbers: error ``err`` on z, the z limit binding
+    over ``active`` (s), tension cap 25 N, z box [28.9, 29.42] N, x unboxed."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(K) * DT
+    xd = np.column_stack((0.1 * np.sin(t), 0.78 + 0.01 * t))
+    e = np.column_stack((np.zeros(K), err * np.exp(-((t - 1.5) ** 2))))
+    la = np.zeros((K, 2), bool)
+    la[(t >= active[0]) & (t < active[1]), 1] = True
+    nan = np.full((K, 2), np.nan)
+    A = {
+        "t": t,
+        "x": xd + e,
+        "xdot": np.zeros((K, 2)),
+        "xd": xd,
+        "xd_dot": np.zeros((K, 2)),
+        "xd_ddot": np.zeros((K, 2)),
+        "w_cmd": np.column_stack((np.zeros(K), 29.4 + 0.5 * la[:, 1])),
+        "w_applied": np.column_stack((np.zeros(K), np.full(K, 29.4))),
+        "tension": np.column_stack((20 + t, 22 - t)),
+        "tension_lower": np.ones((K, 2)),
+        "tension_upper": np.full((K, 2), 25.0),
+        "box_lower": np.column_stack((np.full(K, -np.inf), np.full(K, 28.9))),
+        "box_upper": np.column_stack((np.full(K, np.inf), np.full(K, 29.42))),
+        "limit_active": la,
+        "unreachable": np.zeros(K, bool),
+        "env_lower": np.full((K, 2), -0.05) if envelope else nan,
+        "env_upper": np.full((K, 2), 0.04) if envelope else nan,
+        "t_ctrl": t.copy(),
+        "solve_time": rng.uniform(1e-5, 1e-3, K),
+        "solver_time": np.full(K, np.nan),
+        "ctrl_status": np.full(K, "ok", dtype="<U24"),
+    }
+    meta = {
+        "label": label,
+        "dt": DT,
+        "rig": {
+            "name": "two_cable",
+            "anchors": ANCHORS,
+            "dof_names": ["x", "z"],
+            "frame_lower": [-0.5435, 0.0],
+            "frame_upper": [0.5435, 1.2199],
+            "mass": 3.0,
+            "gravity": 9.8,
+        },
+        "limits": {"box": None, "tension": {"drum_radius": drum, "rated_torque": RATED}},
+    }
+    return Record(A, "ok", "", meta)
+
+
+def _gids(ax, gid):
+    return [a for a in ax.get_children() if a.get_gid() == gid]
+
+
+def _labelled_lines(ax):
+    return {ln.get_label(): ln for ln in ax.get_lines()}
+
+
+# ---------------------------------------------------------------------------- figures
+def test_trajectory_lines_band_and_shading():
+    env, mpc = synthetic("envelope"), synthetic("mpc", envelope=False, active=(0.5, 2.0))
+    pal = Palette()
+    fig = F.plot_trajectory({"envelope": env, "mpc": mpc}, palette=pal)
+    axes = fig.axes
+    assert len(axes) == 2  # one per DOF
+    for d, ax in enumerate(axes):
+        lines = _labelled_lines(ax)
+        assert {"target", "envelope", "mpc"} <= set(lines)
+        assert lines["envelope"].get_color() == pal("envelope") != pal("mpc")
+        np.testing.assert_allclose(lines["mpc"].get_ydata(), mpc.x[:, d])
+        bands = _gids(ax, "envelope")  # only the envelope record has one
+        assert len(bands) == 1 and isinstance(bands[0], PolyCollection)
+        verts = bands[0].get_paths()[0].vertices
+        assert verts[:, 1].min() == pytest.approx((env.xd[:, d] - 0.05).min())
+        assert verts[:, 1].max() == pytest.approx((env.xd[:, d] + 0.04).max())
+    # The limit binds only on z: a strip per record there, nothing on x.
+    assert not _gids(axes[0], "limit-active")
+    strips = _gids(axes[1], "limit-active")
+    assert len(strips) == 2
+    xs = sorted(tuple(np.round(p.vertices[:, 0].min(), 6) for p in s.get_paths()) for s in strips)
+    assert xs == [(0.5,), (1.0,)]
+
+
+def test_single_record_trajectory_shades_full_height():
+    fig = F.plot_trajectory(synthetic("pd", envelope=False))
+    (shade,) = _gids(fig.axes[1], "limit-active")
+    ys = shade.get_paths()[0].vertices[:, 1]
+    assert ys.min() == 0.0 and ys.max() == 1.0  # axes coordinates: the whole height
+    assert not _gids(fig.axes[1], "envelope")
+
+
+def test_limit_intervals_merge_short_gaps():
+    t = np.arange(1000) * 0.001
+    mask = np.zeros(1000, bool)
+    mask[100:200] = True
+    mask[201:300] = True  # a 1 ms gap: closed (default min gap 2 ms)
+    mask[600:700] = True
+    iv = F.limit_intervals(t, mask)
+    assert iv == [pytest.approx((0.1, 0.2)), pytest.approx((0.6, 0.1))]
+    assert len(F.limit_intervals(t, mask, min_gap=0.0)) == 3
+    assert F.limit_intervals(t, np.zeros(1000, bool)) == []
+
+
+def test_tensions_lines_per_controller_and_limits():
+    a, b = synthetic("envelope"), synthetic("mpc")
+    fig = F.plot_tensions([a, b])
+    axes = [ax for ax in fig.axes if ax.get_visible()]
+    assert len(axes) == 2
+    for j, ax in enumerate(axes):
+        lines = _labelled_lines(ax)
+        np.testing.assert_allclose(lines["envelope"].get_ydata(), a.tension[:, j])
+        limits = _gids(ax, "limit")
+        # Cap 25 N and lower bound 1 N, drawn once though both runs share them.
+        assert sorted(float(np.nanmax(ln.get_ydata())) for ln in limits) == [1.0, 25.0]
+
+
+def test_torque_index_from_drum_radius():
+    rec = synthetic()
+    fig = F.plot_torque_index(rec)
+    ax0 = fig.axes[0]
+    line = _labelled_lines(ax0)["envelope"]
+    np.testing.assert_allclose(line.get_ydata(), 100 * rec.tension[:, 0] * DRUM / RATED)
+    (lim,) = _gids(ax0, "limit")
+    assert np.nanmax(lim.get_ydata()) == pytest.approx(100 * 25 * DRUM / RATED)
+    with pytest.raises(ValueError, match="torque limit"):
+        F.plot_torque_index(synthetic(drum=None))
+
+
+def test_control_input_draws_finite_box_only():
+    fig = F.plot_control_input(synthetic("pd"))
+    ax_x, ax_z = fig.axes
+    assert not _gids(ax_x, "limit")  # x unboxed (+-inf)
+    lims = sorted(float(ln.get_ydata()[0]) for ln in _gids(ax_z, "limit"))
+    assert lims == [28.9, 29.42]
+    assert "pd commanded" in _labelled_lines(ax_z)
+
+
+def test_error_figure_marks_recovery_per_dof():
+    rec = synthetic("envelope")
+    fig = F.plot_error(rec, marks={"envelope": [np.nan, 2.25]})
+    ax_x, ax_z = fig.axes
+    assert not _gids(ax_x, "recovery")
+    (mark,) = _gids(ax_z, "recovery")
+    assert mark.get_xdata()[0] == pytest.approx(2.25)
+    np.testing.assert_allclose(_labelled_lines(ax_z)["envelope"].get_ydata(), 1e3 * rec.error[:, 1])
+
+
+def test_recovery_instants_brute_force_and_metrics():
+    rec = synthetic(err=0.05, active=(1.0, 1.5))
+    band = 0.01
+    inst = F.recovery_instants(rec, band)
+    assert math.isnan(inst[0]) is False and inst[0] == pytest.approx(1.5)  # x error is zero
+    # Brute force on z: first sample at/after the release (1.5 s) with |e| <= band.
+    t, e = rec.t, np.abs(rec.error[:, 1])
+    k = next(k for k in range(len(t)) if t[k] >= 1.5 - 1e-12 and e[k] <= band)
+    assert inst[1] == pytest.approx(t[k])
+    metrics = pytest.importorskip("study.metrics")
+    m = metrics.run_metrics(rec, band)
+    assert m["recovery_z"] == pytest.approx(inst[1] - 1.5, abs=1e-9)
+    # Never released: no recovery.
+    assert np.isnan(F.recovery_instants(synthetic(active=(1.0, 99.0)), band)).all()
+
+
+def test_comparison_same_axes():
+    recs = {"envelope": synthetic("envelope"), "mpc": synthetic("mpc", envelope=False)}
+    fig = F.plot_comparison(recs, marks={"envelope": 2.0, "mpc": 2.5})
+    assert len(fig.axes) == 4  # DOF x (trajectory, error)
+    traj_z, err_z = fig.axes[2], fig.axes[3]
+    assert {"envelope", "mpc", "target"} <= set(_labelled_lines(traj_z))
+    assert len(_gids(traj_z, "envelope")) == 1
+    assert sorted(ln.get_xdata()[0] for ln in _gids(err_z, "recovery")) == [2.0, 2.5]
+
+
+def test_sweep_one_line_per_controller_sorted():
+    rows = [
+        {"label": "envelope", "kp": 3.0, "m": 1.0},
+        {"label": "envelope", "kp": 1.0, "m": 3.0},
+        {"label": "mpc", "kp": 2.0, "m": 5.0},
+        {"label": "mpc", "kp": 1.0, "m": math.nan},
+    ]
+    fig = F.plot_sweep(rows, "kp", "m")
+    lines = _labelled_lines(fig.axes[0])
+    assert set(lines) == {"envelope", "mpc"}
+    np.testing.assert_allclose(lines["envelope"].get_xdata(), [1.0, 3.0])
+    np.testing.assert_allclose(lines["envelope"].get_ydata(), [3.0, 1.0])
+    np.testing.assert_allclose(lines["mpc"].get_xdata(), [2.0])  # NaN point dropped
+
+
+def test_solve_times_cdf_per_controller():
+    st = {"envelope": np.array([1e-4, 2e-4, 3e-4]), "mpc": np.array([1e-3, 4e-3])}
+    fig = F.plot_solve_times(st)
+    ax = fig.axes[0]
+    lines = _labelled_lines(ax)
+    assert {"envelope", "mpc"} <= set(lines)
+    np.testing.assert_allclose(lines["envelope"].get_xdata(), [0.1, 0.2, 0.3])  # ms
+    medians = sorted(ln.get_xdata()[0] for ln in ax.get_lines() if ln.get_marker() == "o")
+    assert medians == pytest.approx([0.2, 2.5])
+    assert ax.get_xscale() == "log"
+
+
+def test_rig_drawing():
+    rec = synthetic("pd")
+    fig = F.plot_rig(rec, snapshots=3)
+    ax = fig.axes[0]
+    (anchors,) = _gids(ax, "anchor")
+    np.testing.assert_allclose(anchors.get_offsets(), ANCHORS)
+    (path,) = _gids(ax, "path")
+    np.testing.assert_allclose(path.get_xydata(), rec.x)
+    assert len(_gids(ax, "cable")) == 3 * 2
+    assert ax.get_xlabel() == "$x$ (m)"
+
+
+def test_animation_small_gif(tmp_path):
+    from matplotlib.animation import PillowWriter
+    from PIL import Image
+
+    anim = F.animate_run(synthetic(), frames=4)
+    path = tmp_path / "a.gif"
+    anim.save(path, writer=PillowWriter(fps=4), dpi=40)
+    assert Image.open(path).n_frames == 4
+
+
+def test_palette_stable_and_distinct():
+    pal = Palette()
+    a, b, c, d = pal("envelope"), pal("mpc-N20"), pal("mpc-N5"), pal("envelope")
+    assert a == d and len({a, b, c}) == 3
+
+
+# ---------------------------------------------------------------------------- tables
+@pytest.mark.parametrize(
+    "name, kind, comp, scale",
+    [
+        ("max_err_z", "max_error", "z", 1.0),
+        ("max_abs_error_x_m", "max_error", "x", 1.0),
+        ("rms_err_x", "rms_error", "x", 1.0),
+        ("recovery_z", "recovery", "z", 1.0),
+        ("t_recovery_ms", "recovery", "", 1e-3),
+        ("limit_time_z", "time_at_limit", "z", 1.0),
+        ("env_violations", "envelope_violations", "", 1.0),
+        ("tension_max_2", "max_tension", "2", 1.0),
+        ("max_tension_c3", "max_tension", "3", 1.0),
+        ("solve_median", "solve_median", "", 1.0),
+        ("solve_time_p95_us", "solve_p95", "", 1e-6),
+        ("tension_rate_max", None, None, None),
+        ("tension_mean_1", None, None, None),
+        ("iae_x", None, None, None),
+        ("wall_time", None, None, None),
+    ],
+)
+def test_metric_names_recognised(name, kind, comp, scale):
+    col = _parse_metric(name, ("x", "z"))
+    if kind is None:
+        assert col is None
+    else:
+        assert (col.kind, col.component, col.scale) == (kind, comp, scale)
+
+
+def _rows():
+    return [
+        {
+            "id": "a1",
+            "label": "envelope",
+            "controller": "envelope",
+            "case": "",
+            "rig": "two_cable",
+            "seed": 0,
+            "status": "ok",
+            "message": "",
+            "kp": 1.0,
+            "wall_time": 0.1,
+            "max_err_x": 0.01,
+            "max_err_z": 0.02,
+            "recovery_x": 0.1,
+            "recovery_z": 0.2,
+            "tension_max_1": 24.0,
+            "solve_median": 2e-5,
+            "solve_p95": 5e-5,
+            "effort": 7.0,
+        },
+        {
+            "id": "b1",
+            "label": "mpc",
+            "controller": "mpc_linear",
+            "case": "",
+            "rig": "two_cable",
+            "seed": 0,
+            "status": "ok",
+            "message": "",
+            "kp": 1.0,
+            "wall_time": 0.1,
+            "max_err_x": 0.03,
+            "max_err_z": 0.06,
+            "recovery_x": 0.3,
+            "recovery_z": 0.5,
+            "tension_max_1": 26.0,
+            "solve_median": 2e-3,
+            "solve_p95": 4e-3,
+            "effort": 9.0,
+        },
+    ]
+
+
+def test_classify_runner_layout():
+    roles = classify_columns(_rows())
+    assert (roles["id"], roles["label"], roles["rig"], roles["status"]) == (
+        "id",
+        "label",
+        "rig",
+        "status",
+    )
+    assert roles["params"] == ["kp"]  # between message and wall_time
+    assert [c.name for c in roles["metrics"]] == [
+        "max_err_x",
+        "max_err_z",
+        "recovery_x",
+        "recovery_z",
+        "tension_max_1",
+        "solve_median",
+        "solve_p95",
+    ]
+
+
+def test_table_formats():
+    tab = Table(
+        "Results a_b",
+        ["rig", "max |e| z (m)", "n"],
+        [["two_cable", 0.0123456, 3], ["one_cable", math.nan, None]],
+    )
+    md = tab.to_markdown()
+    assert "| two_cable | 0.01235 | 3 |" in md and r"max \|e\| z (m)" in md
+    assert "| one_cable | – | – |" in md
+    tex = tab.to_latex("tab:x")
+    for rule in (r"\toprule", r"\midrule", r"\bottomrule", r"\label{tab:x}"):
+        assert rule in tex
+    assert r"two\_cable" in tex and r"Results a\_b" in tex and "{lrr}" in tex
+    rows = list(csv.reader(tab.to_csv().splitlines()))
+    assert rows[1] == ["two_cable", "0.0123456", "3"] and rows[2] == ["one_cable", "", ""]
+
+
+def test_summarise_says_who_and_by_how_much():
+    text = " ".join(summarise(_rows()))
+    assert "envelope had the lower max error (0.02 m vs 0.06 m for mpc, 3x lower)" in text
+    # Recovery is the worst DOF's: 0.2 s against 0.5 s.
+    assert "envelope recovered faster (0.2 s vs 0.5 s for mpc, 0.3 s sooner)" in text
+    assert text.count("holds in 1 of 1") == 2  # both Sec. IV-B claims
+    rows = _rows()
+    rows[0]["recovery_z"] = math.nan  # z never came back within the band: not recovered
+    rows[1]["max_err_z"], rows[1]["max_err_x"] = 0.015, 0.01
+    text = " ".join(summarise(rows))
+    assert "mpc recovered in 0.5 s while envelope did not come back" in text
+    assert "mpc had the lower max error (0.015 m vs 0.02 m for envelope, 25% lower)" in text
+    assert "holds in 0 of 1" in text
+
+
+def test_paper_table_labels_and_values():
+    tab = paper_table(_rows())
+    z = [r for r in tab.rows if r[1] == "max |e| z (m)"]
+    assert z and z[0][3] == "paper (exp)" and z[0][4] == 0.097
+    assert z[0][5] == 0.02 and z[0][6].startswith("envelope")
+    assert all(r[0] == "two_cable" for r in tab.rows)  # rigs not in the study left out
+    assert all(not (r[6] or "").startswith("mpc") for r in tab.rows)
+
+
+# ---------------------------------------------------------------------------- the report
+def _metrics(rec: Record) -> dict:
+    """Independent metrics, with the runner's column names."""
+    names = rec.meta["rig"]["dof_names"]
+    e = rec.error
+    dt = rec.meta["dt"]
+    out = {}
+    for i, d in enumerate(names):
+        out[f"max_err_{d}"] = float(np.abs(e[:, i]).max())
+        out[f"rms_err_{d}"] = float(np.sqrt((e[:, i] ** 2).mean()))
+        out[f"limit_time_{d}"] = float(rec.limit_active[:, i].sum() * dt)
+    for j in range(rec.tension.shape[1]):
+        out[f"tension_max_{j + 1}"] = float(rec.tension[:, j].max())
+    out["solve_median"] = float(np.median(rec.solve_time))
+    out["solve_p95"] = float(np.percentile(rec.solve_time, 95))
+    return out
+
+
+@pytest.fixture(scope="module")
+def results_dir(tmp_path_factory) -> Path:
+    """A results folder from real short runs: PD under a binding z box on the two-cable rig
+    (two gains x two box caps) and PD under a torque-derived tension cap on the one-cable rig."""
+    out = tmp_path_factory.mktemp("study")
+    ref2 = Stack((Sinusoid(0.0, 0.05, 0.5), Quintic(0.78, 0.83, 0.2, 1.0)))
+    runs = []
+    for cap in (29.42, 29.6):
+        for label, kp in (("pd-soft", 100.0), ("pd-stiff", 900.0)):
+            lim = Limits(box=BoxLimit([-np.inf, 28.9], [np.inf, cap]))
+            ctrl = ComputedTorquePD(kp=kp, kd=2 * math.sqrt(kp))
+            rec = simulate(two_cable(), lim, ctrl, ref2, 1.5, 1e-3, meta={"label": label})
+            runs.append((f"tc{cap}{label}", label, "two_cable", {"cap": cap}, rec))
+    rig1 = one_cable()
+    tl = TensionLimit.from_torque([0.10 * 1.01], drum_radius=0.02, lower=0.5, n_cables=1)
+    rec = simulate(
+        rig1,
+        Limits(tension=tl),
+        ComputedTorquePD(kp=400.0, kd=40.0),
+        Quintic([1.0], [1.2], 0.2, 0.8),
+        1.5,
+        1e-3,
+        meta={"label": "pd-soft"},
+    )
+    runs.append(("oc", "pd-soft", "one_cable", {"cap": 29.42}, rec))
+    rows = []
+    for rid, label, rig, params, rec in runs:
+        rec.save(out / "runs" / f"{rid}.npz")
+        rows.append(
+            {
+                "id": rid,
+                "label": label,
+                "controller": "pd",
+                "case": "",
+                "rig": rig,
+                "seed": 0,
+                "status": rec.status,
+                "message": rec.message,
+                **params,
+                "wall_time": 0.1,
+                **_metrics(rec),
+            }
+        )
+    cols = list(dict.fromkeys(k for r in rows for k in r))
+    with open(out / "summary.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, cols)
+        w.writeheader()
+        w.writerows(
+            [{k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()} for r in rows]
+        )
+    (out / "config.resolved.yaml").write_text(
+        "name: test_study\ndescription: PD under box and torque limits\n"
+        "scenario: {rig: two_cable, duration: 1.5}\nmetrics: {band: 0.01}\n"
+    )
+    (out / "manifest.json").write_text(json.dumps({"study": "test_study"}))
+    return out
+
+
+def _pdf_pages(path: Path) -> int:
+    return len(re.findall(rb"/Type\s*/Page(?![a-zA-Z])", path.read_bytes()))
+
+
+@pytest.fixture(scope="module")
+def report_pdf(results_dir) -> Path:
+    return make_report(results_dir)
+
+
+def test_make_report(results_dir, report_pdf):
+    pdf = report_pdf
+    rep = results_dir / "report"
+    assert pdf == rep / "report.pdf" and pdf.is_file()
+    contents = json.loads((rep / "contents.json").read_text())
+    assert _pdf_pages(pdf) == len(contents)
+    kinds = [c["kind"] for c in contents]
+    assert kinds[:2] == ["summary", "config"]
+    figs = [c["name"] for c in contents if c["kind"] == "figure"]
+    for want in (
+        "compare_two_cable",
+        "trajectory_two_cable_pd_soft",
+        "trajectory_two_cable_pd_stiff",
+        "tensions_two_cable",
+        "control_input_two_cable",
+        "rig_two_cable",
+        "torque_index_one_cable",
+        "tensions_one_cable",
+        "solve_times",
+        "sweep_cap_two_cable",
+    ):
+        assert want in figs, want
+    assert "torque_index_two_cable" not in figs  # the box rig has no torque limit
+    index = (rep / "index.md").read_text()
+    for name in figs:
+        assert (rep / "figures" / f"{name}.png").stat().st_size > 0
+        assert (rep / "figures" / f"{name}.pdf").is_file()
+        assert f"(figures/{name}.png)" in index
+    assert {c["name"] for c in contents if c["kind"] == "table"} == {"tracking", "effort", "paper"}
+    for slug in ("tracking", "effort", "paper"):
+        for ext in ("md", "csv", "tex"):
+            assert (rep / "tables" / f"{slug}.{ext}").is_file()
+    assert "stiff" in index and "had the lower max error" in index
+
+
+def test_tables_hold_the_summary_numbers(results_dir, report_pdf):
+    summary = read_summary(results_dir / "summary.csv")
+    with open(results_dir / "report" / "tables" / "tracking.csv", newline="") as fh:
+        table = list(csv.DictReader(fh))
+    assert len(table) == len(summary)
+    for want in summary:
+        got = next(
+            r
+            for r in table
+            if r["rig"] == want["rig"]
+            and r["controller"] == want["label"]
+            and float(r["cap"]) == want["cap"]
+        )
+        assert float(got["max |e| z (m)"]) == want["max_err_z"]
+        assert float(got["RMS e z (m)"]) == want["rms_err_z"]
+        assert float(got["at limit z (s)"]) == want["limit_time_z"]
+    with open(results_dir / "report" / "tables" / "effort.csv", newline="") as fh:
+        effort = list(csv.DictReader(fh))
+    for want, got in zip(
+        sorted(summary, key=lambda r: (r["rig"], r["label"], r["cap"])), effort, strict=True
+    ):
+        assert float(got["max F 1 (N)"]) == want["tension_max_1"]
+        assert float(got["median step (ms)"]) == pytest.approx(1e3 * want["solve_median"])
+    md = (results_dir / "report" / "tables" / "tracking.md").read_text()
+    assert f"{summary[0]['max_err_z']:.4g}" in md
+
+
+def test_report_with_gif(results_dir, tmp_path, monkeypatch):
+    from reports import report
+
+    monkeypatch.setattr(report, "GIF_FRAMES", 3)
+    # One panel only, to keep it quick: the one-cable run.
+    small = tmp_path / "one"
+    (small / "runs").mkdir(parents=True)
+    rows = [r for r in read_summary(results_dir / "summary.csv") if r["rig"] == "one_cable"]
+    (small / "runs" / "oc.npz").write_bytes((results_dir / "runs" / "oc.npz").read_bytes())
+    with open(small / "summary.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    pdf = report.make_report(small, gif=True)
+    assert (small / "report" / "anim_one_cable.gif").is_file()
+    assert "anim_one_cable.gif" in (small / "report" / "index.md").read_text()
+    assert pdf.is_file()
+
+
+def test_report_errors(tmp_path):
+    from reports.report import ReportError
+
+    with pytest.raises(ReportError, match="summary.csv"):
+        make_report(tmp_path)
+
+
+def test_report_from_the_study_runner(tmp_path):
+    """End to end: a real (tiny) study through study.runner, then the report."""
+    studyconfig = pytest.importorskip("study.studyconfig")
+    runner = pytest.importorskip("study.runner")
+    doc = {
+        "name": "tiny",
+        "scenario": {
+            "rig": "two_cable",
+            "limits": {"box": {"lower": [None, 28.9], "upper": [None, 29.42]}},
+            "reference": {
+                "kind": "stack",
+                "parts": [
+                    {"kind": "constant", "position": [0.0]},
+                    {"kind": "quintic", "start": 0.78, "end": 0.82, "t0": 0.1, "t1": 0.6},
+                ],
+            },
+            "duration": 1.0,
+            "dt": 0.001,
+        },
+        "controllers": [
+            {"name": "pd", "label": "pd-soft", "params": {"kp": 100.0, "kd": 20.0}},
+            {"name": "pd", "label": "pd-stiff", "params": {"kp": 900.0, "kd": 60.0}},
+        ],
+    }
+    resolved = studyconfig.load_study(doc)
+    runner.run_study(resolved, tmp_path / "tiny", jobs=1, progress=False)
+    pdf = make_report(tmp_path / "tiny")
+    contents = json.loads((tmp_path / "tiny" / "report" / "contents.json").read_text())
+    assert _pdf_pages(pdf) == len(contents)
+    assert "compare_two_cable" in [c["name"] for c in contents]
+    summary = read_summary(tmp_path / "tiny" / "summary.csv")
+    md = (tmp_path / "tiny" / "report" / "tables" / "tracking.md").read_text()
+    for r in summary:
+        assert f"{r['max_err_z']:.4g}" in md
