@@ -121,11 +121,6 @@ def partials(z1, phi, Lm, Lp) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return s, s * (Lp - phi) / D, -s * (phi + Lm) / D
 
 
-def _spow(x: np.ndarray, gam: np.ndarray) -> np.ndarray:
-    """``sign(x) |x|^gam``."""
-    return np.sign(x) * np.abs(x) ** gam
-
-
 # ---------------------------------------------------------------------------- parameters
 class EnvelopeParams(ControllerParams):
     """Every parameter of the paper, each a scalar (all DOF) or a list (one per DOF).
@@ -273,7 +268,6 @@ class EnvelopeController(Controller):
         rig = ctx.rig
         n = rig.n_dof
         P = self.params.per_dof(n)
-        self._P = P
         self._names = list(rig.dof_names)
         self._m = float(rig.mass)
         self._minus_f = -rig.g_vec if self.params.compensate_gravity else np.zeros(n)
@@ -294,36 +288,43 @@ class EnvelopeController(Controller):
                 f"1/lam2 (eps={P['eps'].tolist()})"
             )
         self._tmax = HALF_PI * (1.0 - self.params.theta_margin)
-        z = np.zeros(n)
-        self._g1m, self._g2m, self._g1p, self._g2p = z.copy(), z.copy(), z.copy(), z.copy()
-        self._wf = z.copy()
+        # The two sides are stacked, row 0 = lower ("minus"), row 1 = upper ("plus"), so that
+        # each update is one numpy operation for both sides and all DOF.
+        self._lam1 = np.vstack((P["lam1_minus"], P["lam1_plus"]))
+        self._lam2 = np.vstack((P["lam2_minus"], P["lam2_plus"]))
+        self._decay2 = 1.0 - self._h * self._lam2  # explicit Euler factor of g2
+        self._h_lam1 = -self._h * self._lam1
+        self._bA, self._bB, self._xi, self._gam = P["bA"], P["bB"], P["xi"], P["gam"]
+        self._d1, self._s1, self._d2, self._s2 = P["d1"], P["s1"], P["d2"], P["s2"]
+        self._inv_eps = 1.0 / P["eps"]
+        self._g1 = np.zeros((2, n))  # g1m, g1p (m)
+        self._g2 = np.zeros((2, n))  # g2m, g2p (m/s)
+        self._wf = np.zeros(n)
         self._prev: tuple | None = None  # what the next step needs to finish the integration
         self.violations = ViolationSummary(per_dof=np.zeros(n, int))
 
     def _advance(self, v: np.ndarray) -> None:
         """Integrate the states over the last control period, given the delivered ``v``."""
-        u, ubar, wfd, D, a_m, a_p = self._prev
-        P, h = self._P, self._h
-        g3m = np.maximum(u - v, 0.0)
-        g3p = np.maximum(v - u, 0.0)
-        g2m, g2p = self._g2m, self._g2p
-        # g1' = a (g2 - lam1 g1), a = D/(Lp - phi) or D/(phi + Lm): exact for frozen a, g2.
-        lm, lp = P["lam1_minus"], P["lam1_plus"]
-        self._g1m = g2m / lm + (self._g1m - g2m / lm) * np.exp(-a_m * lm * h)
-        self._g1p = g2p / lp + (self._g1p - g2p / lp) * np.exp(-a_p * lp * h)
-        self._g2m = g2m + h * (g3m - P["lam2_minus"] * g2m)
-        self._g2p = g2p + h * (g3p - P["lam2_plus"] * g2p)
-        self._wf = self._wf + h * wfd
+        u, wfd, a = self._prev
+        g3 = np.empty_like(a)  # (16): [u - v]+ and [v - u]+
+        g3[0] = u - v
+        g3[1] = -g3[0]
+        np.maximum(g3, 0.0, out=g3)
+        g2 = self._g2
+        # g1' = a (g2 - lam1 g1) with a = D/(Lp - phi), D/(phi + Lm): exact for frozen a, g2.
+        target = g2 / self._lam1
+        self._g1 = target + (self._g1 - target) * np.exp(self._h_lam1 * a)
+        self._g2 = self._decay2 * g2 + self._h * g3
+        self._wf = self._wf + self._h * wfd
 
     def step(self, obs: Observation) -> Command:
-        P = self._P
         if self._prev is not None:
             self._advance(obs.w_applied / self._m)
         phi = obs.p - obs.ref.p
-        e = P["bA"] * np.exp(-P["xi"] * obs.t)
-        rho, rho_d = e + P["bB"], -P["xi"] * e
-        g1m, g2m, g1p, g2p = self._g1m, self._g2m, self._g1p, self._g2p
-        Lm, Lp = rho + g1m, rho + g1p
+        e = self._bA * np.exp(-self._xi * obs.t)
+        rho, rho_d = e + self._bB, -self._xi * e
+        g1, g2 = self._g1, self._g2
+        Lm, Lp = rho + g1[0], rho + g1[1]
         D = Lm + Lp
         theta = np.pi * (2.0 * phi - Lp + Lm) / (2.0 * D)
         # Envelope check: outside (or on) a bound, tan would wrap. Clamp theta just inside and
@@ -337,28 +338,33 @@ class EnvelopeController(Controller):
         z1 = np.tan(theta)
         s = 1.0 + z1 * z1
         Zphi = np.pi * s / D
-        gam = P["gam"]
+        gam = self._gam
+        lg1 = self._lam1 * g1
         ubar = (
             obs.ref.v
-            - (P["lam1_plus"] * g1p - P["lam1_minus"] * g1m)
+            - (lg1[1] - lg1[0])
             - ((Lp - phi) - (phi + Lm)) * rho_d / D
-            - D / (np.pi * s) * (P["d1"] * z1 + P["s1"] * _spow(z1, gam))
+            - (self._d1 * z1 + self._s1 * np.copysign(np.abs(z1) ** gam, z1)) / Zphi
         )
         if self._prev is None:
             self._wf = ubar.copy()  # the filter starts at the first virtual control
         wf = self._wf
-        wfd = (ubar - wf) / P["eps"]
-        z2 = obs.v + g2m - g2p - wf
+        wfd = (ubar - wf) * self._inv_eps
+        z2 = obs.v + g2[0] - g2[1] - wf
+        lg2 = self._lam2 * g2
         u = (
             self._minus_f
-            + P["lam2_minus"] * g2m
-            - P["lam2_plus"] * g2p
+            + lg2[0]
+            - lg2[1]
             + wfd
             - Zphi * z1
-            - P["d2"] * z2
-            - P["s2"] * _spow(z2, gam)
+            - self._d2 * z2
+            - self._s2 * np.copysign(np.abs(z2) ** gam, z2)
         )
-        self._prev = (u, ubar, wfd, D, D / (Lp - phi), D / (phi + Lm))
+        a = np.empty((2, D.size))
+        a[0] = D / (Lp - phi)
+        a[1] = D / (phi + Lm)
+        self._prev = (u, wfd, a)
         status = "ok"
         if violation.any():
             status = "violation"
@@ -367,10 +373,10 @@ class EnvelopeController(Controller):
             "env_lower": -Lm,
             "env_upper": Lp,
             "rho": rho,
-            "g1m": g1m,
-            "g2m": g2m,
-            "g1p": g1p,
-            "g2p": g2p,
+            "g1m": g1[0],
+            "g2m": g2[0],
+            "g1p": g1[1],
+            "g2p": g2[1],
             "w_f": wf,
             "ubar": ubar,
             "z1": z1,
