@@ -205,7 +205,7 @@ class LinearMPC(Controller):
             if self._warm_U is not None:
                 self._osqp.warm_start(x=self._warm_U, y=self._warm_y)
             self._osqp.update(q=q, l=l, u=u)
-            return osqp_result(self._osqp.solve())
+            return osqp_result(self._osqp.solve(raise_error=False))
         if prm.solver == "active_set":
             t0 = time.perf_counter()
             x, it, ok = box_qp(self._H, q, l, u, self._warm_U, **prm.solver_options)

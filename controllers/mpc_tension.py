@@ -229,7 +229,7 @@ class TensionMPC(Controller):
             if self._prev is not None:
                 self._osqp.warm_start(x=self._prev, y=self._prev_y)
             self._osqp.update(q=q, l=l, u=u, Ax=Ax)
-            res = osqp_result(self._osqp.solve())
+            res = osqp_result(self._osqp.solve(raise_error=False))
         else:
             self._Aqp.data = Ax
             res = solve_qpsolvers(self._P, q, self._Aqp, l, u, self.params.solver,
