@@ -399,3 +399,9 @@ def test_violation_in_a_run_is_counted_and_the_run_goes_on():
     flagged = rec.signals["violation"][:, 0] > 0
     assert np.all(rec.ctrl_status[flagged] == "violation")
     assert np.all(rec.ctrl_status[~flagged] == "ok")
+
+
+def test_control_period_too_long_for_the_filter_is_a_clear_error():
+    c = EnvelopeController(preset="one_cable")  # eps = 0.01 s
+    with pytest.raises(ValueError, match="too long"):
+        simulate(make_rig("one_cable"), None, c, Constant([1.0]), 0.1, period=0.02)
