@@ -21,9 +21,11 @@ A study file (YAML, ``yaml.safe_load`` only) looks like::
     metrics: {band: 0.01}            # recovery band, m
 
 Sweep keys are key paths into one run's resolved scenario (``controller.params.kp``,
-``limits.box.upper[1]`` or ``limits.box.upper.1``, ``rig.mass``). A key prefixed by a controller
-label, ``"PD-stiff:controller.params.kp"``, applies to that controller's runs only; the other
-controllers' runs ignore it, and since identical resolved runs get one id they run once.
+``limits.box.upper[1]`` or ``limits.box.upper.1``, ``rig.mass``); a key with brackets must be
+quoted inside a YAML flow mapping (``{"limits.box.upper[1]": [...]}``), the ``.1`` form need
+not. A key prefixed by a controller label, ``"PD-stiff:controller.params.kp"``, applies to
+that controller's runs only; the other controllers' runs ignore it, and since identical
+resolved runs get one id they run once.
 Runs are the product controllers x cases x grid x zip x seeds, in that order. ``scenario`` may
 hold a single ``controller`` instead of the ``controllers`` list.
 
