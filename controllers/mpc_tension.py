@@ -62,6 +62,10 @@ class TensionMPCParams(TensionCostParams):
     solver: str = Field("osqp", description="osqp (own API) or any qpsolvers solver name")
 
 
+#: Tighter than the linear MPC's: the redundant rig's internal force is weighted only by R, so
+#: OSQP converges slowly along it; at eps 1e-6 the tensions are off by ~0.03 N.
+_OSQP_TENSION = dict(eps_abs=1e-8, eps_rel=1e-8, max_iter=20000)
+
 PRESETS: dict[str, dict] = {
     "one_cable": dict(q_pos=1e4, q_vel=1e2, r=1e-1),
     "two_cable": dict(q_pos=1e4, q_vel=1e2, r=1e-2),
@@ -183,7 +187,7 @@ class TensionMPC(Controller):
             self._osqp = osqp.OSQP()
             inf = np.full(n_rows, np.inf)
             self._osqp.setup(sp.triu(self._P, format="csc"), np.zeros(nz), Aqp, -inf, inf,
-                             **{**OSQP_ACCURATE, "max_iter": 10000, **prm.solver_options})
+                             **{**OSQP_ACCURATE, **_OSQP_TENSION, **prm.solver_options})
 
     # ------------------------------------------------------------------ linearisation
     def _linearize_at(self, Xb: np.ndarray, Fb: np.ndarray):

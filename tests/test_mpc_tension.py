@@ -1,0 +1,128 @@
+"""Tension-space LTV MPC and nonlinear MPC: QP cross-check, bounds, tracking, agreement."""
+
+import numpy as np
+import pytest
+
+from controllers.base import ControlContext, Observation
+from controllers.mpc_nonlinear import NonlinearMPC
+from controllers.mpc_tension import TensionMPC
+from plants import BoxLimit, Limits, Quintic, Schedule, Sinusoid, Stack, TensionLimit, make_rig
+from study.simulate import simulate
+
+Z0 = {"two_cable": 0.78, "four_cable": 0.6}
+
+
+def _ref(rig_name):
+    z0 = Z0[rig_name]
+    return Stack((Sinusoid(0.0, 0.05, 0.2), Quintic(z0, z0 + 0.1, 0.3, 1.3)))
+
+
+def _x0(ref):
+    s = ref.sample(0.0)
+    return np.concatenate((s.p, s.v))
+
+
+class Recorder:
+    """Wraps a controller and keeps every command it returns (the record keeps W F only)."""
+
+    def __init__(self, inner):
+        self.inner, self.commands = inner, []
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
+
+    def step(self, obs):
+        cmd = self.inner.step(obs)
+        self.commands.append(np.array(cmd.value))
+        return cmd
+
+
+def test_tension_qp_matches_clarabel():
+    rig = make_rig("four_cable")
+    ref = _ref("four_cable")
+    box = BoxLimit([-np.inf, 28.34], [np.inf, 29.60])
+    ctx = ControlContext(rig, Limits(box=box), ref, 0.01, 0.001, 2.0, "tension")
+    a = TensionMPC(horizon=15, linearize="reference")
+    b = TensionMPC(horizon=15, linearize="reference", solver="clarabel",
+                   solver_options={"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11, "tol_feas": 1e-11})
+    a.reset(ctx)
+    b.reset(ctx)
+    rng = np.random.default_rng(5)
+    for k in range(6):
+        t = rng.uniform(0, 1.5)
+        s = ref.sample(t)
+        obs = Observation(k, t, s.p + rng.normal(0, 0.005, 2), s.v + rng.normal(0, 0.03, 2), s,
+                          np.full(2, np.nan), np.full(4, np.nan))
+        ca, cb = a.step(obs), b.step(obs)
+        assert ca.status == "ok" and cb.status == "ok"
+        np.testing.assert_allclose(ca.value, cb.value, atol=1e-2)
+
+
+@pytest.mark.parametrize("cls", [TensionMPC, NonlinearMPC])
+def test_tensions_stay_in_time_varying_bounds(cls):
+    rig = make_rig("two_cable")
+    ref = _ref("two_cable")
+    # A sagging battery: the tension cap falls from 40 N to 23.0 N (just under hover's 23.4).
+    lim = TensionLimit(2.0, Schedule([0.0, 1.0], [[40.0, 40.0], [23.0, 23.0]]), n_cables=2)
+    ctrl = Recorder(cls(horizon=10))
+    rec = simulate(rig, Limits(tension=lim), ctrl, ref, 1.5, x0=_x0(ref))
+    assert rec.status == "ok"
+    F = np.array(ctrl.commands)
+    lo, hi = rec.arrays["tension_lower"][::10], rec.arrays["tension_upper"][::10]
+    assert np.all(F >= lo - 1e-12) and np.all(F <= hi + 1e-12)
+    assert np.any(np.isclose(F, hi))  # the cap was reached
+
+
+@pytest.mark.parametrize("rig_name", ["two_cable", "four_cable"])
+def test_unlimited_tracking_within_1mm(rig_name):
+    rig = make_rig(rig_name)
+    ref = _ref(rig_name)
+    rec = simulate(rig, None, TensionMPC.preset(rig_name, horizon=20), ref, 1.5, x0=_x0(ref))
+    a = rec.arrays
+    assert rec.status == "ok" and set(a["ctrl_status"]) == {"ok"}
+    assert np.abs(a["x"] - a["xd"]).max() < 1e-3
+
+
+@pytest.mark.parametrize("rig_name", ["two_cable", "four_cable"])
+def test_tension_and_nonlinear_mpc_agree_unlimited(rig_name):
+    rig = make_rig(rig_name)
+    ref = _ref(rig_name)
+    kw = dict(horizon=15)
+    ra = simulate(rig, None, TensionMPC(**kw), ref, 1.5, x0=_x0(ref)).arrays
+    rb = simulate(rig, None, NonlinearMPC(**kw), ref, 1.5, x0=_x0(ref)).arrays
+    assert set(rb["ctrl_status"]) == {"ok"}
+    assert np.abs(ra["tension"] - rb["tension"]).max() < 0.05  # N
+    assert np.abs(ra["x"] - rb["x"]).max() < 1e-4  # m
+    assert np.abs(rb["x"] - rb["xd"]).max() < 1e-3
+
+
+def test_nonlinear_ipopt_and_sqp_agree_with_a_box():
+    rig = make_rig("two_cable")
+    ref = _ref("two_cable")
+    box = BoxLimit([-np.inf, 28.9], [np.inf, 29.42])
+    ctx = ControlContext(rig, Limits(box=box), ref, 0.01, 0.001, 2.0, "tension")
+    s = ref.sample(0.5)
+    obs = Observation(0, 0.5, s.p - np.array([0.0, 0.01]), s.v, s, np.full(2, np.nan),
+                      np.full(2, np.nan))
+    out = []
+    for solver in ("ipopt", "sqpmethod"):
+        c = NonlinearMPC(horizon=10, solver=solver)
+        c.reset(ctx)
+        cmd = c.step(obs)
+        assert cmd.status == "ok"
+        w = rig.wrench_matrix(obs.p) @ cmd.value
+        assert 28.9 - 1e-6 <= w[1] <= 29.42 + 1e-6
+        out.append(cmd.value)
+    np.testing.assert_allclose(out[0], out[1], atol=1e-4)
+    assert np.isclose(w[1], 29.42, atol=1e-5)  # the 1 cm drop pushes z to the upper box
+
+
+def test_nonlinear_failure_falls_back_without_crashing():
+    rig = make_rig("two_cable")
+    ref = _ref("two_cable")
+    c = NonlinearMPC(horizon=10, max_iter=1, tol=1e-14)
+    rec = simulate(rig, None, c, ref, 0.5, x0=_x0(ref))
+    a = rec.arrays
+    assert rec.status == "ok"
+    bad = a["ctrl_status"] != "ok"
+    assert bad.any() and np.all(a["sig_fallback"][bad] == 1.0)
