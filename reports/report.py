@@ -463,7 +463,19 @@ def _table_pages(tab: Table) -> list[Figure]:
         ax.axis("off")
         cells = [[tab.cell(v) for v in r] for r in chunk] or [["–"] * len(tab.headers)]
         headers = [textwrap.fill(h, 12) for h in tab.headers]
-        t = ax.table(cellText=cells, colLabels=headers, loc="upper center", cellLoc="center")
+        # Columns as wide as their longest line (header lines count), filling the page width.
+        longest = [
+            max([len(line) for line in h.splitlines()] + [len(r[j]) for r in cells] + [4])
+            for j, h in enumerate(headers)
+        ]
+        widths = [n / sum(longest) for n in longest]
+        t = ax.table(
+            cellText=cells,
+            colLabels=headers,
+            colWidths=widths,
+            loc="upper center",
+            cellLoc="center",
+        )
         t.auto_set_font_size(False)
         t.set_fontsize(7 if len(tab.headers) > 10 else 8)
         t.scale(1.0, 1.35)

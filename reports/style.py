@@ -131,7 +131,8 @@ def figsize(
     if isinstance(w, str):
         raise ValueError(f"width must be 'single', 'double' or inches, got {width!r}")
     row_h = (SINGLE if w > SINGLE else w) * aspect
-    return float(w), float(row_h * rows + 0.15)
+    # A lone short row (one DOF, one motor) still needs room for the legend above it.
+    return float(w), float(max(row_h * rows + 0.15, 1.9))
 
 
 def decimate(n: int, max_points: int = 2000) -> slice:
