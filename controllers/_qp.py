@@ -22,9 +22,20 @@ from plants import RefSample, Rig
 from .base import ControlContext, ControllerParams, Observation
 
 __all__ = [
-    "MPCParams", "QPResult", "OSQP_ACCURATE", "osqp_result", "solve_qpsolvers", "box_qp",
-    "BlockPattern", "zoh_point_mass", "per_dof", "horizon_reference", "wrench_reference",
-    "distribute", "bounds_over", "PlanMemory",
+    "MPCParams",
+    "QPResult",
+    "OSQP_ACCURATE",
+    "osqp_result",
+    "solve_qpsolvers",
+    "box_qp",
+    "BlockPattern",
+    "zoh_point_mass",
+    "per_dof",
+    "horizon_reference",
+    "wrench_reference",
+    "distribute",
+    "bounds_over",
+    "PlanMemory",
 ]
 
 #: OSQP settings that make the first input match an exact QP solution to well under 1e-2 N
@@ -68,8 +79,9 @@ class MPCParams(ControllerParams):
         "feedforward",
         description="u_ref: the reference's feed-forward m (a_d - g), the hover force -m g, or 0",
     )
-    solver_options: dict[str, Any] = Field(default_factory=dict,
-                                           description="passed to the solver as they are")
+    solver_options: dict[str, Any] = Field(
+        default_factory=dict, description="passed to the solver as they are"
+    )
 
 
 @dataclass
@@ -92,8 +104,15 @@ def osqp_result(res) -> QPResult:
     ok = info.status_val == 1  # OSQP_SOLVED
     if info.status_val == 7 or "maximum_iterations" in status:
         status = "max_iter"
-    return QPResult(np.asarray(res.x), np.asarray(res.y), "ok" if ok else status, ok,
-                    int(info.iter), float(info.run_time), float(info.obj_val))
+    return QPResult(
+        np.asarray(res.x),
+        np.asarray(res.y),
+        "ok" if ok else status,
+        ok,
+        int(info.iter),
+        float(info.run_time),
+        float(info.obj_val),
+    )
 
 
 def solve_qpsolvers(P, q, A, l, u, solver: str, **options) -> QPResult:
@@ -111,9 +130,14 @@ def solve_qpsolvers(P, q, A, l, u, solver: str, **options) -> QPResult:
     lo = ~eq & np.isfinite(l)
     G = sp.vstack((A[up], -A[lo]), format="csc")
     h = np.concatenate((u[up], -l[lo]))
-    prob = qpsolvers.Problem(sp.csc_matrix(P), q, G if h.size else None, h if h.size else None,
-                             sp.csc_matrix(A[eq]) if eq.any() else None,
-                             l[eq] if eq.any() else None)
+    prob = qpsolvers.Problem(
+        sp.csc_matrix(P),
+        q,
+        G if h.size else None,
+        h if h.size else None,
+        sp.csc_matrix(A[eq]) if eq.any() else None,
+        l[eq] if eq.any() else None,
+    )
     t0 = time.perf_counter()
     sol = qpsolvers.solve_problem(prob, solver=solver, **options)
     wall = time.perf_counter() - t0
@@ -124,8 +148,14 @@ def solve_qpsolvers(P, q, A, l, u, solver: str, **options) -> QPResult:
     return QPResult(x, None, "ok", True, 0, wall, float(0.5 * x @ (P @ x) + q @ x))
 
 
-def box_qp(H: np.ndarray, f: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-           x0: np.ndarray | None = None, max_iter: int = 200) -> tuple[np.ndarray, int, bool]:
+def box_qp(
+    H: np.ndarray,
+    f: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    x0: np.ndarray | None = None,
+    max_iter: int = 200,
+) -> tuple[np.ndarray, int, bool]:
     """``min 1/2 x'Hx + f'x  s.t.  lo <= x <= hi`` by a primal active-set method.
 
     Nocedal & Wright, Algorithm 16.3, specialised to bounds: the working set is a set of
@@ -220,8 +250,9 @@ class BlockPattern:
     def build(self, blocks: list[np.ndarray]) -> sp.csc_matrix:
         """The matrix with the given block values; fixes the permutation to CSC order."""
         rows, cols = np.concatenate(self._rows), np.concatenate(self._cols)
-        tag = sp.coo_matrix((np.arange(1, rows.size + 1, dtype=float), (rows, cols)),
-                            shape=self.shape).tocsc()
+        tag = sp.coo_matrix(
+            (np.arange(1, rows.size + 1, dtype=float), (rows, cols)), shape=self.shape
+        ).tocsc()
         tag.sort_indices()
         if tag.nnz != rows.size:
             raise ValueError("overlapping blocks in the pattern")
@@ -236,8 +267,9 @@ class BlockPattern:
         return flat[self._perm]
 
 
-def zoh_point_mass(n: int, mass: float, g: np.ndarray, h: float
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def zoh_point_mass(
+    n: int, mass: float, g: np.ndarray, h: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Exact zero-order-hold discretisation of ``m p'' = w + m g`` over ``h`` s.
 
     Returns ``A`` (2n, 2n), ``B`` (2n, n) and ``c`` (2n,) with ``x+ = A x + B w + c`` for the
@@ -260,8 +292,9 @@ def per_dof(value, n: int, what: str = "weight") -> np.ndarray:
     return arr
 
 
-def horizon_reference(ctx: ControlContext, obs: Observation, times: np.ndarray, preview: bool,
-                      extrapolation: str) -> RefSample:
+def horizon_reference(
+    ctx: ControlContext, obs: Observation, times: np.ndarray, preview: bool, extrapolation: str
+) -> RefSample:
     """The reference at ``obs.t + times`` (K,), each field (K, n_dof).
 
     With ``preview`` the whole reference is sampled; without it only ``obs.ref`` is used,
@@ -272,8 +305,11 @@ def horizon_reference(ctx: ControlContext, obs: Observation, times: np.ndarray, 
     tau = times[:, None]
     p, v, a = obs.ref
     if extrapolation == "acceleration":
-        return RefSample(p + v * tau + 0.5 * a * tau**2, v + a * tau,
-                         np.broadcast_to(a, (times.size, p.size)).copy())
+        return RefSample(
+            p + v * tau + 0.5 * a * tau**2,
+            v + a * tau,
+            np.broadcast_to(a, (times.size, p.size)).copy(),
+        )
     zero = np.zeros((times.size, p.size))
     if extrapolation == "velocity":
         return RefSample(p + v * tau, np.broadcast_to(v, zero.shape).copy(), zero)
@@ -315,8 +351,9 @@ def bounds_over(fn, times: np.ndarray, varies: bool, cache: list) -> tuple[np.nd
             lo, hi = fn(0.0)
             cache.append((np.asarray(lo, float), np.asarray(hi, float)))
         lo, hi = cache[0]
-        return np.broadcast_to(lo, (times.size, lo.size)), np.broadcast_to(hi, (times.size,
-                                                                                 hi.size))
+        return np.broadcast_to(lo, (times.size, lo.size)), np.broadcast_to(
+            hi, (times.size, hi.size)
+        )
     pairs = [fn(float(t)) for t in times]
     return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
 

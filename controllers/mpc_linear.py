@@ -41,9 +41,20 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from pydantic import Field, model_validator
 
-from ._qp import (OSQP_ACCURATE, MPCParams, PlanMemory, QPResult, bounds_over, box_qp,
-                  horizon_reference, osqp_result, per_dof, solve_qpsolvers, wrench_reference,
-                  zoh_point_mass)
+from ._qp import (
+    OSQP_ACCURATE,
+    MPCParams,
+    PlanMemory,
+    QPResult,
+    bounds_over,
+    box_qp,
+    horizon_reference,
+    osqp_result,
+    per_dof,
+    solve_qpsolvers,
+    wrench_reference,
+    zoh_point_mass,
+)
 from .base import Command, ControlContext, Controller, Observation
 
 __all__ = ["LinearMPC", "LinearMPCParams", "PRESETS"]
@@ -53,10 +64,13 @@ class LinearMPCParams(MPCParams):
     """Parameters of :class:`LinearMPC` (see :class:`controllers._qp.MPCParams` for the rest)."""
 
     terminal: Literal["dare", "stage", "none"] = Field(
-        "dare", description="terminal weight: DARE solution, the stage Q, or none")
+        "dare", description="terminal weight: DARE solution, the stage Q, or none"
+    )
     formulation: Literal["sparse", "condensed"] = "sparse"
-    solver: str = Field("osqp", description="osqp (own API), active_set (condensed only), or "
-                        "any qpsolvers solver name")
+    solver: str = Field(
+        "osqp",
+        description="osqp (own API), active_set (condensed only), or any qpsolvers solver name",
+    )
 
     @model_validator(mode="after")
     def _solver_fits(self):
@@ -96,7 +110,7 @@ class LinearMPC(Controller):
         rig = ctx.rig
         n, N, h = rig.n_dof, prm.horizon, ctx.period
         self._ctx, self._n, self._N, self._h = ctx, n, N, h
-        self._nx = nx = 2 * n
+        self._nx = 2 * n
         self._times = h * np.arange(N + 1)
         self._A, self._B, self._c = A, B, c = zoh_point_mass(n, rig.mass, rig.g_vec, h)
         qd = np.concatenate((per_dof(prm.q_pos, n), per_dof(prm.q_vel, n)))
@@ -126,15 +140,20 @@ class LinearMPC(Controller):
             self._osqp = osqp.OSQP()
             settings = {**OSQP_ACCURATE, **prm.solver_options}
             inf = np.full(self._Aqp.shape[0], np.inf)
-            self._osqp.setup(sp.triu(self._P, format="csc"), np.zeros(self._P.shape[0]),
-                             self._Aqp, -inf, inf, **settings)
+            self._osqp.setup(
+                sp.triu(self._P, format="csc"),
+                np.zeros(self._P.shape[0]),
+                self._Aqp,
+                -inf,
+                inf,
+                **settings,
+            )
 
     def _setup_sparse(self, Q, R, QN) -> None:
         n, N, nx = self._n, self._N, self._nx
         A, B = self._A, self._B
         nz = nx * (N + 1) + n * N
-        self._P = sp.block_diag([np.zeros((nx, nx))] + [Q] * (N - 1) + [QN] + [R] * N,
-                                format="csc")
+        self._P = sp.block_diag([np.zeros((nx, nx))] + [Q] * (N - 1) + [QN] + [R] * N, format="csc")
         Ax = sp.kron(sp.eye(N + 1), -sp.eye(nx)) + sp.kron(sp.eye(N + 1, k=-1), A)
         Bu = sp.kron(sp.vstack([sp.csc_matrix((1, N)), sp.eye(N)]), B)
         Aeq = sp.hstack([Ax, Bu])
@@ -145,12 +164,14 @@ class LinearMPC(Controller):
         # Shift maps for the warm start: variable/row i takes the value of the next stage's.
         xs = np.arange(nx * (N + 1)).reshape(N + 1, nx)
         us = self._u0 + np.arange(n * N).reshape(N, n)
-        self._zshift = np.concatenate((xs[np.r_[1:N + 1, N]].ravel(),
-                                       us[np.r_[1:N, N - 1]].ravel()))
+        self._zshift = np.concatenate(
+            (xs[np.r_[1 : N + 1, N]].ravel(), us[np.r_[1:N, N - 1]].ravel())
+        )
         ys_eq = np.arange(self._neq).reshape(N + 1, nx)
         ys_in = self._neq + np.arange(n * N).reshape(N, n)
-        self._yshift = np.concatenate((ys_eq[np.r_[1:N + 1, N]].ravel(),
-                                       ys_in[np.r_[1:N, N - 1]].ravel()))
+        self._yshift = np.concatenate(
+            (ys_eq[np.r_[1 : N + 1, N]].ravel(), ys_in[np.r_[1:N, N - 1]].ravel())
+        )
         self._leq = np.concatenate((np.zeros(nx), np.tile(-self._c, N)))
         assert self._Aqp.shape[1] == nz
 
@@ -166,11 +187,11 @@ class LinearMPC(Controller):
             Ak = A @ Ak
             powers.append(Ak)
             s = A @ s + c
-            Phi[k * nx:(k + 1) * nx] = Ak
-            psi[k * nx:(k + 1) * nx] = s
+            Phi[k * nx : (k + 1) * nx] = Ak
+            psi[k * nx : (k + 1) * nx] = s
         for k in range(1, N + 1):  # block row of x_k
             for j in range(k):
-                Gam[(k - 1) * nx:k * nx, j * n:(j + 1) * n] = powers[k - 1 - j] @ B
+                Gam[(k - 1) * nx : k * nx, j * n : (j + 1) * n] = powers[k - 1 - j] @ B
         M = (self._Qbar.T @ Gam).T  # Gam' Qbar, (N n, N nx)
         Rbar = np.kron(np.eye(N), R)
         H = M @ Gam + Rbar
@@ -183,14 +204,14 @@ class LinearMPC(Controller):
     # ------------------------------------------------------------------ per step
     def _qp_vectors(self, x0, Rx, Ur, lo, hi):
         """q, l, u (and the cost's constant) of the QP for this step; no matrix is touched."""
-        N, n = self._N, self._n
+        N = self._N
         const = 0.5 * float(np.sum(self._rd * Ur * Ur))
         if self.params.formulation == "sparse":
             qx = np.zeros((N + 1, self._nx))
-            qx[1:N] = -self._qd * Rx[:N - 1]
+            qx[1:N] = -self._qd * Rx[: N - 1]
             qx[N] = -self._QN @ Rx[N - 1]
             q = np.concatenate((qx.ravel(), -(self._rd * Ur).ravel()))
-            const += 0.5 * float(np.sum(self._qd * Rx[:N - 1] ** 2) + Rx[-1] @ self._QN @ Rx[-1])
+            const += 0.5 * float(np.sum(self._qd * Rx[: N - 1] ** 2) + Rx[-1] @ self._QN @ Rx[-1])
             leq = self._leq.copy()
             leq[: self._nx] = -x0
             return q, np.concatenate((leq, lo.ravel())), np.concatenate((leq, hi.ravel())), const
@@ -224,8 +245,9 @@ class LinearMPC(Controller):
         ref = horizon_reference(ctx, obs, self._times, prm.preview, prm.extrapolation)
         Rx = np.hstack((ref.p[1:], ref.v[1:]))  # (N, 2n): targets for x_1..x_N
         Ur = wrench_reference(prm.input_reference, ctx.rig, ref.a[:N])
-        lo, hi = bounds_over(ctx.box_bounds, obs.t + self._times[:N], self._box_varies,
-                             self._box_cache)
+        lo, hi = bounds_over(
+            ctx.box_bounds, obs.t + self._times[:N], self._box_varies, self._box_cache
+        )
         self._last_ur0 = Ur[0]
         x0 = np.concatenate((obs.p, obs.v))
         q, l, u, const = self._qp_vectors(x0, Rx, Ur, lo, hi)
@@ -235,7 +257,7 @@ class LinearMPC(Controller):
         N, n = self._N, self._n
         res, const, lo, hi = self.solve_qp(obs)
         if res.ok:
-            U = res.x[self._u0:self._u0 + N * n].reshape(N, n)
+            U = res.x[self._u0 : self._u0 + N * n].reshape(N, n)
             self._plan.store(U)
             w, fallback = U[0], 0.0
             # Warm start of the next step: the solution shifted by one stage.
@@ -253,6 +275,10 @@ class LinearMPC(Controller):
             self._warm_U = self._warm_y = None
         # The solver meets the bounds to its tolerance; the command meets them exactly.
         w = np.minimum(np.maximum(w, lo[0]), hi[0])
-        return Command(w, "wrench", res.status, res.solve_time,
-                       {"iterations": float(res.iterations), "fallback": fallback,
-                        "cost": res.obj + const})
+        return Command(
+            w,
+            "wrench",
+            res.status,
+            res.solve_time,
+            {"iterations": float(res.iterations), "fallback": fallback, "cost": res.obj + const},
+        )

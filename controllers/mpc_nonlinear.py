@@ -40,8 +40,9 @@ class NonlinearMPCParams(TensionCostParams):
     qpsol: str = Field("qrqp", description="QP plugin of sqpmethod (qrqp, osqp, ...)")
     max_iter: int = Field(50, ge=1, description="NLP iterations per step")
     tol: float = Field(1e-8, gt=0, description="NLP tolerance")
-    solver_options: dict[str, Any] = Field(default_factory=dict,
-                                           description="merged into the nlpsol options")
+    solver_options: dict[str, Any] = Field(
+        default_factory=dict, description="merged into the nlpsol options"
+    )
 
 
 PRESETS: dict[str, dict] = {
@@ -69,22 +70,45 @@ class NonlinearMPC(Controller):
     def _options(self) -> dict:
         prm = self.params
         if prm.solver == "ipopt":
-            opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
-                    "ipopt.max_iter": prm.max_iter, "ipopt.tol": prm.tol,
-                    "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
-                    "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9,
-                    "ipopt.mu_strategy": "adaptive", "error_on_fail": False}
+            opts = {
+                "ipopt.print_level": 0,
+                "ipopt.sb": "yes",
+                "print_time": False,
+                "ipopt.max_iter": prm.max_iter,
+                "ipopt.tol": prm.tol,
+                "ipopt.warm_start_init_point": "yes",
+                "ipopt.mu_init": 1e-6,
+                "ipopt.warm_start_bound_push": 1e-9,
+                "ipopt.warm_start_mult_bound_push": 1e-9,
+                "ipopt.mu_strategy": "adaptive",
+                "error_on_fail": False,
+            }
         else:
             qp_opts: dict[str, Any] = {"error_on_fail": False}
             if prm.qpsol == "qrqp":
                 qp_opts.update(print_iter=False, print_header=False, print_info=False)
             elif prm.qpsol == "osqp":
-                qp_opts.update(osqp={"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9,
-                                     "polishing": True, "max_iter": 10000})
-            opts = {"qpsol": prm.qpsol, "qpsol_options": qp_opts, "print_header": False,
-                    "print_iteration": False, "print_status": False, "print_time": False,
-                    "max_iter": prm.max_iter, "tol_pr": prm.tol, "tol_du": prm.tol,
-                    "error_on_fail": False}
+                qp_opts.update(
+                    osqp={
+                        "verbose": False,
+                        "eps_abs": 1e-9,
+                        "eps_rel": 1e-9,
+                        "polishing": True,
+                        "max_iter": 10000,
+                    }
+                )
+            opts = {
+                "qpsol": prm.qpsol,
+                "qpsol_options": qp_opts,
+                "print_header": False,
+                "print_iteration": False,
+                "print_status": False,
+                "print_time": False,
+                "max_iter": prm.max_iter,
+                "tol_pr": prm.tol,
+                "tol_du": prm.tol,
+                "error_on_fail": False,
+            }
         opts["expand"] = True
         opts.update(prm.solver_options)
         return opts
@@ -124,8 +148,9 @@ class NonlinearMPC(Controller):
                 g_box.append(wfun(X[k][:n], F[k])[0])
         par = ca.vertcat(x_init, ca.vec(Rx), ca.vec(Fr))
         g = ca.vertcat(*g_dyn, *g_box)
-        self._solver = ca.nlpsol("nmpc", prm.solver, {"x": z, "p": par, "f": J, "g": g},
-                                 self._options())
+        self._solver = ca.nlpsol(
+            "nmpc", prm.solver, {"x": z, "p": par, "f": J, "g": g}, self._options()
+        )
         stage = nx + m
         self._nz, self._ng = z.shape[0], g.shape[0]
         self._F_idx = np.array([[k * stage + nx + i for i in range(m)] for k in range(N)])
@@ -133,9 +158,10 @@ class NonlinearMPC(Controller):
         nxt = np.r_[1:N, N - 1]
         self._zshift = np.concatenate(
             [np.concatenate((self._X_idx[k + 1], self._F_idx[nxt[k]])) for k in range(N)]
-            + [self._X_idx[N]])
+            + [self._X_idx[N]]
+        )
         eq = np.arange(nx * (N + 1)).reshape(N + 1, nx)
-        gs = [eq[np.r_[1:N + 1, N]].ravel()]
+        gs = [eq[np.r_[1 : N + 1, N]].ravel()]
         if self._box:
             gb = nx * (N + 1) + np.arange(n * N).reshape(N, n)
             gs.append(gb[nxt].ravel())
@@ -149,7 +175,7 @@ class NonlinearMPC(Controller):
 
     def step(self, obs: Observation) -> Command:
         prm, ctx = self.params, self._ctx
-        N, nx, n = self._N, self._nx, self._n
+        N, nx = self._N, self._nx
         x0 = np.concatenate((obs.p, obs.v))
         Rx, Fref = tension_reference(prm, ctx, obs, self._times)
         tk = obs.t + self._times[:N]
@@ -158,8 +184,8 @@ class NonlinearMPC(Controller):
         self._ubx[self._F_idx] = Fhi
         if self._box:
             blo, bhi = bounds_over(ctx.box_bounds, tk, self._box_varies, self._box_cache)
-            self._lbg[nx * (N + 1):] = blo.ravel()
-            self._ubg[nx * (N + 1):] = bhi.ravel()
+            self._lbg[nx * (N + 1) :] = blo.ravel()
+            self._ubg[nx * (N + 1) :] = bhi.ravel()
         p = np.concatenate((x0, Rx[1:].ravel(), Fref.ravel()))
         args = dict(p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
         if self._prev is not None:
@@ -192,8 +218,11 @@ class NonlinearMPC(Controller):
             plan = z[self._F_idx]
             self._plan.store(plan)
             F, fallback = plan[0], 0.0
-            self._prev = (z[self._zshift], np.asarray(sol["lam_x"]).ravel()[self._zshift],
-                          np.asarray(sol["lam_g"]).ravel()[self._gshift])
+            self._prev = (
+                z[self._zshift],
+                np.asarray(sol["lam_x"]).ravel()[self._zshift],
+                np.asarray(sol["lam_g"]).ravel()[self._gshift],
+            )
         else:
             F = self._plan.next_input()
             if F is None:
@@ -201,5 +230,10 @@ class NonlinearMPC(Controller):
             fallback = 1.0
             self._prev = None
         F = np.minimum(np.maximum(F, Flo[0]), Fhi[0])
-        return Command(F, "tension", status, solver_time,
-                       {"iterations": iters, "fallback": fallback, "cost": cost})
+        return Command(
+            F,
+            "tension",
+            status,
+            solver_time,
+            {"iterations": iters, "fallback": fallback, "cost": cost},
+        )

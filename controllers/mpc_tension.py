@@ -32,13 +32,29 @@ from pydantic import Field
 
 from plants.symbolic import linearization
 
-from ._qp import (OSQP_ACCURATE, BlockPattern, MPCParams, PlanMemory, QPResult, bounds_over,
-                  distribute, horizon_reference, osqp_result, per_dof, solve_qpsolvers,
-                  wrench_reference)
+from ._qp import (
+    OSQP_ACCURATE,
+    BlockPattern,
+    MPCParams,
+    PlanMemory,
+    bounds_over,
+    distribute,
+    horizon_reference,
+    osqp_result,
+    per_dof,
+    solve_qpsolvers,
+    wrench_reference,
+)
 from .base import Command, ControlContext, Controller, Observation
 
-__all__ = ["TensionMPC", "TensionMPCParams", "TensionCostParams", "PRESETS", "stage_weights",
-           "tension_reference"]
+__all__ = [
+    "TensionMPC",
+    "TensionMPCParams",
+    "TensionCostParams",
+    "PRESETS",
+    "stage_weights",
+    "tension_reference",
+]
 
 
 class TensionCostParams(MPCParams):
@@ -49,8 +65,10 @@ class TensionCostParams(MPCParams):
 
     r: float | list[float] = Field(1e-2, description="weight on F - F_ref, 1/N^2 per cable")
     terminal: Literal["dare", "stage", "none"] = Field(
-        "dare", description="terminal weight: DARE of the model linearised at hover at the "
-        "reference's start, the stage Q, or none")
+        "dare",
+        description="terminal weight: DARE of the model linearised at hover at the "
+        "reference's start, the stage Q, or none",
+    )
     rk4_steps: int = Field(1, ge=1, le=100, description="RK4 sub-steps per model step")
 
 
@@ -165,19 +183,30 @@ class TensionMPC(Controller):
         self._negI = -np.ones(nx * (N + 1))
         self._onesF = np.ones(m * N)
         # A first linearisation at hover (any values; the pattern is what matters at set-up).
-        Aqp = pat.build(self._blocks(*self._linearize_at(
-            np.tile(np.concatenate((ctx.reference.sample(0.0).p, np.zeros(n))), (N, 1)),
-            np.tile(distribute(rig, ctx.reference.sample(0.0).p[None],
-                               rig.hover_wrench[None])[0], (N, 1)))))
+        Aqp = pat.build(
+            self._blocks(
+                *self._linearize_at(
+                    np.tile(np.concatenate((ctx.reference.sample(0.0).p, np.zeros(n))), (N, 1)),
+                    np.tile(
+                        distribute(rig, ctx.reference.sample(0.0).p[None], rig.hover_wrench[None])[
+                            0
+                        ],
+                        (N, 1),
+                    ),
+                )
+            )
+        )
         self._Aqp = Aqp
-        self._P = sp.block_diag([np.zeros((nx, nx))] + [self._Q] * (N - 1) + [self._QN]
-                                + [self._R] * N, format="csc")
+        self._P = sp.block_diag(
+            [np.zeros((nx, nx))] + [self._Q] * (N - 1) + [self._QN] + [self._R] * N, format="csc"
+        )
         # Shift maps for warm starts (stage k takes stage k+1's values, the last is repeated).
         xs = np.arange(nX).reshape(N + 1, nx)
         fs = nX + np.arange(m * N).reshape(N, m)
-        self._zshift = np.concatenate((xs[np.r_[1:N + 1, N]].ravel(),
-                                       fs[np.r_[1:N, N - 1]].ravel()))
-        ys = [xs[np.r_[1:N + 1, N]].ravel(), fs[np.r_[1:N, N - 1]].ravel()]
+        self._zshift = np.concatenate(
+            (xs[np.r_[1 : N + 1, N]].ravel(), fs[np.r_[1:N, N - 1]].ravel())
+        )
+        ys = [xs[np.r_[1 : N + 1, N]].ravel(), fs[np.r_[1:N, N - 1]].ravel()]
         if self._box:
             bs = nX + m * N + np.arange(n * N).reshape(N, n)
             ys.append(bs[np.r_[1:N, N - 1]].ravel())
@@ -186,8 +215,14 @@ class TensionMPC(Controller):
         if prm.solver == "osqp":
             self._osqp = osqp.OSQP()
             inf = np.full(n_rows, np.inf)
-            self._osqp.setup(sp.triu(self._P, format="csc"), np.zeros(nz), Aqp, -inf, inf,
-                             **{**OSQP_ACCURATE, **_OSQP_TENSION, **prm.solver_options})
+            self._osqp.setup(
+                sp.triu(self._P, format="csc"),
+                np.zeros(nz),
+                Aqp,
+                -inf,
+                inf,
+                **{**OSQP_ACCURATE, **_OSQP_TENSION, **prm.solver_options},
+            )
 
     # ------------------------------------------------------------------ linearisation
     def _linearize_at(self, Xb: np.ndarray, Fb: np.ndarray):
@@ -195,8 +230,8 @@ class TensionMPC(Controller):
         N, nx, n, m = self._N, self._nx, self._n, self._m
         xn, A, B, w, W, dw = self._lin(Xb.T, Fb.T)
         A = np.asarray(A).reshape(nx, N, nx).transpose(1, 0, 2)  # (N, nx, nx)
-        B = np.asarray(B).reshape(nx, N, m).transpose(1, 0, 2)   # (N, nx, m)
-        W = np.asarray(W).reshape(n, N, m).transpose(1, 0, 2)    # (N, n, m)
+        B = np.asarray(B).reshape(nx, N, m).transpose(1, 0, 2)  # (N, nx, m)
+        W = np.asarray(W).reshape(n, N, m).transpose(1, 0, 2)  # (N, n, m)
         dw = np.asarray(dw).reshape(n, N, n).transpose(1, 0, 2)  # (N, n, n)
         xn = np.asarray(xn).T
         c = xn - np.einsum("kij,kj->ki", A, Xb) - np.einsum("kij,kj->ki", B, Fb)
@@ -226,9 +261,11 @@ class TensionMPC(Controller):
             l.append((blo + off).ravel())
             u.append((bhi + off).ravel())
         l, u = np.concatenate(l), np.concatenate(u)
-        const = 0.5 * float(np.einsum("ki,ij,kj->", Rx[1:N], self._Q, Rx[1:N])
-                            + Rx[N] @ self._QN @ Rx[N]
-                            + np.einsum("ki,ij,kj->", Fref, self._R, Fref))
+        const = 0.5 * float(
+            np.einsum("ki,ij,kj->", Rx[1:N], self._Q, Rx[1:N])
+            + Rx[N] @ self._QN @ Rx[N]
+            + np.einsum("ki,ij,kj->", Fref, self._R, Fref)
+        )
         if self._osqp is not None:
             if self._prev is not None:
                 self._osqp.warm_start(x=self._prev, y=self._prev_y)
@@ -236,8 +273,9 @@ class TensionMPC(Controller):
             res = osqp_result(self._osqp.solve(raise_error=False))
         else:
             self._Aqp.data = Ax
-            res = solve_qpsolvers(self._P, q, self._Aqp, l, u, self.params.solver,
-                                  **self.params.solver_options)
+            res = solve_qpsolvers(
+                self._P, q, self._Aqp, l, u, self.params.solver, **self.params.solver_options
+            )
         res.obj += const
         return res, A, B, c
 
@@ -252,7 +290,7 @@ class TensionMPC(Controller):
         if self._box:
             blo, bhi = bounds_over(ctx.box_bounds, tk, self._box_varies, self._box_cache)
         if prm.linearize == "predicted" and self._prev is not None:
-            Xb = self._prev[: nX].reshape(N + 1, nx)[:N].copy()
+            Xb = self._prev[:nX].reshape(N + 1, nx)[:N].copy()
             Fb = self._prev[nX:].reshape(N, m)
         else:
             Xb, Fb = Rx[:N].copy(), Fref
@@ -283,6 +321,15 @@ class TensionMPC(Controller):
             self._prev = self._prev_y = None
             fallback = 1.0
         F = np.minimum(np.maximum(F, Flo[0]), Fhi[0])
-        return Command(F, "tension", res.status, solve_time,
-                       {"iterations": float(iters), "fallback": fallback, "cost": res.obj,
-                        "model_defect": defect})
+        return Command(
+            F,
+            "tension",
+            res.status,
+            solve_time,
+            {
+                "iterations": float(iters),
+                "fallback": fallback,
+                "cost": res.obj,
+                "model_defect": defect,
+            },
+        )

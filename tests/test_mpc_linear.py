@@ -20,8 +20,15 @@ def _ref(rig_name, amp=0.05):
 
 def _obs(ref, t, rng, k=0):
     s = ref.sample(t)
-    return Observation(k, t, s.p + rng.normal(0, 0.01, 2), s.v + rng.normal(0, 0.05, 2), s,
-                       np.full(2, np.nan), np.full(2, np.nan))
+    return Observation(
+        k,
+        t,
+        s.p + rng.normal(0, 0.01, 2),
+        s.v + rng.normal(0, 0.05, 2),
+        s,
+        np.full(2, np.nan),
+        np.full(2, np.nan),
+    )
 
 
 def _x0(ref):
@@ -38,9 +45,11 @@ def test_qp_matches_clarabel_on_random_states(formulation, solver):
     box = BoxLimit([-np.inf, 28.9], [np.inf, 29.42])
     ctx = ControlContext(rig, Limits(box=box), ref, 0.01, 0.001, 3.0, "wrench")
     mpc = LinearMPC(formulation=formulation, solver=solver)
-    exact = LinearMPC(formulation="sparse", solver="clarabel",
-                      solver_options={"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11,
-                                      "tol_feas": 1e-11})
+    exact = LinearMPC(
+        formulation="sparse",
+        solver="clarabel",
+        solver_options={"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11, "tol_feas": 1e-11},
+    )
     mpc.reset(ctx)
     exact.reset(ctx)
     rng = np.random.default_rng(7)
@@ -50,15 +59,17 @@ def test_qp_matches_clarabel_on_random_states(formulation, solver):
         res, const, *_ = mpc.solve_qp(obs)
         ref_res, ref_const, *_ = exact.solve_qp(obs)
         assert res.ok and ref_res.ok
-        U = res.x[mpc._u0:mpc._u0 + 60].reshape(30, 2)
-        Ue = ref_res.x[exact._u0:exact._u0 + 60].reshape(30, 2)
+        U = res.x[mpc._u0 : mpc._u0 + 60].reshape(30, 2)
+        Ue = ref_res.x[exact._u0 : exact._u0 + 60].reshape(30, 2)
         assert np.abs(U[0] - Ue[0]).max() < 1e-2
         # The plan's tail is weakly determined (flat cost): OSQP's first input is accurate, its
         # tail only to ~0.1 N (cost to ~1 %); the active-set solution is exact throughout.
         J, Je = res.obj + const, ref_res.obj + ref_const
         assert abs(J - Je) <= (1e-6 if solver == "active_set" else 2e-2) * (1.0 + abs(Je))
-        n_active += int(np.any(np.isclose(Ue[:, 1], 29.42, atol=1e-5))
-                        or np.any(np.isclose(Ue[:, 1], 28.9, atol=1e-5)))
+        n_active += int(
+            np.any(np.isclose(Ue[:, 1], 29.42, atol=1e-5))
+            or np.any(np.isclose(Ue[:, 1], 28.9, atol=1e-5))
+        )
     assert n_active >= 6  # the test exercises the constraints, not just the unconstrained case
 
 
@@ -89,8 +100,13 @@ def test_unlimited_first_input_matches_riccati(formulation, solver, input_refere
     rig = make_rig("four_cable")
     ref = _ref("four_cable")
     ctx = ControlContext(rig, Limits(), ref, 0.01, 0.001, 3.0, "wrench")
-    mpc = LinearMPC(formulation=formulation, solver=solver, horizon=25,
-                    input_reference=input_reference, q_vel=[50.0, 80.0])
+    mpc = LinearMPC(
+        formulation=formulation,
+        solver=solver,
+        horizon=25,
+        input_reference=input_reference,
+        q_vel=[50.0, 80.0],
+    )
     mpc.reset(ctx)
     h, N, m = 0.01, 25, rig.mass
     eye, Z = np.eye(2), np.zeros((2, 2))
@@ -106,8 +122,11 @@ def test_unlimited_first_input_matches_riccati(formulation, solver, input_refere
         tk = obs.t + h * np.arange(N + 1)
         s = ref.sample(tk)
         r = np.hstack((s.p, s.v))
-        ur = m * (s.a[:N] - rig.g_vec) if input_reference == "feedforward" else np.tile(
-            -m * rig.g_vec, (N, 1))
+        ur = (
+            m * (s.a[:N] - rig.g_vec)
+            if input_reference == "feedforward"
+            else np.tile(-m * rig.g_vec, (N, 1))
+        )
         u0 = _riccati_first_input(A, B, c, Q, mpc._QN, R, r, ur, np.concatenate((obs.p, obs.v)))
         np.testing.assert_allclose(cmd.value, u0, atol=1e-3)
         assert cmd.status == "ok"
@@ -120,8 +139,14 @@ def test_commands_never_exceed_a_time_varying_box():
     upper = Schedule([0.0, 1.0], [[3.0, 29.8], [1.0, 29.42]])
     box = BoxLimit(lower, upper)
     for formulation, solver in VARIANTS:
-        rec = simulate(rig, Limits(box=box), LinearMPC(formulation=formulation, solver=solver),
-                       ref, 2.0, x0=_x0(ref))
+        rec = simulate(
+            rig,
+            Limits(box=box),
+            LinearMPC(formulation=formulation, solver=solver),
+            ref,
+            2.0,
+            x0=_x0(ref),
+        )
         a = rec.arrays
         assert rec.status == "ok"
         # At each control instant (the command is held; the actuator boxes it in between).
@@ -164,8 +189,10 @@ def test_preview_switch_changes_the_plan_only_through_the_reference():
     ctx = ControlContext(rig, Limits(), ref, 0.01, 0.001, 1.0, "wrench")
     rng = np.random.default_rng(0)
     obs = _obs(ref, 50.0, rng)  # mid-move: a ~ 0, v ~ constant
-    a, b, c = (LinearMPC(preview=p, extrapolation=e)
-               for p, e in [(True, "acceleration"), (False, "acceleration"), (False, "hold")])
+    a, b, c = (
+        LinearMPC(preview=p, extrapolation=e)
+        for p, e in [(True, "acceleration"), (False, "acceleration"), (False, "hold")]
+    )
     for mpc in (a, b, c):
         mpc.reset(ctx)
     wa, wb, wc = (m.step(obs).value for m in (a, b, c))
@@ -176,8 +203,9 @@ def test_preview_switch_changes_the_plan_only_through_the_reference():
 def test_registry_params_and_presets():
     cls = resolve("mpc_linear")
     assert cls is LinearMPC
-    mpc = cls({"horizon": 10, "q_pos": [1e3, 2e3], "solver": "active_set",
-               "formulation": "condensed"})
+    mpc = cls(
+        {"horizon": 10, "q_pos": [1e3, 2e3], "solver": "active_set", "formulation": "condensed"}
+    )
     assert mpc.period == 0.01
     with pytest.raises(ValueError):
         cls({"horizon": 10, "typo": 1})

@@ -43,16 +43,27 @@ def test_tension_qp_matches_clarabel():
     box = BoxLimit([-np.inf, 28.34], [np.inf, 29.60])
     ctx = ControlContext(rig, Limits(box=box), ref, 0.01, 0.001, 2.0, "tension")
     a = TensionMPC(horizon=15, linearize="reference")
-    b = TensionMPC(horizon=15, linearize="reference", solver="clarabel",
-                   solver_options={"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11, "tol_feas": 1e-11})
+    b = TensionMPC(
+        horizon=15,
+        linearize="reference",
+        solver="clarabel",
+        solver_options={"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11, "tol_feas": 1e-11},
+    )
     a.reset(ctx)
     b.reset(ctx)
     rng = np.random.default_rng(5)
     for k in range(6):
         t = rng.uniform(0, 1.5)
         s = ref.sample(t)
-        obs = Observation(k, t, s.p + rng.normal(0, 0.005, 2), s.v + rng.normal(0, 0.03, 2), s,
-                          np.full(2, np.nan), np.full(4, np.nan))
+        obs = Observation(
+            k,
+            t,
+            s.p + rng.normal(0, 0.005, 2),
+            s.v + rng.normal(0, 0.03, 2),
+            s,
+            np.full(2, np.nan),
+            np.full(4, np.nan),
+        )
         ca, cb = a.step(obs), b.step(obs)
         assert ca.status == "ok" and cb.status == "ok"
         np.testing.assert_allclose(ca.value, cb.value, atol=1e-2)
@@ -102,8 +113,9 @@ def test_nonlinear_ipopt_and_sqp_agree_with_a_box():
     box = BoxLimit([-np.inf, 28.9], [np.inf, 29.42])
     ctx = ControlContext(rig, Limits(box=box), ref, 0.01, 0.001, 2.0, "tension")
     s = ref.sample(0.5)
-    obs = Observation(0, 0.5, s.p - np.array([0.0, 0.01]), s.v, s, np.full(2, np.nan),
-                      np.full(2, np.nan))
+    obs = Observation(
+        0, 0.5, s.p - np.array([0.0, 0.01]), s.v, s, np.full(2, np.nan), np.full(2, np.nan)
+    )
     out = []
     for solver in ("ipopt", "sqpmethod"):
         c = NonlinearMPC(horizon=10, solver=solver)
