@@ -52,11 +52,15 @@ class Actuation:
         Their generalised force, ``W(p) @ tension``.
     reachable : bool
         False when the (boxed) command could not be realised within the tension bounds.
+    binding : (n_dof,) bool array
+        The DOF on which a limit changed the command (the box clipped it, or the tension
+        bounds kept it from being realised).
     """
 
     tension: np.ndarray
     w_applied: np.ndarray
     reachable: bool
+    binding: np.ndarray
 
 
 class Actuator:
@@ -86,6 +90,8 @@ class Actuator:
         self._tmin = np.full(m, rig.tension_min)
         self._tinf = np.full(m, np.inf)
         self._ninf = np.full(n, np.inf)
+        self._free = np.zeros(n, bool)
+        self._free.setflags(write=False)
 
     def tension_bounds(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """``(lower, upper)`` tension bounds in force at ``t`` s, each (n_cables,) N."""
@@ -108,16 +114,27 @@ class Actuator:
             w = np.minimum(np.maximum(w_cmd, lo), hi)
         tlo, thi = self.tension_bounds(t)
         d = self.distributor.distribute(W, w, tlo, thi)
-        return Actuation(d.tension, d.wrench, d.reachable)
+        binding = (
+            _changed(d.wrench, w_cmd)
+            if (self.limits.box is not None or not d.reachable)
+            else self._free
+        )
+        return Actuation(d.tension, d.wrench, d.reachable, binding)
 
     def from_tension(self, t: float, W: np.ndarray, f_cmd: np.ndarray) -> Actuation:
         """Realise commanded tensions ``f_cmd`` (n_cables,) N at wrench matrix ``W``."""
         tlo, thi = self.tension_bounds(t)
         F = np.minimum(np.maximum(f_cmd, tlo), thi)
         w = W @ F
+        binding = _changed(w, W @ f_cmd) if np.any(F != f_cmd) else self._free
         if self.limits.box is not None:
             lo, hi = self.limits.box.bounds(t)
             if np.any(w < lo - 1e-9) or np.any(w > hi + 1e-9):
                 d = self.distributor.distribute(W, np.minimum(np.maximum(w, lo), hi), tlo, thi)
-                return Actuation(d.tension, d.wrench, d.reachable)
-        return Actuation(F, w, True)
+                return Actuation(d.tension, d.wrench, d.reachable, _changed(d.wrench, W @ f_cmd))
+        return Actuation(F, w, True, binding)
+
+
+def _changed(w: np.ndarray, w_cmd: np.ndarray) -> np.ndarray:
+    """Per DOF: does the delivered generalised force differ from the commanded one?"""
+    return np.abs(w - w_cmd) > 1e-6 * (1.0 + np.abs(w_cmd))

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import osqp
 import scipy.sparse as sp
+from scipy.optimize import lsq_linear
 
 __all__ = ["Distribution", "TensionDistributor"]
 
@@ -162,12 +163,18 @@ class TensionDistributor:
         q = -(W.T @ w + _DELTA * self.preload)
         self._near.update(Px=P[self._p_rows, self._p_cols], q=q, l=lo, u=hi)
         res = self._near.solve(raise_error=False)
-        if res.info.status_val not in (
+        if res.info.status_val in (
             osqp.SolverStatus.OSQP_SOLVED,
             osqp.SolverStatus.OSQP_SOLVED_INACCURATE,
         ):
-            raise RuntimeError(f"tension distribution failed: OSQP status {res.info.status}")
-        F = np.minimum(np.maximum(res.x, lo), hi)
+            F = np.minimum(np.maximum(res.x, lo), hi)
+        else:
+            # OSQP struggles with badly scaled requests (a runaway controller asking for
+            # 1e9 N); a bounded least-squares solve is slower but always answers.
+            sol = lsq_linear(W, w, bounds=(lo, hi), method="bvls")
+            if not sol.success:
+                raise RuntimeError(f"tension distribution failed: {sol.message}")
+            F = np.minimum(np.maximum(sol.x, lo), hi)
         wrench = W @ F
         reachable = bool(np.allclose(wrench, w, atol=1e-6, rtol=0))
         return Distribution(F, wrench, reachable, "qp" if reachable else "nearest")

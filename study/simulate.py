@@ -110,7 +110,13 @@ def simulate(
 
     actuator = Actuator(rig, limits)
     ctx = ControlContext(rig, limits, reference, period, dt, duration, hold)
-    controller.reset(ctx)
+    try:
+        controller.reset(ctx)
+    except ValueError as exc:
+        # A controller refusing these settings (e.g. a period too long for its filter) is bad
+        # input, reported as such before anything runs.
+        name = controller.name or type(controller).__name__
+        raise SimulationError(f"controller {name!r} cannot run this scenario: {exc}") from exc
 
     J = (K + ratio - 1) // ratio
     nan = np.nan
@@ -198,24 +204,39 @@ def simulate(
             _store_signals(signals, cmd.signals, j, J)
             env_lo = np.asarray(cmd.signals.get("env_lower", env_lo), float)
             env_hi = np.asarray(cmd.signals.get("env_upper", env_hi), float)
-            if cmd.kind == "wrench":
-                w_cmd = np.asarray(cmd.value, float)
-                act = actuator.from_wrench(t, W, w_cmd)
-                f_hold = act.tension
-            else:
-                f_hold = np.asarray(cmd.value, float)
-                w_cmd = W @ f_hold
-                act = actuator.from_tension(t, W, f_hold)
+            try:
+                if cmd.kind == "wrench":
+                    w_cmd = np.asarray(cmd.value, float)
+                    act = actuator.from_wrench(t, W, w_cmd)
+                    f_hold = act.tension
+                else:
+                    f_hold = np.asarray(cmd.value, float)
+                    w_cmd = W @ f_hold
+                    act = actuator.from_tension(t, W, f_hold)
+            except RuntimeError as exc:  # the tension distribution's solver failed
+                status, message = "solver_failed", f"t={t:.6g} s: {exc}"
+                break
+            binding = bind_hold = act.binding
         if act is None:
-            if wrench_hold and cmd.kind == "wrench":
-                act = actuator.from_wrench(t, W, w_cmd)
-            elif tension_varies or limits.box is not None:
-                act = actuator.from_tension(t, W, f_hold)
-            else:
-                # Held tensions stay inside constant bounds: no need to re-apply them.
-                act = _Held(f_hold, W @ f_hold)
+            try:
+                if wrench_hold and cmd.kind == "wrench":
+                    act = actuator.from_wrench(t, W, w_cmd)
+                    binding = act.binding
+                elif tension_varies or limits.box is not None:
+                    # The held tensions are re-checked against the bounds in force now; a limit
+                    # that bound at the control step still binds while its result is held.
+                    act = actuator.from_tension(t, W, f_hold)
+                    binding = bind_hold | act.binding
+                else:
+                    # Held tensions stay inside constant bounds: no need to re-apply them.
+                    act = _Held(f_hold, W @ f_hold)
+                    binding = bind_hold
+            except RuntimeError as exc:
+                status, message = "solver_failed", f"t={t:.6g} s: {exc}"
+                break
         A["x"][k], A["xdot"][k] = p, v
         A["w_cmd"][k], A["w_applied"][k], A["tension"][k] = w_cmd, act.w_applied, act.tension
+        A["limit_active"][k] = binding
         if not act.reachable:
             A["unreachable"][k] = True
         A["env_lower"][k], A["env_upper"][k] = env_lo, env_hi
@@ -223,11 +244,14 @@ def simulate(
         x = rig.rk4_step(x, act.tension, dt)
         k_done = k + 1
 
+    if status == "ok":
+        n_viol = int(
+            np.count_nonzero(A["ctrl_status"][: (k_done + ratio - 1) // ratio] == "violation")
+        )
+        if n_viol:
+            status = "envelope_violation"
+            message = f"the controller reported an envelope violation at {n_viol} control step(s)"
     _fill_bounds(A, actuator, k_done)
-    # Vectorised after the loop rather than per step: a DOF is "at the limit" when the
-    # delivered generalised force differs from the commanded one.
-    wc, wa = A["w_cmd"][:k_done], A["w_applied"][:k_done]
-    A["limit_active"][:k_done] = np.abs(wa - wc) > 1e-6 * (1.0 + np.abs(wc))
     if k_done < K:
         for key in PLANT_FIELDS:
             A[key] = A[key][:k_done]

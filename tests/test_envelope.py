@@ -388,7 +388,11 @@ def test_violation_in_a_run_is_counted_and_the_run_goes_on():
     limits = Limits(box=BoxLimit([-np.inf], [5.2]))
     c = EnvelopeController(preset="one_cable")
     rec = simulate(rig, limits, c, Constant([1.5]), 1.0, x0=np.array([1.0, 0.0]))
-    assert rec.status in ("ok", "diverged")  # never a controller error
+    # The loop turns the controller's "violation" steps into the run status; a run that goes
+    # on to diverge is reported as diverged. Never a controller error.
+    assert rec.status in ("envelope_violation", "diverged")
+    if rec.status == "envelope_violation":
+        assert "violation" in rec.message
     assert len(rec.t) > 500 and np.all(np.isfinite(rec.w_cmd))
     summary = violation_summary(rec)
     assert summary.count == c.violations.count >= 1

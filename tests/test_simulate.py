@@ -9,7 +9,7 @@ import pytest
 
 from controllers.base import Command, Controller
 from controllers.pd import ComputedTorquePD
-from plants import Constant, Limits, Quintic, four_cable, one_cable, two_cable
+from plants import Constant, Limits, Quintic, TensionLimit, four_cable, one_cable, two_cable
 from study import Record, SimulationError, simulate
 from study.cli import main
 from study.config import ConfigError, load_scenario, validate_scenario
@@ -236,3 +236,43 @@ def test_yaml_syntax_error_has_line(tmp_path):
     )
     with pytest.raises(ConfigError, match="line"):
         load_scenario(cfg)
+
+
+def test_violation_status_from_controller_is_the_run_status():
+    class Violating(Hover):
+        def step(self, obs):
+            return Command(self.w, status="violation" if obs.k == 3 else "ok")
+
+    rec = simulate(two_cable(), None, Violating(), Constant([0.0, 0.7]), 0.1)
+    assert rec.status == "envelope_violation" and "1 control step" in rec.message
+
+
+def test_controller_refusing_settings_is_a_simulation_error():
+    class Picky(Hover):
+        def reset(self, ctx):
+            raise ValueError("period too long")
+
+    with pytest.raises(SimulationError, match="period too long"):
+        simulate(two_cable(), None, Picky(), Constant([0.0, 0.7]), 0.1)
+
+
+def test_runaway_request_is_clipped_and_flagged_not_a_crash():
+    class Runaway(Hover):
+        def step(self, obs):
+            return Command(np.array([1e12, 1e13]))
+
+    limits = Limits(tension=TensionLimit(0.0, 40.0, n_cables=2))
+    rec = simulate(two_cable(), limits, Runaway(), Constant([0.0, 0.7]), 0.05)
+    assert rec.status in ("ok", "diverged") and rec.unreachable.all()
+    assert np.all(rec.tension <= 40.0 + 1e-9) and rec.limit_active.all()
+
+
+def test_limit_flag_is_not_raised_by_pose_drift_under_tension_hold():
+    # Held tensions at a 10 ms period: W(p) changes between control steps, so the delivered
+    # generalised force drifts from the commanded one, but no limit binds.
+    rig = two_cable()
+    rec = simulate(
+        rig, None, ComputedTorquePD(period=0.01), Quintic([0, 0.7], [0.15, 0.8], 0, 1), 1.5
+    )
+    assert np.abs(rec.w_applied - rec.w_cmd).max() > 1e-4
+    assert not rec.limit_active.any()
