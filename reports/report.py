@@ -35,6 +35,8 @@ from pathlib import Path
 
 import matplotlib
 
+from .errors import ReportError  # noqa: F401  (re-exported)
+
 matplotlib.use("Agg")  # no display: the report only ever writes files
 
 import numpy as np  # noqa: E402
@@ -59,10 +61,6 @@ MAX_LABELS = 6
 GIF_FRAMES = 40
 #: Table rows per PDF page.
 ROWS_PER_PAGE = 28
-
-
-class ReportError(RuntimeError):
-    """A results folder the report cannot be made from."""
 
 
 @dataclass

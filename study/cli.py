@@ -13,7 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
+from reports.errors import ReportError
+
 from .runner import RunnerError
+from .simulate import SimulationError
 from .yamlio import ConfigError
 
 EXIT_USAGE = 2
@@ -65,18 +68,41 @@ def _cmd_run(args) -> int:
     if not args.quiet:
         print(results.describe())
     if not args.no_report:
-        # The report step (reports.make_report) is written by another part of the project; until
-        # it exists, a run simply has no report. Guarded on ImportError/AttributeError only, so
-        # an error inside an existing report function is still shown.
-        try:
-            import reports
+        from reports import make_report
 
-            make_report = reports.make_report
-        except (ImportError, AttributeError):
-            make_report = None
-        if make_report is not None:
-            make_report(results.out)
+        pdf = make_report(results.out)
+        if not args.quiet:
+            print(f"report: {pdf}")
     return 0 if not results.failed else 1
+
+
+def _cmd_report(args) -> int:
+    from reports import make_report
+
+    pdf = make_report(Path(args.results), gif=args.gif)
+    print(f"report: {pdf}")
+    return 0
+
+
+def _cmd_bench(args) -> int:
+    from .bench import run_benchmarks, write_markdown
+
+    result = run_benchmarks(quick=args.quick)
+    path = write_markdown(result, args.out)
+    print(f"benchmarks: {path}")
+    return 0
+
+
+def _cmd_schema(args) -> int:
+    from .schema_doc import config_reference
+
+    text = config_reference()
+    if args.out:
+        Path(args.out).write_text(text)
+        print(f"config reference: {args.out}")
+    else:
+        print(text)
+    return 0
 
 
 def _jobs(text: str) -> int:
@@ -148,6 +174,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-report", action="store_true", help="do not make the report")
     p.set_defaults(func=_cmd_run)
 
+    p = sub.add_parser("report", help="figures, tables and report.pdf from a results folder")
+    p.add_argument("results", help="results folder written by `cdr-study run`")
+    p.add_argument("--gif", action="store_true", help="also write an animation of each group")
+    p.set_defaults(func=_cmd_report)
+
+    p = sub.add_parser("bench", help="run the benchmarks and write docs/benchmarks.md")
+    p.add_argument("--quick", action="store_true", help="short runs, one repeat")
+    p.add_argument("--out", default="docs/benchmarks.md", help="Markdown file to write")
+    p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser("schema", help="the config reference (Markdown), from the schema")
+    p.add_argument("--out", help="file to write (default: print)")
+    p.set_defaults(func=_cmd_schema)
+
     p = sub.add_parser("list", help="rigs, references and controllers known to the registry")
     p.set_defaults(func=_cmd_list)
     return parser
@@ -158,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (ConfigError, RunnerError) as exc:
+    except (ConfigError, RunnerError, SimulationError, ReportError) as exc:
         if args.debug:
             traceback.print_exc()
         print(f"error: {exc}", file=sys.stderr)
