@@ -1,5 +1,6 @@
 """The out-of-tree example controller: runs from its own folder, and the tutorial is its code."""
 
+import csv
 import os
 import re
 import subprocess
@@ -79,3 +80,24 @@ def test_module_that_does_not_import_is_a_clear_error(tmp_path):
     )
     assert proc.returncode == 2
     assert "controller.name" in proc.stderr and "no_such_mod" in proc.stderr
+
+
+def test_example_study_runs_through_the_runner_with_a_report(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env["PYTHONPATH"] = "."
+    out = tmp_path / "results"
+    proc = subprocess.run(
+        [sys.executable, "-m", "study", "run", "study.yaml", "--out", str(out), "--quiet"],
+        cwd=EXAMPLE,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+
+    rows = list(csv.DictReader((out / "summary.csv").open()))
+    assert {r["label"] for r in rows} == {"time-scaling", "PID", "envelope"}
+    assert {r["controller"] for r in rows} >= {"time_scaling:TimeScalingPD"}
+    assert all(r["status"] == "ok" for r in rows)
+    assert all(float(r["max_err_z"]) > 0.1 for r in rows)  # the limit really binds
+    assert (out / "report" / "report.pdf").stat().st_size > 10_000
