@@ -101,3 +101,25 @@ def test_example_study_runs_through_the_runner_with_a_report(tmp_path):
     assert all(r["status"] == "ok" for r in rows)
     assert all(float(r["max_err_z"]) > 0.1 for r in rows)  # the limit really binds
     assert (out / "report" / "report.pdf").stat().st_size > 10_000
+
+
+def test_entry_point_controllers_are_listed_and_resolved(tmp_path, monkeypatch, capsys):
+    # A real installed distribution, as importlib.metadata finds it: a dist-info folder on
+    # sys.path declaring an entry point in the group cdr_study.controllers.
+    info = tmp_path / "lab_controllers-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: lab-controllers\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text(
+        "[cdr_study.controllers]\nlab_time_scaling = time_scaling:TimeScalingPD\n"
+    )
+    monkeypatch.syspath_prepend(str(EXAMPLE))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    from controllers.registry import available, resolve
+    from study.cli import main
+
+    infos = {i.name: i for i in available()}
+    assert infos["lab_time_scaling"].source == "entry point (lab-controllers)"
+    assert resolve("lab_time_scaling").__name__ == "TimeScalingPD"
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert "lab_time_scaling" in out and "entry point (lab-controllers)" in out
