@@ -15,7 +15,7 @@ from typing import Any, Literal
 
 import numpy as np
 import scipy.sparse as sp
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from plants import RefSample, Rig
 
@@ -56,6 +56,15 @@ OSQP_ACCURATE: dict[str, Any] = dict(
 Vec = float | list[float]
 
 
+#: Weights per rig, chosen with ``preset: <rig>`` (explicit keys override them). The
+#: 0.51 kg one-cable rig needs a tenth of the force of the 3 kg rigs, hence its larger r.
+MPC_PRESETS: dict[str, dict] = {
+    "one_cable": dict(q_pos=1e4, q_vel=1e2, r=1e-1),
+    "two_cable": dict(q_pos=1e4, q_vel=1e2, r=1e-2),
+    "four_cable": dict(q_pos=1e4, q_vel=1e2, r=1e-2),
+}
+
+
 class MPCParams(ControllerParams):
     """Parameters common to every MPC (weights per DOF: a scalar applies to every DOF).
 
@@ -82,6 +91,24 @@ class MPCParams(ControllerParams):
     solver_options: dict[str, Any] = Field(
         default_factory=dict, description="passed to the solver as they are"
     )
+    preset: Literal["one_cable", "two_cable", "four_cable"] | None = Field(
+        None, description="fill the weights not given from the rig's preset (MPC_PRESETS)"
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _fill_from_preset(cls, data: Any) -> Any:
+        if isinstance(data, dict) and data.get("preset") in MPC_PRESETS:
+            return {**MPC_PRESETS[data["preset"]], **data}
+        return data
+
+
+class PresetMixin:
+    """``Cls.preset("two_cable", horizon=20)``: the controller with a rig's preset weights."""
+
+    @classmethod
+    def preset(cls, rig: str, **overrides):
+        return cls({"preset": rig, **overrides})
 
 
 @dataclass

@@ -45,6 +45,7 @@ from ._qp import (
     OSQP_ACCURATE,
     MPCParams,
     PlanMemory,
+    PresetMixin,
     QPResult,
     bounds_over,
     box_qp,
@@ -57,7 +58,7 @@ from ._qp import (
 )
 from .base import Command, ControlContext, Controller, Observation
 
-__all__ = ["LinearMPC", "LinearMPCParams", "PRESETS"]
+__all__ = ["LinearMPC", "LinearMPCParams"]
 
 
 class LinearMPCParams(MPCParams):
@@ -79,15 +80,7 @@ class LinearMPCParams(MPCParams):
         return self
 
 
-#: Sensible weights per rig (the 0.51 kg one-cable rig needs a tenth of the force).
-PRESETS: dict[str, dict] = {
-    "one_cable": dict(q_pos=1e4, q_vel=1e2, r=1e-1),
-    "two_cable": dict(q_pos=1e4, q_vel=1e2, r=1e-2),
-    "four_cable": dict(q_pos=1e4, q_vel=1e2, r=1e-2),
-}
-
-
-class LinearMPC(Controller):
+class LinearMPC(PresetMixin, Controller):
     """Constrained linear MPC on the generalised force; commands ``w`` (n_dof,) N.
 
     Signals recorded every step: ``iterations`` (solver iterations), ``fallback`` (1 when the
@@ -98,11 +91,6 @@ class LinearMPC(Controller):
     name = "mpc_linear"
     output = "wrench"
     Params = LinearMPCParams
-
-    @classmethod
-    def preset(cls, rig: str, **overrides) -> LinearMPC:
-        """The MPC with the preset weights for rig ``rig`` (a preset name), plus overrides."""
-        return cls({**PRESETS.get(rig, {}), **overrides})
 
     # ------------------------------------------------------------------ set-up (once)
     def reset(self, ctx: ControlContext) -> None:

@@ -25,11 +25,11 @@ from pydantic import Field
 
 from plants.symbolic import linearization, rk4, wrench
 
-from ._qp import PlanMemory, bounds_over
+from ._qp import PlanMemory, PresetMixin, bounds_over
 from .base import Command, ControlContext, Controller, Observation
 from .mpc_tension import TensionCostParams, stage_weights, tension_reference
 
-__all__ = ["NonlinearMPC", "NonlinearMPCParams", "PRESETS"]
+__all__ = ["NonlinearMPC", "NonlinearMPCParams"]
 
 
 class NonlinearMPCParams(TensionCostParams):
@@ -45,14 +45,7 @@ class NonlinearMPCParams(TensionCostParams):
     )
 
 
-PRESETS: dict[str, dict] = {
-    "one_cable": dict(q_pos=1e4, q_vel=1e2, r=1e-1),
-    "two_cable": dict(q_pos=1e4, q_vel=1e2, r=1e-2),
-    "four_cable": dict(q_pos=1e4, q_vel=1e2, r=1e-2),
-}
-
-
-class NonlinearMPC(Controller):
+class NonlinearMPC(PresetMixin, Controller):
     """Multiple-shooting NMPC in tension space; commands tensions (n_cables,) N.
 
     Signals: ``iterations`` (NLP iterations), ``fallback``, ``cost`` (optimal J).
@@ -61,11 +54,6 @@ class NonlinearMPC(Controller):
     name = "mpc_nonlinear"
     output = "tension"
     Params = NonlinearMPCParams
-
-    @classmethod
-    def preset(cls, rig: str, **overrides) -> NonlinearMPC:
-        """The MPC with the preset weights for rig ``rig`` (a preset name), plus overrides."""
-        return cls({**PRESETS.get(rig, {}), **overrides})
 
     def _options(self) -> dict:
         prm = self.params

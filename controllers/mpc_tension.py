@@ -37,6 +37,7 @@ from ._qp import (
     BlockPattern,
     MPCParams,
     PlanMemory,
+    PresetMixin,
     bounds_over,
     distribute,
     horizon_reference,
@@ -51,7 +52,6 @@ __all__ = [
     "TensionMPC",
     "TensionMPCParams",
     "TensionCostParams",
-    "PRESETS",
     "stage_weights",
     "tension_reference",
 ]
@@ -83,12 +83,6 @@ class TensionMPCParams(TensionCostParams):
 #: Tighter than the linear MPC's: the redundant rig's internal force is weighted only by R, so
 #: OSQP converges slowly along it; at eps 1e-6 the tensions are off by ~0.03 N.
 _OSQP_TENSION = dict(eps_abs=1e-8, eps_rel=1e-8, max_iter=20000)
-
-PRESETS: dict[str, dict] = {
-    "one_cable": dict(q_pos=1e4, q_vel=1e2, r=1e-1),
-    "two_cable": dict(q_pos=1e4, q_vel=1e2, r=1e-2),
-    "four_cable": dict(q_pos=1e4, q_vel=1e2, r=1e-2),
-}
 
 
 def stage_weights(prm: TensionCostParams, ctx: ControlContext, lin) -> tuple:
@@ -124,7 +118,7 @@ def tension_reference(prm: MPCParams, ctx: ControlContext, obs: Observation, tim
     return Rx, distribute(ctx.rig, ref.p[:N], w)
 
 
-class TensionMPC(Controller):
+class TensionMPC(PresetMixin, Controller):
     """LTV MPC in tension space on OSQP; commands tensions (n_cables,) N.
 
     Signals: ``iterations`` (OSQP iterations, summed over rounds), ``fallback``, ``cost``
@@ -135,11 +129,6 @@ class TensionMPC(Controller):
     name = "mpc_tension"
     output = "tension"
     Params = TensionMPCParams
-
-    @classmethod
-    def preset(cls, rig: str, **overrides) -> TensionMPC:
-        """The MPC with the preset weights for rig ``rig`` (a preset name), plus overrides."""
-        return cls({**PRESETS.get(rig, {}), **overrides})
 
     def reset(self, ctx: ControlContext) -> None:
         prm, rig = self.params, ctx.rig
