@@ -8,6 +8,7 @@ is an error naming its key, never a silently ignored value. :func:`load_scenario
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -325,6 +326,14 @@ class Scenario(Strict):
     noise: NoiseSpec = NoiseSpec()
     seed: Annotated[int, Field(ge=0)] = Field(0, description="seed of the measurement noise")
 
+    @field_validator("name")
+    @classmethod
+    def _safe_name(cls, v):
+        # The name makes the default record path results/<name>.npz: it must stay a file name.
+        if not v or v.startswith(".") or any(c in v for c in "/\\\0:"):
+            raise ValueError(f"expected a file name (no '/', '\\', ':' or leading '.'), got {v!r}")
+        return v
+
     @field_validator("rig", mode="before")
     @classmethod
     def _rig(cls, v):
@@ -337,12 +346,17 @@ class Scenario(Strict):
 
     @model_validator(mode="after")
     def _period(self):
-        if self.period is not None:
-            r = self.period / self.dt
-            if abs(r - round(r)) > 1e-9 * max(1.0, r) or round(r) < 1:
-                raise ValueError(
-                    f"period {self.period} s is not a whole multiple of dt {self.dt} s"
-                )
+        if self.period is not None and not _whole_multiple(self.period, self.dt):
+            raise ValueError(f"period {self.period} s is not a whole multiple of dt {self.dt} s")
+        if self.dt > self.duration:
+            raise ValueError(f"dt {self.dt} s is longer than the duration {self.duration} s")
+        steps = self.duration / self.dt
+        if steps > MAX_STEPS:
+            # The record is allocated up front: refuse a run that cannot fit in memory.
+            raise ValueError(
+                f"duration / dt = {steps:.3g} plant steps, more than {MAX_STEPS:,}; "
+                "shorten the duration or use a larger dt"
+            )
         return self
 
     def build(self, file: str = "<dict>", lines: dict | None = None):
@@ -370,6 +384,15 @@ class Scenario(Strict):
                 f"{rig.name!r} [{rig.frame_lower.tolist()}, {rig.frame_upper.tolist()}]",
             )
         controller = build_controller(self.controller, file, lines, ("controller",))
+        if self.period is None and controller.period is not None:
+            if not _whole_multiple(controller.period, self.dt):
+                raise _error(
+                    file,
+                    lines,
+                    ("controller", "params", "period"),
+                    f"control period {controller.period} s is not a whole multiple of "
+                    f"dt {self.dt} s",
+                )
         return rig, limits, controller, reference
 
     def run(self, file: str = "<dict>", lines: dict | None = None, meta: dict | None = None):
@@ -394,6 +417,32 @@ class Scenario(Strict):
             seed=self.seed,
             meta=info,
         )
+
+
+#: Most plant steps (duration / dt) a scenario may ask for: the record is allocated up front.
+MAX_STEPS = 10_000_000
+
+
+def _whole_multiple(period: float, dt: float) -> bool:
+    r = period / dt
+    return abs(r - round(r)) <= 1e-9 * max(1.0, r) and round(r) >= 1
+
+
+def _non_finite(value: Any, path: KeyPath = ()) -> tuple[KeyPath, float] | None:
+    """The first non-finite number in a nested dict/list, with its key path."""
+    if isinstance(value, float) and not np.isfinite(value):
+        return path, value
+    if isinstance(value, dict):
+        items = value.items()
+    elif isinstance(value, list | tuple):
+        items = enumerate(value)
+    else:
+        return None
+    for k, v in items:
+        found = _non_finite(v, (*path, k))
+        if found:
+            return found
+    return None
 
 
 class _Where(Exception):
@@ -430,13 +479,22 @@ def build_controller(spec: ControllerSpec, file: str, lines: dict, base: KeyPath
     except ControllerLookupError as exc:
         raise _error(file, lines, (*base, "name"), str(exc)) from None
     try:
-        return cls(spec.params)
+        controller = cls(spec.params)
     except ValidationError as exc:
         raise pydantic_to_config_error(exc, file, lines, (*base, "params")) from None
+    # A controller's Params need not forbid NaN/inf; a study never takes them (they would
+    # also make the run id, a hash of canonical JSON, impossible).
+    found = _non_finite(controller.params.model_dump(mode="python"))
+    if found:
+        path, value = found
+        raise _error(
+            file, lines, (*base, "params", *path), f"Input should be a finite number, got {value}"
+        )
+    return controller
 
 
 def _describe_error(err: dict) -> str:
-    msg = err["msg"]
+    msg = err["msg"].removeprefix("Value error, ")
     if err["type"] == "extra_forbidden":
         return "unknown key (not in the schema: check its spelling)"
     if err["type"] == "missing":
@@ -455,20 +513,26 @@ def pydantic_to_config_error(
     # An unknown key is usually the cause of the rest (a typo makes a required key "missing").
     err = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
     # Drop pydantic's union/discriminator tags from the path so it matches the YAML keys.
-    path = tuple(
-        p
-        for p in err["loc"]
-        if not (
-            isinstance(p, str)
-            and (
-                p in {"constant", "sinusoid", "quintic", "waypoints", "stack", "sum"}
-                or p.startswith(("list[", "float", "str", "RigSpec", "function-"))
-            )
-        )
-    )
+    path = tuple(p for p in err["loc"] if not (isinstance(p, str) and _is_tag(p)))
+    message = _describe_error(err)
+    if err["loc"][-1:] == ("[key]",):
+        message = f"keys must be strings, got {path[-1]!r}" if path else "keys must be strings"
     full = (*base, *path)
     extra = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
-    return _error(file, lines, full, _describe_error(err) + extra)
+    return _error(file, lines, full, message + extra)
+
+
+_REF_KINDS = {"constant", "sinusoid", "quintic", "waypoints", "stack", "sum"}
+#: Parts of a pydantic error location that name a union member or a validator, not a key.
+_TAG = re.compile(
+    r"(float|int|str|bool|RigSpec|\[key\]"
+    r"|(list|dict|tuple|set|nullable|union|tagged-union|literal|json-or-python|lax-or-strict)\[.*"
+    r"|(function|constrained)-[a-z-]+(\[.*)?)"
+)
+
+
+def _is_tag(part: str) -> bool:
+    return part in _REF_KINDS or _TAG.fullmatch(part) is not None
 
 
 def validate_scenario(data: Any, file: str = "<dict>", lines: dict | None = None) -> Scenario:

@@ -123,6 +123,15 @@ class Study(_Strict):
     sweep: SweepSpec = SweepSpec()
     metrics: MetricsSpec = MetricsSpec()
 
+    @field_validator("name")
+    @classmethod
+    def _stays_inside(cls, v):
+        # '.' and '..' match the pattern but would make results/<name> the folder itself or
+        # its parent; a leading dot would hide the results folder.
+        if v.startswith("."):
+            raise ValueError(f"must not start with '.' (it names the output folder), got {v!r}")
+        return v
+
 
 @dataclass(frozen=True)
 class StudyRun:

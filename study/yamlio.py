@@ -51,12 +51,24 @@ def format_path(path: KeyPath) -> str:
     return out
 
 
+class _DuplicateKey(Exception):
+    def __init__(self, path: KeyPath, line: int, first: int):
+        self.path, self.line, self.first = path, line, first
+
+
 def _lines(node: yaml.Node, path: KeyPath, out: dict[KeyPath, int]) -> None:
     out.setdefault(path, node.start_mark.line + 1)
     if isinstance(node, yaml.MappingNode):
+        seen: dict[str, int] = {}
         for key_node, value_node in node.value:
             key = key_node.value
-            out[(*path, key)] = key_node.start_mark.line + 1
+            line = key_node.start_mark.line + 1
+            # safe_load keeps the last of two equal keys without a word: a silently lost value.
+            if isinstance(key_node, yaml.ScalarNode) and key != "<<":
+                if key in seen:
+                    raise _DuplicateKey((*path, key), line, seen[key])
+                seen[key] = line
+            out[(*path, key)] = line
             _lines(value_node, (*path, key), out)
     elif isinstance(node, yaml.SequenceNode):
         for i, item in enumerate(node.value):
@@ -83,6 +95,13 @@ def load_yaml(path: str | Path) -> tuple[Any, dict[KeyPath, int]]:
     try:
         data = yaml.safe_load(text)
         node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.constructor.ConstructorError as exc:
+        # e.g. !!python/object: safe_load refuses every tag that would build a Python object.
+        mark = exc.problem_mark
+        line = mark.line + 1 if mark is not None else None
+        raise ConfigError(
+            str(path), (), f"YAML tag not allowed (plain YAML only): {exc.problem}", line
+        ) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark
         line = mark.line + 1 if mark is not None else None
@@ -91,5 +110,13 @@ def load_yaml(path: str | Path) -> tuple[Any, dict[KeyPath, int]]:
         raise ConfigError(str(path), (), f"YAML error: {exc}") from None
     lines: dict[KeyPath, int] = {}
     if node is not None:
-        _lines(node, (), lines)
+        try:
+            _lines(node, (), lines)
+        except _DuplicateKey as dup:
+            raise ConfigError(
+                str(path),
+                dup.path,
+                f"duplicate key (first given on line {dup.first}); give each key once",
+                dup.line,
+            ) from None
     return data, lines

@@ -1,0 +1,7 @@
+name: bad
+scenario:
+  rig: one_cable
+  limits: {box: {upper: [5.2]}}
+  reference: {kind: constant, position: 1.0}
+controllers:
+  - {name: pd, label: A}

@@ -1,0 +1,9 @@
+name: bad
+scenario:
+  name: ../../x
+  rig: one_cable
+  limits: {box: {upper: [5.2]}}
+  reference: {kind: constant, position: 1.0}
+  duration: 0.05
+controllers:
+  - {name: pd, label: A}
