@@ -64,6 +64,7 @@ def _cmd_run(args) -> int:
         executor=args.executor,
         scheduler=args.scheduler,
         progress=None if not args.quiet else False,
+        batch=not args.no_batch,
     )
     if not args.quiet:
         print(results.describe())
@@ -172,6 +173,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     p.add_argument("--no-report", action="store_true", help="do not make the report")
+    p.add_argument(
+        "--no-batch", action="store_true", help="run every run alone (no batched sweeps)"
+    )
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("report", help="figures, tables and report.pdf from a results folder")

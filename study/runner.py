@@ -404,6 +404,7 @@ def run_study(
     scheduler: str | None = None,
     progress: bool | None = None,
     cluster_kwargs: dict | None = None,
+    batch: bool = True,
 ) -> Results:
     """Run every run of a resolved study that is not already in ``out_dir``.
 
@@ -422,6 +423,9 @@ def run_study(
         Show a progress bar on stderr; default only when stderr is a terminal.
     cluster_kwargs : dict, optional
         Extra keyword arguments of ``dask.distributed.LocalCluster`` (e.g. ``processes=False``).
+    batch : bool
+        Run groups of batchable runs (same controller with a batched form, rig size and
+        timing) together through :mod:`study.batched`; False forces one run per task.
 
     Returns
     -------
@@ -481,10 +485,19 @@ def run_study(
                 "resumed": True,
             }
         n_resumed = len(rows)
+        fn = execute_run
+        if batch:
+            from .batched import execute_task, plan_tasks
+
+            todo, fn = plan_tasks(todo, jobs), execute_task
         if executor == "local":
-            results = _run_local(todo, jobs)
+            results = _run_local(todo, jobs, fn)
         else:
-            results = _run_dask(todo, jobs, scheduler, cluster_kwargs)
+            results = _run_dask(todo, jobs, scheduler, cluster_kwargs, fn)
+        if batch:
+            from .batched import expand_results
+
+            results = expand_results(results, todo)
         bar = _progress(len(resolved.runs), n_resumed, progress)
         failed = sum(r["status"] != "ok" for r in rows.values())
         interrupted = True
