@@ -32,7 +32,9 @@ class ControllerParams(BaseModel):
     ``period`` is the controller's own control period (s); ``None`` means the plant step ``dt``.
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
+    model_config = ConfigDict(
+        extra="forbid", frozen=True, arbitrary_types_allowed=True, allow_inf_nan=False
+    )
     period: float | None = None
 
 

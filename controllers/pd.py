@@ -6,16 +6,23 @@ actuator saturates what it asks for.
 
 from __future__ import annotations
 
+from typing import Annotated
+
 import numpy as np
+from pydantic import Field
 
 from .base import Command, ControlContext, Controller, ControllerParams, Observation
+
+NonNegative = Annotated[float, Field(ge=0)]
+#: A gain: one number for every DOF, or one per DOF; never negative (that would be unstable).
+Gain = NonNegative | list[NonNegative]
 
 
 class PDParams(ControllerParams):
     """Gains per DOF (a scalar applies to every DOF)."""
 
-    kp: float | list[float] = 400.0  # 1/s^2
-    kd: float | list[float] = 40.0  # 1/s
+    kp: Gain = Field(400.0, description="position gain, 1/s^2")
+    kd: Gain = Field(40.0, description="velocity gain, 1/s")
 
 
 class ComputedTorquePD(Controller):

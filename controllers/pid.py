@@ -25,8 +25,7 @@ import numpy as np
 from pydantic import Field
 
 from .base import Command, ControlContext, Controller, ControllerParams, Observation
-
-PerDof = float | list[float]
+from .pd import Gain as PerDof
 
 
 class PIDParams(ControllerParams):

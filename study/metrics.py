@@ -29,6 +29,10 @@ effort               N^2 s   integral of ||w_applied||^2 dt
 effort_dyn           N^2 s   integral of ||w_applied + m g||^2 dt: the effort beyond holding
                              the weight (``m g`` is the gravity force, so ``-m g`` is hover)
 solve_median/p95/max s       of the wall time of each ``controller.step``
+fallbacks            -       control steps where the controller applied a fallback (its
+                             ``sig_fallback`` signal non-zero: a failed or iteration-limited
+                             solve); 0 if it emits none
+ctrl_not_ok          -       control steps whose controller status was not ``ok``
 t_end                s       time simulated (the run may stop early)
 ===================  ======  ================================================================
 
@@ -147,6 +151,13 @@ def run_metrics(rec: Record, band: float = 0.01) -> dict[str, float]:
     g_vec[-1] = -g
     out["effort"] = float(np.nansum(w**2) * dt)
     out["effort_dyn"] = float(np.nansum((w + m * g_vec) ** 2) * dt)
+
+    fb = rec.arrays.get("sig_fallback")
+    out["fallbacks"] = (
+        float(np.count_nonzero(np.nan_to_num(np.asarray(fb, float)))) if fb is not None else 0.0
+    )
+    status = np.asarray(rec.arrays.get("ctrl_status", np.zeros(0, "<U2")))
+    out["ctrl_not_ok"] = float(np.count_nonzero((status != "ok") & (status != "")))
 
     st = rec.solve_time[np.isfinite(rec.solve_time)]
     out["solve_median"] = float(np.median(st)) if st.size else np.nan

@@ -234,3 +234,18 @@ def test_demand_tension_reachability_matches_an_lp_on_the_four_cable_rig():
             decided += 1
             assert res.tension_unreachable[k] == (s < 0), (k, s)
     assert decided > 0.9 * len(res.t)
+
+
+def test_fallbacks_and_not_ok_steps_are_counted():
+    from controllers.mpc_linear import LinearMPC
+    from plants import BoxLimit, Limits, Quintic, two_cable
+    from study import simulate
+    from study.metrics import run_metrics
+
+    box = Limits(box=BoxLimit([-5.0, 28.9], [5.0, 29.42]))
+    ref = Quintic([0.0, 0.7], [0.05, 0.75], 0.0, 0.5)
+    ok = run_metrics(simulate(two_cable(), box, LinearMPC(), ref, 0.3))
+    assert ok["fallbacks"] == 0 and ok["ctrl_not_ok"] == 0
+    bad = LinearMPC(solver_options={"max_iter": 1})
+    m = run_metrics(simulate(two_cable(), box, bad, ref, 0.3))
+    assert m["fallbacks"] == 30 and m["ctrl_not_ok"] == 30
