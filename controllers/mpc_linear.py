@@ -24,6 +24,14 @@ Two formulations of the same QP, both set up once in :meth:`LinearMPC.reset`:
 Any formulation can instead be handed to a solver of ``qpsolvers`` (``solver: clarabel``...),
 which converts the matrices on every call (for cross-checks, not speed).
 
+The default is ``condensed`` with ``active_set``: exact (a KKT solution, not a tolerance) and
+the fastest here (~0.2 ms per step at N = 30). OSQP on the *sparse* form at ``eps = 1e-6``
+misses its polish on this badly scaled problem (Q = 1e4 against R = 1e-2) and returns first
+inputs up to ~0.1 N off, which is five times the two-cable rig's 0.02 N headroom above its
+weight; its settings (:data:`OSQP_SPARSE`) are therefore tightened to ``eps = 1e-9``, which
+makes it accurate to ~1e-5 N at two to five times the cost. OSQP on the condensed form (box
+constraints only) polishes reliably.
+
 Exactness: the ZOH model is exact for the plant when the generalised force is held
 (``hold: wrench``). Under the default ``hold: tension`` the actuator holds the tensions it
 computed at the start of the period while ``W(p)`` turns with the platform, so the delivered
@@ -67,10 +75,11 @@ class LinearMPCParams(MPCParams):
     terminal: Literal["dare", "stage", "none"] = Field(
         "dare", description="terminal weight: DARE solution, the stage Q, or none"
     )
-    formulation: Literal["sparse", "condensed"] = "sparse"
+    formulation: Literal["sparse", "condensed"] = "condensed"
     solver: str = Field(
-        "osqp",
-        description="osqp (own API), active_set (condensed only), or any qpsolvers solver name",
+        "active_set",
+        description="active_set (condensed only; exact, the default), osqp (own API), or any "
+        "qpsolvers solver name",
     )
 
     @model_validator(mode="after")
@@ -78,6 +87,16 @@ class LinearMPCParams(MPCParams):
         if self.solver == "active_set" and self.formulation != "condensed":
             raise ValueError("solver 'active_set' needs formulation 'condensed'")
         return self
+
+
+#: OSQP settings for the sparse form (see the module docstring for why eps is this tight).
+OSQP_SPARSE: dict = {
+    **OSQP_ACCURATE,
+    "eps_abs": 1e-9,
+    "eps_rel": 1e-9,
+    "max_iter": 40000,
+    "polish_refine_iter": 10,
+}
 
 
 class LinearMPC(PresetMixin, Controller):
@@ -126,7 +145,8 @@ class LinearMPC(PresetMixin, Controller):
         self._osqp = None
         if prm.solver == "osqp":
             self._osqp = osqp.OSQP()
-            settings = {**OSQP_ACCURATE, **prm.solver_options}
+            base = OSQP_SPARSE if prm.formulation == "sparse" else OSQP_ACCURATE
+            settings = {**base, **prm.solver_options}
             inf = np.full(self._Aqp.shape[0], np.inf)
             self._osqp.setup(
                 sp.triu(self._P, format="csc"),

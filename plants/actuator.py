@@ -23,7 +23,7 @@ from .limits import BoxLimit, TensionLimit
 from .rig import Rig
 from .tension import TensionDistributor
 
-__all__ = ["Limits", "Actuator", "Actuation"]
+__all__ = ["Limits", "Actuator", "Actuation", "at_limit"]
 
 
 @dataclass(frozen=True)
@@ -138,3 +138,49 @@ class Actuator:
 def _changed(w: np.ndarray, w_cmd: np.ndarray) -> np.ndarray:
     """Per DOF: does the delivered generalised force differ from the commanded one?"""
     return np.abs(w - w_cmd) > 1e-6 * (1.0 + np.abs(w_cmd))
+
+
+def at_limit(
+    rig: Rig,
+    x: np.ndarray,
+    w_applied: np.ndarray,
+    box_lower: np.ndarray,
+    box_upper: np.ndarray,
+    tension: np.ndarray,
+    tension_lower: np.ndarray,
+    tension_upper: np.ndarray,
+) -> np.ndarray:
+    """Per plant step and DOF: is the delivered force sitting on a limit?
+
+    A controller that plans right up to a bound (an MPC) is as limited as one whose command
+    the actuator clips, so "the limit binds" cannot mean only "the command was changed". This
+    gives the other half, from the record's arrays (vectorised, after the run):
+
+    * the delivered generalised force on a finite bound of the box;
+    * on a square rig (as many cables as DOF, so each cable's bound is a face of the set of
+      reachable wrenches), a cable on a tension bound, attributed to the DOF its direction acts
+      on. On a redundant rig a cable on a bound does not limit the wrench (the others take up
+      the slack), so there only a changed command counts.
+
+    Parameters
+    ----------
+    x, w_applied, box_lower, box_upper : (K, n_dof) arrays (m, N)
+    tension, tension_lower, tension_upper : (K, n_cables) arrays, N
+
+    Returns
+    -------
+    (K, n_dof) bool array
+    """
+
+    def on(value, bound):
+        with np.errstate(invalid="ignore"):
+            return np.isfinite(bound) & (np.abs(value - bound) <= 1e-6 * (1.0 + np.abs(bound)))
+
+    flags = on(w_applied, box_lower) | on(w_applied, box_upper)
+    if rig.n_cables == rig.n_dof and len(x):
+        cable = on(tension, tension_lower) | on(tension, tension_upper)  # (K, m)
+        if cable.any():
+            d = rig.anchors[None, :, :] - x[:, None, :]  # (K, m, n)
+            u = d / np.linalg.norm(d, axis=2, keepdims=True)
+            flags |= np.any(cable[:, :, None] & (np.abs(u) > 1e-3), axis=1)
+    return flags

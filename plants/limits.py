@@ -72,9 +72,11 @@ class Schedule:
         i = int(np.searchsorted(ts, t, side="right")) - 1
         s = (t - ts[i]) / (ts[i + 1] - ts[i])
         lo, hi = self.values[i], self.values[i + 1]
-        # Written so that infinite bounds stay infinite instead of turning into NaN.
+        # A bound that is infinite at either knot cannot be interpolated: it switches at the
+        # right knot (held at its left value in between) instead of turning into NaN.
         with np.errstate(invalid="ignore"):
-            return np.where(lo == hi, lo, lo + s * (hi - lo))
+            step = (lo == hi) | ~np.isfinite(lo) | ~np.isfinite(hi)
+            return np.where(step, lo, lo + s * (hi - lo))
 
 
 def _as_schedule(value, n: int | None, what: str) -> Schedule:

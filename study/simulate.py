@@ -16,6 +16,7 @@ import numpy as np
 
 from controllers.base import Command, ControlContext, Controller, Observation
 from plants import Actuator, Limits, Reference, Rig
+from plants.actuator import at_limit
 
 from .record import CTRL_FIELDS, PLANT_FIELDS, Record
 
@@ -101,6 +102,10 @@ def simulate(
     K = int(round(duration / dt))
     t_grid = np.arange(K) * dt
     ref = reference.sample(t_grid)
+    for arr in ref:
+        # Observations hand out rows of these arrays: a controller must not be able to
+        # rewrite the recorded reference.
+        arr.setflags(write=False)
     if x0 is None:
         x0 = np.concatenate((ref.p[0], np.zeros(n)))
     x = np.asarray(x0, dtype=float).copy()
@@ -191,19 +196,26 @@ def simulate(
                 )
                 break
             A["solve_time"][j] = time.perf_counter() - t0
-            cmd = _as_command(cmd, controller)
-            problem = _check_command(cmd, n, m)
+            # Everything taken from the controller's answer is checked here, so that a
+            # malformed answer ends the run with a status instead of escaping as a traceback.
+            try:
+                cmd = _as_command(cmd, controller)
+                problem = _check_command(cmd, n, m)
+                if not problem:
+                    A["solver_time"][j] = float(cmd.solve_time)
+                    A["ctrl_status"][j] = str(cmd.status)[:24]
+                    problem = _store_signals(signals, cmd.signals, j, J)
+                if not problem:
+                    env_lo = np.asarray(cmd.signals.get("env_lower", env_lo), float)
+                    env_hi = np.asarray(cmd.signals.get("env_upper", env_hi), float)
+            except (TypeError, ValueError) as exc:
+                problem = f"malformed command: {type(exc).__name__}: {exc}"
             if problem:
                 status = "controller_error"
                 message = (
                     f"{type(controller).__name__} at control step {j} (t={t:.6g} s): {problem}"
                 )
                 break
-            A["solver_time"][j] = cmd.solve_time
-            A["ctrl_status"][j] = cmd.status[:24]
-            _store_signals(signals, cmd.signals, j, J)
-            env_lo = np.asarray(cmd.signals.get("env_lower", env_lo), float)
-            env_hi = np.asarray(cmd.signals.get("env_upper", env_hi), float)
             try:
                 if cmd.kind == "wrench":
                     w_cmd = np.asarray(cmd.value, float)
@@ -252,6 +264,7 @@ def simulate(
             status = "envelope_violation"
             message = f"the controller reported an envelope violation at {n_viol} control step(s)"
     _fill_bounds(A, actuator, k_done)
+    _mark_limits(A, rig, k_done)
     if k_done < K:
         for key in PLANT_FIELDS:
             A[key] = A[key][:k_done]
@@ -304,6 +317,8 @@ def _check_command(cmd: Command, n: int, m: int) -> str:
         value = np.asarray(cmd.value, dtype=float)
     except (TypeError, ValueError):
         return f"command {cmd.value!r} is not numeric"
+    if not isinstance(cmd.status, str):
+        return f"command status must be a string, got {cmd.status!r}"
     if value.shape != (want,):
         return f"{cmd.kind} command has shape {value.shape}, expected ({want},)"
     if not np.all(np.isfinite(value)):
@@ -311,13 +326,27 @@ def _check_command(cmd: Command, n: int, m: int) -> str:
     return ""
 
 
-def _store_signals(store: dict, sig: Mapping, j: int, J: int) -> None:
+def _store_signals(store: dict, sig: Mapping, j: int, J: int) -> str:
+    """Record this step's signals; a problem (as text) if one changed shape."""
     for key, val in sig.items():
-        arr = np.asarray(val, dtype=float)
         if key not in store:
+            arr = np.asarray(val, dtype=float)
             store[key] = np.full((J, *arr.shape), np.nan)
-        if store[key].shape[1:] == arr.shape:
-            store[key][j] = arr
+        row = store[key]
+        try:
+            row[j] = val  # numpy converts; no intermediate array on the hot path
+        except ValueError:
+            shape = np.shape(val)
+            return (
+                f"signal {key!r} changed shape from {row.shape[1:]} to {shape} "
+                "(signals must keep their shape every step)"
+            )
+        if row.ndim > 1 and np.shape(val) != row.shape[1:]:
+            return (
+                f"signal {key!r} changed shape from {row.shape[1:]} to {np.shape(val)} "
+                "(signals must keep their shape every step)"
+            )
+    return ""
 
 
 def _divergence(rig: Rig, x: np.ndarray) -> str:
@@ -330,6 +359,21 @@ def _divergence(rig: Rig, x: np.ndarray) -> str:
     if length.min() < 1e-6:
         return f"cable {int(length.argmin())} reached zero length"
     return ""
+
+
+def _mark_limits(A: dict, rig: Rig, k_done: int) -> None:
+    """Add "delivered force on a limit" to the per-step "command changed" flags."""
+    sl = slice(0, k_done)
+    A["limit_active"][sl] |= at_limit(
+        rig,
+        A["x"][sl],
+        A["w_applied"][sl],
+        A["box_lower"][sl],
+        A["box_upper"][sl],
+        A["tension"][sl],
+        A["tension_lower"][sl],
+        A["tension_upper"][sl],
+    )
 
 
 def _fill_bounds(A: dict, actuator: Actuator, k_done: int) -> None:

@@ -30,6 +30,9 @@ def test_schedule_interpolates_and_holds():
     assert np.isinf(inf(0.5)[0]) and inf(0.5)[1] == pytest.approx(1.5)
     with pytest.raises(LimitError):
         Schedule([1.0, 0.0], [1.0, 2.0])
+    # A bound that switches on (inf -> finite) holds its left value until the knot.
+    on = Schedule([0.0, 1.0], [[np.inf], [5.0]])
+    assert np.isinf(on(0.5)[0]) and on(1.0)[0] == 5.0
 
 
 def test_inverted_limits_are_errors():

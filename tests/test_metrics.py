@@ -246,6 +246,6 @@ def test_fallbacks_and_not_ok_steps_are_counted():
     ref = Quintic([0.0, 0.7], [0.05, 0.75], 0.0, 0.5)
     ok = run_metrics(simulate(two_cable(), box, LinearMPC(), ref, 0.3))
     assert ok["fallbacks"] == 0 and ok["ctrl_not_ok"] == 0
-    bad = LinearMPC(solver_options={"max_iter": 1})
+    bad = LinearMPC(formulation="sparse", solver="osqp", solver_options={"max_iter": 1})
     m = run_metrics(simulate(two_cable(), box, bad, ref, 0.3))
     assert m["fallbacks"] == 30 and m["ctrl_not_ok"] == 30

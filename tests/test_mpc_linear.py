@@ -52,10 +52,13 @@ def test_qp_matches_clarabel_on_random_states(formulation, solver):
     )
     mpc.reset(ctx)
     exact.reset(ctx)
-    rng = np.random.default_rng(7)
     n_active = 0
-    for i in range(12):
-        obs = _obs(ref, rng.uniform(0, 2.0), rng, k=i)
+    # Several seeds: with OSQP's tolerances at 1e-6, one seed in four had a first input off by
+    # ~0.1 N (an unpolished sparse solve); a single lucky seed would not show it.
+    draws = [(seed, i) for seed in range(6) for i in range(6)]
+    for k, (seed, i) in enumerate(draws):
+        rng = np.random.default_rng(1000 * seed + i)
+        obs = _obs(ref, rng.uniform(0, 2.0), rng, k=k)
         res, const, *_ = mpc.solve_qp(obs)
         ref_res, ref_const, *_ = exact.solve_qp(obs)
         assert res.ok and ref_res.ok
@@ -159,7 +162,9 @@ def test_solver_failure_falls_back_and_stays_in_bounds():
     rig = make_rig("two_cable")
     ref = _ref("two_cable")
     box = BoxLimit([-np.inf, 28.9], [np.inf, 29.42])
-    mpc = LinearMPC(solver_options={"max_iter": 3, "check_termination": 1})
+    mpc = LinearMPC(
+        formulation="sparse", solver="osqp", solver_options={"max_iter": 3, "check_termination": 1}
+    )
     rec = simulate(rig, Limits(box=box), mpc, ref, 1.0, x0=_x0(ref))
     a = rec.arrays
     assert rec.status == "ok"
@@ -210,5 +215,5 @@ def test_registry_params_and_presets():
     with pytest.raises(ValueError):
         cls({"horizon": 10, "typo": 1})
     with pytest.raises(ValueError):
-        cls({"solver": "active_set"})  # needs the condensed formulation
+        cls({"solver": "active_set", "formulation": "sparse"})  # needs the condensed form
     assert LinearMPC.preset("one_cable").params.r == 1e-1

@@ -231,6 +231,8 @@ def fault_study() -> dict:
                 "label": "mpc_iter1",
                 "params": {
                     "horizon": 10,
+                    "formulation": "sparse",
+                    "solver": "osqp",
                     "solver_options": {"max_iter": 1, "check_termination": 1},
                 },
             },
@@ -238,7 +240,12 @@ def fault_study() -> dict:
             {
                 "name": "mpc_linear",
                 "label": "mpc_time",
-                "params": {"horizon": 10, "solver_options": {"time_limit": 1e-9}},
+                "params": {
+                    "horizon": 10,
+                    "formulation": "sparse",
+                    "solver": "osqp",
+                    "solver_options": {"time_limit": 1e-9},
+                },
             },
         ],
         # The blast without limits overflows the state; with them, the tension solver fails.

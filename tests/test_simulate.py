@@ -276,3 +276,74 @@ def test_limit_flag_is_not_raised_by_pose_drift_under_tension_hold():
     )
     assert np.abs(rec.w_applied - rec.w_cmd).max() > 1e-4
     assert not rec.limit_active.any()
+
+
+@pytest.mark.parametrize(
+    "answer, words",
+    [
+        (lambda w: "up", "not numeric"),
+        (lambda w: Command(w, signals={"a": "x"}), "malformed"),
+        (lambda w: Command(w, status=None), "controller"),
+    ],
+)
+def test_malformed_answers_are_controller_errors_not_tracebacks(answer, words):
+    class Odd(Hover):
+        def step(self, obs):
+            return answer(self.w)
+
+    rec = simulate(two_cable(), None, Odd(), Constant([0.0, 0.7]), 0.05)
+    assert rec.status == "controller_error" and "control step 0" in rec.message
+
+
+def test_signal_changing_shape_is_a_controller_error():
+    class Shifty(Hover):
+        def step(self, obs):
+            return Command(self.w, signals={"s": np.zeros(1 if obs.k < 3 else 3)})
+
+    rec = simulate(two_cable(), None, Shifty(), Constant([0.0, 0.7]), 0.05)
+    assert rec.status == "controller_error" and "changed shape" in rec.message
+    assert rec.t.size == 3
+
+
+def test_controller_cannot_rewrite_the_recorded_reference():
+    class Vandal(Hover):
+        def step(self, obs):
+            if obs.k == 2:
+                obs.ref.p[:] += 1.0
+            return self.w
+
+    rec = simulate(two_cable(), None, Vandal(), Constant([0.0, 0.7]), 0.05)
+    assert rec.status == "controller_error" and "read-only" in rec.message
+    assert len(rec.t) == 2
+    np.testing.assert_array_equal(rec.xd, [[0.0, 0.7]] * 2)
+
+
+def test_planning_up_to_the_bound_counts_as_the_limit_binding():
+    # A controller that clips its own command to the box is as limited as one the actuator
+    # clips: "limit_active" must say so, or recovery times compare unlike things.
+    from plants import BoxLimit
+
+    class SelfClipped(Controller):
+        name = "self_clipped"
+
+        def reset(self, ctx):
+            self.ctx, self.pd = ctx, ComputedTorquePD()
+            self.pd.reset(ctx)
+
+        def step(self, obs):
+            lo, hi = self.ctx.box_bounds(obs.t)
+            return np.clip(self.pd.step(obs).value, lo, hi)
+
+    box = Limits(box=BoxLimit([-np.inf, 28.9], [np.inf, 29.42]))
+    ref = Quintic([0, 0.78], [0, 0.83], 0.2, 1.2)
+    own = simulate(two_cable(), box, SelfClipped(), ref, 3.0, hold="wrench")
+    act = simulate(two_cable(), box, ComputedTorquePD(), ref, 3.0, hold="wrench")
+    assert own.limit_active[:, 1].sum() > 100
+    np.testing.assert_array_equal(own.limit_active, act.limit_active)
+    assert not own.limit_active[:, 0].any()  # x is not boxed
+
+
+def test_square_rig_cable_at_its_cap_binds():
+    lim = Limits(tension=TensionLimit(0.0, 24.0, n_cables=2))
+    rec = simulate(two_cable(), lim, ZeroTension(), Constant([0.0, 0.78]), 0.01)
+    assert rec.limit_active.all()  # slack cables (at their lower bound) limit both DOF
