@@ -40,6 +40,7 @@ import numpy as np
 from controllers.envelope import EnvelopeController
 from controllers.envelope_batched import SIGNALS, BatchedEnvelope
 from plants import Actuator, Limits, Reference, Rig
+from plants.actuator import at_limit
 from plants.limits import Schedule
 from plants.tension import _DELTA, _TOL
 
@@ -684,6 +685,17 @@ def _record(
     st[violating[b, :jd]] = "violation"
     A["ctrl_status"] = st
     A = {k: A[k] for k in (*PLANT_FIELDS, *CTRL_FIELDS)}
+    # The same "delivered force on a limit" flags as study.simulate adds after its loop.
+    A["limit_active"] = A["limit_active"] | at_limit(
+        case.rig,
+        A["x"],
+        A["w_applied"],
+        A["box_lower"],
+        A["box_upper"],
+        A["tension"],
+        A["tension_lower"],
+        A["tension_upper"],
+    )
     for key in SIGNALS:
         A[f"sig_{key}"] = sig[key][b, :jd]
     if status == "ok":
