@@ -62,6 +62,25 @@ class Schedule:
         """True when the schedule never changes."""
         return self.times.size == 1 or bool(np.all(self.values == self.values[0]))
 
+    def on_grid(self, t: np.ndarray) -> np.ndarray:
+        """Values at every time of ``t`` (K,) s, as (K, ...): the arithmetic of ``__call__``."""
+        t = np.asarray(t, dtype=float)
+        ts, vals = self.times, self.values
+        out = np.empty((t.size, *vals.shape[1:]))
+        if ts.size == 1:
+            out[:] = vals[0]
+            return out
+        first, last = t <= ts[0], t >= ts[-1]
+        mid = ~(first | last)
+        i = np.searchsorted(ts, t[mid], side="right") - 1
+        frac = ((t[mid] - ts[i]) / (ts[i + 1] - ts[i])).reshape(-1, *([1] * (vals.ndim - 1)))
+        lo, hi = vals[i], vals[i + 1]
+        with np.errstate(invalid="ignore"):
+            step = (lo == hi) | ~np.isfinite(lo) | ~np.isfinite(hi)
+            out[mid] = np.where(step, lo, lo + frac * (hi - lo))
+        out[first], out[last] = vals[0], vals[-1]
+        return out
+
     def __call__(self, t: float) -> np.ndarray:
         """Value at time ``t`` s."""
         ts = self.times

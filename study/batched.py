@@ -138,21 +138,8 @@ def _single(c: BatchCase, duration, dt, period, hold) -> Record:
 
 # ---------------------------------------------------------------------------- bounds
 def _schedule_grid(s: Schedule, t: np.ndarray) -> np.ndarray:
-    """``s(t)`` for every time of ``t`` (K,), with the arithmetic of ``Schedule.__call__``."""
-    ts, vals = s.times, s.values
-    out = np.empty((t.size, *vals.shape[1:]))
-    if ts.size == 1:
-        out[:] = vals[0]
-        return out
-    first, last = t <= ts[0], t >= ts[-1]
-    mid = ~(first | last)
-    i = np.searchsorted(ts, t[mid], side="right") - 1
-    frac = ((t[mid] - ts[i]) / (ts[i + 1] - ts[i])).reshape(-1, *([1] * (vals.ndim - 1)))
-    lo, hi = vals[i], vals[i + 1]
-    with np.errstate(invalid="ignore"):
-        out[mid] = np.where(lo == hi, lo, lo + frac * (hi - lo))
-    out[first], out[last] = vals[0], vals[-1]
-    return out
+    """``s(t)`` for every time of ``t`` (K,): :meth:`plants.limits.Schedule.on_grid`."""
+    return s.on_grid(t)
 
 
 def _col(v, K: int, varies: bool):
