@@ -10,7 +10,14 @@ with tension hold, MPC at 10 ms.
 "step" times are the wall clock around the whole ``controller.step`` (reference sampling,
 vector updates, solve, fallback logic); "solver" is the solver's own timing. The naive variant
 rebuilds the linear MPC's sparse matrices every step and solves through qpsolvers (OSQP, same
-tolerances), for the ratio.
+tolerances); the do-mpc variant (when do-mpc is installed: ``pip install 'cdr-study[bench]'``)
+poses the same problem to do-mpc (same discrete ZOH model ``m p'' = w + m g`` at 10 ms,
+horizon 30, weights, terminal DARE weight, feed-forward input reference and box) and solves it
+with do-mpc's IPOPT. ``x_naive`` and ``x_dompc`` are the ratios of their median step time to
+the sparse OSQP MPC's on the same scenario, in the same run. ``acc_max_N`` / ``acc_p95_N``
+are the largest and 95th-percentile per-step difference (N) between the sparse OSQP MPC's
+command and the exact QP solution (the condensed active-set solver, replaying the same
+observations): the solver's accuracy.
 """
 
 from __future__ import annotations
@@ -21,6 +28,7 @@ import time
 import numpy as np
 
 from controllers._qp import solve_qpsolvers
+from controllers.base import Command
 from controllers.mpc_linear import LinearMPC
 from controllers.mpc_nonlinear import NonlinearMPC
 from controllers.mpc_tension import TensionMPC
@@ -28,7 +36,7 @@ from plants import BoxLimit, Limits, Quintic, Sinusoid, Stack, make_rig
 
 from .simulate import simulate
 
-__all__ = ["bench_mpc", "SCENARIOS", "NaiveLinearMPC"]
+__all__ = ["bench_mpc", "SCENARIOS", "NaiveLinearMPC", "DoMPCLinear"]
 
 SCENARIOS = {
     "two_cable": dict(z0=0.78, box=(28.9, 29.42)),
@@ -58,6 +66,105 @@ class NaiveLinearMPC(LinearMPC):
         )
 
 
+class DoMPCLinear(LinearMPC):
+    """The linear MPC's problem built and solved by do-mpc (IPOPT through CasADi)."""
+
+    name = "mpc_linear_dompc"
+
+    def reset(self, ctx):
+        import casadi as ca
+        import do_mpc
+
+        super().reset(ctx)
+        n, N, nx = self._n, self._N, self._nx
+        model = do_mpc.model.Model("discrete")
+        x = model.set_variable("_x", "x", shape=(nx, 1))
+        w = model.set_variable("_u", "w", shape=(n, 1))
+        r = model.set_variable("_tvp", "r", shape=(nx, 1))
+        ur = model.set_variable("_tvp", "ur", shape=(n, 1))
+        rN = model.set_variable("_tvp", "rN", shape=(nx, 1))
+        model.set_rhs("x", ca.DM(self._A) @ x + ca.DM(self._B) @ w + ca.DM(self._c))
+        model.setup()
+        mpc = do_mpc.controller.MPC(model)
+        mpc.settings.n_horizon = N
+        mpc.settings.t_step = self._h
+        mpc.settings.store_full_solution = False
+        mpc.settings.nlpsol_opts = {
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "print_time": 0,
+        }
+        Q, R, QN = ca.DM(np.diag(self._qd)), ca.DM(np.diag(self._rd)), ca.DM(self._QN)
+        ex, eu, eN = x - r, w - ur, x - rN
+        # Same cost as the QP (up to a constant): stages k = 0..N-1 on (x_k, w_k), terminal
+        # x_N; the k = 0 state term is constant (x_0 is the measurement).
+        mpc.set_objective(lterm=0.5 * (ex.T @ Q @ ex + eu.T @ R @ eu), mterm=0.5 * (eN.T @ QN @ eN))
+        mpc.set_rterm(w=np.zeros(n))
+        lo, hi = ctx.box_bounds(0.0)
+        lo_f, hi_f = np.where(np.isfinite(lo), lo, -1e9), np.where(np.isfinite(hi), hi, 1e9)
+        mpc.bounds["lower", "_u", "w"] = lo_f
+        mpc.bounds["upper", "_u", "w"] = hi_f
+        self._tvp = mpc.get_tvp_template()
+        mpc.set_tvp_fun(lambda t_now: self._tvp)
+        mpc.setup()
+        self._mpc, self._started = mpc, False
+
+    def step(self, obs):
+        from controllers._qp import horizon_reference, wrench_reference
+
+        prm, N = self.params, self._N
+        ref = horizon_reference(self._ctx, obs, self._times, prm.preview, prm.extrapolation)
+        Rx = np.hstack((ref.p, ref.v))  # (N+1, 2n), stage k at t + k h
+        Ur = wrench_reference(prm.input_reference, self._ctx.rig, ref.a[:N])
+        for k in range(N + 1):
+            self._tvp["_tvp", k, "r"] = Rx[k]
+            self._tvp["_tvp", k, "ur"] = Ur[min(k, N - 1)]
+            self._tvp["_tvp", k, "rN"] = Rx[N]
+        x0 = np.concatenate((obs.p, obs.v)).reshape(-1, 1)
+        if not self._started:
+            self._mpc.x0 = x0
+            self._mpc.set_initial_guess()
+            self._started = True
+        t0 = time.perf_counter()
+        w = np.asarray(self._mpc.make_step(x0), float).reshape(-1)
+        solve = time.perf_counter() - t0
+        ok = self._mpc.solver_stats.get("success", True)
+        lo, hi = self._ctx.box_bounds(obs.t)
+        w = np.minimum(np.maximum(w, lo), hi)
+        return Command(w, "wrench", "ok" if ok else "failed", solve, {"fallback": 0.0})
+
+
+def _accuracy(rig, limits, ref, rec, horizon: int = 30) -> tuple[float, float]:
+    """Largest and 95th-percentile per-step |w| difference (N), sparse OSQP MPC vs exact QP.
+
+    Replays the run's observations (its recorded states and delivered forces) through a fresh
+    sparse OSQP MPC (the same sequence of solves and warm starts as in the run) and through the
+    condensed active-set MPC (an exact solver of the same QP).
+    """
+    from controllers.base import ControlContext, Observation
+    from plants import RefSample
+
+    fast = LinearMPC(horizon=horizon)
+    exact = LinearMPC(horizon=horizon, formulation="condensed", solver="active_set")
+    h = rec.meta["period"]
+    ctx = ControlContext(rig, limits, ref, h, rec.meta["dt"], rec.meta["duration"], "tension")
+    fast.reset(ctx)
+    exact.reset(ctx)
+    a = rec.arrays
+    ratio = int(round(h / rec.meta["dt"]))
+    diffs = []
+    w_last = np.full(rig.n_dof, np.nan)
+    f_last = np.full(rig.n_cables, np.nan)
+    for j, k in enumerate(range(0, a["t"].size, ratio)):
+        r = RefSample(a["xd"][k], a["xd_dot"][k], a["xd_ddot"][k])
+        obs = Observation(j, a["t"][k], a["x"][k], a["xdot"][k], r, w_last, f_last)
+        wf = np.asarray(fast.step(obs).value)
+        we = np.asarray(exact.step(obs).value)
+        diffs.append(float(np.abs(wf - we).max()))
+        w_last, f_last = a["w_applied"][k], a["tension"][k]
+    return float(np.max(diffs)), float(np.percentile(diffs, 95))
+
+
 def _variants():
     return [
         ("linear sparse OSQP (N=30)", lambda: LinearMPC(horizon=30)),
@@ -66,6 +173,7 @@ def _variants():
             lambda: LinearMPC(horizon=30, formulation="condensed", solver="active_set"),
         ),
         ("linear naive qpsolvers rebuild (N=30)", lambda: NaiveLinearMPC(horizon=30)),
+        ("linear do-mpc IPOPT (N=30)", lambda: DoMPCLinear(horizon=30)),
         ("tension LTV OSQP (N=30)", lambda: TensionMPC(horizon=30)),
         ("nonlinear sqpmethod+qrqp (N=20)", lambda: NonlinearMPC(horizon=20)),
         ("nonlinear IPOPT (N=20)", lambda: NonlinearMPC(horizon=20, solver="ipopt")),
@@ -92,30 +200,47 @@ def bench_mpc(quick: bool = False) -> list[dict]:
     rows = []
     for rig_name in SCENARIOS:
         rig, limits, ref = _scenario(rig_name)
+        base = None
         for label, make in _variants():
-            ctrl = make()
-            t0 = time.perf_counter()
-            rec = simulate(rig, limits, ctrl, ref, duration)
-            wall = time.perf_counter() - t0
+            try:
+                ctrl = make()
+            except ImportError as exc:  # do-mpc is an optional bench dependency
+                rows.append({"scenario": rig_name, "controller": label, "status": str(exc)})
+                continue
+            # do-mpc takes tens of ms a step: a shorter run (same scenario) keeps the bench short.
+            dur = min(duration, 3.0) if isinstance(ctrl, DoMPCLinear) else duration
+            try:
+                t0 = time.perf_counter()
+                rec = simulate(rig, limits, ctrl, ref, dur)
+                wall = time.perf_counter() - t0
+            except ImportError as exc:
+                rows.append({"scenario": rig_name, "controller": label, "status": str(exc)})
+                continue
             a = rec.arrays
             st = a["solve_time"] * 1e3
             err = np.abs(a["x"] - a["xd"]).max(axis=0) * 1e3
-            rows.append(
-                {
-                    "scenario": rig_name,
-                    "controller": label,
-                    "steps": int(st.size),
-                    "step_median_ms": float(np.median(st)),
-                    "step_p95_ms": float(np.percentile(st, 95)),
-                    "solver_median_ms": float(np.nanmedian(a["solver_time"]) * 1e3),
-                    "run_wall_s": wall,
-                    "max_err_x_mm": float(err[0]),
-                    "max_err_z_mm": float(err[1]),
-                    "not_ok": int(np.sum(a["ctrl_status"] != "ok")),
-                    "fallbacks": int(np.nansum(a["sig_fallback"])),
-                    "status": rec.status,
-                }
-            )
+            row = {
+                "scenario": rig_name,
+                "controller": label,
+                "steps": int(st.size),
+                "step_median_ms": float(np.median(st)),
+                "step_p95_ms": float(np.percentile(st, 95)),
+                "solver_median_ms": float(np.nanmedian(a["solver_time"]) * 1e3),
+                "run_wall_s": wall,
+                "max_err_x_mm": float(err[0]),
+                "max_err_z_mm": float(err[1]),
+                "not_ok": int(np.sum(a["ctrl_status"] != "ok")),
+                "fallbacks": int(np.nansum(a["sig_fallback"])),
+                "status": rec.status,
+            }
+            if base is None:  # the first variant is the sparse OSQP MPC: the reference
+                base = row["step_median_ms"]
+                row["acc_max_N"], row["acc_p95_N"] = _accuracy(rig, limits, ref, rec)
+            if isinstance(ctrl, NaiveLinearMPC):
+                row["x_naive"] = row["step_median_ms"] / base
+            if isinstance(ctrl, DoMPCLinear):
+                row["x_dompc"] = row["step_median_ms"] / base
+            rows.append(row)
     return rows
 
 
@@ -127,6 +252,9 @@ def to_markdown(rows: list[dict]) -> str:
     )
     lines = [head, "|" + "---|" * 10]
     for r in rows:
+        if "steps" not in r:
+            lines.append(f"| {r['scenario']} | {r['controller']} | {r['status']} |")
+            continue
         lines.append(
             f"| {r['scenario']} | {r['controller']} | {r['step_median_ms']:.3f} | "
             f"{r['step_p95_ms']:.3f} | {r['solver_median_ms']:.3f} | {r['run_wall_s']:.2f} | "
