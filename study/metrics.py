@@ -16,6 +16,10 @@ recovery_<d>         s       worst time, over the instants the limit stops bindi
                              followed by a new binding before that return is superseded by the
                              next release); 0 if it already is; NaN if the limit never binds, or
                              binds until the end, or the error does not return before the end
+settle_<d>           s       when |x_d - xd_d| is back within ``band`` for good: the end of the
+                             last plant step it is outside (0 if never outside; NaN if it is
+                             outside at the end). Needs no notion of "the limit binds", so it
+                             compares any two controllers on the same reference
 unreachable_time     s       time the actuator could not realise the (boxed) command
 env_violations       -       control steps whose ``sig_violation`` signal is non-zero (the
                              controller's own count; 0 if it emits none); and per DOF,
@@ -93,6 +97,15 @@ def _recovery(err: np.ndarray, active: np.ndarray, band: float, dt: float) -> fl
     return float(worst)
 
 
+def _settle(abs_err: np.ndarray, band: float, t: np.ndarray, dt: float) -> float:
+    outside = np.flatnonzero(abs_err > band)
+    if outside.size == 0:
+        return 0.0
+    if outside[-1] == abs_err.size - 1:
+        return np.nan
+    return float(t[outside[-1]] + dt)
+
+
 def run_metrics(rec: Record, band: float = 0.01) -> dict[str, float]:
     """The metrics of one run (see the module docstring for each name and unit).
 
@@ -121,6 +134,8 @@ def run_metrics(rec: Record, band: float = 0.01) -> dict[str, float]:
     out["limit_time"] = float(any_active.sum() * dt)
     for i, d in enumerate(names):
         out[f"recovery_{d}"] = _recovery(e[:, i], any_active, band, dt) if K else np.nan
+    for i, d in enumerate(names):
+        out[f"settle_{d}"] = _settle(abs_e[:, i], band, rec.t, dt) if K else np.nan
     out["unreachable_time"] = float(np.asarray(rec.unreachable, bool).sum() * dt)
 
     viol = rec.arrays.get("sig_violation")

@@ -249,3 +249,13 @@ def test_fallbacks_and_not_ok_steps_are_counted():
     bad = LinearMPC(formulation="sparse", solver="osqp", solver_options={"max_iter": 1})
     m = run_metrics(simulate(two_cable(), box, bad, ref, 0.3))
     assert m["fallbacks"] == 30 and m["ctrl_not_ok"] == 30
+
+
+def test_settle_time_is_the_end_of_the_last_step_outside_the_band():
+    from study.metrics import _settle
+
+    t = np.arange(10) * 0.1
+    e = np.array([0, 0.02, 0.03, 0.0, 0.02, 0.0, 0.0, 0.0, 0.0, 0.0])
+    assert _settle(e, 0.01, t, 0.1) == pytest.approx(0.5)  # last outside at t = 0.4
+    assert _settle(np.zeros(10), 0.01, t, 0.1) == 0.0
+    assert np.isnan(_settle(np.r_[np.zeros(9), 0.5], 0.01, t, 0.1))
