@@ -1,0 +1,23 @@
+# Fig. A1 of the paper: "influence of beta_Amp, beta_bias and xi on the envelopes".
+# The inherent envelope is phi(t) = bA exp(-xi t) + bB (m, half-width, both sides): bA is its
+# initial extra width, bB its final half-width, xi how fast it shrinks to bB. Remark 3: larger
+# bA and bB and smaller xi make the controller more TOLERANT of tracking error (wider envelope,
+# softer action: z1 = tan(pi e / (2 phi)) is smaller for the same error), the reverse less
+# tolerant. What to look for (summary.csv / report): max_err_z and rms_err_z should rise with
+# bA, bB and fall with xi where the inherent envelope matters (t < ~3 s); env_outside_time and
+# env_violations should stay 0 for every value (the envelope must always contain the error);
+# with bB small the controller is stiffer near the target (tension_rate_max up).
+#   cdr-study run configs/appendix/a1_shape.yaml --jobs 2
+# One parameter at a time about the paper's values (bA 0.32, bB 0.04, xi 1): 7 runs.
+extends: _base_one_cable.yaml
+name: appendix_a1_shape
+description: "Fig. A1: inherent envelope shape (bA, bB, xi), one-cable rig, Limit 1"
+sweep:
+  cases:
+    - {label: paper, set: {}}
+    - {label: bA=0.16, set: {controller.params.bA: 0.16}}
+    - {label: bA=0.64, set: {controller.params.bA: 0.64}}
+    - {label: bB=0.02, set: {controller.params.bB: 0.02}}
+    - {label: bB=0.08, set: {controller.params.bB: 0.08}}
+    - {label: xi=0.5, set: {controller.params.xi: 0.5}}
+    - {label: xi=2, set: {controller.params.xi: 2.0}}
