@@ -102,7 +102,7 @@ controllers:
 sweep:
   cases:
     - label: two_printed
-      set: {}
+      set: {rig: two_cable}    # the scenario's own rig, named so summary.csv's rig column has it
     - label: four_printed
       set:
         rig: four_cable
