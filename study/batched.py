@@ -770,10 +770,12 @@ def plan_tasks(tasks: list[dict], jobs: int) -> list[dict]:
 
 def execute_task(task: dict) -> dict:
     """Worker entry: a batch task (see :func:`plan_tasks`) or one run (``execute_run``)."""
+    from ._threads import single_threaded_blas
     from .runner import execute_run
 
     if "batch" not in task:
         return execute_run(task)
+    single_threaded_blas()
     return {"id": task["id"], "batch": execute_batch(task["batch"])}
 
 

@@ -136,7 +136,7 @@ def bench_study(quick: bool) -> list[dict]:
 
     Runs ``configs/section4b.yaml`` (``configs/examples/sweep_demo.yaml`` when that is missing)
     through :func:`study.runner.run_study` into fresh temporary folders (nothing resumed, no
-    report), once per worker count. ``--quick`` runs the study with ``duration`` set to 1 s.
+    report), once per worker count. ``--quick`` runs the demo sweep instead.
     """
     import tempfile
 
@@ -145,10 +145,11 @@ def bench_study(quick: bool) -> list[dict]:
 
     root = Path(__file__).resolve().parent.parent
     path = root / "configs" / "section4b.yaml"
-    if not path.is_file() or "sweep" not in path.read_text():
+    if quick or not path.is_file():
+        # The main study's cases set their own durations, which a --set on the scenario cannot
+        # shorten: the quick bench measures the scaling on the small demo sweep instead.
         path = root / "configs" / "examples" / "sweep_demo.yaml"
-    sets = ["scenario.duration=1.0"] if quick else []
-    resolved = load_study(path, sets)
+    resolved = load_study(path, ())
     rows, walls = [], {}
     for jobs in (1, 2):
         with tempfile.TemporaryDirectory(prefix="cdr-bench-") as tmp:
@@ -157,9 +158,7 @@ def bench_study(quick: bool) -> list[dict]:
             walls[jobs] = time.perf_counter() - t0
         rows.append(
             {
-                "item": f"{path.name} ({len(resolved.runs)} runs"
-                + (", duration 1 s" if quick else "")
-                + f"), {jobs} worker(s)",
+                "item": f"{path.name} ({len(resolved.runs)} runs), {jobs} worker(s)",
                 "wall_s": walls[jobs],
                 "speedup": walls[1] / walls[jobs],
                 "statuses": ", ".join(f"{n} {s}" for s, n in sorted(res.counts().items())),

@@ -200,6 +200,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from ._threads import single_threaded_blas
+
+    single_threaded_blas()  # the simulations' small matrices run fastest on one thread
     try:
         return args.func(args)
     except (ConfigError, RunnerError, SimulationError, ReportError) as exc:

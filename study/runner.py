@@ -50,6 +50,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from ._threads import single_threaded_blas
 from .config import Scenario
 from .metrics import demand_check, run_metrics
 from .record import Record
@@ -107,6 +108,7 @@ def execute_run(task: dict) -> dict:
     dict
         ``{"id", "record" (Record or None), "status", "message", "wall" (s)}``.
     """
+    single_threaded_blas()  # in a pool or Dask worker: one BLAS thread per process
     t0 = time.perf_counter()
     try:
         scenario = Scenario.model_validate(task["scenario"])
@@ -377,7 +379,9 @@ def _row(
         "message": (message or "").strip().splitlines()[0] if message else "",
     }
     for k in keys:
-        if k != "seed":
+        # A swept key named like a fixed column (a case setting "rig") is already there, as
+        # its resolved value; writing the swept value would blank it for the other cases.
+        if k not in row:
             row[k] = run.params.get(k)
     row["wall_time"] = wall
     row.update(metrics)

@@ -334,3 +334,22 @@ def test_cli_failed_runs_exit_1(tmp_path, capsys):
     path.write_text(yaml.safe_dump(doc))
     assert main(["run", str(path), "--out", str(tmp_path / "o"), "--jobs", "1"]) == 1
     assert "controller_error" in capsys.readouterr().out
+
+
+def test_rig_column_is_the_resolved_rig_when_a_case_sets_the_rig(tmp_path):
+    from study.api import run
+
+    doc = {
+        "name": "rigcol",
+        "scenario": {
+            "rig": "two_cable",
+            "reference": {"kind": "constant", "position": [0.0, 0.7]},
+            "controller": {"name": "pd"},
+            "duration": 0.05,
+        },
+        "sweep": {
+            "cases": [{"label": "two", "set": {}}, {"label": "four", "set": {"rig": "four_cable"}}]
+        },
+    }
+    res = run(doc, out=tmp_path / "o")
+    assert sorted(r["rig"] for r in res.rows) == ["four_cable", "two_cable"]
