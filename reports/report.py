@@ -18,8 +18,15 @@ Output, under ``RESULTS/report/``::
     anim_<panel>.gif               with ``gif=True``: one small animation per panel
 
 Which runs are drawn: the runs are grouped into *panels* by rig and sweep case; in each panel
-the first run (in summary order) of each controller label is drawn. Grid sweeps are shown by
-the sweep plots (a metric against each swept numeric key, one line per controller).
+the first run (in summary order) of each controller label is drawn. A panel with more than
+:data:`MAX_LABELS` labels gets several comparison figures, each with the envelope controller
+(the reference) and a share of the others, so every label is in one; the per-panel tension,
+force and rig figures show the first share. Sweeps (grid keys, and ``sweep.zip`` keys moving in
+lock-step, plotted against their first numeric key; keys aimed at one label ``LABEL:key``
+matched across labels without the prefix) get sweep plots per panel: worst max error, return
+time (``settle``) and recovery against the swept value, one line per swept controller, the
+controllers outside the sweep as dashed reference lines (up to :data:`MAX_REFERENCE`; the
+figure's caption names the ones left out).
 """
 
 from __future__ import annotations
@@ -109,7 +116,7 @@ def make_report(results_dir: Path | str, *, gif: bool = False) -> Path:
     palette = Palette()
     for r in rows:  # colours in summary order, so every figure agrees
         palette(str(r.get(roles["label"], "run")))
-    sentences = summarise(rows)
+    sentences = summarise(rows, band)
     tables = results_tables(rows) + [paper_table(rows)]
     panels, left_out = _panels(rows, roles)
     records, missing = _load(results_dir, panels)
@@ -150,6 +157,9 @@ def make_report(results_dir: Path | str, *, gif: bool = False) -> Path:
                 contents.append({"kind": "table", "name": slug, "page": k, "title": tab.title})
         for e in entries:
             e.fig.savefig(out / "figures" / f"{e.name}.png", dpi=200)
+            # The layout is solved once (for the PNG); re-solving it for both PDFs would take
+            # a third of the report's time and give the same positions.
+            e.fig.set_layout_engine("none")
             e.fig.savefig(out / "figures" / f"{e.name}.pdf")
             pdf.savefig(e.fig)
             contents.append({"kind": "figure", "name": e.name, "title": e.title})
@@ -183,21 +193,54 @@ def _slug(text: str) -> str:
     return re.sub(r"[^a-z0-9]+", "_", text.lower()).strip("_")[:40] or "x"
 
 
+def _panel_key(r: Mapping, roles) -> str:
+    rig_k = roles["rig"]
+    case_k = next((p for p in roles["params"] if p.lower() == "case"), None)
+    rig = str(r.get(rig_k) or "rig") if rig_k else "rig"
+    case = str(r.get(case_k) or "") if case_k else ""
+    return f"{rig}_{case}" if case else rig
+
+
 def _panels(rows, roles) -> tuple[dict[str, dict[str, Mapping]], list[str]]:
     """``{panel name: {label: row}}``: per (rig, case), the first row of each label."""
-    rig_k, lab_k = roles["rig"], roles["label"]
-    case_k = next((p for p in roles["params"] if p.lower() == "case"), None)
+    lab_k = roles["label"]
     panels: dict[str, dict[str, Mapping]] = {}
     for r in rows:
-        rig = str(r.get(rig_k) or "rig") if rig_k else "rig"
-        case = str(r.get(case_k) or "") if case_k else ""
-        key = f"{rig}_{case}" if case else rig
-        labels = panels.setdefault(key, {})
-        label = str(r.get(lab_k) or "run") if lab_k else "run"
-        if label not in labels and len(labels) < MAX_LABELS:
-            labels[label] = r
+        labels = panels.setdefault(_panel_key(r, roles), {})
+        labels.setdefault(str(r.get(lab_k) or "run") if lab_k else "run", r)
     names = list(panels)
     return {k: panels[k] for k in names[:MAX_PANELS]}, names[MAX_PANELS:]
+
+
+def label_groups(labels: list[str], size: int = MAX_LABELS, first: str | None = None) -> list:
+    """Split a panel's labels into groups of at most ``size`` for the comparison figures.
+
+    Every group starts with the reference label (``first``, default the first label), so each
+    figure shows the others against it; the other labels are spread evenly, in order, and each
+    appears in exactly one group.
+
+    Returns
+    -------
+    list of list of str
+    """
+    if len(labels) <= size:
+        return [list(labels)]
+    ref = first if first in labels else labels[0]
+    rest = [lab for lab in labels if lab != ref]
+    n = math.ceil(len(rest) / (size - 1))
+    k = math.ceil(len(rest) / n)
+    return [[ref, *rest[i : i + k]] for i in range(0, len(rest), k)]
+
+
+def _reference_label(labels: Mapping[str, Mapping]) -> str:
+    # The envelope controller is the one the study compares against; else the first label.
+    for lab, row in labels.items():
+        if str(row.get("controller") or row.get("controller_name") or "").lower() == "envelope":
+            return lab
+    for lab in labels:
+        if lab.lower().startswith("env"):
+            return lab
+    return next(iter(labels))
 
 
 def _load(results_dir: Path, panels) -> tuple[dict[str, Record], list[tuple[str, str]]]:
@@ -234,18 +277,31 @@ def _figures(panels, records, rows, roles, palette, band) -> list[_Entry]:
     entries: list[_Entry] = []
     all_solve: dict[str, list] = {}
     for pname, labels in panels.items():
-        recs = _panel_records(labels, records)
-        if not recs:
+        recs_all = _panel_records(labels, records)
+        if not recs_all:
             continue
         title = pname.replace("_", " ")
-        marks = {lab: F.recovery_instants(r, band) for lab, r in recs.items()}
-        entries.append(
-            _Entry(
-                f"compare_{pname}",
-                f"{title}: controllers on the same axes, trajectories and errors "
-                f"(recovery band {band:g} m)",
-                F.plot_comparison(recs, marks=marks, palette=palette),
+        groups = label_groups(list(recs_all), first=_reference_label(labels))
+        for k, group in enumerate(groups):
+            recs = {lab: recs_all[lab] for lab in group}
+            marks = {lab: F.recovery_instants(r, band) for lab, r in recs.items()}
+            part = f" ({k + 1}/{len(groups)})" if len(groups) > 1 else ""
+            entries.append(
+                _Entry(
+                    f"compare_{pname}" + (f"_{k + 1}" if k else ""),
+                    f"{title}: controllers on the same axes{part}, trajectories and errors "
+                    f"(recovery band {band:g} m)",
+                    F.plot_comparison(recs, marks=marks, palette=palette),
+                )
             )
+        # The per-run figures below show the first group only (they grow with every line);
+        # every label is in one of the comparison figures above.
+        recs = {lab: recs_all[lab] for lab in groups[0]}
+        shown = (
+            f" (the first {len(recs)} of {len(recs_all)} controllers; all are in the "
+            "comparison figures)"
+            if len(groups) > 1
+            else ""
         )
         for lab, rec in recs.items():
             entries.append(
@@ -258,7 +314,7 @@ def _figures(panels, records, rows, roles, palette, band) -> list[_Entry]:
         entries.append(
             _Entry(
                 f"tensions_{pname}",
-                f"{title}: cable tensions",
+                f"{title}: cable tensions" + shown,
                 F.plot_tensions(recs, palette=palette),
             )
         )
@@ -266,7 +322,7 @@ def _figures(panels, records, rows, roles, palette, band) -> list[_Entry]:
             entries.append(
                 _Entry(
                     f"torque_index_{pname}",
-                    f"{title}: motor torque index",
+                    f"{title}: motor torque index" + shown,
                     F.plot_torque_index(recs, palette=palette),
                 )
             )
@@ -276,18 +332,18 @@ def _figures(panels, records, rows, roles, palette, band) -> list[_Entry]:
             entries.append(
                 _Entry(
                     f"control_input_{pname}",
-                    f"{title}: generalised force and the box limits",
+                    f"{title}: generalised force and the box limits" + shown,
                     F.plot_control_input(recs, palette=palette),
                 )
             )
         entries.append(
             _Entry(
                 f"rig_{pname}",
-                f"{title}: the rig and each controller's path",
+                f"{title}: the rig and each controller's path" + shown,
                 _rig_figure(recs, palette),
             )
         )
-        for lab, rec in recs.items():
+        for lab, rec in recs_all.items():
             all_solve.setdefault(lab, []).append(rec.solve_time)
     if all_solve:
         data = {lab: np.concatenate(v) for lab, v in all_solve.items()}
@@ -313,51 +369,152 @@ def _rig_figure(recs: dict[str, Record], palette: Palette) -> Figure:
     return fig
 
 
+#: Controllers outside a sweep drawn as horizontal reference lines in its plot, at most.
+MAX_REFERENCE = 4
+
+
+def _strip_label(col: str, labels: set[str]) -> str:
+    """A sweep column without its controller-label prefix (``MPC:controller.params.q_pos``)."""
+    head, sep, tail = col.partition(":")
+    return tail if sep and head in labels else col
+
+
+def _lockstep(rows: list[Mapping], a: str, b: str) -> bool:
+    """True when columns ``a`` and ``b`` determine each other over ``rows`` (a zip sweep)."""
+    fwd: dict[str, str] = {}
+    bwd: dict[str, str] = {}
+    for r in rows:
+        va, vb = repr(r.get(a)), repr(r.get(b))
+        if fwd.setdefault(va, vb) != vb or bwd.setdefault(vb, va) != va:
+            return False
+    return True
+
+
+def sweep_axes(rows: list[Mapping], params: list[str], lab_k: str | None) -> dict:
+    """The sweeps of one panel's rows, per controller label.
+
+    A label's swept columns are those that vary over its rows; columns that move in lock-step
+    (a ``sweep.zip``) form one axis, plotted against its first numeric column. Columns aimed
+    at one label (``LABEL:key``) are matched across labels by the key without the prefix.
+
+    Returns
+    -------
+    dict
+        ``(x key, (lock-step keys...)) -> {label: (x column, [the axis' columns])}``, with
+        keys stripped of label prefixes; in first-seen order.
+    """
+    by_label: dict[str, list[Mapping]] = {}
+    for r in rows:
+        by_label.setdefault(str(r.get(lab_k) or "run") if lab_k else "run", []).append(r)
+    labels = set(by_label)
+    axes: dict[tuple, dict] = {}
+    for lab, rl in by_label.items():
+        varying = [p for p in params if len({repr(r.get(p)) for r in rl}) > 1]
+        groups: list[list[str]] = []
+        for c in varying:
+            g = next((g for g in groups if _lockstep(rl, g[0], c)), None)
+            if g is None:
+                groups.append([c])
+            else:
+                g.append(c)
+        for g in groups:
+            x = next((c for c in g if len({r.get(c) for r in rl if _is_num(r.get(c))}) > 1), None)
+            if x is None:
+                continue
+            key = (
+                _strip_label(x, labels),
+                tuple(_strip_label(c, labels) for c in g if c != x),
+            )
+            axes.setdefault(key, {})[lab] = (x, g, varying)
+    return axes
+
+
 def _sweep_figures(rows, roles, palette) -> list[_Entry]:
-    """One figure per (swept numeric key, rig): worst max error and recovery against it."""
-    err = [c for c in roles["metrics"] if c.kind == "max_error"]
-    rec = [c for c in roles["metrics"] if c.kind == "recovery"]
-    params = [p for p in roles["params"] if p.lower() not in ("case", "seed")]
-    numeric = [p for p in params if len({r.get(p) for r in rows if _is_num(r.get(p))}) > 1]
-    entries = []
-    rig_k, lab_k = roles["rig"], roles["label"]
+    """Per panel (rig x case) and sweep axis: worst max error, return time and recovery
+    against the swept value, one line per swept controller; the controllers the sweep does
+    not touch as dashed horizontal lines (their single run), up to :data:`MAX_REFERENCE`."""
     from .summary import _worst_error, _worst_recovery
 
-    for p in numeric:
-        others = [q for q in roles["params"] if q != p]
-        ref = rows[0]
-        # The other swept keys held at the first run's values, so each line is one sweep.
-        sel = [
-            r
-            for r in rows
-            if all(repr(r.get(q)) == repr(ref.get(q)) for q in others) and _is_num(r.get(p))
-        ]
-        for rig in dict.fromkeys(str(r.get(rig_k)) for r in sel) if rig_k else [""]:
-            rr = [r for r in sel if not rig_k or str(r.get(rig_k)) == rig]
-            derived = [
-                {
-                    "label": r.get(lab_k),
-                    p: r.get(p),
-                    "max_error": _worst_error(r, err),
-                    "recovery": _worst_recovery(r, rec),
-                }
-                for r in rr
-            ]
+    err = [c for c in roles["metrics"] if c.kind == "max_error"]
+    rec = [c for c in roles["metrics"] if c.kind == "recovery"]
+    settle = [c for c in roles["metrics"] if c.kind == "settle"]
+    params = [p for p in roles["params"] if p.lower() not in ("case", "seed")]
+    lab_k = roles["label"]
+    metrics = [("max_error", "worst max |e| (m)", lambda r: _worst_error(r, err))]
+    if settle:
+        metrics.append(
+            ("settle", "back in band for good at (s)", lambda r: _worst_recovery(r, settle))
+        )
+    if rec:
+        metrics.append(("recovery", "worst recovery (s)", lambda r: _worst_recovery(r, rec)))
+    by_panel: dict[str, list[Mapping]] = {}
+    for r in rows:
+        by_panel.setdefault(_panel_key(r, roles), []).append(r)
+    entries = []
+    for pname, prows in list(by_panel.items())[:MAX_PANELS]:
+        axes = sweep_axes(prows, params, lab_k)
+        labels = list(dict.fromkeys(str(r.get(lab_k) or "run") if lab_k else "run" for r in prows))
+        for (xkey, moving), swept in axes.items():
+            derived = []
+            for lab, (xcol, group, varying) in swept.items():
+                rl = [r for r in prows if (str(r.get(lab_k) or "run") if lab_k else "run") == lab]
+                # The label's other swept keys held at its first run's values: one line each.
+                others = [c for c in varying if c not in group]
+                sel = [r for r in rl if all(repr(r.get(c)) == repr(rl[0].get(c)) for c in others)]
+                for r in sel:
+                    derived.append(
+                        {"label": lab, "x": r.get(xcol), **{m: f(r) for m, _, f in metrics}}
+                    )
+            refs = [lab for lab in labels if lab not in swept]
+            drawn, left = refs[:MAX_REFERENCE], refs[MAX_REFERENCE:]
+            first = {lab: next(r for r in prows if str(r.get(lab_k)) == lab) for lab in drawn}
+            xs = [d["x"] for d in derived if _is_num(d["x"])]
+            logx = bool(xs) and min(xs) > 0 and max(xs) / min(xs) >= 50
+            short = ", ".join(m.rsplit(".", 1)[-1] for m in moving)
+            xlabel = xkey.rsplit(".", 1)[-1] + (f" (with {short})" if moving else "")
             with style():
-                fig = Figure(figsize=(DOUBLE, 2.3), layout="constrained")
-                a1, a2 = fig.subplots(1, 2)
-                F.plot_sweep(
-                    derived, p, "max_error", ax=a1, palette=palette, ylabel="worst max |e| (m)"
+                fig = Figure(figsize=(DOUBLE, 2.4), layout="constrained")
+                axs = fig.subplots(1, len(metrics), squeeze=False)[0]
+                for ax, (m, ylabel, f) in zip(axs, metrics, strict=True):
+                    F.plot_sweep(
+                        derived,
+                        "x",
+                        m,
+                        ax=ax,
+                        palette=palette,
+                        ylabel=ylabel,
+                        xlabel=xlabel,
+                        logx=logx,
+                    )
+                    for lab in drawn:
+                        v = f(first[lab])
+                        if math.isfinite(v):
+                            line = ax.axhline(
+                                v,
+                                color=palette(lab),
+                                linestyle="--",
+                                linewidth=0.8,
+                                label=f"{lab} (not swept)",
+                            )
+                            line.set_gid("reference")
+                    if ax.get_legend() is not None:
+                        ax.get_legend().remove()
+                what = f"sweep of {xkey}" + (
+                    f", {', '.join(moving)} in lock-step" if moving else ""
                 )
-                F.plot_sweep(
-                    derived, p, "recovery", ax=a2, palette=palette, ylabel="worst recovery (s)"
-                )
-                fixed = ", ".join(f"{q}={ref.get(q)}" for q in others)
-                fig.suptitle(f"{rig}: sweep of {p}" + (f" ({fixed})" if fixed else ""))
+                fig.suptitle(f"{pname.replace('_', ' ')}: {what}")
+                handles, names = axs[0].get_legend_handles_labels()
+                if handles:  # one legend for the row, below it
+                    fig.legend(handles, names, loc="outside lower center", ncol=min(len(names), 4))
+            note = f"swept for {', '.join(swept)}"
+            if drawn:
+                note += f"; dashed: {', '.join(drawn)} (not part of this sweep)"
+            if left:
+                note += f"; left out (not swept): {', '.join(left)}"
             entries.append(
                 _Entry(
-                    f"sweep_{_slug(p)}_{_slug(rig)}",
-                    f"{rig}: max error and recovery against {p}",
+                    f"sweep_{_slug(xkey)}_{_slug(pname)}",
+                    f"{pname.replace('_', ' ')}: max error and return time against {xkey} ({note})",
                     fig,
                 )
             )

@@ -67,6 +67,21 @@ _OKABE_ITO = (
     "#882255",
     "#117733",
 )
+# Then Paul Tol's muted / extra colours, so that a study of ~17 controllers still gets one
+# distinct colour per label before anything repeats.
+_EXTRA = (
+    "#332288",
+    "#CC6677",
+    "#44AA99",
+    "#999933",
+    "#AA4499",
+    "#88CCEE",
+    "#661100",
+    "#6699CC",
+    "#DDCC77",
+    "#888888",
+)
+_COLORS = _OKABE_ITO + _EXTRA
 #: Fixed colours for the controllers the study compares (matched on the label's prefix).
 _KNOWN = {"envelope": "#0072B2", "mpc": "#D55E00", "pd": "#009E73"}
 
@@ -81,7 +96,8 @@ class Palette:
 
     Labels starting with a known controller name (``envelope``, ``mpc``, ``pd``) get that
     controller's colour the first time; a second label with the same prefix (two MPC tunings)
-    and any other label get the next unused palette colour.
+    and any other label get the next unused palette colour (18 distinct colours, then they
+    repeat).
     """
 
     def __init__(self) -> None:
@@ -96,8 +112,8 @@ class Palette:
             (c for name, c in _KNOWN.items() if key.startswith(name) and c not in used), None
         )
         if color is None:
-            free = [c for c in _OKABE_ITO if c not in used]
-            color = free[0] if free else _OKABE_ITO[len(self._colors) % len(_OKABE_ITO)]
+            free = [c for c in _COLORS if c not in used]
+            color = free[0] if free else _COLORS[len(self._colors) % len(_COLORS)]
         self._colors[label] = color
         return color
 

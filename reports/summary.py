@@ -91,14 +91,56 @@ def _recovery_sentence(ranked) -> str:
     return f"{b} recovered faster ({vb:.3g} s vs {vn:.3g} s for {n}, {vn - vb:.3g} s sooner)"
 
 
-def summarise(rows: Sequence[Mapping]) -> list[str]:
-    """Sentences (one paragraph each) on what the summary rows say; see the module docstring."""
+def _settle_sentence(rows: Sequence[Mapping], label_key: str, cols, band: float) -> str:
+    """When each controller was back within the band for good (``settle_<d>``, worst DOF)."""
+    if not cols:
+        return ""
+    vals = [(str(r.get(label_key)), _worst_recovery(r, cols)) for r in rows]
+    done = sorted(((lab, v) for lab, v in vals if math.isfinite(v)), key=lambda p: p[1])
+    never = [lab for lab, v in vals if math.isinf(v)]
+    band_txt = f"{100 * band:g} cm" if band < 1 else f"{band:g} m"
+    parts = []
+    if done:
+        shown = ", ".join(f"{lab} at {v:.3g} s" for lab, v in done[:3])
+        more = f" (+{len(done) - 3} later" if len(done) > 3 else ""
+        env = [(lab, v) for lab, v in done[3:] if lab.lower().startswith("env")][:1]
+        more += f"; {env[0][0]} at {env[0][1]:.3g} s)" if env else (")" if more else "")
+        parts.append(f"returned within {band_txt} for good: {shown}{more}")
+    if never:
+        parts.append(f"not back within {band_txt} by the end: {', '.join(never)}")
+    return "; ".join(parts)
+
+
+def _first_per_label(rows: Sequence[Mapping], label_key: str) -> list[Mapping]:
+    # A sweep aimed at one label gives it several runs at a point: its first run speaks for it
+    # (the one the comparison figures draw).
+    seen: dict[str, Mapping] = {}
+    for r in rows:
+        seen.setdefault(str(r.get(label_key)), r)
+    return list(seen.values())
+
+
+def _targeted(param: str, labels: set[str]) -> bool:
+    head, sep, _ = param.partition(":")
+    return bool(sep) and head in labels
+
+
+def summarise(rows: Sequence[Mapping], band: float = 0.01) -> list[str]:
+    """Sentences (one paragraph each) on what the summary rows say; see the module docstring.
+
+    Parameters
+    ----------
+    band : float, m
+        The recovery band the study used (for the "back within the band for good" sentence,
+        from the ``settle_<d>`` columns).
+    """
     if not rows:
         return ["The study has no runs."]
     roles = classify_columns(rows)
     lab, rig_key, st = roles["label"], roles["rig"], roles["status"]
     err_cols = [c for c in roles["metrics"] if c.kind == "max_error"]
     rec_cols = [c for c in roles["metrics"] if c.kind == "recovery"]
+    settle_cols = [c for c in roles["metrics"] if c.kind == "settle"]
     out: list[str] = []
     bad = [r for r in rows if st and r.get(st) not in ("ok", None)]
     n = len(rows)
@@ -120,12 +162,17 @@ def summarise(rows: Sequence[Mapping]) -> list[str]:
     claims = {"error": [0, 0], "recovery": [0, 0]}
     for rig in rigs:
         rrows = [r for r in rows if not rig_key or str(r.get(rig_key)) == rig]
+        # A sweep point is the value of every swept key that applies to all controllers; keys
+        # aimed at one label ("MPC:...") are that label's own sweep, within the point.
+        labels = {str(r.get(lab)) for r in rows}
+        point_keys = [p for p in roles["params"] if not _targeted(p, labels)]
         groups: dict[tuple, list] = {}
         for r in rrows:
-            groups.setdefault(tuple(repr(r.get(p)) for p in roles["params"]), []).append(r)
+            groups.setdefault(tuple(repr(r.get(p)) for p in point_keys), []).append(r)
+        for g in groups.values():
+            _count_claims(g, lab, err_cols, settle_cols or rec_cols, claims)
+        groups = {k: _first_per_label(g, lab) for k, g in groups.items()}
         ranked = {k: compare_group(g, lab, err_cols, rec_cols) for k, g in groups.items()}
-        for res in ranked.values():
-            _count_claims(res, claims)
         if len({str(r.get(lab)) for r in rrows}) < 2:
             only = rrows[0].get(lab)
             worst = max((_worst_error(r, err_cols) for r in rrows), default=math.nan)
@@ -133,10 +180,14 @@ def summarise(rows: Sequence[Mapping]) -> list[str]:
             continue
         if len(groups) <= DETAIL_GROUPS:
             for key, res in ranked.items():
-                where = _point_name(roles["params"], groups[key][0])
+                where = _point_name(point_keys, groups[key][0])
                 parts = [
                     p
-                    for p in (_error_sentence(res["error"]), _recovery_sentence(res["recovery"]))
+                    for p in (
+                        _error_sentence(res["error"]),
+                        _settle_sentence(groups[key], lab, settle_cols, band),
+                        _recovery_sentence(res["recovery"]),
+                    )
                     if p
                 ]
                 none = [
@@ -161,7 +212,12 @@ def summarise(rows: Sequence[Mapping]) -> list[str]:
 
 
 def _point_name(params: Sequence[str], row: Mapping) -> str:
-    vals = [f"{p}={row.get(p)}" for p in params if row.get(p) not in (None, "")]
+    # Long values (a whole reference set by a case) would drown the sentence: the case names it.
+    vals = [
+        f"{p}={row.get(p)}"
+        for p in params
+        if row.get(p) not in (None, "") and len(str(row.get(p))) <= 24
+    ]
     return f" ({', '.join(vals)})" if vals else ""
 
 
@@ -186,14 +242,28 @@ def _count_sentence(rig: str, ranked: dict) -> str:
     )
 
 
-def _count_claims(res: dict, claims: dict) -> None:
-    # The paper's claims compare the envelope controller with "the MPC": each MPC label here.
-    for kind in ("error", "recovery"):
-        vals = dict(res[kind])
-        env = [v for k, v in vals.items() if k.lower().startswith("envelope")]
-        mpcs = [v for k, v in vals.items() if k.lower().startswith("mpc")]
-        if not env:
+def _is_kind(row: Mapping, lab: str, prefixes: tuple[str, ...]) -> bool:
+    ctrl = str(row.get("controller") or row.get("controller_name") or "").lower()
+    return str(row.get(lab)).lower().startswith(prefixes) or ctrl.startswith(prefixes)
+
+
+def _count_claims(rows, lab, err_cols, back_cols, claims: dict) -> None:
+    """Count the paper's two claims at one sweep point: the envelope controller's first run
+    against each MPC run (a label's own sweep counts run by run). "Converges back faster" is
+    read from ``back_cols`` (the settle columns when the summary has them: recovery counts
+    only actuator clipping, which an MPC that commands on the bound never triggers)."""
+    env = [r for r in rows if _is_kind(r, lab, ("env",))][:1]
+    if not env:
+        return
+    for r in rows:
+        if not _is_kind(r, lab, ("mpc", "tmpc")) or _is_kind(r, lab, ("env",)):
             continue
-        for m in mpcs:
+        for kind, f, cols in (
+            ("error", _worst_error, err_cols),
+            ("recovery", _worst_recovery, back_cols),
+        ):
+            e, m = f(env[0], cols), f(r, cols)
+            if math.isnan(e) or math.isnan(m):
+                continue
             claims[kind][1] += 1
-            claims[kind][0] += int(env[0] < m)
+            claims[kind][0] += int(e < m)

@@ -613,3 +613,129 @@ def test_report_from_the_study_runner(tmp_path):
     md = (tmp_path / "tiny" / "report" / "tables" / "tracking.md").read_text()
     for r in summary:
         assert f"{r['max_err_z']:.4g}" in md
+
+
+# ---------------------------------------------------------------------------- many labels, zip
+def test_label_groups_cover_every_label_once():
+    from reports.report import label_groups
+
+    labels = [f"L{i}" for i in range(9)]
+    groups = label_groups(labels, 6, first="L0")
+    assert all(g[0] == "L0" and len(g) <= 6 for g in groups)
+    rest = [lab for g in groups for lab in g[1:]]
+    assert sorted(rest) == sorted(labels[1:]) and len(rest) == len(set(rest))
+    assert label_groups(labels[:4], 6) == [labels[:4]]
+
+
+def test_palette_distinct_for_many_labels():
+    pal = Palette()
+    colors = [pal(f"ctrl-{i}") for i in range(17)]
+    assert len(set(colors)) == 17
+
+
+def _write_summary(path: Path, rows: list[dict]) -> None:
+    cols = list(dict.fromkeys(k for r in rows for k in r))
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, cols)
+        w.writeheader()
+        w.writerows(
+            [{k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()} for r in rows]
+        )
+
+
+@pytest.fixture(scope="module")
+def many_dir(tmp_path_factory) -> Path:
+    """A synthetic study: 9 labels on one rig; the MPC label alone sweeps (q_pos, q_vel) in
+    lock-step over 3 values ("MPC:controller.params.q_pos" columns, as the runner names
+    them), its max error set to 0.01 * log10(q_pos)."""
+    out = tmp_path_factory.mktemp("many")
+    labels = ["envelope", "MPC", *[f"c{i}" for i in range(7)]]
+    zp, zv = "MPC:controller.params.q_pos", "MPC:controller.params.q_vel"
+    rows = []
+    for i, lab in enumerate(labels):
+        points = [(1e2, 1.0), (1e4, 100.0), (1e6, 1e4)] if lab == "MPC" else [(None, None)]
+        for j, (qp, qv) in enumerate(points):
+            err = 0.01 * math.log10(qp) if qp else 0.005 * (i + 1)
+            rec = synthetic(lab, envelope=lab == "envelope", err=err, seed=i)
+            rid = f"r{i}_{j}"
+            rec.save(out / "runs" / f"{rid}.npz")
+            rows.append(
+                {
+                    "id": rid,
+                    "label": lab,
+                    "controller": "envelope" if lab == "envelope" else "pd",
+                    "case": "",
+                    "rig": "two_cable",
+                    "seed": 0,
+                    "status": "ok",
+                    "message": "",
+                    zp: qp,
+                    zv: qv,
+                    "wall_time": 0.1,
+                    **_metrics(rec),
+                    "settle_x": 0.0,
+                    "settle_z": 1.0 + 0.1 * i + 0.01 * j,
+                }
+            )
+    _write_summary(out / "summary.csv", rows)
+    return out
+
+
+def test_every_label_in_some_comparison_figure(many_dir):
+    from reports import report
+
+    captured = {}
+    real = F.plot_comparison
+
+    def spy(recs, **kw):
+        fig = real(recs, **kw)
+        captured[id(fig)] = list(recs)
+        return fig
+
+    F.plot_comparison = spy
+    try:
+        report.make_report(many_dir)
+    finally:
+        F.plot_comparison = real
+    groups = list(captured.values())
+    assert len(groups) >= 2 and all(len(g) <= report.MAX_LABELS for g in groups)
+    assert all(g[0] == "envelope" for g in groups)  # the reference on every figure
+    labels = {r["label"] for r in read_summary(many_dir / "summary.csv")}
+    assert set().union(*groups) == labels
+    contents = json.loads((many_dir / "report" / "contents.json").read_text())
+    names = [c["name"] for c in contents if c["kind"] == "figure"]
+    assert "compare_two_cable" in names and "compare_two_cable_2" in names
+
+
+def test_zip_sweep_for_one_label_gets_a_plot(many_dir):
+    from reports.report import _sweep_figures, sweep_axes
+
+    rows = read_summary(many_dir / "summary.csv")
+    roles = classify_columns(rows)
+    axes = sweep_axes(rows, roles["params"], "label")
+    assert list(axes) == [("controller.params.q_pos", ("controller.params.q_vel",))]
+    (entry,) = _sweep_figures(rows, roles, Palette())
+    assert entry.name == "sweep_controller_params_q_pos_two_cable"
+    assert "q_vel" in entry.fig.texts[0].get_text() or "q_vel" in entry.fig._suptitle.get_text()
+    ax_err = entry.fig.axes[0]
+    (mpc,) = [ln for ln in ax_err.get_lines() if ln.get_label() == "MPC"]
+    np.testing.assert_allclose(mpc.get_xdata(), [1e2, 1e4, 1e6])
+    np.testing.assert_allclose(mpc.get_ydata(), [0.02, 0.04, 0.06])
+    assert ax_err.get_xscale() == "log"
+    refs = {ln.get_label(): ln for ln in ax_err.get_lines() if ln.get_gid() == "reference"}
+    assert "envelope (not swept)" in refs and len(refs) <= 4
+    np.testing.assert_allclose(refs["envelope (not swept)"].get_ydata(), [0.005, 0.005])
+    assert "left out (not swept)" in entry.title and "swept for MPC" in entry.title
+    settle = entry.fig.axes[1]
+    (mpc_s,) = [ln for ln in settle.get_lines() if ln.get_label() == "MPC"]
+    np.testing.assert_allclose(mpc_s.get_ydata(), [1.1, 1.11, 1.12])
+
+
+def test_summary_settle_sentence_and_targeted_sweep(many_dir):
+    rows = read_summary(many_dir / "summary.csv")
+    text = " ".join(summarise(rows, band=0.01))
+    # One sweep point (the MPC-only keys do not split it): its first run speaks for MPC.
+    assert "returned within 1 cm for good: envelope at 1 s, MPC at 1.1 s, c0 at 1.2 s" in text
+    assert "envelope had the lowest max error" in text
+    # The envelope's first run against each of the 3 MPC runs.
+    assert "holds in 3 of 3" in text
