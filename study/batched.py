@@ -45,7 +45,7 @@ from plants.limits import Schedule
 from plants.tension import _DELTA, _TOL
 
 from .record import CTRL_FIELDS, PLANT_FIELDS, Record
-from .simulate import HOLDS, SimulationError, _control_ratio, _divergence, simulate
+from .simulate import SimulationError, _control_ratio, _divergence, check_timing, simulate
 
 __all__ = ["BatchCase", "simulate_batch", "simulate_many", "batchable", "BATCHED_FORMS"]
 
@@ -399,12 +399,7 @@ def simulate_batch(
     why = batchable(cases)
     if why:
         raise SimulationError(f"cannot batch these cases: {why}")
-    if not (np.isfinite(duration) and duration > 0):
-        raise SimulationError(f"duration must be > 0 s, got {duration}")
-    if not (np.isfinite(dt) and dt > 0):
-        raise SimulationError(f"dt must be > 0 s, got {dt}")
-    if hold not in HOLDS:
-        raise SimulationError(f"hold must be one of {HOLDS}, got {hold!r}")
+    check_timing(duration, dt, hold)
     B = len(cases)
     rigs = [c.rig for c in cases]
     limits = [c.limits or Limits() for c in cases]

@@ -29,6 +29,17 @@ class SimulationError(ValueError):
     """Arguments to :func:`simulate` that cannot make a run."""
 
 
+def check_timing(duration: float, dt: float, hold: str) -> None:
+    """Raise :class:`SimulationError` unless ``duration`` and ``dt`` (s) are > 0 and ``hold``
+    is one of :data:`HOLDS`."""
+    if not (np.isfinite(duration) and duration > 0):
+        raise SimulationError(f"duration must be > 0 s, got {duration}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise SimulationError(f"dt must be > 0 s, got {dt}")
+    if hold not in HOLDS:
+        raise SimulationError(f"hold must be one of {HOLDS}, got {hold!r}")
+
+
 def _control_ratio(period: float, dt: float) -> int:
     ratio = period / dt
     r = int(round(ratio))
@@ -85,12 +96,7 @@ def simulate(
         ``status`` is ``"ok"`` for a run that finished, ``"diverged"`` or
         ``"controller_error"`` for one that stopped (its arrays are cut at that step).
     """
-    if not (np.isfinite(duration) and duration > 0):
-        raise SimulationError(f"duration must be > 0 s, got {duration}")
-    if not (np.isfinite(dt) and dt > 0):
-        raise SimulationError(f"dt must be > 0 s, got {dt}")
-    if hold not in HOLDS:
-        raise SimulationError(f"hold must be one of {HOLDS}, got {hold!r}")
+    check_timing(duration, dt, hold)
     if reference.n_dof != rig.n_dof:
         raise SimulationError(
             f"reference has {reference.n_dof} DOF, rig {rig.name!r} has {rig.n_dof}"
