@@ -12,7 +12,7 @@
 # Fairness. Every controller gets the same rig model (the plant's own m p'' = W F + m g, g = 9.8),
 # the same box (each MPC has it as a constraint; the envelope controller, PID and LQR are clipped
 # by the actuator), the same state (p, v exact, no noise) and the same reference. What differs,
-# and is made explicit by the labels:
+# and is made explicit by the labels and the cases:
 #   information  MPC "-np" (preview: false) sees only the present reference sample (p, v, a) and
 #                extrapolates it at constant acceleration over its horizon, which is what the
 #                envelope controller sees; the other MPCs see the reference over their horizon.
@@ -24,6 +24,14 @@
 #                0.3 s horizon (N = 30) and, as MPC-5ms, at 5 ms with the same 0.3 s (N = 60);
 #                configs/section4b/rate_2ms.yaml runs the MPC at 2 ms (N = 150) beside ENV-2ms,
 #                so that rate is not the hidden variable.
+#   hold         what the actuator holds between control steps (cases "*_wh"). The default,
+#                hold: tension, holds the tensions computed at the control step while W(p) turns
+#                with the platform, so a 10 ms command on the z bound delivers up to 0.017 N
+#                LESS than the bound before the next step (two-cable headroom: 0.02 N); the
+#                linear MPC's model (exact ZOH of w) is exact only under hold: wrench, which
+#                re-distributes the held w into tensions every plant step and is what the paper's
+#                simulations box. Controllers at 1 ms (ENV, PID, LQR) are the same under both;
+#                TMPC commands tensions, so the hold does not apply to it (it runs once).
 #   tuning       the linear MPC's tracking weight Q = diag(q_pos, q_vel) is swept over four
 #                decades at a fixed shape (q_vel = q_pos / 100 s^2) against the input weight
 #                r = 0.01 1/N^2 (sweep.zip below), for both MPC and MPC-np.
@@ -34,29 +42,36 @@
 #   two_printed    two-cable, 28.9 <= w_z <= 29.42 N as printed (0.02 N above the 29.4 N
 #                  weight); z lifts 0.1 m over 1..3 s. 9 s: every controller that returns does
 #                  so by ~6.6 s (the upward headroom, 0.0067 m/s^2, makes the return take > 3 s).
+#   two_printed_wh the same with hold: wrench.
 #   four_printed   four-cable, 28.34 <= w_z <= 29.34 N AS PRINTED: the upper bound is BELOW the
 #                  weight, no input holds the platform up (Assumption 1 fails), it sinks at
 #                  >= 0.02 m/s^2 whatever the controller; stopped at 6 s (floor at ~7.8 s).
 #                  Every controller "fails" here in the same way; the runs still end "ok"
-#                  because nothing in the simulation breaks - the error just grows.
+#                  because nothing in the simulation breaks - the error just grows. (No hold
+#                  variant: every controller sits on the upper bound throughout.)
 #   four_feasible  four-cable, 28.34 <= w_z <= 29.60 N: a labelled FEASIBLE VARIANT (not
 #                  printed; 0.2 N above the weight); z lifts 0.1 m over 1..3 s and descends
 #                  0.1 m over 8..9 s; the descent's braking needs the scarce upward force.
 #                  16 s: the returning controllers are back by ~14.6 s.
+#   four_feasible_wh  the same with hold: wrench.
 #
-# Metrics: summary.csv (study/metrics.py). Note: recovery_z and limit_time_z count the time the
-# ACTUATOR CLIPPED the command; an MPC or the saturated LQR command on the bound and are not
-# clipped, so these two columns are not comparable across controllers here. docs/study.md uses
-# the return time measured from the records (time the error is last outside 1 cm), with the
-# command that computes it.
+# Metrics: summary.csv (study/metrics.py). settle_z is the return time used by docs/study.md:
+# when |e_z| is back within the 1 cm band for good (controller-independent). limit_time_z and
+# recovery_z count the plant steps where the actuator clipped the command OR the delivered w_z
+# sits on a box bound, so an MPC or the LQR that plans/clips to the bound itself counts as at
+# the limit. Caveat: under hold: tension a controller slower than 1 ms is on the bound only at
+# its control steps (the held tensions drift off it in between), so these two columns compare
+# across controllers only in the *_wh cases (or between 1 ms controllers).
 #
-# Size: 3 cases x (ENV, ENV-2ms, MPC x5 weights, MPC-np x5, MPC-hover, MPC-np-hover, MPC-5ms,
-# MPC-np-5ms, TMPC, PID, LQR) = 57 runs (docs/study.md has the wall time).
+# Size: 5 cases x 19 rows (ENV, ENV-2ms, MPC x5 weights, MPC-np x5, MPC-hover, MPC-np-hover,
+# MPC-5ms, MPC-np-5ms, TMPC, PID, LQR) = 95, less TMPC's two wrench-hold duplicates = 93 runs
+# (docs/study.md has the wall time).
 name: section4b
 description: >-
   Section IV-B: envelope controller (paper's parameters) vs linear and tension-space MPC (with /
   without preview, feed-forward / hover input reference, 10 / 5 ms, weight sweep) and PID / LQR
-  baselines, two-cable (printed box) and four-cable (printed infeasible box, feasible variant)
+  baselines, two-cable (printed box) and four-cable (printed infeasible box, feasible variant),
+  tension hold and wrench hold
 scenario:
   rig: two_cable
   limits:
@@ -76,24 +91,25 @@ controllers:
   - {name: envelope, label: ENV-2ms, params: {preset: two_cable, period: 0.002}}
   # Linear MPC on the generalised force (exact ZOH model of m p'' = w + m g), DARE terminal
   # weight; 10 ms, N = 30 (0.3 s); q_pos/q_vel swept below. Condensed QP solved exactly by the
-  # primal active-set method (3x faster here than sparse OSQP; both solve the same QP).
+  # primal active-set method (the package default, written out; faster here than sparse OSQP,
+  # which solves the same QP to ~1e-5 N).
   - name: mpc_linear
     label: MPC
     params: &mpc {period: 0.01, horizon: 30, r: 0.01, formulation: condensed, solver: active_set}
   - {name: mpc_linear, label: MPC-np, params: {<<: *mpc, preview: false}}
   - {name: mpc_linear, label: MPC-hover, params: {<<: *mpc, input_reference: hover}}
   - {name: mpc_linear, label: MPC-np-hover, params: {<<: *mpc, input_reference: hover, preview: false}}
-  # Same MPC at 5 ms with the same 0.3 s horizon (N = 60), sparse OSQP (warm-started). The
-  # rate-matched pair at 2 ms (ENV-2ms vs MPC at 2 ms, N = 150) is section4b/rate_2ms.yaml: at
-  # ~2 ms per solve it alone would take several minutes, so it is a separate study.
+  # Same MPC at 5 ms with the same 0.3 s horizon (N = 60), condensed active set as above (5-8x
+  # faster here than sparse OSQP at eps 1e-9, the same results to 1e-8 m; docs/study.md). The
+  # rate-matched pair at 2 ms (ENV-2ms vs MPC at 2 ms, N = 150) is section4b/rate_2ms.yaml.
   - name: mpc_linear
     label: MPC-5ms
-    params: &mpc5 {<<: *mpc, period: 0.005, horizon: 60, formulation: sparse, solver: osqp}
+    params: &mpc5 {<<: *mpc, period: 0.005, horizon: 60}
   - {name: mpc_linear, label: MPC-np-5ms, params: {<<: *mpc5, preview: false}}
   # Tension-space LTV MPC (tensions are the decision variables, the box as a linearised
   # constraint on W(p) F), 10 ms, N = 30, one RK4 step per model step, OSQP. Only with preview:
-  # it costs ~1 s of CPU per simulated second, and the box is on w, where the linear MPC's
-  # model is exact, so it is the check that the tension formulation changes nothing.
+  # it costs ~1 s of CPU per simulated second. Its model holds the tensions, as hold: tension
+  # does, so it is the MPC whose model is exact under the default hold.
   - {name: mpc_tension, label: TMPC, params: {period: 0.01, horizon: 30, r: 0.01}}
   # Baselines at 1 ms (computed torque with gravity and feed-forward; PID with back-calculation
   # anti-windup; LQR on each DOF clipped to the box).
@@ -103,6 +119,13 @@ sweep:
   cases:
     - label: two_printed
       set: {rig: two_cable}    # the scenario's own rig, named so summary.csv's rig column has it
+    - label: two_printed_wh
+      set:
+        rig: two_cable
+        hold: wrench
+        # TMPC commands tensions: the hold does not apply, so keep its run the tension-hold one
+        # (identical runs get one id and run once). Must come after "hold".
+        "TMPC:hold": tension
     - label: four_printed
       set:
         rig: four_cable
@@ -117,11 +140,16 @@ sweep:
                 - {kind: quintic, start: 0.0, end: -0.1, t0: 8.0, t1: 9.0}
         duration: 6.0
     - label: four_feasible
-      set:
+      set: &four_feasible
         rig: four_cable
         limits.box: {lower: [null, 28.34], upper: [null, 29.60]}   # N, NOT printed: feasible
         reference: *four_ref
         duration: 16.0
+    - label: four_feasible_wh
+      set:
+        <<: *four_feasible
+        hold: wrench
+        "TMPC:hold": tension
   zip:
     # The MPC's tracking weight against r = 0.01: the default 1e4 first (the report draws the
     # first run of each label), then two decades below and above. Only the labelled

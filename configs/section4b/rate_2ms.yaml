@@ -1,13 +1,15 @@
 # Section IV-B at one control rate for both sides: the envelope controller at 2 ms (ENV-2ms;
 # its author found 2 ms fine and 5-10 ms divergent with d1 = 500) against the linear MPC at
 # 2 ms with the main study's 0.3 s horizon (N = 150), with and without preview; ENV at 1 ms as
-# in the main study. Same scenario and rig cases as configs/section4b.yaml (a test checks that
-# they stay identical); the default weights q_pos 1e4, q_vel 100, r 0.01.
+# in the main study. Same scenario and rig cases as configs/section4b.yaml, hold: tension and
+# hold: wrench (a test checks that they stay identical, but for the main study's TMPC key);
+# the default weights q_pos 1e4, q_vel 100, r 0.01.
 #   cdr-study run configs/section4b/rate_2ms.yaml --jobs 2     # -> results/section4b_rate_2ms/
-# 3 cases x 4 controllers = 12 runs; the 2 ms MPC solves a 900-variable sparse QP (OSQP, warm
-# started) every 2 ms, ~2 ms of CPU each, so this takes a few minutes (docs/study.md).
+# 5 cases x 4 controllers = 20 runs; the 2 ms MPC solves its condensed 300-variable QP exactly
+# (active set, the default; 4-7x faster than the 900-variable sparse form on OSQP) every 2 ms,
+# ~1 ms of CPU each (docs/study.md has the wall time).
 name: section4b_rate_2ms
-description: "Section IV-B rate check: envelope controller and linear MPC both at 2 ms"
+description: "Section IV-B rate check: envelope controller and linear MPC both at 2 ms, both holds"
 scenario:
   rig: two_cable
   limits:
@@ -26,12 +28,16 @@ controllers:
   - {name: envelope, label: ENV-2ms, params: {preset: two_cable, period: 0.002}}
   - name: mpc_linear
     label: MPC-2ms
-    params: &mpc2 {period: 0.002, horizon: 150, r: 0.01, formulation: sparse, solver: osqp}
+    params: &mpc2 {period: 0.002, horizon: 150, r: 0.01, formulation: condensed, solver: active_set}
   - {name: mpc_linear, label: MPC-np-2ms, params: {<<: *mpc2, preview: false}}
 sweep:
   cases:
     - label: two_printed
       set: {rig: two_cable}    # the scenario's own rig, named so summary.csv's rig column has it
+    - label: two_printed_wh
+      set:
+        rig: two_cable
+        hold: wrench
     - label: four_printed
       set:
         rig: four_cable
@@ -46,10 +52,14 @@ sweep:
                 - {kind: quintic, start: 0.0, end: -0.1, t0: 8.0, t1: 9.0}
         duration: 6.0
     - label: four_feasible
-      set:
+      set: &four_feasible
         rig: four_cable
         limits.box: {lower: [null, 28.34], upper: [null, 29.60]}   # N, NOT printed: feasible
         reference: *four_ref
         duration: 16.0
+    - label: four_feasible_wh
+      set:
+        <<: *four_feasible
+        hold: wrench
 metrics:
   band: 0.01                 # m
