@@ -130,7 +130,16 @@ class Actuator:
         if self.limits.box is not None:
             lo, hi = self.limits.box.bounds(t)
             if np.any(w < lo - 1e-9) or np.any(w > hi + 1e-9):
-                d = self.distributor.distribute(W, np.minimum(np.maximum(w, lo), hi), tlo, thi)
+                w_box = np.minimum(np.maximum(w, lo), hi)
+                # The smallest change of the tensions that brings their wrench back into the
+                # box keeps the controller's internal force; distributing w_box afresh (nearest
+                # the preload) would throw it away and make the tensions jump by newtons.
+                F2 = F + W.T @ np.linalg.solve(W @ W.T, w_box - w)
+                if np.all(F2 >= tlo - 1e-9) and np.all(F2 <= thi + 1e-9):
+                    F2 = np.minimum(np.maximum(F2, tlo), thi)
+                    w2 = W @ F2
+                    return Actuation(F2, w2, True, _changed(w2, W @ f_cmd))
+                d = self.distributor.distribute(W, w_box, tlo, thi)
                 return Actuation(d.tension, d.wrench, d.reachable, _changed(d.wrench, W @ f_cmd))
         return Actuation(F, w, True, binding)
 

@@ -117,3 +117,20 @@ def test_quintic_is_rest_to_rest():
         s = q.sample(t)
         assert abs(s.v[0]) < 1e-12 and abs(s.a[0]) < 1e-9
     assert q.sample(2.0).p[0] == pytest.approx(0.5)
+
+
+def test_box_correction_of_held_tensions_keeps_their_internal_force():
+    # Four cables, 2 DOF: tensions that leave the box are corrected by the smallest change,
+    # not redistributed from the preload (which would make them jump by newtons).
+    from plants import Actuator
+
+    rig = four_cable()
+    W = rig.wrench_matrix(np.array([0.05, 0.6]))
+    F = np.array([40.0, 42.0, 14.0, 16.0])  # a high internal force, well above the preload
+    w = W @ F
+    box = BoxLimit([-np.inf, w[1] - 0.5], [np.inf, w[1] - 0.3])  # w_z 0.3 N over the box
+    act = Actuator(rig, Limits(box=box)).from_tension(0.0, W, F)
+    assert act.w_applied[1] == pytest.approx(w[1] - 0.3, abs=1e-9)
+    assert act.w_applied[0] == pytest.approx(w[0], abs=1e-9)
+    assert np.abs(act.tension - F).max() < 0.5  # a correction, not a redistribution
+    assert act.binding[1] and not act.binding[0]
