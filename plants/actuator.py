@@ -23,7 +23,7 @@ from .limits import BoxLimit, TensionLimit
 from .rig import Rig
 from .tension import TensionDistributor
 
-__all__ = ["Limits", "Actuator", "Actuation", "at_limit"]
+__all__ = ["Limits", "Actuator", "Actuation", "at_limit", "on_bound"]
 
 
 @dataclass(frozen=True)
@@ -149,6 +149,14 @@ def _changed(w: np.ndarray, w_cmd: np.ndarray) -> np.ndarray:
     return np.abs(w - w_cmd) > 1e-6 * (1.0 + np.abs(w_cmd))
 
 
+def on_bound(value: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Elementwise: is ``value`` on a finite ``lower`` or ``upper`` bound (to 1e-6 relative)?"""
+    with np.errstate(invalid="ignore"):
+        lo = np.isfinite(lower) & (np.abs(value - lower) <= 1e-6 * (1.0 + np.abs(lower)))
+        hi = np.isfinite(upper) & (np.abs(value - upper) <= 1e-6 * (1.0 + np.abs(upper)))
+    return lo | hi
+
+
 def at_limit(
     rig: Rig,
     x: np.ndarray,
@@ -181,13 +189,9 @@ def at_limit(
     (K, n_dof) bool array
     """
 
-    def on(value, bound):
-        with np.errstate(invalid="ignore"):
-            return np.isfinite(bound) & (np.abs(value - bound) <= 1e-6 * (1.0 + np.abs(bound)))
-
-    flags = on(w_applied, box_lower) | on(w_applied, box_upper)
+    flags = on_bound(w_applied, box_lower, box_upper)
     if rig.n_cables == rig.n_dof and len(x):
-        cable = on(tension, tension_lower) | on(tension, tension_upper)  # (K, m)
+        cable = on_bound(tension, tension_lower, tension_upper)  # (K, m)
         if cable.any():
             d = rig.anchors[None, :, :] - x[:, None, :]  # (K, m, n)
             u = d / np.linalg.norm(d, axis=2, keepdims=True)

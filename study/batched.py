@@ -40,7 +40,7 @@ import numpy as np
 from controllers.envelope import EnvelopeController
 from controllers.envelope_batched import SIGNALS, BatchedEnvelope
 from plants import Actuator, Limits, Reference, Rig
-from plants.actuator import at_limit
+from plants.actuator import at_limit, on_bound
 from plants.limits import Schedule
 from plants.tension import _DELTA, _TOL
 
@@ -529,6 +529,8 @@ def simulate_batch(
             w_cmd = w_new
             F, w_app, reach, binding = plant.from_wrench(k, W, w_cmd, active)
             f_hold, bind_hold = F, binding
+            if plant.bounds.any_box:  # as in study.simulate: a held command on the bound
+                bind_hold = binding | on_bound(w_app, *plant.bounds.box(k))
         elif wrench_hold:
             F, w_app, reach, binding = plant.from_wrench(k, W, w_cmd, active)
         elif recheck:

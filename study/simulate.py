@@ -16,7 +16,7 @@ import numpy as np
 
 from controllers.base import Command, ControlContext, Controller, Observation
 from plants import Actuator, Limits, Reference, Rig
-from plants.actuator import at_limit
+from plants.actuator import at_limit, on_bound
 
 from .record import CTRL_FIELDS, PLANT_FIELDS, Record
 
@@ -235,6 +235,10 @@ def simulate(
                 status, message = "solver_failed", f"t={t:.6g} s: {exc}"
                 break
             binding = bind_hold = act.binding
+            if limits.box is not None:
+                # A command on the box bound stays limited while it is held, even when the
+                # held tensions' wrench drifts off the bound as the pose changes.
+                bind_hold = binding | on_bound(act.w_applied, *actuator.box_bounds(t))
         if act is None:
             try:
                 if wrench_hold and cmd.kind == "wrench":

@@ -347,3 +347,19 @@ def test_square_rig_cable_at_its_cap_binds():
     lim = Limits(tension=TensionLimit(0.0, 24.0, n_cables=2))
     rec = simulate(two_cable(), lim, ZeroTension(), Constant([0.0, 0.78]), 0.01)
     assert rec.limit_active.all()  # slack cables (at their lower bound) limit both DOF
+
+
+def test_held_command_on_the_bound_binds_for_the_whole_period():
+    # At a 10 ms period under tension hold the held tensions' wrench drifts off the bound
+    # between control steps; the command that was limited is still what is applied.
+    from plants import BoxLimit
+
+    box = Limits(box=BoxLimit([-np.inf, 28.9], [np.inf, 29.42]))
+    ref = Quintic([0, 0.78], [0, 0.83], 0.2, 1.2)
+    runs = {
+        hold: simulate(two_cable(), box, ComputedTorquePD(period=0.01), ref, 3.0, hold=hold)
+        for hold in ("tension", "wrench")
+    }
+    t_lim = {h: r.limit_active[:, 1].sum() * 1e-3 for h, r in runs.items()}
+    assert t_lim["wrench"] > 0.5
+    assert abs(t_lim["tension"] - t_lim["wrench"]) < 0.1 * t_lim["wrench"]
