@@ -14,10 +14,10 @@ tolerances); the do-mpc variant (when do-mpc is installed: ``pip install 'cdr-st
 poses the same problem to do-mpc (same discrete ZOH model ``m p'' = w + m g`` at 10 ms,
 horizon 30, weights, terminal DARE weight, feed-forward input reference and box) and solves it
 with do-mpc's IPOPT. ``x_naive`` and ``x_dompc`` are the ratios of their median step time to
-the sparse OSQP MPC's on the same scenario, in the same run. ``acc_max_N`` / ``acc_p95_N``
-are the largest and 95th-percentile per-step difference (N) between the sparse OSQP MPC's
-command and the exact QP solution (the condensed active-set solver, replaying the same
-observations): the solver's accuracy.
+the default linear MPC's (condensed, exact active set) on the same scenario, in the same run.
+``acc_max_N`` / ``acc_p95_N`` are the largest and 95th-percentile per-step difference (N)
+between the sparse OSQP MPC's command and the exact QP solution (the condensed active-set
+solver, replaying the same observations): the solver's accuracy.
 """
 
 from __future__ import annotations
@@ -144,7 +144,7 @@ def _accuracy(rig, limits, ref, rec, horizon: int = 30) -> tuple[float, float]:
     from controllers.base import ControlContext, Observation
     from plants import RefSample
 
-    fast = LinearMPC(horizon=horizon)
+    fast = LinearMPC(horizon=horizon, formulation="sparse", solver="osqp")
     exact = LinearMPC(horizon=horizon, formulation="condensed", solver="active_set")
     h = rec.meta["period"]
     ctx = ControlContext(rig, limits, ref, h, rec.meta["dt"], rec.meta["duration"], "tension")
@@ -167,12 +167,22 @@ def _accuracy(rig, limits, ref, rec, horizon: int = 30) -> tuple[float, float]:
 
 def _variants():
     return [
-        ("linear sparse OSQP (N=30)", lambda: LinearMPC(horizon=30)),
-        (
+        (  # the default: the reference of the ratio columns
             "linear condensed active-set (N=30)",
             lambda: LinearMPC(horizon=30, formulation="condensed", solver="active_set"),
         ),
-        ("linear naive qpsolvers rebuild (N=30)", lambda: NaiveLinearMPC(horizon=30)),
+        (
+            "linear sparse OSQP (N=30)",
+            lambda: LinearMPC(horizon=30, formulation="sparse", solver="osqp"),
+        ),
+        (
+            "linear condensed OSQP (N=30)",
+            lambda: LinearMPC(horizon=30, formulation="condensed", solver="osqp"),
+        ),
+        (
+            "linear naive qpsolvers rebuild (N=30)",
+            lambda: NaiveLinearMPC(horizon=30, formulation="sparse", solver="osqp"),
+        ),
         ("linear do-mpc IPOPT (N=30)", lambda: DoMPCLinear(horizon=30)),
         ("tension LTV OSQP (N=30)", lambda: TensionMPC(horizon=30)),
         ("nonlinear sqpmethod+qrqp (N=20)", lambda: NonlinearMPC(horizon=20)),
@@ -217,6 +227,15 @@ def bench_mpc(quick: bool = False) -> list[dict]:
                 rows.append({"scenario": rig_name, "controller": label, "status": str(exc)})
                 continue
             a = rec.arrays
+            if a["t"].size == 0:  # stopped at its first step: nothing to time
+                rows.append(
+                    {
+                        "scenario": rig_name,
+                        "controller": label,
+                        "status": f"{rec.status}: {rec.message.splitlines()[0]}",
+                    }
+                )
+                continue
             st = a["solve_time"] * 1e3
             err = np.abs(a["x"] - a["xd"]).max(axis=0) * 1e3
             row = {
@@ -233,9 +252,10 @@ def bench_mpc(quick: bool = False) -> list[dict]:
                 "fallbacks": int(np.nansum(a["sig_fallback"])),
                 "status": rec.status,
             }
-            if base is None:  # the first variant is the sparse OSQP MPC: the reference
-                base = row["step_median_ms"]
+            if "sparse OSQP" in label:
                 row["acc_max_N"], row["acc_p95_N"] = _accuracy(rig, limits, ref, rec)
+            if base is None:  # the first variant, the default linear MPC, is the reference
+                base = row["step_median_ms"]
             if isinstance(ctrl, NaiveLinearMPC):
                 row["x_naive"] = row["step_median_ms"] / base
             if isinstance(ctrl, DoMPCLinear):
