@@ -88,6 +88,8 @@ def _recovery_sentence(ranked) -> str:
             f"{b} recovered in {vb:.3g} s while {n} did not come back within the band "
             "before the run ended"
         )
+    if vn - vb < 1e-3:  # a tie (often both 0: back in the band as the limit releases)
+        return f"{b} and {n} recovered alike ({vb:.3g} s after the limit released)"
     return f"{b} recovered faster ({vb:.3g} s vs {vn:.3g} s for {n}, {vn - vb:.3g} s sooner)"
 
 
