@@ -231,6 +231,26 @@ def bench_batched(quick: bool) -> list[dict]:
     ]
 
 
+def bench_envelope_run(repeats: int) -> list[dict]:
+    """The issue's yardstick: a 20 s envelope-controller run at 1 kHz, whole-run wall time."""
+    from controllers.envelope import EnvelopeController
+
+    rig, limits = _scenarios()["two_cable"]
+    walls = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        rec = simulate(rig, limits, EnvelopeController(preset="two_cable"), _ref(2), 20.0)
+        walls.append(time.perf_counter() - t0)
+    return [
+        {
+            "item": "envelope, two_cable, 20 s at 1 kHz (20000 steps)",
+            "run_s": _stats(np.array(walls)),
+            "rtf": 20.0 / float(np.median(walls)),
+            "status": rec.status,
+        }
+    ]
+
+
 def _optional(fn: Callable[[], list[dict]], what: str) -> list[dict]:
     try:
         return fn()
@@ -243,7 +263,7 @@ def run_benchmarks(quick: bool = False) -> dict:
     duration = 3.0 if quick else 10.0
     repeats = 1 if quick else 3
     sections: dict[str, list[dict]] = {}
-    sections["Simulator"] = bench_loop(duration, repeats)
+    sections["Simulator"] = bench_loop(duration, repeats) + bench_envelope_run(repeats)
     sections["Controllers (per control step)"] = bench_controllers(duration, repeats)
 
     def mpc():

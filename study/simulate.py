@@ -235,7 +235,7 @@ def simulate(
                 status, message = "solver_failed", f"t={t:.6g} s: {exc}"
                 break
             binding = bind_hold = act.binding
-            if limits.box is not None:
+            if limits.box is not None and ratio > 1:
                 # A command on the box bound stays limited while it is held, even when the
                 # held tensions' wrench drifts off the bound as the pose changes.
                 bind_hold = binding | on_bound(act.w_applied, *actuator.box_bounds(t))
@@ -343,19 +343,19 @@ def _store_signals(store: dict, sig: Mapping, j: int, J: int) -> str:
             arr = np.asarray(val, dtype=float)
             store[key] = np.full((J, *arr.shape), np.nan)
         row = store[key]
-        try:
-            row[j] = val  # numpy converts; no intermediate array on the hot path
-        except ValueError:
-            shape = np.shape(val)
-            return (
-                f"signal {key!r} changed shape from {row.shape[1:]} to {shape} "
-                "(signals must keep their shape every step)"
-            )
-        if row.ndim > 1 and np.shape(val) != row.shape[1:]:
-            return (
-                f"signal {key!r} changed shape from {row.shape[1:]} to {np.shape(val)} "
-                "(signals must keep their shape every step)"
-            )
+        shape = row.shape[1:]
+        # Fast path (every step of a well-behaved controller): an array of the right shape,
+        # or a number for a scalar signal. Anything else is checked before it is stored, so
+        # that numpy's broadcasting cannot hide a change of shape.
+        if not (
+            (type(val) is np.ndarray and val.shape == shape) or (not shape and np.isscalar(val))
+        ):
+            if np.shape(val) != shape:
+                return (
+                    f"signal {key!r} changed shape from {shape} to {np.shape(val)} "
+                    "(signals must keep their shape every step)"
+                )
+        row[j] = val
     return ""
 
 
