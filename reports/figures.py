@@ -206,6 +206,14 @@ def _limit_line(ax: Axes, t: np.ndarray, y: np.ndarray, label: str | None, **kw)
     line.set_gid("limit")
 
 
+def _finish_time_figure(fig: Figure, axes, title: str | None) -> None:
+    """The common end of a time-series figure: time axis label, title, one legend."""
+    axes[-1, 0].set_xlabel("time (s)")
+    if title:
+        fig.suptitle(title)
+    _legend(fig, axes)
+
+
 def _legend(fig: Figure, axes: np.ndarray, ncol: int | None = None) -> None:
     handles, labels = {}, []
     for ax in np.ravel(axes):
@@ -284,10 +292,7 @@ def plot_trajectory(
                     "limit binds" if len(recs) == 1 else f"{label}: limit binds",
                 )
             ax.set_ylabel(f"${names[d]}$ (m)")
-        axes[-1, 0].set_xlabel("time (s)")
-        if title:
-            fig.suptitle(title)
-        _legend(fig, axes)
+        _finish_time_figure(fig, axes, title)
     return fig
 
 
@@ -320,10 +325,7 @@ def plot_error(
         fig, axes = _new_figure(fig, len(dofs), width=width, aspect=0.36)
         for row, d in enumerate(dofs):
             _draw_error(axes[row, 0], recs, d, names[d], marks, palette)
-        axes[-1, 0].set_xlabel("time (s)")
-        if title:
-            fig.suptitle(title)
-        _legend(fig, axes)
+        _finish_time_figure(fig, axes, title)
     return fig
 
 
@@ -527,10 +529,7 @@ def plot_torque_index(
                     _limit_line(ax, t, up, "torque limit")
                     drawn.append(up)
             ax.set_ylabel(f"motor {j + 1} index (%)")
-        axes[-1, 0].set_xlabel("time (s)")
-        if title:
-            fig.suptitle(title)
-        _legend(fig, axes)
+        _finish_time_figure(fig, axes, title)
     return fig
 
 
@@ -578,10 +577,7 @@ def plot_control_input(
             if np.isfinite(lo) and np.isfinite(hi):
                 pad = 0.15 * max(hi - lo, 1e-3 * max(1.0, abs(hi)))
                 ax.set_ylim(lo - pad, hi + pad)
-        axes[-1, 0].set_xlabel("time (s)")
-        if title:
-            fig.suptitle(title)
-        _legend(fig, axes)
+        _finish_time_figure(fig, axes, title)
     return fig
 
 
