@@ -167,19 +167,18 @@ def simulate(
     p_std, v_std = (float(s) for s in noise)
     noisy = p_std > 0 or v_std > 0
 
-    anchors, frame_lo, frame_hi = rig.anchors, rig.frame_lower - 1e-9, rig.frame_upper + 1e-9
+    anchors = rig.anchors
+    # The state is inside the frame with finite velocity exactly when |x - centre| <= half
+    # (NaN compares False): one reduction instead of three per step.
+    centre = np.concatenate(((rig.frame_lower + rig.frame_upper) / 2, np.zeros(n)))
+    half = np.concatenate(((rig.frame_upper - rig.frame_lower) / 2 + 1e-9, np.full(n, 1e300)))
     for k in range(K):
         t = t_grid[k]
         p, v = x[:n], x[n:]
         d = anchors - p
         length = np.sqrt((d * d).sum(axis=1))
         # One cheap test per step; the reason is worked out only when it fails.
-        if not (
-            np.isfinite(x).all()
-            and (p >= frame_lo).all()
-            and (p <= frame_hi).all()
-            and length.min() >= 1e-6
-        ):
+        if not ((np.abs(x - centre) <= half).all() and length.min() >= 1e-6):
             status, message = "diverged", f"t={t:.6g} s: {_divergence(rig, x)}"
             break
         W = (d / length[:, None]).T
@@ -323,15 +322,17 @@ def _check_command(cmd: Command, n: int, m: int) -> str:
     if cmd.kind not in ("wrench", "tension"):
         return f"command kind must be 'wrench' or 'tension', got {cmd.kind!r}"
     want = n if cmd.kind == "wrench" else m
-    try:
-        value = np.asarray(cmd.value, dtype=float)
-    except (TypeError, ValueError):
-        return f"command {cmd.value!r} is not numeric"
+    value = cmd.value
+    if not (type(value) is np.ndarray and value.dtype == np.float64):  # fast path: as is
+        try:
+            value = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            return f"command {cmd.value!r} is not numeric"
     if not isinstance(cmd.status, str):
         return f"command status must be a string, got {cmd.status!r}"
     if value.shape != (want,):
         return f"{cmd.kind} command has shape {value.shape}, expected ({want},)"
-    if not np.all(np.isfinite(value)):
+    if not np.isfinite(value).all():
         return f"{cmd.kind} command is not finite: {value.tolist()}"
     return ""
 
