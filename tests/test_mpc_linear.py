@@ -141,21 +141,31 @@ def test_commands_never_exceed_a_time_varying_box():
     lower = Schedule([0.0, 1.0], [[-3.0, 28.9], [-1.0, 28.9]])
     upper = Schedule([0.0, 1.0], [[3.0, 29.8], [1.0, 29.42]])
     box = BoxLimit(lower, upper)
+
+    class RawPlan(LinearMPC):
+        """Keeps the QP's own first input, before the command's final clip to the box."""
+
+        def solve_qp(self, obs):
+            out = super().solve_qp(obs)
+            res, _, lo, hi = out
+            if res.ok:
+                self.raw.append((res.x[self._u0 : self._u0 + self._n].copy(), lo[0], hi[0]))
+            return out
+
     for formulation, solver in VARIANTS:
-        rec = simulate(
-            rig,
-            Limits(box=box),
-            LinearMPC(formulation=formulation, solver=solver),
-            ref,
-            2.0,
-            x0=_x0(ref),
-        )
+        mpc = RawPlan(formulation=formulation, solver=solver)
+        mpc.raw = []
+        rec = simulate(rig, Limits(box=box), mpc, ref, 2.0, x0=_x0(ref))
         a = rec.arrays
         assert rec.status == "ok"
         # At each control instant (the command is held; the actuator boxes it in between).
         w, lo, hi = a["w_cmd"][::10], a["box_lower"][::10], a["box_upper"][::10]
         assert np.all(w >= lo - 1e-12) and np.all(w <= hi + 1e-12)
         assert np.any(np.isclose(w, hi))  # the limit was reached
+        # The QP itself honours the time-varying box (the clip only removes solver tolerance).
+        assert len(mpc.raw) > 150
+        for u0, l0, h0 in mpc.raw:
+            assert np.all(u0 >= l0 - 1e-5) and np.all(u0 <= h0 + 1e-5)
 
 
 def test_solver_failure_falls_back_and_stays_in_bounds():
