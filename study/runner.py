@@ -493,6 +493,10 @@ def run_study(
                 "resumed": True,
             }
         n_resumed = len(rows)
+        # Longest runs first (plant steps, the one cost known before running): with a few
+        # workers, a long run started last would leave the others idle at the end. The
+        # summary keeps the study's order whatever the completion order.
+        todo.sort(key=lambda t: -t["scenario"]["duration"] / t["scenario"]["dt"])
         fn = execute_run
         if batch:
             from .batched import execute_task, plan_tasks
