@@ -206,6 +206,21 @@ def _limit_line(ax: Axes, t: np.ndarray, y: np.ndarray, label: str | None, **kw)
     line.set_gid("limit")
 
 
+def _draw_band(ax, rec: Record, d: int, sl: slice, color, label: str) -> None:
+    """The envelope band of DOF ``d`` as absolute positions, where the record has one."""
+    if _finite_any(rec.env_lower[:, d]) and _finite_any(rec.env_upper[:, d]):
+        band = ax.fill_between(
+            rec.t[sl],
+            rec.env_lower_abs[sl, d],
+            rec.env_upper_abs[sl, d],
+            color=color,
+            alpha=BAND_ALPHA,
+            linewidth=0,
+            label=_band_label(label),
+        )
+        band.set_gid("envelope")
+
+
 def _finish_time_figure(fig: Figure, axes, title: str | None) -> None:
     """The common end of a time-series figure: time axis label, title, one legend."""
     axes[-1, 0].set_xlabel("time (s)")
@@ -270,17 +285,7 @@ def plot_trajectory(
                 c = palette(label)
                 sl = decimate(rec.t.size)
                 t = rec.t[sl]
-                if _finite_any(rec.env_lower[:, d]) and _finite_any(rec.env_upper[:, d]):
-                    band = ax.fill_between(
-                        t,
-                        rec.env_lower_abs[sl, d],
-                        rec.env_upper_abs[sl, d],
-                        color=c,
-                        alpha=BAND_ALPHA,
-                        linewidth=0,
-                        label=_band_label(label),
-                    )
-                    band.set_gid("envelope")
+                _draw_band(ax, rec, d, sl, c, label)
                 ax.plot(t, rec.x[sl, d], color=c, label=label, zorder=2)
                 _shade_limits(
                     ax,
@@ -382,17 +387,7 @@ def plot_comparison(
             for label, rec in recs.items():
                 c = palette(label)
                 sl = decimate(rec.t.size)
-                if _finite_any(rec.env_lower[:, d]) and _finite_any(rec.env_upper[:, d]):
-                    band = ax.fill_between(
-                        rec.t[sl],
-                        rec.env_lower_abs[sl, d],
-                        rec.env_upper_abs[sl, d],
-                        color=c,
-                        alpha=BAND_ALPHA,
-                        linewidth=0,
-                        label=_band_label(label),
-                    )
-                    band.set_gid("envelope")
+                _draw_band(ax, rec, d, sl, c, label)
                 ax.plot(rec.t[sl], rec.x[sl, d], color=c, label=label)
             _fit_to_paths(ax, [first.xd[:, d]] + [r.x[:, d] for r in recs.values()])
             ax.set_ylabel(f"${names[d]}$ (m)")
