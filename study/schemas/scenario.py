@@ -98,6 +98,11 @@ class RigSpec(Strict):
     inertia: list[list[float]] | None = Field(
         None, description="rigid platform: (3, 3) kg m^2 about the CoM, platform frame"
     )
+    underconstrained: bool | None = Field(
+        None,
+        description="rigid platform: allow fewer than 6 cables (a planar configuration; its "
+        "wrench matrix is rank deficient, so wrenches cannot be distributed on it)",
+    )
 
     @field_validator("preset")
     @classmethod
@@ -119,11 +124,14 @@ class RigSpec(Strict):
         if self.preset in RIGID_PRESETS:
             return make_rigid_rig(self.preset, **kw)
         if self.preset is not None:
-            if "attachments" in kw or "inertia" in kw:
-                raise ValueError(f"preset {self.preset!r} is a point mass: no attachments/inertia")
+            if {"attachments", "inertia", "underconstrained"} & kw.keys():
+                raise ValueError(
+                    f"preset {self.preset!r} is a point mass: no attachments/inertia/"
+                    "underconstrained"
+                )
             return make_rig(self.preset, **kw)
         kw.setdefault("name", "custom")
-        if "attachments" in kw or "inertia" in kw:  # a custom rigid platform
+        if {"attachments", "inertia", "underconstrained"} & kw.keys():  # a custom rigid platform
             if "attachments" not in kw or "inertia" not in kw:
                 raise ValueError("a custom rigid platform needs both 'attachments' and 'inertia'")
             return RigidRig(**kw)
