@@ -415,17 +415,21 @@ class RigidRig:
         theta_dot = np.linalg.solve(E, R @ s[10:13])
         return np.concatenate((s[:3], theta, s[7:10], theta_dot))
 
-    def _internal_derivative(self, p, q, v, w, tension):
+    def _internal_derivative(self, p, q, v, w, tension, f_ext=None):
         # Newton-Euler with a quaternion: m v' = sum F_j u_j + m g,
         # I_b w' = sum F_j b_j x (R^T u_j) - w x I_b w, q' = q (x) (0, w) / 2.
         R = quat_to_rotation(q)
         rb = self.attachments @ R.T
         d = self.anchors - p - rb
         fj = tension / np.sqrt((d * d).sum(axis=1))
-        acc = (fj @ d) / self.mass + self._g3
+        force = fj @ d
         d_b = d @ R  # cable vectors in the platform frame
         b = self.attachments
         tau = fj @ (b[:, [1, 2, 0]] * d_b[:, [2, 0, 1]] - b[:, [2, 0, 1]] * d_b[:, [1, 2, 0]])
+        if f_ext is not None:  # [f, M] world frame: M about the centre of mass, into the body
+            force = force + f_ext[:3]
+            tau = tau + R.T @ f_ext[3:]
+        acc = force / self.mass + self._g3
         Iw = self.inertia @ w
         gyro = np.array(
             (w[1] * Iw[2] - w[2] * Iw[1], w[2] * Iw[0] - w[0] * Iw[2], w[0] * Iw[1] - w[1] * Iw[0])
@@ -442,16 +446,24 @@ class RigidRig:
         )
         return v, qdot, acc, wdot
 
-    def internal_derivative(self, s: np.ndarray, tension: np.ndarray) -> np.ndarray:
-        """Time derivative (13,) of an integrator state (13,) under ``tension`` (n_cables,) N.
+    def internal_derivative(
+        self, s: np.ndarray, tension: np.ndarray, f_ext: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Time derivative (13,) of an integrator state (13,) under ``tension`` (n_cables,) N
+        and an external wrench ``f_ext`` (6,) ``[f (N), M (N m)]`` (world frame, the moment
+        about the centre of mass; default none).
 
         Plain numpy, the readable twin of the compiled kernel that :meth:`step_internal` runs.
         """
-        parts = self._internal_derivative(s[:3], s[3:7], s[7:10], s[10:13], tension)
+        wext = None if f_ext is None else np.asarray(f_ext, dtype=float)
+        parts = self._internal_derivative(s[:3], s[3:7], s[7:10], s[10:13], tension, wext)
         return np.concatenate(parts)
 
-    def step_internal(self, s: np.ndarray, tension: np.ndarray, dt: float) -> np.ndarray:
-        """Advance an integrator state (13,) by ``dt`` s with the tensions held (classical RK4).
+    def step_internal(
+        self, s: np.ndarray, tension: np.ndarray, dt: float, f_ext: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Advance an integrator state (13,) by ``dt`` s with the tensions (and the external
+        wrench ``f_ext`` (6,), see :meth:`rk4_step`) held (classical RK4).
 
         Runs the compiled kernel :func:`plants.rigid_kernels.rk4_internal` on a copy; the
         quaternion is renormalised after the step (RK4 keeps its norm to O(dt^5) only).
@@ -466,12 +478,19 @@ class RigidRig:
             self.inertia,
             self._inertia_inv,
             self._geo,
+            _wrench6(f_ext),
             np.empty(65),
         )
         return out
 
-    def rk4_step(self, x: np.ndarray, tension: np.ndarray, dt: float) -> np.ndarray:
+    def rk4_step(
+        self, x: np.ndarray, tension: np.ndarray, dt: float, f_ext: np.ndarray | None = None
+    ) -> np.ndarray:
         """Advance an interface state (12,) by ``dt`` s with the tensions held constant.
+
+        ``f_ext`` (6,), optional, is an external wrench held over the step (a disturbance):
+        ``[f (N), M (N m)]``, the force and its moment about the centre of mass, both in the
+        world frame (as the columns of :meth:`wrench_matrix`).
 
         Integrates the quaternion form (as :meth:`step_internal`) and converts at both ends
         (compiled: :func:`plants.rigid_kernels.rk4_euler`); the returned angles are kept
@@ -487,6 +506,7 @@ class RigidRig:
             self.inertia,
             self._inertia_inv,
             self._geo,
+            _wrench6(f_ext),
             np.empty(78),
             out,
         )
@@ -514,6 +534,17 @@ class RigidRig:
             "tension_min": self.tension_min,
             "preload": self.preload,
         }
+
+
+def _wrench6(f_ext) -> np.ndarray:
+    """An external wrench as the kernels take it: a writable (6,) float copy (a read-only
+    array would be another numba signature), zeros for none."""
+    if f_ext is None:
+        return np.zeros(6)
+    w = np.array(f_ext, dtype=float)
+    if w.shape != (6,):
+        raise ValueError(f"external wrench must have shape (6,) [f, M], got {w.shape}")
+    return w
 
 
 def planar_rigid(rig, inertia: float = 0.01) -> RigidRig:

@@ -12,8 +12,14 @@ with a unit quaternion::
 
 with ``u_j`` the unit vector from attachment point ``j`` to its anchor. They are tested against
 the paper's Euler-angle form (:meth:`plants.rigid.RigidRig.dynamics`) and the CasADi function
-(:mod:`plants.rigid_symbolic`). The compiled loop can call :func:`rk4_internal` directly; its
-arguments are plain arrays (``geo = [1/m, gx, gy, gz]``).
+(:mod:`plants.rigid_symbolic`). The compiled loop (:mod:`study.loop.kernels`) calls
+:func:`rk4_euler` and :func:`wrench_matrix` directly; their arguments are plain arrays
+(``geo = [1/m, gx, gy, gz]``).
+
+An external wrench ``wext = [f, M]`` (6,) held over the step (a disturbance: the force f (N)
+and its moment M (N m) about the centre of mass, both in the world frame, as the columns of
+the wrench matrix) adds ``f`` to the cables' force and ``R^T M`` to their body-frame moment; a
+zero wrench leaves every number as it was without one.
 """
 
 from __future__ import annotations
@@ -42,8 +48,9 @@ def _rotation(qw, qx, qy, qz):
 
 
 @njit(cache=True, error_model="numpy")
-def derivative_internal(s, F, anchors, attach, inertia, inertia_inv, geo, out):  # noqa: PLR0913
-    """Write ds/dt (13,) of integrator state ``s`` (13,) under tensions ``F`` into ``out``."""
+def derivative_internal(s, F, anchors, attach, inertia, inertia_inv, geo, wext, out):  # noqa: PLR0913
+    """Write ds/dt (13,) of integrator state ``s`` (13,) under tensions ``F`` and the external
+    wrench ``wext`` (6,) into ``out``."""
     qw, qx, qy, qz = s[3], s[4], s[5], s[6]
     nq = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
     qw, qx, qy, qz = qw * nq, qx * nq, qy * nq, qz * nq
@@ -70,6 +77,14 @@ def derivative_internal(s, F, anchors, attach, inertia, inertia_inv, geo, out): 
         tx += by * ez - bz * ey
         ty += bz * ex - bx * ez
         tz += bx * ey - by * ex
+    # the external wrench: its force as a cable's, its moment (world) into the platform frame
+    fx += wext[0]
+    fy += wext[1]
+    fz += wext[2]
+    mx, my, mz = wext[3], wext[4], wext[5]
+    tx += r00 * mx + r10 * my + r20 * mz
+    ty += r01 * mx + r11 * my + r21 * mz
+    tz += r02 * mx + r12 * my + r22 * mz
     wx, wy, wz = s[10], s[11], s[12]
     hx = inertia[0, 0] * wx + inertia[0, 1] * wy + inertia[0, 2] * wz
     hy = inertia[1, 0] * wx + inertia[1, 1] * wy + inertia[1, 2] * wz
@@ -91,20 +106,21 @@ def derivative_internal(s, F, anchors, attach, inertia, inertia_inv, geo, out): 
 
 
 @njit(cache=True, error_model="numpy")
-def rk4_internal(s, F, dt, anchors, attach, inertia, inertia_inv, geo, work):  # noqa: PLR0913
-    """One RK4 step of ``s`` (13,) in place; ``work`` is (65,) scratch."""
+def rk4_internal(s, F, dt, anchors, attach, inertia, inertia_inv, geo, wext, work):  # noqa: PLR0913
+    """One RK4 step of ``s`` (13,) in place under tensions ``F`` and the external wrench
+    ``wext`` (6,), both held; ``work`` is (65,) scratch."""
     k1, k2, k3, k4, y = work[0:13], work[13:26], work[26:39], work[39:52], work[52:65]
-    derivative_internal(s, F, anchors, attach, inertia, inertia_inv, geo, k1)
+    derivative_internal(s, F, anchors, attach, inertia, inertia_inv, geo, wext, k1)
     h = 0.5 * dt
     for i in range(13):
         y[i] = s[i] + h * k1[i]
-    derivative_internal(y, F, anchors, attach, inertia, inertia_inv, geo, k2)
+    derivative_internal(y, F, anchors, attach, inertia, inertia_inv, geo, wext, k2)
     for i in range(13):
         y[i] = s[i] + h * k2[i]
-    derivative_internal(y, F, anchors, attach, inertia, inertia_inv, geo, k3)
+    derivative_internal(y, F, anchors, attach, inertia, inertia_inv, geo, wext, k3)
     for i in range(13):
         y[i] = s[i] + dt * k3[i]
-    derivative_internal(y, F, anchors, attach, inertia, inertia_inv, geo, k4)
+    derivative_internal(y, F, anchors, attach, inertia, inertia_inv, geo, wext, k4)
     c = dt / 6.0
     for i in range(13):
         s[i] += c * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
@@ -188,13 +204,53 @@ def internal_to_euler(s, like, use_like, out):
 
 
 @njit(cache=True, error_model="numpy")
-def rk4_euler(x, F, dt, anchors, attach, inertia, inertia_inv, geo, work, out):  # noqa: PLR0913
+def rk4_euler(x, F, dt, anchors, attach, inertia, inertia_inv, geo, wext, work, out):  # noqa: PLR0913
     """One plant step on the interface state: ``x`` (12,) -> ``out`` (12,); returns cos(pitch).
+    ``wext`` (6,) is the external wrench held over the step (zeros: none).
 
     Converts to the quaternion state, runs :func:`rk4_internal`, converts back with the angles
     kept continuous with ``x``'s. ``work`` is (78,) scratch.
     """
     s = work[65:78]
     euler_to_internal(x, s)
-    rk4_internal(s, F, dt, anchors, attach, inertia, inertia_inv, geo, work)
+    rk4_internal(s, F, dt, anchors, attach, inertia, inertia_inv, geo, wext, work)
     return internal_to_euler(s, x, True, out)
+
+
+@njit(cache=True, error_model="numpy")
+def wrench_matrix(x, anchors, attach, W):
+    """:meth:`plants.rigid.RigidRig.wrench_matrix` at the pose ``x[:6]`` into ``W`` (6, m);
+    returns the shortest cable length (m).
+
+    Column ``j`` is ``[u_j ; (R b_j) x u_j]`` with ``R`` from the Euler angles as
+    :func:`plants.rotation.rotation` builds it (the same products, so the two agree to a few
+    ulps: numpy's einsum may sum ``R b_j`` in another order).
+    """
+    ca, cb, cc = math.cos(x[3]), math.cos(x[4]), math.cos(x[5])
+    sa, sb, sc = math.sin(x[3]), math.sin(x[4]), math.sin(x[5])
+    r00 = cc * cb
+    r01 = cc * sb * sa - sc * ca
+    r02 = cc * sb * ca + sc * sa
+    r10 = sc * cb
+    r11 = sc * sb * sa + cc * ca
+    r12 = sc * sb * ca - cc * sa
+    r20 = -sb
+    r21 = cb * sa
+    r22 = cb * ca
+    lmin = np.inf
+    for j in range(anchors.shape[0]):
+        bx, by, bz = attach[j, 0], attach[j, 1], attach[j, 2]
+        rx = r00 * bx + r01 * by + r02 * bz
+        ry = r10 * bx + r11 * by + r12 * bz
+        rz = r20 * bx + r21 * by + r22 * bz
+        dx = anchors[j, 0] - x[0] - rx
+        dy = anchors[j, 1] - x[1] - ry
+        dz = anchors[j, 2] - x[2] - rz
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        lmin = min(lmin, length)
+        ux, uy, uz = dx / length, dy / length, dz / length
+        W[0, j], W[1, j], W[2, j] = ux, uy, uz
+        W[3, j] = ry * uz - rz * uy
+        W[4, j] = rz * ux - rx * uz
+        W[5, j] = rx * uy - ry * ux
+    return lmin

@@ -16,7 +16,8 @@ would: with everything else off it gives the ideal measurement.
 A tracker implements the loop's ``Sensor`` seam (``reset(n_dof, n_ctrl)``,
 ``observe(j, t, p, v)``) and keeps what it handed out: :meth:`LaserTracker.recorded` gives
 ``obs_x``/``obs_xdot`` (J, n_dof) for the record, beside the true ``x``/``xdot``. The plant is
-never touched: ``observe`` returns new arrays.
+never touched: ``observe`` returns new arrays. :mod:`plants.sensing_kernel` is its numba twin,
+through which a compiled control law observes on the compiled loop.
 """
 
 from __future__ import annotations
@@ -255,6 +256,17 @@ class LaserTracker:
         p_obs, v_obs = self.velocity.update(t, self._y[i].copy(), self._v_true[i].copy())
         self._obs_p[j], self._obs_v[j] = p_obs, v_obs
         return p_obs, v_obs
+
+    def table(self, n_ctrl: int) -> np.ndarray | None:
+        """Every noise draw of a run at once, (n_ctrl, n_dof), or None when noise-free.
+
+        A generator's stream does not depend on how its draws are grouped into calls, so this
+        is what :meth:`measure` draws sample by sample; the compiled loop's tracker
+        (:mod:`plants.sensing_kernel`) reads it."""
+        if not self.position_std > 0:
+            return None
+        rng = np.random.default_rng(self.seed)
+        return rng.standard_normal(n_ctrl * self._n).reshape(n_ctrl, self._n)
 
     def recorded(self) -> dict[str, np.ndarray]:
         """What the controller saw, per control step: ``obs_x`` (J, n_dof) m and ``obs_xdot``

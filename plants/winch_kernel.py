@@ -121,3 +121,98 @@ def drive_step(y, par, anchors, g, a_ext, T_cmd, tau_max, dt, N, impulse, torque
                 if not was_slack[j]:
                     slack_count[j] += 1
             was_slack[j] = sl
+
+
+# ---------------------------------------------------------------------------- in the loop
+#: The drive's per-plant-step record, in the order of the kernel's record block.
+LOOP_RECORD = ("cable_tension", "motor_torque", "torque_index", "drum_rate", "slack")
+# pp indices after pack()'s
+P_SUBSTEP, P_RATED = 11, 12
+
+
+def loop_layout(n: int, m: int, K: int) -> dict[str, slice]:
+    """Offsets of the drive's state and record in the compiled loop's ``pst`` (see
+    :func:`loop_step`, which works out the same offsets)."""
+    sizes = [("y", 2 * n + 3 * m), ("started", 1), ("N", 1), ("h", 1)]
+    sizes += [(name, m) for name in ("slack_time", "slack_count", "was_slack")]
+    sizes += [(name, m) for name in ("impulse", "torque", "slack_any")]
+    sizes += [(name, K * m) for name in LOOP_RECORD]
+    out, i = {}, 0
+    for name, size in sizes:
+        out[name] = slice(i, i + size)
+        i += size
+    out["size"] = slice(0, i)
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _start(x, F, pp, anchors, dt, y, pst, o):
+    """:meth:`plants.winch.WinchDrive._start` (the cables pre-tensioned to the first command
+    at rest, the substep from the fastest mode); ``o`` is the offset of ``started``."""
+    m, n = anchors.shape
+    r, J, kv, ki, EA = pp[P_R], pp[P_J], pp[P_KV], pp[P_KI], pp[P_EA]
+    lmin = np.inf
+    for j in range(m):
+        ss = 0.0
+        for i in range(n):
+            d = anchors[j, i] - x[i]
+            ss += d * d
+        length = math.sqrt(ss)
+        lmin = min(lmin, length)
+        T0 = max(F[j], 0.0)
+        y[2 * n + j] = length / (1.0 + max(T0, 0.0) / EA)
+        y[2 * n + m + j] = 0.0
+        wc = r * T0 / kv if kv > 0 else 0.0
+        y[2 * n + 2 * m + j] = wc / ki if ki > 0 else 0.0
+    h = pp[P_SUBSTEP]
+    if np.isnan(h):  # WinchDrive.fastest_rate
+        L = 0.5 * lmin
+        inv_mass = r**2 / J + pp[P_INVM]
+        rate = math.sqrt(EA / L * inv_mass)
+        rate = max(rate, pp[P_CA] / L * inv_mass)
+        rate = max(rate, kv / J)
+        rate = max(rate, pp[P_TC] / (pp[P_WS] * J))
+        rate = max(rate, pp[P_B] / J)
+        h = 0.5 / rate
+    pst[o] = 1.0
+    pst[o + 1] = max(1, math.ceil(dt / h - 1e-9))
+    pst[o + 2] = h
+
+
+@njit(cache=True, error_model="numpy")
+def loop_step(k, K, x, F, pp, anchors, g, a_ext, tau_max, dt, pst, xn):
+    """One plant step of the driven plant in the compiled loop: :meth:`DrivenRig.rk4_step`
+    with the drive's :meth:`~plants.winch.WinchDrive.step` and its record.
+
+    ``x`` the platform state, ``F`` the commanded tensions, ``a_ext`` the external
+    acceleration (n,) m/s^2, ``tau_max`` (m,) the torque limit now; ``pst`` the drive's state
+    and record (:func:`loop_layout`); the platform state after the step goes into ``xn``.
+    """
+    m, n = anchors.shape
+    ny = 2 * n + 3 * m
+    y = pst[:ny]
+    o = ny  # started, N, h, then the slack log, the step's integrals, the record
+    o_st, o_sc, o_sw = o + 3, o + 3 + m, o + 3 + 2 * m
+    o_im, o_tq, o_sa = o + 3 + 3 * m, o + 3 + 4 * m, o + 3 + 5 * m
+    o_rec = o + 3 + 6 * m
+    for i in range(2 * n):
+        y[i] = x[i]
+    if pst[o] == 0.0:
+        _start(x, F, pp, anchors, dt, y, pst, o)
+    r_ct, r_mt, r_ti = o_rec, o_rec + K * m, o_rec + 2 * K * m
+    r_dr, r_sl = o_rec + 3 * K * m, o_rec + 4 * K * m
+    for j in range(m):
+        pst[r_dr + k * m + j] = y[2 * n + m + j]  # the drum rate at the step's start
+    drive_step(
+        y, pp[:P_SUBSTEP], anchors, g, a_ext, F, tau_max, dt, int(pst[o + 1]),
+        pst[o_im : o_im + m], pst[o_tq : o_tq + m], pst[o_sa : o_sa + m],
+        pst[o_st : o_st + m], pst[o_sc : o_sc + m], pst[o_sw : o_sw + m],
+    )  # fmt: skip
+    rated = pp[P_RATED]
+    for j in range(m):
+        pst[r_ct + k * m + j] = pst[o_im + j] / dt
+        pst[r_mt + k * m + j] = pst[o_tq + j] / dt
+        pst[r_ti + k * m + j] = 100.0 * pst[o_tq + j] / dt / rated
+        pst[r_sl + k * m + j] = pst[o_sa + j]
+    for i in range(2 * n):
+        xn[i] = y[i]

@@ -79,10 +79,9 @@ def test_a_python_controller_sees_the_tracker_on_the_compiled_loop_as_on_the_rea
     for key in ("x", "xdot", "tension", "obs_x", "obs_xdot"):
         np.testing.assert_allclose(b.arrays[key], a.arrays[key], rtol=1e-12, atol=1e-12)
     assert np.abs(a.obs_x - a.x[::2]).max() > 1e-4
-    # The envelope controller's compiled law cannot observe through it: the readable loop
-    # runs it and says why.
+    # The envelope controller's compiled law observes through the tracker's kernel twin.
     env = run_scenario(_scenario({"sensor": {"delay": 1}}))
-    assert env.meta["loop"]["path"] == "python" and "compiled law" in env.meta["loop"]["why"]
+    assert env.meta["loop"] == {"path": "compiled", "controller": "compiled"}
 
 
 def _scenario(effects=None, **kw):

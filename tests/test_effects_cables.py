@@ -141,7 +141,7 @@ def _bench(duration, **effects):
 def test_drive_in_the_loop_delivers_what_the_plant_obeys():
     rec = run_scenario(_bench(0.3, disturbances=[{"kind": "constant", "force": 0.2}]))
     assert rec.status == "ok"
-    assert rec.meta["loop"]["path"] == "python" and "DrivenRig" in rec.meta["loop"]["why"]
+    assert rec.meta["loop"]["path"] == "compiled"  # the drive's kernel inside the loop
     for key in ("tension_cmd", "torque_index", "slack", "drum_rate", "obs_x"):
         assert key in rec.arrays
     # Momentum: over each plant step v gains ((mean tension) + f) dt / m - g dt, exactly

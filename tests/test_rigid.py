@@ -173,7 +173,7 @@ def test_paper_form_and_quaternion_integrator_agree(name):
         np.testing.assert_allclose(num_int, f_int, rtol=1e-6, atol=1e-6)
         out = np.empty(13)
         derivative_internal(si, F, rig.anchors, rig.attachments, rig.inertia,
-                            np.linalg.inv(rig.inertia), rig._geo, out)  # fmt: skip
+                            np.linalg.inv(rig.inertia), rig._geo, np.zeros(6), out)  # fmt: skip
         np.testing.assert_allclose(out, f_int, rtol=1e-12, atol=1e-12)
 
 

@@ -9,6 +9,9 @@ arrays, calls :func:`study.loop.kernels.advance` and answers what it hands back.
   unreachable wrench) is actuated by the readable :class:`plants.Actuator` and handed back;
   ``meta["loop"]["readable_steps"]`` counts them.
 
+Every plant kind (the point mass, a driven rig with winches and elastic cables, a rigid
+platform) and the laser tracker run here, their pieces packed by :mod:`study.loop.plant_pack`;
+a rigid platform's controller is called in Python (the compiled laws are the point mass's).
 A run the kernel cannot take (:func:`compiled_unsupported`) runs on the readable loop and
 ``meta["loop"]`` says why.
 """
@@ -22,9 +25,18 @@ import numpy as np
 from controllers.base import Command, Controller, Observation
 from plants import Rig
 from plants.actuator import bounds_on_grid, on_bound
+from plants.rig import RigGeometryError
+from plants.rigid import RigidRig
 
 from ..runs.interrupts import is_user_interrupt
 from . import kernels as kn
+from .plant_pack import (
+    SensorPack,
+    pack_plant,
+    plant_unsupported,
+    sensor_unsupported,
+    unpack_plant,
+)
 from .run import (
     Run,
     _exc_text,
@@ -43,27 +55,27 @@ __all__ = ["compiled_unsupported", "run_compiled"]
 
 def compiled_unsupported(run: Run) -> str:
     """Why the compiled loop cannot take this run (``""`` when it can)."""
-    if type(run.rig) is not Rig:
-        return (
-            f"plant class {type(run.rig).__name__} is not plants.Rig (the compiled loop's "
-            "kernels are the point mass's; a rigid platform runs on the readable loop)"
-        )
+    why = plant_unsupported(run)
+    if why:
+        return why
     d = run.disturbance
     if d is not None and not (
         callable(getattr(d, "table", None)) and getattr(d, "time_only", True)
     ):
         # The kernel takes a force known in advance on the plant grid (a function of time).
         return "a disturbance without a table(t) (the kernel takes a force of time only)"
-    if type(run.sensor) is not NoisySensor and _may_compile(run.controller):
-        # A compiled law observes inside the kernel (the noise sensor's table only); a
-        # controller called in Python observes through any sensor, called in Python too.
-        return (
-            f"sensor {type(run.sensor).__name__} is not the default noise sensor and the "
-            "controller has a compiled law"
-        )
+    why = sensor_unsupported(run, _may_compile(run.controller) and not _rigid(run))
+    if why:
+        # A compiled law observes inside the kernel (the noise sensor's table or the tracker's
+        # twin); a controller called in Python observes through any sensor, called in Python.
+        return why
     if type(run.hold) not in (TensionHold, WrenchHold):
         return f"hold policy {type(run.hold).__name__} is not a built-in one"
     return ""
+
+
+def _rigid(run: Run) -> bool:
+    return type(run.rig) is RigidRig
 
 
 def _may_compile(ctrl) -> bool:
@@ -78,7 +90,8 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
     try:
         # Only a real Controller offers its law: a wrapper that delegates attributes to one
         # must still have its own step called.
-        law = ctrl.compiled() if isinstance(ctrl, Controller) else None
+        # A rigid platform's controller runs its Python step (the laws are the point mass's).
+        law = ctrl.compiled() if isinstance(ctrl, Controller) and not _rigid(run) else None
     except BaseException as exc:
         if is_user_interrupt(exc):
             raise
@@ -92,30 +105,30 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
     tlo, thi, blo, bhi = bounds_on_grid(lims, rig, t_grid if (t_varies or b_varies) else t_grid[:1])
     tb = np.ascontiguousarray(np.hstack((tlo, thi)) if t_varies else np.hstack((tlo, thi))[:1])
     bb = np.ascontiguousarray(np.hstack((blo, bhi)) if b_varies else np.hstack((blo, bhi))[:1])
-    noise = None
-    if law is not None and isinstance(run.sensor, NoisySensor):
-        noise = run.sensor.table(J)
+    sensor = SensorPack.of(run, law)
+    plant = pack_plant(run)
     cfg = np.zeros(kn.N_CFG, np.int64)
     cfg[kn.C_N], cfg[kn.C_M], cfg[kn.C_K], cfg[kn.C_RATIO] = n, m, K, ratio
     cfg[kn.C_LAW] = law_id
     cfg[kn.C_WRENCH_HOLD] = run.hold.name == "wrench"
     cfg[kn.C_BOX] = lims.box is not None
     cfg[kn.C_RECHECK] = t_varies or lims.box is not None
-    cfg[kn.C_NOISE] = noise is not None
+    cfg[kn.C_NOISE] = sensor.noise is not None and sensor.kind == kn.SENSOR_NOISE
+    cfg[kn.C_PLANT], cfg[kn.C_SENSOR] = plant.kind, sensor.kind
     cfg[kn.C_TVAR], cfg[kn.C_BVAR] = t_varies, b_varies
     gap = distribution_model(rig, run.model)
     cfg[kn.C_GAP] = gap is not None
     danchors = rig.anchors if gap is None else np.ascontiguousarray(gap.anchors, float)
     dist = np.zeros((1, n))
     if run.disturbance is not None:
-        dist = np.ascontiguousarray(np.asarray(run.disturbance.table(t_grid), float) / rig.mass)
+        dist = plant.dist_table(rig, run.disturbance.table(t_grid))
         cfg[kn.C_DIST] = 1
     centre, half = bounds_box(rig)
     std = run.sensor.std if isinstance(run.sensor, NoisySensor) else (0.0, 0.0)
     geo = np.concatenate(([1.0 / rig.mass], rig.g_vec, centre, half, [run.dt], std))
     preload = np.broadcast_to(np.asarray(rig.preload, float), (m,)).copy()
     refpv = np.ascontiguousarray(np.hstack((run.ref.p, run.ref.v)))
-    noise = np.zeros((1, 2 * n)) if noise is None else np.ascontiguousarray(noise.reshape(J, 2 * n))
+    noise = np.zeros((1, 2 * n)) if sensor.noise is None else sensor.noise
     n_sig = 0 if law is None else len(law.signals)
     L = kn.layout(n, m, n_sig)
     st = np.full(L["size"].stop, np.nan)
@@ -155,9 +168,18 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
             code,
             dist,
             danchors,
+            plant.pp,
+            plant.pa,
+            plant.ptab,
+            plant.pst,
+            sensor.sp,
+            sensor.sst,
         )
         t_kernel += time.perf_counter() - t0
         if rc == kn.DONE:
+            break
+        if rc == kn.PITCH:  # step k is recorded; the readable step says why it stops
+            k, status, message = k + 1, "diverged", _pitch_message(run, st, L, k, dist)
             break
         t = t_grid[k]
         j = k // ratio
@@ -210,6 +232,8 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
         mode = kn.MODE_ACTUATION
     k_done = k
     _unpack(run, rec, fields, K)
+    unpack_plant(run, plant, k_done)
+    sensor.finish(run)
     info = {"path": "compiled", "controller": "python" if law is None else "compiled"}
     if readable_steps:
         info["readable_steps"] = readable_steps
@@ -225,6 +249,17 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
         if law.finish is not None:
             law.finish({s: a[:j_done] for s, a in run.signals.items()}, A["t_ctrl"][:j_done])
     return (k_done, status, message), info
+
+
+def _pitch_message(run: Run, st: np.ndarray, L: dict, k: int, dist: np.ndarray) -> str:
+    """The message of a rigid platform's step ``k`` that reached pitch +-90 deg: the readable
+    step (:meth:`plants.rigid.RigidRig.rk4_step`) taken again raises it."""
+    f_ext = dist[k] if run.disturbance is not None else None
+    try:
+        run.rig.rk4_step(st[L["x"]].copy(), st[L["f_last"]].copy(), run.dt, f_ext)
+    except RigGeometryError as exc:
+        return f"t={run.A['t'][k]:.6g} s: {exc}"
+    return f"t={run.A['t'][k]:.6g} s: pitch reached +-90 deg"  # pragma: no cover (same kernel)
 
 
 def _actuate_readable(run: Run, st: np.ndarray, L: dict, k: int, gap: Rig | None) -> None:

@@ -23,7 +23,18 @@ Arrays (all float64 unless said; ``n`` DOF, ``m`` cables):
 * ``lawp`` (rows, n), ``laws`` (s,): a compiled law's constants and state;
 * ``st``: the loop state, offsets in :func:`layout`;
 * ``rec`` (K, 5n + m + 1): per plant step ``x, xdot, w_cmd, w_applied, tension, limit_active,
-  unreachable``; ``sig`` (J, S) a compiled law's signals, ``code`` (J,) int64 its statuses.
+  unreachable``; ``sig`` (J, S) a compiled law's signals, ``code`` (J,) int64 its statuses;
+* the plant's pieces, by ``cfg[C_PLANT]`` (:mod:`study.loop.plant_pack` packs them): the point
+  mass (``PLANT_POINT``, none), a driven rig (``PLANT_DRIVEN``: winches and elastic cables,
+  :func:`plants.winch_kernel.loop_step`; ``pp`` its numbers, ``ptab`` (Kt, m) the torque
+  limit per plant step, ``pst`` its state and record) or a rigid platform (``PLANT_RIGID``:
+  :func:`plants.rigid_kernels.rk4_euler`; ``pp = [1/m, g (3)]``, ``pa`` (m + 6, 3) the
+  attachments, inertia and its inverse, ``pst`` scratch; ``dist`` is then the external wrench
+  ``[f, M]`` per plant step, not divided by the mass);
+* the sensor a compiled law observes through, by ``cfg[C_SENSOR]``: the noise sensor's table
+  ``noise`` (``SENSOR_NOISE``) or a laser tracker (``SENSOR_TRACKER``,
+  :func:`plants.sensing_kernel.tracker_observe`: ``noise`` (J, n) its draws, ``sp`` its
+  numbers, ``sst`` its state and what it handed out).
 """
 
 from __future__ import annotations
@@ -36,9 +47,15 @@ from numba import njit
 from controllers.envelope_kernel import envelope_law
 from plants.kernels import from_tension, from_wrench, matvec, on_bound_or, rk4
 from plants.rig import MIN_CABLE_LENGTH
+from plants.rigid import MIN_COS_PITCH
+from plants.rigid_kernels import rk4_euler
+from plants.rigid_kernels import wrench_matrix as rigid_wrench
+from plants.sensing_kernel import tracker_observe
+from plants.winch_kernel import loop_step as driven_step
 
 # ---------------------------------------------------------------------------- codes
 DONE, DIVERGED, NEED_COMMAND, NEED_ACTUATION, BAD_COMMAND, NONFINITE = range(6)
+PITCH = 6  # a rigid platform's step reached pitch +-90 deg (recorded; the state not advanced)
 #: Compiled laws by the name a controller's CompiledLaw gives (0: called in Python).
 LAW_PYTHON, LAW_ENVELOPE = 0, 1
 LAWS = {"envelope": LAW_ENVELOPE}
@@ -47,7 +64,13 @@ LAWS = {"envelope": LAW_ENVELOPE}
 C_N, C_M, C_K, C_RATIO, C_LAW, C_WRENCH_HOLD, C_BOX, C_RECHECK, C_NOISE, C_TVAR, C_BVAR = range(11)
 C_DIST = 11  # a disturbance table is given
 C_GAP = 12  # wrench commands distributed with the model's anchors ``danchors``
-N_CFG = 13
+C_PLANT = 13  # the plant's kind (PLANT_*)
+C_SENSOR = 14  # the sensor a compiled law observes through (SENSOR_*)
+N_CFG = 15
+#: Plant kinds (as the compiled law, an integer: numba caches only kernels without function
+#: arguments on disk).
+PLANT_POINT, PLANT_DRIVEN, PLANT_RIGID = range(3)
+SENSOR_NOISE, SENSOR_TRACKER = range(2)
 # modes of advance() at k0
 MODE_FRESH, MODE_COMMAND, MODE_ACTUATION = 0, 1, 2
 
@@ -89,7 +112,7 @@ def rec_fields(n: int, m: int) -> list[tuple[str, int]]:
 
 @njit(cache=True, error_model="numpy")
 def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, laws, st, rec,
-            sig, code, dist, danchors):  # fmt: skip
+            sig, code, dist, danchors, pp, pa, ptab, pst, sp, sst):  # fmt: skip
     """Plant steps from ``k0`` until Python is needed; returns ``(k, code)``.
 
     ``mode`` says what is already done at ``k0``: nothing (``MODE_FRESH``), the state check
@@ -98,7 +121,9 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
     :func:`rec_fields` (flat), ``sig`` a compiled law's signals, flat, signal ``s`` of control
     step ``j`` at ``(s * J + j) * n``. With ``cfg[C_GAP]`` a wrench command is distributed
     with the wrench matrix of ``danchors`` (the controller's model) and delivered through the
-    plant's (``study.loop.run.distribution_model``).
+    plant's (``study.loop.run.distribution_model``). The plant's kind picks the wrench
+    matrix, the plant step and what it records (see the module docstring), the sensor's how a
+    compiled law observes; the loop body is the same for all.
     """
     n, m, K, ratio = cfg[C_N], cfg[C_M], cfg[C_K], cfg[C_RATIO]
     law, wrench_hold, has_box, recheck = cfg[C_LAW], cfg[C_WRENCH_HOLD], cfg[C_BOX], cfg[C_RECHECK]
@@ -145,6 +170,12 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
     bh_v = st[o_bh : o_bh + n]
     wl_v = st[o_wl : o_wl + n]
     cmd_v = st[o_cmd : o_cmd + n]
+    # the plant's and the sensor's kinds
+    pkind, skind = cfg[C_PLANT], cfg[C_SENSOR]
+    rigid = pkind == PLANT_RIGID
+    attach, inertia, inertia_inv = pa[:m], pa[m : m + 3], pa[m + 3 : m + 6]
+    zn = np.zeros(n)
+    tau_varies = ptab.shape[0] > 1
     k = k0
     while k < K:
         given = k == k0 and mode != MODE_FRESH
@@ -156,24 +187,27 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
                     ok = False
             if not ok:
                 return k, DIVERGED
-        lmin = np.inf
-        for j in range(m):
-            ss = 0.0
-            for i in range(n):
-                d = anchors[j, i] - st[o_x + i]
-                ss += d * d
-            length = math.sqrt(ss)
-            lmin = min(lmin, length)
-            for i in range(n):
-                W[i, j] = (anchors[j, i] - st[o_x + i]) / length
-            if gap:
+        if rigid:  # cables from the attachment points p + R b_j (no model gap: refused)
+            lmin = rigid_wrench(x_v, anchors, attach, W)
+        else:
+            lmin = np.inf
+            for j in range(m):
                 ss = 0.0
                 for i in range(n):
-                    d = danchors[j, i] - st[o_x + i]
+                    d = anchors[j, i] - st[o_x + i]
                     ss += d * d
                 length = math.sqrt(ss)
+                lmin = min(lmin, length)
                 for i in range(n):
-                    Wd[i, j] = (danchors[j, i] - st[o_x + i]) / length
+                    W[i, j] = (anchors[j, i] - st[o_x + i]) / length
+                if gap:
+                    ss = 0.0
+                    for i in range(n):
+                        d = danchors[j, i] - st[o_x + i]
+                        ss += d * d
+                    length = math.sqrt(ss)
+                    for i in range(n):
+                        Wd[i, j] = (danchors[j, i] - st[o_x + i]) / length
         if not given and not lmin >= MIN_CABLE_LENGTH:
             return k, DIVERGED
         if tvar:
@@ -186,13 +220,16 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
             if law == LAW_PYTHON:
                 return k, NEED_COMMAND
             jc = k // ratio
-            for i in range(n):
-                p_obs[i] = st[o_x + i]
-                v_obs[i] = st[o_x + n + i]
-            if cfg[C_NOISE]:
+            if skind == SENSOR_TRACKER:
+                tracker_observe(jc, k * dt, x_v, n, J, sp, noise, sst, p_obs, v_obs)
+            else:
                 for i in range(n):
-                    p_obs[i] += p_std * noise[jc, i]
-                    v_obs[i] += v_std * noise[jc, n + i]
+                    p_obs[i] = st[o_x + i]
+                    v_obs[i] = st[o_x + n + i]
+                if cfg[C_NOISE]:
+                    for i in range(n):
+                        p_obs[i] += p_std * noise[jc, i]
+                        v_obs[i] += v_std * noise[jc, n + i]
             code[jc] = envelope_law(
                 lawp, laws, k * dt, p_obs, v_obs, refpv, k, wl_v, sigrow, cmd_v, tmp
             )
@@ -270,7 +307,17 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
             rec[r_F + k * m + j] = F[j]
             st[o_fl + j] = F[j]
         rec[r_un + k] = 0.0 if reach else 1.0
-        if has_dist:
+        if rigid:
+            # the disturbance as a wrench [f, M] held over the step (RigidRig.rk4_step)
+            cosp = rk4_euler(x_v, F, dt, anchors, attach, inertia, inertia_inv, pp,
+                             dist[k] if has_dist else zn, pst, xn)  # fmt: skip
+            if abs(cosp) < MIN_COS_PITCH:
+                return k, PITCH
+        elif pkind == PLANT_DRIVEN:
+            # the winches and elastic cables deliver the commanded tensions F
+            driven_step(k, K, x_v, F, pp, anchors, g, dist[k] if has_dist else zn,
+                        ptab[k] if tau_varies else ptab[0], dt, pst, xn)  # fmt: skip
+        elif has_dist:
             # An external force held over the step is a constant acceleration added to g
             # (the arithmetic of Rig.rk4_step with f_ext).
             for i in range(n):
@@ -289,16 +336,23 @@ def _refresh_cache() -> None:
     """Drop :func:`advance`'s cached machine code when a kernel it calls has changed.
 
     numba invalidates a cached function when *its own* source file changes, not when a function
-    it calls (and compiles into itself) does: after an edit of ``plants/kernels.py`` or
-    ``controllers/envelope_kernel.py`` the stale code would run. The cache is therefore keyed,
-    in a stamp beside it, by a digest of all three sources.
+    it calls (and compiles into itself) does: after an edit of ``plants/kernels.py`` (or another
+    kernel module it calls) the stale code would run. The cache is therefore keyed, in a stamp
+    beside it, by a digest of all their sources.
     """
     import hashlib
     import sys
     from pathlib import Path
 
     digest = hashlib.sha256()
-    for mod in ("plants.kernels", "controllers.envelope_kernel", __name__):
+    for mod in (
+        "plants.kernels",
+        "plants.rigid_kernels",
+        "plants.sensing_kernel",
+        "plants.winch_kernel",
+        "controllers.envelope_kernel",
+        __name__,
+    ):
         digest.update(Path(sys.modules[mod].__file__).read_bytes())
     try:
         stamp = Path(advance._cache._cache_path) / "study_loop_kernels.deps"

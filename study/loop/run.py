@@ -217,7 +217,7 @@ def setup(
         raise SimulationError(f"x0 must have shape ({2 * n},), got {x0.shape}")
     rig.check_position(x0[:n])  # a clear error before anything runs
     if isinstance(rig, RigidRig):
-        check_rigid_run(rig, ref.p, controller, hold_name, disturbance)
+        check_rigid_run(rig, ref.p, controller, hold_name)
     if sensor is None:
         sensor = NoisySensor(*noise, seed=seed)
     sensor.reset(n, J)
@@ -411,16 +411,16 @@ def run_readable(run: Run) -> tuple[int, str, str]:
         if not act.reachable:
             A["unreachable"][k] = True
         w_last, f_last = act.w_applied, act.tension
-        if rigid:
+        f_ext = None if disturbance is None else disturbance.force(t, p, v)
+        if rigid:  # f_ext: a wrench [f, M] (world frame, M about the centre of mass)
             try:
-                x = rig.rk4_step(x, act.tension, dt)
+                x = rig.rk4_step(x, act.tension, dt, f_ext)
             except RigGeometryError as exc:  # pitch reached +-90 deg: Euler angles end there
                 status, message = "diverged", f"t={t:.6g} s: {exc}"
                 k_done = k + 1
                 break
             k_done = k + 1
             continue
-        f_ext = None if disturbance is None else disturbance.force(t, p, v)
         x = rig.rk4_step(x, act.tension, dt, f_ext)
         k_done = k + 1
     return k_done, status, message
@@ -431,7 +431,7 @@ def run_readable(run: Run) -> tuple[int, str, str]:
 PITCH_MARGIN_DEG = 0.5
 
 
-def check_rigid_run(rig: RigidRig, poses: np.ndarray, controller, hold: str, disturbance) -> None:
+def check_rigid_run(rig: RigidRig, poses: np.ndarray, controller, hold: str) -> None:
     """What a rigid-platform run needs beyond the point mass's checks (a clear error if not)."""
     cos_min = np.sin(np.deg2rad(PITCH_MARGIN_DEG))
     near = np.flatnonzero(np.abs(np.cos(poses[:, 4])) < cos_min)
@@ -440,11 +440,6 @@ def check_rigid_run(rig: RigidRig, poses: np.ndarray, controller, hold: str, dis
             f"rig {rig.name!r}: the reference's pitch comes within {PITCH_MARGIN_DEG} deg of "
             f"+-90 deg (theta={poses[near[0], 4]:.6g} rad at sample {int(near[0])}), where the "
             "Euler-angle interface is singular; keep |pitch| below 89.5 deg"
-        )
-    if disturbance is not None:
-        raise SimulationError(
-            f"rig {rig.name!r}: a disturbance is not supported on a rigid platform yet "
-            "(the rigid integrator takes no external wrench)"
         )
     if rig.n_cables < rig.n_dof and ("wrench" in (controller.output, hold)):
         raise SimulationError(
