@@ -81,7 +81,7 @@ def test_a_python_controller_sees_the_tracker_on_the_compiled_loop_as_on_the_rea
     assert np.abs(a.obs_x - a.x[::2]).max() > 1e-4
     # The envelope controller's compiled law observes through the tracker's kernel twin.
     env = run_scenario(_scenario({"sensor": {"delay": 1}}))
-    assert env.meta["loop"] == {"path": "compiled", "controller": "compiled"}
+    assert env.meta["loop"]["path"] == "compiled" and env.meta["loop"]["controller"] == "compiled"
 
 
 def _scenario(effects=None, **kw):

@@ -58,7 +58,8 @@ def test_controllers_track_an_unlimited_6dof_reference(
     ref = _move(rig_name, t1=min(0.7, duration - 0.1))
     rec = simulate(rig, None, make_controller(name, params), ref, duration, period=period)
     assert rec.status == "ok", rec.message
-    assert rec.meta["loop"]["path"] == "python" and "RigidRig" in rec.meta["loop"]["why"]
+    # the one compiled loop: the plant steps in the kernel, the controller called in Python
+    assert rec.meta["loop"]["path"] == "compiled" and rec.meta["loop"]["controller"] == "python"
     worst, last = _errors(rec)
     # The reference moves by MOVE: an error bound well below it means the platform followed.
     assert np.all(worst < bound), (name, worst)
