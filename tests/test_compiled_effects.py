@@ -50,9 +50,8 @@ REF2 = Quintic([0.0, 0.6], [0.1, 0.75], 0.05, 0.25)
 def _same(a, b, rtol=0.0):
     """``a`` (readable) and ``b`` (compiled): the same status, message and arrays; floats bit
     for bit (``rtol=0``) or to ``rtol`` of each array's largest magnitude."""
-    assert a.meta["loop"]["path"] == "python" and b.meta["loop"]["path"] == "compiled", (
-        b.meta["loop"]
-    )
+    loop = b.meta["loop"]
+    assert a.meta["loop"]["path"] == "python" and loop["path"] == "compiled", loop
     assert (a.status, a.message) == (b.status, b.message)
     assert set(a.arrays) == set(b.arrays)
     for key, x in a.arrays.items():
@@ -107,9 +106,15 @@ def test_noise_sensor_and_time_varying_limits_on_the_compiled_law():
     lim = Limits(tension=TensionLimit([1.0, 1.0], sched), box=BoxLimit([-5.0, 28.0], [5.0, 31.0]))
     a, b = _both(
         lambda c: simulate(
-            two_cable(), lim, EnvelopeController(preset="two_cable"), REF2, 0.3,
-            noise=(1e-4, 1e-3), seed=3, compiled=c,
-        )  # fmt: skip
+            two_cable(),
+            lim,
+            EnvelopeController(preset="two_cable"),
+            REF2,
+            0.3,
+            noise=(1e-4, 1e-3),
+            seed=3,
+            compiled=c,
+        )
     )
     _same(a, b)
     assert b.limit_active.any()
@@ -308,7 +313,13 @@ def test_a_rigid_rig_with_a_model_gap_stays_on_the_readable_loop(cogiro):
 def test_a_point_mass_run_with_everything_off_is_as_before():
     """The plant-kind dispatch leaves the point mass's run as it was (one cable, PD)."""
     a, b = _both(
-        lambda c: simulate(one_cable(), None, ComputedTorquePD(period=0.005),
-                           Quintic([1.0], [1.3], 0.05, 0.2), 0.25, compiled=c)  # fmt: skip
+        lambda c: simulate(
+            one_cable(),
+            None,
+            ComputedTorquePD(period=0.005),
+            Quintic([1.0], [1.3], 0.05, 0.2),
+            0.25,
+            compiled=c,
+        )
     )
     _same(a, b)

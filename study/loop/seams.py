@@ -16,7 +16,9 @@ hold           :class:`TensionHold` or :class:`WrenchHold` what the actuator hol
 The loop knows these through the small interfaces below only; see ``docs/architecture.md``
 for how elastic cables, winch dynamics or a 6-DOF platform fit in without touching the loop.
 The compiled loop (:mod:`study.loop.compiled`) takes the defaults (and the noise sensor's
-draws as a table); any other seam object runs on the readable loop and the record says so.
+draws as a table), a time-only disturbance as a table and, for a compiled control law, the
+laser tracker through its kernel twin (:mod:`plants.sensing_kernel`); any other seam object runs
+on the readable loop and the record says so.
 """
 
 from __future__ import annotations
