@@ -40,15 +40,21 @@ The controller's signals are its own: ``meta["signals"]`` carries the units and 
 declares (:class:`controllers.base.Signal`), and ``meta["loop"]`` which loop ran the record
 (``{"path": "compiled" | "python", "controller": "compiled" | "python", "why": ...}``).
 
-Format versions: 2 (``_format`` in the file) renamed the wall time of each controller step
+Format versions (``_format`` in the file): 3 stores each array once and compactly (see
+:mod:`study.runs.recordio`): an array constant over the run is kept as one row, an array equal to
+another one (``tension`` of a one-cable rig is ``w_applied``; ``env_lower`` is the held
+``sig_env_lower``), ``t`` (``k dt``), ``t_ctrl`` (every ``ratio``-th ``t``) and a held plant-rate
+copy of a control-rate signal are kept as a rule in ``_layout``, the step statuses as codes;
+large float arrays are stored uncompressed (deflate costs more than the run and saves a third).
+Every rule is checked bit for bit before it is used, and :meth:`Record.load` expands the arrays,
+so a reader gets the same arrays as before. 2 renamed the wall time of each controller step
 from ``solve_time`` to ``step_time`` (``solver_time`` is the solver's own) and records the
 envelope only for controllers that declare one. Version-1 files (no ``_format``) load with
-``solve_time`` renamed; ``rec.solve_time`` still reads ``step_time``.
+``solve_time`` renamed; ``rec.solve_time`` still reads ``step_time``. Formats 1, 2 and 3 load.
 """
 
 from __future__ import annotations
 
-import io
 import json
 import os
 from dataclasses import dataclass, field
@@ -57,10 +63,12 @@ from typing import Any
 
 import numpy as np
 
+from .recordio import LayoutError, decode, encode, layout_text, write_npz
+
 __all__ = ["Record", "RecordError", "PLANT_FIELDS", "CTRL_FIELDS", "STATUSES", "FORMAT"]
 
 #: The record format this code writes (see the module docstring).
-FORMAT = 2
+FORMAT = 3
 # Renamed arrays: either name reads the array (records built in memory by old code too).
 _ALIASES = {"solve_time": "step_time", "step_time": "solve_time"}
 
@@ -123,13 +131,26 @@ class Record:
         return None if arr is None else self.arrays["xd"] + arr
 
     # ------------------------------------------------------------------ files
-    def save(self, path: str | os.PathLike) -> Path:
+    def save(self, path: str | os.PathLike, *, compress: bool = False, sync: bool = True) -> Path:
         """Write the record as ``.npz`` atomically (temp file in the same folder, then rename).
 
         The target must be a regular file or a new path: a symbolic link, a FIFO, a device or
         a folder is refused with :class:`RecordError` (replacing it would destroy it, writing
         through it would write elsewhere). A failed write (disk full) raises ``OSError`` naming
         ``path``, and leaves no temporary file and any previous file intact.
+
+        Parameters
+        ----------
+        path : path
+            The ``.npz`` file to write (format :data:`FORMAT`, see the module docstring).
+        compress : bool
+            Deflate the large float arrays too (about a third smaller, and several times the
+            CPU time of writing them as they are; :mod:`study.runs.recordio`).
+        sync : bool
+            Flush the file to the disk before the rename (``fsync``). The runner's workers
+            pass False: an ``fsync`` costs more than a short run, the rename is atomic for
+            every reader whatever happens to the writing process, and a record a power loss
+            cut short fails :meth:`load`, so a resume runs it again.
         """
         from .resultsio import ResultsError, atomic_write, check_target
 
@@ -142,17 +163,16 @@ class Record:
             path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise OSError(exc.errno, exc.strerror, str(path.parent)) from None
-        buf = io.BytesIO()
-        np.savez_compressed(
-            buf,
-            **self.arrays,
+        members, layout = encode(self.arrays)
+        members.update(
             _status=np.array(self.status),
             _message=np.array(self.message),
             _meta=np.array(json.dumps(self.meta, default=_json_default)),
+            _layout=np.array(layout_text(layout)),
             _format=np.array(FORMAT),
         )
         try:
-            atomic_write(path, buf.getvalue())
+            atomic_write(path, write_npz(members, compress), sync=sync)
         except ResultsError as exc:  # the target changed kind since the check
             raise RecordError(str(exc)) from None
         return path
@@ -176,6 +196,15 @@ class Record:
         try:
             with np.load(path, allow_pickle=False) as data:
                 loaded = {k: data[k] for k in data.files}  # an object array raises here
+                if "_layout" in loaded:  # format 3: arrays kept once, by rule (recordio)
+                    try:
+                        layout = json.loads(str(loaded.pop("_layout")))
+                    except (ValueError, RecursionError):
+                        raise bad("its _layout is not valid JSON") from None
+                    try:
+                        loaded = decode(loaded, layout)
+                    except LayoutError as exc:
+                        raise bad(f"its _layout does not fit its arrays: {exc}") from None
                 if "step_time" not in loaded and "solve_time" in loaded:
                     # Format 1 (and records built in memory by old code): the wall time of
                     # each control step was called solve_time.

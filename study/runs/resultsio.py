@@ -184,12 +184,14 @@ _UMASK = os.umask(0o022)
 os.umask(_UMASK)
 
 
-def atomic_write(path: str | os.PathLike, data: bytes | str) -> Path:
+def atomic_write(path: str | os.PathLike, data: bytes | str, *, sync: bool = True) -> Path:
     """Write ``data`` to ``path`` atomically: a reader sees the old file or the new one, whole.
 
     The target must be a regular file or new (:func:`check_target`). A failure (disk full, no
     permission) removes the temporary file and raises ``OSError`` naming ``path`` itself, not
-    the temporary file.
+    the temporary file. ``sync`` (default) flushes the file to the disk before the rename, so
+    that it survives a power loss too; without it the rename is atomic for every process, and
+    only an operating-system crash may leave the file empty or cut short.
     """
     path = check_target(path)
     raw = data.encode("utf-8") if isinstance(data, str) else bytes(data)
@@ -202,7 +204,8 @@ def atomic_write(path: str | os.PathLike, data: bytes | str) -> Path:
             os.fchmod(fh.fileno(), 0o666 & ~_UMASK)
             fh.write(raw)
             fh.flush()
-            os.fsync(fh.fileno())
+            if sync:
+                os.fsync(fh.fileno())
         os.replace(tmp, path)
     except OSError as exc:
         if tmp is not None:

@@ -158,7 +158,7 @@ def execute_run(task: Task) -> Result:
             return Result(task.id, rec, rec.status, rec.message, wall)
         # Stream: the record goes to disk from here; the runner gets its row's worth.
         try:
-            rec.save(task.save_to)
+            rec.save(task.save_to, sync=False)  # see Record.save: an fsync costs more than a run
         except (OSError, RecordError):
             # Not the run's fault (a full disk): the runner saves it again and stops the
             # study on the error, naming the file, as for a record it saves itself.
