@@ -303,3 +303,39 @@ def test_drive_metrics_of_a_bench_run_agree_with_the_drive_record():
         100 * np.nanmax(np.abs(rec.arrays["motor_torque"][:, 0])) / 1.01
     )
     assert m["slack_time"] == rec.meta["effects"]["slack"]["slack_time"][0] == 0.0
+
+
+@pytest.mark.parametrize("preset", ["one_cable", "two_cable", "four_cable", "four_floor"])
+def test_demand_reachability_is_the_distributors_at_every_step(preset):
+    # demand_check settles most steps by a batched solve: at every step its verdict must be
+    # the actuator's own distributor's (the per-step reference), near the bounds too.
+    from plants import Actuator, Schedule, two_cable
+
+    if preset == "one_cable":
+        rig, ref = one_cable(), Sinusoid(1.0, 0.3, 1.5)
+    elif preset == "two_cable":
+        rig, ref = two_cable(), Stack((Sinusoid(0.0, 0.4, 0.9), Sinusoid(0.7, 0.2, 1.3)))
+    else:
+        rig = four_cable()  # redundant: tensions nearest its 20 N preload
+        ref = Stack((Sinusoid(0.0, 0.15, 0.8), Sinusoid(0.6, 0.1, 1.2)))
+    m = rig.n_cables
+    # A cap that moves in time, so that the bounds cross the tensions many times.
+    weight = rig.mass * rig.gravity
+    low = 0.7 if m < 4 else 0.3  # four cables share the weight
+    cap = Schedule([0.0, 0.6, 1.2], [[low * weight] * m, [3.0 * weight] * m, [1.2 * weight] * m])
+    floor = 0.3 * weight if preset == "four_floor" else 0.0  # a lower bound that binds too
+    limits = Limits(tension=TensionLimit(floor, cap, n_cables=m))
+    dt, T = 0.002, 1.8
+    res = demand_check(rig, limits, ref, T, dt)
+    act = Actuator(rig, limits)
+    sample = ref.sample(res.t)
+    expect = np.array(
+        [
+            not act.distributor.distribute(
+                rig.wrench_matrix(sample.p[k], check=False), res.w_ff[k], *act.tension_bounds(t)
+            ).reachable
+            for k, t in enumerate(res.t)
+        ]
+    )
+    assert 0 < expect.sum() < len(expect)  # both verdicts occur
+    np.testing.assert_array_equal(res.tension_unreachable, expect)

@@ -314,6 +314,7 @@ def demand_check(
         Slack on the box bounds (numerical noise is not a violation).
     """
     from plants import Actuator, Limits
+    from plants.actuator import bounds_on_grid
 
     limits = limits or Limits()
     K = int(round(duration / dt))
@@ -325,20 +326,17 @@ def demand_check(
     else:
         w_ff = rig.mass * (ref.a - rig.g_vec[None, :])
     act = Actuator(rig, limits)
-    n = rig.n_dof
-    low = np.zeros((K, n), bool)
-    high = np.zeros((K, n), bool)
+    tlo, thi, blo, bhi = bounds_on_grid(limits, rig, t)  # the per-time functions' arithmetic
+    low = w_ff < blo - tol
+    high = w_ff > bhi + tol
+    # The reachability of the feed-forward at each step: a batched test settles the steps whose
+    # exact tensions lie clearly inside the bounds; the rest (and every rig whose geometry the
+    # batch does not know) go through the actuator's own distributor, one step at a time.
+    todo = ~_surely_reachable(rig, act.distributor.preload, ref.p, w_ff, tlo, thi)
     unreach = np.zeros(K, bool)
-    box_const = limits.box is None or not limits.box.time_varying
-    lo_b, hi_b = act.box_bounds(0.0)
-    for k in range(K):
-        if not box_const:
-            lo_b, hi_b = act.box_bounds(t[k])
-        low[k] = w_ff[k] < lo_b - tol
-        high[k] = w_ff[k] > hi_b + tol
-        tlo, thi = act.tension_bounds(t[k])
+    for k in np.flatnonzero(todo):
         W = rig.wrench_matrix(ref.p[k], check=False)
-        unreach[k] = not act.distributor.distribute(W, w_ff[k], tlo, thi).reachable
+        unreach[k] = not act.distributor.distribute(W, w_ff[k], tlo[k], thi[k]).reachable
     infeasible = low.any(axis=1) | high.any(axis=1) | unreach
     out = []
     for i, d in enumerate(rig.dof_names):
@@ -349,3 +347,43 @@ def demand_check(
     out += [{"start": a, "end": b, "reason": "tension"} for a, b in intervals(unreach, t, dt)]
     out += [{"start": a, "end": b, "reason": "any"} for a, b in intervals(infeasible, t, dt)]
     return DemandResult(t, w_ff, low, high, unreach, infeasible, out, dt)
+
+
+def _surely_reachable(
+    rig, preload: np.ndarray, p: np.ndarray, w: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> np.ndarray:
+    """(K,) bool: steps where ``w`` (K, n_dof) N is realisable within ``[lo, hi]`` (K, m) N at
+    the poses ``p`` (K, n_dof) m, decided without doubt by a batched solve.
+
+    ``plants.tension.TensionDistributor.distribute`` first tries the exact tensions (``W^-1 w``,
+    or for more cables than DOF the ones nearest the preload on ``W F = w``) and calls them
+    reachable when they lie within the bounds up to ``INSIDE_TOL``; the same tensions are
+    computed here for all steps at once. A step is "sure" only when they lie inside the bounds
+    by a margin far above the rounding that may differ between the batched and the per-step
+    arithmetic; every other step is left to the distributor itself (False here), so the
+    result is the distributor's. Point-mass rigs only (``plants.rig.Rig``'s own geometry), with
+    no more DOF than cables; for any other rig every step is left to the distributor.
+    """
+    from plants.rig import Rig
+    from plants.tension import INSIDE_TOL
+
+    K, n = w.shape
+    m = rig.n_cables
+    if type(rig).wrench_matrix is not Rig.wrench_matrix or n > m or K == 0:
+        return np.zeros(K, bool)
+    d = rig.anchors[None, :, :] - p[:, None, :]  # (K, m, n), as Rig.cable_vectors
+    length = np.sqrt((d * d).sum(axis=2))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        W = np.swapaxes(d / length[:, :, None], 1, 2)  # (K, n, m)
+        try:
+            if n == m:
+                F = np.linalg.solve(W, w[:, :, None])[:, :, 0]
+            else:
+                r = w - W @ preload
+                G = W @ np.swapaxes(W, 1, 2)
+                F = preload + (np.swapaxes(W, 1, 2) @ np.linalg.solve(G, r[:, :, None]))[:, :, 0]
+        except np.linalg.LinAlgError:  # a singular W at some step: leave all to the distributor
+            return np.zeros(K, bool)
+        margin = 1e-9 * (1.0 + np.abs(F))
+        inside = (F >= lo - INSIDE_TOL + margin) & (F <= hi + INSIDE_TOL - margin)
+    return inside.all(axis=1) & np.isfinite(F).all(axis=1)
