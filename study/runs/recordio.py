@@ -34,7 +34,9 @@ from __future__ import annotations
 
 import io
 import json
+import struct
 import zipfile
+import zlib
 from typing import Any
 
 import numpy as np
@@ -241,21 +243,66 @@ def write_npz(members: dict[str, np.ndarray], compress: bool = False) -> bytes:
 
     Float arrays of more than :data:`STORE_ABOVE` values are stored uncompressed unless
     ``compress``; the rest is deflated. Members carry a fixed time stamp, so the same arrays
-    give the same bytes.
+    give the same bytes. The zip is laid out here (:func:`_zip`): :mod:`zipfile`'s own
+    overhead per member was a quarter of the time to save the record of a short run; a record
+    too large for a plain zip (a member or the file past 4 GiB) is written by :mod:`zipfile`
+    with its ZIP64 extensions.
     """
+    entries = []
+    for name, a in members.items():
+        a = np.asarray(a)
+        if a.dtype.hasobject:
+            raise ValueError(f"array {name!r} holds Python objects; records never pickle")
+        big_float = a.dtype.kind in "fc" and a.size > STORE_ABOVE
+        entries.append((f"{name}.npy", _npy(a), compress or not big_float))
+    total = sum(len(data) for _, data, _ in entries)
+    if total < _ZIP32_LIMIT and len(entries) < 0xFFFF:
+        return _zip(entries)
+    return _zipfile(entries)
+
+
+#: Beyond this size a plain zip's 32-bit sizes and offsets do not reach (ZIP64 is needed).
+_ZIP32_LIMIT = 0xFFFFFFFF - 2**20
+_DOS_DATE = (0 << 9) | (1 << 5) | 1  # 1980-01-01, the earliest date a zip can hold
+_MODE = 0o644 << 16  # external attributes: a regular file, rw-r--r-- (as zipfile on Unix)
+
+
+def _zip(entries: list[tuple[str, bytes, bool]]) -> bytes:
+    """A zip of ``(name, data, deflate)`` entries, laid out as :mod:`zipfile` lays it out."""
+    out, central = [], []
+    offset = 0
+    for name, data, deflate in entries:
+        raw = name.encode("ascii")
+        crc = zlib.crc32(data)
+        if deflate:
+            comp = zlib.compressobj(1, zlib.DEFLATED, -15)
+            body = comp.compress(data) + comp.flush()
+        else:
+            body = data
+        method = 8 if deflate else 0
+        fields = (20, 0, method, 0, _DOS_DATE, crc, len(body), len(data), len(raw))
+        local = struct.pack("<4s5HL2L2H", b"PK\x03\x04", *fields, 0)
+        out += (local, raw, body)
+        central.append(
+            struct.pack("<4s2B5H3L5H2L", b"PK\x01\x02", 20, 3, *fields, 0, 0, 0, 0, _MODE, offset)
+            + raw
+        )
+        offset += len(local) + len(raw) + len(body)
+    cd = b"".join(central)
+    n = len(entries)
+    end = struct.pack("<4s4H2LH", b"PK\x05\x06", 0, 0, n, n, len(cd), offset, 0)
+    return b"".join(out) + cd + end
+
+
+def _zipfile(entries: list[tuple[str, bytes, bool]]) -> bytes:
+    """The same zip by :mod:`zipfile`, which adds ZIP64 records where sizes need them."""
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w", allowZip64=True) as zf:
-        for name, a in members.items():
-            a = np.asarray(a)
-            if a.dtype.hasobject:
-                raise ValueError(f"array {name!r} holds Python objects; records never pickle")
-            big_float = a.dtype.kind in "fc" and a.size > STORE_ABOVE
-            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-            info.compress_type = (
-                zipfile.ZIP_STORED if big_float and not compress else zipfile.ZIP_DEFLATED
-            )
-            info.external_attr = 0o644 << 16
-            zf.writestr(info, _npy(a), compresslevel=1)
+        for name, data, deflate in entries:
+            info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED if deflate else zipfile.ZIP_STORED
+            info.external_attr = _MODE
+            zf.writestr(info, data, compresslevel=1)
     return buf.getvalue()
 
 
