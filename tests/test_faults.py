@@ -413,7 +413,7 @@ def test_a_save_error_keeps_the_summary_and_names_the_file(tmp_path, monkeypatch
     lost = out / "runs" / f"{first.ids[1]}.npz"
     lost.unlink()
 
-    def disk_full(self, path):
+    def disk_full(self, path, **options):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
 
     monkeypatch.setattr(Record, "save", disk_full)

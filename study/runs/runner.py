@@ -49,6 +49,7 @@ import errno
 import io
 import json
 import math
+import multiprocessing
 import os
 import platform
 import signal
@@ -191,7 +192,11 @@ _PR_SET_PDEATHSIG = 1
 _HELD_LOCKS: set[int] = set()
 
 
-def _worker_init(runner_pid: int) -> None:
+#: In a local worker: the runner's progress board (see :func:`_run_chunk`), None elsewhere.
+_BOARD = None
+
+
+def _worker_init(runner_pid: int, board=None) -> None:
     """Initializer of each local worker: it dies with its runner and ignores Ctrl-C.
 
     Ctrl-C goes to the whole foreground process group; only the runner acts on it (it saves
@@ -199,6 +204,8 @@ def _worker_init(runner_pid: int) -> None:
     (``PR_SET_PDEATHSIG`` on Linux); a watcher thread does the same elsewhere, or if the
     runner was gone before the worker got here.
     """
+    global _BOARD
+    _BOARD = board
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     interrupts.in_worker()
@@ -226,8 +233,70 @@ def _worker_init(runner_pid: int) -> None:
     threading.Thread(target=watch, name="cdr-study-runner-watch", daemon=True).start()
 
 
-def _new_pool(jobs: int) -> ProcessPoolExecutor:
-    return ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init, initargs=(os.getpid(),))
+def _new_pool(jobs: int, board=None) -> ProcessPoolExecutor:
+    return ProcessPoolExecutor(
+        max_workers=jobs, initializer=_worker_init, initargs=(os.getpid(), board)
+    )
+
+
+# ---------------------------------------------------------------------------- chunks
+#: Plant steps of the runs handed to a local worker in one call (a chunk): about a second of
+#: short runs, so that the round trip to the runner (pickling, IPC, waking two processes on a
+#: busy machine) is paid once per chunk, not once per run. A run longer than this is a chunk.
+CHUNK_STEPS = 200_000
+#: Most runs in one chunk.
+CHUNK_MAX = 64
+
+
+def _run_chunk(fn: Callable, tasks: list, slot: int) -> list:
+    """A worker's entry for a chunk: run the tasks in turn, noting each start on the board.
+
+    The board (two shared numbers per chunk in flight: the index of the run going on and when
+    it started, ``time.monotonic``, which is system-wide) tells the runner which run of a
+    chunk is late or killed its worker, and that the runs before it finished.
+    """
+    out = []
+    for i, task in enumerate(tasks):
+        if _BOARD is not None:
+            with _BOARD.get_lock():
+                _BOARD[2 * slot], _BOARD[2 * slot + 1] = i, time.monotonic()
+        out.append(fn(task))
+    return out
+
+
+def _take_chunk(pending: deque, jobs: int) -> list:
+    """The next chunk: runs up to :data:`CHUNK_STEPS` plant steps, never more than a fair
+    share of what is left (a quarter of it per worker), so that the workers end together."""
+    fair = max(1, min(CHUNK_MAX, len(pending) // (4 * jobs)))
+    chunk, steps = [], 0
+    while pending and len(chunk) < fair:
+        s = getattr(pending[0], "steps", CHUNK_STEPS)
+        if chunk and steps + s > CHUNK_STEPS:
+            break
+        chunk.append(pending.popleft())
+        steps += s
+    return chunk
+
+
+def _salvage(task, since: float) -> Result | None:
+    """The result of a task of a lost chunk whose worker wrote its record after ``since``
+    (``time.time``), read back from the disk; None if there is no such record."""
+    path = getattr(task, "save_to", None)
+    if path is None:
+        return None
+    try:
+        if Path(path).stat().st_mtime < since:
+            return None  # a record of an earlier pass: not this run's
+    except OSError:
+        return None
+    rec = _load_existing(Path(path), task.id)
+    if rec is None:
+        return None
+    try:
+        metrics = run_metrics(rec, task.band)
+    except Exception:
+        return None
+    return Result(task.id, None, rec.status, rec.message, math.nan, metrics)
 
 
 def _kill_pool(pool: ProcessPoolExecutor) -> None:
@@ -254,51 +323,109 @@ def _run_local(
 ) -> Iterator[Result]:
     """Run tasks on a process pool; yields results as they finish (see the module doc).
 
-    ``timeout`` (s) bounds each task: one still running after it is recorded ``timeout``;
-    its pool is killed and rebuilt, and the other tasks in flight are started again.
+    Short runs go to the workers in chunks (:func:`_take_chunk`), at most ``jobs`` chunks in
+    flight; a board shared with the workers says which run of each chunk is going on and
+    since when. ``timeout`` (s) bounds each run: one still running after it is recorded
+    ``timeout``; its pool is killed and rebuilt, the runs of the chunks in flight that had
+    finished are read back from their records and the others started again. When a worker
+    dies, the run each chunk in flight was on is a suspect (rerun alone in a fresh pool).
     """
     pending = deque(tasks)
     jobs = max(1, min(jobs, len(tasks)))  # never more workers than tasks
-    pool = _new_pool(jobs) if tasks else None
-    inflight: dict = {}  # future -> (task, monotonic time it was submitted, its time budget)
+    board = multiprocessing.Array("d", [-1.0] * (2 * jobs)) if tasks else None
+    pool = _new_pool(jobs, board) if tasks else None
+    free = list(range(jobs))
+    # future -> (chunk, its board slot, monotonic and wall time it was submitted)
+    inflight: dict = {}
+
+    def where(fut) -> tuple[int, float, bool]:
+        """(index of the run going on in the chunk, since when (monotonic), started?)."""
+        chunk, slot, t_sub, _ = inflight[fut]
+        with board.get_lock():
+            i, t0 = int(board[2 * slot]), board[2 * slot + 1]
+        return (i, t0, True) if i >= 0 else (0, t_sub, False)
+
+    def lost(fut, finished: int) -> tuple[list[Result], list]:
+        """A chunk that will not return: results read back for its first ``finished`` runs,
+        and the tasks to run again (a run whose record is not there is run again)."""
+        chunk, _, _, since = inflight[fut]
+        back, again = [], []
+        for task in chunk[:finished]:
+            res = _salvage(task, since)
+            (back.append(res) if res is not None else again.append(task))
+        return back, again + chunk[finished:]
+
     try:
         while pending or inflight:
             while pending and len(inflight) < jobs:
-                task = pending.popleft()
-                inflight[pool.submit(fn, task)] = (task, time.monotonic(), _budget(task, timeout))
+                chunk = _take_chunk(pending, jobs)
+                slot = free.pop()
+                with board.get_lock():
+                    board[2 * slot], board[2 * slot + 1] = -1.0, -1.0
+                fut = pool.submit(_run_chunk, fn, chunk, slot)
+                # (wall time less a kernel tick: file times lag the clock by up to one)
+                inflight[fut] = (chunk, slot, time.monotonic(), time.time() - 0.02)
             limit = None
             if timeout:
-                first = min(t0 + b for _, t0, b in inflight.values())
+                first = min(where(f)[1] for f in inflight) + timeout
                 limit = max(0.0, first - time.monotonic())
             done, _ = wait(list(inflight), timeout=limit, return_when=FIRST_COMPLETED)
-            suspects = []
+            broken = False
             for fut in done:
-                task = inflight.pop(fut)[0]
                 try:
-                    yield fut.result()
+                    results = fut.result()
                 except BrokenProcessPool:
-                    suspects.append(task)
+                    broken = True
+                    continue  # handled below with the other chunks in flight
                 except Exception as exc:  # e.g. a result that cannot be pickled
-                    yield Result.failed(task, "error", f"{type(exc).__name__}: {exc}")
+                    back, again = lost(fut, len(inflight[fut][0]))
+                    why = f"{type(exc).__name__}: {exc}"
+                    results = back + [Result.failed(t, "error", why) for t in again]
+                free.append(inflight.pop(fut)[1])
+                yield from results
             now = time.monotonic()
-            late = [f for f, (_, t0, b) in inflight.items() if b and now - t0 >= b]
-            if late and not suspects:
-                for fut in late:
-                    task, t0, _ = inflight.pop(fut)
-                    yield _timed_out(task, timeout, now - t0)
-                # The late runs hold their workers: kill the pool, start the others again.
-                pending.extendleft(reversed([t for t, _, _ in inflight.values()]))
-                inflight.clear()
-                _kill_pool(pool)
-                pool = _new_pool(jobs)
-            if suspects:
-                # The pool is dead: every run in flight is a suspect. Rerun each alone.
-                suspects += [t for t, _, _ in inflight.values()]
-                inflight.clear()
-                _kill_pool(pool)
-                for task in suspects:
-                    yield _run_isolated(task, fn, timeout)
-                pool = _new_pool(jobs)
+            late = set()
+            if timeout and not broken:
+                late = {f for f in inflight if now - where(f)[1] >= timeout}
+            if not (broken or late):
+                continue
+            # The pool is dead, or is killed for the late runs: every chunk in flight stops.
+            # Its finished runs are read back from their records; a late run is a timeout;
+            # when a worker died, the run each chunk was on is a suspect, rerun alone; the
+            # other runs are started again.
+            stop = {f: where(f) for f in inflight}
+            _kill_pool(pool)
+            suspects, again = [], []
+            for fut, (i, t0, started) in stop.items():
+                chunk = inflight[fut][0]
+                try:  # a chunk may have returned since the wait
+                    results = fut.result(timeout=0) if fut.done() else None
+                except Exception:
+                    results = None
+                if results is not None:
+                    yield from results
+                    continue
+                back, rest = lost(fut, i)
+                yield from back
+                current = chunk[i]
+                if fut in late:
+                    yield _timed_out(current, timeout, now - t0)
+                    rest = [t for t in rest if t is not current]
+                elif broken and started:
+                    # The worker may have died just after this run wrote its record.
+                    res = _salvage(current, inflight[fut][3])
+                    yield from [res] if res is not None else []
+                    suspects += [current] if res is None else []
+                    rest = [t for t in rest if t is not current]
+                again += rest
+            if broken and not suspects and again:  # no run had started: blame the first
+                suspects.append(again.pop(0))
+            inflight.clear()
+            free = list(range(jobs))
+            pending.extendleft(reversed(again))
+            for task in suspects:
+                yield _run_isolated(task, fn, timeout)
+            pool = _new_pool(jobs, board)
     finally:
         if pool is not None:
             _kill_pool(pool)
