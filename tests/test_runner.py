@@ -396,3 +396,66 @@ def test_a_local_worker_streams_its_record_to_disk(tmp_path):
     # without save_to (a Dask worker) the record itself comes back
     back = execute_run(Task(run.id, run.spec, "stream", "pd"))
     assert back.metrics is None and np.array_equal(back.record.x, again.x)
+
+
+# ---------------------------------------------------------------------------- chunks
+class HangAtStep5(_Hover):
+    """Never returns from step 5 (a solver stuck in a loop), in a worker only."""
+
+    def at_five(self):
+        if os.getpid() != _LOADER_PID:
+            while True:
+                time.sleep(0.05)
+
+
+def _chunk_tasks(tmp_path, bad, n_ok=39, at=9):
+    """``n_ok`` short hover runs and one run of controller ``bad`` at index ``at``."""
+    from study.runs.tasks import Task
+
+    def tasks(controller, seeds):
+        resolved = load_study(
+            {
+                "name": "chunks",
+                "scenario": {
+                    "rig": "one_cable",
+                    "reference": {"kind": "constant", "position": 1.0},
+                    "duration": 0.02,
+                },
+                "controllers": [{"name": controller, "label": "c"}],
+                "sweep": {"seeds": seeds},
+            }
+        )
+        runs = tmp_path / "runs"
+        return [Task(r.id, r.spec, "chunks", "c", runs / f"{r.id}.npz") for r in resolved.runs]
+
+    ok = tasks(here(_Hover), list(range(n_ok)))
+    odd = tasks(here(bad), [1000])[0]
+    return ok[:at] + [odd] + ok[at:], odd
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+@pytest.mark.parametrize("bad", ["hang", "die"])
+def test_a_run_in_the_middle_of_a_chunk_is_the_one_blamed(tmp_path, bad, jobs):
+    # 40 short runs go to the workers in chunks of several runs. A run that hangs (or kills
+    # its worker) in the middle of a chunk is recorded timeout (crashed) alone: the runs of
+    # its chunk that finished before it are read back from their records, the others run.
+    from study.runs.runner import _run_local
+
+    tasks, odd = _chunk_tasks(tmp_path, HangAtStep5 if bad == "hang" else DieAt5)
+    t0 = time.monotonic()
+    results = list(_run_local(tasks, jobs, timeout=3.0))
+    assert sorted(r.id for r in results) == sorted(t.id for t in tasks)  # each exactly once
+    status = {r.id: r.status for r in results}
+    assert status.pop(odd.id) == ("timeout" if bad == "hang" else "crashed")
+    assert set(status.values()) == {"ok"}
+    by_id = {r.id: r for r in results}
+    for t in tasks:
+        if t is not odd:
+            rec = Record.load(t.save_to)  # every finished run has its record, with metrics
+            assert rec.meta["run_id"] == t.id
+            assert by_id[t.id].metrics["t_end"] == pytest.approx(0.02)
+    if jobs == 1:
+        # the chunk of the bad run held the runs before it: they were read back, not rerun
+        assert sum(np.isnan(r.wall) for r in results if r.id != odd.id) >= 1
+    if bad == "hang":
+        assert time.monotonic() - t0 < 60

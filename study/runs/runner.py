@@ -233,7 +233,31 @@ def _worker_init(runner_pid: int, board=None) -> None:
     threading.Thread(target=watch, name="cdr-study-runner-watch", daemon=True).start()
 
 
+_WARM = {"done": False}
+
+
+def _warm_kernels() -> None:
+    """Load the compiled loop's kernels here, once, before the workers are forked.
+
+    Loading them (numba's machine code from its disk cache, and numba itself) takes seconds in
+    a new process. Forked workers inherit what the runner has loaded: they start warm, a pool
+    rebuilt after a timeout or a crash too, and they share those pages instead of each holding
+    a copy. Pointless, and skipped, when workers are spawned rather than forked.
+    """
+    if _WARM["done"] or multiprocessing.get_start_method() != "fork":
+        return
+    _WARM["done"] = True
+    with contextlib.suppress(Exception):  # only an optimisation: a worker loads them anyway
+        from controllers.registry import resolve
+        from plants import Constant, one_cable
+
+        from .. import loop
+
+        loop.simulate(one_cable(), None, resolve("pd")(), Constant([1.0]), 0.002)
+
+
 def _new_pool(jobs: int, board=None) -> ProcessPoolExecutor:
+    _warm_kernels()
     return ProcessPoolExecutor(
         max_workers=jobs, initializer=_worker_init, initargs=(os.getpid(), board)
     )
