@@ -1,0 +1,178 @@
+"""The record file (format 3): every array back bit for bit, the rules it uses, old formats."""
+
+from __future__ import annotations
+
+import io
+import json
+import zipfile
+
+import numpy as np
+import pytest
+
+from controllers.envelope import EnvelopeController
+from controllers.pd import ComputedTorquePD
+from plants import BoxLimit, Constant, Limits, Quintic, one_cable, two_cable
+from study.loop import simulate
+from study.runs.record import FORMAT, Record, RecordError
+from study.runs.recordio import STORE_ABOVE, _zip, _zipfile, decode, encode, write_npz
+
+
+def _same(a: Record, b: Record) -> None:
+    """Bit-for-bit equality of two records: names in order, shapes, dtypes, every byte."""
+    assert list(a.arrays) == list(b.arrays)
+    for k in a.arrays:
+        x, y = np.asarray(a.arrays[k]), np.asarray(b.arrays[k])
+        assert (x.shape, x.dtype) == (y.shape, y.dtype), k
+        assert x.tobytes() == y.tobytes(), k
+        assert y.flags.writeable, k  # readers get ordinary arrays back
+    assert (a.status, a.message, a.meta) == (b.status, b.message, b.meta)
+
+
+def _envelope(period=None, duration=0.8) -> Record:
+    ctrl = EnvelopeController(params={"preset": "one_cable", "period": period})
+    limits = Limits(box=BoxLimit([-np.inf], [5.2]))
+    return simulate(one_cable(), limits, ctrl, Quintic([0.5], [1.4], 0.1, 0.5), duration)
+
+
+def _rules(path) -> dict:
+    with np.load(path) as data:
+        return json.loads(str(data["_layout"]))["rules"]
+
+
+@pytest.mark.parametrize("period", [None, 0.004])
+def test_an_envelope_record_comes_back_bit_for_bit(tmp_path, period):
+    rec = _envelope(period)
+    path = rec.save(tmp_path / "r.npz")
+    back = Record.load(path)
+    _same(rec, back)
+    rules = _rules(path)
+    kinds = {next(iter(r)) for r in rules.values()}
+    # the rules at work (so that the round trip above is not vacuous)
+    assert rules["t"] == {"arange": 0.001, "rows": 800}
+    assert rules["tension_lower"] == {"const": 800}
+    if period is None:
+        assert rules["env_lower"] == {"same": "sig_env_lower"} and rules["t_ctrl"]["same"] == "t"
+    else:  # 4 plant steps per control step: held copies and every 4th time
+        assert rules["env_lower"] == {"held": "sig_env_lower", "ratio": 4, "rows": 800}
+        assert rules["t_ctrl"] == {"every": "t", "ratio": 4}
+    assert {"arange", "const", "same"} <= kinds
+    assert path.stat().st_size < 0.5 * sum(a.nbytes for a in rec.arrays.values())
+
+
+def test_noise_statuses_and_a_drive_come_back(tmp_path):
+    # A noisy two-cable run with a stop: statuses change, signals are not constant.
+    rec = simulate(
+        two_cable(),
+        Limits(box=BoxLimit([-4.0, -np.inf], [4.0, 30.0])),
+        ComputedTorquePD(),
+        Constant([0.1, 0.7]),
+        0.3,
+        noise=(1e-3, 1e-2),
+        seed=3,
+        period=0.002,
+    )
+    rec.arrays["ctrl_status"][::7] = "fallback"  # text with two labels: stored as codes
+    path = rec.save(tmp_path / "r.npz")
+    _same(rec, Record.load(path))
+    assert _rules(path)["ctrl_status"] == {"labels": ["fallback", "ok"], "dtype": "<U24"}
+
+
+def test_rules_are_checked_bit_for_bit():
+    # Rows equal as numbers but not as bits are not a constant; NaNs of other payloads
+    # neither; arrays equal as numbers but not as bits are not "the same".
+    K = 6
+    t = np.arange(K) * 0.5
+    z = np.arange(K, dtype=float)[:, None]
+    z[0] = -0.0
+    nan = np.full((K, 1), np.nan)
+    nan[2] = np.frombuffer(np.uint64(0x7FF8000000000001).tobytes(), np.float64)
+    twin = z.copy()
+    twin[0] = 0.0  # equal to z as numbers, not as bits
+    signed = np.zeros((K, 1))
+    signed[4] = -0.0  # rows equal as numbers: not a constant
+    arrays = {"t": t, "z": z, "nan": nan, "twin": twin, "signed": signed}
+    arrays["real_const"] = np.full((K, 2), 7.25)
+    members, layout = encode(arrays)
+    assert set(layout["rules"]) == {"t", "real_const"}  # the two rules that hold exactly
+    back = decode(members, layout)
+    for k, a in arrays.items():
+        assert back[k].tobytes() == a.tobytes() and back[k].dtype == a.dtype, k
+
+
+def test_files_are_plain_npz_and_floats_are_stored(tmp_path):
+    rec = _envelope(duration=1.5)  # 1500 rows: more than STORE_ABOVE
+    path = rec.save(tmp_path / "r.npz")
+    with zipfile.ZipFile(path) as zf:
+        assert zf.testzip() is None
+        kinds = {i.filename[:-4]: i.compress_type for i in zf.infolist()}
+    with np.load(path) as data:
+        assert int(data["_format"]) == FORMAT == 3
+        np.testing.assert_array_equal(data["x"], rec.x)  # a stored member is the array itself
+    members, _ = encode(rec.arrays)
+    big = [k for k, a in members.items() if a.dtype.kind == "f" and a.size > STORE_ABOVE]
+    assert "x" in big and all(kinds[k] == zipfile.ZIP_STORED for k in big)
+    assert kinds["limit_active"] == zipfile.ZIP_DEFLATED
+    small = rec.save(tmp_path / "c.npz", compress=True)
+    with zipfile.ZipFile(small) as zf:
+        assert {i.compress_type for i in zf.infolist()} == {zipfile.ZIP_DEFLATED}
+    assert small.stat().st_size < path.stat().st_size
+    _same(rec, Record.load(small))
+
+
+def test_the_zip_is_laid_out_as_zipfile_lays_it_out():
+    rec = _envelope()
+    members, _ = encode(rec.arrays)
+    data = write_npz(members)
+    from study.runs.recordio import _npy
+
+    entries = [
+        (f"{k}.npy", _npy(np.asarray(a)), not (a.dtype.kind == "f" and a.size > STORE_ABOVE))
+        for k, a in members.items()
+    ]
+    assert _zip(entries) == data == _zipfile(entries)  # byte for byte, by an independent writer
+    with zipfile.ZipFile(io.BytesIO(data)) as zf:
+        assert zf.testzip() is None
+
+
+def test_format_2_files_still_load(tmp_path):
+    # The format-2 writer: np.savez_compressed of every array as it is.
+    rec = _envelope(0.004)
+    path = tmp_path / "v2.npz"
+    np.savez_compressed(
+        path,
+        **rec.arrays,
+        _status=np.array(rec.status),
+        _message=np.array(rec.message),
+        _meta=np.array(json.dumps(rec.meta)),
+        _format=np.array(2),
+    )
+    _same(rec, Record.load(path))
+
+
+@pytest.mark.parametrize(
+    "layout, why",
+    [
+        ('{"order": ["t"], "rules": {"t": {"arange": 0.1, "rows": 100000000000}}}', "rows"),
+        ('{"order": ["a", "t"], "rules": {"a": {"same": "t"}}}', "not before it"),
+        ('{"order": ["t", "a"], "rules": {"a": {"spline": 3}}}', "unknown"),
+        ('{"order": ["t", "a"], "rules": {"a": {"held": "t", "ratio": 0, "rows": 3}}}', "past"),
+        ('{"rules": 5}', "not a mapping"),
+        ("[1, 2", "not valid JSON"),
+    ],
+)
+def test_a_bad_layout_is_one_line_naming_the_file(tmp_path, layout, why):
+    rec = _envelope()
+    path = tmp_path / "bad.npz"
+    np.savez(
+        path,
+        **rec.arrays,
+        _status=np.array("ok"),
+        _message=np.array(""),
+        _meta=np.array("{}"),
+        _layout=np.array(layout),
+        _format=np.array(3),
+    )
+    with pytest.raises(RecordError) as info:
+        Record.load(path)
+    msg = str(info.value)
+    assert str(path) in msg and why in msg and "\n" not in msg
