@@ -25,11 +25,14 @@ row is kept until then); runs whose record says ``diverged``, ``controller_error
 results and are kept.
 
 Executors: ``local`` (a :class:`~concurrent.futures.ProcessPoolExecutor` of at most ``jobs``
-workers, never more than there are tasks; at most ``jobs`` runs in flight, so when a worker
-dies only those are suspects: each is rerun alone in a fresh one-worker pool, the one that
-kills it again is recorded ``crashed``, the pool is rebuilt and the sweep goes on; a run past
-the timeout is recorded ``timeout``, its pool killed and rebuilt and the other runs in flight
-started again) and ``dask`` (``dask.distributed``; a cluster by scheduler address, or a
+workers, never more than there are tasks, forked after the compiled loop's kernels are loaded
+here so that they start warm; short runs go in chunks of about :data:`CHUNK_STEPS` plant steps,
+at most ``jobs`` chunks in flight, and a board shared with the workers says which run of each
+chunk is going on and since when. When a worker dies, the run each chunk in flight was on is a
+suspect: each is rerun alone in a fresh one-worker pool, the one that kills it again is
+recorded ``crashed``, the pool is rebuilt and the sweep goes on; a run past the timeout is
+recorded ``timeout``, its pool killed and rebuilt and the other runs in flight started again.
+The runs of a stopped chunk that had finished are read back from their records) and ``dask`` (``dask.distributed``; a cluster by scheduler address, or a
 ``LocalCluster`` on loopback). Workers return the record; only this process writes files, so a
 Dask cluster needs no shared file system.
 
