@@ -32,9 +32,10 @@ chunk is going on and since when. When a worker dies, the run each chunk in flig
 suspect: each is rerun alone in a fresh one-worker pool, the one that kills it again is
 recorded ``crashed``, the pool is rebuilt and the sweep goes on; a run past the timeout is
 recorded ``timeout``, its pool killed and rebuilt and the other runs in flight started again.
-The runs of a stopped chunk that had finished are read back from their records) and ``dask`` (``dask.distributed``; a cluster by scheduler address, or a
-``LocalCluster`` on loopback). Workers return the record; only this process writes files, so a
-Dask cluster needs no shared file system.
+The runs of a stopped chunk that had finished are read back from their records) and
+``dask`` (``dask.distributed``; a cluster by scheduler address, or a ``LocalCluster`` on
+loopback). Local workers write their runs' records; Dask workers return them and this process
+writes them, so a Dask cluster needs no shared file system.
 
 Stopping: local workers ignore Ctrl-C and die with their runner (``PR_SET_PDEATHSIG`` on Linux,
 and a thread watching the parent), so kill -9 of the runner leaves no worker behind. With the
