@@ -905,7 +905,7 @@ def run_study(
                 rec = res.record
                 metrics = res.metrics or {}
                 if rec is not None:
-                    rec.save(runs_dir / f"{run.id}.npz")
+                    rec.save(runs_dir / f"{run.id}.npz", sync=False)  # as the workers do
                     metrics = run_metrics(rec, band)
                 rows[run.id] = _row(
                     run,
