@@ -407,7 +407,7 @@ def bench_sweep(n_cases: int, jobs: int = 2) -> list[dict]:
 
     The run is a subprocess (a fresh results folder, no report); its memory is the resident
     set of the runner and its workers together, sampled every 0.1 s, and the largest single
-    process (``getrusage`` of the children).
+    process (``getrusage`` of the children); the disk, the mean size of a run's record.
     """
     import resource
     import subprocess
@@ -433,6 +433,8 @@ def bench_sweep(n_cases: int, jobs: int = 2) -> list[dict]:
         if proc.returncode:
             raise RuntimeError(f"cdr-study run failed ({proc.returncode}): {err[-500:]}")
         largest = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
+        records = list((Path(tmp) / "out" / "runs").glob("*.npz"))
+        disk = sum(p.stat().st_size for p in records) / max(1, len(records))
         import csv
 
         with open(Path(tmp) / "out" / "summary.csv", newline="") as fh:
@@ -447,6 +449,7 @@ def bench_sweep(n_cases: int, jobs: int = 2) -> list[dict]:
             "per_case_ms": wall / n * 1e3,
             "peak_rss_mb": peak / 2**20,
             "largest_process_mb": largest / 2**20,
+            "record_mb_per_run": disk / 1e6,
             "statuses": ", ".join(f"{c} {s}" for s, c in sorted(statuses.items())),
         }
     ]
