@@ -14,7 +14,7 @@ from controllers.pd import ComputedTorquePD
 from plants import BoxLimit, Constant, Limits, Quintic, one_cable, two_cable
 from study.loop import simulate
 from study.runs.record import FORMAT, Record, RecordError
-from study.runs.recordio import STORE_ABOVE, _zip, _zipfile, decode, encode, write_npz
+from study.runs.recordio import STORE_ABOVE, decode, encode, write_npz
 
 
 def _same(a: Record, b: Record) -> None:
@@ -119,17 +119,16 @@ def test_files_are_plain_npz_and_floats_are_stored(tmp_path):
     _same(rec, Record.load(small))
 
 
-def test_the_zip_is_laid_out_as_zipfile_lays_it_out():
+def test_the_record_is_a_valid_zip_with_the_stated_compression():
     rec = _envelope()
     members, _ = encode(rec.arrays)
     data = write_npz(members)
-    from study.runs.recordio import _npy
-
-    entries = [
-        (f"{k}.npy", _npy(np.asarray(a)), not (a.dtype.kind == "f" and a.size > STORE_ABOVE))
-        for k, a in members.items()
-    ]
-    assert _zip(entries) == data == _zipfile(entries)  # byte for byte, by an independent writer
+    with zipfile.ZipFile(io.BytesIO(data)) as zf:
+        for info in zf.infolist():
+            a = members[info.filename[: -len(".npy")]]
+            stored = a.dtype.kind == "f" and a.size > STORE_ABOVE
+            want = zipfile.ZIP_STORED if stored else zipfile.ZIP_DEFLATED
+            assert info.compress_type == want, info.filename
     with zipfile.ZipFile(io.BytesIO(data)) as zf:
         assert zf.testzip() is None
 

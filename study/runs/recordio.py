@@ -34,9 +34,7 @@ from __future__ import annotations
 
 import io
 import json
-import struct
 import zipfile
-import zlib
 from typing import Any
 
 import numpy as np
@@ -243,10 +241,8 @@ def write_npz(members: dict[str, np.ndarray], compress: bool = False) -> bytes:
 
     Float arrays of more than :data:`STORE_ABOVE` values are stored uncompressed unless
     ``compress``; the rest is deflated. Members carry a fixed time stamp, so the same arrays
-    give the same bytes. The zip is laid out here (:func:`_zip`): :mod:`zipfile`'s own
-    overhead per member was a quarter of the time to save the record of a short run; a record
-    too large for a plain zip (a member or the file past 4 GiB) is written by :mod:`zipfile`
-    with its ZIP64 extensions.
+    give the same bytes. Written by :mod:`zipfile` (ZIP64 where sizes need it); laying the zip
+    out by hand saved about 1 ms a record, not worth a second zip writer to maintain.
     """
     entries = []
     for name, a in members.items():
@@ -255,47 +251,14 @@ def write_npz(members: dict[str, np.ndarray], compress: bool = False) -> bytes:
             raise ValueError(f"array {name!r} holds Python objects; records never pickle")
         big_float = a.dtype.kind in "fc" and a.size > STORE_ABOVE
         entries.append((f"{name}.npy", _npy(a), compress or not big_float))
-    total = sum(len(data) for _, data, _ in entries)
-    if total < _ZIP32_LIMIT and len(entries) < 0xFFFF:
-        return _zip(entries)
     return _zipfile(entries)
 
 
-#: Beyond this size a plain zip's 32-bit sizes and offsets do not reach (ZIP64 is needed).
-_ZIP32_LIMIT = 0xFFFFFFFF - 2**20
-_DOS_DATE = (0 << 9) | (1 << 5) | 1  # 1980-01-01, the earliest date a zip can hold
 _MODE = 0o644 << 16  # external attributes: a regular file, rw-r--r-- (as zipfile on Unix)
 
 
-def _zip(entries: list[tuple[str, bytes, bool]]) -> bytes:
-    """A zip of ``(name, data, deflate)`` entries, laid out as :mod:`zipfile` lays it out."""
-    out, central = [], []
-    offset = 0
-    for name, data, deflate in entries:
-        raw = name.encode("ascii")
-        crc = zlib.crc32(data)
-        if deflate:
-            comp = zlib.compressobj(1, zlib.DEFLATED, -15)
-            body = comp.compress(data) + comp.flush()
-        else:
-            body = data
-        method = 8 if deflate else 0
-        fields = (20, 0, method, 0, _DOS_DATE, crc, len(body), len(data), len(raw))
-        local = struct.pack("<4s5HL2L2H", b"PK\x03\x04", *fields, 0)
-        out += (local, raw, body)
-        central.append(
-            struct.pack("<4s2B5H3L5H2L", b"PK\x01\x02", 20, 3, *fields, 0, 0, 0, 0, _MODE, offset)
-            + raw
-        )
-        offset += len(local) + len(raw) + len(body)
-    cd = b"".join(central)
-    n = len(entries)
-    end = struct.pack("<4s4H2LH", b"PK\x05\x06", 0, 0, n, n, len(cd), offset, 0)
-    return b"".join(out) + cd + end
-
-
 def _zipfile(entries: list[tuple[str, bytes, bool]]) -> bytes:
-    """The same zip by :mod:`zipfile`, which adds ZIP64 records where sizes need them."""
+    """A zip of ``(name, data, deflate)`` entries; deflate at level 1 (fast, most of the gain)."""
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w", allowZip64=True) as zf:
         for name, data, deflate in entries:
