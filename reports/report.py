@@ -55,6 +55,7 @@ import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
 from study.runs.record import Record  # noqa: E402
+from study.runs.resultsio import ResultsError, read_manifest, read_resolved_config  # noqa: E402
 
 from . import claims as C  # noqa: E402
 from .document import Document, atomic_write, compile_pdf  # noqa: E402
@@ -113,21 +114,17 @@ def figure_formats(formats: Sequence[str] | str) -> tuple[str, ...]:
     return tuple(dict.fromkeys(["svg", *items]))
 
 
-def _read_yaml(path: Path) -> dict:
-    if not path.is_file():
-        return {}
-    with open(path, encoding="utf-8") as fh:
-        doc = yaml.safe_load(fh)
-    return doc if isinstance(doc, dict) else {}
-
-
-def _read_json(path: Path) -> dict:
-    if not path.is_file():
+def _read_optional(reader, path: Path) -> dict:
+    """A results-folder file the report can do without (``config.resolved.yaml``,
+    ``manifest.json``), read by ``reader`` from :mod:`study.runs.resultsio`: ``{}`` when it is
+    missing; a file that is there but unusable (edited by hand, cut short, binary) is one
+    :class:`ReportError` line naming it, never a silent empty mapping."""
+    if not path.exists():
         return {}
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError:
-        return {}
+        return reader(path)
+    except ResultsError as exc:
+        raise ReportError(str(exc)) from None
 
 
 def _slug(text: str) -> str:
@@ -302,8 +299,8 @@ def make_report(
     out = results_dir / "report"
     (out / "figures").mkdir(parents=True, exist_ok=True)
     (out / "tables").mkdir(parents=True, exist_ok=True)
-    config = _read_yaml(results_dir / "config.resolved.yaml")
-    manifest = _read_json(results_dir / "manifest.json")
+    config = _read_optional(read_resolved_config, results_dir / "config.resolved.yaml")
+    manifest = _read_optional(read_manifest, results_dir / "manifest.json")
     name = str(config.get("name") or manifest.get("study") or results_dir.name)
     band = float((config.get("metrics") or {}).get("band", 0.01))
 

@@ -598,6 +598,30 @@ def test_report_errors(tmp_path):
         make_report(tmp_path)
 
 
+@pytest.mark.parametrize(
+    "name, text, what",
+    [
+        ("manifest.json", '{"study": "cut', "manifest is not valid JSON"),
+        ("manifest.json", "[1, 2]", "manifest must be a JSON object"),
+        ("config.resolved.yaml", "name: [cut\n", "resolved study is not valid YAML"),
+        ("config.resolved.yaml", "- a\n- b\n", "resolved study must be a mapping"),
+        ("manifest.json", "\0\0binary", "binary data"),
+    ],
+)
+def test_report_names_a_broken_optional_file(tmp_path, name, text, what):
+    """A manifest or resolved study that is there but cut short, edited by hand or replaced is
+    one error line naming the file (the results-folder readers), not a traceback or a silent
+    empty mapping; a missing one is fine (both are optional)."""
+    from reports.report import ReportError
+
+    (tmp_path / "summary.csv").write_text("id,label,status\nr0,pd,ok\n")
+    (tmp_path / name).write_text(text)
+    with pytest.raises(ReportError) as info:
+        make_report(tmp_path, jobs=1)
+    msg = str(info.value)
+    assert name in msg and what in msg and "\n" not in msg
+
+
 def _tiny_study(tmp_path, name="tiny", grid=None, claims=None, label="pd-soft"):
     studyconfig = pytest.importorskip("study.schemas.study")
     runner = pytest.importorskip("study.runs.runner")
