@@ -34,7 +34,6 @@ __all__ = [
     "BoxQP",
     "BlockPattern",
     "zoh_point_mass",
-    "per_dof",
     "horizon_reference",
     "ReferenceTable",
     "wrench_reference",
@@ -499,16 +498,6 @@ def zoh_point_mass(
     B = np.vstack((0.5 * h * h / mass * eye, h / mass * eye))
     c = np.concatenate((0.5 * h * h * g, h * g))
     return A, B, c
-
-
-def per_dof(value, n: int, what: str = "weight") -> np.ndarray:
-    """Broadcast a scalar or list to (n,), checking the length."""
-    arr = np.asarray(value, dtype=float).reshape(-1)
-    if arr.size == 1:
-        return np.full(n, arr[0])
-    if arr.size != n:
-        raise ValueError(f"{what} has {arr.size} entries for {n} DOF")
-    return arr
 
 
 class ReferenceTable:

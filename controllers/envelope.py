@@ -37,6 +37,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import ConfigDict, Field, model_validator
 
+from ._params import per_dof
 from .base import (
     Command,
     CompiledLaw,
@@ -185,16 +186,7 @@ class EnvelopeParams(ControllerParams):
 
     def per_dof(self, n_dof: int) -> dict[str, np.ndarray]:
         """Every per-DOF parameter as an ``(n_dof,)`` array; a clear error on a wrong length."""
-        out = {}
-        for key in PER_DOF:
-            arr = np.asarray(getattr(self, key), dtype=float).reshape(-1)
-            if arr.size not in (1, n_dof):
-                raise ValueError(
-                    f"envelope parameter {key!r} has {arr.size} values for a rig "
-                    f"with {n_dof} DOF (give one number or {n_dof})"
-                )
-            out[key] = np.broadcast_to(arr, (n_dof,)).copy()
-        return out
+        return {k: per_dof(getattr(self, k), n_dof, k, owner="envelope parameter") for k in PER_DOF}
 
 
 # ---------------------------------------------------------------------------- violations

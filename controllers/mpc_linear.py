@@ -51,6 +51,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from pydantic import Field, model_validator
 
+from ._params import per_dof
 from ._qp import (
     OSQP_ACCURATE,
     BoxQP,
@@ -62,7 +63,6 @@ from ._qp import (
     bounds_over,
     horizon_reference,
     osqp_result,
-    per_dof,
     solve_qpsolvers,
     wrench_reference,
     zoh_point_mass,
@@ -135,8 +135,8 @@ class LinearMPC(PresetMixin, Controller):
         self._times = h * np.arange(N + 1)
         self._ref_table = ReferenceTable(ctx, N) if prm.preview else None
         self._A, self._B, self._c = A, B, c = zoh_point_mass(n, rig.mass, rig.g_vec, h)
-        qd = np.concatenate((per_dof(prm.q_pos, n), per_dof(prm.q_vel, n)))
-        rd = per_dof(prm.r, n)
+        qd = np.concatenate((per_dof(prm.q_pos, n, "q_pos"), per_dof(prm.q_vel, n, "q_vel")))
+        rd = per_dof(prm.r, n, "r")
         if np.any(qd < 0) or np.any(rd <= 0):
             raise ValueError("MPC weights: need Q >= 0 and R > 0")
         Q, R = np.diag(qd), np.diag(rd)

@@ -52,6 +52,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from pydantic import Field, model_validator
 
+from ._params import per_dof
 from ._qp import (
     OSQP_ACCURATE,
     BlockPattern,
@@ -64,7 +65,6 @@ from ._qp import (
     distribute,
     horizon_reference,
     osqp_result,
-    per_dof,
     solve_qpsolvers,
     wrench_reference,
 )
@@ -131,8 +131,8 @@ def stage_weights(prm: TensionCostParams, ctx: ControlContext, lin) -> tuple:
     """``Q`` (2n, 2n), ``R`` (m, m) and the terminal ``Q_N`` for a tension-space MPC."""
     rig = ctx.rig
     n, m = rig.n_dof, rig.n_cables
-    Q = np.diag(np.concatenate((per_dof(prm.q_pos, n), per_dof(prm.q_vel, n))))
-    R = np.diag(per_dof(prm.r, m, "r"))
+    Q = np.diag(np.concatenate((per_dof(prm.q_pos, n, "q_pos"), per_dof(prm.q_vel, n, "q_vel"))))
+    R = np.diag(per_dof(prm.r, m, "r", of="cables"))
     if np.any(np.diag(Q) < 0) or np.any(np.diag(R) <= 0):
         raise ValueError("MPC weights: need Q >= 0 and R > 0")
     if prm.terminal == "dare":

@@ -11,6 +11,7 @@ from typing import Annotated
 import numpy as np
 from pydantic import Field
 
+from ._params import per_dof
 from .base import Command, ControlContext, Controller, ControllerParams, Observation
 from .spatial import is_rigid
 
@@ -49,11 +50,3 @@ class ComputedTorquePD(Controller):
             return Command(self._rigid.inverse_dynamics(np.concatenate((obs.p, obs.v)), a))
         w = self._m * (obs.ref.a + self._kp * e + self._kd * de - self._g)
         return Command(w, "wrench")
-
-
-def per_dof(value, n: int, key: str) -> np.ndarray:
-    """A gain given as one number or one per DOF, as an ``(n,)`` array; a clear wrong length."""
-    arr = np.asarray(value, dtype=float).reshape(-1)
-    if arr.size not in (1, n):
-        raise ValueError(f"{key!r} has {arr.size} values for a rig with {n} DOF (give 1 or {n})")
-    return np.broadcast_to(arr, (n,)).copy()

@@ -24,9 +24,9 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
+from ._params import per_dof
 from .base import Command, ControlContext, Controller, ControllerParams, Observation
 from .pd import Gain as PerDof
-from .pd import per_dof
 from .spatial import is_rigid
 
 
