@@ -152,31 +152,49 @@ def tension_reference(
     obs: Observation,
     times: np.ndarray,
     table: ReferenceTable | None = None,
+    cache: dict | None = None,
 ):
     """The state targets and the input reference over the horizon.
 
     Returns ``Rx`` (N+1, 2n) (rows 1..N are the targets), ``Fref`` (N, m) N. With a
-    ``table`` (preview on, ``times`` its grid) both are slices of arrays computed once.
+    ``table`` (preview on, ``times`` its grid) the state targets are slices of it; with a
+    ``cache`` too (a dict the calling controller owns) ``Rx`` and ``Fref`` over the whole
+    table are computed once and each step's are slices of them. The cache is the caller's,
+    never the table's: a table may be shared by controllers whose input references differ.
     """
     N = times.size - 1
-    if table is not None and prm.preview:
+    if table is not None and prm.preview and cache is not None:
         j = table.index(obs.t)
         if j is not None:
-            if not hasattr(table, "Rx"):
-                table.Rx = np.hstack((table.p, table.v))
-                w = wrench_reference(prm.input_reference, ctx.rig, table.a, table.p, table.v)
-                table.Fref = (
-                    np.zeros((len(table.p), ctx.rig.n_cables))
-                    if prm.input_reference == "zero"
-                    else distribute(ctx.rig, table.p, w)
-                )
-            return table.Rx[j : j + N + 1], table.Fref[j : j + N]
-    ref = horizon_reference(ctx, obs, times, prm.preview, prm.extrapolation)
+            Rx, Fref = _table_reference(prm, ctx, table, cache)
+            return Rx[j : j + N + 1], Fref[j : j + N]
+    ref = horizon_reference(ctx, obs, times, prm.preview, prm.extrapolation, table)
     Rx = np.hstack((ref.p, ref.v))
     w = wrench_reference(prm.input_reference, ctx.rig, ref.a[:N], ref.p[:N], ref.v[:N])
     if prm.input_reference == "zero":
         return Rx, np.zeros((N, ctx.rig.n_cables))
     return Rx, distribute(ctx.rig, ref.p[:N], w)
+
+
+def _table_reference(
+    prm: MPCParams, ctx: ControlContext, table: ReferenceTable, cache: dict
+) -> tuple[np.ndarray, np.ndarray]:
+    """``Rx`` (J, 2n) and ``Fref`` (J, m) over the whole ``table``, from ``cache`` (keyed by
+    the table's identity; the entry keeps the table itself, so a new table that happens to
+    reuse a freed one's id is not taken for it). Read-only: the steps get views into them."""
+    hit = cache.get(id(table))
+    if hit is not None and hit[0] is table:
+        return hit[1], hit[2]
+    Rx = np.hstack((table.p, table.v))
+    if prm.input_reference == "zero":
+        Fref = np.zeros((len(table.p), ctx.rig.n_cables))
+    else:
+        w = wrench_reference(prm.input_reference, ctx.rig, table.a, table.p, table.v)
+        Fref = distribute(ctx.rig, table.p, w)
+    for arr in (Rx, Fref):
+        arr.flags.writeable = False
+    cache[id(table)] = (table, Rx, Fref)
+    return Rx, Fref
 
 
 def _flat_map(fun: ca.Function, N: int) -> tuple[ca.Function, list]:
@@ -219,6 +237,8 @@ class TensionMPC(PresetMixin, Controller):
         self._ctx, self._n, self._m, self._N, self._nx = ctx, n, m, N, nx
         self._times = h * np.arange(N + 1)
         self._ref_table = ReferenceTable(ctx, N) if prm.preview else None
+        # Rx, Fref over the table, per table: this controller's own (see tension_reference).
+        self._ref_cache: dict = {}
         sym = symbolic_model(rig)  # plants.symbolic, or plants.rigid_symbolic on 6 DOF
         lin1 = sym.linearization(rig, h, prm.rk4_steps)
         self._lin, self._lin_slices = _flat_map(lin1, N)
@@ -445,7 +465,7 @@ class TensionMPC(PresetMixin, Controller):
         prm, ctx = self.params, self._ctx
         N, nx, m, nX = self._N, self._nx, self._m, self._nX
         x0 = np.concatenate((obs.p, obs.v))
-        Rx, Fref = tension_reference(prm, ctx, obs, self._times, self._ref_table)
+        Rx, Fref = tension_reference(prm, ctx, obs, self._times, self._ref_table, self._ref_cache)
         tk = obs.t + self._times[:N]
         Flo, Fhi = bounds_over(ctx.tension_bounds, tk, self._ten_varies, self._ten_cache)
         blo = bhi = None

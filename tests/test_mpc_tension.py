@@ -254,3 +254,54 @@ def test_scaled_qp_does_not_depend_on_the_units():
     np.testing.assert_allclose(Fa, Fb, rtol=1e-7)
     pa, pb = a._P.diagonal(), b._P.diagonal()
     assert pa.max() / pb.max() > 1e3  # unscaled, the units move the Hessian by 1e6
+
+
+def test_two_tmpcs_sharing_one_reference_table_keep_their_own_input_references():
+    """Each TMPC caches its whole-run targets and tension reference per table on itself, not
+    on the table: two controllers of different settings handed one table (one process, one
+    object) must each plan as they would with a table of their own."""
+    from controllers.mpc_tension import tension_reference
+
+    rig = make_rig("four_cable")
+    ref = _ref("four_cable")
+    ctx = ControlContext(rig, Limits(), ref, 0.01, 2.0)
+    settings = [
+        dict(horizon=10, linearize="reference", input_reference="feedforward"),
+        dict(horizon=10, linearize="reference", input_reference="zero"),
+        dict(horizon=10, linearize="reference", input_reference="hover"),
+    ]
+    shared = [TensionMPC(**s) for s in settings]
+    alone = [TensionMPC(**s) for s in settings]
+    for c in shared + alone:
+        c.reset(ctx)
+    table = shared[0]._ref_table
+    for c in shared[1:]:
+        c._ref_table = table  # one object, as a caller sharing a table would hand it
+    rng = np.random.default_rng(3)
+    times = 0.01 * np.arange(11)
+    for k, j in enumerate((0, 40, 41, 120)):
+        t = j * 0.01
+        s = ref.sample(t)
+        obs = Observation(
+            k,
+            t,
+            s.p + rng.normal(0, 0.003, 2),
+            s.v + rng.normal(0, 0.02, 2),
+            s,
+            np.full(2, np.nan),
+            np.full(4, np.nan),
+        )
+        for c, own in zip(shared, alone, strict=True):  # interleaved: each sees the other's
+            got, want = c.step(obs), own.step(obs)
+            assert got.status == want.status == "ok"
+            np.testing.assert_allclose(got.value, want.value, rtol=0, atol=1e-9)
+            # ... and the reference itself is the one sampled directly, no table at all
+            Rx, Fref = tension_reference(c.params, ctx, obs, times, table, c._ref_cache)
+            Rx0, Fref0 = tension_reference(c.params, ctx, obs, times)
+            np.testing.assert_allclose(Rx, Rx0, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(Fref, Fref0, rtol=0, atol=1e-9)
+    assert not hasattr(table, "Rx") and not hasattr(table, "Fref")
+    # The zero input reference is zero, the others are not: the cases differ in what they cache.
+    zero = tension_reference(shared[1].params, ctx, obs, times, table, shared[1]._ref_cache)[1]
+    ff = tension_reference(shared[0].params, ctx, obs, times, table, shared[0]._ref_cache)[1]
+    assert np.all(zero == 0.0) and np.all(ff > 1.0)
