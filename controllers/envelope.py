@@ -48,7 +48,7 @@ from .base import (
     Signal,
 )
 from .envelope_presets import PAPER_PARAMS
-from .spatial import cable_acceleration, drift, is_rigid, wrench_for_acceleration
+from .spatial import is_rigid, pose_terms, wrench_for_acceleration
 
 __all__ = [
     "EnvelopeParams",
@@ -384,12 +384,18 @@ class EnvelopeController(Controller):
     def step(self, obs: Observation) -> Command:
         rigid = self._rigid
         if rigid is not None:
-            x = np.concatenate((obs.p, obs.v))
-            if self.params.compensate_gravity:
-                self._minus_f = -drift(rigid, x)
+            # M(x), T(x) once per step: the drift, the delivered share and the wrench use them.
+            terms = pose_terms(
+                rigid,
+                np.concatenate((obs.p, obs.v)),
+                obs.w_applied if self._prev is not None else None,
+                drift=self.params.compensate_gravity,
+            )
+            if terms.drift is not None:
+                self._minus_f = -terms.drift
         if self._prev is not None:
             if rigid is not None:
-                self._advance(cable_acceleration(rigid, x, obs.w_applied))
+                self._advance(terms.cable_share)
             else:
                 self._advance(obs.w_applied / self._m)
         phi = obs.p - obs.ref.p
@@ -459,7 +465,7 @@ class EnvelopeController(Controller):
             "clamped": clamped.astype(float),
         }
         if rigid is not None:  # w = T^-T M u = inverse dynamics of u + f
-            return Command(wrench_for_acceleration(rigid, x, u), "wrench", status, signals=signals)
+            return Command(wrench_for_acceleration(terms, u), "wrench", status, signals=signals)
         return Command(self._m * u, "wrench", status, signals=signals)
 
     def _note_violation(self, t: float, violation: np.ndarray, excess: np.ndarray) -> None:

@@ -113,6 +113,58 @@ def test_envelope_compensates_the_pose_dependent_drift(cogiro):
     np.testing.assert_allclose(u[True] - u[False], -f, rtol=1e-9, atol=1e-9)
 
 
+def test_pose_terms_are_the_separate_solves_bit_for_bit(cogiro):
+    """The envelope's per-step model (one LU of M for the drift and the delivered share) gives
+    exactly what solving by M for each alone gives, so sharing the factorisation changes no
+    run; without w or the drift it skips them."""
+    from controllers.spatial import pose_terms, wrench_for_acceleration
+
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        pose = HOME["cogiro"] + rng.normal(0, [0.3, 0.3, 0.3, 0.4, 0.4, 0.4])
+        rate = rng.normal(0, 1.0, 6)
+        x, w = np.concatenate((pose, rate)), rng.normal(0, 200.0, 6)
+        M, T = cogiro.mass_matrix(pose), cogiro.euler_map(pose)
+        terms = pose_terms(cogiro, x, w)
+        f = np.linalg.solve(M, cogiro.gravity_force() - cogiro.coriolis_matrix(pose, rate) @ rate)
+        np.testing.assert_array_equal(terms.drift, f)
+        np.testing.assert_array_equal(terms.cable_share, np.linalg.solve(M, T.T @ w))
+        # the share plus the drift is the plant's own acceleration under w
+        np.testing.assert_allclose(
+            terms.cable_share + terms.drift, cogiro.acceleration(x, w), rtol=1e-12, atol=1e-12
+        )
+        # and the wrench for an acceleration share inverts it
+        np.testing.assert_allclose(
+            wrench_for_acceleration(terms, terms.cable_share), w, rtol=1e-10, atol=1e-9
+        )
+        bare = pose_terms(cogiro, x, None, drift=False)
+        assert bare.drift is None and bare.cable_share is None
+        np.testing.assert_array_equal(bare.M, M)
+
+
+def test_envelope_builds_the_mass_matrix_once_per_step(cogiro, monkeypatch):
+    """One M(x) per control step, not one per quantity that needs it (drift, delivered share,
+    wrench): counted on the rig, over a short run."""
+    calls = []
+    real = type(cogiro).mass_matrix
+    monkeypatch.setattr(
+        type(cogiro), "mass_matrix", lambda self, pose: calls.append(1) or real(self, pose)
+    )
+    ctrl = make_controller("envelope", {})
+    steps = []
+    real_step = ctrl.step
+
+    def counting_step(obs):
+        before = len(calls)
+        cmd = real_step(obs)
+        steps.append(len(calls) - before)
+        return cmd
+
+    ctrl.step = counting_step
+    simulate(cogiro, None, ctrl, _move("cogiro"), 0.02)
+    assert len(steps) == 20 and set(steps) == {1}, steps
+
+
 # ---------------------------------------------------------------------------- limits
 def test_tension_limit_is_applied_through_the_actuator(cogiro):
     """Under a tight upper limit the tensions stay in bounds, W(x) F is the applied wrench,
