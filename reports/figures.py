@@ -197,13 +197,15 @@ def recovery_instants(rec: Record, band: float = 0.01) -> np.ndarray:
 
     Mirrors the recovery metric of ``study.runs.metrics`` (``recovery_<d>``): over every instant
     the limit stops binding (on any DOF), the time until ``|x_d - xd_d| <= band`` first holds
-    again; the worst release sets the mark, at ``release + recovery time``.
+    again, a release after which the limit binds again before the error is back skipped (the
+    next release counts); the worst release sets the mark, at ``release + recovery time``.
 
     Returns
     -------
     (n_dof,) array, s
         NaN where the metric is NaN (the limit never binds, binds until the end, or the error
-        does not come back within the band).
+        does not come back within the band), and where it is zero: a DOF whose error was
+        inside the band at every release had nothing to recover from, so it gets no mark.
     """
     active = np.asarray(rec.limit_active, bool).any(axis=1)
     n = rec.x.shape[1]
@@ -213,17 +215,21 @@ def recovery_instants(rec: Record, band: float = 0.01) -> np.ndarray:
     releases = np.flatnonzero(active[:-1] & ~active[1:]) + 1
     if releases.size == 0:
         return out
+    onsets = np.flatnonzero(~active[:-1] & active[1:]) + 1
     inside = np.abs(rec.error) <= band
     t = rec.t
     for d in range(n):
-        worst, mark = -1.0, np.nan
+        worst, mark = 0.0, np.nan  # strictly longer than zero: only a DOF that left the band
         for r in releases:
             hit = np.flatnonzero(inside[r:, d])
             if hit.size == 0:
                 mark = np.nan
                 break
-            if t[r + hit[0]] - t[r] > worst:
-                worst, mark = t[r + hit[0]] - t[r], t[r + hit[0]]
+            back = r + hit[0]
+            if np.any((onsets > r) & (onsets <= back)):
+                continue  # bound again before the error was back: the next release counts
+            if t[back] - t[r] > worst:
+                worst, mark = t[back] - t[r], t[back]
         out[d] = mark
     return out
 

@@ -13,6 +13,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 import yaml  # noqa: E402
 from figrules import check_figure  # noqa: E402
@@ -166,3 +167,34 @@ def test_sweep_figures_have_one_panel_per_metric_with_values_and_human_labels(pl
         kps = sorted(p["x"] for p in j.payload["rows"])
         assert kps == [300.0, 900.0, 3000.0]
         assert list(j.payload["references"]) == ["ENV"]
+
+
+def test_recovery_marks_stand_only_on_dofs_that_left_the_band(plans):
+    """A recovery mark (the time back inside the band after the limit let go) is drawn on a
+    DOF only if that DOF's error was outside the band when the limit let go: on x, whose
+    reference is still and has no box, the error never leaves the band and gets no mark;
+    every mark sits where its controller's error is back inside the band."""
+    band_mm = 1e3 * 0.01  # the band _plan was given, in the error panels' mm
+    marked = {"x": 0, "z": 0}
+    for jobs, colors in plans:
+        for j in (j for j in jobs if j.kind == "compare"):
+            fig = R.figure_of(j.kind, j.payload, colors)
+            for ax in fig.axes:
+                if not ax.get_ylabel().startswith("$e_"):
+                    continue
+                dof = "x" if ax.get_ylabel().startswith("$e_{x}") else "z"
+                errors = {
+                    ln.get_color(): ln
+                    for ln in ax.get_lines()
+                    if ln.get_gid() is None and not ln.get_label().startswith("_")
+                }
+                for mark in (ln for ln in ax.get_lines() if ln.get_gid() == "recovery"):
+                    marked[dof] += 1
+                    line = errors[mark.get_color()]
+                    t, e = np.asarray(line.get_xdata()), np.abs(line.get_ydata())
+                    t_mark = mark.get_xdata()[0]
+                    assert e[t < t_mark - 1e-9].max() > band_mm, (j.name, dof, line.get_label())
+                    assert e[np.argmin(np.abs(t - t_mark))] <= band_mm + 1e-9
+    # (Here z never recovers within the 1 s runs: no z mark either; the synthetic comparison
+    # of tests/test_reports.py has one.)
+    assert marked["x"] == 0, marked

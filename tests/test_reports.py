@@ -194,7 +194,7 @@ def test_recovery_instants_brute_force_and_metrics():
     rec = synthetic(err=0.05, active=(1.0, 1.5))
     band = 0.01
     inst = F.recovery_instants(rec, band)
-    assert math.isnan(inst[0]) is False and inst[0] == pytest.approx(1.5)  # x error is zero
+    assert math.isnan(inst[0])  # x error is zero: it never left the band, nothing to mark
     # Brute force on z: first sample at/after the release (1.5 s) with |e| <= band.
     t, e = rec.t, np.abs(rec.error[:, 1])
     k = next(k for k in range(len(t)) if t[k] >= 1.5 - 1e-12 and e[k] <= band)
@@ -202,6 +202,7 @@ def test_recovery_instants_brute_force_and_metrics():
     metrics = pytest.importorskip("study.runs.metrics")
     m = metrics.run_metrics(rec, band)
     assert m["recovery_z"] == pytest.approx(inst[1] - 1.5, abs=1e-9)
+    assert m["recovery_x"] == 0.0  # the metric's zero is the figure's "no mark"
     # Never released: no recovery.
     assert np.isnan(F.recovery_instants(synthetic(active=(1.0, 99.0)), band)).all()
 
@@ -214,6 +215,25 @@ def test_comparison_same_axes():
     assert {"envelope", "mpc", "target"} <= set(_labelled_lines(traj_z))
     assert len(_gids(traj_z, "envelope")) == 1
     assert sorted(ln.get_xdata()[0] for ln in _gids(err_z, "recovery")) == [2.0, 2.5]
+
+
+def test_comparison_marks_recovery_only_where_the_error_left_the_band():
+    """x never leaves the band (zero error), mpc's z stays inside it (5 mm < 10 mm): neither
+    gets a recovery mark; envelope's z, 50 mm out when the limit lets go at 1.5 s, gets one
+    where its error is back inside."""
+    band = 0.01
+    recs = {"envelope": synthetic("envelope", err=0.05), "mpc": synthetic("mpc", err=0.005)}
+    palette = Palette()
+    marks = {lab: F.recovery_instants(r, band) for lab, r in recs.items()}
+    fig = F.plot_comparison(recs, marks=marks, palette=palette)
+    err_x, err_z = fig.axes[1], fig.axes[3]
+    assert not _gids(err_x, "recovery")
+    (mark,) = _gids(err_z, "recovery")
+    assert mark.get_color() == palette("envelope")
+    t_mark = mark.get_xdata()[0]
+    rec = recs["envelope"]
+    k = int(np.argmin(np.abs(rec.t - t_mark)))
+    assert abs(rec.error[k, 1]) <= band < abs(rec.error[k - 1, 1]) and t_mark > 1.5
 
 
 def test_sweep_one_line_per_controller_sorted():
