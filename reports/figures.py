@@ -63,6 +63,8 @@ __all__ = [
     "plot_sweep",
     "plot_sweep_metrics",
     "plot_solve_times",
+    "timed_per_step",
+    "COMPILED_STEP_NOTE",
     "plot_rig",
     "plot_rigs",
     "animate_run",
@@ -408,9 +410,17 @@ class _Key:
         if not handles:
             return
         # As few rows as fit the width (7 pt serif: ~0.062 in a character, ~0.35 in for the
-        # handle and the spacing of an entry).
-        est = sum(0.062 * len(n) + 0.35 for n in names)
-        rows = max(1, int(np.ceil(est / (_width_in(fig) - 0.3))))
+        # handle and the spacing of an entry; an entry of two lines is as wide as its longer).
+        # Matplotlib splits the entries into columns as np.array_split does, each column as
+        # wide as its longest entry: one long entry widens its whole column.
+        entry = np.array([0.062 * max(map(len, n.split("\n"))) + 0.35 for n in names])
+        room = _width_in(fig) - 0.3
+        rows = max(1, int(np.ceil(entry.sum() / room)))
+        while rows < len(names):
+            cols = np.array_split(entry, int(np.ceil(len(names) / rows)))
+            if sum(c.max() for c in cols if c.size) <= room:
+                break
+            rows += 1
         ncol = int(np.ceil(len(names) / rows))
         if loc == "outside upper center" and getattr(fig, "_suptitle", None) is not None:
             # Constrained layout stacks a suptitle and an upper legend on each other.
@@ -1281,16 +1291,24 @@ def plot_solve_times(
     width, sharing the percent axis), each with at most that many lines, one legend below;
     with ``ax`` given they must fit on it.
 
+    A record of the compiled law (``meta["loop"]["controller"] == "compiled"``) holds no
+    per-step timings: each control step carries an equal share of the kernel's wall time. Its
+    line is drawn dashed at that mean (a vertical line: every step "takes" it) and the legend
+    says so, instead of a distribution that would look measured.
+
     Parameters
     ----------
     data : records, or mapping label -> (J,) array of step times in s
         For records, ``solve_time`` (the wall time of each ``controller.step``) is used.
     """
     palette = palette or Palette()
+    shared: set[str] = set()  # labels whose step times are equal shares, not timings
     if isinstance(data, Mapping) and all(not isinstance(v, Record) for v in data.values()):
         times = {k: np.asarray(v, float) for k, v in data.items()}
     else:
-        times = {k: r.solve_time for k, r in _as_mapping(data).items()}
+        recs = _as_mapping(data)
+        times = {k: r.solve_time for k, r in recs.items()}
+        shared = {k for k, r in recs.items() if timed_per_step(r) is False}
     times = {k: np.sort(1e3 * v[np.isfinite(v) & (v > 0)]) for k, v in times.items()}
     times = {k: v for k, v in times.items() if v.size}
     if ax is not None and len(times) > MAX_SERIES:
@@ -1311,6 +1329,18 @@ def plot_solve_times(
             for label in group:
                 ms = times[label]
                 c = palette(label)
+                if label in shared:
+                    mean = float(ms.mean())
+                    (ln,) = a.plot(
+                        [mean, mean], [0.0, 100.0], color=c, linestyle="--", label=label, zorder=2
+                    )
+                    ln.set_gid("untimed")
+                    key.controller(label, c)
+                    key.style(
+                        COMPILED_STEP_NOTE,
+                        _proxy_line(color="#555555", linestyle="--", linewidth=1.0),
+                    )
+                    continue
                 p = np.arange(1, ms.size + 1) / ms.size
                 a.step(ms, 100 * p, where="post", color=c, label=label, zorder=2)
                 (md,) = a.plot([np.median(ms)], [50.0], marker="o", markersize=3, color=c)
@@ -1324,11 +1354,27 @@ def plot_solve_times(
         axes[0].set_ylabel("steps at or below (%)")
         _panel_labels(axes)
         if ax is None:
-            key.style("median", _proxy_line(color="#555555", marker="o", linestyle="none"))
+            if set(times) - shared:
+                key.style("median", _proxy_line(color="#555555", marker="o", linestyle="none"))
             key.draw(fig, loc="outside lower center")
         elif times:
             ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     return fig
+
+
+#: What the step-time figure and tables say of a run of the compiled law.
+COMPILED_STEP_NOTE = "compiled law: mean per step,\nnot timed per step"
+
+
+def timed_per_step(rec: Record) -> bool | None:
+    """Whether ``rec``'s step times were measured step by step: False for the compiled law
+    (``meta["loop"]["controller"] == "compiled"``: each step holds an equal share of the
+    kernel's wall time), True for a controller called step by step, None when the record
+    does not say (written before the loop recorded it)."""
+    loop = (rec.meta or {}).get("loop")
+    if not isinstance(loop, Mapping) or "controller" not in loop:
+        return None
+    return loop["controller"] != "compiled"
 
 
 # ---------------------------------------------------------------------------- the rig

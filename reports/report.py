@@ -577,7 +577,9 @@ def _plan(
             FigJob(
                 "solve_times",
                 "Controller step time (wall time of each control step), distribution per "
-                f"controller, in {_title(next(iter(panels)))}.",
+                f"controller, in {_title(next(iter(panels)))}. A controller that ran as the "
+                "compiled law is not timed step by step: its dashed line is the kernel's wall "
+                "time per control step.",
                 "appendix",
                 "solve_times",
                 {"runs": {lab: path(r) for lab, r in first_panel.items()}},
@@ -1037,7 +1039,8 @@ def _draw(
 
 # ---------------------------------------------------------------------------- tables
 def _write_tables(out: Path, rows, roles) -> list[tuple[str, Table]]:
-    tables = results_tables(rows) + [paper_table(rows)]
+    untimed = _untimed_runs(out.parent, rows, roles)
+    tables = results_tables(rows, untimed) + [paper_table(rows)]
     slugs = ["tracking", "effort"][: len(tables) - 1] + ["paper"]
     if len(tables) - 1 > 2:
         slugs = [_slug(t.title) for t in tables[:-1]] + ["paper"]
@@ -1047,6 +1050,31 @@ def _write_tables(out: Path, rows, roles) -> list[tuple[str, Table]]:
         atomic_write(out / "tables" / f"{slug}.csv", tab.to_csv())
         atomic_write(out / "tables" / f"{slug}.tex", tab.to_latex(f"tab:{slug}"))
     return pairs
+
+
+def _untimed_runs(results_dir: Path, rows, roles) -> set[str]:
+    """Ids of the runs whose steps were not timed one by one (the compiled law), as their
+    records say (:func:`reports.figures.timed_per_step`). Such a run gives every step the same
+    share of the kernel's wall time, so only runs whose median step equals their p95 can be
+    one: just their records are opened. A record that cannot be read is left to the figures
+    (which name it)."""
+    from . import figures as F
+
+    if roles["id"] is None:
+        return set()
+    out = set()
+    for r in rows:
+        med, p95 = C._num(r.get("solve_median")), C._num(r.get("solve_p95"))
+        if med is None or p95 is None or med != p95:
+            continue
+        rid = str(r.get(roles["id"]))
+        try:
+            rec = Record.load(results_dir / "runs" / f"{rid}.npz")
+        except (OSError, ValueError):
+            continue
+        if F.timed_per_step(rec) is False:
+            out.add(rid)
+    return out
 
 
 #: Controllers outside a sweep drawn as horizontal reference lines in its plot, at most.

@@ -13,7 +13,7 @@ import csv
 import io
 import math
 import re
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -466,13 +466,20 @@ def _sortable(v):
     return (0, float(v), "") if _num(v) is not None else (1, 0.0, str(v))
 
 
-def results_tables(rows: Sequence[Mapping]) -> list[Table]:
+def results_tables(rows: Sequence[Mapping], untimed: Collection[str] = ()) -> list[Table]:
     """The per-rig, per-controller results: one row per run, sorted by rig, controller and
     swept parameters. Split in two so each fits a page: tracking (max and RMS error per DOF,
     recovery, time at the limit, envelope violations) and effort (max tension per cable,
     median and p95 step time).
 
     Values are the summary's own numbers (in the header's unit; step times in ms).
+
+    Parameters
+    ----------
+    untimed : collection of str
+        Run ids whose steps were not timed one by one (the compiled law: each step holds an
+        equal share of the kernel's wall time): their p95 step reads
+        :data:`UNTIMED_CELL`, their median is that mean per step (said in a note).
     """
     if not rows:
         return []
@@ -507,12 +514,29 @@ def results_tables(rows: Sequence[Mapping]) -> list[Table]:
                 *[r.get(p) for p in roles["params"]],
                 r.get(roles["status"]) if roles["status"] else None,
             ]
+            shared = roles["id"] is not None and str(r.get(roles["id"])) in untimed
             for c in cols:
                 v = _num(r.get(c.name))
+                if shared and c.kind in UNTIMED_KINDS:
+                    cells.append(UNTIMED_CELL)
+                    continue
                 cells.append(math.nan if v is None else c.display(v))
             table.rows.append(cells)
+        if untimed and any(c.kind in UNTIMED_KINDS for c in cols):
+            table.notes.append(
+                f"{UNTIMED_CELL}: a run of the compiled law is not timed step by step; each "
+                "control step holds an equal share of the kernel's wall time, so its median "
+                "step is that mean per step."
+            )
         tables.append(table)
     return tables
+
+
+#: The step-time columns that a run without per-step timings cannot fill (its median is the
+#: mean per step; the summary's solve_max is not tabled).
+UNTIMED_KINDS = ("solve_p95",)
+#: What those cells say for such a run.
+UNTIMED_CELL = "n/a (not timed per step)"
 
 
 def paper_table(rows: Sequence[Mapping], controller: str | None = "envelope") -> Table:

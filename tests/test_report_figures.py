@@ -198,3 +198,29 @@ def test_recovery_marks_stand_only_on_dofs_that_left_the_band(plans):
     # (Here z never recovers within the 1 s runs: no z mark either; the synthetic comparison
     # of tests/test_reports.py has one.)
     assert marked["x"] == 0, marked
+
+
+def test_the_compiled_law_is_said_to_be_untimed_in_the_figure_and_the_tables(plans):
+    """The report's step-time figure draws the compiled law's runs as a mean, and the tables
+    mark exactly the runs whose records say the compiled law ran (every record read here)."""
+    from pathlib import Path
+
+    from study.runs.record import Record
+
+    (jobs, colors), _ = plans
+    (job,) = [j for j in jobs if j.kind == "solve_times"]
+    runs = job.payload["runs"]
+    fig = R.figure_of(job.kind, job.payload, colors)
+    drawn = [ln.get_label() for a in fig.axes for ln in a.get_lines() if ln.get_gid() == "untimed"]
+    compiled = [
+        lab for lab, p in runs.items() if Record.load(p).meta["loop"]["controller"] == "compiled"
+    ]
+    assert compiled and drawn == compiled, (drawn, compiled)
+    out = Path(next(iter(runs.values()))).parent.parent
+    rows = read_summary(out / "summary.csv")
+    want = {
+        str(r["id"])
+        for r in rows
+        if Record.load(out / "runs" / f"{r['id']}.npz").meta["loop"]["controller"] == "compiled"
+    }
+    assert want and R._untimed_runs(out, rows, classify_columns(rows)) == want

@@ -31,6 +31,7 @@ from reports.tables import (  # noqa: E402
     classify_columns,
     paper_table,
     read_summary,
+    results_tables,
 )
 from study import simulate  # noqa: E402
 from study.runs.record import Record  # noqa: E402
@@ -261,6 +262,55 @@ def test_solve_times_cdf_per_controller():
     medians = sorted(ln.get_xdata()[0] for ln in ax.get_lines() if ln.get_marker() == "o")
     assert medians == pytest.approx([0.2, 2.5])
     assert ax.get_xscale() == "log"
+
+
+def test_step_times_of_the_compiled_law_are_drawn_as_a_mean_not_a_distribution():
+    """The compiled law's record holds each step's equal share of the kernel's wall time: the
+    figure draws it as one dashed line at that mean, says so in the legend, and marks no
+    median; a controller timed step by step keeps its distribution."""
+    env, pd = synthetic("envelope"), synthetic("pd", seed=1)
+    share = 2.5e-5  # s, the same for every step, as the compiled loop writes it
+    env.arrays["solve_time"] = np.full(env.t_ctrl.size, share)  # the record's step times
+    env.meta["loop"] = {"path": "compiled", "controller": "compiled"}
+    pd.meta["loop"] = {"path": "compiled", "controller": "python"}
+    assert F.timed_per_step(env) is False and F.timed_per_step(pd) is True
+    fig = F.plot_solve_times({"envelope": env, "pd": pd})
+    ax = fig.axes[0]
+    (flat,) = _gids(ax, "untimed")
+    assert flat.get_label() == "envelope" and flat.get_linestyle() == "--"
+    np.testing.assert_allclose(flat.get_xdata(), [1e3 * share] * 2)  # ms, one x: no spread
+    np.testing.assert_allclose(flat.get_ydata(), [0.0, 100.0])
+    ms = np.sort(1e3 * pd.solve_time)
+    np.testing.assert_allclose(_labelled_lines(ax)["pd"].get_xdata(), ms)  # still a CDF
+    medians = [ln.get_xdata()[0] for ln in ax.get_lines() if ln.get_marker() == "o"]
+    assert medians == pytest.approx([np.median(ms)])  # pd's only
+    legend = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+    assert F.COMPILED_STEP_NOTE in legend and "median" in legend
+    # A record that does not say which loop ran it is drawn as before.
+    del env.meta["loop"]
+    assert F.timed_per_step(env) is None
+    fig = F.plot_solve_times({"envelope": env})
+    assert not _gids(fig.axes[0], "untimed")
+
+
+def test_results_table_says_p95_is_not_available_for_an_untimed_run():
+    rows = [
+        {"id": "a", "label": "ENV", "rig": "two_cable", "status": "ok"},
+        {"id": "b", "label": "PD", "rig": "two_cable", "status": "ok"},
+    ]
+    for r, (med, p95) in zip(rows, ((2.5e-5, 2.5e-5), (2e-5, 6e-5)), strict=True):
+        r.update(solve_median=med, solve_p95=p95, tension_max_1=20.0)
+    (effort,) = [t for t in results_tables(rows, untimed={"a"}) if "step" in t.title]
+    col = effort.headers.index("p95 step (ms)")
+    med = effort.headers.index("median step (ms)")
+    by = {row[1]: row for row in effort.rows}
+    assert by["ENV"][col] == "n/a (not timed per step)"
+    assert by["ENV"][med] == pytest.approx(2.5e-2)  # the mean per step, in ms
+    assert by["PD"][col] == pytest.approx(6e-2)
+    assert any("not timed step by step" in n for n in effort.notes)
+    assert "n/a (not timed per step)" in effort.to_latex("tab:x")
+    (plain,) = [t for t in results_tables(rows) if "step" in t.title]
+    assert plain.rows[0][col] == pytest.approx(2.5e-2) and not plain.notes
 
 
 def test_rig_drawing():
