@@ -22,6 +22,21 @@ def _x0(ref):
     return np.concatenate((s.p, s.v))
 
 
+def _near_reference(ref, k: int, t: float, rng, sd_p: float, sd_v: float) -> Observation:
+    """Step ``k`` at ``t`` s of a four-cable run: the reference plus Gaussian noise (sd m and
+    m/s) on the position and velocity; nothing applied yet."""
+    s = ref.sample(t)
+    return Observation(
+        k,
+        t,
+        s.p + rng.normal(0, sd_p, 2),
+        s.v + rng.normal(0, sd_v, 2),
+        s,
+        np.full(2, np.nan),
+        np.full(4, np.nan),
+    )
+
+
 class Recorder:
     """Wraps a controller and keeps every command it returns (the record keeps W F only)."""
 
@@ -54,16 +69,7 @@ def test_tension_qp_matches_clarabel():
     rng = np.random.default_rng(5)
     for k in range(6):
         t = rng.uniform(0, 1.5)
-        s = ref.sample(t)
-        obs = Observation(
-            k,
-            t,
-            s.p + rng.normal(0, 0.005, 2),
-            s.v + rng.normal(0, 0.03, 2),
-            s,
-            np.full(2, np.nan),
-            np.full(4, np.nan),
-        )
+        obs = _near_reference(ref, k, t, rng, 0.005, 0.03)
         ca, cb = a.step(obs), b.step(obs)
         assert ca.status == "ok" and cb.status == "ok"
         np.testing.assert_allclose(ca.value, cb.value, atol=1e-3)
@@ -281,16 +287,7 @@ def test_two_tmpcs_sharing_one_reference_table_keep_their_own_input_references()
     times = 0.01 * np.arange(11)
     for k, j in enumerate((0, 40, 41, 120)):
         t = j * 0.01
-        s = ref.sample(t)
-        obs = Observation(
-            k,
-            t,
-            s.p + rng.normal(0, 0.003, 2),
-            s.v + rng.normal(0, 0.02, 2),
-            s,
-            np.full(2, np.nan),
-            np.full(4, np.nan),
-        )
+        obs = _near_reference(ref, k, t, rng, 0.003, 0.02)
         for c, own in zip(shared, alone, strict=True):  # interleaved: each sees the other's
             got, want = c.step(obs), own.step(obs)
             assert got.status == want.status == "ok"
