@@ -514,18 +514,7 @@ def plot_trajectory(
         fig, axes = _new_figure(fig, len(dofs), width=width)
         for row, d in enumerate(dofs):
             ax = axes[row, 0]
-            sl = decimate(first.t.size)
-            (tl,) = ax.plot(first.t[sl], first.xd[sl, d], label="target", **TARGET_STYLE, zorder=3)
-            tl.set_gid("target")
-            key.target()
-            for label, rec in recs.items():
-                c = palette(label)
-                sl = decimate(rec.t.size)
-                if label == owner and _has_band(rec, d):
-                    _draw_band(ax, rec, d, sl, c)
-                    key.band(label, c)
-                ax.plot(rec.t[sl], rec.x[sl, d], color=c, label=label, zorder=2)
-                key.controller(label, c)
+            _draw_paths(ax, recs, d, owner, palette, key)
             ax.set_ylabel(f"${_tex(names[d])}$ ({dof_unit(first, d)})")
             _ensure_span(ax, 0.02)
             _shade_all(ax, recs, d, palette, key)
@@ -674,24 +663,33 @@ def plot_comparison(
         fig, axes = _new_figure(fig, len(names), 2, aspect=0.42)
         for d in range(len(names)):
             ax = axes[d, 0]
-            sl = decimate(first.t.size)
-            (tl,) = ax.plot(first.t[sl], first.xd[sl, d], label="target", **TARGET_STYLE, zorder=3)
-            tl.set_gid("target")
-            key.target()
-            for label, rec in recs.items():
-                c = palette(label)
-                sl = decimate(rec.t.size)
-                if label == owner and _has_band(rec, d):
-                    _draw_band(ax, rec, d, sl, c)
-                    key.band(label, c)
-                ax.plot(rec.t[sl], rec.x[sl, d], color=c, label=label, zorder=2)
-                key.controller(label, c)
+            _draw_paths(ax, recs, d, owner, palette, key)
             _fit_to_paths(ax, [first.xd[:, d]] + [r.x[:, d] for r in recs.values()])
             ax.set_ylabel(f"${_tex(names[d])}$ ({dof_unit(first, d)})")
             ax.set_xlim(0.0, _end_time(recs))
             _draw_error(axes[d, 1], recs, d, names[d], dict(marks or {}), palette, key)
         _finish_time_figure(fig, axes, title, key)
     return fig
+
+
+def _draw_paths(
+    ax: Axes, recs: dict[str, Record], d: int, owner: str | None, palette: Palette, key: _Key
+) -> None:
+    """DOF ``d`` of every record against the target (the first record's), with the envelope
+    band of ``owner`` only (one band per panel)."""
+    first = next(iter(recs.values()))
+    sl = decimate(first.t.size)
+    (tl,) = ax.plot(first.t[sl], first.xd[sl, d], label="target", **TARGET_STYLE, zorder=3)
+    tl.set_gid("target")
+    key.target()
+    for label, rec in recs.items():
+        c = palette(label)
+        sl = decimate(rec.t.size)
+        if label == owner and _has_band(rec, d):
+            _draw_band(ax, rec, d, sl, c)
+            key.band(label, c)
+        ax.plot(rec.t[sl], rec.x[sl, d], color=c, label=label, zorder=2)
+        key.controller(label, c)
 
 
 def _fit_to_paths(ax: Axes, paths: list[np.ndarray]) -> None:
