@@ -63,6 +63,8 @@ __all__ = [
     "plot_sweep",
     "plot_sweep_metrics",
     "plot_solve_times",
+    "timed_per_step",
+    "COMPILED_STEP_NOTE",
     "plot_rig",
     "plot_rigs",
     "animate_run",
@@ -197,13 +199,15 @@ def recovery_instants(rec: Record, band: float = 0.01) -> np.ndarray:
 
     Mirrors the recovery metric of ``study.runs.metrics`` (``recovery_<d>``): over every instant
     the limit stops binding (on any DOF), the time until ``|x_d - xd_d| <= band`` first holds
-    again; the worst release sets the mark, at ``release + recovery time``.
+    again, a release after which the limit binds again before the error is back skipped (the
+    next release counts); the worst release sets the mark, at ``release + recovery time``.
 
     Returns
     -------
     (n_dof,) array, s
         NaN where the metric is NaN (the limit never binds, binds until the end, or the error
-        does not come back within the band).
+        does not come back within the band), and where it is zero: a DOF whose error was
+        inside the band at every release had nothing to recover from, so it gets no mark.
     """
     active = np.asarray(rec.limit_active, bool).any(axis=1)
     n = rec.x.shape[1]
@@ -213,17 +217,21 @@ def recovery_instants(rec: Record, band: float = 0.01) -> np.ndarray:
     releases = np.flatnonzero(active[:-1] & ~active[1:]) + 1
     if releases.size == 0:
         return out
+    onsets = np.flatnonzero(~active[:-1] & active[1:]) + 1
     inside = np.abs(rec.error) <= band
     t = rec.t
     for d in range(n):
-        worst, mark = -1.0, np.nan
+        worst, mark = 0.0, np.nan  # strictly longer than zero: only a DOF that left the band
         for r in releases:
             hit = np.flatnonzero(inside[r:, d])
             if hit.size == 0:
                 mark = np.nan
                 break
-            if t[r + hit[0]] - t[r] > worst:
-                worst, mark = t[r + hit[0]] - t[r], t[r + hit[0]]
+            back = r + hit[0]
+            if np.any((onsets > r) & (onsets <= back)):
+                continue  # bound again before the error was back: the next release counts
+            if t[back] - t[r] > worst:
+                worst, mark = t[back] - t[r], t[back]
         out[d] = mark
     return out
 
@@ -402,9 +410,17 @@ class _Key:
         if not handles:
             return
         # As few rows as fit the width (7 pt serif: ~0.062 in a character, ~0.35 in for the
-        # handle and the spacing of an entry).
-        est = sum(0.062 * len(n) + 0.35 for n in names)
-        rows = max(1, int(np.ceil(est / (_width_in(fig) - 0.3))))
+        # handle and the spacing of an entry; an entry of two lines is as wide as its longer).
+        # Matplotlib splits the entries into columns as np.array_split does, each column as
+        # wide as its longest entry: one long entry widens its whole column.
+        entry = np.array([0.062 * max(map(len, n.split("\n"))) + 0.35 for n in names])
+        room = _width_in(fig) - 0.3
+        rows = max(1, int(np.ceil(entry.sum() / room)))
+        while rows < len(names):
+            cols = np.array_split(entry, int(np.ceil(len(names) / rows)))
+            if sum(c.max() for c in cols if c.size) <= room:
+                break
+            rows += 1
         ncol = int(np.ceil(len(names) / rows))
         if loc == "outside upper center" and getattr(fig, "_suptitle", None) is not None:
             # Constrained layout stacks a suptitle and an upper legend on each other.
@@ -498,18 +514,7 @@ def plot_trajectory(
         fig, axes = _new_figure(fig, len(dofs), width=width)
         for row, d in enumerate(dofs):
             ax = axes[row, 0]
-            sl = decimate(first.t.size)
-            (tl,) = ax.plot(first.t[sl], first.xd[sl, d], label="target", **TARGET_STYLE, zorder=3)
-            tl.set_gid("target")
-            key.target()
-            for label, rec in recs.items():
-                c = palette(label)
-                sl = decimate(rec.t.size)
-                if label == owner and _has_band(rec, d):
-                    _draw_band(ax, rec, d, sl, c)
-                    key.band(label, c)
-                ax.plot(rec.t[sl], rec.x[sl, d], color=c, label=label, zorder=2)
-                key.controller(label, c)
+            _draw_paths(ax, recs, d, owner, palette, key)
             ax.set_ylabel(f"${_tex(names[d])}$ ({dof_unit(first, d)})")
             _ensure_span(ax, 0.02)
             _shade_all(ax, recs, d, palette, key)
@@ -658,24 +663,33 @@ def plot_comparison(
         fig, axes = _new_figure(fig, len(names), 2, aspect=0.42)
         for d in range(len(names)):
             ax = axes[d, 0]
-            sl = decimate(first.t.size)
-            (tl,) = ax.plot(first.t[sl], first.xd[sl, d], label="target", **TARGET_STYLE, zorder=3)
-            tl.set_gid("target")
-            key.target()
-            for label, rec in recs.items():
-                c = palette(label)
-                sl = decimate(rec.t.size)
-                if label == owner and _has_band(rec, d):
-                    _draw_band(ax, rec, d, sl, c)
-                    key.band(label, c)
-                ax.plot(rec.t[sl], rec.x[sl, d], color=c, label=label, zorder=2)
-                key.controller(label, c)
+            _draw_paths(ax, recs, d, owner, palette, key)
             _fit_to_paths(ax, [first.xd[:, d]] + [r.x[:, d] for r in recs.values()])
             ax.set_ylabel(f"${_tex(names[d])}$ ({dof_unit(first, d)})")
             ax.set_xlim(0.0, _end_time(recs))
             _draw_error(axes[d, 1], recs, d, names[d], dict(marks or {}), palette, key)
         _finish_time_figure(fig, axes, title, key)
     return fig
+
+
+def _draw_paths(
+    ax: Axes, recs: dict[str, Record], d: int, owner: str | None, palette: Palette, key: _Key
+) -> None:
+    """DOF ``d`` of every record against the target (the first record's), with the envelope
+    band of ``owner`` only (one band per panel)."""
+    first = next(iter(recs.values()))
+    sl = decimate(first.t.size)
+    (tl,) = ax.plot(first.t[sl], first.xd[sl, d], label="target", **TARGET_STYLE, zorder=3)
+    tl.set_gid("target")
+    key.target()
+    for label, rec in recs.items():
+        c = palette(label)
+        sl = decimate(rec.t.size)
+        if label == owner and _has_band(rec, d):
+            _draw_band(ax, rec, d, sl, c)
+            key.band(label, c)
+        ax.plot(rec.t[sl], rec.x[sl, d], color=c, label=label, zorder=2)
+        key.controller(label, c)
 
 
 def _fit_to_paths(ax: Axes, paths: list[np.ndarray]) -> None:
@@ -1275,16 +1289,24 @@ def plot_solve_times(
     width, sharing the percent axis), each with at most that many lines, one legend below;
     with ``ax`` given they must fit on it.
 
+    A record of the compiled law (``meta["loop"]["controller"] == "compiled"``) holds no
+    per-step timings: each control step carries an equal share of the kernel's wall time. Its
+    line is drawn dashed at that mean (a vertical line: every step "takes" it) and the legend
+    says so, instead of a distribution that would look measured.
+
     Parameters
     ----------
     data : records, or mapping label -> (J,) array of step times in s
         For records, ``solve_time`` (the wall time of each ``controller.step``) is used.
     """
     palette = palette or Palette()
+    shared: set[str] = set()  # labels whose step times are equal shares, not timings
     if isinstance(data, Mapping) and all(not isinstance(v, Record) for v in data.values()):
         times = {k: np.asarray(v, float) for k, v in data.items()}
     else:
-        times = {k: r.solve_time for k, r in _as_mapping(data).items()}
+        recs = _as_mapping(data)
+        times = {k: r.solve_time for k, r in recs.items()}
+        shared = {k for k, r in recs.items() if timed_per_step(r) is False}
     times = {k: np.sort(1e3 * v[np.isfinite(v) & (v > 0)]) for k, v in times.items()}
     times = {k: v for k, v in times.items() if v.size}
     if ax is not None and len(times) > MAX_SERIES:
@@ -1305,6 +1327,18 @@ def plot_solve_times(
             for label in group:
                 ms = times[label]
                 c = palette(label)
+                if label in shared:
+                    mean = float(ms.mean())
+                    (ln,) = a.plot(
+                        [mean, mean], [0.0, 100.0], color=c, linestyle="--", label=label, zorder=2
+                    )
+                    ln.set_gid("untimed")
+                    key.controller(label, c)
+                    key.style(
+                        COMPILED_STEP_NOTE,
+                        _proxy_line(color="#555555", linestyle="--", linewidth=1.0),
+                    )
+                    continue
                 p = np.arange(1, ms.size + 1) / ms.size
                 a.step(ms, 100 * p, where="post", color=c, label=label, zorder=2)
                 (md,) = a.plot([np.median(ms)], [50.0], marker="o", markersize=3, color=c)
@@ -1318,11 +1352,27 @@ def plot_solve_times(
         axes[0].set_ylabel("steps at or below (%)")
         _panel_labels(axes)
         if ax is None:
-            key.style("median", _proxy_line(color="#555555", marker="o", linestyle="none"))
+            if set(times) - shared:
+                key.style("median", _proxy_line(color="#555555", marker="o", linestyle="none"))
             key.draw(fig, loc="outside lower center")
         elif times:
             ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     return fig
+
+
+#: What the step-time figure and tables say of a run of the compiled law.
+COMPILED_STEP_NOTE = "compiled law: mean per step,\nnot timed per step"
+
+
+def timed_per_step(rec: Record) -> bool | None:
+    """Whether ``rec``'s step times were measured step by step: False for the compiled law
+    (``meta["loop"]["controller"] == "compiled"``: each step holds an equal share of the
+    kernel's wall time), True for a controller called step by step, None when the record
+    does not say (written before the loop recorded it)."""
+    loop = (rec.meta or {}).get("loop")
+    if not isinstance(loop, Mapping) or "controller" not in loop:
+        return None
+    return loop["controller"] != "compiled"
 
 
 # ---------------------------------------------------------------------------- the rig

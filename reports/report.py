@@ -55,6 +55,7 @@ import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
 from study.runs.record import Record  # noqa: E402
+from study.runs.resultsio import ResultsError, read_manifest, read_resolved_config  # noqa: E402
 
 from . import claims as C  # noqa: E402
 from .document import Document, atomic_write, compile_pdf  # noqa: E402
@@ -113,21 +114,17 @@ def figure_formats(formats: Sequence[str] | str) -> tuple[str, ...]:
     return tuple(dict.fromkeys(["svg", *items]))
 
 
-def _read_yaml(path: Path) -> dict:
-    if not path.is_file():
-        return {}
-    with open(path, encoding="utf-8") as fh:
-        doc = yaml.safe_load(fh)
-    return doc if isinstance(doc, dict) else {}
-
-
-def _read_json(path: Path) -> dict:
-    if not path.is_file():
+def _read_optional(reader, path: Path) -> dict:
+    """A results-folder file the report can do without (``config.resolved.yaml``,
+    ``manifest.json``), read by ``reader`` from :mod:`study.runs.resultsio`: ``{}`` when it is
+    missing; a file that is there but unusable (edited by hand, cut short, binary) is one
+    :class:`ReportError` line naming it, never a silent empty mapping."""
+    if not path.exists():
         return {}
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError:
-        return {}
+        return reader(path)
+    except ResultsError as exc:
+        raise ReportError(str(exc)) from None
 
 
 def _slug(text: str) -> str:
@@ -302,8 +299,8 @@ def make_report(
     out = results_dir / "report"
     (out / "figures").mkdir(parents=True, exist_ok=True)
     (out / "tables").mkdir(parents=True, exist_ok=True)
-    config = _read_yaml(results_dir / "config.resolved.yaml")
-    manifest = _read_json(results_dir / "manifest.json")
+    config = _read_optional(read_resolved_config, results_dir / "config.resolved.yaml")
+    manifest = _read_optional(read_manifest, results_dir / "manifest.json")
     name = str(config.get("name") or manifest.get("study") or results_dir.name)
     band = float((config.get("metrics") or {}).get("band", 0.01))
 
@@ -580,7 +577,9 @@ def _plan(
             FigJob(
                 "solve_times",
                 "Controller step time (wall time of each control step), distribution per "
-                f"controller, in {_title(next(iter(panels)))}.",
+                f"controller, in {_title(next(iter(panels)))}. A controller that ran as the "
+                "compiled law is not timed step by step: its dashed line is the kernel's wall "
+                "time per control step.",
                 "appendix",
                 "solve_times",
                 {"runs": {lab: path(r) for lab, r in first_panel.items()}},
@@ -1040,7 +1039,8 @@ def _draw(
 
 # ---------------------------------------------------------------------------- tables
 def _write_tables(out: Path, rows, roles) -> list[tuple[str, Table]]:
-    tables = results_tables(rows) + [paper_table(rows)]
+    untimed = _untimed_runs(out.parent, rows, roles)
+    tables = results_tables(rows, untimed) + [paper_table(rows)]
     slugs = ["tracking", "effort"][: len(tables) - 1] + ["paper"]
     if len(tables) - 1 > 2:
         slugs = [_slug(t.title) for t in tables[:-1]] + ["paper"]
@@ -1050,6 +1050,31 @@ def _write_tables(out: Path, rows, roles) -> list[tuple[str, Table]]:
         atomic_write(out / "tables" / f"{slug}.csv", tab.to_csv())
         atomic_write(out / "tables" / f"{slug}.tex", tab.to_latex(f"tab:{slug}"))
     return pairs
+
+
+def _untimed_runs(results_dir: Path, rows, roles) -> set[str]:
+    """Ids of the runs whose steps were not timed one by one (the compiled law), as their
+    records say (:func:`reports.figures.timed_per_step`). Such a run gives every step the same
+    share of the kernel's wall time, so only runs whose median step equals their p95 can be
+    one: just their records are opened. A record that cannot be read is left to the figures
+    (which name it)."""
+    from . import figures as F
+
+    if roles["id"] is None:
+        return set()
+    out = set()
+    for r in rows:
+        med, p95 = C._num(r.get("solve_median")), C._num(r.get("solve_p95"))
+        if med is None or p95 is None or med != p95:
+            continue
+        rid = str(r.get(roles["id"]))
+        try:
+            rec = Record.load(results_dir / "runs" / f"{rid}.npz")
+        except (OSError, ValueError):
+            continue
+        if F.timed_per_step(rec) is False:
+            out.add(rid)
+    return out
 
 
 #: Controllers outside a sweep drawn as horizontal reference lines in its plot, at most.

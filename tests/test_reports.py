@@ -31,6 +31,7 @@ from reports.tables import (  # noqa: E402
     classify_columns,
     paper_table,
     read_summary,
+    results_tables,
 )
 from study import simulate  # noqa: E402
 from study.runs.record import Record  # noqa: E402
@@ -194,7 +195,7 @@ def test_recovery_instants_brute_force_and_metrics():
     rec = synthetic(err=0.05, active=(1.0, 1.5))
     band = 0.01
     inst = F.recovery_instants(rec, band)
-    assert math.isnan(inst[0]) is False and inst[0] == pytest.approx(1.5)  # x error is zero
+    assert math.isnan(inst[0])  # x error is zero: it never left the band, nothing to mark
     # Brute force on z: first sample at/after the release (1.5 s) with |e| <= band.
     t, e = rec.t, np.abs(rec.error[:, 1])
     k = next(k for k in range(len(t)) if t[k] >= 1.5 - 1e-12 and e[k] <= band)
@@ -202,6 +203,7 @@ def test_recovery_instants_brute_force_and_metrics():
     metrics = pytest.importorskip("study.runs.metrics")
     m = metrics.run_metrics(rec, band)
     assert m["recovery_z"] == pytest.approx(inst[1] - 1.5, abs=1e-9)
+    assert m["recovery_x"] == 0.0  # the metric's zero is the figure's "no mark"
     # Never released: no recovery.
     assert np.isnan(F.recovery_instants(synthetic(active=(1.0, 99.0)), band)).all()
 
@@ -214,6 +216,25 @@ def test_comparison_same_axes():
     assert {"envelope", "mpc", "target"} <= set(_labelled_lines(traj_z))
     assert len(_gids(traj_z, "envelope")) == 1
     assert sorted(ln.get_xdata()[0] for ln in _gids(err_z, "recovery")) == [2.0, 2.5]
+
+
+def test_comparison_marks_recovery_only_where_the_error_left_the_band():
+    """x never leaves the band (zero error), mpc's z stays inside it (5 mm < 10 mm): neither
+    gets a recovery mark; envelope's z, 50 mm out when the limit lets go at 1.5 s, gets one
+    where its error is back inside."""
+    band = 0.01
+    recs = {"envelope": synthetic("envelope", err=0.05), "mpc": synthetic("mpc", err=0.005)}
+    palette = Palette()
+    marks = {lab: F.recovery_instants(r, band) for lab, r in recs.items()}
+    fig = F.plot_comparison(recs, marks=marks, palette=palette)
+    err_x, err_z = fig.axes[1], fig.axes[3]
+    assert not _gids(err_x, "recovery")
+    (mark,) = _gids(err_z, "recovery")
+    assert mark.get_color() == palette("envelope")
+    t_mark = mark.get_xdata()[0]
+    rec = recs["envelope"]
+    k = int(np.argmin(np.abs(rec.t - t_mark)))
+    assert abs(rec.error[k, 1]) <= band < abs(rec.error[k - 1, 1]) and t_mark > 1.5
 
 
 def test_sweep_one_line_per_controller_sorted():
@@ -241,6 +262,55 @@ def test_solve_times_cdf_per_controller():
     medians = sorted(ln.get_xdata()[0] for ln in ax.get_lines() if ln.get_marker() == "o")
     assert medians == pytest.approx([0.2, 2.5])
     assert ax.get_xscale() == "log"
+
+
+def test_step_times_of_the_compiled_law_are_drawn_as_a_mean_not_a_distribution():
+    """The compiled law's record holds each step's equal share of the kernel's wall time: the
+    figure draws it as one dashed line at that mean, says so in the legend, and marks no
+    median; a controller timed step by step keeps its distribution."""
+    env, pd = synthetic("envelope"), synthetic("pd", seed=1)
+    share = 2.5e-5  # s, the same for every step, as the compiled loop writes it
+    env.arrays["solve_time"] = np.full(env.t_ctrl.size, share)  # the record's step times
+    env.meta["loop"] = {"path": "compiled", "controller": "compiled"}
+    pd.meta["loop"] = {"path": "compiled", "controller": "python"}
+    assert F.timed_per_step(env) is False and F.timed_per_step(pd) is True
+    fig = F.plot_solve_times({"envelope": env, "pd": pd})
+    ax = fig.axes[0]
+    (flat,) = _gids(ax, "untimed")
+    assert flat.get_label() == "envelope" and flat.get_linestyle() == "--"
+    np.testing.assert_allclose(flat.get_xdata(), [1e3 * share] * 2)  # ms, one x: no spread
+    np.testing.assert_allclose(flat.get_ydata(), [0.0, 100.0])
+    ms = np.sort(1e3 * pd.solve_time)
+    np.testing.assert_allclose(_labelled_lines(ax)["pd"].get_xdata(), ms)  # still a CDF
+    medians = [ln.get_xdata()[0] for ln in ax.get_lines() if ln.get_marker() == "o"]
+    assert medians == pytest.approx([np.median(ms)])  # pd's only
+    legend = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+    assert F.COMPILED_STEP_NOTE in legend and "median" in legend
+    # A record that does not say which loop ran it is drawn as before.
+    del env.meta["loop"]
+    assert F.timed_per_step(env) is None
+    fig = F.plot_solve_times({"envelope": env})
+    assert not _gids(fig.axes[0], "untimed")
+
+
+def test_results_table_says_p95_is_not_available_for_an_untimed_run():
+    rows = [
+        {"id": "a", "label": "ENV", "rig": "two_cable", "status": "ok"},
+        {"id": "b", "label": "PD", "rig": "two_cable", "status": "ok"},
+    ]
+    for r, (med, p95) in zip(rows, ((2.5e-5, 2.5e-5), (2e-5, 6e-5)), strict=True):
+        r.update(solve_median=med, solve_p95=p95, tension_max_1=20.0)
+    (effort,) = [t for t in results_tables(rows, untimed={"a"}) if "step" in t.title]
+    col = effort.headers.index("p95 step (ms)")
+    med = effort.headers.index("median step (ms)")
+    by = {row[1]: row for row in effort.rows}
+    assert by["ENV"][col] == "n/a (not timed per step)"
+    assert by["ENV"][med] == pytest.approx(2.5e-2)  # the mean per step, in ms
+    assert by["PD"][col] == pytest.approx(6e-2)
+    assert any("not timed step by step" in n for n in effort.notes)
+    assert "n/a (not timed per step)" in effort.to_latex("tab:x")
+    (plain,) = [t for t in results_tables(rows) if "step" in t.title]
+    assert plain.rows[0][col] == pytest.approx(2.5e-2) and not plain.notes
 
 
 def test_rig_drawing():
@@ -596,6 +666,30 @@ def test_report_errors(tmp_path):
 
     with pytest.raises(ReportError, match="summary.csv"):
         make_report(tmp_path)
+
+
+@pytest.mark.parametrize(
+    "name, text, what",
+    [
+        ("manifest.json", '{"study": "cut', "manifest is not valid JSON"),
+        ("manifest.json", "[1, 2]", "manifest must be a JSON object"),
+        ("config.resolved.yaml", "name: [cut\n", "resolved study is not valid YAML"),
+        ("config.resolved.yaml", "- a\n- b\n", "resolved study must be a mapping"),
+        ("manifest.json", "\0\0binary", "binary data"),
+    ],
+)
+def test_report_names_a_broken_optional_file(tmp_path, name, text, what):
+    """A manifest or resolved study that is there but cut short, edited by hand or replaced is
+    one error line naming the file (the results-folder readers), not a traceback or a silent
+    empty mapping; a missing one is fine (both are optional)."""
+    from reports.report import ReportError
+
+    (tmp_path / "summary.csv").write_text("id,label,status\nr0,pd,ok\n")
+    (tmp_path / name).write_text(text)
+    with pytest.raises(ReportError) as info:
+        make_report(tmp_path, jobs=1)
+    msg = str(info.value)
+    assert name in msg and what in msg and "\n" not in msg
 
 
 def _tiny_study(tmp_path, name="tiny", grid=None, claims=None, label="pd-soft"):
