@@ -280,7 +280,9 @@ def fault_study() -> dict:
                 },
             },
         ],
-        # The blast without limits overflows the state; with them, the tension solver fails.
+        # The blast without limits overflows the state; with the box, the box absorbs it: the
+        # x components of the two (symmetric) cables cancel exactly, the z wrench (inf) is
+        # clipped to the box, and the run is a saturated but finite one.
         "sweep": {"grid": {"blast:limits": [{}]}},
     }
 
@@ -299,12 +301,15 @@ def test_faults_in_a_sweep_are_recorded_and_partial_files_never_taken(tmp_path):
         "pd": "ok",
         "inf": "controller_error",
         "blast": "diverged",
-        "blast_boxed": "solver_failed",
+        "blast_boxed": "ok",
         "mpc_iter1": "ok",
         "mpc_time": "ok",
     }
     assert "not finite" in by["inf"]["message"] and "control step 5" in by["inf"]["message"]
     assert "not finite" in by["blast"]["message"]
+    boxed = res.record(by["blast_boxed"]["id"])
+    assert boxed.limit_active[:, 1].all() and np.isfinite(boxed.tension).all()
+    assert boxed.w_applied[:, 1].max() <= 29.42 + 1e-9 and np.abs(boxed.w_applied[:, 0]).max() < 1e-9
     assert len(res.record(by["inf"]["id"]).t) == 5  # kept up to the faulty step
     for label in ("mpc_iter1", "mpc_time"):
         rec = res.record(by[label]["id"])
