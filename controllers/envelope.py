@@ -222,7 +222,7 @@ def violation_summary(rec) -> ViolationSummary:
 
     Parameters
     ----------
-    rec : study.runs.record.Record
+    rec : study.core.record.Record
         Needs the signals ``sig_violation`` and ``sig_excess`` ((J, n_dof)) and ``t_ctrl``.
     """
     viol = np.asarray(rec.arrays["sig_violation"]) > 0.5

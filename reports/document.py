@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from study.runs.resultsio import atomic_write as _atomic_write
+from study.core.resultsio import atomic_write as _atomic_write
 
 __all__ = ["lit", "text", "Document", "atomic_write", "compile_pdf", "label_id"]
 
@@ -23,7 +23,7 @@ __all__ = ["lit", "text", "Document", "atomic_write", "compile_pdf", "label_id"]
 def atomic_write(path: Path | str, data: bytes | str) -> Path:
     """Write ``data`` to ``path`` atomically, its folder made first: a reader (or a kill -9
     half-way) sees the old file or the new one, never a truncated one
-    (:func:`study.runs.resultsio.atomic_write`, the one implementation)."""
+    (:func:`study.core.resultsio.atomic_write`, the one implementation)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     return _atomic_write(path, data)

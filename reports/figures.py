@@ -1,7 +1,7 @@
 """Paper figures from run records: each function takes data (and ``ax=None`` or ``fig=None``),
 draws, and returns the figure. Nothing here writes a file (that is :mod:`reports.report`).
 
-``records`` arguments accept one :class:`~study.runs.record.Record`, a sequence of them, or a
+``records`` arguments accept one :class:`~study.core.record.Record`, a sequence of them, or a
 mapping ``label -> Record``; a record's label is its controller label (see :func:`record_label`).
 Artists that tests and readers look for carry a ``gid``: ``"target"``, ``"envelope"`` (band),
 ``"limit-active"`` (shaded intervals), ``"limit"`` (tension, box or torque limit lines),
@@ -28,7 +28,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, NullFormatter
 
-from study.runs.record import Record
+from study.core.record import Record
 
 from .labels import human_label, metric_label
 from .style import (

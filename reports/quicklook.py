@@ -15,7 +15,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from study.runs.record import Record
+from study.core.record import Record
 
 from . import figures as F
 from .errors import ReportError

@@ -54,8 +54,8 @@ matplotlib.use("Agg")  # no display: the report only ever writes files
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
-from study.runs.record import Record  # noqa: E402
-from study.runs.resultsio import ResultsError, read_manifest, read_resolved_config  # noqa: E402
+from study.core.record import Record  # noqa: E402
+from study.core.resultsio import ResultsError, read_manifest, read_resolved_config  # noqa: E402
 
 from . import claims as C  # noqa: E402
 from .document import Document, atomic_write, compile_pdf  # noqa: E402
@@ -116,7 +116,7 @@ def figure_formats(formats: Sequence[str] | str) -> tuple[str, ...]:
 
 def _read_optional(reader, path: Path) -> dict:
     """A results-folder file the report can do without (``config.resolved.yaml``,
-    ``manifest.json``), read by ``reader`` from :mod:`study.runs.resultsio`: ``{}`` when it is
+    ``manifest.json``), read by ``reader`` from :mod:`study.core.resultsio`: ``{}`` when it is
     missing; a file that is there but unusable (edited by hand, cut short, binary) is one
     :class:`ReportError` line naming it, never a silent empty mapping."""
     if not path.exists():

@@ -273,7 +273,7 @@ def workspace_figure(rig, grid, title: str | None = None) -> Figure:
 
 
 def record_rig_figure(record, title: str | None = None) -> Figure:
-    """The 3-D rig drawing of a rigid-platform run (:class:`study.runs.record.Record`): the rig
+    """The 3-D rig drawing of a rigid-platform run (:class:`study.core.record.Record`): the rig
     rebuilt from the record's ``meta["rig"]`` at the run's last pose, with the centre of mass's
     path over the run (what :func:`reports.figures.plot_rig` draws for a rigid rig)."""
     from plants.rigid import RigidRig

@@ -166,7 +166,7 @@ def read_summary(path: str | Path) -> list[dict]:
         One line naming the file, when it is missing, binary, not UTF-8, not CSV, or has rows
         that do not match its header (truncated or edited by hand).
     """
-    from study.runs.resultsio import ResultsError, read_summary_table
+    from study.core.resultsio import ResultsError, read_summary_table
 
     from .errors import ReportError
 

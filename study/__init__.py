@@ -5,10 +5,10 @@ Sub-packages by job: :mod:`study.loop` (the closed loop and its seams), :mod:`st
 :mod:`study.bench` (``cdr-study bench``); :mod:`study.cli` is the command line.
 """
 
+from .core.record import Record
 from .loop import SimulationError, simulate
 from .loop.check import check_controller
 from .runs.api import Results, load_results, run
-from .runs.record import Record
 from .runs.runner import run_study
 from .runs.tasks import run_scenario
 from .schemas.scenario import load_scenario, validate_scenario

@@ -20,10 +20,10 @@ import numpy as np
 
 from reports.errors import ReportError
 
+from .core import interrupts
+from .core.record import RecordError
+from .core.resultsio import ResultsError, check_target
 from .loop import SimulationError
-from .runs import interrupts
-from .runs.record import RecordError
-from .runs.resultsio import ResultsError, check_target
 from .runs.runner import DEFAULT_RUN_TIMEOUT, MAX_JOBS, RunnerError
 from .schemas.yamlio import ConfigError
 

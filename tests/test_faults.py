@@ -27,8 +27,8 @@ from bounds import bounded
 
 import study
 from study.cli import main
-from study.runs.record import Record, RecordError
-from study.runs.resultsio import (
+from study.core.record import Record, RecordError
+from study.core.resultsio import (
     ResultsError,
     atomic_write,
     read_manifest,

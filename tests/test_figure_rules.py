@@ -305,7 +305,7 @@ def test_skip_turns_a_rule_off():
 
 
 def test_odd_number_of_cables_leaves_no_empty_panel(two):
-    from study.runs.record import Record
+    from study.core.record import Record
 
     rec = two["ENV"]
     arrays = dict(rec.arrays)

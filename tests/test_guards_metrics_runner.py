@@ -19,8 +19,8 @@ import study
 from controllers.pd import ComputedTorquePD
 from plants import BoxLimit, Limits, Quintic, Sinusoid, Stack, two_cable
 from study import simulate
+from study.core.record import Record
 from study.runs.metrics import run_metrics
-from study.runs.record import Record
 
 DT = 0.1  # s: a coarse grid keeps the hand computations readable
 

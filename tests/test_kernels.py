@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import study.runs.interrupts as interrupts
+import study.core.interrupts as interrupts
 from controllers.base import Command, ControlContext, Controller, Signal
 from controllers.envelope import EnvelopeController
 from controllers.envelope_kernel import ENVELOPE_SIGNALS, envelope_law

@@ -7,8 +7,8 @@ import pytest
 from scipy.optimize import linprog
 
 from plants import BoxLimit, Limits, Sinusoid, Stack, TensionLimit, four_cable, one_cable
+from study.core.record import Record
 from study.runs.metrics import demand_check, intervals, run_metrics
-from study.runs.record import Record
 from study.runs.tasks import run_scenario
 
 DT = 1e-3

@@ -12,9 +12,9 @@ import pytest
 from controllers.envelope import EnvelopeController
 from controllers.pd import ComputedTorquePD
 from plants import BoxLimit, Constant, Limits, Quintic, one_cable, two_cable
+from study.core.record import FORMAT, Record, RecordError
+from study.core.recordio import STORE_ABOVE, decode, encode, write_npz
 from study.loop import simulate
-from study.runs.record import FORMAT, Record, RecordError
-from study.runs.recordio import STORE_ABOVE, decode, encode, write_npz
 
 
 def _same(a: Record, b: Record) -> None:

@@ -30,8 +30,8 @@ from controllers.base import Command, Controller
 from plants import Constant, Rig, one_cable, two_cable
 from study import simulate
 from study.cli import main
+from study.core.record import Record
 from study.runs.metrics import TIMING_METRICS
-from study.runs.record import Record
 
 ROOT = Path(__file__).resolve().parent.parent
 BAD = Path(__file__).resolve().parent / "bad_inputs"
@@ -309,7 +309,8 @@ def test_faults_in_a_sweep_are_recorded_and_partial_files_never_taken(tmp_path):
     assert "not finite" in by["blast"]["message"]
     boxed = res.record(by["blast_boxed"]["id"])
     assert boxed.limit_active[:, 1].all() and np.isfinite(boxed.tension).all()
-    assert boxed.w_applied[:, 1].max() <= 29.42 + 1e-9 and np.abs(boxed.w_applied[:, 0]).max() < 1e-9
+    assert boxed.w_applied[:, 1].max() <= 29.42 + 1e-9
+    assert np.abs(boxed.w_applied[:, 0]).max() < 1e-9
     assert len(res.record(by["inf"]["id"]).t) == 5  # kept up to the faulty step
     for label in ("mpc_iter1", "mpc_time"):
         rec = res.record(by[label]["id"])

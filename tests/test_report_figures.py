@@ -205,7 +205,7 @@ def test_the_compiled_law_is_said_to_be_untimed_in_the_figure_and_the_tables(pla
     mark exactly the runs whose records say the compiled law ran (every record read here)."""
     from pathlib import Path
 
-    from study.runs.record import Record
+    from study.core.record import Record
 
     (jobs, colors), _ = plans
     (job,) = [j for j in jobs if j.kind == "solve_times"]

@@ -34,7 +34,7 @@ from reports.tables import (  # noqa: E402
     results_tables,
 )
 from study import simulate  # noqa: E402
-from study.runs.record import Record  # noqa: E402
+from study.core.record import Record  # noqa: E402
 
 DT = 0.01
 DRUM, RATED = 0.03, 1.01

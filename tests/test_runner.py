@@ -17,8 +17,8 @@ import yaml
 import study
 from controllers.base import Command, Controller
 from study.cli import main
+from study.core.record import Record
 from study.runs.metrics import TIMING_METRICS
-from study.runs.record import Record
 from study.runs.runner import LockError, StudyLock
 from study.schemas.study import load_study
 
@@ -364,8 +364,8 @@ def test_rig_column_is_the_resolved_rig_when_a_case_sets_the_rig(tmp_path):
 def test_a_local_worker_streams_its_record_to_disk(tmp_path):
     """A task with ``save_to`` comes back without its record (the runner keeps rows, not
     records): the record is on disk, equal to the run's, and the metrics are the record's."""
+    from study.core.record import Record
     from study.runs.metrics import run_metrics
-    from study.runs.record import Record
     from study.runs.runner import execute_run
     from study.runs.tasks import Task, run_scenario
     from study.schemas.study import load_study as _load

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import os
 
-from study.runs.resultsio import atomic_write
+from study.core.resultsio import atomic_write
 
 
 def test_atomic_writes_take_the_umask_mode_not_mkstemps_private_one(tmp_path):
     old = os.umask(0o022)
     try:
-        import study.runs.resultsio as rio
+        import study.core.resultsio as rio
 
         saved, rio._UMASK = rio._UMASK, 0o022
         try:

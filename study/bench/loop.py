@@ -16,7 +16,7 @@ both:
   metrics to 9 significant digits, and a rerun of the new code bit for bit.
 
 The old code runs in a subprocess with ``PYTHONPATH=PATH``; its records are loaded by the new
-:class:`~study.runs.record.Record` (format 1 is read as before).
+:class:`~study.core.record.Record` (format 1 is read as before).
 """
 
 from __future__ import annotations
@@ -223,7 +223,7 @@ def _run_jobs(tree: Path, jobs: list[dict], out: Path, readable: bool = False) -
 
 def identity(old_tree: Path, quick: bool = False) -> list[dict]:
     """Old against new on the configs (see the module docstring); one row per run."""
-    from ..runs.record import Record
+    from ..core.record import Record
 
     jobs = _jobs(quick)
     rows = []

@@ -350,7 +350,7 @@ def render_markdown(result: dict) -> str:
 
 def write_markdown(result: dict, path: str | Path) -> Path:
     """Write :func:`render_markdown` to ``path`` atomically (folders created)."""
-    from ..runs.resultsio import atomic_write
+    from ..core.resultsio import atomic_write
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -28,7 +28,7 @@ from plants.actuator import bounds_on_grid, on_bound
 from plants.rig import RigGeometryError
 from plants.rigid import RigidRig
 
-from ..runs.interrupts import is_user_interrupt
+from ..core.interrupts import is_user_interrupt
 from . import kernels as kn
 from .plant_pack import (
     SensorPack,

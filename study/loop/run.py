@@ -3,7 +3,7 @@
 Reads like the block diagram: reference -> sensor -> controller -> actuator (limits, hold) ->
 rig (+ disturbance) -> state. :func:`simulate` sets a run up once (:class:`Run`), hands it to
 the compiled loop (:mod:`study.loop.compiled`) when that can take it and to the readable loop
-(:func:`run_readable`) otherwise, and assembles the :class:`~study.runs.record.Record` the same way
+(:func:`run_readable`) otherwise, and assembles the :class:`~study.core.record.Record` the same way
 for both; ``meta["loop"]`` says which loop ran and why.
 """
 
@@ -23,8 +23,8 @@ from plants.rig import MIN_CABLE_LENGTH as MIN_LENGTH
 from plants.rig import RigGeometryError
 from plants.rigid import RigidRig
 
-from ..runs.interrupts import is_user_interrupt
-from ..runs.record import CTRL_FIELDS, PLANT_FIELDS, Record
+from ..core.interrupts import is_user_interrupt
+from ..core.record import CTRL_FIELDS, PLANT_FIELDS, Record
 from .seams import Disturbance, HoldPolicy, NoisySensor, Sensor, hold_policy
 from .state import bounds_box, why_stopped
 from .timing import (

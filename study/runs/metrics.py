@@ -1,4 +1,4 @@
-"""Per-run metrics of a :class:`~study.runs.record.Record`, and the demand check of a reference.
+"""Per-run metrics of a :class:`~study.core.record.Record`, and the demand check of a reference.
 
 :func:`run_metrics` returns a flat ``{name: float}`` mapping (one ``summary.csv`` column each).
 ``<d>`` is a DOF name (``x``, ``z``), ``<j>`` a cable number counted from 1:
@@ -73,7 +73,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .record import Record
+from ..core.record import Record
 
 __all__ = [
     "run_metrics",

@@ -39,7 +39,7 @@ writes them, so a Dask cluster needs no shared file system.
 
 Stopping: local workers ignore Ctrl-C and die with their runner (``PR_SET_PDEATHSIG`` on Linux,
 and a thread watching the parent), so kill -9 of the runner leaves no worker behind. With the
-handlers of :mod:`study.runs.interrupts` (the command line installs them) Ctrl-C and SIGTERM raise
+handlers of :mod:`study.core.interrupts` (the command line installs them) Ctrl-C and SIGTERM raise
 ``KeyboardInterrupt`` in the runner: the workers are killed, the summary holds what finished
 and the manifest says ``"interrupted": true``. A ``SystemExit`` or ``KeyboardInterrupt`` a
 controller raises is only that run's failure.
@@ -76,13 +76,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ..schemas.scenario import validate_scenario
-from ..schemas.study import ResolvedStudy, StudyRun, run_id
-from . import interrupts
-from ._threads import single_threaded_blas
-from .metrics import demand_check, run_metrics
-from .record import Record, RecordError
-from .resultsio import (
+from ..core import interrupts
+from ..core.record import Record, RecordError
+from ..core.resultsio import (
     ResultsError,
     atomic_write,
     check_target,
@@ -92,6 +88,10 @@ from .resultsio import (
     read_summary_table,
     refuse_symlinks,
 )
+from ..schemas.scenario import validate_scenario
+from ..schemas.study import ResolvedStudy, StudyRun, run_id
+from ._threads import single_threaded_blas
+from .metrics import demand_check, run_metrics
 from .tasks import Result, Task, run_scenario
 
 __all__ = [
@@ -141,7 +141,7 @@ def execute_run(task: Task) -> Result:
 
     Anything raised outside the simulation loop is caught, ``SystemExit`` and
     ``KeyboardInterrupt`` included (a user's controller may raise them while being built):
-    only a real interrupt of the user (:func:`study.runs.interrupts.is_user_interrupt`) goes on.
+    only a real interrupt of the user (:func:`study.core.interrupts.is_user_interrupt`) goes on.
 
     Parameters
     ----------
@@ -809,7 +809,7 @@ def run_study(
         The folder is locked, holds another study, holds a symbolic link, or a file in it
         cannot be read; nothing is run then.
     KeyboardInterrupt
-        On the user's Ctrl-C or SIGTERM (with the handlers of :mod:`study.runs.interrupts`): what
+        On the user's Ctrl-C or SIGTERM (with the handlers of :mod:`study.core.interrupts`): what
         finished is in ``summary.csv`` and ``manifest.json`` (``"interrupted": true``).
     """
     if executor not in EXECUTORS:

@@ -17,9 +17,9 @@ import numpy as np
 
 from plants.rigid import RigidRig
 
+from ..core.record import Record
 from ..schemas.effects import build_effects
 from ..schemas.scenario import Scenario, located
-from .record import Record
 
 __all__ = ["Task", "Result", "run_scenario"]
 
@@ -100,7 +100,7 @@ def run_scenario(
     lines: Mapping | None = None,
     meta: Mapping[str, Any] | None = None,
 ) -> Record:
-    """Build and simulate a validated scenario; returns its :class:`~study.runs.record.Record`.
+    """Build and simulate a validated scenario; returns its :class:`~study.core.record.Record`.
 
     Parameters
     ----------

@@ -49,8 +49,8 @@ from plants.presets import PRESETS
 from plants.rigid import RigidRig
 from plants.rigid_presets import RIGID_PRESETS, make_rigid_rig
 
+from ..core.interrupts import is_user_interrupt
 from ..loop.timing import DEFAULT_HOLD, HOLDS
-from ..runs.interrupts import is_user_interrupt
 from .yamlio import ConfigError, KeyPath, load_yaml
 
 __all__ = [

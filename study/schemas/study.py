@@ -63,7 +63,7 @@ from pydantic import (
     model_validator,
 )
 
-from ..runs.interrupts import is_user_interrupt
+from ..core.interrupts import is_user_interrupt
 from .scenario import (
     ControllerSpec,
     Scenario,

@@ -36,7 +36,7 @@ __all__ = [
     "clean_temporary_files",
 ]
 
-#: Names of the temporary files the writers here and :meth:`study.runs.record.Record.save` use:
+#: Names of the temporary files the writers here and :meth:`study.core.record.Record.save` use:
 #: ``.<name>.<random or pid>.tmp`` beside the file they become.
 TMP_GLOB = ".*.tmp"
 

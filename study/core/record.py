@@ -41,7 +41,7 @@ declares (:class:`controllers.base.Signal`), and ``meta["loop"]`` which loop ran
 (``{"path": "compiled" | "python", "controller": "compiled" | "python", "why": ...}``).
 
 Format versions (``_format`` in the file): 3 stores each array once and compactly (see
-:mod:`study.runs.recordio`): an array constant over the run is kept as one row, an array equal to
+:mod:`study.core.recordio`): an array constant over the run is kept as one row, an array equal to
 another one (``tension`` of a one-cable rig is ``w_applied``; ``env_lower`` is the held
 ``sig_env_lower``), ``t`` (``k dt``), ``t_ctrl`` (every ``ratio``-th ``t``) and a held plant-rate
 copy of a control-rate signal are kept as a rule in ``_layout``, the step statuses as codes;
@@ -145,7 +145,7 @@ class Record:
             The ``.npz`` file to write (format :data:`FORMAT`, see the module docstring).
         compress : bool
             Deflate the large float arrays too (about a third smaller, and several times the
-            CPU time of writing them as they are; :mod:`study.runs.recordio`).
+            CPU time of writing them as they are; :mod:`study.core.recordio`).
         sync : bool
             Flush the file to the disk before the rename (``fsync``). The runner's workers
             pass False: an ``fsync`` costs more than a short run, the rename is atomic for

@@ -23,7 +23,7 @@ rule                                       the array is
 ``_layout`` is ``{"order": [names], "rules": {name: rule}}``: the arrays in the record's own
 order, and a rule only names arrays before it, so a file cannot make :func:`decode` loop. The file
 is still a plain ``.npz`` (``np.load`` reads every member); :meth:`Record.load
-<study.runs.record.Record.load>` applies the rules.
+<study.core.record.Record.load>` applies the rules.
 
 Members are written with :mod:`zipfile`: float arrays of more than :data:`STORE_ABOVE` values
 uncompressed (deflate gains about a third on a run's trajectories and costs more CPU than the
