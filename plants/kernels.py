@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from .actuator import BOX_TOL, CHANGE_TOL
-from .tension import INSIDE_TOL
+from .tension import INSIDE_TOL, NEAREST_DELTA, REACH_TOL, REACH_TOL_QP
 
 __all__ = ["rk4", "distribute", "from_wrench", "from_tension", "on_bound_or", "matvec"]
 
@@ -134,10 +134,17 @@ def _changed(w, w_cmd, out):
         out[i] = 1.0 if abs(w[i] - w_cmd[i]) > CHANGE_TOL * (1.0 + abs(w_cmd[i])) else 0.0
 
 
+#: Status of :func:`distribute`, :func:`from_wrench` and :func:`from_tension`.
+DIST_PYTHON, DIST_REACHABLE, DIST_UNREACHABLE = 0, 1, 2
+
+
 @njit(cache=True, error_model="numpy")
 def distribute(W, w, lo, hi, preload, F, wrench):
-    """The closed-form tension distribution; True when its answer is inside the bounds (then
-    ``F`` and ``wrench`` hold it), False when the step needs the QP (handed back to Python)."""
+    """:meth:`plants.tension.TensionDistributor.distribute`: the closed form, else the exact
+    QPs (:func:`redundant_qp`, :func:`nearest_qp`). Returns :data:`DIST_REACHABLE` or
+    :data:`DIST_UNREACHABLE` (``F`` and ``wrench`` hold the answer), or :data:`DIST_PYTHON`
+    when the readable code must answer (non-finite input, a QP that failed: it falls back to
+    OSQP)."""
     n, m = W.shape
     if n == m == 1:
         F[0] = w[0] / W[0, 0]
@@ -149,7 +156,7 @@ def distribute(W, w, lo, hi, preload, F, wrench):
     elif n == m:
         for i in range(n):
             if not np.isfinite(w[i]):
-                return False  # numba's solve refuses non-finite input: the readable path answers
+                return DIST_PYTHON  # numba's solve refuses non-finite input
         F[:] = np.linalg.solve(W, w)
     elif n == 2:
         # r = w - W F_pre and G = W W^T, written out (no allocation in the hot path)
@@ -177,7 +184,7 @@ def distribute(W, w, lo, hi, preload, F, wrench):
         for i in range(n):
             r[i] = w[i] - r[i]
             if not np.isfinite(r[i]):
-                return False
+                return DIST_PYTHON
         y = np.linalg.solve(W @ W.T, r)
         for j in range(m):
             s = 0.0
@@ -186,33 +193,71 @@ def distribute(W, w, lo, hi, preload, F, wrench):
             F[j] = preload[j] + s
     for j in range(m):
         if not (F[j] >= lo[j] - INSIDE_TOL and F[j] <= hi[j] + INSIDE_TOL):
-            return False
+            return distribute_qp(W, w, lo, hi, preload, F, wrench)
     for j in range(m):
         F[j] = min(max(F[j], lo[j]), hi[j])
     matvec(W, F, wrench)
+    return DIST_REACHABLE
+
+
+@njit(cache=True, error_model="numpy")
+def _close(a, b, atol):
+    for i in range(a.size):
+        if not abs(a[i] - b[i]) <= atol:
+            return False
     return True
+
+
+@njit(cache=True, error_model="numpy")
+def distribute_qp(W, w, lo, hi, preload, F, wrench):
+    """The QP part of :func:`distribute` (bounds active or ``w`` unreachable); its status."""
+    n, m = W.shape
+    for i in range(n):
+        if not np.isfinite(w[i]):
+            return DIST_PYTHON
+        for j in range(m):
+            if not np.isfinite(W[i, j]):
+                return DIST_PYTHON
+    if n < m:
+        st = redundant_qp(W, w, lo, hi, preload, F)
+        if st == QP_FAILED:
+            return DIST_PYTHON
+        if st == QP_SOLVED:
+            for j in range(m):
+                F[j] = min(max(F[j], lo[j]), hi[j])
+            matvec(W, F, wrench)
+            if _close(wrench, w, REACH_TOL_QP):
+                return DIST_REACHABLE
+    if not nearest_qp(W, w, lo, hi, preload, NEAREST_DELTA, F):
+        return DIST_PYTHON
+    for j in range(m):
+        F[j] = min(max(F[j], lo[j]), hi[j])
+    matvec(W, F, wrench)
+    return DIST_REACHABLE if _close(wrench, w, REACH_TOL) else DIST_UNREACHABLE
 
 
 @njit(cache=True, error_model="numpy")
 def from_wrench(W, w_cmd, has_box, blo, bhi, tlo, thi, preload, F, wrench, binding, w):
-    """:meth:`plants.Actuator.from_wrench` on its closed-form path; False: QP needed.
-    ``w`` is (n,) scratch."""
+    """:meth:`plants.Actuator.from_wrench`; its :func:`distribute` status (``DIST_PYTHON``:
+    the readable actuator must answer). ``w`` is (n,) scratch."""
     n = w_cmd.size
     for i in range(n):
         w[i] = min(max(w_cmd[i], blo[i]), bhi[i]) if has_box else w_cmd[i]
-    if not distribute(W, w, tlo, thi, preload, F, wrench):
-        return False
-    if has_box:
+    st = distribute(W, w, tlo, thi, preload, F, wrench)
+    if st == DIST_PYTHON:
+        return st
+    if has_box or st == DIST_UNREACHABLE:
         _changed(wrench, w_cmd, binding)
     else:
-        binding[:] = 0.0
-    return True
+        for i in range(n):
+            binding[i] = 0.0
+    return st
 
 
 @njit(cache=True, error_model="numpy")
 def from_tension(W, f_cmd, has_box, blo, bhi, tlo, thi, preload, F, wrench, binding, w_f):
-    """:meth:`plants.Actuator.from_tension` on its closed-form path; False: QP needed.
-    ``w_f`` is (n,) scratch."""
+    """:meth:`plants.Actuator.from_tension`; a :func:`distribute` status (``DIST_PYTHON``:
+    the readable actuator must answer). ``w_f`` is (n,) scratch."""
     n, m = W.shape
     clipped = False
     for j in range(m):
@@ -226,16 +271,16 @@ def from_tension(W, f_cmd, has_box, blo, bhi, tlo, thi, preload, F, wrench, bind
     else:
         binding[:] = 0.0
     if not has_box:
-        return True
+        return DIST_REACHABLE
     for i in range(n):
         if not np.isfinite(wrench[i]):
-            return False  # overflowed: the readable actuator reports it
+            return DIST_PYTHON  # overflowed: the readable actuator reports it
     leaves = False
     for i in range(n):
         if wrench[i] < blo[i] - BOX_TOL or wrench[i] > bhi[i] + BOX_TOL:
             leaves = True
     if not leaves:
-        return True
+        return DIST_REACHABLE
     w_box = np.empty(n)
     for i in range(n):
         w_box[i] = min(max(wrench[i], blo[i]), bhi[i])
@@ -252,11 +297,12 @@ def from_tension(W, f_cmd, has_box, blo, bhi, tlo, thi, preload, F, wrench, bind
             F[j] = min(max(F2[j], tlo[j]), thi[j])
         matvec(W, F, wrench)
         _changed(wrench, w_f, binding)
-        return True
-    if not distribute(W, w_box, tlo, thi, preload, F, wrench):
-        return False
+        return DIST_REACHABLE
+    st = distribute(W, w_box, tlo, thi, preload, F, wrench)
+    if st == DIST_PYTHON:
+        return st
     _changed(wrench, w_f, binding)
-    return True
+    return st
 
 
 @njit(cache=True, error_model="numpy")
@@ -266,3 +312,362 @@ def on_bound_or(value, lo, hi, flags):
         on_hi = np.isfinite(hi[i]) and abs(value[i] - hi[i]) <= CHANGE_TOL * (1.0 + abs(hi[i]))
         if on_lo or on_hi:
             flags[i] = 1.0
+
+
+# ---------------------------------------------------------------------------- tension QPs
+# Two small strictly convex QPs of the tension distribution (plants.tension), solved exactly by
+# active-set methods (finitely many steps, each a dense least-squares solve): no tolerance-
+# driven iterations as in a first-order solver, and the same code in the kernel and in the
+# readable TensionDistributor (which calls these compiled functions), so both loops agree bit
+# for bit. Plain scalar loops only (no BLAS: its summation order is not numba's).
+
+#: Status of :func:`redundant_qp`.
+QP_FAILED, QP_SOLVED, QP_INFEASIBLE = 0, 1, 2
+# Iteration cap of the active-set loops (a safeguard against cycling on degenerate
+# instances; a capped solve reports failure and the caller falls back to OSQP).
+_QP_ITER = 200
+# A bound counts as violated beyond this, relative to 1 + |bound|.
+_VIOL_TOL = 1e-12
+# A constraint normal counts as dependent on the active ones when its part orthogonal to them
+# has squared norm below this (the normals are unit vectors).
+_DEP_TOL = 1e-20
+# Relative size of R's diagonal below which a least-squares matrix counts as rank deficient.
+_RANK_TOL = 1e-13
+
+
+@njit(cache=True, error_model="numpy")
+def _house(A, p, q, beta, diag):
+    """Householder QR of ``A[:p, :q]`` (p >= q) in place: R's strict upper triangle in ``A``,
+    its diagonal in ``diag``, reflector ``k`` as ``A[k:p, k]`` with factor ``beta[k]``.
+    False when a column is (numerically) dependent on the ones before it."""
+    big = 0.0
+    for k in range(q):
+        s = 0.0
+        for i in range(k, p):
+            s += A[i, k] * A[i, k]
+        norm = math.sqrt(s)
+        big = max(big, norm)
+        if not norm > _RANK_TOL * big:
+            return False
+        alpha = -norm if A[k, k] >= 0.0 else norm
+        vk = A[k, k] - alpha
+        A[k, k] = vk
+        vv = vk * vk
+        for i in range(k + 1, p):
+            vv += A[i, k] * A[i, k]
+        beta[k] = 2.0 / vv
+        diag[k] = alpha
+        for j in range(k + 1, q):
+            t = 0.0
+            for i in range(k, p):
+                t += A[i, k] * A[i, j]
+            t *= beta[k]
+            for i in range(k, p):
+                A[i, j] -= t * A[i, k]
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def _apply_qt(A, p, q, beta, b):
+    """``b[:p] <- Q^T b`` for the reflectors of :func:`_house`."""
+    for k in range(q):
+        t = 0.0
+        for i in range(k, p):
+            t += A[i, k] * b[i]
+        t *= beta[k]
+        for i in range(k, p):
+            b[i] -= t * A[i, k]
+
+
+@njit(cache=True, error_model="numpy")
+def _apply_q(A, p, q, beta, b):
+    """``b[:p] <- Q b`` for the reflectors of :func:`_house`."""
+    for k in range(q - 1, -1, -1):
+        t = 0.0
+        for i in range(k, p):
+            t += A[i, k] * b[i]
+        t *= beta[k]
+        for i in range(k, p):
+            b[i] -= t * A[i, k]
+
+
+@njit(cache=True, error_model="numpy")
+def _back(A, q, diag, b):
+    """``b[:q] <- R^-1 b`` (R of :func:`_house`)."""
+    for i in range(q - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, q):
+            s -= A[i, j] * b[j]
+        b[i] = s / diag[i]
+
+
+@njit(cache=True, error_model="numpy")
+def _forward_rt(A, q, diag, b):
+    """``b[:q] <- R^-T b`` (R of :func:`_house`)."""
+    for i in range(q):
+        s = b[i]
+        for j in range(i):
+            s -= A[j, i] * b[j]
+        b[i] = s / diag[i]
+
+
+@njit(cache=True, error_model="numpy")
+def _factor_free(W, free, nf, A, beta, diag):
+    """QR of ``W_f^T`` (nf x n; ``free[:nf]`` the free cables): False when rank deficient."""
+    n = W.shape[0]
+    for a in range(nf):
+        for i in range(n):
+            A[a, i] = W[i, free[a]]
+    return _house(A, nf, n, beta, diag)
+
+
+@njit(cache=True, error_model="numpy")
+def redundant_qp(W, w, lo, hi, preload, F):
+    """``min ||F - F_pre||^2  s.t.  W F = w, lo <= F <= hi`` for a redundant rig (n < m).
+
+    The dual active-set method of Goldfarb and Idnani for a unit Hessian: it starts at the
+    minimiser on ``W F = w`` alone and adds the most violated bound, stepping along the part
+    of its normal orthogonal to the active constraints and dropping a bound whose multiplier
+    would turn negative, until no bound is violated (optimal) or a violated bound's normal
+    lies in the span of the active ones with no multiplier to trade (``w`` unreachable). The
+    answer is then recomputed from the final active set (bounds held exactly, ``W F = w`` to
+    rounding). Returns :data:`QP_SOLVED` (``F`` holds it), :data:`QP_INFEASIBLE` or
+    :data:`QP_FAILED` (rank-deficient ``W``, iteration cap).
+    """
+    n, m = W.shape
+    act = np.zeros(m, np.int64)  # 0 free, 1 on lo, -1 on hi (the sign of its normal)
+    u = np.zeros(m)  # multipliers of the active bounds (>= 0)
+    free = np.empty(m, np.int64)
+    A = np.empty((m, n))
+    beta = np.empty(n)
+    diag = np.empty(n)
+    c = np.empty(m)
+    z = np.empty(m)
+    r = np.empty(m)
+    y = np.empty(m)
+    x = F
+    for it in range(_QP_ITER):
+        nf = 0
+        for j in range(m):
+            if act[j] == 0:
+                free[nf] = j
+                nf += 1
+        if nf < n or not _factor_free(W, free, nf, A, beta, diag):
+            return QP_FAILED
+        if it == 0:
+            # The minimiser on W F = w: F_pre + W^T (W W^T)^-1 (w - W F_pre), by the QR.
+            for i in range(n):
+                s = w[i]
+                for j in range(m):
+                    s -= W[i, j] * preload[j]
+                c[i] = s
+            _forward_rt(A, n, diag, c)
+            for a in range(n, nf):
+                c[a] = 0.0
+            _apply_q(A, nf, n, beta, c)
+            for a in range(nf):
+                x[free[a]] = preload[free[a]] + c[a]
+        # the most violated bound of a free cable
+        p, side, worst = -1, 0, 0.0
+        for a in range(nf):
+            j = free[a]
+            v = lo[j] - x[j]
+            if v > _VIOL_TOL * (1.0 + abs(lo[j])) and v > worst:
+                p, side, worst = j, 1, v
+            v = x[j] - hi[j]
+            if v > _VIOL_TOL * (1.0 + abs(hi[j])) and v > worst:
+                p, side, worst = j, -1, v
+        if p < 0:
+            break
+        up = 0.0
+        added = False
+        for _inner in range(m + 1):
+            # position of p among the free cables
+            ap = 0
+            for a in range(nf):
+                if free[a] == p:
+                    ap = a
+            # c = Q^T (s e_p): its first n entries give the dual step, the rest the primal one
+            for a in range(nf):
+                c[a] = 0.0
+            c[ap] = float(side)
+            _apply_qt(A, nf, n, beta, c)
+            zz = 0.0
+            for a in range(n, nf):
+                zz += c[a] * c[a]
+            for a in range(nf):
+                z[a] = c[a] if a >= n else 0.0
+            _apply_q(A, nf, n, beta, z)  # z: the normal's part orthogonal to the active set
+            for i in range(n):
+                y[i] = c[i]
+            _back(A, n, diag, y)  # the equalities' multiplier step R^-1 Q^T (s e_p)
+            # the active bounds' multiplier steps: r_k = -s_k (W^T y)_k
+            t1, kdrop = np.inf, -1
+            for k in range(m):
+                r[k] = 0.0
+                if act[k] != 0:
+                    s = 0.0
+                    for i in range(n):
+                        s += W[i, k] * y[i]
+                    r[k] = -act[k] * s
+                    if r[k] > 0.0 and u[k] / r[k] < t1:
+                        t1, kdrop = u[k] / r[k], k
+            if zz <= _DEP_TOL:
+                if kdrop < 0:
+                    return QP_INFEASIBLE
+                t = t1
+            else:
+                viol = lo[p] - x[p] if side == 1 else x[p] - hi[p]
+                t2 = viol / zz
+                t = min(t1, t2)
+                for a in range(nf):
+                    x[free[a]] += t * z[a]
+                if t2 <= t1:
+                    added = True
+            for k in range(m):
+                if act[k] != 0:
+                    u[k] -= t * r[k]
+            up += t
+            if added:
+                act[p] = side
+                u[p] = up
+                x[p] = lo[p] if side == 1 else hi[p]
+                break
+            # drop the bound whose multiplier reached zero; p stays the target
+            act[kdrop] = 0
+            u[kdrop] = 0.0
+            nf = 0
+            for j in range(m):
+                if act[j] == 0:
+                    free[nf] = j
+                    nf += 1
+            if not _factor_free(W, free, nf, A, beta, diag):
+                return QP_FAILED
+        if not added:
+            return QP_FAILED
+    else:
+        return QP_FAILED
+    # Recompute from the active set: bounds exact, the free cables nearest F_pre on W F = w.
+    nf = 0
+    for j in range(m):
+        if act[j] == 0:
+            free[nf] = j
+            nf += 1
+        else:
+            x[j] = lo[j] if act[j] == 1 else hi[j]
+    if nf < n or not _factor_free(W, free, nf, A, beta, diag):
+        return QP_FAILED
+    for i in range(n):
+        s = w[i]
+        for j in range(m):
+            s -= W[i, j] * (x[j] if act[j] != 0 else preload[j])
+        c[i] = s
+    _forward_rt(A, n, diag, c)
+    for a in range(n, nf):
+        c[a] = 0.0
+    _apply_q(A, nf, n, beta, c)
+    for a in range(nf):
+        x[free[a]] = preload[free[a]] + c[a]
+    return QP_SOLVED
+
+
+@njit(cache=True, error_model="numpy")
+def nearest_qp(W, w, lo, hi, preload, delta, F):
+    """``min ||W F - w||^2 + delta ||F - F_pre||^2  s.t.  lo <= F <= hi`` (any m >= 1).
+
+    A primal active-set method: from ``clip(F_pre)``, each step solves the least-squares
+    problem of the free cables (the others held on their bounds) by a QR of
+    ``[W_f; sqrt(delta) I]`` (well conditioned where the normal equations would square
+    ``W``'s condition), moves towards its answer until a bound blocks (which joins the fixed
+    set) and, at a free optimum, releases the fixed cable whose gradient points most into
+    the box. Exact for this strictly convex problem after finitely many steps. False on the
+    iteration cap (``F`` then undefined).
+    """
+    n, m = W.shape
+    sd = math.sqrt(delta)
+    fix = np.zeros(m, np.int64)  # 0 free, 1 on lo, -1 on hi
+    free = np.empty(m, np.int64)
+    A = np.empty((n + m, m))
+    b = np.empty(n + m)
+    beta = np.empty(m)
+    diag = np.empty(m)
+    res = np.empty(n)
+    for j in range(m):
+        F[j] = min(max(preload[j], lo[j]), hi[j])
+        if lo[j] == hi[j]:
+            fix[j] = 2  # equal bounds: fixed for good
+        elif F[j] == lo[j]:
+            fix[j] = 1
+        elif F[j] == hi[j]:
+            fix[j] = -1
+    # scale of the gradient, for the optimality test
+    gs = 0.0
+    for i in range(n):
+        gs += abs(w[i])
+    for j in range(m):
+        gs += delta * abs(preload[j])
+    for _it in range(_QP_ITER):
+        nf = 0
+        for j in range(m):
+            if fix[j] == 0:
+                free[nf] = j
+                nf += 1
+        if nf > 0:
+            # [W_f; sqrt(delta) I] y ~ [w - W_b F_b; sqrt(delta) F_pre_f]
+            for i in range(n):
+                s = w[i]
+                for j in range(m):
+                    if fix[j] != 0:
+                        s -= W[i, j] * F[j]
+                b[i] = s
+                for a in range(nf):
+                    A[i, a] = W[i, free[a]]
+            for a in range(nf):
+                for c in range(nf):
+                    A[n + a, c] = sd if a == c else 0.0
+                b[n + a] = sd * preload[free[a]]
+            if not _house(A, n + nf, nf, beta, diag):
+                return False
+            _apply_qt(A, n + nf, nf, beta, b)
+            _back(A, nf, diag, b)
+            # move towards b[:nf] until a bound blocks
+            t, jb, sb = 1.0, -1, 0
+            for a in range(nf):
+                j = free[a]
+                d = b[a] - F[j]
+                if b[a] < lo[j] and d < 0.0:
+                    ta = (lo[j] - F[j]) / d
+                    if ta < t:
+                        t, jb, sb = ta, j, 1
+                elif b[a] > hi[j] and d > 0.0:
+                    ta = (hi[j] - F[j]) / d
+                    if ta < t:
+                        t, jb, sb = ta, j, -1
+            if jb >= 0:
+                for a in range(nf):
+                    j = free[a]
+                    F[j] = min(max(F[j] + t * (b[a] - F[j]), lo[j]), hi[j])
+                F[jb] = lo[jb] if sb == 1 else hi[jb]
+                fix[jb] = sb
+                continue
+            for a in range(nf):
+                F[free[a]] = b[a]
+        # optimal on this fixed set: release the cable whose gradient points most inwards
+        for i in range(n):
+            s = -w[i]
+            for j in range(m):
+                s += W[i, j] * F[j]
+            res[i] = s
+        jr, worst = -1, 0.0
+        for j in range(m):
+            if fix[j] == 1 or fix[j] == -1:
+                g = delta * (F[j] - preload[j])
+                for i in range(n):
+                    g += W[i, j] * res[i]
+                into = -g * fix[j]  # > 0: moving off the bound lowers the objective
+                if into > 1e-13 * (1.0 + gs) and into > worst:
+                    jr, worst = j, into
+        if jr < 0:
+            return True
+        fix[jr] = 0
+    return False

@@ -5,13 +5,20 @@ Given the wrench matrix ``W`` (n_dof, n_cables), a wrench ``w`` (n_dof,) N and b
 
 * square ``W`` (as many cables as DOF): the unique ``F = W^-1 w``;
 * redundant ``W`` (more cables than DOF): the ``F`` nearest the rig's preload,
-  ``min ||F - F_pre||^2  s.t.  W F = w, lo <= F <= hi`` - a small QP solved by OSQP, set up once
-  and then only updated (matrix values in place, bounds, linear term). When no bound is active
-  the answer is the closed form ``F_pre + W^+ (w - W F_pre)``, which is tried first.
+  ``min ||F - F_pre||^2  s.t.  W F = w, lo <= F <= hi``. When no bound is active the answer is
+  the closed form ``F_pre + W^+ (w - W F_pre)``, which is tried first.
 
 When ``w`` is not reachable within the bounds this is *reported*, never silently clipped: the
 result carries ``reachable=False`` and the nearest reachable wrench, from
 ``min ||W F - w||^2 + delta ||F - F_pre||^2  s.t.  lo <= F <= hi``.
+
+Both QPs are small and strictly convex; they are solved exactly by active-set methods
+(:func:`plants.kernels.redundant_qp`, a dual Goldfarb-Idnani method, and
+:func:`plants.kernels.nearest_qp`, a primal one on the least-squares form), compiled, and the
+same functions run inside the compiled loop, so that both loops agree bit for bit.
+``method="osqp"`` solves them with OSQP instead (polished, eps 1e-10: the cross-check, and the
+fallback when an active-set solve fails or the input is not finite); a bounded least-squares
+solve (``scipy.optimize.lsq_linear``) backs OSQP up on badly scaled requests.
 """
 
 from __future__ import annotations
@@ -36,9 +43,16 @@ _OSQP_SETTINGS = dict(
 )
 # Regularisation of the nearest-wrench problem: small enough not to move the wrench by more
 # than ~1e-6 of the preload scale, large enough to make the problem strictly convex.
-_DELTA = 1e-8
+NEAREST_DELTA = 1e-8
+_DELTA = NEAREST_DELTA
 # Bound violation (N) up to which the closed-form answer counts as inside the bounds.
 INSIDE_TOL = 1e-9
+# Largest wrench error (N) of a redundant-rig QP answer that counts as realising the request,
+# and of a nearest-wrench answer that counts as reachable.
+REACH_TOL_QP = 1e-7
+REACH_TOL = 1e-6
+#: Solvers of the QPs (:class:`TensionDistributor`'s ``method``).
+METHODS = ("active_set", "osqp")
 
 
 @dataclass(frozen=True)
@@ -72,11 +86,25 @@ class TensionDistributor:
         Problem size; ``n_cables >= n_dof``.
     preload : float or (n_cables,) array, N
         The tension the redundancy is spent on approaching.
+    method : {"active_set", "osqp"}
+        Solver of the QPs: the exact active-set methods of :mod:`plants.kernels` (the default;
+        OSQP answers where one fails) or OSQP alone (the cross-check).
     """
 
-    def __init__(self, n_dof: int, n_cables: int, preload: float | np.ndarray = 0.0) -> None:
+    def __init__(
+        self,
+        n_dof: int,
+        n_cables: int,
+        preload: float | np.ndarray = 0.0,
+        method: str = "active_set",
+    ) -> None:
         if n_cables < n_dof:
             raise ValueError(f"{n_cables} cables cannot realise {n_dof}-DOF wrenches")
+        if method not in METHODS:
+            raise ValueError(
+                f"tension distribution method must be one of {METHODS}, got {method!r}"
+            )
+        self.method = method
         self.n_dof, self.n_cables = n_dof, n_cables
         self.preload = np.broadcast_to(np.asarray(preload, float), (n_cables,)).copy()
         self._eq: osqp.OSQP | None = None
@@ -144,6 +172,45 @@ class TensionDistributor:
         if (F >= lo - INSIDE_TOL).all() and (F <= hi + INSIDE_TOL).all():
             F = np.minimum(np.maximum(F, lo), hi)
             return Distribution(F, W @ F, True, "exact")
+        if self.method == "active_set":
+            d = self._active_set(W, w, lo, hi)
+            if d is not None:
+                return d
+        return self._osqp(W, w, lo, hi)
+
+    def _active_set(self, W, w, lo, hi) -> Distribution | None:
+        """The QPs by the compiled active-set solvers (None: OSQP must answer)."""
+        if not (np.isfinite(W).all() and np.isfinite(w).all()):
+            return None  # as the kernel: non-finite requests go to OSQP / lsq_linear
+        from . import kernels as kn  # numba: imported when first needed
+
+        n, m = self.n_dof, self.n_cables
+        # One array type per argument (C-contiguous, writeable float64): one compiled
+        # specialisation, shared with the loop's kernel.
+        Wc = np.array(W, dtype=float, order="C")
+        wc = np.array(w, dtype=float)
+        lo_c = np.array(np.broadcast_to(lo, (m,)), dtype=float)
+        hi_c = np.array(np.broadcast_to(hi, (m,)), dtype=float)
+        F = np.empty(m)
+        if n < m:
+            st = kn.redundant_qp(Wc, wc, lo_c, hi_c, self.preload, F)
+            if st == kn.QP_FAILED:
+                return None
+            if st == kn.QP_SOLVED:
+                F = np.minimum(np.maximum(F, lo), hi)
+                wrench = W @ F
+                if np.allclose(wrench, w, atol=REACH_TOL_QP, rtol=0):
+                    return Distribution(F, wrench, True, "qp")
+        if not kn.nearest_qp(Wc, wc, lo_c, hi_c, self.preload, NEAREST_DELTA, F):
+            return None
+        F = np.minimum(np.maximum(F, lo), hi)
+        wrench = W @ F
+        reachable = bool(np.allclose(wrench, w, atol=REACH_TOL, rtol=0))
+        return Distribution(F, wrench, reachable, "qp" if reachable else "nearest")
+
+    def _osqp(self, W, w, lo, hi) -> Distribution:
+        """The QPs by OSQP (and lsq_linear where OSQP fails)."""
+        n, m = self.n_dof, self.n_cables
         if n < m:
             if self._eq is None:
                 self._eq = self._setup_eq()
@@ -152,7 +219,7 @@ class TensionDistributor:
             res = self._eq.solve(raise_error=False)
             if res.info.status_val == osqp.SolverStatus.OSQP_SOLVED:
                 F = np.minimum(np.maximum(res.x, lo), hi)
-                if np.allclose(W @ F, w, atol=1e-7, rtol=0):
+                if np.allclose(W @ F, w, atol=REACH_TOL_QP, rtol=0):
                     return Distribution(F, W @ F, True, "qp")
         return self._nearest(W, w, lo, hi)
 
@@ -176,5 +243,5 @@ class TensionDistributor:
                 raise RuntimeError(f"tension distribution failed: {sol.message}")
             F = np.minimum(np.maximum(sol.x, lo), hi)
         wrench = W @ F
-        reachable = bool(np.allclose(wrench, w, atol=1e-6, rtol=0))
+        reachable = bool(np.allclose(wrench, w, atol=REACH_TOL, rtol=0))
         return Distribution(F, wrench, reachable, "qp" if reachable else "nearest")

@@ -118,13 +118,18 @@ def test_every_limit_kind_and_noise_through_both_loops():
         assert b.limit_active.any() and b.meta["loop"]["path"] == "compiled"
 
 
-def test_a_redundant_rig_hands_its_qp_steps_to_the_readable_actuator_and_says_so():
+def test_a_redundant_rig_keeps_its_qp_steps_in_the_kernel():
+    # The kernel solves the distribution QPs with the active-set solvers the readable
+    # distributor calls: no step leaves the kernel, and both loops agree to rounding (W @ F
+    # is numpy's matmul on the readable loop, a plain sum in the kernel).
     rig = four_cable()
     limits = Limits(tension=TensionLimit([0.0] * 4, [12.0] * 4))  # a bound binds: QP steps
     a = simulate(rig, limits, ComputedTorquePD(), _ref(rig), 1.0, compiled=False)
     b = simulate(rig, limits, ComputedTorquePD(), _ref(rig), 1.0)
     _same(a, b)
-    assert b.meta["loop"]["readable_steps"] > 0
+    assert "readable_steps" not in b.meta["loop"]
+    on_bound = (b.tension >= 12.0 - 1e-12) | (b.tension <= 1e-12)
+    assert on_bound.any(axis=1).mean() > 0.1, "the bounds should be active on many steps"
 
 
 def test_reruns_are_bit_identical():
@@ -165,6 +170,7 @@ def test_actuator_kernels_are_the_actuator(rig):
     rng = np.random.default_rng(1)
     n, m = rig.n_dof, rig.n_cables
     pre = np.full(m, float(rig.preload))
+    unreachable = 0
     for limits in (Limits(), _box(rig), Limits(tension=TensionLimit([2.0] * m, [25.0] * m))):
         act = Actuator(rig, limits)
         tlo, thi = act.tension_bounds(0.0)
@@ -176,21 +182,27 @@ def test_actuator_kernels_are_the_actuator(rig):
             W = rig.wrench_matrix(p)
             F, w, b, s = np.empty(m), np.empty(n), np.empty(n), np.empty(n)
             w_cmd = rig.hover_wrench + rng.normal(0, 3, n)
-            if pk.from_wrench(W, w_cmd, has_box, blo, bhi, tlo, thi, pre, F, w, b, s):
+            st = pk.from_wrench(W, w_cmd, has_box, blo, bhi, tlo, thi, pre, F, w, b, s)
+            if st != pk.DIST_PYTHON:
                 ref = act.from_wrench(0.0, W, w_cmd)
                 np.testing.assert_allclose(F, ref.tension, rtol=1e-12, atol=1e-12)
                 np.testing.assert_allclose(w, ref.w_applied, rtol=1e-12, atol=1e-12)
                 np.testing.assert_array_equal(b != 0, ref.binding)
-                assert ref.reachable
+                assert ref.reachable == (st == pk.DIST_REACHABLE)
                 checked += 1
+                unreachable += st == pk.DIST_UNREACHABLE
             f_cmd = rng.uniform(-2, 30, m)
-            if pk.from_tension(W, f_cmd, has_box, blo, bhi, tlo, thi, pre, F, w, b, s):
+            st = pk.from_tension(W, f_cmd, has_box, blo, bhi, tlo, thi, pre, F, w, b, s)
+            if st != pk.DIST_PYTHON:
                 ref = act.from_tension(0.0, W, f_cmd)
                 np.testing.assert_allclose(F, ref.tension, rtol=1e-12, atol=1e-12)
                 np.testing.assert_allclose(w, ref.w_applied, rtol=1e-12, atol=1e-12)
                 np.testing.assert_array_equal(b != 0, ref.binding)
+                assert ref.reachable == (st == pk.DIST_REACHABLE)
                 checked += 1
-        assert checked > 100
+        # every request is answered in the kernel (the QPs too)
+        assert checked == 400
+    assert unreachable > 0
 
 
 def test_envelope_law_kernel_is_the_controllers_step():

@@ -34,7 +34,15 @@ import numpy as np
 from numba import njit
 
 from controllers.envelope_kernel import envelope_law
-from plants.kernels import from_tension, from_wrench, matvec, on_bound_or, rk4
+from plants.kernels import (
+    DIST_PYTHON,
+    DIST_REACHABLE,
+    from_tension,
+    from_wrench,
+    matvec,
+    on_bound_or,
+    rk4,
+)
 from plants.rig import MIN_CABLE_LENGTH
 
 # ---------------------------------------------------------------------------- codes
@@ -212,13 +220,14 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
                 binding[i] = st[o_ab + i]
             reach = st[o_ar] != 0.0
         elif ctrl:
-            reach = True
             if st[o_kind] == 0.0:
                 for i in range(n):
                     st[o_wc + i] = st[o_cmd + i]
-                if not from_wrench(Wd, wc_v, has_box, blo, bhi, tlo, thi,
-                                   preload, F, wa, binding, scratch):  # fmt: skip
+                ds = from_wrench(Wd, wc_v, has_box, blo, bhi, tlo, thi,
+                                 preload, F, wa, binding, scratch)  # fmt: skip
+                if ds == DIST_PYTHON:
                     return k, NEED_ACTUATION
+                reach = ds == DIST_REACHABLE
                 if gap:
                     matvec(W, F, wa)  # what the platform gets
                 for j in range(m):
@@ -227,9 +236,11 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
                 for j in range(m):
                     st[o_fh + j] = st[o_cmd + j]
                 matvec(W, fh_v, wc_v)
-                if not from_tension(W, fh_v, has_box, blo, bhi, tlo, thi,
-                                    preload, F, wa, binding, scratch):  # fmt: skip
+                ds = from_tension(W, fh_v, has_box, blo, bhi, tlo, thi,
+                                  preload, F, wa, binding, scratch)  # fmt: skip
+                if ds == DIST_PYTHON:
                     return k, NEED_ACTUATION
+                reach = ds == DIST_REACHABLE
             for i in range(n):
                 st[o_bh + i] = binding[i]
             if has_box and ratio > 1:
@@ -237,15 +248,19 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
         else:
             reach = True
             if wrench_hold and st[o_kind] == 0.0:
-                if not from_wrench(Wd, wc_v, has_box, blo, bhi, tlo, thi,
-                                   preload, F, wa, binding, scratch):  # fmt: skip
+                ds = from_wrench(Wd, wc_v, has_box, blo, bhi, tlo, thi,
+                                 preload, F, wa, binding, scratch)  # fmt: skip
+                if ds == DIST_PYTHON:
                     return k, NEED_ACTUATION
+                reach = ds == DIST_REACHABLE
                 if gap:
                     matvec(W, F, wa)
             elif recheck:
-                if not from_tension(W, fh_v, has_box, blo, bhi, tlo, thi,
-                                    preload, F, wa, binding, scratch):  # fmt: skip
+                ds = from_tension(W, fh_v, has_box, blo, bhi, tlo, thi,
+                                  preload, F, wa, binding, scratch)  # fmt: skip
+                if ds == DIST_PYTHON:
                     return k, NEED_ACTUATION
+                reach = ds == DIST_REACHABLE
                 for i in range(n):
                     if st[o_bh + i] != 0.0:
                         binding[i] = 1.0
