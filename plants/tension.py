@@ -238,10 +238,18 @@ class TensionDistributor:
         else:
             # OSQP struggles with badly scaled requests (a runaway controller asking for
             # 1e9 N); a bounded least-squares solve is slower but always answers.
-            sol = lsq_linear(W, w, bounds=(lo, hi), method="bvls")
-            if not sol.success:
-                raise RuntimeError(f"tension distribution failed: {sol.message}")
-            F = np.minimum(np.maximum(sol.x, lo), hi)
+            # lsq_linear refuses equal bounds: such cables are fixed, the others solved for.
+            lo_b = np.broadcast_to(lo, (self.n_cables,))
+            hi_b = np.broadcast_to(hi, (self.n_cables,))
+            free = lo_b < hi_b
+            F = np.array(lo_b, dtype=float)
+            if free.any():
+                r = w - W[:, ~free] @ F[~free]
+                sol = lsq_linear(W[:, free], r, bounds=(lo_b[free], hi_b[free]), method="bvls")
+                if not sol.success:
+                    raise RuntimeError(f"tension distribution failed: {sol.message}")
+                F[free] = sol.x
+            F = np.minimum(np.maximum(F, lo), hi)
         wrench = W @ F
         reachable = bool(np.allclose(wrench, w, atol=REACH_TOL, rtol=0))
         return Distribution(F, wrench, reachable, "qp" if reachable else "nearest")
