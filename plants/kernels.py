@@ -27,7 +27,21 @@ from numba import njit
 from .actuator import BOX_TOL, CHANGE_TOL
 from .tension import INSIDE_TOL, NEAREST_DELTA, REACH_TOL, REACH_TOL_QP
 
-__all__ = ["rk4", "distribute", "from_wrench", "from_tension", "on_bound_or", "matvec"]
+__all__ = [
+    "rk4",
+    "distribute",
+    "distribute_qp",
+    "from_wrench",
+    "from_wrench_qp",
+    "from_tension",
+    "from_tension_qp",
+    "actuate_wrench",
+    "actuate_tension",
+    "redundant_qp",
+    "nearest_qp",
+    "on_bound_or",
+    "matvec",
+]
 
 
 # ---------------------------------------------------------------------------- plant
@@ -72,7 +86,11 @@ def _accn(anchors, F, inv_m, g, p, out):
 @njit(cache=True, error_model="numpy")
 def rk4(x, F, anchors, inv_m, g, dt, out, fj):
     """One classical RK4 step of ``m p'' = W(p) F + m g`` with ``F`` held (the arithmetic of
-    :meth:`plants.Rig.rk4_step`); writes the new state into ``out`` (``fj``: (m,) scratch)."""
+    :meth:`plants.Rig.rk4_step`); writes the new state into ``out`` (``fj``: (m,) scratch).
+
+    Every kernel the loop calls per step has one exit: numba's reference-count pruning gives
+    up on a function with several, and then each array argument costs an atomic increment and
+    decrement per call (tens of ns each, most of a step's time)."""
     n = g.size
     m = F.size
     for j in range(m):
@@ -87,8 +105,7 @@ def rk4(x, F, anchors, inv_m, g, dt, out, fj):
         k4p, k4v = v + dt * k3v, _acc1(anchors, fj, g[0], p + dt * k3p)
         out[0] = p + c * (v + 2.0 * (k2p + k3p) + k4p)
         out[1] = v + c * (k1v + 2.0 * (k2v + k3v) + k4v)
-        return
-    if n == 2:
+    elif n == 2:
         px, pz, vx, vz = x[0], x[1], x[2], x[3]
         g0, g1 = g[0], g[1]
         k1x, k1z = _acc2(anchors, fj, g0, g1, px, pz)
@@ -102,7 +119,13 @@ def rk4(x, F, anchors, inv_m, g, dt, out, fj):
         out[1] = pz + c * (vz + 2.0 * (k2pz + k3pz) + k4pz)
         out[2] = vx + c * (k1x + 2.0 * (k2x + k3x) + k4x)
         out[3] = vz + c * (k1z + 2.0 * (k2z + k3z) + k4z)
-        return
+    else:
+        _rk4n(x, F, anchors, inv_m, g, dt, out)
+
+
+@njit(cache=True, error_model="numpy")
+def _rk4n(x, F, anchors, inv_m, g, dt, out):
+    n = g.size
     p = x[:n].copy()
     v = x[n:].copy()
     k1v, k2v, k3v, k4v = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
@@ -134,18 +157,20 @@ def _changed(w, w_cmd, out):
         out[i] = 1.0 if abs(w[i] - w_cmd[i]) > CHANGE_TOL * (1.0 + abs(w_cmd[i])) else 0.0
 
 
-#: Status of :func:`distribute`, :func:`from_wrench` and :func:`from_tension`.
-DIST_PYTHON, DIST_REACHABLE, DIST_UNREACHABLE = 0, 1, 2
+#: Status of :func:`distribute`, :func:`from_wrench` and :func:`from_tension`: the readable
+#: code must answer, the answer is reachable / unreachable, the QP must answer (call the
+#: ``*_qp`` completion: see :func:`rk4` on why the hot kernels do not call it themselves).
+DIST_PYTHON, DIST_REACHABLE, DIST_UNREACHABLE, DIST_QP = 0, 1, 2, 3
 
 
 @njit(cache=True, error_model="numpy")
 def distribute(W, w, lo, hi, preload, F, wrench):
-    """:meth:`plants.tension.TensionDistributor.distribute`: the closed form, else the exact
-    QPs (:func:`redundant_qp`, :func:`nearest_qp`). Returns :data:`DIST_REACHABLE` or
-    :data:`DIST_UNREACHABLE` (``F`` and ``wrench`` hold the answer), or :data:`DIST_PYTHON`
-    when the readable code must answer (non-finite input, a QP that failed: it falls back to
-    OSQP)."""
+    """The closed form of :meth:`plants.tension.TensionDistributor.distribute`: returns
+    :data:`DIST_REACHABLE` (``F`` and ``wrench`` hold the answer), :data:`DIST_QP` (a bound is
+    active or ``w`` unreachable: :func:`distribute_qp` answers) or :data:`DIST_PYTHON`
+    (non-finite input: the readable code answers). One exit (see :func:`rk4`)."""
     n, m = W.shape
+    finite = True
     if n == m == 1:
         F[0] = w[0] / W[0, 0]
     elif n == m == 2:
@@ -155,9 +180,9 @@ def distribute(W, w, lo, hi, preload, F, wrench):
         F[1] = (a * w[1] - c * w[0]) / det
     elif n == m:
         for i in range(n):
-            if not np.isfinite(w[i]):
-                return DIST_PYTHON  # numba's solve refuses non-finite input
-        F[:] = np.linalg.solve(W, w)
+            finite = finite and np.isfinite(w[i])
+        if finite:  # numba's solve refuses non-finite input
+            F[:] = np.linalg.solve(W, w)
     elif n == 2:
         # r = w - W F_pre and G = W W^T, written out (no allocation in the hot path)
         r0, r1 = w[0], w[1]
@@ -179,38 +204,57 @@ def distribute(W, w, lo, hi, preload, F, wrench):
         for j in range(m):
             F[j] = preload[j] + (W[0, j] * y0 + W[1, j] * y1)
     else:
-        r = np.empty(n)
-        matvec(W, preload, r)
-        for i in range(n):
-            r[i] = w[i] - r[i]
-            if not np.isfinite(r[i]):
-                return DIST_PYTHON
+        finite = _closed_form_n(W, w, preload, F)
+    if not finite:
+        return DIST_PYTHON
+    inside = True
+    for j in range(m):
+        inside = inside and F[j] >= lo[j] - INSIDE_TOL and F[j] <= hi[j] + INSIDE_TOL
+    if inside:
+        for j in range(m):
+            F[j] = min(max(F[j], lo[j]), hi[j])
+        matvec(W, F, wrench)
+        status = DIST_REACHABLE
+    else:
+        status = DIST_QP
+    return status
+
+
+@njit(cache=True, error_model="numpy")
+def _closed_form_n(W, w, preload, F):
+    """``F_pre + W^T (W W^T)^-1 (w - W F_pre)`` for n > 2; False on non-finite input."""
+    n, m = W.shape
+    r = np.empty(n)
+    matvec(W, preload, r)
+    finite = True
+    for i in range(n):
+        r[i] = w[i] - r[i]
+        finite = finite and np.isfinite(r[i])
+    if finite:
         y = np.linalg.solve(W @ W.T, r)
         for j in range(m):
             s = 0.0
             for i in range(n):
                 s += W[i, j] * y[i]
             F[j] = preload[j] + s
-    for j in range(m):
-        if not (F[j] >= lo[j] - INSIDE_TOL and F[j] <= hi[j] + INSIDE_TOL):
-            return distribute_qp(W, w, lo, hi, preload, F, wrench)
-    for j in range(m):
-        F[j] = min(max(F[j], lo[j]), hi[j])
-    matvec(W, F, wrench)
-    return DIST_REACHABLE
+    return finite
 
 
 @njit(cache=True, error_model="numpy")
 def _close(a, b, atol):
+    ok = True
     for i in range(a.size):
-        if not abs(a[i] - b[i]) <= atol:
-            return False
-    return True
+        ok = ok and abs(a[i] - b[i]) <= atol
+    return ok
 
 
 @njit(cache=True, error_model="numpy")
 def distribute_qp(W, w, lo, hi, preload, F, wrench):
-    """The QP part of :func:`distribute` (bounds active or ``w`` unreachable); its status."""
+    """The QP part of :meth:`plants.tension.TensionDistributor.distribute` (bounds active or
+    ``w`` unreachable): the exact QPs :func:`redundant_qp`, :func:`nearest_qp`. Returns
+    :data:`DIST_REACHABLE` or :data:`DIST_UNREACHABLE` (``F`` and ``wrench`` hold the
+    answer), or :data:`DIST_PYTHON` (non-finite input, a QP that failed: the readable code
+    falls back to OSQP)."""
     n, m = W.shape
     for i in range(n):
         if not np.isfinite(w[i]):
@@ -238,26 +282,40 @@ def distribute_qp(W, w, lo, hi, preload, F, wrench):
 
 @njit(cache=True, error_model="numpy")
 def from_wrench(W, w_cmd, has_box, blo, bhi, tlo, thi, preload, F, wrench, binding, w):
-    """:meth:`plants.Actuator.from_wrench`; its :func:`distribute` status (``DIST_PYTHON``:
-    the readable actuator must answer). ``w`` is (n,) scratch."""
+    """:meth:`plants.Actuator.from_wrench` on its closed form: a :func:`distribute` status
+    (``DIST_QP``: :func:`from_wrench_qp` completes it). ``w`` is (n,) scratch: the boxed
+    request."""
     n = w_cmd.size
     for i in range(n):
         w[i] = min(max(w_cmd[i], blo[i]), bhi[i]) if has_box else w_cmd[i]
     st = distribute(W, w, tlo, thi, preload, F, wrench)
-    if st == DIST_PYTHON:
-        return st
-    if has_box or st == DIST_UNREACHABLE:
-        _changed(wrench, w_cmd, binding)
-    else:
-        for i in range(n):
-            binding[i] = 0.0
+    if st == DIST_REACHABLE:
+        if has_box:
+            _changed(wrench, w_cmd, binding)
+        else:
+            for i in range(n):
+                binding[i] = 0.0
+    return st
+
+
+@njit(cache=True, error_model="numpy")
+def from_wrench_qp(W, w_cmd, has_box, preload, tlo, thi, F, wrench, binding, w):
+    """:func:`from_wrench` after it returned :data:`DIST_QP` (``w``: the boxed request)."""
+    st = distribute_qp(W, w, tlo, thi, preload, F, wrench)
+    if st != DIST_PYTHON:
+        if has_box or st == DIST_UNREACHABLE:
+            _changed(wrench, w_cmd, binding)
+        else:
+            for i in range(w.size):
+                binding[i] = 0.0
     return st
 
 
 @njit(cache=True, error_model="numpy")
 def from_tension(W, f_cmd, has_box, blo, bhi, tlo, thi, preload, F, wrench, binding, w_f):
-    """:meth:`plants.Actuator.from_tension`; a :func:`distribute` status (``DIST_PYTHON``:
-    the readable actuator must answer). ``w_f`` is (n,) scratch."""
+    """:meth:`plants.Actuator.from_tension` up to the box: a :func:`distribute` status
+    (``DIST_QP``: the wrench leaves the box, :func:`from_tension_qp` completes it). ``w_f`` is
+    (n,) scratch. One exit (see :func:`rk4`)."""
     n, m = W.shape
     clipped = False
     for j in range(m):
@@ -269,18 +327,28 @@ def from_tension(W, f_cmd, has_box, blo, bhi, tlo, thi, preload, F, wrench, bind
         matvec(W, f_cmd, w_f)
         _changed(wrench, w_f, binding)
     else:
-        binding[:] = 0.0
-    if not has_box:
-        return DIST_REACHABLE
-    for i in range(n):
-        if not np.isfinite(wrench[i]):
-            return DIST_PYTHON  # overflowed: the readable actuator reports it
-    leaves = False
-    for i in range(n):
-        if wrench[i] < blo[i] - BOX_TOL or wrench[i] > bhi[i] + BOX_TOL:
-            leaves = True
-    if not leaves:
-        return DIST_REACHABLE
+        for i in range(n):
+            binding[i] = 0.0
+    st = DIST_REACHABLE
+    if has_box:
+        finite = True
+        leaves = False
+        for i in range(n):
+            finite = finite and np.isfinite(wrench[i])
+            if wrench[i] < blo[i] - BOX_TOL or wrench[i] > bhi[i] + BOX_TOL:
+                leaves = True
+        if not finite:
+            st = DIST_PYTHON  # overflowed: the readable actuator reports it
+        elif leaves:
+            st = DIST_QP
+    return st
+
+
+@njit(cache=True, error_model="numpy")
+def from_tension_qp(W, f_cmd, blo, bhi, tlo, thi, preload, F, wrench, binding, w_f):
+    """:func:`from_tension` after it returned :data:`DIST_QP`: the clipped tensions' wrench
+    leaves the box."""
+    n, m = W.shape
     w_box = np.empty(n)
     for i in range(n):
         w_box[i] = min(max(wrench[i], blo[i]), bhi[i])
@@ -297,11 +365,31 @@ def from_tension(W, f_cmd, has_box, blo, bhi, tlo, thi, preload, F, wrench, bind
             F[j] = min(max(F2[j], tlo[j]), thi[j])
         matvec(W, F, wrench)
         _changed(wrench, w_f, binding)
-        return DIST_REACHABLE
-    st = distribute(W, w_box, tlo, thi, preload, F, wrench)
-    if st == DIST_PYTHON:
-        return st
-    _changed(wrench, w_f, binding)
+        st = DIST_REACHABLE
+    else:
+        st = distribute(W, w_box, tlo, thi, preload, F, wrench)
+        if st == DIST_QP:
+            st = distribute_qp(W, w_box, tlo, thi, preload, F, wrench)
+        if st != DIST_PYTHON:
+            _changed(wrench, w_f, binding)
+    return st
+
+
+@njit(cache=True, error_model="numpy")
+def actuate_wrench(W, w_cmd, has_box, blo, bhi, tlo, thi, preload, F, wrench, binding, w):
+    """:func:`from_wrench` and, when needed, :func:`from_wrench_qp`: the whole actuation."""
+    st = from_wrench(W, w_cmd, has_box, blo, bhi, tlo, thi, preload, F, wrench, binding, w)
+    if st == DIST_QP:
+        st = from_wrench_qp(W, w_cmd, has_box, preload, tlo, thi, F, wrench, binding, w)
+    return st
+
+
+@njit(cache=True, error_model="numpy")
+def actuate_tension(W, f_cmd, has_box, blo, bhi, tlo, thi, preload, F, wrench, binding, w_f):
+    """:func:`from_tension` and, when needed, :func:`from_tension_qp`: the whole actuation."""
+    st = from_tension(W, f_cmd, has_box, blo, bhi, tlo, thi, preload, F, wrench, binding, w_f)
+    if st == DIST_QP:
+        st = from_tension_qp(W, f_cmd, blo, bhi, tlo, thi, preload, F, wrench, binding, w_f)
     return st
 
 

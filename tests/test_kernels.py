@@ -182,7 +182,7 @@ def test_actuator_kernels_are_the_actuator(rig):
             W = rig.wrench_matrix(p)
             F, w, b, s = np.empty(m), np.empty(n), np.empty(n), np.empty(n)
             w_cmd = rig.hover_wrench + rng.normal(0, 3, n)
-            st = pk.from_wrench(W, w_cmd, has_box, blo, bhi, tlo, thi, pre, F, w, b, s)
+            st = pk.actuate_wrench(W, w_cmd, has_box, blo, bhi, tlo, thi, pre, F, w, b, s)
             if st != pk.DIST_PYTHON:
                 ref = act.from_wrench(0.0, W, w_cmd)
                 np.testing.assert_allclose(F, ref.tension, rtol=1e-12, atol=1e-12)
@@ -192,7 +192,7 @@ def test_actuator_kernels_are_the_actuator(rig):
                 checked += 1
                 unreachable += st == pk.DIST_UNREACHABLE
             f_cmd = rng.uniform(-2, 30, m)
-            st = pk.from_tension(W, f_cmd, has_box, blo, bhi, tlo, thi, pre, F, w, b, s)
+            st = pk.actuate_tension(W, f_cmd, has_box, blo, bhi, tlo, thi, pre, F, w, b, s)
             if st != pk.DIST_PYTHON:
                 ref = act.from_tension(0.0, W, f_cmd)
                 np.testing.assert_allclose(F, ref.tension, rtol=1e-12, atol=1e-12)

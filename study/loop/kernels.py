@@ -36,9 +36,12 @@ from numba import njit
 from controllers.envelope_kernel import envelope_law
 from plants.kernels import (
     DIST_PYTHON,
+    DIST_QP,
     DIST_REACHABLE,
     from_tension,
+    from_tension_qp,
     from_wrench,
+    from_wrench_qp,
     matvec,
     on_bound_or,
     rk4,
@@ -225,6 +228,9 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
                     st[o_wc + i] = st[o_cmd + i]
                 ds = from_wrench(Wd, wc_v, has_box, blo, bhi, tlo, thi,
                                  preload, F, wa, binding, scratch)  # fmt: skip
+                if ds == DIST_QP:  # called here, not inside from_wrench: see plants.kernels.rk4
+                    ds = from_wrench_qp(Wd, wc_v, has_box, preload, tlo, thi,
+                                        F, wa, binding, scratch)  # fmt: skip
                 if ds == DIST_PYTHON:
                     return k, NEED_ACTUATION
                 reach = ds == DIST_REACHABLE
@@ -238,6 +244,9 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
                 matvec(W, fh_v, wc_v)
                 ds = from_tension(W, fh_v, has_box, blo, bhi, tlo, thi,
                                   preload, F, wa, binding, scratch)  # fmt: skip
+                if ds == DIST_QP:
+                    ds = from_tension_qp(W, fh_v, blo, bhi, tlo, thi, preload,
+                                         F, wa, binding, scratch)  # fmt: skip
                 if ds == DIST_PYTHON:
                     return k, NEED_ACTUATION
                 reach = ds == DIST_REACHABLE
@@ -250,6 +259,9 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
             if wrench_hold and st[o_kind] == 0.0:
                 ds = from_wrench(Wd, wc_v, has_box, blo, bhi, tlo, thi,
                                  preload, F, wa, binding, scratch)  # fmt: skip
+                if ds == DIST_QP:  # called here, not inside from_wrench: see plants.kernels.rk4
+                    ds = from_wrench_qp(Wd, wc_v, has_box, preload, tlo, thi,
+                                        F, wa, binding, scratch)  # fmt: skip
                 if ds == DIST_PYTHON:
                     return k, NEED_ACTUATION
                 reach = ds == DIST_REACHABLE
@@ -258,6 +270,9 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
             elif recheck:
                 ds = from_tension(W, fh_v, has_box, blo, bhi, tlo, thi,
                                   preload, F, wa, binding, scratch)  # fmt: skip
+                if ds == DIST_QP:
+                    ds = from_tension_qp(W, fh_v, blo, bhi, tlo, thi, preload,
+                                         F, wa, binding, scratch)  # fmt: skip
                 if ds == DIST_PYTHON:
                     return k, NEED_ACTUATION
                 reach = ds == DIST_REACHABLE
