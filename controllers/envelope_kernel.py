@@ -89,9 +89,15 @@ def envelope_law(P, S, t, p, v, refpv, k, w_last, sig, w_out, tmp):
     theta = tmp[n : 2 * n]
     ee = tmp[2 * n : 3 * n]
     any_clamped = False
+    xi_prev, x_prev = np.nan, 0.0
     for i in range(n):
         phi[i] = p[i] - refpv[k, i]
-        e = P[E_BA, i] * math.exp(-P[E_XI, i] * t)
+        # exp(-xi t) once for DOF sharing xi (the usual case): the same argument gives the
+        # same bits, and an exp is a tenth of a compiled step
+        if P[E_XI, i] != xi_prev:
+            xi_prev = P[E_XI, i]
+            x_prev = math.exp(-xi_prev * t)
+        e = P[E_BA, i] * x_prev
         ee[i] = e
         rho = e + P[E_BB, i]
         Lm = rho + S[ES_G1M * n + i]
