@@ -8,11 +8,16 @@ kernel                 reference
 =====================  ==========================================================
 :func:`rk4`            :meth:`plants.Rig.rk4_step`
 :func:`distribute`     :meth:`plants.tension.TensionDistributor.distribute` (its
-                       closed forms; a step that needs the QP returns False and is
-                       handed back to the readable code)
-:func:`from_wrench`    :meth:`plants.Actuator.from_wrench`
-:func:`from_tension`   :meth:`plants.Actuator.from_tension`
+                       closed forms; :func:`distribute_qp` its QPs, by the exact
+                       active-set solvers :func:`redundant_qp` and :func:`nearest_qp`,
+                       which the readable distributor calls too)
+:func:`from_wrench`    :meth:`plants.Actuator.from_wrench` (with :func:`from_wrench_qp`)
+:func:`from_tension`   :meth:`plants.Actuator.from_tension` (with :func:`from_tension_qp`)
 =====================  ==========================================================
+
+Speed rule: a kernel the loop calls every step has one ``return`` and calls no cold, allocating
+kernel (the QP completions are called from the loop instead). Otherwise numba's reference-count
+pruning gives up on it and each array argument costs an atomic increment and decrement per call.
 
 Flags are float arrays (1.0 true, 0.0 false) so that one state vector carries everything.
 """

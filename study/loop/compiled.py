@@ -5,9 +5,11 @@ arrays, calls :func:`study.loop.kernels.advance` and answers what it hands back.
   whole run inside the kernel;
 * a controller written in Python is called once per control period (with the same checks of
   its answer as on the readable loop), the plant steps between in the kernel;
-* a step whose tension distribution needs the QP (a redundant rig with a bound active, an
-  unreachable wrench) is actuated by the readable :class:`plants.Actuator` and handed back;
-  ``meta["loop"]["readable_steps"]`` counts them.
+* the tension distribution's QPs (a redundant rig with a bound active, an unreachable wrench)
+  are solved inside the kernel (:func:`plants.kernels.distribute_qp`); a step they cannot take
+  (non-finite input, a failed active-set solve, which OSQP then answers) is actuated by the
+  readable :class:`plants.Actuator` and handed back; ``meta["loop"]["readable_steps"]`` counts
+  them.
 
 A run the kernel cannot take (:func:`compiled_unsupported`) runs on the readable loop and
 ``meta["loop"]`` says why.
@@ -200,7 +202,7 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
             W = rig.wrench_matrix(p, check=False)
             status, message = "solver_failed", f"t={t:.6g} s: {singular_message(rig, p, W)}"
             break
-        # NEED_ACTUATION: this step's tension distribution needs the QP.
+        # NEED_ACTUATION: this step's tension distribution needs the readable actuator.
         try:
             _actuate_readable(run, st, L, k, gap)
         except RuntimeError as exc:  # the tension distribution's solver failed

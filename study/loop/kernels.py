@@ -1,13 +1,14 @@
 """The compiled closed loop: one loop body (:func:`advance`) as a numba kernel.
 
 It runs plant steps from ``k0`` until it needs Python: a control step of a controller written
-in Python (``NEED_COMMAND``), a step whose tension distribution needs the QP solver
-(``NEED_ACTUATION``), the end of the run or a stop. The driver (:mod:`study.loop.compiled`)
-answers and calls it again from that step, so a Python controller at a 10 ms period costs one
-call per period and a compiled law (the envelope controller's) one call per run. It is the
-readable loop (:func:`study.loop.run.run_readable`) step for step, built from the plant's
-kernels (:mod:`plants.kernels`) and the compiled laws (:data:`LAWS`, chosen by an integer:
-numba caches a kernel on disk only when it takes no function arguments).
+in Python (``NEED_COMMAND``), a step whose tension distribution needs the readable actuator
+(``NEED_ACTUATION``: non-finite input, a failed active-set QP), the end of the run or a stop.
+The driver (:mod:`study.loop.compiled`) answers and calls it again from that step, so a
+Python controller at a 10 ms period costs one call per period and a compiled law (the envelope
+controller's) one call per run. It is the readable loop (:func:`study.loop.run.run_readable`)
+step for step, built from the plant's kernels (:mod:`plants.kernels`) and the compiled laws
+(:data:`LAWS`, chosen by an integer: numba caches a kernel on disk only when it takes no
+function arguments).
 
 Arrays (all float64 unless said; ``n`` DOF, ``m`` cables):
 
