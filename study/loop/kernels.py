@@ -1,13 +1,14 @@
 """The compiled closed loop: one loop body (:func:`advance`) as a numba kernel.
 
 It runs plant steps from ``k0`` until it needs Python: a control step of a controller written
-in Python (``NEED_COMMAND``), a step whose tension distribution needs the QP solver
-(``NEED_ACTUATION``), the end of the run or a stop. The driver (:mod:`study.loop.compiled`)
-answers and calls it again from that step, so a Python controller at a 10 ms period costs one
-call per period and a compiled law (the envelope controller's) one call per run. It is the
-readable loop (:func:`study.loop.run.run_readable`) step for step, built from the plant's
-kernels (:mod:`plants.kernels`) and the compiled laws (:data:`LAWS`, chosen by an integer:
-numba caches a kernel on disk only when it takes no function arguments).
+in Python (``NEED_COMMAND``), a step whose tension distribution needs the readable actuator
+(``NEED_ACTUATION``: non-finite input, a failed active-set QP), the end of the run or a stop.
+The driver (:mod:`study.loop.compiled`) answers and calls it again from that step, so a
+Python controller at a 10 ms period costs one call per period and a compiled law (the envelope
+controller's) one call per run. It is the readable loop (:func:`study.loop.run.run_readable`)
+step for step, built from the plant's kernels (:mod:`plants.kernels`) and the compiled laws
+(:data:`LAWS`, chosen by an integer: numba caches a kernel on disk only when it takes no
+function arguments).
 
 Arrays (all float64 unless said; ``n`` DOF, ``m`` cables):
 
@@ -45,7 +46,18 @@ import numpy as np
 from numba import njit
 
 from controllers.envelope_kernel import envelope_law
-from plants.kernels import from_tension, from_wrench, matvec, on_bound_or, rk4
+from plants.kernels import (
+    DIST_PYTHON,
+    DIST_QP,
+    DIST_REACHABLE,
+    from_tension,
+    from_tension_qp,
+    from_wrench,
+    from_wrench_qp,
+    matvec,
+    on_bound_or,
+    rk4,
+)
 from plants.rig import MIN_CABLE_LENGTH
 from plants.rigid import MIN_COS_PITCH
 from plants.rigid_kernels import rk4_euler
@@ -249,13 +261,17 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
                 binding[i] = st[o_ab + i]
             reach = st[o_ar] != 0.0
         elif ctrl:
-            reach = True
             if st[o_kind] == 0.0:
                 for i in range(n):
                     st[o_wc + i] = st[o_cmd + i]
-                if not from_wrench(Wd, wc_v, has_box, blo, bhi, tlo, thi,
-                                   preload, F, wa, binding, scratch):  # fmt: skip
+                ds = from_wrench(Wd, wc_v, has_box, blo, bhi, tlo, thi,
+                                 preload, F, wa, binding, scratch)  # fmt: skip
+                if ds == DIST_QP:  # called here, not inside from_wrench: see plants.kernels.rk4
+                    ds = from_wrench_qp(Wd, wc_v, has_box, preload, tlo, thi,
+                                        F, wa, binding, scratch)  # fmt: skip
+                if ds == DIST_PYTHON:
                     return k, NEED_ACTUATION
+                reach = ds == DIST_REACHABLE
                 if gap:
                     matvec(W, F, wa)  # what the platform gets
                 for j in range(m):
@@ -264,9 +280,14 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
                 for j in range(m):
                     st[o_fh + j] = st[o_cmd + j]
                 matvec(W, fh_v, wc_v)
-                if not from_tension(W, fh_v, has_box, blo, bhi, tlo, thi,
-                                    preload, F, wa, binding, scratch):  # fmt: skip
+                ds = from_tension(W, fh_v, has_box, blo, bhi, tlo, thi,
+                                  preload, F, wa, binding, scratch)  # fmt: skip
+                if ds == DIST_QP:
+                    ds = from_tension_qp(W, fh_v, blo, bhi, tlo, thi, preload,
+                                         F, wa, binding, scratch)  # fmt: skip
+                if ds == DIST_PYTHON:
                     return k, NEED_ACTUATION
+                reach = ds == DIST_REACHABLE
             for i in range(n):
                 st[o_bh + i] = binding[i]
             if has_box and ratio > 1:
@@ -274,15 +295,25 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
         else:
             reach = True
             if wrench_hold and st[o_kind] == 0.0:
-                if not from_wrench(Wd, wc_v, has_box, blo, bhi, tlo, thi,
-                                   preload, F, wa, binding, scratch):  # fmt: skip
+                ds = from_wrench(Wd, wc_v, has_box, blo, bhi, tlo, thi,
+                                 preload, F, wa, binding, scratch)  # fmt: skip
+                if ds == DIST_QP:  # called here, not inside from_wrench: see plants.kernels.rk4
+                    ds = from_wrench_qp(Wd, wc_v, has_box, preload, tlo, thi,
+                                        F, wa, binding, scratch)  # fmt: skip
+                if ds == DIST_PYTHON:
                     return k, NEED_ACTUATION
+                reach = ds == DIST_REACHABLE
                 if gap:
                     matvec(W, F, wa)
             elif recheck:
-                if not from_tension(W, fh_v, has_box, blo, bhi, tlo, thi,
-                                    preload, F, wa, binding, scratch):  # fmt: skip
+                ds = from_tension(W, fh_v, has_box, blo, bhi, tlo, thi,
+                                  preload, F, wa, binding, scratch)  # fmt: skip
+                if ds == DIST_QP:
+                    ds = from_tension_qp(W, fh_v, blo, bhi, tlo, thi, preload,
+                                         F, wa, binding, scratch)  # fmt: skip
+                if ds == DIST_PYTHON:
                     return k, NEED_ACTUATION
+                reach = ds == DIST_REACHABLE
                 for i in range(n):
                     if st[o_bh + i] != 0.0:
                         binding[i] = 1.0
