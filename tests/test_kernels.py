@@ -360,7 +360,7 @@ def test_the_envelope_is_declared_by_its_controller_not_known_to_the_loop():
         two_cable(), None, EnvelopeController(preset="two_cable"), Constant([0, 0.7]), 0.05
     )
     np.testing.assert_array_equal(env.env_lower, env.sig_env_lower)  # ratio 1: the same rows
-    for path in [*(ROOT / "study" / "loop").glob("*.py"), ROOT / "study" / "runs" / "record.py"]:
+    for path in [*(ROOT / "study" / "loop").glob("*.py"), ROOT / "study" / "core" / "record.py"]:
         text = path.read_text()
         code = "\n".join(line for line in text.splitlines() if not line.lstrip().startswith("#"))
         for word in ('"env_lower"', '"env_upper"', '"violation"', "envelope_violation"):
