@@ -437,3 +437,32 @@ def test_the_contract_check_runs_through_the_one_loop(name, monkeypatch):
     check_controller(resolve(name), rigs=[two_cable()], duration=0.1)
     assert len(calls) == 1 and calls[0]["path"] == "compiled"
     assert calls[0]["controller"] == ("compiled" if name == "envelope" else "python")
+
+
+def test_compiling_the_kernel_is_not_charged_to_the_steps(monkeypatch):
+    """The kernel's first call in a process compiles or loads it (seconds); a compiled law's
+    step times are shares of the kernel's time, so that call must come before the timing."""
+    import time
+
+    from study.loop import compiled
+
+    real = compiled.kn.advance
+
+    class SlowFirstCall:
+        """``advance`` whose first call takes 0.3 s more, as a compile would."""
+
+        first = True
+
+        def __call__(self, *args):
+            if self.first:
+                self.first = False
+                time.sleep(0.3)
+            return real(*args)
+
+    monkeypatch.setattr(compiled.kn, "advance", SlowFirstCall())
+    rec = simulate(
+        two_cable(), None, EnvelopeController(preset="two_cable"), Constant([0, 0.8]), 0.2
+    )
+    assert rec.meta["loop"]["controller"] == "compiled"
+    # 200 control steps: a warm-up charged to them would be >= 1.5 ms each
+    assert np.nanmax(rec.step_time) < 1e-3

@@ -146,37 +146,40 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
         sig = np.empty(n_sig * J * n)
         code = np.zeros(J, np.int64)
 
+    args = (
+        cfg,
+        geo,
+        rig.anchors,
+        preload,
+        tb,
+        bb,
+        refpv,
+        noise,
+        lawp,
+        laws,
+        st,
+        rec,
+        sig,
+        code,
+        dist,
+        danchors,
+        plant.pp,
+        plant.pa,
+        plant.ptab,
+        plant.pst,
+        sensor.sp,
+        sensor.sst,
+    )
+    # The first call for these argument types compiles the kernel or loads it from the disk
+    # cache (seconds): made here, with no step to take (k0 = K), so that the kernel time that a
+    # compiled law's step times share is the run's own. Later, it is one dispatch (microseconds).
+    kn.advance(K, kn.MODE_FRESH, *args)
     k, mode, status, message = 0, kn.MODE_FRESH, "ok", ""
     readable_steps = 0
     t_kernel = 0.0
     while True:
         t0 = time.perf_counter()
-        k, rc = kn.advance(
-            k,
-            mode,
-            cfg,
-            geo,
-            rig.anchors,
-            preload,
-            tb,
-            bb,
-            refpv,
-            noise,
-            lawp,
-            laws,
-            st,
-            rec,
-            sig,
-            code,
-            dist,
-            danchors,
-            plant.pp,
-            plant.pa,
-            plant.ptab,
-            plant.pst,
-            sensor.sp,
-            sensor.sst,
-        )
+        k, rc = kn.advance(k, mode, *args)
         t_kernel += time.perf_counter() - t0
         if rc == kn.DONE:
             break
