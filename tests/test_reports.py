@@ -790,7 +790,7 @@ def test_grid_over_a_list_valued_key_draws_every_value(tmp_path):
 
 def test_report_is_atomic_when_killed(tmp_path, monkeypatch):
     """A report that dies while writing report.pdf leaves the previous report.pdf whole."""
-    from study.runs import resultsio  # the one atomic write, which reports use too
+    from study.core import resultsio  # the one atomic write, which reports use too
 
     out = _tiny_study(tmp_path)
     pdf = make_report(out, jobs=1)
