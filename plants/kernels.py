@@ -49,6 +49,17 @@ __all__ = [
 ]
 
 
+def state_slices(sizes: list[tuple[str, int]]) -> dict[str, slice]:
+    """Consecutive slices of a flat kernel state from ``(name, size)`` pairs, plus ``"size"``
+    (the whole): the layouts of the loop's and the drive's state arrays."""
+    out, i = {}, 0
+    for name, size in sizes:
+        out[name] = slice(i, i + size)
+        i += size
+    out["size"] = slice(0, i)
+    return out
+
+
 # ---------------------------------------------------------------------------- plant
 @njit(cache=True, error_model="numpy")
 def _acc1(anchors, fj, g, q):

@@ -14,6 +14,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .kernels import state_slices
+
 __all__ = ["pack", "drive_step"]
 
 # par indices
@@ -137,12 +139,7 @@ def loop_layout(n: int, m: int, K: int) -> dict[str, slice]:
     sizes += [(name, m) for name in ("slack_time", "slack_count", "was_slack")]
     sizes += [(name, m) for name in ("impulse", "torque", "slack_any")]
     sizes += [(name, K * m) for name in LOOP_RECORD]
-    out, i = {}, 0
-    for name, size in sizes:
-        out[name] = slice(i, i + size)
-        i += size
-    out["size"] = slice(0, i)
-    return out
+    return state_slices(sizes)
 
 
 @njit(cache=True, error_model="numpy")

@@ -57,6 +57,7 @@ from plants.kernels import (
     matvec,
     on_bound_or,
     rk4,
+    state_slices,
 )
 from plants.rig import MIN_CABLE_LENGTH
 from plants.rigid import MIN_COS_PITCH
@@ -104,12 +105,7 @@ def layout(n: int, m: int, n_signals: int = 0) -> dict[str, slice]:
         ("act_bind", n),
         ("work", 2 * m + 10 * n + n_signals * n),  # the kernel's scratch
     ]
-    out, i = {}, 0
-    for name, size in sizes:
-        out[name] = slice(i, i + size)
-        i += size
-    out["size"] = slice(0, i)
-    return out
+    return state_slices(sizes)
 
 
 # ---------------------------------------------------------------------------- the loop
