@@ -150,13 +150,15 @@ class ClaimResult:
 
     @property
     def verdict(self) -> str:
-        """``holds`` (everywhere decided), ``fails`` (nowhere), ``mixed``, ``tie`` or
+        """``holds`` (everywhere), ``holds where measured`` (everywhere decided, but some
+        comparisons missing: a failed run, a NaN), ``fails`` (nowhere), ``mixed``, ``tie`` or
         ``no data``."""
         h, f = self.count(HOLDS), self.count(FAILS)
         if h and f:
             return "mixed"
         if h:
-            return HOLDS
+            # A claim about every run must not read "holds" when some runs never finished.
+            return f"{HOLDS} where measured" if self.count(MISSING) else HOLDS
         if f:
             return FAILS
         return TIE if self.count(TIE) else "no data"

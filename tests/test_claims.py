@@ -338,3 +338,14 @@ def test_verdict_lines_stay_a_few_lines(tmp_path):
     assert "mm" in lines[3]
     whole = verdict_lines(tmp_path, width=80, where_lines=99)
     assert len(whole) > 4 and "case_number_11" in " ".join(whole)
+
+
+def test_a_claim_with_runs_that_failed_does_not_read_plain_holds():
+    """A value claim about every run (e.g. 'every run simulates 6 s'): a run that diverged has
+    no metric; the verdict must say the claim holds only where it was measured."""
+    rows = [_row("ENV", "a", 6.0), _row("ENV", "b", 6.0), _row("ENV", "c", NAN, status="diverged")]
+    res = evaluate_claim(_claim(against=None, value=6.0, tolerance=1e-6), rows)
+    assert [c.outcome for c in res.comparisons] == [HOLDS, HOLDS, MISSING]
+    assert res.verdict == "holds where measured"
+    res = evaluate_claim(_claim(against=None, value=6.0, tolerance=1e-6), rows[:2])
+    assert res.verdict == HOLDS
