@@ -493,7 +493,11 @@ def _dispatch(args) -> int:
             # Raised by a user's controller outside a run's loop (never the user's Ctrl-C).
             return _fail(args, "a controller raised KeyboardInterrupt", code=1)
         what = f" ({exc.args[0]})" if exc.args and str(exc.args[0]).startswith("signal") else ""
-        saved = ": the runs that finished are saved" if args.command == "run" else ""
+        saved = (
+            ": the runs that finished are saved; run the same command again to resume"
+            if args.command == "run"
+            else ""
+        )
         print(f"interrupted{what}{saved}", file=sys.stderr)
         return EXIT_INTERRUPTED
     except SystemExit as exc:

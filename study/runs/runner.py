@@ -925,6 +925,11 @@ def run_study(
                 }
                 failed += res.status != "ok"
                 if bar is not None:
+                    if res.status != "ok":  # named as it happens: an interrupt must not lose it
+                        reason = (res.message or "").strip().splitlines()[:1]
+                        bar.write(
+                            f"  {res.status:<16} {run.title}  [{run.id}]  {''.join(reason)}"[:160]
+                        )
                     bar.update(1)
                     bar.set_postfix_str(f"failed {failed}")
             interrupted = False
