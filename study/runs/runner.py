@@ -251,6 +251,13 @@ def _warm_kernels() -> None:
     if _WARM["done"] or multiprocessing.get_start_method() != "fork":
         return
     _WARM["done"] = True
+    if sys.stderr.isatty() and not _kernels_cached():
+        print(
+            "compiling the compiled loop's kernels (first use after an install or upgrade: "
+            "1-3 minutes; cached on disk after)",
+            file=sys.stderr,
+            flush=True,
+        )
     with contextlib.suppress(Exception):  # only an optimisation: a worker loads them anyway
         from controllers.registry import resolve
         from plants import Constant, one_cable
@@ -258,6 +265,16 @@ def _warm_kernels() -> None:
         from .. import loop
 
         loop.simulate(one_cable(), None, resolve("pd")(), Constant([1.0]), 0.002)
+
+
+def _kernels_cached() -> bool:
+    """Whether numba's disk cache holds the loop kernel (an index file beside its source)."""
+    try:
+        from ..loop import kernels
+
+        return os.path.exists(kernels.advance._cache._cache_file._index_path)
+    except Exception:  # numba internals moved: assume cached, say nothing
+        return True
 
 
 def _new_pool(jobs: int, board=None) -> ProcessPoolExecutor:
