@@ -137,7 +137,13 @@ def reference_warnings(
         Empty when the whole reference is feasible.
     """
     t = np.asarray(t, float)
-    out = outside_workspace(rig, poses, **kwargs)
+    return interval_messages(rig, t, poses, outside_workspace(rig, poses, **kwargs), max_messages)
+
+
+def interval_messages(
+    rig, t: np.ndarray, poses: np.ndarray, out: np.ndarray, max_messages: int = 5
+) -> list[str]:
+    """The lines of :func:`reference_warnings` for a mask ``out`` (K,) of infeasible samples."""
     if not out.any():
         return []
     edges = np.flatnonzero(np.diff(np.concatenate(([0], out.astype(int), [0]))))
@@ -225,7 +231,7 @@ def workspace_grid(
 def limits_warnings(rig, limits, reference, duration: float, samples: int = 201) -> list[str]:
     """:func:`reference_warnings` for a scenario: its reference (position, rate and
     acceleration, so the inverse dynamics) sampled at ``samples`` times over ``duration`` s,
-    under its tension limit (the tightest bounds over the run when they vary in time).
+    under its tension limit (each sample against the bounds at its time when they vary).
 
     Parameters
     ----------
@@ -240,13 +246,21 @@ def limits_warnings(rig, limits, reference, duration: float, samples: int = 201)
     """
     t = np.linspace(0.0, duration, samples)
     ref = reference.sample(t)
-    lower = upper = None
     tl = None if limits is None else limits.tension
+    if tl is not None and tl.time_varying:
+        # Each sample against the bounds at its own time: a limit that sags late in the run
+        # must not be reported from the start.
+        out = np.zeros(t.size, bool)
+        for k, s in enumerate(t):
+            lo, hi = tl.bounds(float(s))
+            one = slice(k, k + 1)
+            out[k] = outside_workspace(
+                rig, ref.p[one], lower=lo, upper=hi, rates=ref.v[one], accelerations=ref.a[one]
+            )[0]
+        return interval_messages(rig, t, ref.p, out)
+    lower = upper = None
     if tl is not None:
-        times = t if tl.time_varying else t[:1]
-        pairs = [tl.bounds(float(s)) for s in times]
-        lower = np.max([lo for lo, _ in pairs], axis=0)
-        upper = np.min([hi for _, hi in pairs], axis=0)
+        lower, upper = tl.bounds(0.0)
     return reference_warnings(
         rig, t, ref.p, lower=lower, upper=upper, rates=ref.v, accelerations=ref.a
     )

@@ -191,3 +191,28 @@ def test_workspace_works_on_the_point_mass_rig():
     # a reference in free fall needs no tension at all, even where hovering is impossible
     fall = feasible_poses(rig, np.array([[0.0, 1.2]]), upper=40.0, accelerations=[[0.0, -9.8]])
     assert fall[0]
+
+
+# ---------------------------------------------------------------------------- point-mass warnings
+def test_a_point_mass_limit_below_the_weight_is_flagged_from_when_it_bites():
+    """The two-cable platform (3 kg, 29.4 N) hanging at (0, 0.8) needs ~23 N a cable: a cap
+    of 12 N is flagged over the whole run; a cap that sags from 40 N to 12 N between 1 s and
+    2 s only from the time the cap falls below the need (closed form: W F = m g, symmetric)."""
+    from plants import Constant, Limits, Schedule, TensionLimit, two_cable
+    from plants.workspace import limits_warnings
+
+    rig = two_cable()
+    ref = Constant([0.0, 0.8])
+    W = rig.wrench_matrix(np.array([0.0, 0.8]))
+    need = rig.mass * rig.gravity / W[1].sum()  # each cable's share of the weight, N
+    assert 12.0 < need < 40.0
+    low = Limits(tension=TensionLimit([0.0, 0.0], [12.0, 12.0]))
+    [msg] = limits_warnings(rig, low, ref, 3.0)
+    assert "t = 0.000 .. 3.000 s" in msg
+    ok = Limits(tension=TensionLimit([0.0, 0.0], [40.0, 40.0]))
+    assert limits_warnings(rig, ok, ref, 3.0) == []
+    sag = Schedule([0.0, 1.0, 2.0, 3.0], [[40.0, 40.0], [40.0, 40.0], [12.0, 12.0], [12.0, 12.0]])
+    [msg] = limits_warnings(rig, Limits(tension=TensionLimit([0.0, 0.0], sag)), ref, 3.0)
+    t_bite = 1.0 + (40.0 - need) / 28.0  # the linear sag meets the need
+    first = float(msg.split("t = ")[1].split(" ..")[0])
+    assert t_bite <= first <= t_bite + 3.0 / 200 + 1e-9 and msg.split(".. ")[1].startswith("3.000")

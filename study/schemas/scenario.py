@@ -439,7 +439,7 @@ class Scenario(Strict):
                 f"starts at {np.round(p0, 6).tolist()}, outside the frame of rig "
                 f"{rig.name!r} [{rig.frame_lower.tolist()}, {rig.frame_upper.tolist()}]",
             )
-        if isinstance(rig, RigidRig) and file != "<dict>":
+        if file != "<dict>":
             # Warned at load, for a scenario read from a file; a study's workers rebuild its
             # checked scenarios from dicts and only record the warning (see run()).
             for msg in self.workspace_warnings(rig, limits, reference):
@@ -460,7 +460,7 @@ class Scenario(Strict):
 
     def workspace_warnings(self, rig, limits, reference) -> list[str]:
         """Where the reference leaves the rig's wrench-feasible workspace under the tension
-        limit (:func:`plants.workspace.limits_warnings`; rigid rigs; cached per scenario)."""
+        limit (:func:`plants.workspace.limits_warnings`; cached per scenario)."""
         key = json.dumps(
             [self.model_dump(mode="json")[k] for k in ("rig", "limits", "reference", "duration")]
         )
