@@ -1265,6 +1265,52 @@ def _box_text(box) -> str:
     return "; ".join(parts) or "none"
 
 
+def _tension_text(tl) -> str:
+    """A tension limit in a few words: its bounds, or the torque and drum they come from."""
+    if not isinstance(tl, Mapping):
+        return "none"
+    parts = []
+    if tl.get("torque_max") is not None:
+        parts.append(f"torque {_fmt_num(tl['torque_max'])} N m")
+        if tl.get("drum_radius") is not None:
+            parts.append(f"drum {_fmt_num(tl['drum_radius'])} m")
+    for key in ("lower", "upper"):
+        v = tl.get(key)
+        if isinstance(v, int | float) or (isinstance(v, list) and v and not isinstance(v[0], list)):
+            parts.append(f"{key} {_fmt_num(v)} N")
+        elif v is not None:
+            parts.append(f"{key} scheduled")
+    if tl.get("battery"):
+        volts = (tl["battery"] or {}).get("voltage") or []
+        parts.append(
+            f"battery {_fmt_num(volts[0])}-{_fmt_num(volts[-1])} V" if volts else "battery"
+        )
+    return ", ".join(parts) or "default"
+
+
+def _effects_text(effects) -> str:
+    """The realism effects a case switches on, each with its scalar settings (a few)."""
+    if not isinstance(effects, Mapping):
+        return "none"
+    out = []
+    for name, spec in effects.items():
+        if spec in (None, [], {}):
+            continue
+        if isinstance(spec, Mapping):
+            flat = dict(spec)
+            for v in spec.values():  # one level down: the drive's winch and cable numbers
+                if isinstance(v, Mapping):
+                    flat.update(v)
+            nums = [f"{k} {_fmt_num(v)}" for k, v in flat.items() if isinstance(v, int | float)]
+            out.append(f"{name} ({', '.join(nums[:3])})" if nums else name)
+        elif isinstance(spec, list):
+            kinds = [str(d.get("kind")) for d in spec if isinstance(d, Mapping)]
+            out.append(f"{name} ({', '.join(kinds)})" if kinds else name)
+        else:
+            out.append(f"{name} {_fmt_num(spec)}")
+    return "; ".join(out) or "none"
+
+
 def _set(doc: dict, path: str, value) -> None:
     keys = path.split(".")
     for k in keys[:-1]:
@@ -1273,8 +1319,9 @@ def _set(doc: dict, path: str, value) -> None:
 
 
 def case_table(config: Mapping) -> tuple[list[str], list[list[str]]]:
-    """One line per case: rig, box (N), headroom above the weight (N), reference, duration,
-    hold; the long values (references, boxes) appear here once, named by the case label."""
+    """One line per case: rig, box (N), headroom above the weight (N), the tension limit and
+    the realism effects (when a case has them), reference, duration, hold; the long values
+    (references, boxes) appear here once, named by the case label."""
     import copy
 
     scen = config.get("scenario") or {}
@@ -1284,6 +1331,8 @@ def case_table(config: Mapping) -> tuple[list[str], list[list[str]]]:
         "rig",
         "box on the generalised force (N)",
         "headroom (N)",
+        "tension limit",
+        "effects",
         "reference (per DOF)",
         "duration (s)",
         "hold",
@@ -1312,11 +1361,19 @@ def case_table(config: Mapping) -> tuple[list[str], list[list[str]]]:
                 rig,
                 _box_text(box),
                 head,
+                _tension_text((s.get("limits") or {}).get("tension")),
+                _effects_text(s.get("effects")),
                 _describe_ref(s.get("reference")),
                 _fmt_num(s.get("duration")),
                 str(s.get("hold", "tension")),
             ]
         )
+    # The tension-limit and effects columns only when some case has one (the table's width).
+    for col in (5, 4):
+        if all(row[col] == "none" for row in out):
+            del headers[col]
+            for row in out:
+                del row[col]
     return headers, out
 
 

@@ -937,3 +937,30 @@ def test_summary_settle_sentence_and_targeted_sweep(many_dir):
     assert "envelope had the lowest max error" in text
     # The envelope's first run against each of the 3 MPC runs.
     assert "holds in 3 of 3" in text
+
+
+def test_the_setup_table_names_the_tension_limit_and_the_effects():
+    """A study of a sagging torque limit under sensor effects must say so in its setup table
+    (a new user's report read 'box: none' and nothing else); studies without them keep the
+    narrower table."""
+    from reports.report import case_table
+
+    doc = {
+        "scenario": {
+            "rig": "two_cable",
+            "limits": {
+                "tension": {
+                    "torque_max": 0.2,
+                    "drum_radius": 0.016,
+                    "battery": {"times": [0, 6], "voltage": [24, 18]},
+                }
+            },
+            "effects": {"sensor": {"delay": 5, "position_std": 1e-4}},
+        }
+    }
+    headers, [row] = case_table(doc)
+    cell = dict(zip(headers, row, strict=True))
+    assert cell["tension limit"] == "torque 0.2 N m, drum 0.016 m, battery 24-18 V"
+    assert cell["effects"] == "sensor (delay 5, position_std 0.0001)"
+    headers, _ = case_table({"scenario": {"rig": "two_cable"}})
+    assert "tension limit" not in headers and "effects" not in headers
