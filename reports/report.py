@@ -1456,6 +1456,11 @@ def panel_results_table(ctx: _Context, pname: str, prows: list) -> tuple[list, l
 
 def paper_rows(ctx: _Context) -> tuple[list[str], list[list[str]], list[str]]:
     tab = next(t for s, t in ctx.tables if s == "paper")
+    ours = tab.headers.index("ours")
+    if not any(r[ours] is not None for r in tab.rows):
+        # Nothing of ours sits beside a printed number (another study than the paper's
+        # scenarios): a table of "not comparable" lines would only be noise; leave it out.
+        return tab.headers, [], tab.notes
     return tab.headers, [[tab.cell(v) for v in r] for r in tab.rows], tab.notes
 
 
