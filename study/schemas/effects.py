@@ -100,7 +100,11 @@ class SensorSpec(Strict):
     position_std: NonNeg = Field(0.0, description="m, white noise")
     bias: Vector = Field(0.0, description="m, one per DOF or one for all")
     quantum: NonNeg = Field(0.0, description="m, resolution (0: none)")
-    delay: Annotated[int, Field(ge=0)] = Field(0, description="samples (control steps)")
+    delay: Annotated[int, Field(ge=0)] = Field(
+        0,
+        description="control steps of the controller: a delay of delay x its period (s), so "
+        "one value is a longer delay for a slower controller",
+    )
     velocity: VelocitySpec = Field(
         ExactVelocitySpec(kind="exact"), description="exact, difference, alpha_beta or kalman"
     )

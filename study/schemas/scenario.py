@@ -198,13 +198,25 @@ class TensionSpec(Strict):
     ``rated_torque``) sets the cap; the torque forms need ``drum_radius`` (m).
     """
 
-    lower: Annotated[float, Field(ge=0)] | list[Annotated[float, Field(ge=0)]] = 0.0
-    upper: PosFloat | list[PosFloat] | None = None
-    torque_max: PosFloat | list[PosFloat] | None = None
-    torque_index: PosFloat | list[PosFloat] | None = None
-    rated_torque: PosFloat = 1.01
-    drum_radius: PosFloat | None = None
-    battery: BatterySpec | None = None
+    lower: Annotated[float, Field(ge=0)] | list[Annotated[float, Field(ge=0)]] = Field(
+        0.0, description="N, per cable or one for all"
+    )
+    upper: PosFloat | list[PosFloat] | None = Field(
+        None, description="N, the cap per cable (or give torque_max / torque_index)"
+    )
+    torque_max: PosFloat | list[PosFloat] | None = Field(
+        None, description="N m, the motor torque; cap = torque_max / drum_radius"
+    )
+    torque_index: PosFloat | list[PosFloat] | None = Field(
+        None, description="percent of rated_torque; cap = index/100 * rated_torque / drum_radius"
+    )
+    rated_torque: PosFloat = Field(1.01, description="N m, the motor's rated torque (paper: 1.01)")
+    drum_radius: PosFloat | None = Field(
+        None, description="m, the winch drum; needed by torque_max and torque_index"
+    )
+    battery: BatterySpec | None = Field(
+        None, description="a voltage schedule that scales the torque cap (a sagging battery)"
+    )
 
     @model_validator(mode="after")
     def _one_cap(self):
