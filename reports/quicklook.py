@@ -13,6 +13,7 @@ import re
 import zipfile
 from pathlib import Path
 
+import numpy as np
 from matplotlib.figure import Figure
 
 from study.core.record import Record
@@ -83,7 +84,10 @@ def quicklook(record: Record, *, band: float = 0.01, fig: Figure | None = None) 
         one = {label: record}
         F.plot_trajectory(one, fig=traj, title="trajectory")
         F.plot_error(one, marks=marks, envelope=True, fig=err, title="tracking error")
-        F.plot_control_input(one, fig=force, title="generalised force and the box")
+        lo, hi = record.arrays.get("box_lower"), record.arrays.get("box_upper")
+        boxed = any(b is not None and np.isfinite(b).any() for b in (lo, hi))
+        title = "generalised force and the box" if boxed else "generalised force"
+        F.plot_control_input(one, fig=force, title=title)
         F.plot_tensions(one, fig=ten, title="cable tensions")
         _relabel(fig)
         name = ((record.meta or {}).get("scenario") or {}).get("name") or ""
