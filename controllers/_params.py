@@ -49,4 +49,5 @@ def per_dof(
         raise ValueError(
             f"{name} has {arr.size} values for a rig with {n} {of} (give one number or {n})"
         )
-    return np.broadcast_to(arr, (n,)).copy()
+    # A fresh array either way (np.full is a tenth of broadcast_to(...).copy() at this size).
+    return np.full(n, arr[0]) if arr.size == 1 else arr.copy()

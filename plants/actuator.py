@@ -82,6 +82,13 @@ def box_bounds(limits: Limits, n_dof: int, t: float) -> tuple[np.ndarray, np.nda
     return limits.box.bounds(t)
 
 
+def _rows(v: np.ndarray, K: int, width: int) -> np.ndarray:
+    """A fresh (K, width) array of ``v`` in every row (``broadcast_to(...).copy()``, cheaper)."""
+    out = np.empty((K, width))
+    out[:] = v
+    return out
+
+
 def bounds_on_grid(limits: Limits, rig: Rig, t: np.ndarray) -> tuple[np.ndarray, ...]:
     """The bounds of :func:`tension_bounds` and :func:`box_bounds` at every time of ``t``.
 
@@ -94,13 +101,13 @@ def bounds_on_grid(limits: Limits, rig: Rig, t: np.ndarray) -> tuple[np.ndarray,
     tens, box = limits.tension, limits.box
     if tens is None or not tens.time_varying:
         lo, hi = tension_bounds(limits, rig, 0.0)
-        tlo, thi = np.broadcast_to(lo, (K, m)).copy(), np.broadcast_to(hi, (K, m)).copy()
+        tlo, thi = _rows(lo, K, m), _rows(hi, K, m)
     else:
         tlo = np.maximum(tens.lower.on_grid(t).reshape(K, -1), tmin) * np.ones((1, m))
         thi = tens.upper.on_grid(t).reshape(K, -1) * np.ones((1, m))
     if box is None or not box.time_varying:
         lo, hi = box_bounds(limits, n, 0.0)
-        blo, bhi = np.broadcast_to(lo, (K, n)).copy(), np.broadcast_to(hi, (K, n)).copy()
+        blo, bhi = _rows(lo, K, n), _rows(hi, K, n)
     else:
         blo = box.lower.on_grid(t).reshape(K, -1) * np.ones((1, n))
         bhi = box.upper.on_grid(t).reshape(K, -1) * np.ones((1, n))

@@ -209,9 +209,14 @@ def run_metrics(rec: Record, band: float = 0.01) -> dict[str, float]:
     out.update(drive_metrics(rec, dt))
 
     st = rec.step_time[np.isfinite(rec.step_time)]
-    out["solve_median"] = float(np.median(st)) if st.size else np.nan
-    out["solve_p95"] = float(np.percentile(st, 95)) if st.size else np.nan
-    out["solve_max"] = float(st.max()) if st.size else np.nan
+    if st.size and st.min() == st.max():
+        # A compiled law's steps share the kernel's time equally: every statistic is that
+        # one value (what median and percentile give for equal values), without their sorts.
+        out["solve_median"] = out["solve_p95"] = out["solve_max"] = float(st[0])
+    else:
+        out["solve_median"] = float(np.median(st)) if st.size else np.nan
+        out["solve_p95"] = float(np.percentile(st, 95)) if st.size else np.nan
+        out["solve_max"] = float(st.max()) if st.size else np.nan
     out["t_end"] = float(rec.t[-1] + dt) if K else 0.0
     return out
 
