@@ -74,12 +74,11 @@ def _is_const(a: np.ndarray) -> bool:
         return False
     if a[-1].tobytes() != a[0].tobytes() or a[a.shape[0] // 2].tobytes() != a[0].tobytes():
         return False  # most arrays change: a cheap look first
-    rows = np.ascontiguousarray(a).reshape(a.shape[0], -1)
-    width = rows.shape[1] * rows.dtype.itemsize  # bytes per row
-    # The rows' bytes in the widest words that tile a row: one compare per 8 bytes, not per byte.
-    word = next(w for w in (np.uint64, np.uint32, np.uint16, np.uint8) if width % w().itemsize == 0)
-    rows = rows.view(np.uint8).reshape(a.shape[0], width).view(word)
-    return bool((rows == rows[0]).all())
+    # Every row's bytes equal the first row's: one comparison of the bytes with the first row
+    # repeated (a memcmp; comparing the rows with numpy costs ten times as much here).
+    data = a.tobytes()  # C order whatever the strides
+    width = len(data) // a.shape[0]
+    return data == data[:width] * a.shape[0]
 
 
 def _ratio(arrays: dict[str, np.ndarray]) -> int | None:
