@@ -214,9 +214,17 @@ def _changed(w: np.ndarray, w_cmd: np.ndarray) -> np.ndarray:
 def on_bound(value: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """Elementwise: is ``value`` on a finite ``lower`` or ``upper`` bound (to 1e-6 relative)?"""
     with np.errstate(invalid="ignore"):
-        lo = np.isfinite(lower) & (np.abs(value - lower) <= CHANGE_TOL * (1.0 + np.abs(lower)))
-        hi = np.isfinite(upper) & (np.abs(value - upper) <= CHANGE_TOL * (1.0 + np.abs(upper)))
+        lo = _near(value, lower)
+        hi = _near(value, upper)
     return lo | hi
+
+
+def _near(value: np.ndarray, bound: np.ndarray) -> np.ndarray:
+    """Elementwise: is ``value`` on the finite ``bound`` (to 1e-6 relative)?"""
+    finite = np.isfinite(bound)
+    if not finite.any():  # no finite bound (an open side of the box): skip the arithmetic
+        return np.zeros(np.broadcast_shapes(np.shape(value), finite.shape), bool)
+    return finite & (np.abs(value - bound) <= CHANGE_TOL * (1.0 + np.abs(bound)))
 
 
 def at_limit(

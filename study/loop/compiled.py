@@ -128,7 +128,8 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
     centre, half = bounds_box(rig)
     std = run.sensor.std if isinstance(run.sensor, NoisySensor) else (0.0, 0.0)
     geo = np.concatenate(([1.0 / rig.mass], rig.g_vec, centre, half, [run.dt], std))
-    preload = np.broadcast_to(np.asarray(rig.preload, float), (m,)).copy()
+    preload = np.empty(m)
+    preload[:] = np.asarray(rig.preload, float)  # a number or one per cable
     refpv = np.ascontiguousarray(np.hstack((run.ref.p, run.ref.v)))
     noise = np.zeros((1, 2 * n)) if sensor.noise is None else sensor.noise
     n_sig = 0 if law is None else len(law.signals)
@@ -246,7 +247,9 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
         j_done = (k_done + ratio - 1) // ratio
         for i, name in enumerate(law.signals):
             run.signals[name] = sig[i * J * n : (i + 1) * J * n].reshape(J, n)
-        A["ctrl_status"][:j_done] = np.asarray(law.statuses)[code[:j_done]]
+        texts = A["ctrl_status"]
+        # The labels in the record's text type, so that take() writes them in place.
+        np.take(np.asarray(law.statuses, texts.dtype), code[:j_done], out=texts[:j_done])
         if j_done:
             # The law is not timed step by step inside the kernel: each control step gets an
             # equal share of the kernel's wall time.
