@@ -133,23 +133,6 @@ def test_the_record_is_a_valid_zip_with_the_stated_compression():
         assert zf.testzip() is None
 
 
-@pytest.mark.parametrize("compress", [False, True])
-def test_the_direct_zip_layout_is_zipfiles_byte_for_byte(compress, monkeypatch):
-    # write_npz lays a record's zip out itself (recordio._zip_small); zipfile, which writes the
-    # records too large for that layout, is the independent writer it must agree with.
-    from study.core import recordio
-
-    rec = _envelope()
-    members, layout = encode(rec.arrays)
-    members.update(_layout=np.array(recordio.layout_text(layout)), _none=np.zeros(0))
-    direct = write_npz(members, compress)
-    monkeypatch.setattr(recordio, "ZIP64_ABOVE", 0)  # every record through zipfile
-    assert direct == write_npz(members, compress)
-    with zipfile.ZipFile(io.BytesIO(direct)) as zf:
-        assert zf.testzip() is None
-        assert [i.filename for i in zf.infolist()] == [f"{k}.npy" for k in members]
-
-
 def test_format_2_files_still_load(tmp_path):
     # The format-2 writer: np.savez_compressed of every array as it is.
     rec = _envelope(0.004)

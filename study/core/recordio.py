@@ -25,20 +25,16 @@ order, and a rule only names arrays before it, so a file cannot make :func:`deco
 is still a plain ``.npz`` (``np.load`` reads every member); :meth:`Record.load
 <study.core.record.Record.load>` applies the rules.
 
-Members are written as a plain zip (laid out here, byte for byte as :mod:`zipfile` would): float
-arrays of more than :data:`STORE_ABOVE` values uncompressed (deflate gains about a third on a
-run's trajectories and costs more CPU than the run itself), everything else deflated.
-``compress=True`` deflates every member.
+Members are written with :mod:`zipfile`: float arrays of more than :data:`STORE_ABOVE` values
+uncompressed (deflate gains about a third on a run's trajectories and costs more CPU than the
+run itself), everything else deflated. ``compress=True`` deflates every member.
 """
 
 from __future__ import annotations
 
 import io
 import json
-import struct
-import sys
 import zipfile
-import zlib
 from typing import Any
 
 import numpy as np
@@ -248,10 +244,8 @@ def write_npz(members: dict[str, np.ndarray], compress: bool = False) -> bytes:
 
     Float arrays of more than :data:`STORE_ABOVE` values are stored uncompressed unless
     ``compress``; the rest is deflated. Members carry a fixed time stamp, so the same arrays
-    give the same bytes. A record below :data:`ZIP64_ABOVE` bytes is laid out here
-    (:func:`_zip_small`: the bytes :mod:`zipfile` writes, without its per-member cost, about
-    1.5 ms of a 5 s run's record of 30 members); a larger one is written by :mod:`zipfile`
-    (ZIP64 where sizes need it).
+    give the same bytes. Written by :mod:`zipfile` (ZIP64 where sizes need it); laying the zip
+    out by hand saved about 1 ms a record, not worth a second zip writer to maintain.
     """
     entries = []
     for name, a in members.items():
@@ -260,15 +254,10 @@ def write_npz(members: dict[str, np.ndarray], compress: bool = False) -> bytes:
             raise ValueError(f"array {name!r} holds Python objects; records never pickle")
         big_float = a.dtype.kind in "fc" and a.size > STORE_ABOVE
         entries.append((f"{name}.npy", _npy(a), compress or not big_float))
-    if sum(len(data) for _, data, _ in entries) < ZIP64_ABOVE:
-        return _zip_small(entries)
     return _zipfile(entries)
 
 
 _MODE = 0o644 << 16  # external attributes: a regular file, rw-r--r-- (as zipfile on Unix)
-#: Records whose members add up to this many bytes or more are written by :mod:`zipfile`: the
-#: plain zip layout of :func:`_zip_small` has 32-bit sizes and offsets (ZIP64 from 4 GiB on).
-ZIP64_ABOVE = 1 << 30
 
 
 def _zipfile(entries: list[tuple[str, bytes, bool]]) -> bytes:
@@ -281,68 +270,6 @@ def _zipfile(entries: list[tuple[str, bytes, bool]]) -> bytes:
             info.external_attr = _MODE
             zf.writestr(info, data, compresslevel=1)
     return buf.getvalue()
-
-
-# The zip records of :func:`_zip_small` (APPNOTE 4.3.7, 4.3.12, 4.3.16), as zipfile packs them.
-_LOCAL = struct.Struct("<4s2B4HL2L2H")
-_CENTRAL = struct.Struct("<4s4B4HL2L5H2L")
-_END = struct.Struct("<4s4H2LH")
-_VERSION = 20  # zip 2.0: deflate, no ZIP64
-_SYSTEM = 0 if sys.platform == "win32" else 3  # "made by" as zipfile says it (3: Unix)
-_DOSDATE = (1 << 5) | 1  # 1980-01-01 (the fixed time stamp); the time 00:00:00 is 0
-
-
-def _zip_small(entries: list[tuple[str, bytes, bool]]) -> bytes:
-    """The zip :func:`_zipfile` writes for the same entries, byte for byte, laid out directly.
-
-    Only for archives below 4 GiB (no ZIP64 records) and ASCII member names, which is what
-    :func:`write_npz` hands it. Deflate is raw (``wbits=-15``) at level 1, as zipfile's.
-    """
-    parts: list[bytes] = []
-    central: list[bytes] = []
-    offset = 0
-    for name, data, deflate in entries:
-        fname = name.encode("ascii")
-        crc = zlib.crc32(data)
-        if deflate:
-            body = zlib.compress(data, 1, -15)
-            method = zipfile.ZIP_DEFLATED
-        else:
-            body, method = data, zipfile.ZIP_STORED
-        size, csize = len(data), len(body)
-        head = _LOCAL.pack(
-            b"PK\x03\x04", _VERSION, 0, 0, method, 0, _DOSDATE, crc, csize, size, len(fname), 0
-        )
-        parts += (head, fname, body)
-        central.append(
-            _CENTRAL.pack(
-                b"PK\x01\x02",
-                _VERSION,
-                _SYSTEM,
-                _VERSION,
-                0,
-                0,
-                method,
-                0,
-                _DOSDATE,
-                crc,
-                csize,
-                size,
-                len(fname),
-                0,
-                0,
-                0,
-                0,
-                _MODE,
-                offset,
-            )
-            + fname
-        )
-        offset += len(head) + len(fname) + csize
-    cdir = b"".join(central)
-    n = len(entries)
-    end = _END.pack(b"PK\x05\x06", 0, 0, n, n, len(cdir), offset, 0)
-    return b"".join((*parts, cdir, end))
 
 
 def _npy(a: np.ndarray) -> bytes:
