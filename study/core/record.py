@@ -167,7 +167,7 @@ class Record:
         members.update(
             _status=np.array(self.status),
             _message=np.array(self.message),
-            _meta=np.array(json.dumps(self.meta, default=_json_default)),
+            _meta=np.array(json.dumps(self.meta, default=json_default)),
             _layout=np.array(layout_text(layout)),
             _format=np.array(FORMAT),
         )
@@ -248,7 +248,8 @@ class RecordError(ValueError):
     """A record file that cannot be read, or a record target that must not be written."""
 
 
-def _json_default(obj):
+def json_default(obj):
+    """``json.dumps``'s ``default`` for numpy values: arrays as lists, scalars as numbers."""
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, np.generic):

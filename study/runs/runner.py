@@ -77,7 +77,7 @@ import numpy as np
 import yaml
 
 from ..core import interrupts
-from ..core.record import Record, RecordError
+from ..core.record import Record, RecordError, json_default
 from ..core.resultsio import (
     ResultsError,
     atomic_write,
@@ -1018,7 +1018,7 @@ def run_study(
                 }
                 _atomic_write(
                     out / "manifest.json",
-                    json.dumps(manifest, indent=1, default=_json_default, allow_nan=True) + "\n",
+                    json.dumps(manifest, indent=1, default=json_default, allow_nan=True) + "\n",
                 )
     return Results.load(out)
 
@@ -1163,12 +1163,6 @@ def _progress(total: int, initial: int, enabled: bool | None):
         width = 0
     size = {"dynamic_ncols": True} if width > 0 else {"ncols": 80, "nrows": 24}
     return tqdm(total=total, initial=initial, unit="run", file=sys.stderr, **size)
-
-
-def _json_default(obj):
-    if isinstance(obj, np.generic):
-        return obj.item()
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
 def _read_json(path: Path) -> dict:
