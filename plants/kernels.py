@@ -15,9 +15,12 @@ kernel                 reference
 :func:`from_tension`   :meth:`plants.Actuator.from_tension` (with :func:`from_tension_qp`)
 =====================  ==========================================================
 
-Speed rule: a kernel the loop calls every step has one ``return`` and calls no cold, allocating
-kernel (the QP completions are called from the loop instead). Otherwise numba's reference-count
-pruning gives up on it and each array argument costs an atomic increment and decrement per call.
+Speed rule: numba counts references to every array a kernel receives (an atomic increment on
+entry, a decrement on exit, ~15 ns each here) unless its pruning pass can prove them paired,
+which it rarely can (a branch with a loop in it is enough to defeat it). The loop therefore
+hands its kernels :func:`borrowed` views, which carry no reference count; and a kernel the loop
+calls every step has one ``return`` and calls no cold, allocating kernel (the QP completions are
+called from the loop instead), which keeps its own code small.
 
 Flags are float arrays (1.0 true, 0.0 false) so that one state vector carries everything.
 """
@@ -27,12 +30,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
+from numba.np.arrayobj import make_array
 
 from .actuator import BOX_TOL, CHANGE_TOL
 from .tension import INSIDE_TOL, NEAREST_DELTA, REACH_TOL, REACH_TOL_QP
 
 __all__ = [
+    "borrowed",
     "rk4",
     "distribute",
     "distribute_qp",
@@ -58,6 +65,35 @@ def state_slices(sizes: list[tuple[str, int]]) -> dict[str, slice]:
         i += size
     out["size"] = slice(0, i)
     return out
+
+
+# ---------------------------------------------------------------------------- borrowing
+@intrinsic
+def borrowed(typingctx, arr):
+    """``borrowed(a)``: a view of the array ``a`` (same data, shape and strides) that carries
+    no reference count, so that passing it to a kernel costs no atomic operations.
+
+    Only for an array whose owner outlives every use of the view: the compiled loop borrows its
+    own arguments (the Python caller holds them for the whole call) and never returns a view.
+    """
+    if not isinstance(arr, types.Array):
+        return None
+
+    def codegen(context, builder, signature, args):
+        aryty = signature.args[0]
+        src = make_array(aryty)(context, builder, value=args[0])
+        dst = make_array(aryty)(context, builder)
+        # NULL meminfo: NRT_incref/NRT_decref test it and return; NULL parent: never boxed.
+        dst.meminfo = cgutils.get_null_value(dst.meminfo.type)
+        dst.parent = cgutils.get_null_value(dst.parent.type)
+        dst.nitems = src.nitems
+        dst.itemsize = src.itemsize
+        dst.data = src.data
+        dst.shape = src.shape
+        dst.strides = src.strides
+        return dst._getvalue()
+
+    return arr(arr), codegen
 
 
 # ---------------------------------------------------------------------------- plant

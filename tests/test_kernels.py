@@ -145,6 +145,30 @@ def test_reruns_are_bit_identical():
 
 
 # ---------------------------------------------------------------------------- kernels
+def test_a_borrowed_view_is_the_array_itself():
+    """The loop hands its kernels borrowed views (no reference count): same data, shape and
+    strides, writes land in the caller's array, also for a strided 2-D view."""
+    from numba import njit
+
+    @njit
+    def through(a, b):
+        va, vb = pk.borrowed(a), pk.borrowed(b)
+        for i in range(va.shape[0]):
+            for j in range(va.shape[1]):
+                va[i, j] = 10.0 * i + j + vb[i * vb.shape[0] // va.shape[0]]
+        return va.shape[0], va.shape[1], va.strides[0], va.strides[1], va.sum()
+
+    base = np.zeros((6, 5))
+    a = base[::2, 1:]  # strided: (3, 4)
+    b = np.arange(3.0)
+    got = through(a, b)
+    want = np.add.outer(10.0 * np.arange(3), np.arange(4.0)) + b[:, None]
+    np.testing.assert_array_equal(a, want)
+    assert got[:4] == (3, 4, a.strides[0], a.strides[1])
+    assert got[4] == want.sum()
+    assert np.all(base[1::2] == 0.0) and np.all(base[::2, 0] == 0.0)  # nothing else touched
+
+
 def test_rk4_kernel_is_the_rigs_rk4_step():
     rng = np.random.default_rng(0)
     anchors3 = np.array([[0, 0, 2.0], [1, 0, 2.0], [0, 1, 2.0], [1, 1, 2.0]])

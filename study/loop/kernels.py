@@ -47,6 +47,7 @@ from numba import njit
 
 from controllers.envelope_kernel import envelope_law
 from plants.kernels import (
+    borrowed,
     DIST_PYTHON,
     DIST_QP,
     DIST_REACHABLE,
@@ -103,7 +104,7 @@ def layout(n: int, m: int, n_signals: int = 0) -> dict[str, slice]:
         ("act_w", n),
         ("act_reach", 1),
         ("act_bind", n),
-        ("work", 2 * m + 10 * n + n_signals * n),  # the kernel's scratch
+        ("work", 2 * m + 12 * n + n_signals * n + 2 * n * m),  # the kernel's scratch
     ]
     return state_slices(sizes)
 
@@ -133,6 +134,14 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
     matrix, the plant step and what it records (see the module docstring), the sensor's how a
     compiled law observes; the loop body is the same for all.
     """
+    # Borrowed views of every array (no reference counting in the calls below: see
+    # plants.kernels.borrowed); the caller holds the arrays for the whole call.
+    cfg, geo, anchors, preload = borrowed(cfg), borrowed(geo), borrowed(anchors), borrowed(preload)
+    tb, bb, refpv, noise = borrowed(tb), borrowed(bb), borrowed(refpv), borrowed(noise)
+    lawp, laws, st, rec = borrowed(lawp), borrowed(laws), borrowed(st), borrowed(rec)
+    sig, code, dist, danchors = borrowed(sig), borrowed(code), borrowed(dist), borrowed(danchors)
+    pp, pa, ptab, pst = borrowed(pp), borrowed(pa), borrowed(ptab), borrowed(pst)
+    sp, sst = borrowed(sp), borrowed(sst)
     n, m, K, ratio = cfg[C_N], cfg[C_M], cfg[C_K], cfg[C_RATIO]
     law, wrench_hold, has_box, recheck = cfg[C_LAW], cfg[C_WRENCH_HOLD], cfg[C_BOX], cfg[C_RECHECK]
     inv_m = geo[0]
@@ -151,9 +160,7 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
     # the record block's fields
     r_x, r_v, r_wc, r_wa = 0, K * n, 2 * K * n, 3 * K * n
     r_F, r_la, r_un = 4 * K * n, 4 * K * n + K * m, 5 * K * n + K * m
-    W = np.empty((n, m))
     gap = cfg[C_GAP]
-    Wd = np.empty((n, m)) if gap else W  # the distribution's wrench matrix
     wk = st[o_wk:]
     F = wk[:m]
     fj = wk[m : 2 * m]
@@ -165,11 +172,18 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
     tmp = wk[2 * m + 6 * n : 2 * m + 9 * n]
     scratch = wk[2 * m + 9 * n : 2 * m + 10 * n]
     n_sig = sig.size // max(1, J * n)
-    sigrow = wk[2 * m + 10 * n : 2 * m + 10 * n + n_sig * n]
+    o_sr = 2 * m + 10 * n + n_sig * n
+    sigrow = wk[2 * m + 10 * n : o_sr]
+    # the wrench matrices, the disturbed gravity and a zero force, in the state's scratch (an
+    # array allocated here would be reference counted)
+    W = wk[o_sr : o_sr + n * m].reshape((n, m))
+    Wd = wk[o_sr + n * m : o_sr + 2 * n * m].reshape((n, m)) if gap else W  # the distribution's
+    gk = wk[o_sr + 2 * n * m : o_sr + 2 * n * m + n]
+    zn = wk[o_sr + 2 * n * m + n : o_sr + 2 * n * m + 2 * n]
+    zn[:] = 0.0
     # Views taken once (a slice per step costs reference counting in the hot loop).
     tvar, bvar = cfg[C_TVAR], cfg[C_BVAR]
     has_dist = cfg[C_DIST]
-    gk = np.empty(n)
     tlo, thi = tb[0, :m], tb[0, m:]
     blo, bhi = bb[0, :n], bb[0, n:]
     x_v = st[o_x : o_x + 2 * n]
@@ -182,7 +196,6 @@ def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, la
     pkind, skind = cfg[C_PLANT], cfg[C_SENSOR]
     rigid = pkind == PLANT_RIGID
     attach, inertia, inertia_inv = pa[:m], pa[m : m + 3], pa[m + 3 : m + 6]
-    zn = np.zeros(n)
     tau_varies = ptab.shape[0] > 1
     k = k0
     while k < K:
