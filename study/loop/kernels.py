@@ -47,10 +47,10 @@ from numba import njit
 
 from controllers.envelope_kernel import envelope_law
 from plants.kernels import (
-    borrowed,
     DIST_PYTHON,
     DIST_QP,
     DIST_REACHABLE,
+    borrowed,
     from_tension,
     from_tension_qp,
     from_wrench,
