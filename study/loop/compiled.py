@@ -138,49 +138,33 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
     st[L["x"]] = run.x0
     st[L["kind"]] = 0.0
     fields = kn.rec_fields(n, m)
-    rec = np.empty(K * sum(w for _, w in fields))
+    n_rec = K * sum(w for _, w in fields)
     if law is None:
         lawp, laws = np.zeros((1, n)), np.zeros(1)
-        sig, code = np.zeros(1), np.zeros(1, np.int64)
+        sig, n_code = np.zeros(1), 1
     else:
         lawp, laws = np.ascontiguousarray(law.params, float), law.state
-        sig = np.empty(n_sig * J * n)
-        code = np.zeros(J, np.int64)
-
-    args = (
-        cfg,
-        geo,
-        rig.anchors,
-        preload,
-        tb,
-        bb,
-        refpv,
-        noise,
-        lawp,
-        laws,
-        st,
-        rec,
-        sig,
-        code,
-        dist,
-        danchors,
-        plant.pp,
-        plant.pa,
-        plant.ptab,
-        plant.pst,
-        sensor.sp,
-        sensor.sst,
-    )
+        sig, n_code = (n_sig * J * n,), J
+    arrays = {
+        "geo": geo, "anchors": rig.anchors, "preload": preload, "tb": tb, "bb": bb,
+        "refpv": refpv, "noise": noise, "lawp": lawp, "laws": laws, "st": st, "rec": (n_rec,),
+        "sig": sig, "dist": dist, "danchors": danchors, "pp": plant.pp, "pa": plant.pa,
+        "ptab": plant.ptab, "pst": plant.pst, "sp": sensor.sp, "sst": sensor.sst,
+    }  # fmt: skip
+    ib, fb, views = kn.pack_args(cfg, arrays, n_code)
+    # What the kernel writes, read back through the buffers' views.
+    st, rec, sig, code = views["st"], views["rec"], views["sig"], views["code"]
+    plant.pst, sensor.sst = views["pst"], views["sst"]
     # The first call for these argument types compiles the kernel or loads it from the disk
     # cache (seconds): made here, with no step to take (k0 = K), so that the kernel time that a
     # compiled law's step times share is the run's own. Later, it is one dispatch (microseconds).
-    kn.advance(K, kn.MODE_FRESH, *args)
+    kn.advance(K, kn.MODE_FRESH, ib, fb)
     k, mode, status, message = 0, kn.MODE_FRESH, "ok", ""
     readable_steps = 0
     t_kernel = 0.0
     while True:
         t0 = time.perf_counter()
-        k, rc = kn.advance(k, mode, *args)
+        k, rc = kn.advance(k, mode, ib, fb)
         t_kernel += time.perf_counter() - t0
         if rc == kn.DONE:
             break

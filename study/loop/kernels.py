@@ -119,29 +119,99 @@ def rec_fields(n: int, m: int) -> list[tuple[str, int]]:
     ]  # fmt: skip
 
 
+#: advance()'s arrays, ``(name, ndim)`` in slot order: each is a view of one float64 buffer
+#: ``fb`` (see :func:`pack_args`), so that a call unboxes two arrays, not twenty.
+SLOTS = (
+    ("geo", 1), ("anchors", 2), ("preload", 1), ("tb", 2), ("bb", 2), ("refpv", 2),
+    ("noise", 2), ("lawp", 2), ("laws", 1), ("st", 1), ("rec", 1), ("sig", 1), ("dist", 2),
+    ("danchors", 2), ("pp", 1), ("pa", 2), ("ptab", 2), ("pst", 1), ("sp", 1), ("sst", 1),
+)  # fmt: skip
+(S_GEO, S_ANCHORS, S_PRELOAD, S_TB, S_BB, S_REFPV, S_NOISE, S_LAWP, S_LAWS, S_ST, S_REC, S_SIG,
+ S_DIST, S_DANCHORS, S_PP, S_PA, S_PTAB, S_PST, S_SP, S_SST) = range(len(SLOTS))  # fmt: skip
+#: Where the slot table starts in ``ib`` (after the ``C_*`` entries) and where ``code`` starts.
+O_SLOTS = N_CFG
+O_CODE = N_CFG + 3 * len(SLOTS)
+
+
+def pack_args(
+    cfg: np.ndarray, arrays: dict[str, np.ndarray | tuple[int, ...]], n_code: int
+) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """advance()'s two arrays: ``ib`` (int64: ``cfg``, the slot table, ``code``) and ``fb``
+    (float64: every array of :data:`SLOTS`, one after another).
+
+    ``arrays`` maps each slot's name to its contents (copied in) or to a shape (left
+    uninitialised: an output). Returns ``(ib, fb, views)``, ``views`` the slots (and
+    ``"code"``) as views of the buffers, to read what the kernel wrote.
+    """
+    shapes = {}
+    for name, nd in SLOTS:
+        a = arrays[name]
+        shape = tuple(a) if isinstance(a, tuple) else np.shape(a)
+        if len(shape) != nd:
+            raise ValueError(f"kernel slot {name!r}: expected {nd} dimension(s), got {shape}")
+        shapes[name] = shape
+    sizes = [int(np.prod(shapes[name])) for name, _ in SLOTS]
+    fb = np.empty(sum(sizes))
+    ib = np.zeros(O_CODE + n_code, np.int64)
+    ib[:N_CFG] = cfg
+    views: dict[str, np.ndarray] = {}
+    o = 0
+    for s, (name, nd) in enumerate(SLOTS):
+        shape, size = shapes[name], sizes[s]
+        v = fb[o : o + size].reshape(shape)
+        a = arrays[name]
+        if not isinstance(a, tuple):
+            v[...] = a
+        ib[O_SLOTS + 3 * s : O_SLOTS + 3 * s + 3] = (o, shape[0], shape[1] if nd == 2 else 0)
+        views[name] = v
+        o += size
+    views["code"] = ib[O_CODE:]
+    return ib, fb, views
+
+
 @njit(cache=True, error_model="numpy")
-def advance(k0, mode, cfg, geo, anchors, preload, tb, bb, refpv, noise, lawp, laws, st, rec,
-            sig, code, dist, danchors, pp, pa, ptab, pst, sp, sst):  # fmt: skip
+def _slot1(fb, ib, s):
+    o = ib[O_SLOTS + 3 * s]
+    return fb[o : o + ib[O_SLOTS + 3 * s + 1]]
+
+
+@njit(cache=True, error_model="numpy")
+def _slot2(fb, ib, s):
+    o, r, c = ib[O_SLOTS + 3 * s], ib[O_SLOTS + 3 * s + 1], ib[O_SLOTS + 3 * s + 2]
+    return fb[o : o + r * c].reshape((r, c))
+
+
+@njit(cache=True, error_model="numpy")
+def advance(k0, mode, ib, fb):
     """Plant steps from ``k0`` until Python is needed; returns ``(k, code)``.
 
-    ``mode`` says what is already done at ``k0``: nothing (``MODE_FRESH``), the state check
-    and the command (``MODE_COMMAND``, the command in ``st``), or also the actuation
-    (``MODE_ACTUATION``, the actuation in ``st``). ``rec`` is the record block of
-    :func:`rec_fields` (flat), ``sig`` a compiled law's signals, flat, signal ``s`` of control
-    step ``j`` at ``(s * J + j) * n``. With ``cfg[C_GAP]`` a wrench command is distributed
-    with the wrench matrix of ``danchors`` (the controller's model) and delivered through the
-    plant's (``study.loop.run.distribution_model``). The plant's kind picks the wrench
-    matrix, the plant step and what it records (see the module docstring), the sensor's how a
-    compiled law observes; the loop body is the same for all.
+    ``ib`` and ``fb`` are :func:`pack_args`'s buffers: ``cfg`` at the head of ``ib`` and the
+    arrays of :data:`SLOTS` in ``fb`` (named as in the module docstring). ``mode`` says what
+    is already done at ``k0``: nothing (``MODE_FRESH``), the state check and the command
+    (``MODE_COMMAND``, the command in ``st``), or also the actuation (``MODE_ACTUATION``, the
+    actuation in ``st``). ``rec`` is the record block of :func:`rec_fields` (flat), ``sig`` a
+    compiled law's signals, flat, signal ``s`` of control step ``j`` at ``(s * J + j) * n``.
+    With ``cfg[C_GAP]`` a wrench command is distributed with the wrench matrix of
+    ``danchors`` (the controller's model) and delivered through the plant's
+    (``study.loop.run.distribution_model``). The plant's kind picks the wrench matrix, the
+    plant step and what it records (see the module docstring), the sensor's how a compiled
+    law observes; the loop body is the same for all.
     """
-    # Borrowed views of every array (no reference counting in the calls below: see
-    # plants.kernels.borrowed); the caller holds the arrays for the whole call.
-    cfg, geo, anchors, preload = borrowed(cfg), borrowed(geo), borrowed(anchors), borrowed(preload)
-    tb, bb, refpv, noise = borrowed(tb), borrowed(bb), borrowed(refpv), borrowed(noise)
-    lawp, laws, st, rec = borrowed(lawp), borrowed(laws), borrowed(st), borrowed(rec)
-    sig, code, dist, danchors = borrowed(sig), borrowed(code), borrowed(dist), borrowed(danchors)
-    pp, pa, ptab, pst = borrowed(pp), borrowed(pa), borrowed(ptab), borrowed(pst)
-    sp, sst = borrowed(sp), borrowed(sst)
+    # Borrowed views (no reference counting in the calls below: see plants.kernels.borrowed);
+    # the caller holds the buffers for the whole call.
+    ib, fb = borrowed(ib), borrowed(fb)
+    cfg, code = ib, ib[O_CODE:]
+    geo, anchors, preload = (
+        _slot1(fb, ib, S_GEO),
+        _slot2(fb, ib, S_ANCHORS),
+        _slot1(fb, ib, S_PRELOAD),
+    )
+    tb, bb, refpv = _slot2(fb, ib, S_TB), _slot2(fb, ib, S_BB), _slot2(fb, ib, S_REFPV)
+    noise, lawp, laws = _slot2(fb, ib, S_NOISE), _slot2(fb, ib, S_LAWP), _slot1(fb, ib, S_LAWS)
+    st, rec, sig = _slot1(fb, ib, S_ST), _slot1(fb, ib, S_REC), _slot1(fb, ib, S_SIG)
+    dist, danchors = _slot2(fb, ib, S_DIST), _slot2(fb, ib, S_DANCHORS)
+    pp, pa, ptab = _slot1(fb, ib, S_PP), _slot2(fb, ib, S_PA), _slot2(fb, ib, S_PTAB)
+    pst, sp, sst = _slot1(fb, ib, S_PST), _slot1(fb, ib, S_SP), _slot1(fb, ib, S_SST)
     n, m, K, ratio = cfg[C_N], cfg[C_M], cfg[C_K], cfg[C_RATIO]
     law, wrench_hold, has_box, recheck = cfg[C_LAW], cfg[C_WRENCH_HOLD], cfg[C_BOX], cfg[C_RECHECK]
     inv_m = geo[0]
