@@ -262,13 +262,14 @@ def distribute(W, w, lo, hi, preload, F, wrench):
     inside = True
     for j in range(m):
         inside = inside and F[j] >= lo[j] - INSIDE_TOL and F[j] <= hi[j] + INSIDE_TOL
+    status = DIST_QP
     if inside:
         for j in range(m):
             F[j] = min(max(F[j], lo[j]), hi[j])
         matvec(W, F, wrench)
-        status = DIST_REACHABLE
-    else:
-        status = DIST_QP
+        # exact only as far as W is well conditioned: a miss goes to the QP (as the readable)
+        if _close(wrench, w, REACH_TOL_QP):
+            status = DIST_REACHABLE
     return status
 
 

@@ -171,7 +171,11 @@ class TensionDistributor:
                 F = self.preload + W.T @ np.linalg.solve(G, r)
         if (F >= lo - INSIDE_TOL).all() and (F <= hi + INSIDE_TOL).all():
             F = np.minimum(np.maximum(F, lo), hi)
-            return Distribution(F, W @ F, True, "exact")
+            wrench = W @ F
+            # The closed form is exact only as far as W is well conditioned (nearly parallel
+            # cables): an answer that misses the request goes to the QP (NaN misses too).
+            if np.abs(wrench - w).max() <= REACH_TOL_QP:
+                return Distribution(F, wrench, True, "exact")
         if self.method == "active_set":
             d = self._active_set(W, w, lo, hi)
             if d is not None:

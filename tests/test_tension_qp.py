@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from plants import TensionDistributor
 from plants import kernels as pk
-from plants.tension import NEAREST_DELTA
+from plants.tension import NEAREST_DELTA, REACH_TOL, REACH_TOL_QP
 
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -225,3 +225,23 @@ def test_unreachable_request_reports_the_nearest_wrench_on_a_square_rig():
 def test_unknown_method_is_refused():
     with pytest.raises(ValueError, match="active_set"):
         TensionDistributor(2, 4, method="quadprog")
+
+
+def test_closed_form_on_nearly_parallel_cables_is_checked_before_it_is_called_exact():
+    """Three nearly parallel cables (found by hypothesis): the closed form's answer lies inside
+    the bounds but misses the request by ~9e-6 N (roundoff through the near-singular W W^T).
+    It must not be returned as reachable: the QP answers, in the readable distributor and in
+    the loop's kernel alike."""
+    W = np.array([[-0.67864674, -0.67864502, -0.67864564], [0.73446484, 0.73446643, 0.73446585]])
+    w = np.array([-13.45237077, 14.5588443])
+    lo, hi = np.zeros(3), np.array([21.75666087, 13.5244028, 31.64293379])
+    pre = np.array([6.06389659, 9.06995779, 2.68083394])
+    d = TensionDistributor(2, 3, pre).distribute(W, w, lo, hi)
+    if d.reachable:
+        assert np.abs(W @ d.tension - w).max() <= REACH_TOL
+    F, wrench = np.empty(3), np.empty(2)
+    st = pk.distribute(W, w, lo, hi, pre, F, wrench)
+    if st == pk.DIST_REACHABLE:
+        assert np.abs(W @ F - w).max() <= REACH_TOL_QP
+    else:
+        assert st == pk.DIST_QP
