@@ -159,12 +159,15 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
     # cache (seconds): made here, with no step to take (k0 = K), so that the kernel time that a
     # compiled law's step times share is the run's own. Later, it is one dispatch (microseconds).
     kn.advance(K, kn.MODE_FRESH, ib, fb)
+    advance = _entry_point(kn.advance)
     k, mode, status, message = 0, kn.MODE_FRESH, "ok", ""
+    # the state's slices, looked up once (a Python controller is called every period)
+    s_x, s_wl, s_fl, s_kind, c0 = L["x"], L["w_last"], L["f_last"], L["kind"].start, L["cmd"].start
     readable_steps = 0
     t_kernel = 0.0
     while True:
         t0 = time.perf_counter()
-        k, rc = kn.advance(k, mode, ib, fb)
+        k, rc = advance(k, mode, ib, fb)
         t_kernel += time.perf_counter() - t0
         if rc == kn.DONE:
             break
@@ -178,25 +181,18 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
             message = f"t={t:.6g} s: {why}"
             break
         if rc == kn.NEED_COMMAND:
-            x = st[L["x"]]
+            x = st[s_x]
             p_obs, v_obs = run.sensor.observe(j, t, x[:n], x[n:])
             obs = Observation(
-                j,
-                t,
-                p_obs,
-                v_obs,
-                _row(run.ref, k),
-                st[L["w_last"]].copy(),
-                st[L["f_last"]].copy(),
+                j, t, p_obs, v_obs, _row(run.ref, k), st[s_wl].copy(), st[s_fl].copy()
             )
             cmd, message = step_controller(run, obs, j, t)
             if cmd is None:
                 status = "controller_error"
                 break
             wrench = cmd.kind == "wrench"
-            st[L["kind"]] = 0.0 if wrench else 1.0
-            c = L["cmd"]
-            st[c.start : c.start + (n if wrench else m)] = cmd.value
+            st[s_kind] = 0.0 if wrench else 1.0
+            st[c0 : c0 + (n if wrench else m)] = cmd.value
             mode = kn.MODE_COMMAND
             continue
         if rc == kn.BAD_COMMAND:
@@ -241,6 +237,17 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
         if law.finish is not None:
             law.finish({s: a[:j_done] for s, a in run.signals.items()}, A["t_ctrl"][:j_done])
     return (k_done, status, message), info
+
+
+def _entry_point(dispatcher):
+    """The compiled entry point of a kernel's one signature: calling it skips numba's type
+    dispatch (a few us a call, paid once per control period of a Python controller). The
+    dispatcher itself when it holds several signatures or numba's internals differ."""
+    try:
+        (sig,) = dispatcher.signatures
+        return dispatcher.overloads[sig].entry_point
+    except Exception:
+        return dispatcher
 
 
 def _pitch_message(run: Run, st: np.ndarray, L: dict, k: int, dist: np.ndarray) -> str:
