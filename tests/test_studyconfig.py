@@ -199,6 +199,41 @@ def test_error_in_an_extended_file_names_that_file(tmp_path):
     assert info.value.key == "scenario.rig.mass" and info.value.line is not None
 
 
+def test_two_problems_are_both_named_with_file_key_line_and_expected(tmp_path):
+    # One problem in the extended file, one in the extending file: each is named where it is.
+    b = base()
+    b["scenario"]["rig"] = {"preset": "one_cable", "mass": -1.0}
+    base_path = write(tmp_path, b, "base.yaml")
+    text = "extends: base.yaml\nname: top\nscenario:\n  duration: fast\n"
+    top = write(tmp_path, text, "top.yaml")
+    with pytest.raises(ConfigError) as info:
+        load_study(top)
+    err = info.value
+    problems = [err, *err.also]
+    assert err.more == 0 and len(problems) == 2, str(err)
+    by_key = {p.key: p for p in problems}
+    assert set(by_key) == {"scenario.duration", "scenario.rig.mass"}, str(err)
+    dur, mass = by_key["scenario.duration"], by_key["scenario.rig.mass"]
+    assert dur.file == str(top) and dur.line == 4 and "valid number" in dur.message
+    assert mass.file == str(base_path.resolve()) and mass.line is not None
+    assert "greater than 0" in mass.message
+    text = str(err)  # one line, each problem in full, no "and N more"
+    assert "\n" not in text and "more" not in text
+    assert f"{top}: scenario.duration (line 4): " in text
+    assert f"{base_path.resolve()}: scenario.rig.mass (line {mass.line}): " in text
+
+
+def test_many_problems_list_five_then_count_the_rest(tmp_path):
+    doc = base()
+    doc["scenario"].update({f"typo{i}": 1 for i in range(7)})  # seven unknown keys
+    with pytest.raises(ConfigError) as info:
+        load_study(write(tmp_path, doc))
+    err = info.value
+    assert len(err.also) == 4 and err.more == 2, str(err)
+    assert str(err).count("; also ") == 4 and str(err).endswith("; and 2 more")
+    assert sorted(p.key for p in (err, *err.also)) == [f"scenario.typo{i}" for i in range(5)]
+
+
 def test_extends_errors(tmp_path):
     write(tmp_path, {"extends": "b.yaml", "name": "a"}, "a.yaml")
     write(tmp_path, {"extends": "a.yaml", "name": "b"}, "b.yaml")

@@ -51,7 +51,7 @@ from plants.rigid_presets import RIGID_PRESETS, make_rigid_rig
 
 from ..core.interrupts import is_user_interrupt
 from ..loop.timing import DEFAULT_HOLD, HOLDS
-from .yamlio import ConfigError, KeyPath, load_yaml
+from .yamlio import MAX_LISTED, ConfigError, KeyPath, load_yaml
 
 __all__ = [
     "Scenario",
@@ -637,18 +637,34 @@ def _describe_error(err: dict) -> str:
 def pydantic_to_config_error(
     exc: ValidationError, file: str, lines: dict, base: KeyPath = ()
 ) -> ConfigError:
-    """The first error of a pydantic ``ValidationError`` as a :class:`ConfigError`."""
+    """A pydantic ``ValidationError`` as a :class:`ConfigError` that lists its problems.
+
+    Up to :data:`~study.schemas.yamlio.MAX_LISTED` problems are described (key path and what
+    was expected each, one per key path), the rest counted ("and N more").
+    """
     errors = exc.errors()
-    # An unknown key is usually the cause of the rest (a typo makes a required key "missing").
-    err = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
-    # Drop pydantic's union/discriminator tags from the path so it matches the YAML keys.
-    path = tuple(p for p in err["loc"] if not (isinstance(p, str) and _is_tag(p)))
-    message = _describe_error(err)
-    if err["loc"][-1:] == ("[key]",):
-        message = f"keys must be strings, got {path[-1]!r}" if path else "keys must be strings"
-    full = (*base, *path)
-    extra = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
-    return _error(file, lines, full, message + extra)
+    # An unknown key is usually the cause of the rest (a typo makes a required key "missing"),
+    # so unknown keys come first.
+    errors = sorted(errors, key=lambda e: e["type"] != "extra_forbidden")
+    found: dict[KeyPath, ConfigError] = {}
+    member: dict[tuple, str] = {}  # the union member (tag) whose errors are kept, by its key
+    for err in errors:
+        loc = err["loc"]
+        tag = next((i for i, p in enumerate(loc) if isinstance(p, str) and _is_tag(p)), None)
+        if tag is not None and member.setdefault(loc[:tag], loc[tag]) != loc[tag]:
+            continue  # another member of a union that failed as a whole: the same problem
+        # Drop pydantic's union/discriminator tags from the path so it matches the YAML keys.
+        path = tuple(p for p in err["loc"] if not (isinstance(p, str) and _is_tag(p)))
+        message = _describe_error(err)
+        if err["loc"][-1:] == ("[key]",):
+            message = f"keys must be strings, got {path[-1]!r}" if path else "keys must be strings"
+        full = (*base, *path)
+        found.setdefault(full, _error(file, lines, full, message))  # one problem per key
+    problems = list(found.values())
+    first, also = problems[0], problems[1:MAX_LISTED]
+    return ConfigError(
+        first.file, first.path, first.message, first.line, also, len(problems) - 1 - len(also)
+    )
 
 
 #: Parts of a pydantic error location that name a union member or a validator, not a key.

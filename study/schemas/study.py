@@ -439,9 +439,12 @@ def _where(origins: Origins, path: KeyPath, default_file: str) -> tuple[str, int
 def _relocate(
     err: ConfigError, origins: Origins, default_file: str, prefix: KeyPath = ()
 ) -> ConfigError:
-    path = (*prefix, *err.path)
-    file, line = _where(origins, path, default_file)
-    return ConfigError(file, path, err.message, line)
+    def move(one: ConfigError) -> ConfigError:
+        path = (*prefix, *one.path)
+        file, line = _where(origins, path, default_file)
+        return ConfigError(file, path, one.message, line)
+
+    return err.relocated(move)  # each listed problem to the file that set its key
 
 
 # ---------------------------------------------------------------------------- sweeps
@@ -731,7 +734,11 @@ class _RunContext:
     label: str
 
     def locate(self, err: ConfigError) -> ConfigError:
-        """Map an error in a run's scenario to where the user wrote the offending value."""
+        """Map an error in a run's scenario (each problem it lists) to where the user wrote
+        the offending value."""
+        return err.relocated(self._locate_one)
+
+    def _locate_one(self, err: ConfigError) -> ConfigError:
         p = err.path
         for key, value in self.applied.items():
             if key == "seed":

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import stat
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-__all__ = ["load_yaml", "parse_yaml", "ConfigError", "KeyPath"]
+__all__ = ["load_yaml", "parse_yaml", "ConfigError", "KeyPath", "MAX_LISTED"]
 
 KeyPath = tuple[str | int, ...]
 
@@ -26,20 +27,58 @@ class ConfigError(ValueError):
         What was expected and what was found.
     line : int, optional
         1-based line of the key, where the YAML loader knows it.
+    also : sequence of ConfigError, optional
+        Further problems found in the same check (each with its own file, key and line),
+        printed after this one: up to :data:`MAX_LISTED` in all, then "and N more".
+    more : int
+        Problems found beyond ``also`` (counted, not described).
     """
 
-    def __init__(self, file: str, path: KeyPath, message: str, line: int | None = None):
+    def __init__(
+        self,
+        file: str,
+        path: KeyPath,
+        message: str,
+        line: int | None = None,
+        also: Sequence[ConfigError] = (),
+        more: int = 0,
+    ):
         self.file, self.path, self.message, self.line = file, tuple(path), message, line
+        self.also, self.more = tuple(also), int(more)
         super().__init__(str(self))
 
     @property
     def key(self) -> str:
         return format_path(self.path)
 
-    def __str__(self) -> str:
+    def one(self) -> str:
+        """This problem alone: ``file: key (line N): message``."""
         where = f" (line {self.line})" if self.line else ""
         key = self.key or "<top level>"
         return f"{self.file}: {key}{where}: {self.message}"
+
+    def __str__(self) -> str:
+        # One line (the CLI prints one): every listed problem, named in full.
+        parts = [self.one(), *(e.one() for e in self.also)]
+        text = parts[0] + "".join(f"; also {p}" for p in parts[1:])
+        return text + (f"; and {self.more} more" if self.more else "")
+
+    def relocated(self, move: Callable[[ConfigError], ConfigError]) -> ConfigError:
+        """This error and its further problems, each passed through ``move`` (which maps one
+        problem to where the user wrote it: file, key path and line)."""
+        first = move(ConfigError(self.file, self.path, self.message, self.line))
+        return ConfigError(
+            first.file,
+            first.path,
+            first.message,
+            first.line,
+            [move(ConfigError(e.file, e.path, e.message, e.line)) for e in self.also],
+            self.more,
+        )
+
+
+#: Most problems one :class:`ConfigError` describes; beyond them it says "and N more".
+MAX_LISTED = 5
 
 
 def format_path(path: KeyPath) -> str:
