@@ -28,6 +28,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, NullFormatter
 
+from study.core.bands import BAND, BAND_ANGLE, dof_bands
 from study.core.record import Record
 
 from .labels import human_label, metric_label
@@ -194,13 +195,17 @@ def limit_intervals(
     return [(a, b - a) for a, b in out]
 
 
-def recovery_instants(rec: Record, band: float = 0.01) -> np.ndarray:
+def recovery_instants(
+    rec: Record, band: float = BAND, band_angle: float = BAND_ANGLE
+) -> np.ndarray:
     """When each DOF counts as recovered, s: the instant that gives its recovery time.
 
     Mirrors the recovery metric of ``study.runs.metrics`` (``recovery_<d>``): over every instant
-    the limit stops binding (on any DOF), the time until ``|x_d - xd_d| <= band`` first holds
-    again, a release after which the limit binds again before the error is back skipped (the
-    next release counts); the worst release sets the mark, at ``release + recovery time``.
+    the limit stops binding (on any DOF), the time until ``|x_d - xd_d| <= band_d`` first holds
+    again (``band_d``: ``band``, m, for a position, ``band_angle``, rad, for an angle of a
+    rigid platform, :func:`study.core.bands.dof_bands`), a release after which the limit binds
+    again before the error is back skipped (the next release counts); the worst release sets
+    the mark, at ``release + recovery time``.
 
     Returns
     -------
@@ -218,7 +223,7 @@ def recovery_instants(rec: Record, band: float = 0.01) -> np.ndarray:
     if releases.size == 0:
         return out
     onsets = np.flatnonzero(~active[:-1] & active[1:]) + 1
-    inside = np.abs(rec.error) <= band
+    inside = np.abs(rec.error) <= dof_bands(rec.meta, n, band, band_angle)[None, :]
     t = rec.t
     for d in range(n):
         worst, mark = 0.0, np.nan  # strictly longer than zero: only a DOF that left the band

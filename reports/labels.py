@@ -65,6 +65,7 @@ NAMES: dict[str, tuple[str, str]] = {
     "controller.params.extrapolation": ("extrapolation without preview", ""),
     "reference": ("reference", ""),
     "metrics.band": ("recovery band", "m"),
+    "metrics.band_angle": ("recovery band, angles", "rad"),
     # issue 16's effects (study/effects.py): words for the swept levels of a robustness study
     "effects.sensor.position_std": ("position noise, std", "m"),
     "effects.sensor.delay": ("measurement delay", "samples"),

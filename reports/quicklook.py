@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from study.core.bands import BAND, BAND_ANGLE
 from study.core.record import Record
 
 from . import figures as F
@@ -50,14 +51,23 @@ def load_record(path: str | Path) -> Record:
     return rec
 
 
-def quicklook(record: Record, *, band: float = 0.01, fig: Figure | None = None) -> Figure:
+def quicklook(
+    record: Record,
+    *,
+    band: float = BAND,
+    band_angle: float = BAND_ANGLE,
+    fig: Figure | None = None,
+) -> Figure:
     """Trajectory, error with the envelope, force against the limits and tensions of one run.
 
     Parameters
     ----------
     record : Record
     band : float, m
-        Recovery band for the recovery marks on the error panels (the study's ``metrics.band``).
+        Recovery band for the recovery marks on the error panels of a position DOF (the
+        study's ``metrics.band``).
+    band_angle : float, rad
+        The same for an angle DOF of a rigid platform (``metrics.band_angle``).
     fig : Figure, optional
         Draw into this figure (e.g. a pyplot figure, to show it on screen).
 
@@ -80,7 +90,7 @@ def quicklook(record: Record, *, band: float = 0.01, fig: Figure | None = None) 
             fig.set_size_inches(DOUBLE, height)
             fig.set_layout_engine("constrained")
         (traj, err), (force, ten) = fig.subfigures(2, 2)
-        marks = {label: F.recovery_instants(record, band)}
+        marks = {label: F.recovery_instants(record, band, band_angle)}
         one = {label: record}
         F.plot_trajectory(one, fig=traj, title="trajectory")
         F.plot_error(one, marks=marks, envelope=True, fig=err, title="tracking error")
@@ -105,7 +115,11 @@ def _relabel(fig: Figure) -> None:
 
 
 def plot_record(
-    path: str | Path, *, out: str | Path | None = None, band: float = 0.01
+    path: str | Path,
+    *,
+    out: str | Path | None = None,
+    band: float = BAND,
+    band_angle: float = BAND_ANGLE,
 ) -> Path | None:
     """What ``cdr-study plot`` does: draw one record to a file, or show it on screen.
 
@@ -121,6 +135,8 @@ def plot_record(
     """
     if not band > 0:
         raise ReportError(f"--band: expected a positive number of metres, got {band}")
+    if not band_angle > 0:
+        raise ReportError(f"--band-angle: expected a positive number of radians, got {band_angle}")
     if out is not None:
         out = Path(out)
         if out.suffix.lower() not in FORMATS:
@@ -130,7 +146,7 @@ def plot_record(
             )
     rec = load_record(path)
     if out is not None:
-        fig = quicklook(rec, band=band)
+        fig = quicklook(rec, band=band, band_angle=band_angle)
         out.parent.mkdir(parents=True, exist_ok=True)
         with style():
             fig.savefig(out, dpi=200)
@@ -145,6 +161,6 @@ def plot_record(
             "write it to a file with --out fig.png"
         )
     fig = plt.figure()
-    quicklook(rec, band=band, fig=fig)
+    quicklook(rec, band=band, band_angle=band_angle, fig=fig)
     plt.show()
     return None

@@ -54,6 +54,7 @@ matplotlib.use("Agg")  # no display: the report only ever writes files
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
+from study.core.bands import BAND, BAND_ANGLE, band_words, rotational  # noqa: E402
 from study.core.record import Record  # noqa: E402
 from study.core.resultsio import ResultsError, read_manifest, read_resolved_config  # noqa: E402
 
@@ -302,7 +303,8 @@ def make_report(
     config = _read_optional(read_resolved_config, results_dir / "config.resolved.yaml")
     manifest = _read_optional(read_manifest, results_dir / "manifest.json")
     name = str(config.get("name") or manifest.get("study") or results_dir.name)
-    band = float((config.get("metrics") or {}).get("band", 0.01))
+    band = float((config.get("metrics") or {}).get("band", BAND))
+    band_angle = float((config.get("metrics") or {}).get("band_angle", BAND_ANGLE))
 
     roles = classify_columns(rows)
     roles["panel_params"] = panel_params(rows, roles)
@@ -315,7 +317,9 @@ def make_report(
         raise ReportError(f"{results_dir / 'config.resolved.yaml'}: {exc}") from None
     panels, left_out = _panels(rows, roles)
     err_col, settle_col = _glance_columns(rows, claims)
-    jobs_list = _plan(results_dir, rows, roles, panels, palette, band, err_col, settle_col, claims)
+    jobs_list = _plan(
+        results_dir, rows, roles, panels, palette, band, err_col, settle_col, claims, band_angle
+    )
     jobs_list = _robustness_jobs(config, rows, panels, results_dir) + jobs_list
     for k, j in enumerate(jobs_list, 1):
         j.number = k
@@ -334,7 +338,9 @@ def make_report(
             + more
             + " (the results tables in the appendix have every run)."
         )
-    sentences = summarise(rows, band)
+    by_rig = {r.get("rig"): r for r in reversed(rows)}  # one record per rig says if it has angles
+    angles = any(_has_angles([results_dir / "runs" / f"{_rid(r)}.npz"]) for r in by_rig.values())
+    sentences = summarise(rows, band, band_angle if angles else None)
     ctx = _Context(
         name,
         config,
@@ -439,8 +445,31 @@ def _featured(labels: list[str], ref: str, wanted: Sequence[str]) -> list[str]:
     return [ref, *hit, *[lab for lab in labels if lab != ref and lab not in hit]]
 
 
+def _has_angles(paths) -> bool:
+    """Whether the first readable record among ``paths`` has an angle DOF (its rig's units,
+    :func:`study.core.bands.rotational`): the captions then name the band in radians too."""
+    for p in paths:
+        try:
+            with np.load(p, allow_pickle=False) as data:
+                meta = json.loads(str(data["_meta"]))
+        except Exception:  # a missing or unreadable record: its figure says so, not the caption
+            continue
+        n = len(((meta.get("rig") or {}).get("dof_names")) or ())
+        return bool(rotational(meta, n).any())
+    return False
+
+
 def _plan(
-    results_dir, rows, roles, panels, palette, band, err_col, settle_col, claims=()
+    results_dir,
+    rows,
+    roles,
+    panels,
+    palette,
+    band,
+    err_col,
+    settle_col,
+    claims=(),
+    band_angle=BAND_ANGLE,
 ) -> list[FigJob]:
     jobs: list[FigJob] = []
     metrics = _glance_metrics(err_col, settle_col)
@@ -454,6 +483,7 @@ def _plan(
         ref = _reference_label(labels)
         refs[pname] = ref
         order = [ref] + [lab for lab in labels if lab != ref]
+        words = band_words(band, band_angle, _has_angles(path(r) for r in labels.values()))
         # Only the metrics some controller has a value of get a panel (plot_glance drops the
         # others); the caption says why one is missing.
         shown = [m for m in metrics if any(_is_num(r.get(m[0])) for r in labels.values())]
@@ -468,13 +498,13 @@ def _plan(
                     + f", against {ref} (dashed line; the differences to it are printed, blue "
                     f"where {ref} is better)."
                     + (
-                        f" Return time: from when |e| stays within the {band:g} m band; open "
+                        f" Return time: from when |e| stays within the {words} band; open "
                         "marker: never back."
                         if len(shown) > 1
                         else ""
                     )
                     + (
-                        f" No controller is back within the {band:g} m band for good in this "
+                        f" No controller is back within the {words} band for good in this "
                         "case (no return-time panel)."
                         if gone and gone[0][0] == settle_col
                         else ""
@@ -501,17 +531,18 @@ def _plan(
         group = _featured(list(labels), ref, wanted)[:COMPARE_LABELS]
         runs = {lab: path(labels[lab]) for lab in group}
         rest = len(labels) - len(group)
+        words = band_words(band, band_angle, _has_angles(runs.values()))
         shown = f" The other {rest} controllers are in the at-a-glance figure." if rest else ""
         jobs.append(
             FigJob(
                 f"compare_{_slug(pname)}",
                 f"{_title(pname)}: trajectories against the target, with the envelope band of "
                 f"{ref} (left), and tracking errors with the instants each is back within the "
-                f"{band:g} m band and the intervals its force is on a bound (right), "
+                f"{words} band and the intervals its force is on a bound (right), "
                 f"{', '.join(group)}.{shown}",
                 "paper",
                 "compare",
-                {"runs": runs, "band": band},
+                {"runs": runs, "band": band, "band_angle": band_angle},
             )
         )
         tgroup = group[:TENSION_LABELS]
@@ -997,7 +1028,8 @@ def figure_of(kind: str, payload: dict, colors: Sequence[str] = (), cache: dict 
         return F.plot_rigs(groups, palette=palette)
     recs = {lab: load(p) for lab, p in payload["runs"].items()}
     if kind == "compare":
-        marks = {lab: F.recovery_instants(r, payload["band"]) for lab, r in recs.items()}
+        bands = payload["band"], payload.get("band_angle", BAND_ANGLE)
+        marks = {lab: F.recovery_instants(r, *bands) for lab, r in recs.items()}
         return F.plot_comparison(recs, marks=marks, palette=palette)
     if kind == "tensions":
         return F.plot_tensions(recs, palette=palette)

@@ -93,7 +93,9 @@ def _recovery_sentence(ranked) -> str:
     return f"{b} recovered faster ({vb:.3g} s vs {vn:.3g} s for {n}, {vn - vb:.3g} s sooner)"
 
 
-def _settle_sentence(rows: Sequence[Mapping], label_key: str, cols, band: float) -> str:
+def _settle_sentence(
+    rows: Sequence[Mapping], label_key: str, cols, band: float, band_angle: float | None = None
+) -> str:
     """When each controller was back within the band for good (``settle_<d>``, worst DOF)."""
     if not cols:
         return ""
@@ -101,6 +103,8 @@ def _settle_sentence(rows: Sequence[Mapping], label_key: str, cols, band: float)
     done = sorted(((lab, v) for lab, v in vals if math.isfinite(v)), key=lambda p: p[1])
     never = [lab for lab, v in vals if math.isinf(v)]
     band_txt = f"{100 * band:g} cm" if band < 1 else f"{band:g} m"
+    if band_angle is not None:
+        band_txt += f" ({band_angle:g} rad for an angle)"
     parts = []
     if done:
         shown = ", ".join(f"{lab} at {v:.3g} s" for lab, v in done[:3])
@@ -127,14 +131,18 @@ def _targeted(param: str, labels: set[str]) -> bool:
     return bool(sep) and head in labels
 
 
-def summarise(rows: Sequence[Mapping], band: float = 0.01) -> list[str]:
+def summarise(
+    rows: Sequence[Mapping], band: float = 0.01, band_angle: float | None = None
+) -> list[str]:
     """Sentences (one paragraph each) on what the summary rows say; see the module docstring.
 
     Parameters
     ----------
     band : float, m
         The recovery band the study used (for the "back within the band for good" sentence,
-        from the ``settle_<d>`` columns).
+        from the ``settle_<d>`` columns) for a position DOF.
+    band_angle : float, rad, optional
+        The band for an angle DOF, when some run has one (a rigid platform's); None: no angles.
     """
     if not rows:
         return ["The study has no runs."]
@@ -187,7 +195,7 @@ def summarise(rows: Sequence[Mapping], band: float = 0.01) -> list[str]:
                     p
                     for p in (
                         _error_sentence(res["error"]),
-                        _settle_sentence(groups[key], lab, settle_cols, band),
+                        _settle_sentence(groups[key], lab, settle_cols, band, band_angle),
                         _recovery_sentence(res["recovery"]),
                     )
                     if p

@@ -200,7 +200,7 @@ def _cmd_report(args) -> int:
 def _cmd_plot(args) -> int:
     from reports.quicklook import plot_record
 
-    path = plot_record(args.record, out=args.out, band=args.band)
+    path = plot_record(args.record, out=args.out, band=args.band, band_angle=args.band_angle)
     if path is not None:
         print(f"figure: {path}")
     return 0
@@ -418,6 +418,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="figure file to write (.png, .pdf or .svg); default: show it")
     p.add_argument(
         "--band", type=float, default=0.01, help="recovery band for the marks, m (default 0.01)"
+    )
+    p.add_argument(
+        "--band-angle",
+        type=float,
+        default=0.02,
+        help="recovery band for the marks of a rigid platform's angles, rad (default 0.02)",
     )
     p.set_defaults(func=_cmd_plot)
 

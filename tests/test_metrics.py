@@ -339,3 +339,67 @@ def test_demand_reachability_is_the_distributors_at_every_step(preset):
     )
     assert 0 < expect.sum() < len(expect)  # both verdicts occur
     np.testing.assert_array_equal(res.tension_unreachable, expect)
+
+
+# ---------------------------------------------------------------------------- angle bands
+def _rigid_record(band_angle_errors: bool = True) -> Record:
+    """A 6-DOF record (CoGiRo's rig description: which DOF are angles comes from it): the
+    limit binds over [0.1, 0.3) s; after the release e_z falls linearly from 0.03 m and e_phi
+    from 0.05 rad to zero over 0.5 s; e_x = 8 mm and e_theta = 0.015 rad throughout (inside
+    their bands, 1 cm and 0.02 rad; e_theta is outside a band of 0.01 taken as metres)."""
+    from plants.rigid_presets import cogiro
+
+    t = np.arange(1000) * DT
+    ramp = np.clip(1.0 - (t - 0.3) / 0.5, 0.0, 1.0)
+    ramp[t < 0.3] = 1.0
+    e = np.zeros((t.size, 6))
+    e[:, 0] = 0.008
+    e[:, 2] = 0.03 * ramp
+    e[:, 3] = 0.05 * ramp
+    e[:, 4] = 0.015
+    active = np.zeros((t.size, 6), bool)
+    active[(t >= 0.1) & (t < 0.3), 2] = True
+    rec = record(e, active=active, dof=("x", "y", "z", "phi", "theta", "psi"))
+    rig = cogiro().describe()
+    rec.meta["rig"] = {**rig, "mass": rec.meta["rig"]["mass"], "gravity": 9.8}
+    return rec
+
+
+def test_angle_dofs_recover_within_the_radian_band():
+    from reports.figures import recovery_instants
+
+    rec = _rigid_record()
+    m = run_metrics(rec, band=0.01, band_angle=0.02)
+    # by hand: back inside when 0.05 (1 - s / 0.5) <= 0.02 (s = 0.3 s) and 0.03 (1 - s / 0.5)
+    # <= 0.01 (s = 1/3 s), s after the release at 0.3 s
+    assert m["recovery_phi"] == pytest.approx(0.3, abs=1.5 * DT)
+    assert m["settle_phi"] == pytest.approx(0.6, abs=1.5 * DT)
+    assert m["recovery_z"] == pytest.approx(1 / 3, abs=1.5 * DT)
+    assert m["settle_z"] == pytest.approx(0.3 + 1 / 3, abs=1.5 * DT)
+    # inside their own bands from the start: nothing to recover, settled at 0
+    for d in ("x", "y", "theta", "psi"):
+        assert m[f"recovery_{d}"] == 0.0 and m[f"settle_{d}"] == 0.0, d
+    # the marks in the plots mirror the metric: release + recovery time; none where it is 0
+    marks = recovery_instants(rec, 0.01, 0.02)
+    assert marks[3] == pytest.approx(0.6, abs=1.5 * DT)
+    assert marks[2] == pytest.approx(0.3 + 1 / 3, abs=1.5 * DT)
+    assert np.isnan(marks[[0, 1, 4, 5]]).all()
+    # the angle band is the angles' only: a wider one moves phi's return, not z's
+    wide = run_metrics(rec, band=0.01, band_angle=0.03)
+    assert wide["recovery_phi"] == pytest.approx(0.2, abs=1.5 * DT)
+    assert wide["recovery_z"] == m["recovery_z"]
+
+
+def test_which_dofs_are_angles_comes_from_the_rigs_units():
+    from study.core.bands import dof_bands, rotational
+
+    rec = _rigid_record()
+    assert rotational(rec.meta, 6).tolist() == [False] * 3 + [True] * 3
+    # a rig listing its angle elsewhere (a planar x, z, theta platform) gets it there
+    planar = {"rig": {"dof_names": ["x", "z", "theta"], "dof_units": ["m", "m", "rad"]}}
+    assert dof_bands(planar, 3, 0.01, 0.02).tolist() == [0.01, 0.01, 0.02]
+    # a point-mass rig's record carries no units: every DOF a position, columns as before
+    pm = record(np.zeros((10, 2)), dof=("x", "z"))
+    assert not rotational(pm.meta, 2).any()
+    names = {k for k in run_metrics(pm) if k.startswith(("recovery", "settle"))}
+    assert names == {"recovery_x", "recovery_z", "settle_x", "settle_z"}

@@ -12,11 +12,13 @@ iae_<d>              m s     integral of |x - xd| dt (rectangle rule on the plan
 limit_time_<d>       s       time with the limit binding on DOF d (``limit_active[:, d]``)
 limit_time           s       time with the limit binding on any DOF
 recovery_<d>         s       worst time, over the instants the limit stops binding (on any
-                             DOF), until |x_d - xd_d| is first within ``band`` again (a release
+                             DOF), until |x_d - xd_d| is first within the DOF's band again
+                             (``band``, m, for a position; ``band_angle``, rad, for an angle of
+                             a rigid platform, :mod:`study.core.bands`) (a release
                              followed by a new binding before that return is superseded by the
                              next release); 0 if it already is; NaN if the limit never binds, or
                              binds until the end, or the error does not return before the end
-settle_<d>           s       when |x_d - xd_d| is back within ``band`` for good: the end of the
+settle_<d>           s       when |x_d - xd_d| is back within its band for good: the end of the
                              last plant step it is outside (0 if never outside; NaN if it is
                              outside at the end). Needs no notion of "the limit binds", so it
                              compares any two controllers on the same reference
@@ -73,6 +75,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..core.bands import BAND, BAND_ANGLE, dof_bands
 from ..core.record import Record
 
 __all__ = [
@@ -135,7 +138,9 @@ def _settle(abs_err: np.ndarray, band: float, t: np.ndarray, dt: float) -> float
     return float(t[outside[-1]] + dt)
 
 
-def run_metrics(rec: Record, band: float = 0.01) -> dict[str, float]:
+def run_metrics(
+    rec: Record, band: float = BAND, band_angle: float = BAND_ANGLE
+) -> dict[str, float]:
     """The metrics of one run (see the module docstring for each name and unit).
 
     Parameters
@@ -143,7 +148,10 @@ def run_metrics(rec: Record, band: float = 0.01) -> dict[str, float]:
     rec : Record
         A run's record; a run that stopped early is measured over what it recorded.
     band : float, m
-        The recovery band.
+        The recovery band of a position DOF.
+    band_angle : float, rad
+        The recovery band of an angle DOF (which DOF are angles: the record's rig,
+        :func:`study.core.bands.rotational`).
     """
     names = list(
         rec.meta.get("rig", {}).get("dof_names") or [f"q{i}" for i in range(rec.x.shape[1])]
@@ -161,10 +169,11 @@ def run_metrics(rec: Record, band: float = 0.01) -> dict[str, float]:
         out[f"iae_{d}"] = float(abs_e[:, i].sum() * dt)
         out[f"limit_time_{d}"] = float(active[:, i].sum() * dt) if K else 0.0
     out["limit_time"] = float(any_active.sum() * dt)
+    bands = dof_bands(rec.meta, len(names), band, band_angle)  # m or rad, per DOF
     for i, d in enumerate(names):
-        out[f"recovery_{d}"] = _recovery(e[:, i], any_active, band, dt) if K else np.nan
+        out[f"recovery_{d}"] = _recovery(e[:, i], any_active, bands[i], dt) if K else np.nan
     for i, d in enumerate(names):
-        out[f"settle_{d}"] = _settle(abs_e[:, i], band, rec.t, dt) if K else np.nan
+        out[f"settle_{d}"] = _settle(abs_e[:, i], bands[i], rec.t, dt) if K else np.nan
     out["unreachable_time"] = float(np.asarray(rec.unreachable, bool).sum() * dt)
 
     viol = rec.arrays.get("sig_violation")

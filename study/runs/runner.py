@@ -168,7 +168,7 @@ def execute_run(task: Task) -> Result:
             # Not the run's fault (a full disk): the runner saves it again and stops the
             # study on the error, naming the file, as for a record it saves itself.
             return Result(task.id, rec, rec.status, rec.message, wall)
-        metrics = run_metrics(rec, task.band)
+        metrics = run_metrics(rec, task.band, task.band_angle)
         return Result(task.id, None, rec.status, rec.message, wall, metrics)
     except BaseException as exc:  # anything in a user's controller or in our code: a failed run
         if interrupts.is_user_interrupt(exc):
@@ -338,7 +338,7 @@ def _salvage(task, since: float) -> Result | None:
     if rec is None:
         return None
     try:
-        metrics = run_metrics(rec, task.band)
+        metrics = run_metrics(rec, task.band, task.band_angle)
     except Exception:
         return None
     return Result(task.id, None, rec.status, rec.message, math.nan, metrics)
@@ -843,6 +843,7 @@ def run_study(
     runs_dir = out / "runs"
     by_id = {r.id: r for r in resolved.runs}
     band = resolved.study.metrics.band
+    band_angle = resolved.study.metrics.band_angle
     with StudyLock(out):
         try:
             refuse_symlinks(out)
@@ -877,7 +878,7 @@ def run_study(
                 spec = run.spec if run.spec is not None else validate_scenario(run.scenario)
                 # Local workers write their records themselves; Dask's may be elsewhere.
                 save_to = runs_dir / f"{run.id}.npz" if executor == "local" else None
-                todo.append(Task(run.id, spec, resolved.name, run.label, save_to, band))
+                todo.append(Task(run.id, spec, resolved.name, run.label, save_to, band, band_angle))
                 continue
             wall = _float(old.get(run.id, {}).get("wall_time"))
             rows[run.id] = _row(
@@ -886,7 +887,7 @@ def run_study(
                 rec.status,
                 rec.message,
                 wall,
-                run_metrics(rec, band),
+                run_metrics(rec, band, band_angle),
                 demand[run.id],
             )
             info[run.id] = {
@@ -923,7 +924,7 @@ def run_study(
                 metrics = res.metrics or {}
                 if rec is not None:
                     rec.save(runs_dir / f"{run.id}.npz", sync=False)  # as the workers do
-                    metrics = run_metrics(rec, band)
+                    metrics = run_metrics(rec, band, band_angle)
                 rows[run.id] = _row(
                     run,
                     resolved.sweep_keys,
@@ -972,7 +973,7 @@ def run_study(
                                 rec.status,
                                 rec.message,
                                 math.nan,
-                                run_metrics(rec, band),
+                                run_metrics(rec, band, band_angle),
                                 demand[run.id],
                             )
                             info[run.id] = {

@@ -17,6 +17,7 @@ import numpy as np
 
 from plants.rigid import RigidRig
 
+from ..core.bands import BAND_ANGLE
 from ..core.record import Record
 from ..schemas.effects import build_effects
 from ..schemas.scenario import Scenario, located
@@ -44,7 +45,9 @@ class Task:
         to disk from the workers). None: the record itself comes back (a remote Dask worker
         may not see the results folder).
     band : float
-        The metrics' error band, m.
+        The metrics' error band of a position DOF, m.
+    band_angle : float
+        The metrics' error band of an angle DOF (a rigid platform's), rad.
     """
 
     id: str
@@ -53,6 +56,7 @@ class Task:
     label: str
     save_to: Path | None = None
     band: float = 0.01
+    band_angle: float = BAND_ANGLE
 
     @property
     def steps(self) -> int:

@@ -18,7 +18,7 @@ A study file (YAML, ``yaml.safe_load`` only) looks like::
       zip: {rig.mass: [3.0, 3.1], duration: [2.0, 2.5]}         # lock-step lists, equal length
       cases: [{label: printed, set: {limits.box.upper: [null, 29.42]}}]
       seeds: [0, 1]                  # sets the scenario's 'seed' (measurement noise)
-    metrics: {band: 0.01}            # recovery band, m
+    metrics: {band: 0.01, band_angle: 0.02}   # recovery bands: positions m, angles rad
 
 Sweep keys are key paths into one run's resolved scenario (``controller.params.kp``,
 ``limits.box.upper[1]`` or ``limits.box.upper.1``, ``rig.mass``); a key with brackets must be
@@ -63,6 +63,7 @@ from pydantic import (
     model_validator,
 )
 
+from ..core.bands import BAND, BAND_ANGLE
 from ..core.interrupts import is_user_interrupt
 from .scenario import (
     ControllerSpec,
@@ -115,7 +116,15 @@ class SweepSpec(Strict):
 
 
 class MetricsSpec(Strict):
-    band: Annotated[float, Field(gt=0)] = Field(0.01, description="recovery band, m")
+    band: Annotated[float, Field(gt=0)] = Field(
+        BAND,
+        description="recovery band of a position DOF (the recovery and settle times), m",
+    )
+    band_angle: Annotated[float, Field(gt=0)] = Field(
+        BAND_ANGLE,
+        description="recovery band of an angle DOF (a rigid platform's phi, theta, psi), rad;"
+        " the default moves a point 0.5 m from the centre by the position band",
+    )
 
 
 class ClaimSpec(Strict):
