@@ -568,6 +568,12 @@ def claims_of(results_dir: Path | str) -> list[ClaimResult]:
 def metric_unit(metric: str) -> str:
     """The unit of a summary column, from its name (``max_err_z`` m, ``settle_z`` s)."""
     m = metric.lower()
+    if m.startswith("chatter"):  # study/runs/chatter.py
+        if m in ("chattering",) or m.startswith("chatter_reversals"):
+            return ""
+        if m == "chatter":
+            return "1/s"
+        return "N m/s" if m.endswith(("_phi", "_theta", "_psi")) else "N/s"
     if m.endswith(("_phi", "_theta", "_psi")) and ("err" in m or m.startswith("iae")):
         return "rad s" if m.startswith("iae") else "rad"  # a rigid platform's Euler angles
     if "rate" in m and m.startswith("tension"):

@@ -165,6 +165,9 @@ def summarise(
             + "."
         )
     )
+    chatter = _chatter_sentence(rows, lab, rig_key)
+    if chatter:
+        out.append(chatter)
     if not lab or not err_cols:
         out.append("The summary has no controller label or max-error column to compare.")
         return out
@@ -219,6 +222,44 @@ def summarise(
                 f"envelope-vs-MPC comparison{'s' * (total != 1)} here."
             )
     return out
+
+
+#: Up to this many chattering runs are named; more are counted.
+CHATTER_NAMED = 6
+
+
+def _chatter_sentence(rows: Sequence[Mapping], label_key: str | None, rig_key: str | None) -> str:
+    """The runs whose command chatters (the ``chattering`` flag of ``study.runs.chatter``)."""
+    from study.runs.chatter import CHATTER_RATE, CHATTER_REVERSALS
+
+    flagged = [r for r in rows if _num(r.get("chattering")) == 1.0]
+    if not flagged:
+        return ""
+    flagged.sort(key=lambda r: -(_num(r.get("chatter")) or 0.0))  # the worst first
+
+    def name(r: Mapping) -> str:
+        where = [str(r.get(k)) for k in (rig_key, "case") if k and r.get(k) not in (None, "")]
+        per = _num(r.get("chatter"))
+        rate = f"{per:.3g} weights/s" if per is not None else "?"
+        return f"{r.get(label_key) if label_key else r.get('id')} ({', '.join(where + [rate])})"
+
+    shown = ", ".join(name(r) for r in flagged[:CHATTER_NAMED])
+    more = f" and {len(flagged) - CHATTER_NAMED} more" if len(flagged) > CHATTER_NAMED else ""
+    n = len(flagged)
+    return (
+        f"Command chattering in {n} run{'s' * (n != 1)}: {shown}{more}. A run chatters when, on "
+        f"some DOF, its commanded force reverses on more than {100 * CHATTER_REVERSALS:g} % of "
+        f"the control steps and travels more than {CHATTER_RATE:g} times the weight m g per "
+        "second (docs/metrics.md)."
+    )
+
+
+def _num(v) -> float | None:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return None
+    return f if math.isfinite(f) else None
 
 
 def _point_name(params: Sequence[str], row: Mapping) -> str:

@@ -62,6 +62,9 @@ METRIC_KINDS: tuple[tuple[str, str, str, str], ...] = (
     ("rms_error", r"rms", "m", "RMS e"),
     ("max_error", r"(max|peak).*err(or)?|err(or)?.*(max|peak)", "m", "max |e|"),
     ("max_tension", r"(max|peak)_?(tension|force|cable)|(tension|force)_?(max|peak)", "N", "max F"),
+    # The run's command chattering, in weights per second (study/runs/chatter.py); the per-DOF
+    # chatter_<d> (N/s) and chatter_reversals_<d> stay in summary.csv.
+    ("chatter", r"^chatter$", "1/s", "chatter per m g"),
 )
 _ORDER = [k for k, *_ in METRIC_KINDS]
 _DISPLAY_ORDER = (
@@ -73,6 +76,7 @@ _DISPLAY_ORDER = (
     "envelope_violations",
     "envelope_outside",
     "max_tension",
+    "chatter",
     "solve_median",
     "solve_p95",
 )
@@ -469,8 +473,8 @@ def _sortable(v):
 def results_tables(rows: Sequence[Mapping], untimed: Collection[str] = ()) -> list[Table]:
     """The per-rig, per-controller results: one row per run, sorted by rig, controller and
     swept parameters. Split in two so each fits a page: tracking (max and RMS error per DOF,
-    recovery, time at the limit, envelope violations) and effort (max tension per cable,
-    median and p95 step time).
+    recovery, time at the limit, envelope violations) and effort (max tension per cable, the
+    command's chattering in weights per second, median and p95 step time).
 
     Values are the summary's own numbers (in the header's unit; step times in ms).
 
@@ -493,8 +497,9 @@ def results_tables(rows: Sequence[Mapping], untimed: Collection[str] = ()) -> li
             "envelope_violations",
             "envelope_outside",
         ),
-        "Cable tensions and controller step time per rig and controller": (
+        "Cable tensions, command chattering and controller step time per rig and controller": (
             "max_tension",
+            "chatter",
             "solve_median",
             "solve_p95",
         ),

@@ -39,6 +39,9 @@ fallbacks            -       control steps where the controller applied a fallba
                              ``sig_fallback`` signal non-zero: a failed or iteration-limited
                              solve); 0 if it emits none
 ctrl_not_ok          -       control steps whose controller status was not ``ok``
+chatter_<d>          N/s     total variation per second of the command w_cmd over the control
+                             steps (N m/s for an angle); with ``chatter_reversals_<d>``,
+                             ``chatter`` and the flag ``chattering``: :mod:`study.runs.chatter`
 t_end                s       time simulated (the run may stop early)
 ===================  ======  ================================================================
 
@@ -77,6 +80,7 @@ import numpy as np
 
 from ..core.bands import BAND, BAND_ANGLE, dof_bands
 from ..core.record import Record
+from .chatter import chatter_metrics
 
 __all__ = [
     "run_metrics",
@@ -216,6 +220,7 @@ def run_metrics(
     out["ctrl_not_ok"] = float(np.count_nonzero((status != "ok") & (status != "")))
 
     out.update(drive_metrics(rec, dt))
+    out.update(chatter_metrics(rec, names, dt))  # chatter_<d>, ...: study/runs/chatter.py
 
     st = rec.step_time[np.isfinite(rec.step_time)]
     if st.size and st.min() == st.max():
