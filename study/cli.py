@@ -143,7 +143,7 @@ def _cmd_run(args) -> int:
             print("making the report (figures, tables, report.pdf) ...", file=sys.stderr)
         pdf = make_report(results.out)
     if not args.quiet:
-        _print_ending(results, pdf)
+        _print_ending(results, pdf, resolved)
     return 0 if not results.failed else 1
 
 
@@ -157,9 +157,10 @@ def _print_runs(results, resolved, *, verbose: bool) -> None:
         print(line)
 
 
-def _print_ending(results, pdf: Path | None) -> None:
+def _print_ending(results, pdf: Path | None, resolved=None) -> None:
     """The last lines of ``cdr-study run``: runs by status, the verdict of the study's claims
-    (a few lines each; none when it states no claims), then where the files are."""
+    (a few lines each) or, for a study that states none, a short table of the tracking
+    results (``study.runs.console.result_table``), then where the files are."""
     from reports.claims import verdict_lines
 
     from .runs.console import counts_line
@@ -177,11 +178,41 @@ def _print_ending(results, pdf: Path | None) -> None:
         verdict = verdict_lines(results.out)
     except (ValueError, OSError) as exc:  # a claim the summary cannot answer: say so, go on
         verdict = [f"claims: not evaluated ({_one_line(str(exc))})"]
+    if not verdict and resolved is not None and not resolved.study.claims:
+        from .runs.console import case_only_keys, result_table
+
+        verdict = result_table(
+            results.rows,
+            [c for c in results.columns if c in set(resolved.sweep_keys)],
+            case_only_keys(resolved.document.get("sweep")),
+            _dof_units(results),
+        )
     for line in verdict:
         print(line)
     print(f"summary: {results.out / 'summary.csv'}")
     if pdf is not None:
         print(f"report:  {pdf}")
+
+
+def _dof_units(results) -> dict[str, str]:
+    """DOF name -> unit of the study's rig(s), from each rig's first record ({} if none is
+    readable: every DOF is then shown in m)."""
+    import json
+
+    import numpy as np
+
+    out: dict[str, str] = {}
+    firsts = {r.get("rig"): r for r in reversed(results.rows) if r.get("status") == "ok"}
+    for row in firsts.values():
+        try:
+            with np.load(results.out / "runs" / f"{row['id']}.npz", allow_pickle=False) as data:
+                rig = json.loads(str(data["_meta"])).get("rig") or {}
+        except Exception:  # a record that cannot be read: its DOF stay in m
+            continue
+        names, units = rig.get("dof_names") or [], rig.get("dof_units") or []
+        if len(names) == len(units):
+            out.update({str(n): str(u) for n, u in zip(names, units, strict=True)})
+    return out
 
 
 def _cmd_report(args) -> int:

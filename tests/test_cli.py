@@ -169,8 +169,10 @@ def test_run_prints_one_line_per_failed_run_and_no_json(tmp_path, capsys):
     assert not any(ln.lstrip().startswith("ok") for ln in lines)
     assert "{" not in text and '"kind"' not in text and "quintic" not in text
     assert max(len(ln) for ln in lines) < 200
-    # the ending: counts by status, then the paths
-    assert "outputs: 6 runs (4 ok, 2 controller_error), 0 resumed" in lines[-2]
+    # the ending: counts by status, the result table (no claims here), then the paths
+    counts = next(i for i, ln in enumerate(lines) if ln.startswith("outputs: 6 runs"))
+    assert "outputs: 6 runs (4 ok, 2 controller_error), 0 resumed" in lines[counts]
+    assert lines[counts + 1].startswith("results (")
     assert lines[-1] == f"summary: {out / 'summary.csv'}"
 
 
@@ -179,7 +181,7 @@ def test_run_verbose_prints_every_run_by_its_short_name(tmp_path, capsys):
     args = ["run", str(path), "--out", str(out), "--no-report", "--jobs", "1", "--verbose"]
     assert main(args) == 1
     lines = capsys.readouterr().out.splitlines()
-    runs = [ln for ln in lines if ln.startswith("  ")]
+    runs = [ln for ln in lines if ln.startswith("  ") and "  [" in ln]  # not the result table
     assert len(runs) == 6
     names = {ln.split(None, 1)[1].split("  [")[0] for ln in runs}  # between status and [id]
     assert len(names) == 6, names  # every run tells itself apart
@@ -280,12 +282,58 @@ def test_run_ends_with_the_verdict_then_the_paths(tmp_path, capsys):
     assert len(lines) - start <= 8  # a few lines, not a table dump
 
 
-def test_run_without_claims_prints_no_verdict(tmp_path, capsys):
+def test_run_without_claims_prints_a_result_table(tmp_path, capsys):
     path, out = _failing_study(tmp_path), tmp_path / "res"
     main(["run", str(path), "--out", str(out), "--no-report", "--jobs", "1"])
     lines = capsys.readouterr().out.splitlines()
     assert not any(ln.startswith("claim ") for ln in lines)
-    assert lines[-2].startswith("outputs: 6 runs")
+    start = next(i for i, ln in enumerate(lines) if ln.startswith("outputs: 6 runs")) + 1
+    table = lines[start:-1]
+    assert table[0] == "results (worst DOF of each; the study states no claims):"
+    assert table[1].split() == ["run", "status", "max|e|", "(m)", "RMS", "e", "(m)"]
+    body = table[2:]
+    assert len(body) == 6  # one line per run, failed runs too
+    rows = {str(r["id"]): r for r in Results.load(out).rows}
+    by_name = {}
+    for r in rows.values():
+        kp = r.get("PD:controller.params.kp")
+        name = f"{r['label']} / {r['case']}" + (f" / kp={kp:.4g}" if kp is not None else "")
+        by_name[name] = r
+    for ln in body:
+        name, rest = ln[2:].split("  ", 1)
+        r = by_name[name.strip()]
+        cells = rest.split()
+        assert cells[0] == r["status"]
+        if r["status"] == "ok":  # one DOF (z): its max |e| and RMS e, 3 significant digits
+            assert cells[1:] == [f"{r['max_err_z']:.3g}", "z", f"{r['rms_err_z']:.3g}", "z"]
+        else:
+            assert cells[1:] == ["-", "-"]  # what it recorded before it stopped is not shown
+
+
+def test_a_large_study_without_claims_prints_its_best_and_worst(tmp_path, capsys):
+    doc = {
+        "name": "big",
+        "scenario": {
+            "rig": "one_cable",
+            "reference": {"kind": "quintic", "start": 1.0, "end": 1.002, "t0": 0.02, "t1": 0.08},
+            "duration": 0.1,
+        },
+        "controllers": [{"name": "pd", "label": "PD"}],  # errors 5 um .. 28 um, all different
+        "sweep": {"grid": {"controller.params.kp": [25.0 * 2**k for k in range(14)]}},
+    }
+    path = tmp_path / "big.yaml"
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    out = tmp_path / "res"
+    assert main(["run", str(path), "--out", str(out), "--no-report", "--jobs", "1"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.startswith("big: 14 runs")) + 1
+    table = lines[start:-1]
+    assert table[0].startswith("results of 14 runs (14 ok); the 3 best and worst")
+    body = table[2:]
+    assert [ln.split()[0] for ln in body] == ["best"] * 3 + ["worst"] * 3
+    e = sorted(r["max_err_z"] for r in Results.load(out).rows)
+    shown = [float(ln.split()[5]) for ln in body]  # tag, PD, /, kp=.., ok, max |e|
+    assert shown == [float(f"{v:.3g}") for v in e[:3] + e[-3:][::-1]]
 
 
 def test_report_formats_and_progress(tmp_path, capsys, monkeypatch):
@@ -310,3 +358,39 @@ def test_report_formats_and_progress(tmp_path, capsys, monkeypatch):
     assert main(["report", str(out), "--formats", "svg,gif"]) == 2
     err = capsys.readouterr().err
     assert "unknown figure format 'gif'" in err and len(err.strip().splitlines()) == 1
+
+
+def test_result_table_keeps_metres_and_radians_apart():
+    from study.runs.console import result_table
+
+    def row(label, ex, ez, ephi, status="ok"):
+        r = {"id": label, "label": label, "status": status}
+        r.update({"max_err_x": ex, "max_err_z": ez, "max_err_phi": ephi})
+        r.update({"rms_err_x": ex / 2, "rms_err_z": ez / 2, "rms_err_phi": ephi / 2})
+        return r
+
+    rows = [row("A", 0.01, 0.02, 0.5), row("B", 0.03, 0.002, 0.001)]
+    lines = result_table(rows, [], units={"x": "m", "z": "m", "phi": "rad"})
+    assert lines[1].split() == [
+        "run",
+        "status",
+        *"max|e| (m) RMS e (m) max|e| (rad) RMS e (rad)".split(),
+    ]
+    # A: worst position z (0.02 m), its angle phi 0.5 rad (larger, but not compared with metres)
+    assert lines[2].split() == ["A", "ok", "0.02", "z", "0.01", "z", "0.5", "phi", "0.25", "phi"]
+    assert lines[3].split() == [
+        "B",
+        "ok",
+        "0.03",
+        "x",
+        "0.015",
+        "x",
+        "0.001",
+        "phi",
+        "0.0005",
+        "phi",
+    ]
+    # without units (a point-mass rig's record has none) every DOF is in m
+    plain = result_table(rows, [])
+    assert plain[1].split() == ["run", "status", "max|e|", "(m)", "RMS", "e", "(m)"]
+    assert plain[2].split()[2:4] == ["0.5", "phi"]

@@ -1,4 +1,5 @@
-"""What ``cdr-study run`` prints about its runs: short run names, one line per run, the ending.
+"""What ``cdr-study run`` prints about its runs: short run names, one line per run, the ending
+(and, for a study without claims, a short table of the tracking results).
 
 A run is named by what a reader can tell apart: its controller label, its sweep case and the
 swept values that are not already named by the case (a case that sets a four-cable reference is
@@ -15,6 +16,7 @@ from typing import Any
 __all__ = [
     "case_only_keys",
     "counts_line",
+    "result_table",
     "run_line",
     "run_lines",
     "run_name",
@@ -143,3 +145,111 @@ def counts_line(name: str, counts: dict[str, int], n_resumed: int, elapsed: floa
     text = ", ".join(f"{counts[s]} {s}" for s in order)
     tail = f", {elapsed:.1f} s" if isinstance(elapsed, float) and math.isfinite(elapsed) else ""
     return f"{name}: {total} runs ({text}), {n_resumed} resumed{tail}"
+
+
+#: A study with up to this many runs gets one table line each; a larger one its best and worst.
+TABLE_ROWS = 12
+#: Runs shown at each end (best, worst) of a larger study's table.
+TABLE_EXTREMES = 3
+
+
+def _worst(row: Mapping, prefix: str, dofs: Sequence[str]) -> tuple[float, str]:
+    """The largest finite ``<prefix><d>`` over ``dofs`` and its DOF, or (NaN, "")."""
+    best = (math.nan, "")
+    for d in dofs:
+        v = row.get(prefix + d)
+        if isinstance(v, int | float) and math.isfinite(v) and not v <= best[0]:
+            best = (float(v), d)
+    return best
+
+
+def result_table(
+    rows: Sequence[dict],
+    sweep_keys: Sequence[str],
+    case_keys: Iterable[str] = (),
+    units: Mapping[str, str] | None = None,
+    *,
+    max_rows: int = TABLE_ROWS,
+    extremes: int = TABLE_EXTREMES,
+) -> list[str]:
+    """A short table of the tracking results, for a study that states no claims.
+
+    Per run: its name, status, and for each unit of the rig's DOF (m for positions, rad for
+    a rigid platform's angles) the worst DOF's max |e| and RMS e, in that unit, with the DOF
+    named (a run that did not finish shows "-": its status says why). Up to ``max_rows``
+    runs one line each, in the study's order; beyond that the runs by status and the
+    ``extremes`` best and worst finished runs by max |e| (of the first unit).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        The summary rows (``max_err_<d>``, ``rms_err_<d>`` per DOF ``d``).
+    sweep_keys, case_keys
+        As for :func:`run_name`.
+    units : mapping DOF name -> unit, optional
+        From the rig (a record's ``meta["rig"]["dof_units"]``); a DOF not in it is in m.
+    """
+    if not rows:
+        return []
+    case_keys = list(case_keys)
+    dofs = list(
+        dict.fromkeys(c[len("max_err_") :] for r in rows for c in r if c.startswith("max_err_"))
+    )
+    if not dofs:
+        return []
+    units = dict(units or {})
+    groups: dict[str, list[str]] = {}
+    for d in dofs:
+        groups.setdefault(units.get(d, "m"), []).append(d)
+    heads = [f"{h} ({u})" for u in groups for h in ("max|e|", "RMS e")]
+
+    def cells(r: Mapping) -> list[str]:
+        if r.get("status") != "ok":  # measured over what it recorded before it stopped: not shown
+            return ["-"] * len(heads)
+        out = []
+        for ds in groups.values():
+            for prefix in ("max_err_", "rms_err_"):
+                v, d = _worst(r, prefix, ds)
+                out.append(f"{v:.3g} {d}" if d else "-")
+        return out
+
+    ok = [r for r in rows if r.get("status") == "ok"]
+    first = next(iter(groups.values()))
+
+    def key(r: Mapping) -> float:
+        return _worst(r, "max_err_", first)[0]
+
+    scored = sorted((r for r in ok if not math.isnan(key(r))), key=key)
+    if len(rows) <= max_rows:
+        picked = [("", r) for r in rows]
+        title = "results (worst DOF of each; the study states no claims):"
+    else:
+        n = min(extremes, len(scored))
+        low = scored[:n]
+        high = [r for r in scored[-n:][::-1] if r not in low]
+        picked = [("best", r) for r in low] + [("worst", r) for r in high]
+        counts: dict[str, int] = {}
+        for r in rows:
+            counts[str(r.get("status"))] = counts.get(str(r.get("status")), 0) + 1
+        by = ", ".join(f"{counts[s]} {s}" for s in sorted(counts, key=lambda s: (s != "ok", s)))
+        title = (
+            f"results of {len(rows)} runs ({by}); the {n} best and worst finished by max|e| "
+            "(worst DOF; the study states no claims):"
+        )
+    names = [_cut(run_name(r, sweep_keys, case_keys), NAME_PAD) for _, r in picked]
+    table = [
+        ["", "run", "status", *heads],
+        *[
+            [tag, nm, str(r.get("status")), *cells(r)]
+            for (tag, r), nm in zip(picked, names, strict=True)
+        ],
+    ]
+    if not any(t for t, _ in picked):
+        table = [row[1:] for row in table]
+    widths = [max(len(row[i]) for row in table) for i in range(len(table[0]))]
+    lines = [title]
+    for row in table:
+        lines.append(
+            "  " + "  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)).rstrip()
+        )
+    return lines
