@@ -83,9 +83,10 @@ def chatter_metrics(rec: Record, names: list[str], dt: float) -> dict[str, float
     """The chattering columns of one run (module docstring); ``names`` the DOF, ``dt`` s."""
     K = len(rec.t)
     n = len(names)
-    t_ctrl = np.asarray(rec.t_ctrl, float)
-    w = np.asarray(rec.w_cmd, float).reshape(K, -1)
-    if K and t_ctrl.size:
+    # A loop's record always has both; a record built by hand may lack them (NaN columns then).
+    t_ctrl = np.asarray(rec.arrays.get("t_ctrl", np.zeros(0)), float)
+    w = np.asarray(rec.arrays.get("w_cmd", np.zeros((0, n))), float).reshape(-1, n)
+    if K and t_ctrl.size and w.shape[0] == K:
         # The command of each control step: the held w_cmd at the step's plant row.
         rows = np.clip(np.rint(t_ctrl / dt).astype(int), 0, K - 1)
         u = w[rows]
