@@ -59,7 +59,8 @@ def total_variation_rate(u: np.ndarray, duration: float) -> np.ndarray:
     u = np.asarray(u, float)
     if u.shape[0] < 2 or not duration > 0:
         return np.full(u.shape[1:], np.nan)
-    return np.nansum(np.abs(np.diff(u, axis=0)), axis=0) / duration
+    with np.errstate(invalid="ignore"):  # a diverged run's inf - inf: NaN, left out
+        return np.nansum(np.abs(np.diff(u, axis=0)), axis=0) / duration
 
 
 def reversal_fraction(u: np.ndarray) -> np.ndarray:
@@ -69,9 +70,11 @@ def reversal_fraction(u: np.ndarray) -> np.ndarray:
     J, n = u.shape
     if J < 3:
         return np.full(n, np.nan)
-    du = np.diff(u, axis=0)
-    size = np.nanmax(np.abs(u), axis=0) if np.isfinite(u).any() else np.zeros(n)
-    s = np.sign(du) * (np.abs(du) > ZERO_STEP * np.maximum(size, 1.0))
+    with np.errstate(invalid="ignore"):  # a diverged run's inf - inf: NaN, no sign
+        du = np.diff(u, axis=0)
+        size = np.nanmax(np.where(np.isfinite(u), np.abs(u), 0.0), axis=0)
+        s = np.sign(du) * (np.abs(du) > ZERO_STEP * np.maximum(size, 1.0))
+    s = np.nan_to_num(s)
     out = np.empty(n)
     for i in range(n):
         nz = s[:, i][s[:, i] != 0]  # the non-zero increments in order: a reversal is a flip
