@@ -93,7 +93,9 @@ def _recovery_sentence(ranked) -> str:
     return f"{b} recovered faster ({vb:.3g} s vs {vn:.3g} s for {n}, {vn - vb:.3g} s sooner)"
 
 
-def _settle_sentence(rows: Sequence[Mapping], label_key: str, cols, band: float) -> str:
+def _settle_sentence(
+    rows: Sequence[Mapping], label_key: str, cols, band: float, band_angle: float | None = None
+) -> str:
     """When each controller was back within the band for good (``settle_<d>``, worst DOF)."""
     if not cols:
         return ""
@@ -101,6 +103,8 @@ def _settle_sentence(rows: Sequence[Mapping], label_key: str, cols, band: float)
     done = sorted(((lab, v) for lab, v in vals if math.isfinite(v)), key=lambda p: p[1])
     never = [lab for lab, v in vals if math.isinf(v)]
     band_txt = f"{100 * band:g} cm" if band < 1 else f"{band:g} m"
+    if band_angle is not None:
+        band_txt += f" ({band_angle:g} rad for an angle)"
     parts = []
     if done:
         shown = ", ".join(f"{lab} at {v:.3g} s" for lab, v in done[:3])
@@ -127,14 +131,18 @@ def _targeted(param: str, labels: set[str]) -> bool:
     return bool(sep) and head in labels
 
 
-def summarise(rows: Sequence[Mapping], band: float = 0.01) -> list[str]:
+def summarise(
+    rows: Sequence[Mapping], band: float = 0.01, band_angle: float | None = None
+) -> list[str]:
     """Sentences (one paragraph each) on what the summary rows say; see the module docstring.
 
     Parameters
     ----------
     band : float, m
         The recovery band the study used (for the "back within the band for good" sentence,
-        from the ``settle_<d>`` columns).
+        from the ``settle_<d>`` columns) for a position DOF.
+    band_angle : float, rad, optional
+        The band for an angle DOF, when some run has one (a rigid platform's); None: no angles.
     """
     if not rows:
         return ["The study has no runs."]
@@ -157,6 +165,9 @@ def summarise(rows: Sequence[Mapping], band: float = 0.01) -> list[str]:
             + "."
         )
     )
+    chatter = _chatter_sentence(rows, lab, rig_key)
+    if chatter:
+        out.append(chatter)
     if not lab or not err_cols:
         out.append("The summary has no controller label or max-error column to compare.")
         return out
@@ -187,7 +198,7 @@ def summarise(rows: Sequence[Mapping], band: float = 0.01) -> list[str]:
                     p
                     for p in (
                         _error_sentence(res["error"]),
-                        _settle_sentence(groups[key], lab, settle_cols, band),
+                        _settle_sentence(groups[key], lab, settle_cols, band, band_angle),
                         _recovery_sentence(res["recovery"]),
                     )
                     if p
@@ -211,6 +222,44 @@ def summarise(rows: Sequence[Mapping], band: float = 0.01) -> list[str]:
                 f"envelope-vs-MPC comparison{'s' * (total != 1)} here."
             )
     return out
+
+
+#: Up to this many chattering runs are named; more are counted.
+CHATTER_NAMED = 6
+
+
+def _chatter_sentence(rows: Sequence[Mapping], label_key: str | None, rig_key: str | None) -> str:
+    """The runs whose command chatters (the ``chattering`` flag of ``study.runs.chatter``)."""
+    from study.runs.chatter import CHATTER_RATE, CHATTER_REVERSALS
+
+    flagged = [r for r in rows if _num(r.get("chattering")) == 1.0]
+    if not flagged:
+        return ""
+    flagged.sort(key=lambda r: -(_num(r.get("chatter")) or 0.0))  # the worst first
+
+    def name(r: Mapping) -> str:
+        where = [str(r.get(k)) for k in (rig_key, "case") if k and r.get(k) not in (None, "")]
+        per = _num(r.get("chatter"))
+        rate = f"{per:.3g} weights/s" if per is not None else "?"
+        return f"{r.get(label_key) if label_key else r.get('id')} ({', '.join(where + [rate])})"
+
+    shown = ", ".join(name(r) for r in flagged[:CHATTER_NAMED])
+    more = f" and {len(flagged) - CHATTER_NAMED} more" if len(flagged) > CHATTER_NAMED else ""
+    n = len(flagged)
+    return (
+        f"Command chattering in {n} run{'s' * (n != 1)}: {shown}{more}. A run chatters when, on "
+        f"some DOF, its commanded force reverses on more than {100 * CHATTER_REVERSALS:g} % of "
+        f"the control steps and travels more than {CHATTER_RATE:g} times the weight m g per "
+        "second (docs/metrics.md)."
+    )
+
+
+def _num(v) -> float | None:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return None
+    return f if math.isfinite(f) else None
 
 
 def _point_name(params: Sequence[str], row: Mapping) -> str:
