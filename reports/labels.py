@@ -297,6 +297,10 @@ def unit_of(key_path: str, *, controller: str | None = None) -> str:
 # ---------------------------------------------------------------------------- metrics
 #: Summary columns of :mod:`study.runs.metrics` -> (words, unit); ``{c}`` is the DOF or cable.
 _METRICS = (
+    # a rigid platform's Euler angles first (their errors are in radians)
+    (r"max_err_(phi|theta|psi)", "max |e_{c}|", "rad"),
+    (r"rms_err_(phi|theta|psi)", "RMS e_{c}", "rad"),
+    (r"iae_(phi|theta|psi)", "IAE of e_{c}", "rad s"),
     (r"max_err_(\w+)", "max |e_{c}|", "m"),
     (r"rms_err_(\w+)", "RMS e_{c}", "m"),
     (r"iae_(\w+)", "IAE of e_{c}", "m s"),

@@ -394,3 +394,16 @@ def test_result_table_keeps_metres_and_radians_apart():
     plain = result_table(rows, [])
     assert plain[1].split() == ["run", "status", "max|e|", "(m)", "RMS", "e", "(m)"]
     assert plain[2].split()[2:4] == ["0.5", "phi"]
+
+
+def test_angle_errors_are_labelled_in_radians():
+    """A rigid platform's Euler-angle errors are radians in labels and in the per-run line;
+    the other DOFs' stay metres."""
+    from reports.labels import metric_label
+    from study.runs.console import _errors
+
+    assert metric_label("max_err_phi").endswith("(rad)")
+    assert metric_label("iae_psi").endswith("(rad s)")
+    assert metric_label("max_err_z").endswith("(m)")
+    line = _errors({"max_err_z": 0.012, "max_err_theta": 0.03})
+    assert "z 0.012 m" in line and "theta 0.03 rad" in line

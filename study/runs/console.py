@@ -99,13 +99,21 @@ def run_name(row: dict, sweep_keys: Sequence[str], case_keys: Iterable[str] = ()
     return " / ".join(parts)
 
 
+#: A rigid platform's Euler angles: their errors are in radians, the other DOFs' in metres.
+ANGLE_NAMES = ("phi", "theta", "psi")
+
+
 def _errors(row: dict) -> str:
     errs = [
-        f"{c[len('max_err_') :]} {row[c]:.3g}"
+        (c[len("max_err_") :], row[c])
         for c in row
         if c.startswith("max_err_") and isinstance(row[c], float) and not math.isnan(row[c])
     ]
-    return f"max|e| {', '.join(errs)} m" if errs else ""
+    if not errs:
+        return ""
+    return "max|e| " + ", ".join(
+        f"{d} {v:.3g} {'rad' if d in ANGLE_NAMES else 'm'}" for d, v in errs
+    )
 
 
 def run_line(row: dict, name: str, width: int = 0) -> str:
