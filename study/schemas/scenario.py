@@ -9,10 +9,11 @@ is an error naming its key, never a silently ignored value. :func:`load_scenario
 from __future__ import annotations
 
 import functools
-import json
+import math
 import operator
 import re
 import sys
+import time
 from pathlib import Path
 from typing import Annotated, Any, Literal, get_args
 
@@ -58,6 +59,7 @@ __all__ = [
     "load_scenario",
     "validate_scenario",
     "ConfigError",
+    "BuiltParts",
     "pydantic_to_config_error",
 ]
 
@@ -427,12 +429,66 @@ class Scenario(Strict):
             )
         return self
 
-    def build(self, file: str = "<dict>", lines: dict | None = None):
-        """Build ``(rig, limits, controller, reference)``; errors name their key."""
+    def build(
+        self, file: str = "<dict>", lines: dict | None = None, parts: BuiltParts | None = None
+    ):
+        """Build ``(rig, limits, controller, reference)``; errors name their key.
+
+        ``parts`` (a study's load, :func:`study.schemas.study.load_study`) shares what depends
+        only on its own keys between the runs of a study: the rig, limits and reference, the
+        check of the start and the effects are built once per distinct value, and the
+        workspace check runs within the budget of ``parts``. The controller is built every
+        time (it holds a run's state; its parameters' defaults make the run's id).
+        """
         lines = lines or {}
-        rig = _at(file, lines, ("rig",), self.rig.build)
-        limits = _at(file, lines, ("limits",), lambda: self.limits.build(rig))
-        reference = _at(file, lines, ("reference",), self.reference.build)
+        parts = BuiltParts() if parts is None else parts
+        rig_key = self.rig.model_dump_json()
+        rig = parts.get(("rig", rig_key), lambda: _at(file, lines, ("rig",), self.rig.build))
+        limits_key = self.limits.model_dump_json()
+        limits = parts.get(
+            ("limits", rig_key, limits_key),
+            lambda: _at(file, lines, ("limits",), lambda: self.limits.build(rig)),
+        )
+        ref_key = self.reference.model_dump_json()
+        reference = parts.get(
+            ("reference", ref_key), lambda: _at(file, lines, ("reference",), self.reference.build)
+        )
+        parts.once(
+            ("start", rig_key, ref_key, repr(self.x0)),
+            lambda: self._check_start(rig, reference, file, lines),
+        )
+        if file != "<dict>":
+            # Warned at load, for a scenario read from a file; a study's workers rebuild its
+            # checked scenarios from dicts and only record the warning (see run()).
+            key = self._workspace_key(rig_key, ref_key)
+            check = lambda: self.workspace_warnings(rig, limits, reference)  # noqa: E731
+            for msg in parts.workspace(key, check):
+                _warn_once(f"warning: {file}: {msg}")
+        noise = (self.noise.position_std, self.noise.velocity_std)
+        effects_key = "null" if self.effects is None else self.effects.model_dump_json()
+        parts.once(
+            ("effects", rig_key, effects_key, self.seed, noise),
+            lambda: _at(
+                file,
+                lines,
+                ("effects",),
+                lambda: build_effects(self.effects, rig, self.seed, noise),
+            ),
+        )
+        controller = build_controller(self.controller, file, lines, ("controller",), parts)
+        if self.period is None and controller.period is not None:
+            if not _whole_multiple(controller.period, self.dt):
+                raise _error(
+                    file,
+                    lines,
+                    ("controller", "params", "period"),
+                    f"control period {controller.period} s is not a whole multiple of "
+                    f"dt {self.dt} s",
+                )
+        return rig, limits, controller, reference
+
+    def _check_start(self, rig, reference, file: str, lines: dict) -> None:
+        """The reference fits the rig, and the run starts inside the rig's frame."""
         if reference.n_dof != rig.n_dof:
             raise _error(
                 file,
@@ -451,36 +507,91 @@ class Scenario(Strict):
                 f"starts at {np.round(p0, 6).tolist()}, outside the frame of rig "
                 f"{rig.name!r} [{rig.frame_lower.tolist()}, {rig.frame_upper.tolist()}]",
             )
-        if file != "<dict>":
-            # Warned at load, for a scenario read from a file; a study's workers rebuild its
-            # checked scenarios from dicts and only record the warning (see run()).
-            for msg in self.workspace_warnings(rig, limits, reference):
-                _warn_once(f"warning: {file}: {msg}")
-        noise = (self.noise.position_std, self.noise.velocity_std)
-        _at(file, lines, ("effects",), lambda: build_effects(self.effects, rig, self.seed, noise))
-        controller = build_controller(self.controller, file, lines, ("controller",))
-        if self.period is None and controller.period is not None:
-            if not _whole_multiple(controller.period, self.dt):
-                raise _error(
-                    file,
-                    lines,
-                    ("controller", "params", "period"),
-                    f"control period {controller.period} s is not a whole multiple of "
-                    f"dt {self.dt} s",
-                )
-        return rig, limits, controller, reference
+
+    def _workspace_key(self, rig_key: str | None = None, ref_key: str | None = None) -> str:
+        """What :meth:`workspace_warnings` depends on: the rig, the tension limit (a box
+        bounds the wrench, not the workspace), the reference and the duration (``rig_key``,
+        ``ref_key``: the rig's and reference's JSON, when already made)."""
+        rig = self.rig.model_dump_json() if rig_key is None else rig_key
+        ref = self.reference.model_dump_json() if ref_key is None else ref_key
+        tension = "null" if self.limits.tension is None else self.limits.tension.model_dump_json()
+        return f"{rig}|{tension}|{ref}|{self.duration!r}"
 
     def workspace_warnings(self, rig, limits, reference) -> list[str]:
         """Where the reference leaves the rig's wrench-feasible workspace under the tension
-        limit (:func:`plants.workspace.limits_warnings`; cached per scenario)."""
-        key = json.dumps(
-            [self.model_dump(mode="json")[k] for k in ("rig", "limits", "reference", "duration")]
-        )
+        limit (:func:`plants.workspace.limits_warnings`; cached per rig, tension limit,
+        reference and duration)."""
+        key = self._workspace_key()
         if key not in _WORKSPACE_CACHE:
             from plants.workspace import limits_warnings
 
             _WORKSPACE_CACHE[key] = limits_warnings(rig, limits, reference, self.duration)
         return list(_WORKSPACE_CACHE[key])
+
+
+class BuiltParts:
+    """The parts of scenarios built so far, shared by the runs of one study at load.
+
+    A sweep of thousands of runs varies a few numbers: its runs share a rig, limits and
+    often a reference, so each distinct part is built (and checked) once. The parts are
+    frozen objects (rigs, limits, references), safe to share.
+
+    The workspace check costs tens of milliseconds per distinct set-up (hundreds on a rigid
+    platform), too much for every point of a large sweep: it runs for the first
+    ``workspace_min`` distinct set-ups, then while ``workspace_budget`` seconds of checks
+    last. The set-ups past that are counted in :attr:`unchecked` (a note says so at load).
+
+    Parameters
+    ----------
+    workspace_budget : float, s
+        Seconds of workspace checks after which new set-ups are no longer checked
+        (``inf``, the default: every one, as a single scenario is).
+    workspace_min : int
+        Distinct set-ups checked whatever they cost.
+    """
+
+    def __init__(self, workspace_budget: float = float("inf"), workspace_min: int = 0):
+        self.workspace_budget, self.workspace_min = workspace_budget, workspace_min
+        self.workspace_spent = 0.0
+        self.unchecked: set[str] = set()
+        self._parts: dict[tuple, Any] = {}
+        self._checked: set[tuple] = set()
+        self._warnings: dict[str, list[str]] = {}
+
+    @property
+    def workspace_checked(self) -> int:
+        """Distinct set-ups whose workspace was checked."""
+        return len(self._warnings)
+
+    def get(self, key: tuple, make):
+        """The part under ``key``, made by ``make()`` the first time (an error propagates)."""
+        try:
+            return self._parts[key]
+        except KeyError:
+            part = self._parts[key] = make()
+            return part
+
+    def once(self, key: tuple, check) -> None:
+        """Call ``check()`` the first time ``key`` is seen (an error propagates: not seen)."""
+        if key not in self._checked:
+            check()
+            self._checked.add(key)
+
+    def workspace(self, key: str, check) -> list[str]:
+        """The warnings of ``check()`` for a new set-up while the budget lasts, else ``[]``.
+
+        A set-up seen before gives ``[]`` too: its warnings were given the first time.
+        """
+        if key in self._warnings or key in self.unchecked:
+            return []
+        within = len(self._warnings) < self.workspace_min
+        if not within and self.workspace_spent >= self.workspace_budget:
+            self.unchecked.add(key)
+            return []
+        t0 = time.perf_counter()
+        msgs = self._warnings[key] = check()
+        self.workspace_spent += time.perf_counter() - t0
+        return msgs
 
 
 _WORKSPACE_CACHE: dict[str, list[str]] = {}
@@ -506,8 +617,8 @@ def _whole_multiple(period: float, dt: float) -> bool:
 
 def _non_finite(value: Any, path: KeyPath = ()) -> tuple[KeyPath, float] | None:
     """The first non-finite number in a nested dict/list, with its key path."""
-    if isinstance(value, float) and not np.isfinite(value):
-        return path, value
+    if isinstance(value, float):  # np.float64 is a float too
+        return None if math.isfinite(value) else (path, value)
     if isinstance(value, dict):
         items = value.items()
     elif isinstance(value, list | tuple):
@@ -515,9 +626,14 @@ def _non_finite(value: Any, path: KeyPath = ()) -> tuple[KeyPath, float] | None:
     else:
         return None
     for k, v in items:
-        found = _non_finite(v, (*path, k))
-        if found:
-            return found
+        # Leaves are tested here, not in a call each: a sweep checks every run's parameters.
+        if isinstance(v, float):
+            if not math.isfinite(v):
+                return (*path, k), v
+        elif isinstance(v, dict | list | tuple):
+            found = _non_finite(v, (*path, k))
+            if found:
+                return found
     return None
 
 
@@ -552,15 +668,24 @@ def _at(file, lines, base: KeyPath, fn):
 located = _at
 
 
-def build_controller(spec: ControllerSpec, file: str, lines: dict, base: KeyPath):
+def build_controller(
+    spec: ControllerSpec,
+    file: str,
+    lines: dict,
+    base: KeyPath,
+    parts: BuiltParts | None = None,
+):
     """Resolve and instantiate a controller, mapping its parameter errors to key paths.
 
     Anything the constructor raises (a user's controller may raise ``SystemExit`` or
     ``KeyboardInterrupt`` as well) is a :class:`ConfigError`; only the user's own interrupt
-    goes through.
+    goes through. ``parts`` (a study's load) resolves each controller name once.
     """
     try:
-        cls = resolve(spec.name)
+        if parts is None:
+            cls = resolve(spec.name)
+        else:
+            cls = parts.get(("controller class", spec.name), lambda: resolve(spec.name))
     except ControllerLookupError as exc:
         raise _error(file, lines, (*base, "name"), str(exc)) from None
     try:
@@ -577,13 +702,14 @@ def build_controller(spec: ControllerSpec, file: str, lines: dict, base: KeyPath
             f"building the controller raised {type(exc).__name__}: {_one_line(exc)}",
         ) from None
     params = getattr(controller, "params", None)
-    if isinstance(params, BaseModel):
-        found = bool_as_number(spec.params, params.model_dump(mode="python"))
+    dumped = params.model_dump(mode="python") if isinstance(params, BaseModel) else None
+    if dumped is not None:
+        found = bool_as_number(spec.params, dumped)
         if found:
             raise _error(file, lines, (*base, "params", *found[0]), found[1])
     # A controller's Params need not forbid NaN/inf; a study never takes them (they would
     # also make the run id, a hash of canonical JSON, impossible).
-    found = _non_finite(controller.params.model_dump(mode="python"))
+    found = _non_finite(controller.params.model_dump(mode="python") if dumped is None else dumped)
     if found:
         path, value = found
         raise _error(

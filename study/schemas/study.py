@@ -44,7 +44,9 @@ across machines and package versions and safe as a file name.
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import gc
 import hashlib
 import itertools
 import json
@@ -65,9 +67,11 @@ from pydantic import (
 
 from ..core.interrupts import is_user_interrupt
 from .scenario import (
+    BuiltParts,
     ControllerSpec,
     Scenario,
     Strict,
+    _warn_once,
     bool_as_number,
     pydantic_to_config_error,
 )
@@ -276,12 +280,26 @@ def parse_key_path(key: str) -> KeyPath:
     return tuple(int(p) if re.fullmatch(r"-?\d+", p) else p for p in parts)
 
 
+class _Where:
+    """A key path named in an error message: formatted only when there is an error."""
+
+    def __init__(self, path: KeyPath):
+        self.path = path
+
+    def __str__(self) -> str:
+        return format_path(self.path) or "<top level>"
+
+
+#: Immutable values: set as they are, not copied.
+_ATOMS = (int, float, str, bool, type(None))
+
+
 def _set_path(doc: Any, path: KeyPath, value: Any) -> None:
     """Set ``doc[path] = value`` creating missing mappings; raises ``KeyError`` with a reason."""
     node = doc
     for i, part in enumerate(path):
         last = i == len(path) - 1
-        where = format_path(path[:i]) or "<top level>"
+        where = _Where(path[:i])
         if isinstance(node, list):
             if not isinstance(part, int):
                 raise KeyError(f"{where} is a list: expected an index, got {part!r}")
@@ -293,7 +311,8 @@ def _set_path(doc: Any, path: KeyPath, value: Any) -> None:
         else:
             raise KeyError(f"{where} is {type(node).__name__} {node!r}, not a mapping or list")
         if last:
-            node[part] = copy.deepcopy(value)
+            # A number or a string is shared as it is (a sweep sets one per run).
+            node[part] = value if isinstance(value, _ATOMS) else copy.deepcopy(value)
             return
         nxt = node[part] if (isinstance(node, list) or part in node) else None
         if nxt is None:
@@ -683,24 +702,58 @@ def _resolve_runs(study: Study, origins: Origins, file: str) -> tuple[list[Study
     if seeds is not None:
         sweep_keys.append("seed")
 
+    with _gc_paused():
+        runs = _expand(study, base, specs, labels, ctrl_paths, points, parsed, origins, file)
+    return runs, sweep_keys
+
+
+@contextlib.contextmanager
+def _gc_paused():
+    """The cyclic garbage collector off while a sweep expands (restored after).
+
+    Expanding 10,000 runs makes millions of small objects that stay alive (the runs' dicts
+    and scenarios); each full collection walks all of them again, about half the load time
+    of a 10k sweep. Garbage made meanwhile is collected once it is back on.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _expand(
+    study: Study,
+    base: dict,
+    specs: list[ControllerSpec],
+    labels: list[str],
+    ctrl_paths: list[KeyPath],
+    points: list,
+    parsed: dict[str, tuple[str | None, KeyPath]],
+    origins: Origins,
+    file: str,
+) -> list[StudyRun]:
+    """Every run: controllers x points x seeds, validated and built, one per distinct id."""
+    seeds = study.sweep.seeds
     runs: dict[str, StudyRun] = {}
-    checked: dict[str, Any] = {}
+    checks = _LoadChecks(file)
     for spec, label, cpath in zip(specs, labels, ctrl_paths, strict=True):
+        base_bools = _has_bool(base) or _has_bool(spec.params)
         for case, point, where in points:
             for seed in seeds or [None]:
-                scen = copy.deepcopy(base)
+                scen = dict(base)
                 scen.setdefault("name", study.name)
-                scen["controller"] = {
-                    "name": spec.name,
-                    "label": label,
-                    "params": copy.deepcopy(spec.params),
-                }
+                scen["controller"] = {"name": spec.name, "label": label, "params": spec.params}
+                copied = {id(scen), id(scen["controller"])}
                 applied: dict[str, Any] = {}
                 for key, value in point.items():
                     target, path = parsed[key]
                     if target is not None and target != label:
                         continue
                     try:
+                        _copy_along(scen, path, copied)
                         _set_path(scen, path, value)
                     except KeyError as exc:
                         raise _relocate(
@@ -713,11 +766,49 @@ def _resolve_runs(study: Study, origins: Origins, file: str) -> tuple[list[Study
                     scen["seed"] = seed
                     applied["seed"] = seed
                 ctx = _RunContext(file, origins, cpath, parsed, where, applied, label)
-                resolved, validated = _validate_and_build(scen, ctx, checked)
+                ctx.has_bool = base_bools or any(_has_bool(v) for v in applied.values())
+                resolved, validated = _validate_and_build(scen, ctx, checks)
                 rid = run_id(resolved)
                 if rid not in runs:
                     runs[rid] = StudyRun(rid, resolved, label, case, applied, validated)
-    return list(runs.values()), sweep_keys
+    checks.note_unchecked()
+    return list(runs.values())
+
+
+def _copy_along(doc: dict, path: KeyPath, copied: set[int]) -> None:
+    """Copy the mappings and lists of ``doc`` on the way to ``path`` (each once, shallow).
+
+    A run's document is the base with its sweep values set: copying only what setting them
+    edits (instead of the whole base, per run) leaves the rest shared with the base, which
+    is only read (validation does not edit its input). ``copied`` holds the ``id`` of what
+    this run's document already owns.
+    """
+    node = doc
+    for part in path[:-1]:
+        if isinstance(node, dict):
+            child = node.get(part)
+        elif isinstance(node, list) and isinstance(part, int) and -len(node) <= part < len(node):
+            child = node[part]
+        else:
+            return  # _set_path says what is wrong
+        if not isinstance(child, dict | list):
+            return  # missing (_set_path makes it) or not a container (an error)
+        if id(child) not in copied:
+            child = dict(child) if isinstance(child, dict) else list(child)
+            node[part] = child
+            copied.add(id(child))
+        node = child
+
+
+def _has_bool(v: Any) -> bool:
+    """Whether a document holds a boolean anywhere (if not, no boolean became a number)."""
+    if isinstance(v, bool):
+        return True
+    if isinstance(v, dict):
+        return any(_has_bool(x) for x in v.values())
+    if isinstance(v, list | tuple):
+        return any(_has_bool(x) for x in v)
+    return False
 
 
 @dataclass
@@ -729,6 +820,12 @@ class _RunContext:
     where: dict[str, KeyPath]
     applied: dict[str, Any]
     label: str
+    #: Whether the run's document holds a boolean (else the boolean check is skipped).
+    has_bool: bool = True
+
+    def sweep_shape(self) -> tuple:
+        """The controller and the shapes of this run's sweep values (see :func:`_shape`)."""
+        return (self.label, *((k, _shape_key(v)) for k, v in self.applied.items()))
 
     def locate(self, err: ConfigError) -> ConfigError:
         """Map an error in a run's scenario to where the user wrote the offending value."""
@@ -766,7 +863,7 @@ class _RunContext:
 
 
 def _validate_and_build(
-    scen: dict, ctx: _RunContext, checked: dict | None = None
+    scen: dict, ctx: _RunContext, checks: _LoadChecks | None = None
 ) -> tuple[dict, Scenario]:
     """Validate one run's scenario, build its objects; -> (fully resolved dict, the Scenario).
 
@@ -776,18 +873,22 @@ def _validate_and_build(
     The controller is also set up once (``reset``) against the run's rig, limits, reference
     and timing, without running: a solver name or option it does not know, or a gain vector
     of the wrong length, is a :class:`ConfigError` at load (exit 2), not a failed run.
-    ``checked`` caches that set-up per distinct scenario as the controller sees it (see
-    :data:`RESET_CHECK_BUDGET` for large sweeps).
+    ``checks`` shares the built parts between runs and keeps that set-up check per distinct
+    scenario as the controller sees it (see :data:`RESET_CHECK_BUDGET` for large sweeps).
     """
     try:
         scenario = Scenario.model_validate(scen)
     except ValidationError as exc:
         raise ctx.locate(pydantic_to_config_error(exc, ctx.file, {})) from None
-    found = bool_as_number(scen, scenario.model_dump(mode="python"))
+    # One dump serves the boolean check and the resolved dict (the JSON and Python dumps of
+    # a scenario differ only in tuples against lists, alike to bool_as_number).
+    resolved = scenario.model_dump(mode="json")
+    found = bool_as_number(scen, resolved) if ctx.has_bool else None
     if found:
         raise ctx.locate(ConfigError(ctx.file, *found))
+    parts = checks.parts if checks is not None else None
     try:
-        rig, limits, controller, reference = scenario.build(ctx.file, {})
+        rig, limits, controller, reference = scenario.build(ctx.file, {}, parts)
     except ConfigError as exc:
         raise ctx.locate(exc) from None
     except BaseException as exc:  # a user's controller may raise anything while being built
@@ -800,25 +901,17 @@ def _validate_and_build(
                 f"building the controller raised {type(exc).__name__}: {exc}",
             )
         ) from None
-    resolved = scenario.model_dump(mode="json")
     # Fill in the controller's defaults, so 'kp: 400' and an omitted default kp are one run.
     resolved["controller"]["params"] = controller.params.model_dump(mode="json")
-    params = copy.deepcopy(resolved["controller"]["params"])
+    params = controller.params.model_dump(mode="json")  # the Scenario's own copy
     filled = scenario.controller.model_copy(update={"params": params})
     scenario = scenario.model_copy(update={"controller": filled})
-    if checked is None:
-        _dry_reset(scenario, rig, limits, controller, reference, ctx)
-        return resolved, scenario
-    seen = {k: v for k, v in resolved.items() if k not in _NOT_SEEN_BY_RESET}
-    seen["controller"] = {k: v for k, v in seen["controller"].items() if k != "label"}
-    key, shape = run_id(seen), run_id(_shape(seen))
-    # Every distinct set-up is checked while that stays cheap; past the budget only each new
-    # *shape* (solver names and options, vector lengths: what a sweep of numbers keeps).
-    spent = checked.get("spent", 0.0)
-    if key not in checked and (spent < RESET_CHECK_BUDGET or shape not in checked):
+    setup = checks.setup_to_check(resolved, ctx) if checks is not None else ""
+    if setup is not None:
         t0 = time.perf_counter()
         _dry_reset(scenario, rig, limits, controller, reference, ctx)
-        checked.update({key: True, shape: True, "spent": spent + time.perf_counter() - t0})
+        if checks is not None:
+            checks.setup_checked(setup, ctx, time.perf_counter() - t0)
     return resolved, scenario
 
 
@@ -826,6 +919,69 @@ def _validate_and_build(
 _NOT_SEEN_BY_RESET = ("name", "description", "seed", "noise", "x0")
 #: Seconds of set-up checks at load after which only new parameter shapes are checked.
 RESET_CHECK_BUDGET = 0.5
+#: Seconds of workspace checks at load (after the first :data:`WORKSPACE_CHECK_MIN` distinct
+#: set-ups) after which new set-ups are not checked (see :class:`BuiltParts`).
+WORKSPACE_CHECK_BUDGET = 1.0
+#: Distinct set-ups whose workspace is checked at load whatever it costs.
+WORKSPACE_CHECK_MIN = 8
+
+
+class _LoadChecks:
+    """What :func:`load_study` has built and checked so far, across the runs of one study.
+
+    The parts (rig, limits, reference ...) are built once per distinct value
+    (:class:`BuiltParts`). The controller's set-up (``reset``) is checked for every distinct
+    scenario as the controller sees it while :data:`RESET_CHECK_BUDGET` seconds last; past
+    that, only for each new *shape* of the sweep values (numbers replaced by their kind:
+    solver names, options and vector lengths, what a sweep of numbers keeps). A run whose
+    set-up fails past the budget is that run's failure when it runs (status and message in
+    the summary), not an error at load.
+    """
+
+    def __init__(self, file: str):
+        self.file = file
+        self.parts = BuiltParts(WORKSPACE_CHECK_BUDGET, WORKSPACE_CHECK_MIN)
+        self.reset_spent = 0.0
+        self._setups: set[str] = set()
+        self._shapes: set[tuple] = set()
+
+    def setup_to_check(self, resolved: dict, ctx: _RunContext) -> str | None:
+        """The key of this run's set-up if it is still to be checked (see the class), or None."""
+        if self.reset_spent >= RESET_CHECK_BUDGET and ctx.sweep_shape() in self._shapes:
+            return None
+        key = _setup_key(resolved)
+        return None if key in self._setups else key
+
+    def setup_checked(self, key: str, ctx: _RunContext, seconds: float) -> None:
+        """Record a set-up checked in ``seconds``."""
+        self._setups.add(key)
+        self._shapes.add(ctx.sweep_shape())
+        self.reset_spent += seconds
+
+    def note_unchecked(self) -> None:
+        """Say (once, on stderr) how many set-ups the workspace check left out, if any."""
+        n = len(self.parts.unchecked)
+        if n and self.file != "<dict>":
+            done = self.parts.workspace_checked
+            _warn_once(
+                f"note: {self.file}: the wrench-feasible workspace was checked for {done} of "
+                f"{done + n} distinct set-ups (rig, tension limit, reference, duration); "
+                f"the other {n} were left out to keep loading a large sweep quick"
+            )
+
+
+def _setup_key(resolved: dict) -> str:
+    """The id of a run's scenario as the controller's ``reset`` sees it."""
+    seen = {k: v for k, v in resolved.items() if k not in _NOT_SEEN_BY_RESET}
+    seen["controller"] = {k: v for k, v in seen["controller"].items() if k != "label"}
+    return run_id(seen)
+
+
+def _shape_key(v: Any) -> str:
+    """:func:`_shape` of a value as a string; a plain number without the walk."""
+    if type(v) in (int, float):
+        return "<number>"
+    return repr(_shape(v))
 
 
 def _shape(v: Any) -> Any:
