@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .rig import RigGeometryError
-from .tension import TensionDistributor
+from .rig import MIN_CABLE_LENGTH, Rig, RigGeometryError
+from .tension import INSIDE_TOL, TensionDistributor
 
 __all__ = [
     "WorkspaceGrid",
@@ -100,8 +100,10 @@ def feasible_poses(
         extra = np.vstack((extra, np.atleast_2d(np.asarray(wrenches, float))))
     need = _required(rig, poses, rates, accelerations)
     dist = TensionDistributor(rig.n_dof, rig.n_cables, rig.preload)
-    ok = np.zeros(len(poses), bool)
+    ok = _exactly_feasible(rig, poses, need, extra, lo, hi)
     for k, pose in enumerate(poses):
+        if ok[k]:
+            continue
         try:
             rig.check_position(pose)
         except RigGeometryError:
@@ -111,6 +113,51 @@ def feasible_poses(
         # then falls back to its QP, so the warning says nothing here.
         with np.errstate(divide="ignore", invalid="ignore"):
             ok[k] = all(dist.distribute(W, need[k] + w, lo, hi).reachable for w in extra)
+    return ok
+
+
+def _exactly_feasible(rig, poses, need, extra, lo, hi) -> np.ndarray:
+    """(K,) True where a pose is feasible by the distributor's exact solution, all at once.
+
+    A shortcut for the commonest case, a point-mass rig with as many cables as DOF: the
+    per-pose loop of :func:`feasible_poses` costs about 0.3 ms a pose, and a study checks
+    hundreds of poses per distinct reference at load. The arithmetic is that of
+    :meth:`plants.Rig.check_position`, :meth:`plants.Rig.wrench_matrix` and the closed forms
+    of :meth:`plants.TensionDistributor.distribute`, element by element, so True here is
+    True there; False only means "ask the distributor" (another rig, a pose outside the
+    frame or on an anchor, a bound the exact solution breaks: a QP decides).
+    """
+    K = len(poses)
+    n, m = rig.n_dof, rig.n_cables
+    if type(rig) is not Rig or n != m or K == 0:
+        return np.zeros(K, bool)
+    margin = 1e-9  # check_position's
+    ok = np.isfinite(poses).all(axis=1)
+    ok &= (poses >= rig.frame_lower - margin).all(axis=1)
+    ok &= (poses <= rig.frame_upper + margin).all(axis=1)
+    d = rig.anchors[None, :, :] - poses[:, None, :]  # (K, m, n), as cable_vectors
+    length = np.sqrt((d * d).sum(axis=2))
+    ok &= length.min(axis=1) >= MIN_CABLE_LENGTH
+    with np.errstate(divide="ignore", invalid="ignore"):
+        W = (d / length[:, :, None]).transpose(0, 2, 1)  # (K, n, m)
+        for w in extra:
+            req = need + w
+            if n == 1:
+                F = req / W[:, 0, :]
+            elif n == 2:
+                a, b, c, dd = W[:, 0, 0], W[:, 0, 1], W[:, 1, 0], W[:, 1, 1]
+                det = a * dd - b * c
+                F = np.stack((dd * req[:, 0] - b * req[:, 1], a * req[:, 1] - c * req[:, 0]), 1)
+                F = F / det[:, None]
+            else:
+                good = ok & np.isfinite(W).all(axis=(1, 2))
+                F = np.full((K, m), np.nan)
+                for k in np.flatnonzero(good):  # a singular W is the distributor's to judge
+                    try:
+                        F[k] = np.linalg.solve(W[k], req[k])
+                    except np.linalg.LinAlgError:
+                        pass
+            ok &= ((F >= lo - INSIDE_TOL) & (F <= hi + INSIDE_TOL)).all(axis=1)
     return ok
 
 
