@@ -137,6 +137,25 @@ def test_the_garbage_collector_is_back_on_after_a_load(tmp_path):
     assert gc.isenabled()
 
 
+@pytest.mark.parametrize(
+    "edit, key",
+    [
+        (lambda d: d["sweep"].update(grid={"noise.velocity_std": [0.0, True]}), "sweep.grid"),
+        (lambda d: d["scenario"].update(noise={"position_std": True}), "scenario.noise"),
+        (lambda d: d["controllers"][0]["params"].update(kp=True), "controllers[0].params.kp"),
+    ],
+    ids=["sweep value", "base", "controller"],
+)
+def test_a_boolean_for_a_number_is_named_wherever_it_is(edit, key):
+    doc = sweep_doc()
+    doc["controllers"] = [{"name": "pd", "label": "PD", "params": {"kp": 400.0}}]
+    doc["sweep"] = {}
+    edit(doc)
+    with pytest.raises(ConfigError) as err:
+        load_study(doc)
+    assert key in str(err.value) and "got the boolean True" in str(err.value)
+
+
 # ---------------------------------------------------------------------------- past the budgets
 def test_a_build_error_past_the_budget_is_still_an_error_at_load(tmp_path, monkeypatch):
     monkeypatch.setattr(study_mod, "RESET_CHECK_BUDGET", 0.0)
