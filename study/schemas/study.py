@@ -37,7 +37,11 @@ its values are read with ``yaml.safe_load``. Under ``sweep.grid`` / ``sweep.zip`
 Every run is validated with :class:`~study.schemas.scenario.Scenario` *and built* (rig, limits,
 reference, controller) by :func:`load_study`, so bad input fails before anything runs with one
 :class:`~study.schemas.yamlio.ConfigError` naming the file, the key path and the line (once: the
-runner runs the validated scenario, ``StudyRun.spec``). A run's id is a short hash of its
+runner runs the validated scenario, ``StudyRun.spec``). What runs share is built once: the
+rig, limits and reference per distinct value (:class:`~study.schemas.scenario.BuiltParts`);
+each run's document copies only what its sweep values change. The controller's set-up check
+and the workspace check run within time budgets (:class:`_LoadChecks`), so that loading a
+10,000-run sweep costs well under a millisecond a run. A run's id is a short hash of its
 fully resolved scenario (controller parameters with their defaults filled in), so it is stable
 across machines and package versions and safe as a file name.
 """
