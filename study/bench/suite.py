@@ -458,3 +458,33 @@ def bench_sweep(n_cases: int, jobs: int = 2) -> list[dict]:
 @bench_item("Large sweep: 10,000 one-cable envelope runs through cdr-study run, 2 workers")
 def _item_sweep(quick: bool) -> list[dict]:
     return bench_sweep(500 if quick else 10_000)
+
+
+def bench_load(n_cases: int) -> dict:
+    """``load_study`` of :func:`sweep_study` from a file: what ``cdr-study run`` spends in the
+    parent before any worker starts (every run validated and built, the set-up and workspace
+    checks within their budgets)."""
+    import tempfile
+
+    import yaml
+
+    from ..schemas.study import load_study
+
+    load_study(sweep_study(4))  # imports and first-use costs are not the load's
+    with tempfile.TemporaryDirectory(prefix="cdr-bench-load-") as tmp:
+        path = Path(tmp) / "sweep.yaml"
+        path.write_text(yaml.safe_dump(sweep_study(n_cases), sort_keys=False))
+        cpu, t0 = time.process_time(), time.perf_counter()
+        n = len(load_study(path).runs)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - cpu
+    return {
+        "item": f"load_study of {n:,} one-cable envelope runs",
+        "wall_s": wall,
+        "per_run_ms": wall / n * 1e3,
+        "cpu_per_run_ms": cpu / n * 1e3,
+    }
+
+
+@bench_item("Study load: load_study of the large sweep (issue 14's gate: <= 0.5 ms a run)")
+def _item_load(quick: bool) -> list[dict]:
+    return [bench_load(n) for n in ((1_000,) if quick else (1_000, 10_000))]
