@@ -267,8 +267,12 @@ def distribute(W, w, lo, hi, preload, F, wrench):
         for j in range(m):
             F[j] = min(max(F[j], lo[j]), hi[j])
         matvec(W, F, wrench)
-        # exact only as far as W is well conditioned: a miss goes to the QP (as the readable)
-        if _close(wrench, w, REACH_TOL_QP):
+        # exact only as far as W is well conditioned: a miss goes to the QP, a non-finite
+        # answer (W singular) stays for the loop to name (as the readable distributor)
+        finite_w = True
+        for i in range(n):
+            finite_w = finite_w and np.isfinite(wrench[i])
+        if _close(wrench, w, REACH_TOL_QP) or not finite_w:
             status = DIST_REACHABLE
     return status
 

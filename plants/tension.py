@@ -173,8 +173,10 @@ class TensionDistributor:
             F = np.minimum(np.maximum(F, lo), hi)
             wrench = W @ F
             # The closed form is exact only as far as W is well conditioned (nearly parallel
-            # cables): an answer that misses the request goes to the QP (NaN misses too).
-            if np.abs(wrench - w).max() <= REACH_TOL_QP:
+            # cables): an answer that misses the request goes to the QP. A non-finite one (W
+            # singular) is returned as it is: the loop names the singular wrench matrix.
+            miss = np.abs(wrench - w).max()
+            if miss <= REACH_TOL_QP or not np.isfinite(miss):
                 return Distribution(F, wrench, True, "exact")
         if self.method == "active_set":
             d = self._active_set(W, w, lo, hi)

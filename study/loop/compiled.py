@@ -135,7 +135,7 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
     n_sig = 0 if law is None else len(law.signals)
     L = kn.layout(n, m, n_sig)
     st = np.full(L["size"].stop, np.nan)
-    st[L["x"]] = run.x0
+    st[L["state"]] = run.state0
     st[L["kind"]] = 0.0
     fields = kn.rec_fields(n, m)
     n_rec = K * sum(w for _, w in fields)
@@ -162,7 +162,8 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
     advance = _entry_point(kn.advance)
     k, mode, status, message = 0, kn.MODE_FRESH, "ok", ""
     # the state's slices, looked up once (a Python controller is called every period)
-    s_x, s_wl, s_fl, s_kind, c0 = L["x"], L["w_last"], L["f_last"], L["kind"].start, L["cmd"].start
+    s_state, s_wl, s_fl = L["state"], L["w_last"], L["f_last"]
+    s_kind, c0 = L["kind"].start, L["cmd"].start
     readable_steps = 0
     t_kernel = 0.0
     while True:
@@ -177,12 +178,12 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
         t = t_grid[k]
         j = k // ratio
         if rc == kn.DIVERGED:
-            status, why = why_stopped(rig, st[L["x"]].copy())
+            status, why = why_stopped(rig, st[L["state"]].copy())
             message = f"t={t:.6g} s: {why}"
             break
         if rc == kn.NEED_COMMAND:
-            x = st[s_x]
-            p_obs, v_obs = run.sensor.observe(j, t, x[:n], x[n:])
+            state = st[s_state]
+            p_obs, v_obs = run.sensor.observe(j, t, state[:n], state[n:])
             obs = Observation(
                 j, t, p_obs, v_obs, _row(run.ref, k), st[s_wl].copy(), st[s_fl].copy()
             )
@@ -204,7 +205,7 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
             )
             break
         if rc == kn.NONFINITE:
-            p = st[L["x"]][:n].copy()
+            p = st[L["state"]][:n].copy()
             W = rig.wrench_matrix(p, check=False)
             status, message = "solver_failed", f"t={t:.6g} s: {singular_message(rig, p, W)}"
             break
@@ -255,7 +256,7 @@ def _pitch_message(run: Run, st: np.ndarray, L: dict, k: int, dist: np.ndarray) 
     step (:meth:`plants.rigid.RigidRig.rk4_step`) taken again raises it."""
     f_ext = dist[k] if run.disturbance is not None else None
     try:
-        run.rig.rk4_step(st[L["x"]].copy(), st[L["f_last"]].copy(), run.dt, f_ext)
+        run.rig.rk4_step(st[L["state"]].copy(), st[L["f_last"]].copy(), run.dt, f_ext)
     except RigGeometryError as exc:
         return f"t={run.A['t'][k]:.6g} s: {exc}"
     return f"t={run.A['t'][k]:.6g} s: pitch reached +-90 deg"  # pragma: no cover (same kernel)
@@ -266,7 +267,7 @@ def _actuate_readable(run: Run, st: np.ndarray, L: dict, k: int, gap: Rig | None
     rig, actuator = run.rig, run.actuator
     n, m = rig.n_dof, rig.n_cables
     t = run.A["t"][k]
-    p = st[L["x"]][:n].copy()
+    p = st[L["state"]][:n].copy()
     W = rig.wrench_matrix(p, check=False)
     W_dist = None if gap is None else gap.wrench_matrix(p, check=False)
     if k % run.ratio == 0:

@@ -92,7 +92,7 @@ MODE_FRESH, MODE_COMMAND, MODE_ACTUATION = 0, 1, 2
 def layout(n: int, m: int, n_signals: int = 0) -> dict[str, slice]:
     """Offsets of the loop state ``st`` (see :func:`advance`)."""
     sizes = [
-        ("x", 2 * n),
+        ("state", 2 * n),  # the plant state [p, v]
         ("w_cmd", n),
         ("f_hold", m),
         ("bind_hold", n),
@@ -222,7 +222,7 @@ def advance(k0, mode, ib, fb):
     p_std, v_std = geo[2 + 5 * n], geo[3 + 5 * n]
     J = (K + ratio - 1) // ratio
     # the offsets of layout()
-    o_x, o_wc, o_fh, o_bh = 0, 2 * n, 3 * n, 3 * n + m
+    o_s, o_wc, o_fh, o_bh = 0, 2 * n, 3 * n, 3 * n + m
     o_wl, o_fl, o_kind, o_cmd = 4 * n + m, 5 * n + m, 5 * n + 2 * m, 5 * n + 2 * m + 1
     o_aF = o_cmd + max(n, m)
     o_aw, o_ar, o_ab = o_aF + m, o_aF + m + n, o_aF + m + n + 1
@@ -256,7 +256,7 @@ def advance(k0, mode, ib, fb):
     has_dist = cfg[C_DIST]
     tlo, thi = tb[0, :m], tb[0, m:]
     blo, bhi = bb[0, :n], bb[0, n:]
-    x_v = st[o_x : o_x + 2 * n]
+    state_v = st[o_s : o_s + 2 * n]
     wc_v = st[o_wc : o_wc + n]
     fh_v = st[o_fh : o_fh + m]
     bh_v = st[o_bh : o_bh + n]
@@ -274,31 +274,31 @@ def advance(k0, mode, ib, fb):
         if not given:
             ok = True
             for i in range(2 * n):
-                if not abs(st[o_x + i] - centre[i]) <= half[i]:
+                if not abs(st[o_s + i] - centre[i]) <= half[i]:
                     ok = False
             if not ok:
                 return k, DIVERGED
         if rigid:  # cables from the attachment points p + R b_j (no model gap: refused)
-            lmin = rigid_wrench(x_v, anchors, attach, W)
+            lmin = rigid_wrench(state_v, anchors, attach, W)
         else:
             lmin = np.inf
             for j in range(m):
                 ss = 0.0
                 for i in range(n):
-                    d = anchors[j, i] - st[o_x + i]
+                    d = anchors[j, i] - st[o_s + i]
                     ss += d * d
                 length = math.sqrt(ss)
                 lmin = min(lmin, length)
                 for i in range(n):
-                    W[i, j] = (anchors[j, i] - st[o_x + i]) / length
+                    W[i, j] = (anchors[j, i] - st[o_s + i]) / length
                 if gap:
                     ss = 0.0
                     for i in range(n):
-                        d = danchors[j, i] - st[o_x + i]
+                        d = danchors[j, i] - st[o_s + i]
                         ss += d * d
                     length = math.sqrt(ss)
                     for i in range(n):
-                        Wd[i, j] = (danchors[j, i] - st[o_x + i]) / length
+                        Wd[i, j] = (danchors[j, i] - st[o_s + i]) / length
         if not given and not lmin >= MIN_CABLE_LENGTH:
             return k, DIVERGED
         if tvar:
@@ -312,11 +312,11 @@ def advance(k0, mode, ib, fb):
                 return k, NEED_COMMAND
             jc = k // ratio
             if skind == SENSOR_TRACKER:
-                tracker_observe(jc, k * dt, x_v, n, J, sp, noise, sst, p_obs, v_obs)
+                tracker_observe(jc, k * dt, state_v, n, J, sp, noise, sst, p_obs, v_obs)
             else:
                 for i in range(n):
-                    p_obs[i] = st[o_x + i]
-                    v_obs[i] = st[o_x + n + i]
+                    p_obs[i] = st[o_s + i]
+                    v_obs[i] = st[o_s + n + i]
                 if cfg[C_NOISE]:
                     for i in range(n):
                         p_obs[i] += p_std * noise[jc, i]
@@ -407,8 +407,8 @@ def advance(k0, mode, ib, fb):
                 return k, NONFINITE
         # ---- record, integrate
         for i in range(n):
-            rec[r_x + k * n + i] = st[o_x + i]
-            rec[r_v + k * n + i] = st[o_x + n + i]
+            rec[r_x + k * n + i] = st[o_s + i]
+            rec[r_v + k * n + i] = st[o_s + n + i]
             rec[r_wc + k * n + i] = st[o_wc + i]
             rec[r_wa + k * n + i] = wa[i]
             rec[r_la + k * n + i] = binding[i]
@@ -419,24 +419,24 @@ def advance(k0, mode, ib, fb):
         rec[r_un + k] = 0.0 if reach else 1.0
         if rigid:
             # the disturbance as a wrench [f, M] held over the step (RigidRig.rk4_step)
-            cosp = rk4_euler(x_v, F, dt, anchors, attach, inertia, inertia_inv, pp,
+            cosp = rk4_euler(state_v, F, dt, anchors, attach, inertia, inertia_inv, pp,
                              dist[k] if has_dist else zn, pst, xn)  # fmt: skip
             if abs(cosp) < MIN_COS_PITCH:
                 return k, PITCH
         elif pkind == PLANT_DRIVEN:
             # the winches and elastic cables deliver the commanded tensions F
-            driven_step(k, K, x_v, F, pp, anchors, g, dist[k] if has_dist else zn,
+            driven_step(k, K, state_v, F, pp, anchors, g, dist[k] if has_dist else zn,
                         ptab[k] if tau_varies else ptab[0], dt, pst, xn)  # fmt: skip
         elif has_dist:
             # An external force held over the step is a constant acceleration added to g
             # (the arithmetic of Rig.rk4_step with f_ext).
             for i in range(n):
                 gk[i] = g[i] + dist[k, i]
-            rk4(x_v, F, anchors, inv_m, gk, dt, xn, fj)
+            rk4(state_v, F, anchors, inv_m, gk, dt, xn, fj)
         else:
-            rk4(x_v, F, anchors, inv_m, g, dt, xn, fj)
+            rk4(state_v, F, anchors, inv_m, g, dt, xn, fj)
         for i in range(2 * n):
-            st[o_x + i] = xn[i]
+            st[o_s + i] = xn[i]
         k += 1
     return k, DONE
 

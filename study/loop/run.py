@@ -58,7 +58,7 @@ class Run:
     hold: HoldPolicy
     sensor: Sensor
     disturbance: Disturbance | None
-    x0: np.ndarray
+    state0: np.ndarray  # the plant state [p, v] at t = 0 (simulate's x0)
     K: int
     J: int
     ref: object
@@ -350,7 +350,7 @@ def run_readable(run: Run) -> tuple[int, str, str]:
     t_grid, ref = A["t"], run.ref
     box = run.limits.box is not None
     hold, sensor, disturbance = run.hold, run.sensor, run.disturbance
-    x = run.x0.copy()
+    state = run.state0.copy()  # [p, v]; the record's "x" is the position p
     status, message = "ok", ""
     w_last, f_last = np.full(n, np.nan), np.full(m, np.nan)
     held = _HeldCommand()
@@ -362,15 +362,15 @@ def run_readable(run: Run) -> tuple[int, str, str]:
     rigid = isinstance(rig, RigidRig)
     for k in range(K):
         t = t_grid[k]
-        p, v = x[:n], x[n:]
+        p, v = state[:n], state[n:]
         if rigid:  # pose [p, theta]: cables from the attachment points p + R b_j
             d, length = rig.cable_vectors(p)
         else:
             d = anchors - p
             length = np.sqrt((d * d).sum(axis=1))
         # One cheap test per step; the reason is worked out only when it fails.
-        if not ((np.abs(x - centre) <= half).all() and length.min() >= MIN_LENGTH):
-            status, why = why_stopped(rig, x)
+        if not ((np.abs(state - centre) <= half).all() and length.min() >= MIN_LENGTH):
+            status, why = why_stopped(rig, state)
             message = f"t={t:.6g} s: {why}"
             break
         W = rig.wrench_matrix(p, check=False) if rigid else (d / length[:, None]).T
@@ -414,14 +414,14 @@ def run_readable(run: Run) -> tuple[int, str, str]:
         f_ext = None if disturbance is None else disturbance.force(t, p, v)
         if rigid:  # f_ext: a wrench [f, M] (world frame, M about the centre of mass)
             try:
-                x = rig.rk4_step(x, act.tension, dt, f_ext)
+                state = rig.rk4_step(state, act.tension, dt, f_ext)
             except RigGeometryError as exc:  # pitch reached +-90 deg: Euler angles end there
                 status, message = "diverged", f"t={t:.6g} s: {exc}"
                 k_done = k + 1
                 break
             k_done = k + 1
             continue
-        x = rig.rk4_step(x, act.tension, dt, f_ext)
+        state = rig.rk4_step(state, act.tension, dt, f_ext)
         k_done = k + 1
     return k_done, status, message
 

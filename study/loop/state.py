@@ -45,11 +45,12 @@ def bounds_box(rig: Rig) -> tuple[np.ndarray, np.ndarray]:
     return centre, half
 
 
-def why_stopped(rig: Rig, x: np.ndarray) -> tuple[str, str]:
-    """``(status, reason)`` for a state that failed the check (see the module docstring)."""
+def why_stopped(rig: Rig, state: np.ndarray) -> tuple[str, str]:
+    """``(status, reason)`` for a state ``[p, v]`` that failed the check (see the module
+    docstring)."""
     n = rig.n_dof
-    p, v = x[:n], x[n:]
-    if not np.all(np.isfinite(x)):
+    p, v = state[:n], state[n:]
+    if not np.all(np.isfinite(state)):
         return "diverged", (
             f"state is not finite (position {p.tolist()} m, velocity {v.tolist()} m/s)"
         )
