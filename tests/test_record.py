@@ -13,7 +13,7 @@ from controllers.envelope import EnvelopeController
 from controllers.pd import ComputedTorquePD
 from plants import BoxLimit, Constant, Limits, Quintic, one_cable, two_cable
 from study.core.record import FORMAT, Record, RecordError
-from study.core.recordio import STORE_ABOVE, decode, encode, write_npz
+from study.core.recordio import DEFLATE_ABOVE, STORE_ABOVE, decode, encode, npy_header, write_npz
 from study.loop import simulate
 
 
@@ -126,11 +126,56 @@ def test_the_record_is_a_valid_zip_with_the_stated_compression():
     with zipfile.ZipFile(io.BytesIO(data)) as zf:
         for info in zf.infolist():
             a = members[info.filename[: -len(".npy")]]
-            stored = a.dtype.kind == "f" and a.size > STORE_ABOVE
-            want = zipfile.ZIP_STORED if stored else zipfile.ZIP_DEFLATED
+            big_float = a.dtype.kind == "f" and a.size > STORE_ABOVE
+            # A small member (a constant's one row: mostly its 128-byte header) is stored too.
+            small = info.file_size <= DEFLATE_ABOVE
+            assert info.file_size == len(npy_header(a)) + a.nbytes, info.filename
+            want = zipfile.ZIP_STORED if big_float or small else zipfile.ZIP_DEFLATED
             assert info.compress_type == want, info.filename
+            with zf.open(info) as fh:  # the member is what np.save writes for the array
+                buf = io.BytesIO()
+                np.save(buf, a if a.ndim == 0 else np.ascontiguousarray(a))
+                assert fh.read() == buf.getvalue(), info.filename
     with zipfile.ZipFile(io.BytesIO(data)) as zf:
         assert zf.testzip() is None
+
+
+def test_members_of_any_layout_are_written_as_np_save_writes_them():
+    # Stored members go to zipfile as the arrays' own buffers and headers are cached by dtype
+    # and shape: a strided or transposed array must still be written in C order, and two
+    # arrays of one shape but different dtypes must each get their own header.
+    rng = np.random.default_rng(3)
+    big = rng.standard_normal((3000, 2))
+    members = {
+        "strided": big[::2],  # (1500, 2), not contiguous
+        "transposed": big.T,  # (2, 3000), Fortran order
+        "f32": big[:, 0].astype(np.float32)[:2000],
+        "same_shape_ints": np.arange(2000, dtype=np.int32),
+        "text": np.array("a message"),  # 0-d, as _status and _meta
+        "flags": rng.random((700, 3)) > 0.5,
+        "empty": np.zeros((0, 2)),
+    }
+    data = write_npz(members)
+    with zipfile.ZipFile(io.BytesIO(data)) as zf, np.load(io.BytesIO(data)) as back:
+        assert zf.testzip() is None
+        for name, a in members.items():
+            got = back[name]
+            assert got.dtype == a.dtype and got.shape == a.shape, name
+            assert got.tobytes() == a.tobytes(), name
+            buf = io.BytesIO()
+            np.save(buf, a if a.ndim == 0 else np.ascontiguousarray(a))
+            assert zf.read(f"{name}.npy") == buf.getvalue(), name
+
+
+def test_constant_text_is_stored_as_one_row():
+    # ctrl_status of a run without events: one label repeated; its row sample is shorter than
+    # the array's row (numpy trims a text scalar), which must not hide that it is constant.
+    arrays = {"t": np.arange(6) * 0.5, "ctrl_status": np.full(6, "ok", dtype="<U24")}
+    members, layout = encode(arrays)
+    assert layout["rules"]["ctrl_status"] == {"const": 6}
+    assert members["ctrl_status"].shape == (1,)
+    back = decode(members, layout)
+    assert back["ctrl_status"].tobytes() == arrays["ctrl_status"].tobytes()
 
 
 def test_format_2_files_still_load(tmp_path):

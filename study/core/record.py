@@ -63,7 +63,7 @@ from typing import Any
 
 import numpy as np
 
-from .recordio import LayoutError, decode, encode, layout_text, write_npz
+from .recordio import LayoutError, decode, encode, layout_text, npz_buffer
 
 __all__ = ["Record", "RecordError", "PLANT_FIELDS", "CTRL_FIELDS", "STATUSES", "FORMAT"]
 
@@ -172,7 +172,7 @@ class Record:
             _format=np.array(FORMAT),
         )
         try:
-            atomic_write(path, write_npz(members, compress), sync=sync)
+            atomic_write(path, npz_buffer(members, compress), sync=sync)
         except ResultsError as exc:  # the target changed kind since the check
             raise RecordError(str(exc)) from None
         return path

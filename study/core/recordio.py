@@ -27,22 +27,38 @@ is still a plain ``.npz`` (``np.load`` reads every member); :meth:`Record.load
 
 Members are written with :mod:`zipfile`: float arrays of more than :data:`STORE_ABOVE` values
 uncompressed (deflate gains about a third on a run's trajectories and costs more CPU than the
-run itself), everything else deflated. ``compress=True`` deflates every member.
+run itself) and handed to it as their own buffers; everything else is deflated when its ``.npy``
+is larger than :data:`DEFLATE_ABOVE` bytes (a constant's one row is mostly its header).
+``compress=True`` deflates every member.
 """
 
 from __future__ import annotations
 
+import functools
 import io
 import json
 import zipfile
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 
-__all__ = ["encode", "decode", "write_npz", "LayoutError", "STORE_ABOVE", "MAX_ROWS"]
+__all__ = [
+    "encode",
+    "decode",
+    "write_npz",
+    "write_npz_to",
+    "npz_buffer",
+    "npy_header",
+    "LayoutError",
+    "STORE_ABOVE",
+    "DEFLATE_ABOVE",
+    "MAX_ROWS",
+]
 
 #: Float arrays with more values than this are stored, not deflated (unless ``compress``).
 STORE_ABOVE = 1024
+#: Other members are deflated when their ``.npy`` has more bytes than this (unless ``compress``).
+DEFLATE_ABOVE = 512
 #: The most rows a rule may ask for (a study's longest run, ``schemas.scenario.MAX_STEPS``):
 #: a hostile ``_layout`` must not make the reader allocate without bound.
 MAX_ROWS = 10_000_000
@@ -65,11 +81,18 @@ def _sample(a: np.ndarray) -> bytes:
     return a[0].tobytes() + a[n // 2].tobytes() + a[n - 1].tobytes()
 
 
-def _is_const(a: np.ndarray) -> bool:
+def _is_const(a: np.ndarray, sample: bytes | None = None) -> bool:
+    """Whether every row of ``a`` has the first row's bytes (NaN payloads, signed zeros).
+
+    ``sample`` is ``_sample(a)`` when the caller has it: its three rows settle most arrays.
+    """
     if a.ndim == 0 or a.shape[0] < 2:
         return False
-    if a[-1].tobytes() != a[0].tobytes() or a[a.shape[0] // 2].tobytes() != a[0].tobytes():
-        return False  # most arrays change: a cheap look first
+    if sample is None:
+        sample = _sample(a)
+    third = len(sample) // 3  # a row's bytes, as _sample saw it (a text scalar's are trimmed)
+    if sample != sample[:third] * 3:
+        return False  # most arrays change: first, middle and last rows already differ
     # Every row's bytes equal the first row's: one comparison of the bytes with the first row
     # repeated (a memcmp; comparing the rows with numpy costs ten times as much here).
     data = a.tobytes()  # C order whatever the strides
@@ -115,12 +138,14 @@ def encode(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[s
     K = len(arrays["t"]) if ratio is not None else -1
     for name, a in arrays.items():
         a = np.asarray(a)
-        key = (a.shape, a.dtype.str, _sample(a))
+        sample = _sample(a)
+        key = (a.shape, a.dtype.str, sample)
         rule = None
-        twin = next((n for n in by_bytes.get(key, ()) if _same_bits(done[n], a)), None)
+        twins = by_bytes.get(key)
+        twin = next((n for n in twins if _same_bits(done[n], a)), None) if twins else None
         if twin is not None:
             rule = {"same": twin}
-        elif _is_const(a):
+        elif _is_const(a, sample):
             rule, a_store = {"const": a.shape[0]}, a[:1]
         elif ratio is not None and a.ndim >= 1:
             rule = _derived(name, a, done, ratio, K)
@@ -242,50 +267,78 @@ def _apply(name: str, rule: Any, stored: np.ndarray | None, out: dict) -> np.nda
 def write_npz(members: dict[str, np.ndarray], compress: bool = False) -> bytes:
     """The bytes of an ``.npz`` holding ``members`` (``np.load`` reads it; never pickles).
 
-    Float arrays of more than :data:`STORE_ABOVE` values are stored uncompressed unless
-    ``compress``; the rest is deflated. Members carry a fixed time stamp, so the same arrays
-    give the same bytes. Written by :mod:`zipfile` (ZIP64 where sizes need it); laying the zip
-    out by hand saved about 1 ms a record, not worth a second zip writer to maintain.
+    See :func:`write_npz_to`.
     """
-    entries = []
-    for name, a in members.items():
-        a = np.asarray(a)
-        if a.dtype.hasobject:
-            raise ValueError(f"array {name!r} holds Python objects; records never pickle")
-        big_float = a.dtype.kind in "fc" and a.size > STORE_ABOVE
-        entries.append((f"{name}.npy", _npy(a), compress or not big_float))
-    return _zipfile(entries)
+    return bytes(npz_buffer(members, compress))
+
+
+def npz_buffer(members: dict[str, np.ndarray], compress: bool = False) -> memoryview:
+    """:func:`write_npz`'s bytes as a view of the buffer they were written into (no copy;
+    what :meth:`Record.save <study.core.record.Record.save>` hands to the file). Writing the
+    zip straight into the file was slower: zipfile seeks back to every member's header."""
+    buf = io.BytesIO()
+    write_npz_to(buf, members, compress)
+    return buf.getbuffer()
+
+
+def write_npz_to(fh: BinaryIO, members: dict[str, np.ndarray], compress: bool = False) -> None:
+    """Write an ``.npz`` holding ``members`` into the seekable binary file ``fh``.
+
+    Float arrays of more than :data:`STORE_ABOVE` values are stored uncompressed unless
+    ``compress``; the rest is deflated when its ``.npy`` is larger than :data:`DEFLATE_ABOVE`
+    bytes (a member of a few numbers is mostly its header, which deflate does not shrink).
+    Members carry a fixed time stamp, so the same arrays give the same bytes. Written by
+    :mod:`zipfile` (ZIP64 where sizes need it); a stored array goes to it as its own buffer
+    (no copy). Laying the zip out by hand saved about 1 ms a record, not worth a second zip
+    writer to maintain.
+    """
+    with zipfile.ZipFile(fh, "w", allowZip64=True) as zf:
+        for name, a in members.items():
+            a = np.asarray(a)
+            if a.dtype.hasobject:
+                raise ValueError(f"array {name!r} holds Python objects; records never pickle")
+            head = npy_header(a)
+            size = len(head) + a.nbytes
+            big_float = a.dtype.kind in "fc" and a.size > STORE_ABOVE
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.external_attr = _MODE
+            if compress or (not big_float and size > DEFLATE_ABOVE):
+                info.compress_type = zipfile.ZIP_DEFLATED
+                zf.writestr(info, head + np.ascontiguousarray(a).tobytes(), compresslevel=1)
+                continue
+            info.compress_type = zipfile.ZIP_STORED
+            info.file_size = size  # zipfile decides on ZIP64 from it when the member opens
+            with zf.open(info, "w") as out:
+                out.write(head)
+                if a.nbytes:
+                    out.write(_buffer(a))
+
+
+def _buffer(a: np.ndarray) -> memoryview:
+    """``a``'s bytes in C order as a flat buffer (a view when ``a`` is C-contiguous)."""
+    return memoryview(np.ascontiguousarray(a).reshape(-1).view(np.uint8))
 
 
 _MODE = 0o644 << 16  # external attributes: a regular file, rw-r--r-- (as zipfile on Unix)
 
 
-def _zipfile(entries: list[tuple[str, bytes, bool]]) -> bytes:
-    """A zip of ``(name, data, deflate)`` entries; deflate at level 1 (fast, most of the gain)."""
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", allowZip64=True) as zf:
-        for name, data, deflate in entries:
-            info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED if deflate else zipfile.ZIP_STORED
-            info.external_attr = _MODE
-            zf.writestr(info, data, compresslevel=1)
-    return buf.getvalue()
+def npy_header(a: np.ndarray) -> bytes:
+    """The ``.npy`` header (format version 1.0) of ``a``'s data in C order, as ``np.save``
+    writes it, made by :mod:`numpy.lib.format`'s own helper.
 
-
-def _npy(a: np.ndarray) -> bytes:
-    """``a`` in the ``.npy`` format, version 1.0 (what ``np.save`` writes for these arrays).
-
-    Written here rather than by ``np.lib.format.write_array``: its per-array overhead was a
-    third of the time to write a record of a short run.
+    Cached by dtype and shape: a sweep's records hold the same few kinds of arrays, and the
+    helper's own cost (tens of microseconds) is most of the time to write a small member.
     """
-    descr = np.lib.format.dtype_to_descr(a.dtype)
-    header = f"{{'descr': {descr!r}, 'fortran_order': False, 'shape': {a.shape!r}, }}"
-    pad = -(len(_MAGIC) + 2 + len(header) + 1) % 64  # data aligned on 64 bytes, as numpy does
-    head = (header + " " * pad + "\n").encode("latin1")
-    return _MAGIC + len(head).to_bytes(2, "little") + head + np.ascontiguousarray(a).tobytes()
+    return _header(a.dtype, a.shape)
 
 
-_MAGIC = b"\x93NUMPY\x01\x00"
+@functools.lru_cache(maxsize=4096)
+def _header(dtype: np.dtype, shape: tuple[int, ...]) -> bytes:
+    fmt = np.lib.format
+    head = io.BytesIO()
+    descr = fmt.dtype_to_descr(dtype)
+    fmt.write_array_header_1_0(head, {"descr": descr, "fortran_order": False, "shape": shape})
+    return head.getvalue()
 
 
 def layout_text(layout: dict) -> str:
