@@ -93,11 +93,38 @@ def _is_const(a: np.ndarray, sample: bytes | None = None) -> bool:
     third = len(sample) // 3  # a row's bytes, as _sample saw it (a text scalar's are trimmed)
     if sample != sample[:third] * 3:
         return False  # most arrays change: first, middle and last rows already differ
-    # Every row's bytes equal the first row's: one comparison of the bytes with the first row
-    # repeated (a memcmp; comparing the rows with numpy costs ten times as much here).
+    return _rows_equal(a)
+
+
+def _rows_equal(a: np.ndarray) -> bool:
+    """Whether every row of ``a`` (at least 1-D, a row or more) has the first row's bytes."""
+    if a.nbytes > _MEMCMP_BELOW:
+        # The rows as unsigned words, each compared with the first: no copy of the array (a
+        # 5000-step run's text statuses are 480 kB, which tobytes() and the repeated row of
+        # the memcmp below would copy twice).
+        words = _words(a)
+        if words is not None:
+            rows = words.reshape(a.shape[0], -1)
+            return bool((rows == rows[0]).all())
+    # One comparison of the bytes with the first row repeated (a memcmp; comparing the rows
+    # with numpy costs ten times as much for a small array).
     data = a.tobytes()  # C order whatever the strides
     width = len(data) // a.shape[0]
     return data == data[:width] * a.shape[0]
+
+
+#: Arrays of at most this many bytes are compared by one memcmp of their bytes.
+_MEMCMP_BELOW = 65536
+
+
+def _words(a: np.ndarray) -> np.ndarray | None:
+    """The bytes of a C-contiguous ``a`` as the widest unsigned words that divide a row (a
+    view), or None for an array in another layout."""
+    if not a.flags.c_contiguous or a.ndim == 0 or a.shape[0] == 0:
+        return None
+    width = a.nbytes // a.shape[0]
+    word = next(w for w in (8, 4, 2, 1) if width % w == 0)
+    return a.reshape(-1).view(np.uint8).view(f"u{word}")
 
 
 def _ratio(arrays: dict[str, np.ndarray]) -> int | None:

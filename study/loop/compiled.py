@@ -248,8 +248,14 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
         for i, name in enumerate(law.signals):
             run.signals[name] = sig[i * J * n : (i + 1) * J * n].reshape(J, n)
         texts = A["ctrl_status"]
-        # The labels in the record's text type, so that take() writes them in place.
-        np.take(np.asarray(law.statuses, texts.dtype), code[:j_done], out=texts[:j_done])
+        # The labels in the record's text type, so that take() writes them in place; a run
+        # with one status throughout (most) is one fill, not a gather of 24 x 4 bytes a step.
+        labels = np.asarray(law.statuses, texts.dtype)
+        codes = code[:j_done]
+        if j_done and codes.min() == codes.max():
+            texts[:j_done] = labels[codes[0]]
+        else:
+            np.take(labels, codes, out=texts[:j_done])
         if j_done:
             # The law is not timed step by step inside the kernel: each control step gets an
             # equal share of the kernel's wall time.

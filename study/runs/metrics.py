@@ -113,17 +113,17 @@ def _recovery(err: np.ndarray, active: np.ndarray, band: float, dt: float) -> fl
     if releases.size == 0 or active[-1]:
         return float("nan")
     onsets = np.flatnonzero(~active[:-1] & active[1:]) + 1
-    inside = np.abs(err) <= band
-    worst = 0.0
-    for r in releases:
-        hit = np.flatnonzero(inside[r:])
-        if hit.size == 0:
-            return float("nan")
-        h = r + hit[0]
-        if np.any((onsets > r) & (onsets <= h)):
-            continue  # the limit bound again before the error returned: the next release counts
-        worst = max(worst, hit[0] * dt)
-    return float(worst)
+    hits = np.flatnonzero(np.abs(err) <= band)
+    # Each release's first step back within the band (the steps within it after the last
+    # release are the fewest: if it has none, neither the error returns after it).
+    at = np.searchsorted(hits, releases)
+    if at[-1] == hits.size:
+        return float("nan")
+    back = hits[at]
+    # A release whose return comes after the limit bound again is superseded by the next one.
+    rebound = np.searchsorted(onsets, back, "right") > np.searchsorted(onsets, releases, "right")
+    waits = (back - releases)[~rebound]
+    return float(max(0.0, (waits * dt).max())) if waits.size else 0.0
 
 
 def _settle(abs_err: np.ndarray, band: float, t: np.ndarray, dt: float) -> float:
@@ -133,6 +133,37 @@ def _settle(abs_err: np.ndarray, band: float, t: np.ndarray, dt: float) -> float
     if outside[-1] == abs_err.size - 1:
         return np.nan
     return float(t[outside[-1]] + dt)
+
+
+def _nanmean(col: np.ndarray) -> float:
+    """``np.nanmean`` of a 1-D float array, without its copy when there is no NaN (the same
+    sum divided by the same count)."""
+    if np.isnan(col).any():
+        return float(np.nanmean(col))
+    return float(np.ascontiguousarray(col).sum() / col.size)
+
+
+def _nansum(a: np.ndarray) -> float:
+    """``np.nansum`` of a C-ordered float array, without its copy when there is no NaN."""
+    if np.isnan(a).any():
+        return float(np.nansum(a))
+    return float(np.ascontiguousarray(a).sum())
+
+
+def _count_not_ok(status: np.ndarray) -> int:
+    """Control steps whose status is neither ``ok`` nor empty (a step not taken)."""
+    if (
+        status.dtype.kind == "U"
+        and status.ndim == 1
+        and status.size > 1
+        and status.flags.c_contiguous
+    ):
+        # One status throughout (most runs): compared once. The rows as 4-byte words (a view),
+        # each compared with the first, cost half of comparing every text with two labels.
+        rows = status.view(np.uint8).view(np.uint32).reshape(status.size, -1)
+        if (rows == rows[0]).all():
+            return status.size if str(status[0]) not in ("ok", "") else 0
+    return int(np.count_nonzero((status != "ok") & (status != "")))
 
 
 def run_metrics(rec: Record, band: float = 0.01) -> dict[str, float]:
@@ -171,11 +202,12 @@ def run_metrics(rec: Record, band: float = 0.01) -> dict[str, float]:
     if viol is None or viol.size == 0:
         out["env_violations"] = 0.0
     else:
-        v = np.nan_to_num(np.asarray(viol, float).reshape(len(viol), -1))
-        out["env_violations"] = float(np.count_nonzero(np.any(v != 0, axis=1)))
+        v = np.asarray(viol, float).reshape(len(viol), -1)
+        hit = (v != 0) & (v == v)  # non-zero and not NaN (NaN counts as no violation)
+        out["env_violations"] = float(np.count_nonzero(hit.any(axis=1)))
         if v.shape[1] == len(names):  # per DOF, as the envelope controller emits it
             for i, d in enumerate(names):
-                out[f"env_violations_{d}"] = float(np.count_nonzero(v[:, i]))
+                out[f"env_violations_{d}"] = float(np.count_nonzero(hit[:, i]))
     lo, hi = rec.arrays.get("env_lower"), rec.arrays.get("env_upper")
     if lo is None or hi is None:  # a controller without an envelope
         out["env_outside_time"] = 0.0
@@ -187,7 +219,7 @@ def run_metrics(rec: Record, band: float = 0.01) -> dict[str, float]:
     F = rec.tension
     for j in range(F.shape[1]):
         out[f"tension_max_{j + 1}"] = float(np.nanmax(F[:, j])) if K else np.nan
-        out[f"tension_mean_{j + 1}"] = float(np.nanmean(F[:, j])) if K else np.nan
+        out[f"tension_mean_{j + 1}"] = _nanmean(F[:, j]) if K else np.nan
     rate = np.abs(np.diff(F, axis=0)) / dt if K > 1 else np.zeros((0, F.shape[1]))
     out["tension_rate_max"] = float(np.nanmax(rate)) if rate.size else np.nan
 
@@ -196,15 +228,15 @@ def run_metrics(rec: Record, band: float = 0.01) -> dict[str, float]:
     m, g = float(rig.get("mass", np.nan)), float(rig.get("gravity", np.nan))
     g_vec = np.zeros(len(names))
     g_vec[-1] = -g
-    out["effort"] = float(np.nansum(w**2) * dt)
-    out["effort_dyn"] = float(np.nansum((w + m * g_vec) ** 2) * dt)
+    out["effort"] = float(_nansum(w**2) * dt)
+    out["effort_dyn"] = float(_nansum((w + m * g_vec) ** 2) * dt)
 
     fb = rec.arrays.get("sig_fallback")
     out["fallbacks"] = (
         float(np.count_nonzero(np.nan_to_num(np.asarray(fb, float)))) if fb is not None else 0.0
     )
     status = np.asarray(rec.arrays.get("ctrl_status", np.zeros(0, "<U2")))
-    out["ctrl_not_ok"] = float(np.count_nonzero((status != "ok") & (status != "")))
+    out["ctrl_not_ok"] = float(_count_not_ok(status))
 
     out.update(drive_metrics(rec, dt))
 
