@@ -1,0 +1,176 @@
+"""The per-run fast paths give what the general computations give, bit for bit.
+
+The worker's per-run path skips work it can prove redundant (a copy when there is no NaN, a
+comparison per step of a status that never changes, a bound that does not vary compared as
+one row). Each shortcut is checked here against the plain numpy computation it replaces.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from plants import BoxLimit, Limits, Quintic, one_cable, two_cable
+from plants.actuator import at_limit
+from study.loop import simulate
+from study.runs import metrics as M
+
+
+def _recovery_loop(err, active, band, dt):
+    """The recovery metric step by step (the definition in study.runs.metrics' table)."""
+    releases = np.flatnonzero(active[:-1] & ~active[1:]) + 1
+    if releases.size == 0 or active[-1]:
+        return float("nan")
+    onsets = np.flatnonzero(~active[:-1] & active[1:]) + 1
+    inside = np.abs(err) <= band
+    worst = 0.0
+    for r in releases:
+        hit = np.flatnonzero(inside[r:])
+        if hit.size == 0:
+            return float("nan")
+        h = r + hit[0]
+        if np.any((onsets > r) & (onsets <= h)):
+            continue
+        worst = max(worst, hit[0] * dt)
+    return float(worst)
+
+
+def _same(a: float, b: float) -> bool:
+    return (np.isnan(a) and np.isnan(b)) or a == b
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_recovery_matches_the_step_by_step_definition(seed):
+    rng = np.random.default_rng(seed)
+    K = int(rng.integers(2, 400))
+    # Bindings in bursts (so that releases, re-bindings before the return and a binding to the
+    # end all occur), and an error that leaves and re-enters the band.
+    active = np.repeat(rng.random(K // 5 + 1) < rng.uniform(0.1, 0.6), 5)[:K]
+    err = np.cumsum(rng.normal(0, 0.01, K)) * rng.choice([0.2, 1.0, 5.0])
+    band = float(rng.choice([0.005, 0.01, 0.05]))
+    got = M._recovery(err, active, band, 1e-3)
+    assert _same(got, _recovery_loop(err, active, band, 1e-3)), (got, seed)
+
+
+def test_recovery_edge_cases():
+    dt = 1e-3
+    cases = [
+        (np.zeros(5), np.zeros(5, bool)),  # never binds
+        (np.ones(5), np.array([0, 1, 1, 0, 0], bool)),  # never returns: NaN
+        (np.array([0, 0, 1, 1, 0.0]), np.array([1, 0, 0, 1, 0], bool)),  # rebinds first
+        (np.array([1, 1, 0, 0, 0.0]), np.array([1, 0, 0, 0, 0], bool)),  # returns after 1
+        (np.zeros(4), np.array([1, 1, 1, 1], bool)),  # binds to the end
+    ]
+    for err, active in cases:
+        assert _same(M._recovery(err, active, 0.5, dt), _recovery_loop(err, active, 0.5, dt))
+
+
+@pytest.mark.parametrize("nan", [False, True])
+def test_nan_reductions_match_numpy(nan):
+    rng = np.random.default_rng(1)
+    F = rng.normal(20.0, 5.0, (20_000, 3))  # longer than numpy's reduction buffer
+    if nan:
+        F[rng.integers(0, 20_000, 30), 1] = np.nan
+    for j in range(3):  # strided columns, as a record's tension columns are
+        assert _same(M._nanmean(F[:, j]), float(np.nanmean(F[:, j])))
+    w = rng.normal(0, 3.0, (20_000, 2))
+    if nan:
+        w[5, 0] = np.nan
+    assert _same(M._nansum(w**2), float(np.nansum(w**2)))
+    assert _same(M._nansum((w + 3.0) ** 2), float(np.nansum((w + 3.0) ** 2)))
+
+
+@pytest.mark.parametrize(
+    "status",
+    [
+        np.full(300, "ok", "<U24"),
+        np.zeros(300, "<U24"),  # no step taken
+        np.full(300, "violation", "<U24"),
+        np.array(["ok"] * 150 + ["violation"] + ["ok"] * 149, "<U24"),
+        np.array(["ok", ""] * 150, "<U24"),
+        np.array(["violation", "violation"], "<U24")[::1],
+        np.full(601, "ok", "<U24")[::2],  # not contiguous: the general path
+        np.array(["x"], "<U24"),
+        np.zeros(0, "<U2"),
+    ],
+)
+def test_status_count_matches_the_elementwise_count(status):
+    want = int(np.count_nonzero((status != "ok") & (status != "")))
+    assert M._count_not_ok(status) == want
+
+
+def test_at_limit_with_one_row_of_a_constant_bound_is_the_full_bound():
+    # finish() hands at_limit the one row of a bound that does not vary: broadcasting must give
+    # the flags of the full (K, ...) bounds, on a square rig (cable part) and a redundant one.
+    rng = np.random.default_rng(4)
+    for rig in (one_cable(), two_cable()):
+        K, n, m = 500, rig.n_dof, rig.n_cables
+        centre = (np.asarray(rig.frame_lower) + np.asarray(rig.frame_upper)) / 2
+        x = centre + rng.normal(0, 0.01, (K, n))
+        lo, hi = np.full(n, -np.inf), rng.uniform(5, 30, n)
+        w = rng.uniform(0, 30, (K, n))
+        w[::7] = hi  # on the bound
+        tl, tu = np.zeros(m), np.full(m, 25.0)
+        F = rng.uniform(0, 30, (K, m))
+        F[::5] = 0.0
+        F[::11] = 25.0
+        full = at_limit(
+            rig, x, w, np.tile(lo, (K, 1)), np.tile(hi, (K, 1)), F, np.tile(tl, (K, 1)),
+            np.tile(tu, (K, 1)),
+        )  # fmt: skip
+        row = at_limit(rig, x, w, lo[None], hi[None], F, tl[None], tu[None])
+        assert full.any() and row.shape == full.shape
+        np.testing.assert_array_equal(row, full)
+
+
+def test_statuses_of_the_compiled_loop_match_the_readable_one():
+    # A run with two statuses (a tight envelope under sensor noise: the gather) and one with
+    # one status throughout (the fill) give the readable loop's ctrl_status and limit flags.
+    from controllers.envelope import EnvelopeController
+
+    rig = one_cable()
+    ref = Quintic([1.0], [1.5], 0.2, 0.9)
+    tight = {"bA": 1e-4, "bB": 1e-4}
+    box = Limits(box=BoxLimit([-np.inf], [5.2]))
+    seen = []
+    for params, limits, noise in ((tight, None, 1e-3), ({}, box, 0.0)):
+        recs = [
+            simulate(rig, limits, EnvelopeController(preset="one_cable", **params), ref, 0.5,
+                     noise=(noise, 0.0), compiled=c)
+            for c in (True, False)
+        ]  # fmt: skip
+        a, b = (r.arrays for r in recs)
+        assert recs[0].meta["loop"]["controller"] == "compiled"
+        assert recs[0].status == recs[1].status
+        assert a["ctrl_status"].tobytes() == b["ctrl_status"].tobytes()
+        np.testing.assert_array_equal(a["limit_active"], b["limit_active"])
+        seen.append(set(a["ctrl_status"].tolist()))
+    assert seen == [{"ok", "violation"}, {"ok"}]
+
+
+def test_a_command_on_a_time_varying_bound_is_flagged_at_every_step():
+    # finish() compares a bound that does not vary as its one row; a time-varying one must be
+    # compared step by step. A controller that commands exactly the box's upper bound at each
+    # step (the actuator leaves it unchanged) is on the limit at every step, before and after
+    # the bound moves.
+    from controllers.base import Command, Controller
+    from plants.limits import Schedule
+
+    class OnTheBound(Controller):
+        name = "on_the_bound"
+
+        def reset(self, ctx):
+            self.upper = ctx.limits.box.upper
+
+        def step(self, obs):
+            return Command(np.array(self.upper(obs.t), float))
+
+    upper = Schedule(np.array([0.0, 0.3, 0.6]), np.array([[5.6], [5.3], [5.3]]))
+    limits = Limits(box=BoxLimit(Schedule.constant([-np.inf]), upper))
+    for compiled in (True, False):
+        rec = simulate(one_cable(), limits, OnTheBound(), Quintic([1.0], [1.0], 0.0, 1.0), 0.8,
+                       compiled=compiled)  # fmt: skip
+        assert rec.status == "ok"
+        assert rec.box_upper[0, 0] != rec.box_upper[-1, 0]  # the bound moved
+        np.testing.assert_array_equal(rec.w_applied, rec.box_upper)
+        assert rec.limit_active.all(), np.flatnonzero(~rec.limit_active[:, 0])[:5]
