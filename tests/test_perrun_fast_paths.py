@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from controllers.envelope import _count_equal
 from plants import BoxLimit, Limits, Quintic, one_cable, two_cable
 from plants.actuator import at_limit
 from study.loop import simulate
@@ -97,6 +98,9 @@ def test_nan_reductions_match_numpy(nan):
 def test_status_count_matches_the_elementwise_count(status):
     want = int(np.count_nonzero((status != "ok") & (status != "")))
     assert M._count_not_ok(status) == want
+    # The envelope controller's run_status counts its violations the same way.
+    for label in ("violation", "ok", ""):
+        assert _count_equal(status, label) == int(np.count_nonzero(status == label)), label
 
 
 def test_at_limit_with_one_row_of_a_constant_bound_is_the_full_bound():

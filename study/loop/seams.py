@@ -74,7 +74,8 @@ class NoisySensor:
         self.noisy = self.std[0] > 0 or self.std[1] > 0
 
     def reset(self, n_dof: int, n_ctrl: int) -> None:
-        self._rng = np.random.default_rng(self.seed)
+        # A noise-free sensor draws nothing: no generator to seed (tens of microseconds a run).
+        self._rng = np.random.default_rng(self.seed) if self.noisy else None
         self._n = n_dof
 
     def observe(self, j: int, t: float, p: np.ndarray, v: np.ndarray):

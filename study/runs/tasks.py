@@ -116,9 +116,10 @@ def run_scenario(
     lines = dict(lines or {})
     rig, limits, controller, reference = scenario.build(file, lines)
     x0 = None if scenario.x0 is None else np.asarray(scenario.x0, dtype=float)
-    info = {"scenario": scenario.model_dump(mode="json")}
+    dump = scenario.model_dump(mode="json")
+    info = {"scenario": dump}
     if isinstance(rig, RigidRig):
-        info["workspace_warnings"] = scenario.workspace_warnings(rig, limits, reference)
+        info["workspace_warnings"] = scenario.workspace_warnings(rig, limits, reference, dump)
     info.update(meta or {})
     noise = (scenario.noise.position_std, scenario.noise.velocity_std)
     fx = located(

@@ -470,12 +470,14 @@ class Scenario(Strict):
                 )
         return rig, limits, controller, reference
 
-    def workspace_warnings(self, rig, limits, reference) -> list[str]:
+    def workspace_warnings(self, rig, limits, reference, dump: dict | None = None) -> list[str]:
         """Where the reference leaves the rig's wrench-feasible workspace under the tension
-        limit (:func:`plants.workspace.limits_warnings`; cached per scenario)."""
-        key = json.dumps(
-            [self.model_dump(mode="json")[k] for k in ("rig", "limits", "reference", "duration")]
-        )
+        limit (:func:`plants.workspace.limits_warnings`; cached per scenario).
+
+        ``dump`` is ``self.model_dump(mode="json")`` when the caller has made it already."""
+        if dump is None:
+            dump = self.model_dump(mode="json")
+        key = json.dumps([dump[k] for k in ("rig", "limits", "reference", "duration")])
         if key not in _WORKSPACE_CACHE:
             from plants.workspace import limits_warnings
 
