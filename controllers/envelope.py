@@ -241,17 +241,6 @@ def violation_summary(rec) -> ViolationSummary:
     return out
 
 
-def _count_equal(texts: np.ndarray, label: str) -> int:
-    """How many entries of a text array are ``label``; a run's statuses are mostly one label
-    throughout, which is then compared once (the rows as 4-byte words, a view, each compared
-    with the first cost half of comparing every text with the label)."""
-    if texts.dtype.kind == "U" and texts.ndim == 1 and texts.size > 1 and texts.flags.c_contiguous:
-        rows = texts.view(np.uint8).view(np.uint32).reshape(texts.size, -1)
-        if (rows == rows[0]).all():
-            return texts.size if str(texts[0]) == label else 0
-    return int(np.count_nonzero(texts == label))
-
-
 # ---------------------------------------------------------------------------- controller
 class EnvelopeController(Controller):
     """The paper's tracking controller with an adjustable trajectory envelope.
@@ -330,8 +319,7 @@ class EnvelopeController(Controller):
 
     def run_status(self, ctrl_status, signals):
         """``envelope_violation`` when any control step reported a violation."""
-        status = np.asarray(ctrl_status)
-        n_viol = _count_equal(status, "violation")
+        n_viol = int(np.count_nonzero(np.asarray(ctrl_status) == "violation"))
         if n_viol:
             return (
                 "envelope_violation",

@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.envelope import _count_equal
 from plants import BoxLimit, Limits, Quintic, one_cable, two_cable
 from plants.actuator import at_limit
 from study.loop import simulate
@@ -98,9 +97,6 @@ def test_nan_reductions_match_numpy(nan):
 def test_status_count_matches_the_elementwise_count(status):
     want = int(np.count_nonzero((status != "ok") & (status != "")))
     assert M._count_not_ok(status) == want
-    # The envelope controller's run_status counts its violations the same way.
-    for label in ("violation", "ok", ""):
-        assert _count_equal(status, label) == int(np.count_nonzero(status == label)), label
 
 
 def test_at_limit_with_one_row_of_a_constant_bound_is_the_full_bound():
@@ -178,3 +174,31 @@ def test_a_command_on_a_time_varying_bound_is_flagged_at_every_step():
         assert rec.box_upper[0, 0] != rec.box_upper[-1, 0]  # the bound moved
         np.testing.assert_array_equal(rec.w_applied, rec.box_upper)
         assert rec.limit_active.all(), np.flatnonzero(~rec.limit_active[:, 0])[:5]
+
+
+def test_constant_check_of_a_large_array_sees_every_row():
+    # Arrays above a megabyte are compared row by row as words (no copies): one row that
+    # differs, away from the first, middle and last rows the cheap look checks, or a row that
+    # differs only in the sign of a zero or a NaN payload, must keep the array stored.
+    from study.core.recordio import _MEMCMP_BELOW, decode, encode
+
+    K = _MEMCMP_BELOW // 16 + 1000  # (K, 2) float64: above the memcmp size
+    const = np.full((K, 2), 0.25)
+    odd = const.copy()
+    odd[K // 3, 1] = np.nextafter(0.25, 1.0)
+    zero = np.zeros((K, 2))
+    zero[7, 0] = -0.0
+    nan = np.full((K, 2), np.nan)
+    nan[K // 5, 1] = np.float64(np.uint64(0x7FF8000000000001).view(np.float64))
+    text = np.full(K // 2, "ok", "<U24")
+    text_odd = text.copy()
+    text_odd[11] = "okay"
+    arrays = {"const": const, "odd": odd, "zero": zero, "nan": nan, "text": text, "t2": text_odd}
+    assert all(a.nbytes > _MEMCMP_BELOW for a in arrays.values())
+    members, layout = encode(arrays)
+    rules = layout["rules"]
+    assert rules["const"] == {"const": K} and rules["text"] == {"const": K // 2}
+    assert all(rules.get(k, {}).get("const") is None for k in ("odd", "zero", "nan", "t2"))
+    back = decode(members, layout)
+    for k, a in arrays.items():
+        assert back[k].tobytes() == a.tobytes(), k

@@ -99,9 +99,8 @@ def _is_const(a: np.ndarray, sample: bytes | None = None) -> bool:
 def _rows_equal(a: np.ndarray) -> bool:
     """Whether every row of ``a`` (at least 1-D, a row or more) has the first row's bytes."""
     if a.nbytes > _MEMCMP_BELOW:
-        # The rows as unsigned words, each compared with the first: no copy of the array (a
-        # 5000-step run's text statuses are 480 kB, which tobytes() and the repeated row of
-        # the memcmp below would copy twice).
+        # The rows as unsigned words, each compared with the first: no copy of the array,
+        # where tobytes() and the repeated row of the memcmp below would copy it twice.
         words = _words(a)
         if words is not None:
             rows = words.reshape(a.shape[0], -1)
@@ -113,8 +112,10 @@ def _rows_equal(a: np.ndarray) -> bool:
     return data == data[:width] * a.shape[0]
 
 
-#: Arrays of at most this many bytes are compared by one memcmp of their bytes.
-_MEMCMP_BELOW = 65536
+#: Arrays of at most this many bytes are compared by one memcmp of their bytes (the fastest
+#: up to about a megabyte: a 5000-step run's 480 kB of text statuses take 50 us); larger ones
+#: as words, without the two copies of that many bytes.
+_MEMCMP_BELOW = 1 << 20
 
 
 def _words(a: np.ndarray) -> np.ndarray | None:
