@@ -10,8 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from plants import BoxLimit, Limits, Quintic, one_cable, two_cable
-from plants.actuator import at_limit
+from plants import BoxLimit, Limits, Quintic, one_cable
 from study.loop import simulate
 from study.runs import metrics as M
 
@@ -99,30 +98,6 @@ def test_status_count_matches_the_elementwise_count(status):
     assert M._count_not_ok(status) == want
 
 
-def test_at_limit_with_one_row_of_a_constant_bound_is_the_full_bound():
-    # finish() hands at_limit the one row of a bound that does not vary: broadcasting must give
-    # the flags of the full (K, ...) bounds, on a square rig (cable part) and a redundant one.
-    rng = np.random.default_rng(4)
-    for rig in (one_cable(), two_cable()):
-        K, n, m = 500, rig.n_dof, rig.n_cables
-        centre = (np.asarray(rig.frame_lower) + np.asarray(rig.frame_upper)) / 2
-        x = centre + rng.normal(0, 0.01, (K, n))
-        lo, hi = np.full(n, -np.inf), rng.uniform(5, 30, n)
-        w = rng.uniform(0, 30, (K, n))
-        w[::7] = hi  # on the bound
-        tl, tu = np.zeros(m), np.full(m, 25.0)
-        F = rng.uniform(0, 30, (K, m))
-        F[::5] = 0.0
-        F[::11] = 25.0
-        full = at_limit(
-            rig, x, w, np.tile(lo, (K, 1)), np.tile(hi, (K, 1)), F, np.tile(tl, (K, 1)),
-            np.tile(tu, (K, 1)),
-        )  # fmt: skip
-        row = at_limit(rig, x, w, lo[None], hi[None], F, tl[None], tu[None])
-        assert full.any() and row.shape == full.shape
-        np.testing.assert_array_equal(row, full)
-
-
 def test_statuses_of_the_compiled_loop_match_the_readable_one():
     # A run with two statuses (a tight envelope under sensor noise: the gather) and one with
     # one status throughout (the fill) give the readable loop's ctrl_status and limit flags.
@@ -149,10 +124,9 @@ def test_statuses_of_the_compiled_loop_match_the_readable_one():
 
 
 def test_a_command_on_a_time_varying_bound_is_flagged_at_every_step():
-    # finish() compares a bound that does not vary as its one row; a time-varying one must be
-    # compared step by step. A controller that commands exactly the box's upper bound at each
-    # step (the actuator leaves it unchanged) is on the limit at every step, before and after
-    # the bound moves.
+    # at_limit (in finish) compares the delivered force with the bound of each step. A
+    # controller that commands exactly the box's upper bound at each step (the actuator leaves
+    # it unchanged) is on the limit at every step, before and after the bound moves.
     from controllers.base import Command, Controller
     from plants.limits import Schedule
 

@@ -49,6 +49,7 @@ __all__ = [
     "write_npz_to",
     "npz_buffer",
     "npy_header",
+    "rows_equal",
     "LayoutError",
     "STORE_ABOVE",
     "DEFLATE_ABOVE",
@@ -93,11 +94,12 @@ def _is_const(a: np.ndarray, sample: bytes | None = None) -> bool:
     third = len(sample) // 3  # a row's bytes, as _sample saw it (a text scalar's are trimmed)
     if sample != sample[:third] * 3:
         return False  # most arrays change: first, middle and last rows already differ
-    return _rows_equal(a)
+    return rows_equal(a)
 
 
-def _rows_equal(a: np.ndarray) -> bool:
-    """Whether every row of ``a`` (at least 1-D, a row or more) has the first row's bytes."""
+def rows_equal(a: np.ndarray) -> bool:
+    """Whether every row of ``a`` (at least 1-D, one row or more) has the first row's bytes
+    (bit for bit: NaN payloads and signed zeros count)."""
     if a.nbytes > _MEMCMP_BELOW:
         # The rows as unsigned words, each compared with the first: no copy of the array,
         # where tobytes() and the repeated row of the memcmp below would copy it twice.

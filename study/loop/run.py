@@ -579,20 +579,16 @@ def finish(run: Run, k_done: int, status: str, message: str, loop: dict) -> Reco
         for key in CTRL_FIELDS:
             A[key] = A[key][:j_done]
     signals = {s: a[:j_done] for s, a in run.signals.items()}
-    # "Delivered force on a limit" added to the per-step "command changed" flags. A bound that
-    # does not vary is compared as its one row (broadcast: the same elementwise tests).
-    lims = run.limits
-    tb = slice(None) if lims.tension is not None and lims.tension.time_varying else slice(1)
-    bb = slice(None) if lims.box is not None and lims.box.time_varying else slice(1)
+    # "Delivered force on a limit" added to the per-step "command changed" flags.
     A["limit_active"] |= at_limit(
         rig,
         A["x"],
         A["w_applied"],
-        A["box_lower"][bb],
-        A["box_upper"][bb],
+        A["box_lower"],
+        A["box_upper"],
         A["tension"],
-        A["tension_lower"][tb],
-        A["tension_upper"][tb],
+        A["tension_lower"],
+        A["tension_upper"],
     )
     if status == "ok":
         try:

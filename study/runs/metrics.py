@@ -74,6 +74,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.record import Record
+from ..core.recordio import rows_equal
 
 __all__ = [
     "run_metrics",
@@ -152,17 +153,9 @@ def _nansum(a: np.ndarray) -> float:
 
 def _count_not_ok(status: np.ndarray) -> int:
     """Control steps whose status is neither ``ok`` nor empty (a step not taken)."""
-    if (
-        status.dtype.kind == "U"
-        and status.ndim == 1
-        and status.size > 1
-        and status.flags.c_contiguous
-    ):
-        # One status throughout (most runs): compared once. The rows as 4-byte words (a view),
-        # each compared with the first, cost half of comparing every text with two labels.
-        rows = status.view(np.uint8).view(np.uint32).reshape(status.size, -1)
-        if (rows == rows[0]).all():
-            return status.size if str(status[0]) not in ("ok", "") else 0
+    if status.ndim == 1 and status.size > 1 and rows_equal(status):
+        # One status throughout (most runs): compared once, not every step's 24 letters.
+        return status.size if str(status[0]) not in ("ok", "") else 0
     return int(np.count_nonzero((status != "ok") & (status != "")))
 
 
