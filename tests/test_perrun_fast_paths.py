@@ -176,3 +176,42 @@ def test_constant_check_of_a_large_array_sees_every_row():
     back = decode(members, layout)
     for k, a in arrays.items():
         assert back[k].tobytes() == a.tobytes(), k
+
+
+def test_a_study_run_built_at_load_gives_the_same_record_without_its_checks():
+    # The runner's workers run each task with checked=True (its scenario was built at load):
+    # the record must be the one an unchecked build gives, bit for bit, for runs with effects,
+    # a start state and a swept controller parameter.
+    from study.runs.tasks import run_scenario
+    from study.schemas.study import load_study
+
+    doc = {
+        "name": "checked_same",
+        "scenario": {
+            "rig": "one_cable",
+            "limits": {"box": {"lower": [None], "upper": [5.2]}},
+            "reference": {"kind": "quintic", "start": 0.5, "end": 1.0, "t0": 0.1, "t1": 0.6},
+            "duration": 0.8,
+            "dt": 0.001,
+            "x0": [0.51, 0.0],
+            "effects": {"sensor": {"position_std": 1e-4, "delay": 1}},
+        },
+        "controllers": [
+            {"name": "envelope", "label": "ENV", "params": {"preset": "one_cable"}},
+            {"name": "pid", "label": "PID", "params": {"kp": 400.0, "kd": 40.0, "ki": 100.0}},
+        ],
+        "sweep": {"grid": {"reference.end": [1.0, 1.2]}},
+    }
+    runs = load_study(doc).runs
+    assert len(runs) == 4
+    for run in runs:
+        meta = {"run_id": run.id}
+        a, b = (run_scenario(run.spec, meta=meta, checked=c) for c in (True, False))
+        assert a.status == b.status and a.message == b.message
+        assert list(a.arrays) == list(b.arrays)
+        for k in a.arrays:
+            if k != "step_time":  # wall-clock timing
+                assert a.arrays[k].tobytes() == b.arrays[k].tobytes(), (run.label, k)
+        assert {k: v for k, v in a.meta.items() if k != "loop"} == {
+            k: v for k, v in b.meta.items() if k != "loop"
+        }

@@ -157,7 +157,8 @@ def execute_run(task: Task) -> Result:
     t0 = time.perf_counter()
     try:
         meta = {"run_id": task.id, "study": task.study, "label": task.label}
-        rec = run_scenario(task.scenario, meta=meta)
+        # A task's scenario was built at load (load_study): its checks are not made again.
+        rec = run_scenario(task.scenario, meta=meta, checked=True)
         wall = time.perf_counter() - t0
         if task.save_to is None:
             return Result(task.id, rec, rec.status, rec.message, wall)

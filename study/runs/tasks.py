@@ -99,6 +99,8 @@ def run_scenario(
     file: str = "<dict>",
     lines: Mapping | None = None,
     meta: Mapping[str, Any] | None = None,
+    *,
+    checked: bool = False,
 ) -> Record:
     """Build and simulate a validated scenario; returns its :class:`~study.core.record.Record`.
 
@@ -110,11 +112,15 @@ def run_scenario(
         The source file and its key lines, for errors that name the key.
     meta : mapping, optional
         Added to the record's metadata (run id, study, label).
+    checked : bool
+        The scenario is a study's run, built once at load (a :class:`Task`'s): the checks
+        that passed then are not made again (:meth:`Scenario.build
+        <study.schemas.scenario.Scenario.build>`).
     """
     from .. import loop  # looked up at call time: the bench patches loop.simulate
 
     lines = dict(lines or {})
-    rig, limits, controller, reference = scenario.build(file, lines)
+    rig, limits, controller, reference = scenario.build(file, lines, checked=checked)
     x0 = None if scenario.x0 is None else np.asarray(scenario.x0, dtype=float)
     dump = scenario.model_dump(mode="json")
     info = {"scenario": dump}

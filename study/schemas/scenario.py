@@ -427,8 +427,13 @@ class Scenario(Strict):
             )
         return self
 
-    def build(self, file: str = "<dict>", lines: dict | None = None):
-        """Build ``(rig, limits, controller, reference)``; errors name their key."""
+    def build(self, file: str = "<dict>", lines: dict | None = None, *, checked: bool = False):
+        """Build ``(rig, limits, controller, reference)``; errors name their key.
+
+        ``checked``: this scenario was built once already (a study's run, built at load by
+        :func:`study.schemas.study.load_study`), so the checks of its values that building
+        does not need (where the reference starts, the effects, the controller's parameters
+        against their input) are skipped: they passed then, on the same values."""
         lines = lines or {}
         rig = _at(file, lines, ("rig",), self.rig.build)
         limits = _at(file, lines, ("limits",), lambda: self.limits.build(rig))
@@ -439,6 +444,13 @@ class Scenario(Strict):
                 lines,
                 ("reference",),
                 f"reference has {reference.n_dof} DOF, rig {rig.name!r} has {rig.n_dof}",
+            )
+        if checked:
+            return (
+                rig,
+                limits,
+                build_controller(self.controller, file, lines, ("controller",), True),
+                reference,
             )
         p0 = reference.sample(0.0).p if self.x0 is None else np.asarray(self.x0[: rig.n_dof])
         if self.x0 is not None and len(self.x0) != 2 * rig.n_dof:
@@ -554,12 +566,15 @@ def _at(file, lines, base: KeyPath, fn):
 located = _at
 
 
-def build_controller(spec: ControllerSpec, file: str, lines: dict, base: KeyPath):
+def build_controller(
+    spec: ControllerSpec, file: str, lines: dict, base: KeyPath, checked: bool = False
+):
     """Resolve and instantiate a controller, mapping its parameter errors to key paths.
 
     Anything the constructor raises (a user's controller may raise ``SystemExit`` or
     ``KeyboardInterrupt`` as well) is a :class:`ConfigError`; only the user's own interrupt
-    goes through.
+    goes through. ``checked``: these parameters were built and checked once already (see
+    :meth:`Scenario.build`), so the checks of the built parameters against them are skipped.
     """
     try:
         cls = resolve(spec.name)
@@ -578,6 +593,8 @@ def build_controller(spec: ControllerSpec, file: str, lines: dict, base: KeyPath
             base,
             f"building the controller raised {type(exc).__name__}: {_one_line(exc)}",
         ) from None
+    if checked:
+        return controller
     params = getattr(controller, "params", None)
     if isinstance(params, BaseModel):
         found = bool_as_number(spec.params, params.model_dump(mode="python"))
