@@ -19,9 +19,8 @@ import json
 import os
 import stat
 import tempfile
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any
 
 import yaml
 
@@ -185,17 +184,11 @@ _UMASK = os.umask(0o022)
 os.umask(_UMASK)
 
 
-def atomic_write(
-    path: str | os.PathLike,
-    data: bytes | str | Callable[[BinaryIO], None],
-    *,
-    sync: bool = True,
-) -> Path:
+def atomic_write(path: str | os.PathLike, data: bytes | str, *, sync: bool = True) -> Path:
     """Write ``data`` to ``path`` atomically: a reader sees the old file or the new one, whole.
 
-    ``data`` is the file's bytes (or text, written as UTF-8), or a function that writes them
-    into the open binary temporary file it is given (e.g. a zip written member by member,
-    without holding the whole file in memory first).
+    ``data`` is bytes or any buffer (written as it is, without a copy: a record's zip is a view
+    of the buffer it was written into), or text (written as UTF-8).
 
     The target must be a regular file or new (:func:`check_target`). A failure (disk full, no
     permission) removes the temporary file and raises ``OSError`` naming ``path`` itself, not
@@ -204,11 +197,7 @@ def atomic_write(
     only an operating-system crash may leave the file empty or cut short.
     """
     path = check_target(path)
-    if callable(data):
-        write = data
-    else:
-        raw = data.encode("utf-8") if isinstance(data, str) else memoryview(data)
-        write = lambda fh: fh.write(raw)  # noqa: E731
+    raw = data.encode("utf-8") if isinstance(data, str) else memoryview(data)
     tmp = None
     try:
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -216,7 +205,7 @@ def atomic_write(
             # mkstemp makes the file private (0600); results are for sharing: give it the
             # mode a plain open() would (0666 less the umask).
             os.fchmod(fh.fileno(), 0o666 & ~_UMASK)
-            write(fh)
+            fh.write(raw)
             fh.flush()
             if sync:
                 os.fsync(fh.fileno())
