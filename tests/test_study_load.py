@@ -220,7 +220,9 @@ def test_a_run_whose_build_fails_in_its_worker_is_a_failed_run(tmp_path):
     results = run_study(resolved, tmp_path / "out", jobs=1, progress=False)
     status = {r["id"]: (r["status"], r["message"]) for r in results.rows}
     assert status[bad.id][0] == "error"
-    assert "x0: starts at [3.0], outside the frame" in status[bad.id][1]
+    # Workers skip the checks that passed at load (checked=True): the loop's own check of the
+    # start names the pose and the frame.
+    assert "[3.0]" in status[bad.id][1] and "outside the frame" in status[bad.id][1]
     assert sum(s == "ok" for s, _ in status.values()) == len(runs) - 1
 
 

@@ -187,6 +187,9 @@ os.umask(_UMASK)
 def atomic_write(path: str | os.PathLike, data: bytes | str, *, sync: bool = True) -> Path:
     """Write ``data`` to ``path`` atomically: a reader sees the old file or the new one, whole.
 
+    ``data`` is bytes or any buffer (written as it is, without a copy: a record's zip is a view
+    of the buffer it was written into), or text (written as UTF-8).
+
     The target must be a regular file or new (:func:`check_target`). A failure (disk full, no
     permission) removes the temporary file and raises ``OSError`` naming ``path`` itself, not
     the temporary file. ``sync`` (default) flushes the file to the disk before the rename, so
@@ -194,7 +197,7 @@ def atomic_write(path: str | os.PathLike, data: bytes | str, *, sync: bool = Tru
     only an operating-system crash may leave the file empty or cut short.
     """
     path = check_target(path)
-    raw = data.encode("utf-8") if isinstance(data, str) else bytes(data)
+    raw = data.encode("utf-8") if isinstance(data, str) else memoryview(data)
     tmp = None
     try:
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")

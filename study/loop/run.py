@@ -236,7 +236,9 @@ def setup(
         "t_ctrl": t_grid[::ratio].copy(),
         "step_time": np.full(J, nan),
         "solver_time": np.full(J, nan),
-        "ctrl_status": np.full(J, "", dtype="<U24"),
+        # "" is all zero bytes: zeros() gets them from the allocator (no 24 x 4 bytes a step
+        # written up front that the loops write again).
+        "ctrl_status": np.zeros(J, dtype="<U24"),
     }
     info = {
         "rig": rig.describe(),

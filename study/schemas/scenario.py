@@ -430,7 +430,12 @@ class Scenario(Strict):
         return self
 
     def build(
-        self, file: str = "<dict>", lines: dict | None = None, parts: BuiltParts | None = None
+        self,
+        file: str = "<dict>",
+        lines: dict | None = None,
+        parts: BuiltParts | None = None,
+        *,
+        checked: bool = False,
     ):
         """Build ``(rig, limits, controller, reference)``; errors name their key.
 
@@ -439,6 +444,11 @@ class Scenario(Strict):
         check of the start and the effects are built once per distinct value, and the
         workspace check runs within the budget of ``parts``. The controller is built every
         time (it holds a run's state; its parameters' defaults make the run's id).
+
+        ``checked``: this scenario was built once already (a study's run, built at load), so
+        the checks of its values that building does not need (where the reference starts, the
+        effects, the controller's parameters against their input) are skipped: they passed
+        then, on the same values.
         """
         lines = lines or {}
         parts = BuiltParts() if parts is None else parts
@@ -453,6 +463,11 @@ class Scenario(Strict):
         reference = parts.get(
             ("reference", ref_key), lambda: _at(file, lines, ("reference",), self.reference.build)
         )
+        if checked:
+            # Built at load on the same values: only what the run needs (its effects are
+            # built by the run itself, study.runs.tasks).
+            args = (self.controller, file, lines, ("controller",), parts, True)
+            return rig, limits, build_controller(*args), reference
         parts.once(
             ("start", rig_key, ref_key, repr(self.x0)),
             lambda: self._check_start(rig, reference, file, lines),
@@ -674,12 +689,15 @@ def build_controller(
     lines: dict,
     base: KeyPath,
     parts: BuiltParts | None = None,
+    checked: bool = False,
 ):
     """Resolve and instantiate a controller, mapping its parameter errors to key paths.
 
     Anything the constructor raises (a user's controller may raise ``SystemExit`` or
     ``KeyboardInterrupt`` as well) is a :class:`ConfigError`; only the user's own interrupt
     goes through. ``parts`` (a study's load) resolves each controller name once.
+    ``checked``: these parameters were built and checked once already (see
+    :meth:`Scenario.build`), so the checks of the built parameters against them are skipped.
     """
     try:
         if parts is None:
@@ -701,6 +719,8 @@ def build_controller(
             base,
             f"building the controller raised {type(exc).__name__}: {_one_line(exc)}",
         ) from None
+    if checked:
+        return controller
     params = getattr(controller, "params", None)
     dumped = params.model_dump(mode="python") if isinstance(params, BaseModel) else None
     if dumped is not None:
