@@ -150,7 +150,7 @@ def pack_args(
         if len(shape) != nd:
             raise ValueError(f"kernel slot {name!r}: expected {nd} dimension(s), got {shape}")
         shapes[name] = shape
-    sizes = [int(np.prod(shapes[name])) for name, _ in SLOTS]
+    sizes = [math.prod(shapes[name]) for name, _ in SLOTS]
     fb = np.empty(sum(sizes))
     ib = np.zeros(O_CODE + n_code, np.int64)
     ib[:N_CFG] = cfg
