@@ -41,6 +41,11 @@ class Reference:
     def _eval(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise NotImplementedError
 
+    def moves_until(self) -> float | None:
+        """When the last finite move ends, s (a quintic's ``t1``, a spline's last waypoint);
+        None when the reference never settles (a sinusoid) or never moves (a constant)."""
+        return None
+
 
 def _vec(x, name: str) -> np.ndarray:
     arr = np.atleast_1d(np.asarray(x, dtype=float))
@@ -139,6 +144,9 @@ class Quintic(Reference):
         d = self.end - self.start
         return self.start + d * s, d * ds, d * dds
 
+    def moves_until(self) -> float | None:
+        return float(self.t1)
+
 
 @dataclass(frozen=True, eq=False)
 class Waypoints(Reference):
@@ -171,6 +179,9 @@ class Waypoints(Reference):
     def n_dof(self) -> int:
         return self.points.shape[1]
 
+    def moves_until(self) -> float | None:
+        return float(self.times[-1])
+
     def _eval(self, t):
         tt = np.clip(t[:, 0], self.times[0], self.times[-1])
         inside = ((t[:, 0] >= self.times[0]) & (t[:, 0] <= self.times[-1]))[:, None]
@@ -192,6 +203,9 @@ class Stack(Reference):
         outs = [r._eval(t) for r in self.parts]
         return tuple(np.concatenate([o[i] for o in outs], axis=1) for i in range(3))
 
+    def moves_until(self) -> float | None:
+        return _last_move(self.parts)
+
 
 @dataclass(frozen=True, eq=False)
 class Sum(Reference):
@@ -211,3 +225,11 @@ class Sum(Reference):
     def _eval(self, t):
         outs = [r._eval(t) for r in self.parts]
         return tuple(sum(o[i] for o in outs) for i in range(3))
+
+    def moves_until(self) -> float | None:
+        return _last_move(self.parts)
+
+
+def _last_move(parts) -> float | None:
+    ends = [e for e in (r.moves_until() for r in parts) if e is not None]
+    return max(ends) if ends else None

@@ -189,6 +189,11 @@ def _print_ending(results, pdf: Path | None, resolved=None) -> None:
         )
     for line in verdict:
         print(line)
+    from .runs.console import chatter_line
+
+    line = chatter_line(results.rows)
+    if line:
+        print(line)
     print(f"summary: {results.out / 'summary.csv'}")
     if pdf is not None:
         print(f"report:  {pdf}")

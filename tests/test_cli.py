@@ -407,3 +407,35 @@ def test_angle_errors_are_labelled_in_radians():
     assert metric_label("max_err_z").endswith("(m)")
     line = _errors({"max_err_z": 0.012, "max_err_theta": 0.03})
     assert "z 0.012 m" in line and "theta 0.03 rad" in line
+
+
+def test_chattering_runs_are_named_at_the_end_of_a_run():
+    """The terminal names the chattering runs (worst first, seed included), and says nothing
+    when none chatters or a failed run carries the flag."""
+    from study.runs.console import chatter_line
+
+    rows = [
+        {
+            "label": "ENV",
+            "case": "c",
+            "seed": 1,
+            "status": "ok",
+            "chattering": 1.0,
+            "chatter": 20.0,
+        },
+        {
+            "label": "LQR",
+            "case": "c",
+            "seed": 0,
+            "status": "ok",
+            "chattering": 1.0,
+            "chatter": 90.0,
+        },
+        {"label": "PD", "case": "c", "seed": 0, "status": "ok", "chattering": 0.0, "chatter": 2.0},
+        {"label": "X", "case": "c", "seed": 0, "status": "diverged", "chattering": 1.0},
+    ]
+    line = chatter_line(rows)
+    assert line.startswith("chattering: 2 of 4 run(s)")
+    assert line.index("LQR / c / seed=0 (90 weights/s)") < line.index("ENV / c / seed=1 (20")
+    assert "PD" not in line and "X /" not in line
+    assert chatter_line(rows[2:]) == ""

@@ -29,6 +29,8 @@ from study.schemas.scenario import build_controller, validate_scenario
 from study.schemas.study import load_study, run_id
 from study.schemas.yamlio import ConfigError
 
+ROOT = Path(__file__).resolve().parents[1]
+
 
 def sweep_doc(ends=(1.2, 1.35, 1.5), lams=(1.0, 2.5, 4.0)) -> dict:
     """The one-cable envelope sweep of the benchmark (study.bench.suite.sweep_study), small."""
@@ -356,3 +358,41 @@ def test_a_non_finite_controller_parameter_is_named():
         load_study(doc)
     assert "controllers[0].params.table.b[1]" in str(err.value)
     assert "finite number, got inf" in str(err.value)
+
+
+# ---------------------------------------------------------------------------- load notes
+def _demo(tmp_path, duration, noise):
+    doc = yaml.safe_load((ROOT / "configs" / "examples" / "sweep_demo.yaml").read_text())
+    doc["scenario"]["duration"] = duration
+    if noise is None:
+        doc["scenario"].pop("noise", None)
+    path = tmp_path / "demo.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+@pytest.mark.parametrize(("duration", "noise", "cut", "same"), [
+    (2.0, None, True, True),    # the quintic ends at 3 s; no noise: the two seeds are one run
+    (3.5, "keep", False, False),
+])  # fmt: skip
+def test_load_notes_a_run_cut_mid_move_and_seeds_without_randomness(
+    tmp_path, capsys, monkeypatch, duration, noise, cut, same
+):
+    monkeypatch.setattr(scenario_mod, "_WARNED", set())
+    load_study(_demo(tmp_path, duration, noise))
+    err = capsys.readouterr().err
+    assert ("end before the reference's last move does (t=3 s)" in err) is cut
+    assert ("sweep.seeds has 2 values but no run has a random source" in err) is same
+
+
+def test_moves_until_is_the_end_of_the_last_finite_move():
+    from plants import Constant, Quintic, Sinusoid, Stack, Sum
+    from plants.references import Waypoints
+
+    q = Quintic([0.0], [1.0], 1.0, 3.0)
+    assert q.moves_until() == 3.0
+    assert Sinusoid([0.0], [0.1], [0.2]).moves_until() is None
+    assert Constant([1.0]).moves_until() is None
+    assert Stack((Sinusoid([0.0], [0.1], [0.2]), q)).moves_until() == 3.0
+    assert Sum((q, Quintic([0.0], [1.0], 8.0, 9.0))).moves_until() == 9.0
+    assert Waypoints(np.array([0.0, 2.0, 5.0]), np.zeros((3, 1))).moves_until() == 5.0

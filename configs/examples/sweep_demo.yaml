@@ -1,7 +1,7 @@
 # A small study: two PD tunings on the two-cable rig under the paper's z box (Section IV-A),
 # swept over the upper bound of the box, with two noise seeds.
 #   cdr-study run configs/examples/sweep_demo.yaml --jobs 2
-#   cdr-study run configs/examples/sweep_demo.yaml --set scenario.duration=2 --out /tmp/demo
+#   cdr-study run configs/examples/sweep_demo.yaml --set scenario.duration=3.5 --out /tmp/demo
 # 2 controllers x 2 box cases x 2 seeds = 8 runs; results in results/sweep_demo/.
 name: sweep_demo
 description: computed-torque PD, soft vs stiff, under the two-cable z box (printed vs relaxed)

@@ -261,3 +261,34 @@ def result_table(
             "  " + "  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)).rstrip()
         )
     return lines
+
+
+def chatter_line(rows: Sequence[dict]) -> str:
+    """``chattering: K of N runs ...`` when some finished run's command chatters (the
+    ``chattering`` flag of :mod:`study.runs.chatter`), worst first; ``""`` when none does."""
+    flagged = []
+    for row in rows:
+        try:
+            if row.get("status") == "ok" and float(row.get("chattering", 0.0)) >= 0.5:
+                flagged.append((float(row.get("chatter", float("nan"))), _label(row)))
+        except (TypeError, ValueError):
+            continue
+    if not flagged:
+        return ""
+    flagged.sort(key=lambda f: -f[0] if f[0] == f[0] else 0.0)
+    names = ", ".join(f"{name} ({rate:.3g} weights/s)" for rate, name in flagged[:3])
+    more = f" and {len(flagged) - 3} more" if len(flagged) > 3 else ""
+    return (
+        f"chattering: {len(flagged)} of {len(rows)} run(s), the command reverses on most control "
+        f"steps (docs/metrics.md): {names}{more}"
+    )
+
+
+def _label(row: dict) -> str:
+    """``label / case / seed=s``: enough to find a run in the summary."""
+    parts = [str(row.get("label") or row.get("controller") or "?")]
+    if row.get("case"):
+        parts.append(str(row["case"]))
+    if row.get("seed") not in (None, "", "nan"):
+        parts.append(f"seed={row['seed']}")
+    return " / ".join(parts)

@@ -241,18 +241,20 @@ def _worker_init(runner_pid: int, board=None) -> None:
 _WARM = {"done": False}
 
 
-def _warm_kernels() -> None:
+def _warm_kernels(announce: bool | None = None) -> None:
     """Load the compiled loop's kernels here, once, before the workers are forked.
 
     Loading them (numba's machine code from its disk cache, and numba itself) takes seconds in
     a new process. Forked workers inherit what the runner has loaded: they start warm, a pool
     rebuilt after a timeout or a crash too, and they share those pages instead of each holding
     a copy. Pointless, and skipped, when workers are spawned rather than forked.
+    ``announce``: say on stderr when they must be compiled first (default: when stderr is a
+    terminal; the runner passes whether its progress bar is shown).
     """
     if _WARM["done"] or multiprocessing.get_start_method() != "fork":
         return
     _WARM["done"] = True
-    if sys.stderr.isatty() and not _kernels_cached():
+    if (sys.stderr.isatty() if announce is None else announce) and not _kernels_cached():
         print(
             "compiling the compiled loop's kernels (first use after an install or upgrade: "
             "1-3 minutes; cached on disk after)",
@@ -911,7 +913,18 @@ def run_study(
         # Every run is one run of the fast loop (study.loop); a sweep spreads them over the
         # workers.
         fn = execute_run
+        shown = sys.stderr.isatty() if progress is None else progress
+        if n_resumed and shown:
+            print(
+                f"{resolved.name}: {n_resumed} of {len(resolved.runs)} run(s) already done "
+                f"(resumed), {len(todo)} to run",
+                file=sys.stderr,
+            )
         if executor == "local":
+            if todo:
+                # Loaded (or compiled, said on stderr) before the bar starts, so that its rate
+                # and ETA are the runs' own, not a first-use compile's.
+                _warm_kernels(announce=shown)
             results = _run_local(todo, jobs, fn, timeout)
         else:
             results = _run_dask(todo, jobs, scheduler, cluster_kwargs, fn, timeout)

@@ -473,6 +473,14 @@ class Scenario(Strict):
             lambda: self._check_start(rig, reference, file, lines),
         )
         if file != "<dict>":
+            end = reference.moves_until()
+            if end is not None and end > self.duration:
+                # A run cut off mid-move: recovery and settling are then never reached.
+                _warn_once(
+                    f"note: {file}: runs of {self.duration:g} s end before the reference's last "
+                    f"move does (t={end:g} s): recovery and settling after it are not measured"
+                )
+        if file != "<dict>":
             # Warned at load, for a scenario read from a file; a study's workers rebuild its
             # checked scenarios from dicts and only record the warning (see run()).
             key = self._workspace_key(rig_key, ref_key)

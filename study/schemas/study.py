@@ -788,7 +788,20 @@ def _expand(
                 if rid not in runs:
                     runs[rid] = StudyRun(rid, resolved, label, case, applied, validated)
     checks.note_unchecked()
+    if seeds is not None and len(seeds) > 1 and runs and not any(map(_random, runs.values())):
+        # Each seed is then the same run again (with another id): most likely a mistake.
+        _warn_once(
+            f"warning: {file}: sweep.seeds has {len(seeds)} values but no run has a random "
+            "source (measurement noise or effects): the seeds' runs are identical"
+        )
     return list(runs.values())
+
+
+def _random(run: StudyRun) -> bool:
+    """Whether a run draws random numbers (its seed matters): noise or effects."""
+    noise = run.scenario.get("noise") or {}
+    noisy = noise.get("position_std") or noise.get("velocity_std")
+    return bool(noisy or run.scenario.get("effects"))
 
 
 def _copy_along(doc: dict, path: KeyPath, copied: set[int]) -> None:
