@@ -118,6 +118,8 @@ def _cmd_run(args) -> int:
     with _file_kind_hint(args.study, "study"):
         resolved = load_study(args.study, args.set or ())
     n = len(resolved.runs)
+    # for the interrupt line: how many of this study's runs are saved (main's handler)
+    args.saved_runs = (out, [r.id for r in resolved.runs])
     if not args.quiet:
         print(
             f"{resolved.name}: {n} run(s), executor {args.executor}, jobs {args.jobs}",
@@ -145,6 +147,18 @@ def _cmd_run(args) -> int:
     if not args.quiet:
         _print_ending(results, pdf, resolved)
     return 0 if not results.failed else 1
+
+
+def _saved_count(saved_runs) -> tuple[int, int] | None:
+    """``(saved, total)`` of a study's runs (records in its results folder), or None."""
+    if not saved_runs:
+        return None
+    out, ids = saved_runs
+    try:
+        runs = Path(out) / "runs"
+        return sum((runs / f"{i}.npz").is_file() for i in ids), len(ids)
+    except OSError:
+        return None
 
 
 def _print_runs(results, resolved, *, verbose: bool) -> None:
@@ -540,6 +554,13 @@ def _dispatch(args) -> int:
             if args.command == "run"
             else ""
         )
+        counted = _saved_count(getattr(args, "saved_runs", None))
+        if counted is not None:
+            done, total = counted
+            saved = (
+                f": {done} of {total} run(s) are saved; run the same command again to run "
+                f"the other {total - done}"
+            )
         print(f"interrupted{what}{saved}", file=sys.stderr)
         return EXIT_INTERRUPTED
     except SystemExit as exc:

@@ -203,6 +203,8 @@ def test_interrupt_saves_what_finished_and_stops_every_worker(sig, group, tmp_pa
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 130, err
     assert "interrupted" in err and "Traceback" not in err
+    # the interrupt line counts what is saved and what a rerun will do
+    assert "3 of 4 run(s) are saved" in err and "run the other 1" in err, err
     assert wait_until(lambda: not any(alive(p) for p in workers), 10), "no worker is left"
     man = read_manifest(out / "manifest.json")
     assert man["interrupted"] is True
