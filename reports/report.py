@@ -367,7 +367,7 @@ def make_report(
     gifs = _gifs(out, panels, _load(results_dir, panels)[0]) if gif else []
     atomic_write(out / "contents.json", json.dumps(contents, indent=1) + "\n")
     atomic_write(out / "index.md", _index(ctx, gifs))
-    say(f"{pdf_path} ({time.perf_counter() - t0:.1f} s)")
+    say(f"made in {time.perf_counter() - t0:.1f} s")  # the caller prints the path
     return pdf_path
 
 
