@@ -10,7 +10,9 @@ step for step, built from the plant's kernels (:mod:`plants.kernels`) and the co
 (:data:`LAWS`, chosen by an integer: numba caches a kernel on disk only when it takes no
 function arguments).
 
-Arrays (all float64 unless said; ``n`` DOF, ``m`` cables):
+Arrays (all float64 unless said; ``n`` DOF, ``m`` cables), each a slot of the two buffers
+the kernel takes (:func:`pack_args`: ``cfg`` and ``code`` in the int one, the rest in the
+float one):
 
 * ``cfg`` (int64): see the ``C_*`` indices;
 * ``geo``: ``[1/mass, g (n), centre (2n), half (2n), dt, p_std, v_std]`` (the state check is
