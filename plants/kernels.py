@@ -18,9 +18,12 @@ kernel                 reference
 Speed rule: numba counts references to every array a kernel receives (an atomic increment on
 entry, a decrement on exit, ~15 ns each here) unless its pruning pass can prove them paired,
 which it rarely can (a branch with a loop in it is enough to defeat it). The loop therefore
-hands its kernels :func:`borrowed` views, which carry no reference count; and a kernel the loop
-calls every step has one ``return`` and calls no cold, allocating kernel (the QP completions are
-called from the loop instead), which keeps its own code small.
+hands its kernels :func:`borrowed` views, which carry no reference count. The closed forms
+(:func:`from_wrench`, :func:`from_tension`) and their QP completions are separate kernels, so
+that the code of the common step stays small. :func:`actuate_wrench` and
+:func:`actuate_tension` join them (the kernel tests call them); the loop calls the two parts
+itself, because the extra call level costs about a tenth of a plant step (measured: 16.5 ms
+against 18.5 ms on the 20 s two-cable run).
 
 Flags are float arrays (1.0 true, 0.0 false) so that one state vector carries everything.
 """
@@ -138,11 +141,7 @@ def _accn(anchors, F, inv_m, g, p, out):
 @njit(cache=True, error_model="numpy")
 def rk4(x, F, anchors, inv_m, g, dt, out, fj):
     """One classical RK4 step of ``m p'' = W(p) F + m g`` with ``F`` held (the arithmetic of
-    :meth:`plants.Rig.rk4_step`); writes the new state into ``out`` (``fj``: (m,) scratch).
-
-    Every kernel the loop calls per step has one exit: numba's reference-count pruning gives
-    up on a function with several, and then each array argument costs an atomic increment and
-    decrement per call (tens of ns each, most of a step's time)."""
+    :meth:`plants.Rig.rk4_step`); writes the new state into ``out`` (``fj``: (m,) scratch)."""
     n = g.size
     m = F.size
     for j in range(m):
@@ -211,7 +210,7 @@ def _changed(w, w_cmd, out):
 
 #: Status of :func:`distribute`, :func:`from_wrench` and :func:`from_tension`: the readable
 #: code must answer, the answer is reachable / unreachable, the QP must answer (call the
-#: ``*_qp`` completion: see :func:`rk4` on why the hot kernels do not call it themselves).
+#: ``*_qp`` completion; see the module docstring on why the loop calls it itself).
 DIST_PYTHON, DIST_REACHABLE, DIST_UNREACHABLE, DIST_QP = 0, 1, 2, 3
 
 
@@ -220,7 +219,7 @@ def distribute(W, w, lo, hi, preload, F, wrench):
     """The closed form of :meth:`plants.tension.TensionDistributor.distribute`: returns
     :data:`DIST_REACHABLE` (``F`` and ``wrench`` hold the answer), :data:`DIST_QP` (a bound is
     active or ``w`` unreachable: :func:`distribute_qp` answers) or :data:`DIST_PYTHON`
-    (non-finite input: the readable code answers). One exit (see :func:`rk4`)."""
+    (non-finite input: the readable code answers)."""
     n, m = W.shape
     finite = True
     if n == m == 1:
@@ -372,7 +371,7 @@ def from_wrench_qp(W, w_cmd, has_box, preload, tlo, thi, F, wrench, binding, w):
 def from_tension(W, f_cmd, has_box, blo, bhi, tlo, thi, preload, F, wrench, binding, w_f):
     """:meth:`plants.Actuator.from_tension` up to the box: a :func:`distribute` status
     (``DIST_QP``: the wrench leaves the box, :func:`from_tension_qp` completes it). ``w_f`` is
-    (n,) scratch. One exit (see :func:`rk4`)."""
+    (n,) scratch."""
     n, m = W.shape
     clipped = False
     for j in range(m):

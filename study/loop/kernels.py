@@ -347,7 +347,7 @@ def advance(k0, mode, ib, fb):
                     st[o_wc + i] = st[o_cmd + i]
                 ds = from_wrench(Wd, wc_v, has_box, blo, bhi, tlo, thi,
                                  preload, F, wa, binding, scratch)  # fmt: skip
-                if ds == DIST_QP:  # called here, not inside from_wrench: see plants.kernels.rk4
+                if ds == DIST_QP:  # completed here: see plants.kernels' speed rule
                     ds = from_wrench_qp(Wd, wc_v, has_box, preload, tlo, thi,
                                         F, wa, binding, scratch)  # fmt: skip
                 if ds == DIST_PYTHON:
@@ -378,7 +378,7 @@ def advance(k0, mode, ib, fb):
             if wrench_hold and st[o_kind] == 0.0:
                 ds = from_wrench(Wd, wc_v, has_box, blo, bhi, tlo, thi,
                                  preload, F, wa, binding, scratch)  # fmt: skip
-                if ds == DIST_QP:  # called here, not inside from_wrench: see plants.kernels.rk4
+                if ds == DIST_QP:  # completed here: see plants.kernels' speed rule
                     ds = from_wrench_qp(Wd, wc_v, has_box, preload, tlo, thi,
                                         F, wa, binding, scratch)  # fmt: skip
                 if ds == DIST_PYTHON:
