@@ -55,7 +55,7 @@ import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
 from study.core.bands import BAND, BAND_ANGLE, band_words, rotational  # noqa: E402
-from study.core.record import Record  # noqa: E402
+from study.core.record import Record, RecordError  # noqa: E402
 from study.core.resultsio import ResultsError, read_manifest, read_resolved_config  # noqa: E402
 
 from . import claims as C  # noqa: E402
@@ -450,9 +450,8 @@ def _has_angles(paths) -> bool:
     :func:`study.core.bands.rotational`): the captions then name the band in radians too."""
     for p in paths:
         try:
-            with np.load(p, allow_pickle=False) as data:
-                meta = json.loads(str(data["_meta"]))
-        except Exception:  # a missing or unreadable record: its figure says so, not the caption
+            meta = Record.read_meta(p)
+        except RecordError:  # a missing or unreadable record: its figure says so, not the caption
             continue
         n = len(((meta.get("rig") or {}).get("dof_names")) or ())
         return bool(rotational(meta, n).any())

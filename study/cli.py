@@ -21,7 +21,8 @@ import numpy as np
 from reports.errors import ReportError
 
 from .core import interrupts
-from .core.record import RecordError
+from .core.bands import BAND, BAND_ANGLE
+from .core.record import Record, RecordError
 from .core.resultsio import ResultsError, check_target
 from .loop import SimulationError
 from .runs.runner import DEFAULT_RUN_TIMEOUT, MAX_JOBS, RunnerError
@@ -192,20 +193,17 @@ def _print_ending(results, pdf: Path | None, resolved=None) -> None:
         verdict = verdict_lines(results.out)
     except (ValueError, OSError) as exc:  # a claim the summary cannot answer: say so, go on
         verdict = [f"claims: not evaluated ({_one_line(str(exc))})"]
-    if not verdict and resolved is not None and not resolved.study.claims:
-        from .runs.console import case_only_keys, result_table
+    from .runs.console import case_only_keys, chatter_line, result_table
 
-        verdict = result_table(
-            results.rows,
-            [c for c in results.columns if c in set(resolved.sweep_keys)],
-            case_only_keys(resolved.document.get("sweep")),
-            _dof_units(results),
-        )
+    sweep_keys, case_keys = [], []
+    if resolved is not None:
+        sweep_keys = [c for c in results.columns if c in set(resolved.sweep_keys)]
+        case_keys = case_only_keys(resolved.document.get("sweep"))
+    if not verdict and resolved is not None and not resolved.study.claims:
+        verdict = result_table(results.rows, sweep_keys, case_keys, _dof_units(results))
     for line in verdict:
         print(line)
-    from .runs.console import chatter_line
-
-    line = chatter_line(results.rows)
+    line = chatter_line(results.rows, sweep_keys, case_keys)
     if line:
         print(line)
     print(f"summary: {results.out / 'summary.csv'}")
@@ -216,17 +214,12 @@ def _print_ending(results, pdf: Path | None, resolved=None) -> None:
 def _dof_units(results) -> dict[str, str]:
     """DOF name -> unit of the study's rig(s), from each rig's first record ({} if none is
     readable: every DOF is then shown in m)."""
-    import json
-
-    import numpy as np
-
     out: dict[str, str] = {}
     firsts = {r.get("rig"): r for r in reversed(results.rows) if r.get("status") == "ok"}
     for row in firsts.values():
         try:
-            with np.load(results.out / "runs" / f"{row['id']}.npz", allow_pickle=False) as data:
-                rig = json.loads(str(data["_meta"])).get("rig") or {}
-        except Exception:  # a record that cannot be read: its DOF stay in m
+            rig = Record.read_meta(results.out / "runs" / f"{row['id']}.npz").get("rig") or {}
+        except RecordError:  # a record that cannot be read: its DOF stay in m
             continue
         names, units = rig.get("dof_names") or [], rig.get("dof_units") or []
         if len(names) == len(units):
@@ -467,13 +460,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("record", help="run record (.npz)")
     p.add_argument("--out", help="figure file to write (.png, .pdf or .svg); default: show it")
     p.add_argument(
-        "--band", type=float, default=0.01, help="recovery band for the marks, m (default 0.01)"
+        "--band", type=float, default=BAND, help=f"recovery band for the marks, m (default {BAND})"
     )
     p.add_argument(
         "--band-angle",
         type=float,
-        default=0.02,
-        help="recovery band for the marks of a rigid platform's angles, rad (default 0.02)",
+        default=BAND_ANGLE,
+        help=f"recovery band for the marks of a rigid platform's angles, rad "
+        f"(default {BAND_ANGLE})",
     )
     p.set_defaults(func=_cmd_plot)
 

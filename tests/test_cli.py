@@ -434,8 +434,8 @@ def test_chattering_runs_are_named_at_the_end_of_a_run():
         {"label": "PD", "case": "c", "seed": 0, "status": "ok", "chattering": 0.0, "chatter": 2.0},
         {"label": "X", "case": "c", "seed": 0, "status": "diverged", "chattering": 1.0},
     ]
-    line = chatter_line(rows)
+    line = chatter_line(rows, ["seed"])  # named as run_name names them
     assert line.startswith("chattering: 2 of 4 run(s)")
     assert line.index("LQR / c / seed=0 (90 weights/s)") < line.index("ENV / c / seed=1 (20")
     assert "PD" not in line and "X /" not in line
-    assert chatter_line(rows[2:]) == ""
+    assert chatter_line(rows[2:], ["seed"]) == ""

@@ -220,3 +220,16 @@ def test_a_bad_layout_is_one_line_naming_the_file(tmp_path, layout, why):
         Record.load(path)
     msg = str(info.value)
     assert str(path) in msg and why in msg and "\n" not in msg
+
+
+def test_read_meta_is_the_loaded_records_metadata(tmp_path):
+    """Record.read_meta (the reports' and the CLI's look at a run's rig) gives what a full
+    load gives, and a file that is no record is a RecordError naming it."""
+    rec = simulate(two_cable(), None, ComputedTorquePD(), Constant([0.0, 0.8]), 0.05)
+    path = rec.save(tmp_path / "runs" / "a.npz")
+    assert Record.read_meta(path) == Record.load(path).meta
+    assert Record.read_meta(path)["rig"]["dof_names"] == ["x", "z"]
+    bad = tmp_path / "b.npz"
+    bad.write_bytes(b"not a zip")
+    with pytest.raises(RecordError, match="b.npz"):
+        Record.read_meta(bad)

@@ -243,6 +243,26 @@ class Record:
                     raise bad(f"array {k} has shape {arrays[k].shape}, {ref} has {n} rows")
         return cls(arrays, status, message, meta)
 
+    @staticmethod
+    def read_meta(path: str | os.PathLike) -> dict:
+        """Only the metadata of the record file at ``path`` (its rig, run id...), without
+        reading its arrays: what a report needs to know of a run before drawing it.
+
+        Raises
+        ------
+        RecordError
+            The file cannot be read, or holds no metadata mapping.
+        """
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                meta = json.loads(str(data["_meta"]))
+        except Exception as exc:  # missing, cut short, no _meta, not JSON
+            raise RecordError(f"{path}: no readable metadata ({type(exc).__name__})") from None
+        if not isinstance(meta, dict):
+            raise RecordError(f"{path}: its metadata is not a mapping")
+        return meta
+
 
 class RecordError(ValueError):
     """A record file that cannot be read, or a record target that must not be written."""

@@ -263,14 +263,19 @@ def result_table(
     return lines
 
 
-def chatter_line(rows: Sequence[dict]) -> str:
+def chatter_line(
+    rows: Sequence[dict], sweep_keys: Sequence[str] = (), case_keys: Iterable[str] = ()
+) -> str:
     """``chattering: K of N runs ...`` when some finished run's command chatters (the
-    ``chattering`` flag of :mod:`study.runs.chatter`), worst first; ``""`` when none does."""
+    ``chattering`` flag of :mod:`study.runs.chatter`), worst first, each named as by
+    :func:`run_name`; ``""`` when none does."""
+    case_keys = list(case_keys)
     flagged = []
     for row in rows:
         try:
             if row.get("status") == "ok" and float(row.get("chattering", 0.0)) >= 0.5:
-                flagged.append((float(row.get("chatter", float("nan"))), _label(row)))
+                name = run_name(row, sweep_keys, case_keys)
+                flagged.append((float(row.get("chatter", float("nan"))), name))
         except (TypeError, ValueError):
             continue
     if not flagged:
@@ -282,13 +287,3 @@ def chatter_line(rows: Sequence[dict]) -> str:
         f"chattering: {len(flagged)} of {len(rows)} run(s), the command reverses on most control "
         f"steps (docs/metrics.md): {names}{more}"
     )
-
-
-def _label(row: dict) -> str:
-    """``label / case / seed=s``: enough to find a run in the summary."""
-    parts = [str(row.get("label") or row.get("controller") or "?")]
-    if row.get("case"):
-        parts.append(str(row["case"]))
-    if row.get("seed") not in (None, "", "nan"):
-        parts.append(f"seed={row['seed']}")
-    return " / ".join(parts)

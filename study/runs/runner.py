@@ -928,7 +928,7 @@ def run_study(
             results = _run_local(todo, jobs, fn, timeout)
         else:
             results = _run_dask(todo, jobs, scheduler, cluster_kwargs, fn, timeout)
-        bar = _progress(len(resolved.runs), n_resumed, progress)
+        bar = _progress(len(resolved.runs), n_resumed, shown)
         failed = sum(r["status"] != "ok" for r in rows.values())
         interrupted = True
         try:

@@ -17,7 +17,7 @@ import numpy as np
 
 from plants.rigid import RigidRig
 
-from ..core.bands import BAND_ANGLE
+from ..core.bands import BAND, BAND_ANGLE
 from ..core.record import Record
 from ..schemas.effects import build_effects
 from ..schemas.scenario import Scenario, located
@@ -55,7 +55,7 @@ class Task:
     study: str
     label: str
     save_to: Path | None = None
-    band: float = 0.01
+    band: float = BAND
     band_angle: float = BAND_ANGLE
 
     @property

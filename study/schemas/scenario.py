@@ -473,13 +473,10 @@ class Scenario(Strict):
             lambda: self._check_start(rig, reference, file, lines),
         )
         if file != "<dict>":
-            end = reference.moves_until()
-            if end is not None and end > self.duration:
-                # A run cut off mid-move: recovery and settling are then never reached.
-                _warn_once(
-                    f"note: {file}: runs of {self.duration:g} s end before the reference's last "
-                    f"move does (t={end:g} s): recovery and settling after it are not measured"
-                )
+            parts.once(
+                ("moves", ref_key, self.duration),
+                lambda: self._note_cut_move(reference, file),
+            )
         if file != "<dict>":
             # Warned at load, for a scenario read from a file; a study's workers rebuild its
             # checked scenarios from dicts and only record the warning (see run()).
@@ -509,6 +506,16 @@ class Scenario(Strict):
                     f"dt {self.dt} s",
                 )
         return rig, limits, controller, reference
+
+    def _note_cut_move(self, reference, file: str) -> None:
+        """A note when the runs end before the reference's last move does: recovery and
+        settling after it are then never reached."""
+        end = reference.moves_until()
+        if end is not None and end > self.duration:
+            _warn_once(
+                f"note: {file}: runs of {self.duration:g} s end before the reference's last "
+                f"move does (t={end:g} s): recovery and settling after it are not measured"
+            )
 
     def _check_start(self, rig, reference, file: str, lines: dict) -> None:
         """The reference fits the rig, and the run starts inside the rig's frame."""
