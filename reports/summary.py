@@ -239,6 +239,8 @@ def _chatter_sentence(rows: Sequence[Mapping], label_key: str | None, rig_key: s
 
     def name(r: Mapping) -> str:
         where = [str(r.get(k)) for k in (rig_key, "case") if k and r.get(k) not in (None, "")]
+        if r.get("seed") not in (None, "", "nan"):  # the seeds of one setup: tell them apart
+            where.append(f"seed {r['seed']}")
         per = _num(r.get("chatter"))
         rate = f"{per:.3g} weights/s" if per is not None else "?"
         return f"{r.get(label_key) if label_key else r.get('id')} ({', '.join(where + [rate])})"
