@@ -355,6 +355,9 @@ class EnvelopeController(Controller):
     def _finish_compiled(self, signals: dict, t_ctrl: np.ndarray) -> None:
         # What step() keeps about a run, from the compiled run's signals.
         viol = signals["violation"] > 0.5
+        if not viol.any():  # no violation (most runs): nothing to look at step by step
+            self.violations = ViolationSummary(per_dof=np.zeros(viol.shape[1], int))
+            return
         excess = signals["excess"]
         s = ViolationSummary(per_dof=viol.sum(0).astype(int))
         for j in np.flatnonzero(viol.any(1)):

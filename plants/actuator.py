@@ -15,6 +15,7 @@ The tension bounds are the rig's ``tension_min`` (cables only pull) intersected 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -83,18 +84,17 @@ def box_bounds(limits: Limits, n_dof: int, t: float) -> tuple[np.ndarray, np.nda
 
 
 def _rows(v: np.ndarray, K: int, width: int) -> np.ndarray:
-    """A fresh (K, width) array of ``v`` in every row (``broadcast_to(...).copy()``, cheaper)."""
-    out = np.empty((K, width))
-    out[:] = v
-    return out
+    """``v`` as every row of a (K, width) array: a read-only broadcast view (no copy; a
+    bound constant in time is one row of data)."""
+    return np.broadcast_to(v, (K, width))
 
 
 def bounds_on_grid(limits: Limits, rig: Rig, t: np.ndarray) -> tuple[np.ndarray, ...]:
     """The bounds of :func:`tension_bounds` and :func:`box_bounds` at every time of ``t``.
 
     Returns ``(tension_lower, tension_upper, box_lower, box_upper)``, each (K, n_cables) or
-    (K, n_dof) N, with the arithmetic of the per-time functions (a constant bound is
-    evaluated once and broadcast into a fresh array).
+    (K, n_dof) N, with the arithmetic of the per-time functions. A bound constant in time is
+    evaluated once and given as a read-only broadcast view of that row (stride 0 along K).
     """
     K, n, m = len(t), rig.n_dof, rig.n_cables
     tmin = np.full(m, rig.tension_min)
@@ -221,10 +221,37 @@ def on_bound(value: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndar
 
 def _near(value: np.ndarray, bound: np.ndarray) -> np.ndarray:
     """Elementwise: is ``value`` on the finite ``bound`` (to 1e-6 relative)?"""
+    if (
+        value.ndim == 2
+        and bound.ndim == 2
+        and len(bound)
+        and (len(bound) == 1 or not bound.strides[0])
+    ):
+        return _near_row(value, bound[0])
     finite = np.isfinite(bound)
     if not finite.any():  # no finite bound (an open side of the box): skip the arithmetic
         return np.zeros(np.broadcast_shapes(np.shape(value), finite.shape), bool)
     return finite & (np.abs(value - bound) <= CHANGE_TOL * (1.0 + np.abs(bound)))
+
+
+def _near_row(value: np.ndarray, row: np.ndarray) -> np.ndarray:
+    """:func:`_near` of a (K, c) ``value`` and a bound constant in time, (c,): one column at a
+    time (numpy broadcasts a (1, c) row over K rows c values at a time, far slower), an
+    infinite bound's column left False without arithmetic."""
+    out = np.zeros(value.shape, bool)
+    for j, b in enumerate(row.tolist()):
+        if math.isfinite(b):
+            out[:, j] = np.abs(value[:, j] - b) <= CHANGE_TOL * (1.0 + abs(b))
+    return out
+
+
+def _any_column(flags: np.ndarray) -> np.ndarray:
+    """``flags.any(axis=1)`` of a (K, c) bool array with few columns, one column at a time
+    (numpy reduces a short inner axis row by row: about 20 times slower)."""
+    out = flags[:, 0].copy()
+    for j in range(1, flags.shape[1]):
+        out |= flags[:, j]
+    return out
 
 
 def at_limit(
@@ -262,7 +289,7 @@ def at_limit(
     flags = on_bound(w_applied, box_lower, box_upper)
     if rig.n_cables == rig.n_dof and len(x):
         cable = on_bound(tension, tension_lower, tension_upper)  # (K, m)
-        rows = np.flatnonzero(cable.any(axis=1))  # only the steps with a cable on a bound
+        rows = np.flatnonzero(_any_column(cable))  # only the steps with a cable on a bound
         if rows.size:
             if hasattr(rig, "attachments"):  # rigid platform: column j of W(x) per step
                 u = np.swapaxes(rig.wrench_matrix(x[rows, : rig.n_dof], check=False), 1, 2)

@@ -138,11 +138,30 @@ class Quintic(Reference):
     def _eval(self, t):
         T = self.t1 - self.t0
         tau = np.clip((t - self.t0) / T, 0.0, 1.0)
+        col = tau[:, 0]
+        if col.size > 64 and col[0] <= col[-1] and (np.diff(col) >= 0).all():
+            # A time grid (sorted): the polynomials only on the move itself, the rest of the
+            # run held at tau = 0 and 1, with the values of the same arithmetic.
+            i0 = np.searchsorted(col, 0.0, side="right")  # the first tau > 0
+            i1 = np.searchsorted(col, 1.0, side="left")  # the first tau == 1
+            ends = self._poly(np.array([[0.0], [1.0]]), T)
+            out = tuple(np.empty_like(tau) for _ in range(3))
+            mid = self._poly(tau[i0:i1], T)
+            for o, e, m in zip(out, ends, mid, strict=True):
+                o[:i0], o[i0:i1], o[i1:] = e[0], m, e[1]
+            s, ds, dds = out
+        else:
+            s, ds, dds = self._poly(tau, T)
+        d = self.end - self.start
+        return self.start + d * s, d * ds, d * dds
+
+    @staticmethod
+    def _poly(tau, T):
+        """The quintic's shape and its first two derivatives at ``tau`` (K, 1) in [0, 1]."""
         s = tau**3 * (10 - 15 * tau + 6 * tau**2)
         ds = 30 * tau**2 * (1 - tau) ** 2 / T
         dds = 60 * tau * (1 - tau) * (1 - 2 * tau) / T**2
-        d = self.end - self.start
-        return self.start + d * s, d * ds, d * dds
+        return s, ds, dds
 
     def moves_until(self) -> float | None:
         return float(self.t1)

@@ -134,3 +134,49 @@ def test_box_correction_of_held_tensions_keeps_their_internal_force():
     assert act.w_applied[0] == pytest.approx(w[0], abs=1e-9)
     assert np.abs(act.tension - F).max() < 0.5  # a correction, not a redistribution
     assert act.binding[1] and not act.binding[0]
+
+
+def test_quintic_on_a_grid_matches_each_time_alone():
+    """A sorted grid takes the move's polynomials only between t0 and t1 (the rest filled with
+    the held values): every sample, signed zeros included, is what the time alone gives."""
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        t0 = rng.uniform(-1.0, 3.0)
+        q = Quintic(rng.normal(size=2), rng.normal(size=2), t0, t0 + rng.uniform(0.01, 3.0))
+        grid = np.concatenate(([t0, q.t1], np.arange(rng.integers(100, 2000)) * 2e-3))
+        grid.sort()
+        on_grid = q.sample(grid)
+        alone = [q.sample(t) for t in grid]  # a scalar: the plain formula
+        for name in ("p", "v", "a"):
+            want = np.array([getattr(s, name) for s in alone])
+            assert getattr(on_grid, name).tobytes() == want.tobytes(), name
+
+
+def test_at_limit_with_bounds_constant_in_time():
+    """bounds_on_grid's constant bounds are broadcast rows: the delivered force on a bound is
+    flagged in its own DOF (and an open side never), as with the bounds written out."""
+    from plants.actuator import at_limit, bounds_on_grid
+
+    rig = two_cable()
+    lims = Limits(box=BoxLimit([-np.inf, 28.9], [np.inf, 29.42]))
+    K = 200
+    tlo, thi, blo, bhi = bounds_on_grid(lims, rig, np.arange(K) * 1e-3)
+    assert blo.strides[0] == 0 and blo.shape == (K, 2)
+    rng = np.random.default_rng(0)
+    w = rng.uniform(-5.0, 40.0, (K, 2))
+    w[::7, 1] = 29.42  # on the upper bound of z
+    w[3::11, 1] = 28.9  # on its lower bound
+    w[::5, 0] = 29.42  # x has no bound: never flagged
+    x = np.tile([0.0, 0.7], (K, 1))
+    F = rng.uniform(1.0, 50.0, (K, rig.n_cables))
+    F[::13, 0] = tlo[0, 0]  # a cable on its lower bound: flags the DOF it pulls along
+    got = at_limit(rig, x, w, blo, bhi, F, tlo, thi)
+    full = at_limit(rig, x, w, *(np.array(b) for b in (blo, bhi)), F, np.array(tlo), np.array(thi))
+    np.testing.assert_array_equal(got, full)
+    want_z = np.zeros(K, bool)
+    want_z[::7] = want_z[3::11] = True
+    u = (rig.anchors[0] - x[0]) / np.linalg.norm(rig.anchors[0] - x[0])
+    cable = np.zeros(K, bool)
+    cable[::13] = True
+    np.testing.assert_array_equal(got[:, 1], want_z | (cable & (abs(u[1]) > 1e-3)))
+    np.testing.assert_array_equal(got[:, 0], cable & (abs(u[0]) > 1e-3))

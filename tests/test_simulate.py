@@ -427,3 +427,42 @@ def test_held_command_on_the_bound_binds_for_the_whole_period():
     t_lim = {h: r.limit_active[:, 1].sum() * 1e-3 for h, r in runs.items()}
     assert t_lim["wrench"] > 0.5
     assert abs(t_lim["tension"] - t_lim["wrench"]) < 0.1 * t_lim["wrench"]
+
+
+def test_the_loops_observation_is_an_observation():
+    """The loop builds each Observation without the frozen dataclass's __init__ (a cost per
+    control step): it must be the same object, frozen, with nothing skipped."""
+    import dataclasses
+
+    from controllers.base import Observation
+    from study.loop.run import observation
+
+    assert not hasattr(Observation, "__post_init__")  # nothing for the fast path to skip
+    args = (3, 0.25, np.ones(2), np.zeros(2), "ref", np.full(2, 2.0), np.full(2, 5.0))
+    fast, slow = observation(*args), Observation(*args)
+    assert type(fast) is Observation
+    for f in dataclasses.fields(Observation):
+        assert getattr(fast, f.name) is getattr(slow, f.name), f.name
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fast.t = 1.0
+
+    seen = []
+
+    class Spy(Controller):
+        name = "spy"
+
+        def reset(self, ctx):
+            self.w = ctx.rig.hover_wrench
+
+        def step(self, obs):
+            seen.append((obs.k, obs.t, obs.p.copy(), obs.ref.p.copy()))
+            return Command(self.w)
+
+    rig, ref = two_cable(), Quintic([0.0, 0.78], [0.05, 0.8], 0.0, 0.2)
+    for compiled in (True, False):
+        seen.clear()
+        rec = simulate(rig, None, Spy(period=0.01), ref, 0.05, compiled=compiled)
+        assert [s[0] for s in seen] == list(range(5))
+        np.testing.assert_array_equal([s[1] for s in seen], rec.t_ctrl)
+        np.testing.assert_array_equal([s[2] for s in seen], rec.x[::10])
+        np.testing.assert_array_equal([s[3] for s in seen], rec.xd[::10])

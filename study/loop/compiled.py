@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from controllers.base import Command, Controller, Observation
+from controllers.base import Command, Controller
 from plants import Rig
 from plants.actuator import bounds_on_grid, on_bound
 from plants.rig import RigGeometryError
@@ -46,6 +46,7 @@ from .run import (
     _row,
     actuate_command,
     distribution_model,
+    observation,
     singular_message,
     step_controller,
 )
@@ -130,7 +131,6 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
     geo = np.concatenate(([1.0 / rig.mass], rig.g_vec, centre, half, [run.dt], std))
     preload = np.empty(m)
     preload[:] = np.asarray(rig.preload, float)  # a number or one per cable
-    refpv = np.ascontiguousarray(np.hstack((run.ref.p, run.ref.v)))
     noise = np.zeros((1, 2 * n)) if sensor.noise is None else sensor.noise
     n_sig = 0 if law is None else len(law.signals)
     L = kn.layout(n, m, n_sig)
@@ -147,13 +147,17 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
         sig, n_code = (n_sig * J * n,), J
     arrays = {
         "geo": geo, "anchors": rig.anchors, "preload": preload, "tb": tb, "bb": bb,
-        "refpv": refpv, "noise": noise, "lawp": lawp, "laws": laws, "st": st, "rec": (n_rec,),
+        "refpv": (K, 2 * n), "noise": noise, "lawp": lawp, "laws": laws, "st": st, "rec": (n_rec,),
         "sig": sig, "dist": dist, "danchors": danchors, "pp": plant.pp, "pa": plant.pa,
         "ptab": plant.ptab, "pst": plant.pst, "sp": sensor.sp, "sst": sensor.sst,
     }  # fmt: skip
     ib, fb, views = kn.pack_args(cfg, arrays, n_code)
     # What the kernel writes, read back through the buffers' views.
     st, rec, sig, code = views["st"], views["rec"], views["sig"], views["code"]
+    refpv = views["refpv"]  # [p, v] of the reference: filled a column at a time (an hstack of
+    for i in range(n):  # two (K, n) arrays copies n values per call, K calls)
+        refpv[:, i] = run.ref.p[:, i]
+        refpv[:, n + i] = run.ref.v[:, i]
     plant.pst, sensor.sst = views["pst"], views["sst"]
     # The first call for these argument types compiles the kernel or loads it from the disk
     # cache (seconds): made here, with no step to take (k0 = K), so that the kernel time that a
@@ -162,7 +166,9 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
     advance = _entry_point(kn.advance)
     k, mode, status, message = 0, kn.MODE_FRESH, "ok", ""
     # the state's slices, looked up once (a Python controller is called every period)
-    s_state, s_wl, s_fl = L["state"], L["w_last"], L["f_last"]
+    s_wl, s_fl = L["w_last"], L["f_last"]
+    s_p = slice(L["state"].start, L["state"].start + n)  # the position p and velocity v
+    s_v = slice(L["state"].start + n, L["state"].start + 2 * n)
     s_kind, c0 = L["kind"].start, L["cmd"].start
     readable_steps = 0
     t_kernel = 0.0
@@ -182,9 +188,8 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
             message = f"t={t:.6g} s: {why}"
             break
         if rc == kn.NEED_COMMAND:
-            state = st[s_state]
-            p_obs, v_obs = run.sensor.observe(j, t, state[:n], state[n:])
-            obs = Observation(
+            p_obs, v_obs = run.sensor.observe(j, t, st[s_p], st[s_v])
+            obs = observation(
                 j, t, p_obs, v_obs, _row(run.ref, k), st[s_wl].copy(), st[s_fl].copy()
             )
             cmd, message = step_controller(run, obs, j, t)

@@ -9,6 +9,7 @@ for both; ``meta["loop"]`` says which loop ran and why.
 
 from __future__ import annotations
 
+import math
 import time
 import traceback
 from collections.abc import Mapping
@@ -19,6 +20,7 @@ import numpy as np
 from controllers.base import Command, ControlContext, Controller, Observation, Signal
 from plants import Actuator, Limits, Reference, Rig
 from plants.actuator import at_limit, bounds_on_grid, on_bound
+from plants.references import RefSample
 from plants.rig import MIN_CABLE_LENGTH as MIN_LENGTH
 from plants.rig import RigGeometryError
 from plants.rigid import RigidRig
@@ -382,7 +384,7 @@ def run_readable(run: Run) -> tuple[int, str, str]:
         if k % ratio == 0:
             j = k // ratio
             p_obs, v_obs = sensor.observe(j, t, p, v)
-            obs = Observation(j, t, p_obs, v_obs, _row(ref, k), w_last, f_last)
+            obs = observation(j, t, p_obs, v_obs, _row(ref, k), w_last, f_last)
             cmd, message = step_controller(run, obs, j, t)
             if cmd is None:
                 status = "controller_error"
@@ -474,8 +476,22 @@ def singular_message(rig: Rig, p: np.ndarray, W: np.ndarray) -> str:
     )
 
 
-def _row(ref, k):
+def _row(ref: RefSample, k: int) -> RefSample:
+    """The reference at plant step ``k``: rows of the run's reference arrays."""
     return type(ref)(ref.p[k], ref.v[k], ref.a[k])
+
+
+_new = object.__new__
+
+
+def observation(j, t, p, v, ref, w_applied, tension) -> Observation:
+    """``Observation(j, t, p, v, ref, w_applied, tension)``; a Python controller gets one every
+    control step."""
+    obs = _new(Observation)
+    # The frozen dataclass's __init__ sets each field through object.__setattr__ (about 1 us a
+    # control step): the fields go into the instance's dict directly, as given.
+    obs.__dict__.update(k=j, t=t, p=p, v=v, ref=ref, w_applied=w_applied, tension=tension)
+    return obs
 
 
 def step_controller(run: Run, obs: Observation, j: int, t: float) -> tuple[Command | None, str]:
@@ -533,7 +549,7 @@ def _check_command(cmd: Command, n: int, m: int) -> str:
         return f"command status must be a string, got {cmd.status!r}"
     if value.shape != (want,):
         return f"{cmd.kind} command has shape {value.shape}, expected ({want},)"
-    if not np.isfinite(value).all():
+    if not all(map(math.isfinite, value.tolist())):  # (np.isfinite(value).all(): 4x the cost)
         return f"{cmd.kind} command is not finite: {value.tolist()}"
     return ""
 
@@ -606,10 +622,11 @@ def finish(run: Run, k_done: int, status: str, message: str, loop: dict) -> Reco
     recorded = getattr(run.sensor, "recorded", None)
     if callable(recorded):
         arrays.update({name: np.asarray(a)[:j_done] for name, a in recorded().items()})
-    held = np.arange(k_done) // ratio
     for name, sig in run.declared.items():
         if sig.plant_rate and name in signals:
-            arrays[name] = signals[name][held]
+            # held over each control period: row k is the signal of control step k // ratio
+            src = signals[name]
+            arrays[name] = src if ratio == 1 else np.repeat(src, ratio, axis=0)[:k_done]
     info = dict(run.meta)
     if run.declared:
         info["signals"] = {name: s.describe() for name, s in run.declared.items()}
