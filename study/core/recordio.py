@@ -100,6 +100,8 @@ def _is_const(a: np.ndarray, sample: bytes | None = None) -> bool:
 def rows_equal(a: np.ndarray) -> bool:
     """Whether every row of ``a`` (at least 1-D, one row or more) has the first row's bytes
     (bit for bit: NaN payloads and signed zeros count)."""
+    if a.strides and a.strides[0] == 0:
+        return True  # a broadcast row (e.g. a bound constant in time): one row in memory
     if a.nbytes > _MEMCMP_BELOW:
         # The rows as unsigned words, each compared with the first: no copy of the array,
         # where tobytes() and the repeated row of the memcmp below would copy it twice.

@@ -234,11 +234,14 @@ def run_compiled(run: Run) -> tuple[tuple[int, str, str], dict]:
         for i, name in enumerate(law.signals):
             run.signals[name] = sig[i * J * n : (i + 1) * J * n].reshape(J, n)
         texts = A["ctrl_status"]
-        # The labels in the record's text type, so that take() writes them in place; a run
-        # with one status throughout (most) is one fill, not a gather of 24 x 4 bytes a step.
+        # The labels in the record's text type, so that take() writes them in place.
         labels = np.asarray(law.statuses, texts.dtype)
         codes = code[:j_done]
-        if j_done and codes.min() == codes.max():
+        if j_done == J and codes.min() == codes.max():
+            # One status throughout (most runs): a read-only row of it, broadcast (the texts
+            # are 96 bytes a step that the record stores as one label anyway).
+            A["ctrl_status"] = np.broadcast_to(labels[codes[0] : codes[0] + 1], (J,))
+        elif j_done and codes.min() == codes.max():
             texts[:j_done] = labels[codes[0]]
         else:
             np.take(labels, codes, out=texts[:j_done])

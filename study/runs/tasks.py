@@ -20,7 +20,7 @@ from plants.rigid import RigidRig
 from ..core.bands import BAND, BAND_ANGLE
 from ..core.record import Record
 from ..schemas.effects import build_effects
-from ..schemas.scenario import Scenario, located
+from ..schemas.scenario import BuiltParts, Scenario, located
 
 __all__ = ["Task", "Result", "run_scenario"]
 
@@ -98,6 +98,20 @@ class Result:
         return cls(task.id, None, status, message, wall)
 
 
+#: The parts of checked scenarios (a study's runs) built in this process: a sweep's runs share
+#: rigs, limits and references (frozen objects), so a worker builds each distinct one once.
+_PARTS = BuiltParts()
+#: Parts kept at most, then the store starts again (a long sweep of distinct set-ups).
+PARTS_MAX = 1024
+
+
+def _worker_parts() -> BuiltParts:
+    global _PARTS
+    if len(_PARTS) > PARTS_MAX:
+        _PARTS = BuiltParts()
+    return _PARTS
+
+
 def run_scenario(
     scenario: Scenario,
     file: str = "<dict>",
@@ -124,7 +138,8 @@ def run_scenario(
     from .. import loop  # looked up at call time: the bench patches loop.simulate
 
     lines = dict(lines or {})
-    rig, limits, controller, reference = scenario.build(file, lines, checked=checked)
+    parts = _worker_parts() if checked else None
+    rig, limits, controller, reference = scenario.build(file, lines, parts, checked=checked)
     x0 = None if scenario.x0 is None else np.asarray(scenario.x0, dtype=float)
     dump = scenario.model_dump(mode="json")
     info = {"scenario": dump}

@@ -588,6 +588,10 @@ class BuiltParts:
         self._checked: set[tuple] = set()
         self._warnings: dict[str, list[str]] = {}
 
+    def __len__(self) -> int:
+        """Parts held (built and checks made)."""
+        return len(self._parts) + len(self._checked)
+
     @property
     def workspace_checked(self) -> int:
         """Distinct set-ups whose workspace was checked."""
