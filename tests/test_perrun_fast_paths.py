@@ -215,3 +215,38 @@ def test_a_study_run_built_at_load_gives_the_same_record_without_its_checks():
         assert {k: v for k, v in a.meta.items() if k != "loop"} == {
             k: v for k, v in b.meta.items() if k != "loop"
         }
+
+
+def test_a_worker_reuses_parts_only_for_equal_values(tmp_path):
+    """A worker keeps the rigs, limits and references it built (study.runs.tasks): runs of
+    different values in one process each get their own, and the store starts again when full."""
+    from study.runs import tasks as T
+    from study.runs.runner import execute_run
+    from study.schemas.scenario import validate_scenario
+
+    def task(mass, upper, end):
+        spec = validate_scenario(
+            {
+                "rig": {"preset": "one_cable", "mass": mass},
+                "limits": {"box": {"lower": [None], "upper": [upper]}},
+                "reference": {"kind": "quintic", "start": 0.5, "end": end, "t0": 0.1, "t1": 0.4},
+                "controller": {"name": "envelope", "params": {"preset": "one_cable"}},
+                "duration": 0.5,
+            }
+        )
+        return T.Task(f"m{mass}u{upper}e{end}", spec, "s", "ENV")
+
+    combos = [(0.5, 5.2, 1.2), (0.6, 5.2, 1.2), (0.5, 6.0, 1.2), (0.5, 5.2, 1.3), (0.5, 5.2, 1.2)]
+    for mass, upper, end in combos:
+        rec = execute_run(task(mass, upper, end)).record
+        assert rec.meta["rig"]["mass"] == mass
+        assert rec.box_upper[0, 0] == upper
+        assert rec.xd[-1, 0] == end
+    old = T.PARTS_MAX
+    try:
+        T.PARTS_MAX = 2
+        first = T._worker_parts()
+        execute_run(task(0.7, 5.2, 1.2))
+        assert T._worker_parts() is not first  # more than PARTS_MAX parts: a new store
+    finally:
+        T.PARTS_MAX = old
