@@ -15,6 +15,10 @@ both:
   old against new (largest difference per array, relative to the array's own scale), their
   metrics to 9 significant digits, and a rerun of the new code bit for bit.
 
+With ``--baseline PATH`` (or ``CDR_BASELINE_TREE``; a source tree of commit 9c54e0e, the code
+issue 14 measured), :func:`machine_factor` times that code here: the issue's own numbers for it
+against this machine's give the factor by which this machine is slower, and the gates scaled.
+
 The old code runs in a subprocess with ``PYTHONPATH=PATH``; its records are loaded by the new
 :class:`~study.core.record.Record` (format 1 is read as before).
 """
@@ -278,10 +282,44 @@ def identity(old_tree: Path, quick: bool = False) -> list[dict]:
     return rows
 
 
-def bench_loop_gates(quick: bool = False, old: str | Path | None = None) -> list[dict]:
-    """The compiled loop's gates: envelope run, compile time, Python-controller overhead."""
+#: What issue 14 measured of the code before it (commit 9c54e0e) on the machine of its gates:
+#: the 20 s two-cable envelope run, s, and the loop's overhead per plant step for a Python
+#: controller at 10 ms, us (the middle of its "25-50 us").
+ISSUE_BASELINE = {"commit": "9c54e0e", "envelope_20s_s": 1.78, "overhead_us": 37.5}
+
+
+def machine_factor(baseline: str | Path, repeats: int = 3) -> dict:
+    """How much slower this machine is than the one issue 14's gates were measured on: the
+    code the issue measured (a source tree of :data:`ISSUE_BASELINE`'s commit) timed here,
+    against the issue's own numbers. The gates scaled by it say what they ask of this machine.
+
+    An estimate: the baseline's 20 s run is mostly Python and numpy, and a machine's speed on
+    that is not exactly its speed on compiled code or on the disk.
+    """
+    t = _timings(Path(baseline), repeats, None)
+    here = float(np.median(t["envelope_20s"]))
+    over = float(np.median(t["overhead_per_step"]) * 1e6)
+    f = here / ISSUE_BASELINE["envelope_20s_s"]
+    return {
+        "item": f"machine: the code issue 14 measured ({ISSUE_BASELINE['commit']}) timed here",
+        "run_ms": here * 1e3,
+        "step_us": over,
+        "gate": f"issue: {ISSUE_BASELINE['envelope_20s_s'] * 1e3:.0f} ms, 25-50 us",
+        "loop": f"this machine {f:.2f}x slower: gates 20 ms, 3 us, 20 s scale to "
+        f"{20 * f:.0f} ms, {3 * f:.1f} us, {20 * f:.0f} s",
+    }
+
+
+def bench_loop_gates(
+    quick: bool = False, old: str | Path | None = None, baseline: str | Path | None = None
+) -> list[dict]:
+    """The compiled loop's gates: envelope run, compile time, Python-controller overhead;
+    with ``baseline`` (or ``CDR_BASELINE_TREE``), :func:`machine_factor` too."""
     repeats = 3 if quick else 7
     rows = []
+    baseline = baseline or os.environ.get("CDR_BASELINE_TREE")
+    if baseline:
+        rows.append(machine_factor(baseline, 1 if quick else 3))
     trees = [("new", ROOT)]
     old = old or os.environ.get("CDR_OLD_TREE")
     if old:
@@ -329,11 +367,14 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(prog="python -m study.bench.loop", description=__doc__)
     ap.add_argument("--old", help="source tree of the previous code (enables the old numbers)")
+    ap.add_argument(
+        "--baseline", help="source tree of the code issue 14 measured (9c54e0e): machine factor"
+    )
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--no-identity", action="store_true", help="timings only")
     ap.add_argument("--json", help="also write the rows as JSON here")
     args = ap.parse_args(argv)
-    rows = bench_loop_gates(args.quick, args.old)
+    rows = bench_loop_gates(args.quick, args.old, args.baseline)
     if args.old and not args.no_identity:
         rows += identity(Path(args.old), args.quick)
     for r in rows:
