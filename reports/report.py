@@ -157,16 +157,92 @@ def _panel_key(r: Mapping, roles) -> str:
     return key
 
 
-def _panels(rows, roles) -> tuple[dict[str, dict[str, Mapping]], list[str]]:
+def _all_panels(rows, roles) -> dict[str, dict[str, Mapping]]:
     """``{panel name: {label: row}}``: per (rig, case, grid point), the first row of each
-    label."""
+    label, every panel."""
     lab_k = roles["label"]
     panels: dict[str, dict[str, Mapping]] = {}
     for r in rows:
         labels = panels.setdefault(_panel_key(r, roles), {})
         labels.setdefault(str(r.get(lab_k) or "run") if lab_k else "run", r)
+    return panels
+
+
+def _panels(
+    rows, roles, metric: str | None = None, picks: dict[str, list[str]] | None = None
+) -> tuple[dict[str, dict[str, Mapping]], list[str]]:
+    """The panels drawn (at most :data:`MAX_PANELS`) and the names of those left out: the
+    ones :func:`panel_picks` picked (``picks``, or computed from ``metric``) where the panels
+    are grid points, else the first ones."""
+    panels = _all_panels(rows, roles)
     names = list(panels)
+    if picks is None:
+        picks = panel_picks(panels, roles, metric)
+    if picks:
+        return {k: panels[k] for k in names if k in picks}, [k for k in names if k not in picks]
     return {k: panels[k] for k in names[:MAX_PANELS]}, names[MAX_PANELS:]
+
+
+def _budgets(sizes: Sequence[int], total: int) -> list[int]:
+    """``total`` panels shared among groups of ``sizes`` points: evenly, a group's unused
+    share passed on to the others in order."""
+    out = [0] * len(sizes)
+    left = total
+    while left > 0 and any(o < s for o, s in zip(out, sizes, strict=True)):
+        needy = [i for i, (o, s) in enumerate(zip(out, sizes, strict=True)) if o < s]
+        share = max(1, left // len(needy))
+        for i in needy:
+            give = min(share, sizes[i] - out[i], left)
+            out[i] += give
+            left -= give
+            if left == 0:
+                break
+    return out
+
+
+def panel_picks(panels, roles, metric: str | None) -> dict[str, list[str]]:
+    """When the panels are the points of a sweep.grid and more than :data:`MAX_PANELS`: the
+    ones to draw, each with the rules that picked it (:func:`reports.grid.pick_points`; per
+    rig and case, the panels shared among them), ``{panel name: reasons}``; ``{}`` when every
+    panel is drawn or the panels are not grid points.
+
+    The values ranked are the main metric (``metric``) of each point's reference controller
+    (the run its figures draw), of finished runs only.
+    """
+    from . import grid as G
+
+    params = roles.get("panel_params") or []
+    if len(panels) <= MAX_PANELS or not params:
+        return {}
+    case_k = next((p for p in roles["params"] if p.lower() == "case"), None)
+    groups: dict[tuple, list[str]] = {}
+    for pname, labels in panels.items():
+        r0 = next(iter(labels.values()))
+        rig = r0.get(roles["rig"]) if roles["rig"] else None
+        groups.setdefault((repr(rig), repr(r0.get(case_k)) if case_k else ""), []).append(pname)
+    if len(groups) >= MAX_PANELS:
+        return {}
+    budgets = _budgets([len(g) for g in groups.values()], MAX_PANELS)
+    st_k = roles["status"]
+    words = metric_label(metric)[0].split(" (")[0] if metric else ""
+    picks: dict[str, list[str]] = {}
+    for names, budget in zip(groups.values(), budgets, strict=True):
+        firsts = [next(iter(panels[n].values())) for n in names]
+        moving = [p for p in params if len({repr(r.get(p)) for r in firsts}) > 1]
+        axes = [G.grid_axis(firsts, p)["cells"] for p in moving]
+        coords = [tuple(ax.index(repr(r.get(p))) for ax, p in zip(axes, moving, strict=True))
+                  for r in firsts]  # fmt: skip
+        ref = _reference_label(panels[names[0]])
+        values = []
+        for n in names:
+            row = panels[n].get(ref)
+            ok = row is not None and (not st_k or str(row.get(st_k) or "ok") == "ok")
+            values.append(_f(row.get(metric)) if ok and metric else math.nan)
+        for k, reasons in G.pick_points(
+            coords, values, [len(a) for a in axes], budget, f"{words} of {ref}"
+        ):
+            picks[names[k]] = reasons
+    return picks
 
 
 def label_groups(labels: list[str], size: int = MAX_LABELS, first: str | None = None) -> list:
@@ -242,6 +318,10 @@ class FigJob:
     payload: dict = field(default_factory=dict)
     number: int = 0
     width: float = 0.0  # in, once drawn
+    #: Sentences the document prints before the figure (what it shows, with numbers).
+    lead: list[str] = field(default_factory=list)
+    #: What the figure shows, for the sentence that introduces ``lead``.
+    lead_what: str = ""
 
 
 def make_report(
@@ -315,12 +395,25 @@ def make_report(
         claims = C.evaluate_claims(C.parse_claims(config.get("claims")), rows)
     except ValueError as exc:
         raise ReportError(f"{results_dir / 'config.resolved.yaml'}: {exc}") from None
-    panels, left_out = _panels(rows, roles)
     err_col, settle_col = _glance_columns(rows, claims)
+    all_panels = _all_panels(rows, roles)
+    picks = panel_picks(all_panels, roles, err_col)
+    panels, left_out = _panels(rows, roles, err_col, picks)
     jobs_list = _plan(
-        results_dir, rows, roles, panels, palette, band, err_col, settle_col, claims, band_angle
+        results_dir,
+        rows,
+        roles,
+        panels,
+        palette,
+        band,
+        err_col,
+        settle_col,
+        claims,
+        band_angle,
+        picks=picks,
     )
-    jobs_list = _robustness_jobs(config, rows, panels, results_dir) + jobs_list
+    grid_jobs = _grid_jobs(config, rows, roles, err_col, results_dir)
+    jobs_list = _robustness_jobs(config, rows, panels, results_dir) + grid_jobs + jobs_list
     for k, j in enumerate(jobs_list, 1):
         j.number = k
     say(f"{len(rows)} runs, {len(panels)} panel(s), {len(jobs_list)} figures")
@@ -328,7 +421,10 @@ def make_report(
 
     tables = _write_tables(out, rows, roles)
     notes = [f"Figure {n} could not be drawn: {why}" for n, why in failed]
-    if left_out:
+    glance_note = ""
+    if left_out and picks:
+        glance_note = _picks_note(all_panels, panels, roles, err_col, bool(grid_jobs))
+    elif left_out:
         # Panel keys can carry whole references (JSON): name a few, shortened, not all.
         shown = [k if len(k) <= 40 else k[:37] + "..." for k in left_out[:6]]
         more = f" and {len(left_out) - len(shown)} more" if len(left_out) > len(shown) else ""
@@ -357,6 +453,7 @@ def make_report(
         settle_col,
         {n for n, _ in failed},
         formats,
+        glance_note,
     )
     doc, contents = _document(ctx)
     say("typesetting")
@@ -369,6 +466,149 @@ def make_report(
     atomic_write(out / "index.md", _index(ctx, gifs))
     say(f"made in {time.perf_counter() - t0:.1f} s")  # the caller prints the path
     return pdf_path
+
+
+def _dof_names(results_dir: Path, rows) -> tuple[str, ...] | None:
+    """The DOF names of the first readable record of ``rows`` (for axis labels "... on z")."""
+    for r in rows[:5]:
+        try:
+            meta = Record.read_meta(results_dir / "runs" / f"{_rid(r)}.npz")
+        except RecordError:
+            continue
+        names = (meta.get("rig") or {}).get("dof_names")
+        if names:
+            return tuple(names)
+    return None
+
+
+def _grid_jobs(config, rows, roles, err_col, results_dir) -> list[FigJob]:
+    """The heat maps of a two-key sweep.grid (:mod:`reports.grid`): per rig, the main metric
+    over the two keys, a panel per controller (and case, and any other swept setting), at most
+    :data:`reports.grid.MAX_HEAT_PANELS` a figure, one colour scale for the rig's figures."""
+    from . import grid as G
+
+    keys = G.grid_keys(config)
+    if not keys or not err_col or any(k not in rows[0] for k in keys):
+        return []
+    mlabel, scale = metric_label(err_col)
+    unit = mlabel.rsplit("(", 1)[-1].rstrip(")") if "(" in mlabel else ""
+    case_k = next((p for p in roles["params"] if p.lower() == "case"), None)
+    by_rig: dict[str, list[Mapping]] = {}
+    for r in rows:
+        rig = str(r.get(roles["rig"]) or "rig") if roles["rig"] else "rig"
+        by_rig.setdefault(rig, []).append(r)
+    jobs = []
+    for rig, rrows in by_rig.items():
+        others = [
+            p
+            for p in roles["params"]
+            if p not in keys
+            and p.lower() not in ("seed", "case")
+            and len({repr(r.get(p)) for r in rrows}) > 1
+            and not (case_k and C._lockstep(rrows, case_k, p))
+            and not any(C._lockstep(rrows, k, p) for k in keys)
+        ]
+        groups = ([case_k] if case_k and len({r.get(case_k) for r in rrows}) > 1 else []) + others
+        payload = G.heatmap_payload(
+            rrows,
+            keys,
+            (err_col, mlabel, scale),
+            label_key=roles["label"],
+            status_key=roles["status"],
+            group_keys=groups,
+            dof_names=_dof_names(results_dir, rrows),
+        )
+        if payload is None:
+            continue
+        vals = [v for p in payload["panels"] for row in p["values"] for v in row]
+        fin = [v for v in vals if math.isfinite(v)]
+        payload["range"] = [min(fin), max(fin)] if fin else None
+        chunks = [
+            payload["panels"][k : k + G.MAX_HEAT_PANELS]
+            for k in range(0, len(payload["panels"]), G.MAX_HEAT_PANELS)
+        ]
+        for n, chunk in enumerate(chunks):
+            part = {**payload, "panels": chunk}
+            name = f"heatmap_{_slug(rig)}" + (f"_{n + 1}" if len(chunks) > 1 else "")
+            jobs.append(
+                FigJob(
+                    name,
+                    _heatmap_caption(rig, part, len(by_rig) > 1),
+                    "glance",
+                    "heatmap",
+                    part,
+                    lead=G.grid_sentences(part, unit),
+                    lead_what=(
+                        f"{mlabel.split(' (')[0]} over {part['x']['words']} and "
+                        f"{part['y']['words']}"
+                        + (f" on the {rig.replace('_', '-')} rig" if len(by_rig) > 1 else "")
+                    ),
+                )
+            )
+    return jobs
+
+
+def _heatmap_caption(rig: str, payload: Mapping, name_rig: bool) -> str:
+    """What the heat map shows, its scales, and the runs drawn as failed (by status)."""
+    from . import grid as G
+
+    ax_x, ax_y, met = payload["x"], payload["y"], payload["metric"]
+
+    def axis(a, where: str) -> str:
+        how = [a["unit"]] if a["unit"] and a["numeric"] else []
+        how += ["log axis"] if a["scale"] == "log" else []
+        how += ["cells evenly spaced"] if a["scale"] == "category" and a["numeric"] else []
+        return f"{a['words']} ({', '.join([*how, where])})"
+
+    failed: dict[str, int] = {}
+    missing = 0
+    for p in payload["panels"]:
+        for srow, nrow in zip(p["status"], p["runs"], strict=True):
+            for st, n in zip(srow, nrow, strict=True):
+                if st == "":
+                    missing += 1
+                elif st != "ok":
+                    failed[st] = failed.get(st, 0) + n
+    rng = payload.get("range")
+    log = bool(rng and rng[0] > 0 and rng[1] / rng[0] >= G.LOG_COLOR_SPAN)
+    text = (
+        ("" if not name_rig else f"{rig.replace('_', '-')} rig: ")
+        + f"{met['label']} over {axis(ax_x, 'across')} and {axis(ax_y, 'up')}, a panel "
+        "per controller, on one colour scale"
+        + (" (logarithmic: the values span a factor of more than 100)" if log else "")
+        + "; dark is low."
+        + (
+            f" Each cell is the mean of its {payload['seeds']} seeds."
+            if payload["seeds"] > 1
+            else " Each cell is one run."
+        )
+    )
+    if failed:
+        text += (
+            " Grey, hatched: runs that did not finish ("
+            + ", ".join(
+                f"{st.replace('+', ' / ')}: {n} run{'s' * (n != 1)}" for st, n in failed.items()
+            )
+            + "), not coloured by what they measured until they stopped."
+        )
+    if missing:
+        text += f" White: no run at that point ({missing} cell{'s' * (missing != 1)})."
+    return text
+
+
+def _picks_note(all_panels, panels, roles, metric: str | None, heat: bool) -> str:
+    """Which grid points the per-point figures show and by which rule (:func:`panel_picks`)."""
+    from . import grid as G
+
+    ref = _reference_label(next(iter(all_panels.values())))
+    words = f"{metric_label(metric)[0].split(' (')[0]} of {ref}" if metric else "metric"
+    return (
+        f"The grid has {len(all_panels)} points; the per-point figures show {len(panels)} of "
+        f"them, picked as {G.pick_rule(words, len(roles.get('panel_params') or []))} (each "
+        "caption names the rule that picked its point). "
+        + ("The heat map has every point, and the" if heat else "The")
+        + " results tables in the appendix have every run."
+    )
 
 
 def _robustness_jobs(config, rows, panels, results_dir) -> list[FigJob]:
@@ -469,10 +709,17 @@ def _plan(
     settle_col,
     claims=(),
     band_angle=BAND_ANGLE,
+    *,
+    picks: Mapping[str, Sequence[str]] | None = None,
 ) -> list[FigJob]:
     jobs: list[FigJob] = []
     metrics = _glance_metrics(err_col, settle_col)
     runs_dir = results_dir / "runs"
+    picks = picks or {}
+
+    def _title(pname: str) -> str:  # the panel's name, and the rule that picked it if one did
+        why = picks.get(pname)
+        return _panel_title(pname) + (f" (picked as {' and '.join(why)})" if why else "")
 
     def path(r):
         return str(runs_dir / f"{_rid(r)}.npz")
@@ -507,7 +754,8 @@ def _plan(
                         "case (no return-time panel)."
                         if gone and gone[0][0] == settle_col
                         else ""
-                    ),
+                    )
+                    + _unfinished(labels, roles),
                     "glance",
                     "glance",
                     {
@@ -538,7 +786,7 @@ def _plan(
                 f"{_title(pname)}: trajectories against the target, with the envelope band of "
                 f"{ref} (left), and tracking errors with the instants each is back within the "
                 f"{words} band and the intervals its force is on a bound (right), "
-                f"{', '.join(group)}.{shown}",
+                f"{', '.join(group)}.{shown}" + _unfinished({g: labels[g] for g in group}, roles),
                 "paper",
                 "compare",
                 {"runs": runs, "band": band, "band_angle": band_angle},
@@ -715,6 +963,31 @@ def _glance_metrics(err_col, settle_col) -> list:
     return out
 
 
+def _unfinished(labels: Mapping[str, Mapping], roles) -> str:
+    """A caption's note on the runs of a panel that did not finish (their values are what
+    they measured until they stopped), or ""."""
+    st = roles["status"]
+    if not st:
+        return ""
+    bad: dict[str, list[str]] = {}
+    for lab, r in labels.items():
+        s = str(r.get(st) or "ok")
+        if s != "ok":
+            bad.setdefault(s, []).append(lab)
+    if not bad:
+        return ""
+    return (
+        " Did not finish: "
+        + "; ".join(f"{', '.join(labs)} ({s})" for s, labs in bad.items())
+        + ", drawn with what they measured until they stopped."
+    )
+
+
+def _panel_title(pname: str) -> str:
+    """A panel's name for captions (:func:`_title`)."""
+    return _title(pname)
+
+
 def _title(pname: str) -> str:
     """A panel's name for captions: ``four_cable/four_printed`` -> ``four_printed
     (four-cable rig)``; ``two_cable upper=[null, 29.42]`` -> ``two-cable rig,
@@ -836,6 +1109,10 @@ def _headroom_jobs(rows, roles, panels, refs, err_col, settle_col) -> list[FigJo
     design (label) and headroom, the reference's margin on error and on return time."""
     box_keys = [p for p in roles["panel_params"] if p.startswith("limits.box")]
     if not box_keys or not err_col:
+        return []
+    if len(roles["panel_params"]) > 1:
+        # A grid over the box and another key: the panels at one headroom differ in the other
+        # key, so a column per headroom would mix them; the grid's heat map shows both.
         return []
     key = box_keys[0]
     by_rig: dict[str, list] = {}
@@ -961,7 +1238,7 @@ def figure_of(kind: str, payload: dict, colors: Sequence[str] = (), cache: dict 
     Parameters
     ----------
     kind : str
-        A :class:`FigJob` kind ("glance", "sweep", "trend", "headroom", "compare",
+        A :class:`FigJob` kind ("glance", "sweep", "trend", "headroom", "heatmap", "compare",
         "tensions", "control_input", "rig", "solve_times").
     payload : dict
         The job's plain data.
@@ -998,6 +1275,10 @@ def figure_of(kind: str, payload: dict, colors: Sequence[str] = (), cache: dict 
         )
     if kind == "trend":
         return G.plot_trend(payload["claims"])
+    if kind == "heatmap":
+        from .grid import plot_grid_heatmap
+
+        return plot_grid_heatmap(payload)
     if kind == "robustness":
         from .robustness import Family, plot_robustness
 
@@ -1209,6 +1490,8 @@ class _Context:
     settle_col: str | None
     failed: set
     formats: tuple = ("svg",)
+    #: Which grid points the per-point figures show, and why (a grid with too many points).
+    glance_note: str = ""
 
 
 def _meta_lines(ctx: _Context) -> list[str]:
@@ -1507,6 +1790,9 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
     }
 
     def add_fig(j: FigJob):
+        if j.lead:  # what the figure shows, in numbers, before it
+            doc.para(doc.ref(f"fig-{j.name}"), f" shows {j.lead_what}:", raw=[True, False])
+            doc.bullets(j.lead)
         width = f"{min(j.width, 6.7):.2f}in" if j.width else "100%"
         doc.figure(f"figures/{j.name}.svg", j.caption, f"fig-{j.name}", width=width)
         contents.append(
@@ -1589,11 +1875,18 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
     doc.heading("Results at a glance", label="sec-glance")
     contents.append({"kind": "section", "name": "glance", "title": "Results at a glance"})
     if figs["glance"]:
+        heat = any(j.kind == "heatmap" for j in figs["glance"])
         doc.para(
-            "One figure per case: each controller's worst error and the time after which "
+            (
+                "First the main metric over the whole grid of the sweep, a heat map; then "
+                if heat
+                else ""
+            )  # fmt: skip
+            + ("one figure per grid point shown" if heat else "One figure per case")
+            + ": each controller's worst error and the time after which "
             "it stays back within the band, with the differences to the reference "
             "controller printed beside each dot; then each swept setting against the "
-            "reference."
+            "reference." + (f" {ctx.glance_note}" if ctx.glance_note else "")
         )
     for j in figs["glance"]:
         add_fig(j)
@@ -1686,6 +1979,8 @@ def _index(ctx: _Context, gifs) -> str:
         ("appendix", "Appendix: per-run figures"),
     ):
         out += [f"## {title}", ""]
+        if sec == "glance" and ctx.glance_note:
+            out += [ctx.glance_note, ""]
         for j in ctx.figs:
             if j.section != sec or j.number in ctx.failed:
                 continue
@@ -1693,6 +1988,9 @@ def _index(ctx: _Context, gifs) -> str:
             also = ", ".join(
                 f"[{fmt.upper()}](figures/{j.name}.{fmt})" for fmt in ctx.formats if fmt != "svg"
             )
+            if j.lead:
+                out += [f"Figure {n} shows {j.lead_what}:", ""]
+                out += [f"- {x}" for x in j.lead] + [""]
             out += [
                 f"![Figure {n}](figures/{j.name}.svg)",
                 "",
