@@ -209,8 +209,9 @@ def heatmap_payload(
         list of {``title``, ``values``: (ny, nx) nested lists in the display unit, NaN where
         no finished run has a value; ``status``: (ny, nx) "ok", a failed status
         ("hit_floor"; several joined by "+"), or "" (no run); ``runs``: runs per cell;
-        ``ids``: run ids per cell}; ``seeds``: the most runs in a cell. None when no label
-        varies over both keys.
+        ``ids``: run ids per cell}; ``seeds``: the most runs in a cell; ``split``: the
+        group keys' short names; ``unswept``: the labels that do not sweep both keys (no
+        panel). None when no label varies over both keys.
     """
     col, mlabel, scale = metric
     kx, ky = keys
@@ -223,10 +224,10 @@ def heatmap_payload(
         groups.setdefault((lab, *(repr(r.get(g)) for g in group_keys)), []).append(r)
     panels = []
     most = 1
+    unswept: list[str] = []
     for gkey, grows in groups.items():
-        if len({repr(r.get(kx)) for r in grows if r.get(kx) is not None}) < 2:
-            continue  # this label does not sweep both keys (a key aimed at another label)
-        if len({repr(r.get(ky)) for r in grows if r.get(ky) is not None}) < 2:
+        if any(len({repr(r.get(k)) for r in grows if r.get(k) is not None}) < 2 for k in keys):
+            unswept.append(gkey[0])  # this label does not sweep both (a key aimed at another)
             continue
         cells: dict[tuple[int, int], list[Mapping]] = {}
         for r in grows:
@@ -251,13 +252,17 @@ def heatmap_payload(
             vals = [_num(r.get(col)) for r in rs]
             if all(math.isfinite(v) for v in vals):
                 values[i][j] = float(np.mean(vals)) * scale
-        extra = [f"{g.rsplit('.', 1)[-1]}={_cell_word(r0)}" for g, r0 in
-                 zip(group_keys, (grows[0].get(g) for g in group_keys), strict=True)
-                 if r0 not in (None, "")]  # fmt: skip
+        # The case by its label (as the report names cases), other settings as key=value.
+        extra = [
+            _cell_word(v) if g.lower() == "case" else f"{g.rsplit('.', 1)[-1]}={_cell_word(v)}"
+            for g, v in zip(group_keys, (grows[0].get(g) for g in group_keys), strict=True)
+            if v not in (None, "")
+        ]
         panels.append(
             {
                 "title": ", ".join([gkey[0], *extra]),
                 "label": gkey[0],
+                "setting": list(gkey[1:]),
                 "values": values,
                 "status": status,
                 "runs": runs,
@@ -266,12 +271,15 @@ def heatmap_payload(
         )
     if not panels:
         return None
+    drawn = {p["label"] for p in panels}
     return {
         "x": ax_x,
         "y": ax_y,
         "metric": {"column": col, "label": mlabel, "scale": scale},
         "panels": panels,
         "seeds": most,
+        "split": [g.rsplit(".", 1)[-1] for g in group_keys],
+        "unswept": [lab for lab in dict.fromkeys(unswept) if lab not in drawn],
     }
 
 
@@ -647,7 +655,8 @@ def grid_sentences(payload: Mapping, unit: str) -> list[str]:
     list of str
         Per panel: where the metric is lowest and highest (the values and the grid points),
         how it moves along each key, the cells whose runs did not finish; then, with two or
-        more panels, which panel is lowest in how many cells where all have a value.
+        more controllers in a setting, which is lowest in how many of the cells where each
+        has a value.
     """
     met = payload["metric"]["label"].split(" (")[0]
     ax_x, ax_y = payload["x"], payload["y"]
@@ -674,21 +683,38 @@ def grid_sentences(payload: Mapping, unit: str) -> list[str]:
         if failed:
             parts.append(failed)
         out.append(f"{p['title']}: " + "; ".join(parts) + ".")
-    if len(payload["panels"]) > 1:
-        out.append(_lowest_sentence(payload, met))
+    out += _lowest_sentences(payload, met)
     return [s for s in out if s]
 
 
-def _lowest_sentence(payload: Mapping, met: str) -> str:
-    """Which panel has the lowest value in how many cells (those where every panel has one)."""
-    stack = np.array([np.asarray(p["values"], float) for p in payload["panels"]])
-    both = np.isfinite(stack).all(axis=0)
-    n = int(both.sum())
-    if n == 0:
-        return ""
-    best = np.argmin(np.where(both, stack, np.inf), axis=0)[both]
-    counts = [(p["title"], int((best == k).sum())) for k, p in enumerate(payload["panels"])]
-    counts.sort(key=lambda c: -c[1])
-    shown = ", ".join(f"{t} in {c}" for t, c in counts if c)
-    cells = f"{n} cell{'s' * (n != 1)}"
-    return f"Lowest {met} per cell, of the {cells} where every panel has one: {shown}."
+def _lowest_sentences(payload: Mapping, met: str) -> list[str]:
+    """Per setting (case, other swept keys) with two controllers or more: which controller
+    has the lowest value in how many cells (of those where each of them has one)."""
+    by_setting: dict[tuple, list[Mapping]] = {}
+    for p in payload["panels"]:
+        by_setting.setdefault(tuple(p.get("setting", ())), []).append(p)
+    out = []
+    for panels in by_setting.values():
+        if len(panels) < 2:
+            continue
+        stack = np.array([np.asarray(p["values"], float) for p in panels])
+        every = np.isfinite(stack).all(axis=0)
+        n = int(every.sum())
+        if n == 0:
+            continue
+        vals = stack[:, every]  # (controllers, cells)
+        best = np.argmin(vals, axis=0)
+        two = np.sort(vals, axis=0)[:2]
+        tie = two[1] - two[0] <= FLAT * np.abs(two[1])  # the next within 1 %: no winner
+        counts = [(p["label"], int(((best == k) & ~tie).sum())) for k, p in enumerate(panels)]
+        counts.sort(key=lambda c: -c[1])
+        shown = [f"{t} in {c}" for t, c in counts if c]
+        if tie.any():
+            shown.append(f"tied within {100 * FLAT:g} % in {int(tie.sum())}")
+        where = panels[0]["title"][len(panels[0]["label"]) :].lstrip(", ")
+        cells = f"{n} cell{'s' * (n != 1)}"
+        out.append(
+            f"Lowest {met} per cell{f' ({where})' if where else ''}, of the {cells} where "
+            f"every controller has one: {', '.join(shown)}."
+        )
+    return out

@@ -77,6 +77,9 @@ __all__ = [
 
 #: Panels (rig x case x grid point) drawn at most; the rest are listed as left out.
 MAX_PANELS = 8
+#: Panels per rig and case at least, for the grid points shown to be picked by a rule
+#: (:func:`panel_picks`: the lowest, the highest, the centre ...); with less room, the first.
+MIN_PICKS = 3
 #: Controllers per comparison figure at most (the reference and the next ones).
 MAX_LABELS = 6
 #: Controllers per paper-style comparison figure (the reference and the first three compared).
@@ -204,7 +207,8 @@ def panel_picks(panels, roles, metric: str | None) -> dict[str, list[str]]:
     """When the panels are the points of a sweep.grid and more than :data:`MAX_PANELS`: the
     ones to draw, each with the rules that picked it (:func:`reports.grid.pick_points`; per
     rig and case, the panels shared among them), ``{panel name: reasons}``; ``{}`` when every
-    panel is drawn or the panels are not grid points.
+    panel is drawn, the panels are not grid points, or a rig and case would get fewer than
+    :data:`MIN_PICKS` of its points (many cases: then the first panels are drawn).
 
     The values ranked are the main metric (``metric``) of each point's reference controller
     (the run its figures draw), of finished runs only.
@@ -222,7 +226,10 @@ def panel_picks(panels, roles, metric: str | None) -> dict[str, list[str]]:
         groups.setdefault((repr(rig), repr(r0.get(case_k)) if case_k else ""), []).append(pname)
     if len(groups) >= MAX_PANELS:
         return {}
-    budgets = _budgets([len(g) for g in groups.values()], MAX_PANELS)
+    sizes = [len(g) for g in groups.values()]
+    budgets = _budgets(sizes, MAX_PANELS)
+    if any(b < min(s, MIN_PICKS) for b, s in zip(budgets, sizes, strict=True)):
+        return {}  # too little room per case to show a range: the first panels, as listed
     st_k = roles["status"]
     words = metric_label(metric)[0].split(" (")[0] if metric else ""
     picks: dict[str, list[str]] = {}
@@ -574,7 +581,7 @@ def _heatmap_caption(rig: str, payload: Mapping, name_rig: bool) -> str:
     text = (
         ("" if not name_rig else f"{rig.replace('_', '-')} rig: ")
         + f"{met['label']} over {axis(ax_x, 'across')} and {axis(ax_y, 'up')}, a panel "
-        "per controller, on one colour scale"
+        f"per {' and '.join(['controller', *payload.get('split', [])])}, on one colour scale"
         + (" (logarithmic: the values span a factor of more than 100)" if log else "")
         + "; dark is low."
         + (
@@ -593,6 +600,8 @@ def _heatmap_caption(rig: str, payload: Mapping, name_rig: bool) -> str:
         )
     if missing:
         text += f" White: no run at that point ({missing} cell{'s' * (missing != 1)})."
+    if payload.get("unswept"):
+        text += f" Not swept over both keys, so not drawn: {', '.join(payload['unswept'])}."
     return text
 
 

@@ -367,3 +367,70 @@ def test_heatmap_axis_kinds():
 
     assert not isinstance(G._norm(np.array([1.0, 50.0])), LogNorm)
     assert isinstance(G._norm(np.array([1.0, 500.0])), LogNorm)
+
+
+def _synthetic_rows(cases, kps, uppers):
+    """Summary rows in the runner's layout: ENV and PD per case and grid point."""
+    rows = []
+    for case in cases:
+        for kp in kps:
+            for up in uppers:
+                for lab in ("ENV", "PD"):
+                    err = 0.001 * kp / up + (0.01 if lab == "PD" else 0.0)
+                    rows.append({"id": f"{case}{kp}{up}{lab}", "label": lab, "controller": "pd",
+                                 "case": case, "rig": "one_cable", "seed": 0, "status": "ok",
+                                 "message": "", "controller.params.kp": kp,
+                                 "limits.box.upper": f"[{up}]", "wall_time": 0.1,
+                                 "max_err_z": err})  # fmt: skip
+    return rows
+
+
+def test_picks_share_the_panels_among_cases_or_keep_the_first():
+    """Two cases of a 3 x 3 grid: 4 points each, by the rule (ENV, the reference, ranked);
+    seven cases of a two-value grid (the appendix studies): too little room per case for a
+    range, so the first 8 panels as before."""
+    rows = _synthetic_rows(["a", "b"], [1.0, 2.0, 3.0], [5.0, 6.0, 7.0])
+    roles = classify_columns(rows)
+    roles["panel_params"] = R.panel_params(rows, roles)
+    assert roles["panel_params"] == ["controller.params.kp", "limits.box.upper"]
+    panels, left = R._panels(rows, roles, "max_err_z")
+    assert len(panels) == 8 and len(left) == 10
+    picks = R.panel_picks(R._all_panels(rows, roles), roles, "max_err_z")
+    for case in ("a", "b"):
+        mine = {k: v for k, v in picks.items() if f"/{case} " in k}
+        assert len(mine) == 4
+        assert mine[f"one_cable/{case} kp=1 upper=[7.0]"] == [
+            "the lowest max |e_z| of ENV",
+            "a corner of the grid",
+        ]
+        assert "the highest max |e_z| of ENV" in mine[f"one_cable/{case} kp=3 upper=[5.0]"]
+        # 2/6 is also the median of the nine kp/upper: one point, both reasons
+        assert mine[f"one_cable/{case} kp=2 upper=[6.0]"] == [
+            "the grid's centre",
+            "the median max |e_z| of ENV",
+        ]
+    seven = _synthetic_rows([f"c{i}" for i in range(7)], [1.0], [5.0, 6.0])
+    roles = classify_columns(seven)
+    roles["panel_params"] = R.panel_params(seven, roles)
+    assert R.panel_picks(R._all_panels(seven, roles), roles, "max_err_z") == {}
+    panels, left = R._panels(seven, roles, "max_err_z")
+    assert list(panels) == list(R._all_panels(seven, roles))[:8] and len(left) == 6
+
+
+def test_sentences_read_the_map():
+    """The words follow the numbers: a metric rising with both keys reads so; the lowest and
+    highest cells are named with their values; a cell where two controllers are within 1 % is
+    a tie, not a win."""
+    payload = _payload(3, 2, 2)  # err = 1e-3 (1 + i + 0.5 j + p): rises along both keys
+    c1 = payload["panels"][1]["values"]
+    c1[0][0] = payload["panels"][0]["values"][0][0] * 1.005  # C1 within 0.5 % of C0 here
+    text = G.grid_sentences(payload, "mm")
+    assert text[0] == (
+        "C0: max |e_z| is lowest at kp = 1 1/s², mass = 0.5 kg (1 mm) and highest at "
+        "kp = 10 1/s², mass = 0.75 kg (3 mm); it rises as kp grows at each of the 2 mass "
+        "values; it rises as mass grows at each of the 3 kp values."
+    )
+    assert text[-1] == (
+        "Lowest max |e_z| per cell, of the 6 cells where every controller has one: C0 in 5, "
+        "tied within 1 % in 1."
+    )
