@@ -21,14 +21,17 @@ Output, under ``RESULTS/report/``::
     anim_<panel>.gif               with ``gif=True``: one small animation per panel
 
 The document: title, date, commit; the verdict of the study's claims (:mod:`reports.claims`);
-the setup (cases, controllers); the results at a glance (per panel every controller's max |e|
-and return time against the reference controller; each sweep against the reference; the
-headroom map when the study sweeps the box); paper-style figures (per panel the reference and
+the setup (cases, controllers); the results at a glance (the main metric's heat map over a
+two-key sweep.grid, :mod:`reports.grid`; per panel every controller's max |e| and return time
+against the reference controller; each sweep against the reference; the headroom map when the
+study sweeps the box alone); paper-style figures (per panel the reference and
 up to :data:`MAX_LABELS` - 1 others over time, and their cable tensions); beside the paper's
 printed numbers; an appendix with the per-run figures, the result tables and the resolved config.
 
 Panels are (rig, case, grid point): a ``sweep.grid`` over a key every controller takes (e.g.
-``limits.box.upper``) makes one panel per value, so every value is drawn. In each panel the
+``limits.box.upper``) makes one panel per value. Up to :data:`MAX_PANELS` are drawn; a grid with
+more gets the points :func:`panel_picks` picks (the lowest, highest and median main metric, the
+centre, the corners; each caption names its rule), else the first ones. In each panel the
 first run (in summary order) of each controller label speaks for it; a controller's own sweep
 (``LABEL:key``) is drawn against the reference in the sweep figures.
 """
