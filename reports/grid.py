@@ -394,17 +394,20 @@ def plot_grid_heatmap(payload: Mapping, *, annotate: bool | None = None) -> Figu
             if k >= n:
                 ax.remove()  # no empty panels
                 continue
-            # The cells' centres are the swept values themselves (log axis: geometric centres).
-            p = {**panels[k], "_xc": ax_x["pos"], "_yc": ax_y["pos"]}
+            p = panels[k]
             vals = np.asarray(p["values"], float)
             mesh = ax.pcolormesh(
                 xe, ye, np.ma.masked_invalid(vals), cmap=CMAP, norm=norm, shading="flat"
             )
             mesh.set_gid("heatmap")
-            ax.grid(False)
             for i in range(ny):
                 for j in range(nx):
-                    _cell(ax, p, i, j, xe, ye, vals, hatch, annotate, mesh)
+                    # The cell's text sits at the swept values themselves (on a log axis
+                    # the cell's geometric centre).
+                    box = (xe[j], ye[i], xe[j + 1] - xe[j], ye[i + 1] - ye[i])
+                    centre = (ax_x["pos"][j], ax_y["pos"][i])
+                    st = p["status"][i][j]
+                    _cell(ax, st, vals[i, j], box, centre, hatch.get(st, ""), annotate, mesh)
             _set_axis(ax, ax_x, "x", xe, int(panel_w / 0.42))
             _set_axis(ax, ax_y, "y", ye, int(panel_h / 0.17))
             ax.grid(False)  # after the scales: setting one re-applies the style's grid
@@ -417,8 +420,9 @@ def plot_grid_heatmap(payload: Mapping, *, annotate: bool | None = None) -> Figu
                 ax.set_ylabel(ax_y["label"], fontsize=7.5)
             else:
                 ax.tick_params(labelleft=False)
-        live = [ax for ax in axes.flat if ax.figure is fig and ax in fig.axes]
-        cb = fig.colorbar(mesh, ax=live, shrink=0.95 if nrows > 1 else 1.0, aspect=22, pad=0.02)
+        cb = fig.colorbar(
+            mesh, ax=list(fig.axes), shrink=0.95 if nrows > 1 else 1.0, aspect=22, pad=0.02
+        )
         cb.set_label(met["label"], fontsize=7.5)
         cb.ax.tick_params(labelsize=6.5)
         if isinstance(norm, LogNorm):
@@ -441,32 +445,28 @@ def plot_grid_heatmap(payload: Mapping, *, annotate: bool | None = None) -> Figu
     return fig
 
 
-def _cell(ax, p, i, j, xe, ye, vals, hatch, annotate, mesh) -> None:
-    """One cell's overlay: a hatched patch for a failed run, an outline for a missing one,
-    the value as text (at the cell's centre: ``xe``, ``ye`` are the cell edges)."""
-    st = p["status"][i][j]
-    x0, x1, y0, y1 = xe[j], xe[j + 1], ye[i], ye[i + 1]
-    xc, yc = p["_xc"][j], p["_yc"][i]
+def _cell(ax, st: str, v: float, box, centre, hatch: str, annotate: bool, mesh) -> None:
+    """One cell's overlay: a hatched patch over a failed run's cell (status ``st``), an
+    outline around a cell with no run (""), else the value ``v`` as text at ``centre``.
+    ``box`` is the cell's (x0, y0, width, height) in data coordinates."""
     if st not in ("ok", ""):
-        r = Rectangle((x0, y0), x1 - x0, y1 - y0, facecolor=FAILED_FACE, edgecolor=FAILED_EDGE,
-                      hatch=hatch[st], lw=0.0, zorder=2)  # fmt: skip
+        r = Rectangle(box[:2], box[2], box[3], facecolor=FAILED_FACE, edgecolor=FAILED_EDGE,
+                      hatch=hatch, lw=0.0, zorder=2)  # fmt: skip
         r.set_gid("failed")
         ax.add_patch(r)
         return
     if st == "":
-        r = Rectangle((x0, y0), x1 - x0, y1 - y0, facecolor="white", edgecolor="#BBBBBB",
-                      lw=0.5, zorder=2)  # fmt: skip
+        r = Rectangle(box[:2], box[2], box[3], facecolor="white", edgecolor="#BBBBBB", lw=0.5,
+                      zorder=2)  # fmt: skip
         r.set_gid("missing")
         ax.add_patch(r)
         return
-    v = vals[i, j]
     if not math.isfinite(v):
-        ax.text(xc, yc, "-", ha="center", va="center", fontsize=6, color="#555555")
+        ax.text(*centre, "-", ha="center", va="center", fontsize=6, color="#555555")
         return
     if annotate:
-        rgba = mesh.cmap(mesh.norm(v))
-        ax.text(xc, yc, _value_text(v), ha="center", va="center", fontsize=5.5,
-                color="white" if _dark(rgba) else "black")  # fmt: skip
+        color = "white" if _dark(mesh.cmap(mesh.norm(v))) else "black"
+        ax.text(*centre, _value_text(v), ha="center", va="center", fontsize=5.5, color=color)
 
 
 # ---------------------------------------------------------------------------- the points shown

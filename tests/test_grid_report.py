@@ -434,3 +434,28 @@ def test_sentences_read_the_map():
         "Lowest max |e_z| per cell, of the 6 cells where every controller has one: C0 in 5, "
         "tied within 1 % in 1."
     )
+
+
+def test_a_cell_of_seeds_is_their_mean_and_fails_with_any_of_them():
+    rows = []
+    for kp in (1.0, 10.0):
+        for m in (0.5, 1.0):
+            for seed, err in ((0, 0.002), (1, 0.004)):
+                status = "diverged" if (kp, m, seed) == (10.0, 1.0, 1) else "ok"
+                row = {"id": f"{kp}{m}{seed}", "label": "A", "seed": seed, "status": status}
+                rows.append(
+                    {**row, "controller.params.kp": kp, "rig.mass": m, "max_err_z": err * kp}
+                )
+    keys = ["controller.params.kp", "rig.mass"]
+    payload = G.heatmap_payload(rows, keys, ("max_err_z", "max |e_z| (mm)", 1e3))
+    (p,) = payload["panels"]
+    assert payload["seeds"] == 2
+    assert p["values"][0] == pytest.approx([3.0, 30.0])  # mm: the mean of 2 and 4, x kp
+    assert p["values"][1][0] == pytest.approx(3.0) and math.isnan(p["values"][1][1])
+    assert p["status"] == [["ok", "ok"], ["ok", "diverged"]]
+    fig = G.plot_grid_heatmap(payload)
+    (ax,) = _panel_axes(fig)
+    (patch,) = [q for q in ax.patches if q.get_gid() == "failed"]
+    bb = patch.get_bbox()
+    assert bb.x0 < 10.0 < bb.x1 and bb.y0 < 1.0 < bb.y1
+    assert "mean of its 2 seeds" in R._heatmap_caption("rig", {**payload, "range": None}, False)
