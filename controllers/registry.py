@@ -10,6 +10,7 @@ only place a study file can cause code to run.
 
 from __future__ import annotations
 
+import difflib
 import importlib
 import sys
 from dataclasses import dataclass
@@ -83,10 +84,23 @@ def _import_target(target: str) -> type:
         try:
             obj = getattr(obj, part)
         except AttributeError:
+            names = [n for n in dir(obj) if not n.startswith("_")]
             raise ControllerLookupError(
                 f"module {module_name!r} has no attribute {attr!r}"
+                + (f"; {hint}" if (hint := _closest(part, names)) else "")
             ) from None
     return obj
+
+
+def _closest(name: str, names: list[str]) -> str:
+    """``"did you mean 'x'?"`` (``'x' or 'y'`` when two are about as close: ``pdi`` -> ``pd``
+    or ``pid``) for a misspelt name, or ``""`` (the rule of ``study.schemas.yamlio``)."""
+    scored = sorted(
+        ((difflib.SequenceMatcher(None, name, n).ratio(), n) for n in names), reverse=True
+    )
+    match = [n for r, n in scored[:2] if r >= max(0.6, scored[0][0] - 0.15)]
+    match = match or [n for n in names if n.lower() == name.lower()][:1]
+    return f"did you mean {' or '.join(repr(m) for m in match)}?" if match else ""
 
 
 def _import_hint(module_name: str, exc: Exception) -> str:
@@ -120,9 +134,10 @@ def resolve(name: str) -> type[Controller]:
     else:
         eps = _entry_points()
         if name not in eps:
-            known = ", ".join(sorted(set(BUILTINS) | set(eps)))
+            names = sorted(set(BUILTINS) | set(eps))
+            hint = _closest(name, names) or f"known: {', '.join(names)}"
             raise ControllerLookupError(
-                f"unknown controller {name!r}; known: {known} (or give 'module:Class')"
+                f"unknown controller {name!r}; {hint} (or give 'module:Class')"
             )
         cls = _import_target(eps[name][0])
     if not (isinstance(cls, type) and issubclass(cls, Controller)):

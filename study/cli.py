@@ -532,7 +532,8 @@ def _dispatch(args) -> int:
         RecordError,
         UsageError,
     ) as exc:
-        return _fail(args, _one_line(str(exc)))
+        # A config error is a block when it lists several problems (one line each).
+        return _fail(args, str(exc) if isinstance(exc, ConfigError) else _one_line(str(exc)))
     except OSError as exc:  # e.g. --out names a file, a full disk, a folder we may not write
         where = f": {exc.filename}" if exc.filename else ""
         return _fail(args, f"{exc.strerror or _one_line(str(exc))}{where}")

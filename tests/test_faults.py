@@ -13,6 +13,7 @@ import errno
 import json
 import multiprocessing
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -616,7 +617,8 @@ def test_booleans_in_a_scenario_file_are_not_numbers(tmp_path, capsys):
     )
     assert main(["simulate", str(scen), "--out", str(tmp_path / "r.npz")]) == 2
     err = capsys.readouterr().err
-    assert f"{scen}: duration" in err and "boolean" in err and not (tmp_path / "r.npz").exists()
+    assert re.search(f"{re.escape(str(scen))}:[0-9]+: duration: ", err), err
+    assert "boolean" in err and not (tmp_path / "r.npz").exists()
 
 
 def test_out_empty_for_simulate_is_refused(tmp_path, capsys, monkeypatch):

@@ -20,6 +20,7 @@ import copy
 import csv
 import io
 import math
+import re
 import tempfile
 from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
@@ -150,7 +151,11 @@ def _run_cli(doc: dict, folder: Path) -> tuple[int, str, Path, Path]:
 def _check(rc: int, err: str, path: Path, out: Path) -> None:
     assert "Traceback" not in err, err
     if rc == 2:
-        assert err.startswith(f"error: {path}: ") and err.count("\n") == 1, err
+        # one problem: "error: FILE:LINE: key: ..."; several: "error: FILE: N problems", then
+        # one line each
+        assert re.match(f"error: {re.escape(str(path))}(:[0-9]+)?: ", err), err
+        lines = err.splitlines()
+        assert len(lines) == 1 or lines[0] == f"error: {path}: {len(lines) - 1} problems", err
         assert not out.exists(), "a bad study writes nothing"
         return
     assert rc in (0, 1), (rc, err)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import ast
 import json
+import re
 import resource
 import subprocess
 import sys
@@ -67,13 +68,21 @@ def case_path(name: str) -> Path:
 
 
 def check_message(err: str, path: Path, case: dict) -> None:
-    """One line, naming the file, the key path and what was expected; no traceback."""
+    """One message naming the file (and line), the key path and what was expected; no
+    traceback. One problem is one line, ``error: file:line: key: message``; several (an
+    empty file misses two keys) a heading, ``error: file: N problems``, and a line each."""
     assert "Traceback" not in err
-    assert err.count("\n") == 1 and err.startswith("error: "), err
+    lines = err.splitlines()
+    assert err.endswith("\n") and lines[0].startswith("error: "), err
+    if len(lines) > 1:
+        assert lines[0] == f"error: {path}: {len(lines) - 1} problems", err
+        assert all(ln.startswith("  ") for ln in lines[1:]), err
     if case["key"] is not None:
-        names = case.get("names", str(path))
-        key = case["key"] or "<top level>"
-        assert f"{names}: {key}" in err, err  # file, then the key path, as ConfigError prints
+        names = re.escape(case.get("names", str(path)))
+        key = f" {re.escape(case['key'])}:" if case["key"] else ""
+        # file, its line where known, then the key path, as ConfigError prints
+        head = "^error: " if len(lines) == 1 else "^  "
+        assert re.search(f"{head}{names}(:[0-9]+)?:{key} ", err, re.MULTILINE), err
     assert case["word"] in err, err
 
 

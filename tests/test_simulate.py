@@ -1,5 +1,6 @@
 """The closed loop, the record, the scenario schema and the CLI."""
 
+import re
 import subprocess
 import sys
 import textwrap
@@ -272,7 +273,7 @@ def test_cli_bad_config_exits_2_without_traceback(tmp_path):
     )
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
-    assert "duration" in proc.stderr and "line 11" in proc.stderr
+    assert f"{cfg}:11: duration: " in proc.stderr
 
 
 def test_yaml_syntax_error_has_line(tmp_path):
@@ -284,7 +285,7 @@ def test_yaml_syntax_error_has_line(tmp_path):
         duration: 1
         """)
     )
-    with pytest.raises(ConfigError, match="line"):
+    with pytest.raises(ConfigError, match=f"^{re.escape(str(cfg))}:3: YAML syntax error"):
         load_scenario(cfg)
 
 

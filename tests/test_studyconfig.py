@@ -178,7 +178,7 @@ def test_error_line_is_the_keys_line(tmp_path):
     with pytest.raises(ConfigError) as info:
         load_study(write(tmp_path, text))
     assert info.value.key == "scenario.duration" and info.value.line == 5
-    assert "line 5" in str(info.value)
+    assert str(info.value).startswith(f"{tmp_path / 'study.yaml'}:5: scenario.duration: ")
 
 
 def test_yaml_tags_are_never_constructed(tmp_path):
@@ -217,21 +217,25 @@ def test_two_problems_are_both_named_with_file_key_line_and_expected(tmp_path):
     assert dur.file == str(top) and dur.line == 4 and "valid number" in dur.message
     assert mass.file == str(base_path.resolve()) and mass.line is not None
     assert "greater than 0" in mass.message
-    text = str(err)  # one line, each problem in full, no "and N more"
-    assert "\n" not in text and "more" not in text
-    assert f"{top}: scenario.duration (line 4): " in text
-    assert f"{base_path.resolve()}: scenario.rig.mass (line {mass.line}): " in text
+    lines = str(err).splitlines()  # a heading naming the study file, then one line each
+    assert lines[0] == f"{top}: 2 problems", str(err)
+    # the file the user named first, then the one it extends
+    assert lines[1] == f"  {top}:4: scenario.duration: {dur.message}", str(err)
+    assert lines[2] == f"  {base_path.resolve()}:{mass.line}: scenario.rig.mass: {mass.message}"
+    assert "more" not in str(err)
 
 
-def test_many_problems_list_five_then_count_the_rest(tmp_path):
+def test_many_problems_list_ten_then_count_the_rest(tmp_path):
     doc = base()
-    doc["scenario"].update({f"typo{i}": 1 for i in range(7)})  # seven unknown keys
+    doc["scenario"].update({f"typo{i}": 1 for i in range(12)})  # twelve unknown keys
     with pytest.raises(ConfigError) as info:
         load_study(write(tmp_path, doc))
     err = info.value
-    assert len(err.also) == 4 and err.more == 2, str(err)
-    assert str(err).count("; also ") == 4 and str(err).endswith("; and 2 more")
-    assert sorted(p.key for p in (err, *err.also)) == [f"scenario.typo{i}" for i in range(5)]
+    assert len(err.also) == 9 and err.more == 2 and err.count == 12, str(err)
+    lines = str(err).splitlines()
+    assert lines[0] == f"{tmp_path / 'study.yaml'}: 12 problems" and len(lines) == 12
+    assert lines[-1].startswith("  ... and 2 more")
+    assert [p.key for p in (err, *err.also)] == [f"scenario.typo{i}" for i in range(10)]
 
 
 def test_extends_errors(tmp_path):

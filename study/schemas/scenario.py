@@ -8,12 +8,15 @@ is an error naming its key, never a silently ignored value. :func:`load_scenario
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import operator
 import re
 import sys
 import time
+import types
+import typing
 from pathlib import Path
 from typing import Annotated, Any, Literal, get_args
 
@@ -52,7 +55,7 @@ from plants.rigid_presets import RIGID_PRESETS, make_rigid_rig
 
 from ..core.interrupts import is_user_interrupt
 from ..loop.timing import DEFAULT_HOLD, HOLDS
-from .yamlio import MAX_LISTED, ConfigError, KeyPath, load_yaml
+from .yamlio import ConfigError, KeyPath, did_you_mean, load_yaml
 
 __all__ = [
     "Scenario",
@@ -75,6 +78,11 @@ class Strict(BaseModel):
 # ---------------------------------------------------------------------------- rig
 #: Every rig preset name: the point-mass rigs and the rigid platforms (6 DOF).
 ALL_PRESETS = (*PRESETS, *RIGID_PRESETS)
+
+
+def _unknown_preset(name: object) -> str:
+    hint = did_you_mean(name, ALL_PRESETS) or f"known: {', '.join(ALL_PRESETS)}"
+    return f"unknown rig preset {name!r}; {hint}"
 
 
 class RigSpec(Strict):
@@ -110,7 +118,7 @@ class RigSpec(Strict):
     @classmethod
     def _known(cls, v):
         if v is not None and v not in ALL_PRESETS:
-            raise ValueError(f"unknown rig preset {v!r}; known: {', '.join(ALL_PRESETS)}")
+            raise ValueError(_unknown_preset(v))
         return v
 
     @model_validator(mode="after")
@@ -410,7 +418,7 @@ class Scenario(Strict):
         # A bare preset name is short for {preset: name}.
         if isinstance(v, str):
             if v not in ALL_PRESETS:
-                raise ValueError(f"unknown rig preset {v!r}; known: {', '.join(ALL_PRESETS)}")
+                raise ValueError(_unknown_preset(v))
             return {"preset": v}
         return v
 
@@ -630,9 +638,24 @@ _WARNED: set[str] = set()
 
 def _warn_once(message: str) -> None:
     """A load-time warning on stderr, once per process (a sweep builds a scenario per run)."""
-    if message not in _WARNED:
+    if message not in _WARNED and not _HUSHED[0]:
         _WARNED.add(message)
         print(message, file=sys.stderr)
+
+
+#: Depth of :func:`hushed_warnings` blocks.
+_HUSHED = [0]
+
+
+@contextlib.contextmanager
+def hushed_warnings():
+    """No load-time warnings in this block: runs built only to look for more problems of a
+    study that has one (its error is the message; the warnings come when it loads)."""
+    _HUSHED[0] += 1
+    try:
+        yield
+    finally:
+        _HUSHED[0] -= 1
 
 
 #: Most plant steps (duration / dt) a scenario may ask for: the record is allocated up front.
@@ -724,7 +747,7 @@ def build_controller(
     try:
         controller = cls(spec.params)
     except ValidationError as exc:
-        raise pydantic_to_config_error(exc, file, lines, (*base, "params")) from None
+        raise pydantic_to_config_error(exc, file, lines, (*base, "params"), cls.Params) from None
     except BaseException as exc:
         if is_user_interrupt(exc):
             raise
@@ -783,30 +806,128 @@ def bool_as_number(raw: Any, validated: Any, path: KeyPath = ()) -> tuple[KeyPat
     return None
 
 
+def _choices(text: str) -> list[str]:
+    """The quoted names of a pydantic ``expected`` text: ``"'a', 'b' or 'c'"`` -> a, b, c."""
+    return re.findall(r"'([^']*)'", text)
+
+
 def _describe_error(err: dict) -> str:
     msg = err["msg"].removeprefix("Value error, ")
     if err["type"] == "extra_forbidden":
         return "unknown key (not in the schema: check its spelling)"
     if err["type"] == "missing":
         return "required key is missing"
+    ctx = err.get("ctx") or {}
+    if err["type"] == "union_tag_invalid":  # e.g. a reference kind: what was given, and a guess
+        tags = _choices(str(ctx.get("expected_tags", "")))
+        hint = did_you_mean(ctx.get("tag"), tags)
+        listed = f"the kinds are {', '.join(tags)}" if tags else ""
+        return "; ".join(t for t in (f"unknown kind {ctx.get('tag')!r}", hint or listed) if t)
     inp = err.get("input")
     if inp is not None and not isinstance(inp, dict | list) and err["type"] != "value_error":
         msg = f"{msg}, got {inp!r}"
+    if err["type"] == "literal_error":
+        hint = did_you_mean(inp, _choices(str(ctx.get("expected", ""))))
+        msg += f"; {hint}" if hint else ""
     return msg
 
 
+def _members(annotation: Any) -> list[Any]:
+    """The types a value of ``annotation`` may have: ``Annotated``, ``Optional`` and unions
+    unpacked."""
+    origin = typing.get_origin(annotation)
+    if origin is Annotated:
+        return _members(get_args(annotation)[0])
+    if origin in (typing.Union, types.UnionType):
+        return [m for a in get_args(annotation) for m in _members(a)]
+    return [annotation]
+
+
+def _is_model(t: Any) -> bool:
+    return isinstance(t, type) and issubclass(t, BaseModel)
+
+
+def _names_member(model: type[BaseModel], tag: str) -> bool:
+    """Whether a union tag of an error location (``"sinusoid"``, ``"RigSpec"``) is ``model``."""
+    kind = model.model_fields.get("kind")
+    kinds = get_args(kind.annotation) if kind is not None else ()
+    return model.__name__ == tag or tag in kinds
+
+
+def _step(types_: list[Any], part: str | int) -> list[Any]:
+    """The types at ``part`` (a key, an index or a union tag) inside values of ``types_``."""
+    out: list[Any] = []
+    for t in (m for tp in types_ for m in _members(tp)):
+        origin, args = typing.get_origin(t), get_args(t)
+        if _is_model(t) and isinstance(part, str) and part in t.model_fields:
+            out.append(t.model_fields[part].annotation)
+        elif origin in (list, tuple, set, frozenset) and isinstance(part, int) and args:
+            out.append(args[0])
+        elif origin is dict and isinstance(part, str) and len(args) == 2 and not _is_tag(part):
+            out.append(args[1])
+    if isinstance(part, str) and _is_tag(part):
+        named = [
+            m for tp in types_ for m in _members(tp) if _is_model(m) and _names_member(m, part)
+        ]
+        return named or types_  # a tag naming no model (a validator, 'list[...]'): no step
+    return out
+
+
+def known_keys(model: type[BaseModel] | None, loc: tuple) -> list[str]:
+    """The keys the schema allows in the mapping at ``loc`` (a pydantic error location, union
+    tags included) of ``model``; [] where they are not known (a free-form mapping)."""
+    if model is None:
+        return []
+    current: list[Any] = [model]
+    for part in loc:
+        current = _step(current, part)
+        if not current:
+            return []
+    names = [n for t in current for m in _members(t) if _is_model(m) for n in m.model_fields]
+    return list(dict.fromkeys(names))
+
+
+#: Most keys an unknown key's message lists when none is close to it.
+LISTED_KEYS = 12
+
+
+def _unknown_key(key: object, known: list[str], missing: set[str]) -> tuple[str, str | None]:
+    """The message for an unknown key, and the required key it is taken for (if missing)."""
+    hint = did_you_mean(key, known)
+    if hint:
+        meant = hint.split("'")[1]  # the closest
+        if meant in missing:
+            return f"unknown key; {hint} (a required key, not given)", meant
+        return f"unknown key; {hint}", None
+    if known and len(known) <= LISTED_KEYS:
+        return f"unknown key; the keys here are {', '.join(known)}", None
+    return "unknown key (not in the schema: check its spelling)", None
+
+
 def pydantic_to_config_error(
-    exc: ValidationError, file: str, lines: dict, base: KeyPath = ()
+    exc: ValidationError,
+    file: str,
+    lines: dict,
+    base: KeyPath = (),
+    model: type[BaseModel] | None = None,
 ) -> ConfigError:
     """A pydantic ``ValidationError`` as a :class:`ConfigError` that lists its problems.
 
     Up to :data:`~study.schemas.yamlio.MAX_LISTED` problems are described (key path and what
-    was expected each, one per key path), the rest counted ("and N more").
+    was expected each, one per key path), the rest counted ("and N more"). With ``model``
+    (the schema that raised), an unknown key names the closest known key of its mapping
+    ("did you mean 'kp'?"); a required key it is taken for is then not named again as
+    missing.
     """
     errors = exc.errors()
     # An unknown key is usually the cause of the rest (a typo makes a required key "missing"),
     # so unknown keys come first.
     errors = sorted(errors, key=lambda e: e["type"] != "extra_forbidden")
+    missing = {}
+    for err in errors:
+        if err["type"] == "missing":
+            missing.setdefault(_key_path(err["loc"])[:-1], set()).add(err["loc"][-1])
+    taken: set[KeyPath] = set()  # required keys an unknown key is taken for
     found: dict[KeyPath, ConfigError] = {}
     member: dict[tuple, str] = {}  # the union member (tag) whose errors are kept, by its key
     for err in errors:
@@ -815,17 +936,29 @@ def pydantic_to_config_error(
         if tag is not None and member.setdefault(loc[:tag], loc[tag]) != loc[tag]:
             continue  # another member of a union that failed as a whole: the same problem
         # Drop pydantic's union/discriminator tags from the path so it matches the YAML keys.
-        path = tuple(p for p in err["loc"] if not (isinstance(p, str) and _is_tag(p)))
+        path = _key_path(loc)
+        if err["type"] == "missing" and path in taken:
+            continue
         message = _describe_error(err)
+        if err["type"] == "extra_forbidden" and path:
+            message, meant = _unknown_key(
+                path[-1], known_keys(model, loc[:-1]), missing.get(path[:-1], set())
+            )
+            if meant is not None:
+                taken.add((*path[:-1], meant))
+                found.pop((*base, *path[:-1], meant), None)
         if err["loc"][-1:] == ("[key]",):
             message = f"keys must be strings, got {path[-1]!r}" if path else "keys must be strings"
         full = (*base, *path)
         found.setdefault(full, _error(file, lines, full, message))  # one problem per key
     problems = list(found.values())
-    first, also = problems[0], problems[1:MAX_LISTED]
-    return ConfigError(
-        first.file, first.path, first.message, first.line, also, len(problems) - 1 - len(also)
-    )
+    first = problems[0]  # (ConfigError lists MAX_LISTED of them and counts the rest)
+    return ConfigError(first.file, first.path, first.message, first.line, problems[1:])
+
+
+def _key_path(loc: tuple) -> KeyPath:
+    """A pydantic error location as a key path of the document (union tags dropped)."""
+    return tuple(p for p in loc if not (isinstance(p, str) and _is_tag(p)))
 
 
 #: Parts of a pydantic error location that name a union member or a validator, not a key.
@@ -848,7 +981,7 @@ def validate_scenario(data: Any, file: str = "<dict>", lines: dict | None = None
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
-        raise pydantic_to_config_error(exc, file, lines) from None
+        raise pydantic_to_config_error(exc, file, lines, model=Scenario) from None
     found = bool_as_number(data, scenario.model_dump(mode="python"))
     if found:
         raise _error(file, lines, *found)

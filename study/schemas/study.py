@@ -78,9 +78,19 @@ from .scenario import (
     Strict,
     _warn_once,
     bool_as_number,
+    build_controller,
+    hushed_warnings,
     pydantic_to_config_error,
 )
-from .yamlio import ConfigError, KeyPath, format_path, load_yaml, parse_yaml
+from .yamlio import (
+    ConfigError,
+    KeyPath,
+    combine,
+    did_you_mean,
+    format_path,
+    load_yaml,
+    parse_yaml,
+)
 
 __all__ = [
     "Study",
@@ -217,9 +227,11 @@ class Study(Strict):
         for i, c in enumerate(self.claims):
             bad = [o for o in c.over if o not in labels]
             if c.trend is not None and bad:
+                hint = did_you_mean(bad[0], labels)
                 raise ValueError(
-                    f"claims[{i}].over ({c.name}): no case {bad[0]!r} in sweep.cases "
-                    f"(the cases are {labels})"
+                    f"claims[{i}].over ({c.name}): no case {bad[0]!r} in sweep.cases"
+                    + (f"; {hint}" if hint else "")
+                    + f" (the cases are {', '.join(labels)})"
                 )
         return self
 
@@ -476,7 +488,8 @@ def _relocate(
         file, line = _where(origins, path, default_file)
         return ConfigError(file, path, one.message, line)
 
-    return err.relocated(move)  # each listed problem to the file that set its key
+    # each listed problem to the file that set its key; the heading names the study file
+    return err.relocated(move, source=default_file)
 
 
 # ---------------------------------------------------------------------------- sweeps
@@ -597,8 +610,11 @@ def _target(key: str, labels: Sequence[str]) -> tuple[str | None, str]:
     if not sep:
         return None, key
     if label not in labels:
+        hint = did_you_mean(label, labels)
         raise ValueError(
-            f"sweep key {key!r} names controller label {label!r}; the labels are {list(labels)}"
+            f"sweep key {key!r} names controller label {label!r}"
+            + (f"; {hint}" if hint else "")
+            + f" (the labels are {', '.join(labels)})"
         )
     return label, path
 
@@ -620,7 +636,9 @@ def load_study(
     Raises
     ------
     ConfigError
-        Naming the file, the key path (and line) of the first problem found.
+        Naming the file, the key path (and line) of each problem found: the study's own keys,
+        then each run's; after a problem, the first run of each controller and case is
+        still checked (:data:`PROBE_RUNS`), so that one error names all it can.
     """
     if isinstance(source, Mapping):
         file = "<dict>"
@@ -640,7 +658,8 @@ def load_study(
     try:
         study = Study.model_validate(doc)
     except ValidationError as exc:
-        raise _relocate(pydantic_to_config_error(exc, file, {}), origins, file) from None
+        err = _relocate(pydantic_to_config_error(exc, file, {}, model=Study), origins, file)
+        raise _keep_going(err, doc, origins, file) from None
     found = bool_as_number(doc, study.model_dump(mode="python"))  # e.g. seeds: [yes]
     if found:
         raise _relocate(ConfigError(file, *found), origins, file)
@@ -648,7 +667,33 @@ def load_study(
     return ResolvedStudy(study, doc, runs, keys, file)
 
 
-def _resolve_runs(study: Study, origins: Origins, file: str) -> tuple[list[StudyRun], list[str]]:
+#: Top-level keys of a study that the runs do not depend on: a problem in one of them is set
+#: aside (the key left out, a placeholder name) to look for the runs' problems as well.
+_ASIDE = ("name", "description", "metrics", "claims")
+
+
+def _keep_going(err: ConfigError, doc: dict, origins: Origins, file: str) -> ConfigError:
+    """``err`` (the study schema's problems) with the problems of the first run of each
+    controller and case, where ``err``'s are all in keys the runs do not depend on."""
+    tops = {p.path[0] if p.path else None for p in err.problems()}
+    fields = Study.model_fields
+    if None in tops or any(t in fields and t not in _ASIDE for t in tops):
+        return err
+    patched = {k: v for k, v in doc.items() if k in fields and k not in tops}
+    if "name" in tops:
+        patched["name"] = "study"
+    try:
+        _resolve_runs(Study.model_validate(patched), origins, file, probe=True)
+    except ConfigError as more:
+        return combine([err, more], source=file)
+    except Exception:  # noqa: BLE001 - only a search for more problems: err is the answer
+        return err
+    return err
+
+
+def _resolve_runs(
+    study: Study, origins: Origins, file: str, probe: bool = False
+) -> tuple[list[StudyRun], list[str]]:
     base = copy.deepcopy(study.scenario)
     if isinstance(base.get("rig"), str):
         base["rig"] = {"preset": base["rig"]}
@@ -665,7 +710,9 @@ def _resolve_runs(study: Study, origins: Origins, file: str) -> tuple[list[Study
             specs = [ControllerSpec.model_validate(base.pop("controller"))]
         except ValidationError as exc:
             raise _relocate(
-                pydantic_to_config_error(exc, file, {}, ("scenario", "controller")), origins, file
+                pydantic_to_config_error(exc, file, {}, ("scenario", "controller"), ControllerSpec),
+                origins,
+                file,
             ) from None
         ctrl_paths: list[KeyPath] = [("scenario", "controller")]
     else:
@@ -719,7 +766,7 @@ def _resolve_runs(study: Study, origins: Origins, file: str) -> tuple[list[Study
         sweep_keys.append("seed")
 
     with _gc_paused():
-        runs = _expand(study, base, specs, labels, ctrl_paths, points, parsed, origins, file)
+        runs = _expand(study, base, specs, labels, ctrl_paths, points, parsed, origins, file, probe)
     return runs, sweep_keys
 
 
@@ -750,43 +797,60 @@ def _expand(
     parsed: dict[str, tuple[str | None, KeyPath]],
     origins: Origins,
     file: str,
+    probe: bool = False,
 ) -> list[StudyRun]:
-    """Every run: controllers x points x seeds, validated and built, one per distinct id."""
+    """Every run: controllers x points x seeds, validated and built, one per distinct id.
+
+    After a run's problem (or from the start with ``probe``), only a run of a controller or a
+    case not built yet is still built, at most :data:`PROBE_RUNS` more, so that one error
+    names the problems of every controller and case at once (one per key).
+    """
     seeds = study.sweep.seeds
     runs: dict[str, StudyRun] = {}
     checks = _LoadChecks(file)
+    errors: list[ConfigError] = []
+    labels_tried: set[str] = set()
+    cases_tried: set[str] = set()
+    probes = 0
     for spec, label, cpath in zip(specs, labels, ctrl_paths, strict=True):
         base_bools = _has_bool(base) or _has_bool(spec.params)
         for case, point, where in points:
             for seed in seeds or [None]:
-                scen = dict(base)
-                scen.setdefault("name", study.name)
-                scen["controller"] = {"name": spec.name, "label": label, "params": spec.params}
-                copied = {id(scen), id(scen["controller"])}
-                applied: dict[str, Any] = {}
-                for key, value in point.items():
-                    target, path = parsed[key]
-                    if target is not None and target != label:
+                if errors or probe:
+                    # the first run of each controller, and of each case
+                    new = label not in labels_tried or case not in cases_tried
+                    if not new or probes >= PROBE_RUNS:
                         continue
-                    try:
-                        _copy_along(scen, path, copied)
-                        _set_path(scen, path, value)
-                    except KeyError as exc:
-                        raise _relocate(
-                            ConfigError(file, where[key], f"sweep key {key!r}: {exc.args[0]}"),
+                    probes += 1
+                labels_tried.add(label)
+                cases_tried.add(case)
+                try:
+                    with hushed_warnings() if errors or probe else contextlib.nullcontext():
+                        run = _one_run(
+                            study,
+                            base,
+                            spec,
+                            label,
+                            cpath,
+                            point,
+                            where,
+                            seed,
+                            parsed,
                             origins,
                             file,
-                        ) from None
-                    applied[key] = value
-                if seed is not None:
-                    scen["seed"] = seed
-                    applied["seed"] = seed
-                ctx = _RunContext(file, origins, cpath, parsed, where, applied, label)
-                ctx.has_bool = base_bools or any(_has_bool(v) for v in applied.values())
-                resolved, validated = _validate_and_build(scen, ctx, checks)
-                rid = run_id(resolved)
-                if rid not in runs:
-                    runs[rid] = StudyRun(rid, resolved, label, case, applied, validated)
+                            base_bools,
+                            checks,
+                            case,
+                        )
+                except ConfigError as exc:
+                    errors.append(exc)
+                    continue
+                if run.id not in runs:
+                    runs[run.id] = run
+    if errors:
+        raise combine(errors, source=file)
+    if probe:
+        return list(runs.values())  # a search for problems: no notes on what it built
     checks.note_unchecked()
     if seeds is not None and len(seeds) > 1 and runs and not any(map(_random, runs.values())):
         # Each seed is then the same run again (with another id): most likely a mistake.
@@ -795,6 +859,56 @@ def _expand(
             "source (measurement noise or effects): the seeds' runs are identical"
         )
     return list(runs.values())
+
+
+#: Runs built after a study's first problem, to name the other controllers' and cases' too.
+PROBE_RUNS = 32
+
+
+def _one_run(
+    study: Study,
+    base: dict,
+    spec: ControllerSpec,
+    label: str,
+    cpath: KeyPath,
+    point: dict[str, Any],
+    where: dict[str, KeyPath],
+    seed: int | None,
+    parsed: dict[str, tuple[str | None, KeyPath]],
+    origins: Origins,
+    file: str,
+    base_bools: bool,
+    checks: _LoadChecks,
+    case: str,
+) -> StudyRun:
+    """One run of a study: the base scenario with this controller and sweep point, validated
+    and built (:func:`_validate_and_build`)."""
+    scen = dict(base)
+    scen.setdefault("name", study.name)
+    scen["controller"] = {"name": spec.name, "label": label, "params": spec.params}
+    copied = {id(scen), id(scen["controller"])}
+    applied: dict[str, Any] = {}
+    for key, value in point.items():
+        target, path = parsed[key]
+        if target is not None and target != label:
+            continue
+        try:
+            _copy_along(scen, path, copied)
+            _set_path(scen, path, value)
+        except KeyError as exc:
+            raise _relocate(
+                ConfigError(file, where[key], f"sweep key {key!r}: {exc.args[0]}"),
+                origins,
+                file,
+            ) from None
+        applied[key] = value
+    if seed is not None:
+        scen["seed"] = seed
+        applied["seed"] = seed
+    ctx = _RunContext(file, origins, cpath, parsed, where, applied, label)
+    ctx.has_bool = base_bools or any(_has_bool(v) for v in applied.values())
+    resolved, validated = _validate_and_build(scen, ctx, checks)
+    return StudyRun(run_id(resolved), resolved, label, case, applied, validated)
 
 
 def _random(run: StudyRun) -> bool:
@@ -859,7 +973,7 @@ class _RunContext:
     def locate(self, err: ConfigError) -> ConfigError:
         """Map an error in a run's scenario (each problem it lists) to where the user wrote
         the offending value."""
-        return err.relocated(self._locate_one)
+        return err.relocated(self._locate_one, source=self.file)
 
     def _locate_one(self, err: ConfigError) -> ConfigError:
         p = err.path
@@ -912,7 +1026,8 @@ def _validate_and_build(
     try:
         scenario = Scenario.model_validate(scen)
     except ValidationError as exc:
-        raise ctx.locate(pydantic_to_config_error(exc, ctx.file, {})) from None
+        err = ctx.locate(pydantic_to_config_error(exc, ctx.file, {}, model=Scenario))
+        raise _with_controller_problems(err, scen, ctx) from None
     # One dump serves the boolean check and the resolved dict (the JSON and Python dumps of
     # a scenario differ only in tuples against lists, alike to bool_as_number).
     resolved = scenario.model_dump(mode="json")
@@ -946,6 +1061,20 @@ def _validate_and_build(
         if checks is not None:
             checks.setup_checked(setup, ctx, time.perf_counter() - t0)
     return resolved, scenario
+
+
+def _with_controller_problems(err: ConfigError, scen: dict, ctx: _RunContext) -> ConfigError:
+    """``err`` (a run's scenario problems) with its controller's own (name, parameters): the
+    controller is built alone, without the scenario, as the scenario's problems stop the
+    build."""
+    try:
+        spec = ControllerSpec.model_validate(scen.get("controller"))
+        build_controller(spec, ctx.file, {}, ("controller",))
+    except ConfigError as more:
+        return combine([err, ctx.locate(more)], source=ctx.file)
+    except Exception:  # noqa: BLE001 - only a search for more problems: err is the answer
+        return err
+    return err
 
 
 #: Scenario keys a controller's ``reset`` never sees (the set-up check is shared across them).

@@ -2,14 +2,23 @@
 
 from __future__ import annotations
 
+import difflib
 import stat
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import yaml
 
-__all__ = ["load_yaml", "parse_yaml", "ConfigError", "KeyPath", "MAX_LISTED"]
+__all__ = [
+    "load_yaml",
+    "parse_yaml",
+    "ConfigError",
+    "KeyPath",
+    "MAX_LISTED",
+    "combine",
+    "did_you_mean",
+]
 
 KeyPath = tuple[str | int, ...]
 
@@ -28,10 +37,20 @@ class ConfigError(ValueError):
     line : int, optional
         1-based line of the key, where the YAML loader knows it.
     also : sequence of ConfigError, optional
-        Further problems found in the same check (each with its own file, key and line),
-        printed after this one: up to :data:`MAX_LISTED` in all, then "and N more".
+        Further problems found in the same check (each with its own file, key and line).
     more : int
         Problems found beyond ``also`` (counted, not described).
+    source : str, optional
+        The file the user named (a study that ``extends`` another names its problems in
+        both): its problems come first and the heading names it. Default: ``file``.
+
+    Notes
+    -----
+    The problems are put in reading order (the source file's first, then by line), and up to
+    :data:`MAX_LISTED` are described: this error's own ``file``, ``path``, ``message`` and
+    ``line`` are the first of them, ``also`` the others, ``more`` counts the rest. ``str()``
+    is one line for one problem (``file:line: key: message``), otherwise a heading naming
+    the source file and the number of problems, then one such line per problem.
     """
 
     def __init__(
@@ -42,43 +61,165 @@ class ConfigError(ValueError):
         line: int | None = None,
         also: Sequence[ConfigError] = (),
         more: int = 0,
+        *,
+        source: str | None = None,
     ):
-        self.file, self.path, self.message, self.line = file, tuple(path), message, line
-        self.also, self.more = tuple(also), int(more)
+        self.source = file if source is None else source
+        first = _Problem(file, tuple(path), message, line)
+        problems = sorted(
+            [first, *(_Problem(e.file, e.path, e.message, e.line) for e in also)],
+            key=_ReadingOrder(self.source),
+        )
+        top = problems[0]
+        self.file, self.path, self.message, self.line = top.file, top.path, top.message, top.line
+        self.also = tuple(ConfigError(*p) for p in problems[1:MAX_LISTED])
+        # Kept (not shown) so that moving the problems to where they were written can
+        # re-order all of them.
+        self._hidden = tuple(problems[MAX_LISTED:])
+        self.more = len(self._hidden) + int(more)
+        self._beyond = int(more)
         super().__init__(str(self))
 
     @property
     def key(self) -> str:
         return format_path(self.path)
 
+    @property
+    def count(self) -> int:
+        """How many problems were found (described or not)."""
+        return 1 + len(self.also) + self.more
+
     def one(self) -> str:
-        """This problem alone: ``file: key (line N): message``."""
-        where = f" (line {self.line})" if self.line else ""
-        key = self.key or "<top level>"
-        return f"{self.file}: {key}{where}: {self.message}"
+        """This problem alone: ``file:line: key: message`` (no line or key where unknown)."""
+        where = f"{self.file}:{self.line}" if self.line else self.file
+        return f"{where}: {self.key}: {self.message}" if self.key else f"{where}: {self.message}"
 
     def __str__(self) -> str:
-        # One line (the CLI prints one): every listed problem, named in full.
-        parts = [self.one(), *(e.one() for e in self.also)]
-        text = parts[0] + "".join(f"; also {p}" for p in parts[1:])
-        return text + (f"; and {self.more} more" if self.more else "")
+        if not self.also and not self.more:
+            return self.one()
+        shown = _grouped((self, *self.also))
+        # (problems one YAML line gives to several keys are one line, counted once)
+        lines = [f"{self.source}: {len(shown) + self.more} problems"]
+        lines += [f"  {text}" for text in shown]
+        if self.more:
+            lines.append(f"  ... and {self.more} more (fix these and run again to see them)")
+        return "\n".join(lines)
 
-    def relocated(self, move: Callable[[ConfigError], ConfigError]) -> ConfigError:
+    def relocated(
+        self, move: Callable[[ConfigError], ConfigError], source: str | None = None
+    ) -> ConfigError:
         """This error and its further problems, each passed through ``move`` (which maps one
-        problem to where the user wrote it: file, key path and line)."""
-        first = move(ConfigError(self.file, self.path, self.message, self.line))
+        problem to where the user wrote it: file, key path and line), in reading order again.
+        ``source``: the file the user named (default: this error's)."""
+        every = [(self.file, self.path, self.message, self.line)]
+        every += [(e.file, e.path, e.message, e.line) for e in self.also]
+        every += list(self._hidden)
+        moved = [move(ConfigError(*p)) for p in every]
         return ConfigError(
-            first.file,
-            first.path,
-            first.message,
-            first.line,
-            [move(ConfigError(e.file, e.path, e.message, e.line)) for e in self.also],
-            self.more,
+            moved[0].file,
+            moved[0].path,
+            moved[0].message,
+            moved[0].line,
+            moved[1:],
+            self._beyond,
+            source=self.source if source is None else source,
         )
+
+    def problems(self) -> list[ConfigError]:
+        """Every problem found, described or not (each alone), in reading order."""
+        hidden = [ConfigError(*p) for p in self._hidden]
+        return [ConfigError(self.file, self.path, self.message, self.line), *self.also, *hidden]
+
+
+def _grouped(problems: Sequence[ConfigError]) -> list[str]:
+    """One line per problem, those of one line of a file with one message as one: a YAML
+    anchor or merge key gives its values (and their mistakes) to several keys."""
+    groups: dict[tuple, list[ConfigError]] = {}
+    for p in problems:
+        key = (p.file, p.line, p.message) if p.line else (id(p),)
+        groups.setdefault(key, []).append(p)
+    out = []
+    for first, *rest in groups.values():
+        text = first.one()
+        if rest:
+            others = ", ".join(_differs(first.path, p.path) for p in rest)
+            text += f" (also {others}, from this line)"
+        out.append(text)
+    return out
+
+
+def _differs(a: KeyPath, b: KeyPath) -> str:
+    """``b`` up to its first part that differs from ``a``: ``controllers[3]``."""
+    k = next((i for i, (x, y) in enumerate(zip(a, b, strict=False)) if x != y), len(b) - 1)
+    return format_path(b[: k + 1])
+
+
+def combine(errors: Sequence[ConfigError], source: str | None = None) -> ConfigError:
+    """The problems of several errors as one (one problem per file and key path: the first).
+
+    ``source``: the file the user named (default: the first error's).
+    """
+    seen: dict[tuple, ConfigError] = {}
+    for err in errors:
+        for p in err.problems():
+            seen.setdefault((p.file, p.path), p)
+    every = list(seen.values())
+    first = every[0]
+    beyond = sum(e._beyond for e in errors)
+    src = errors[0].source if source is None else source
+    return ConfigError(
+        first.file, first.path, first.message, first.line, every[1:], beyond, source=src
+    )
+
+
+class _Problem(NamedTuple):
+    file: str
+    path: KeyPath
+    message: str
+    line: int | None
+
+
+class _ReadingOrder:
+    """Sort key of problems: the source file's first, other files by name, ``--set`` last;
+    by line within a file (a problem without a line first); else in the order found."""
+
+    def __init__(self, source: str):
+        self.source, self.seen = source, 0
+
+    def __call__(self, p: _Problem) -> tuple:
+        self.seen += 1
+        rank = (0, "") if p.file == self.source else (2, "") if p.file == "--set" else (1, p.file)
+        return (*rank, p.line or 0, self.seen)
+
+
+def did_you_mean(word: object, choices: Iterable[object]) -> str:
+    """``"did you mean 'x'?"`` for the choice closest to ``word`` (``difflib``), ``'x' or 'y'``
+    when a second one is about as close, or ``""`` when none is close (a list of every choice
+    says more then)."""
+    names = [str(c) for c in choices]
+    return _meant(str(word), names)
+
+
+def _meant(word: str, names: list[str]) -> str:
+    scored = sorted(
+        ((difflib.SequenceMatcher(None, word, n).ratio(), n) for n in names), reverse=True
+    )
+    match = [n for r, n in scored[:2] if r >= max(CLOSE, scored[0][0] - ABOUT_AS_CLOSE)]
+    if not match:
+        # Case is not a spelling mistake a reader sees: 'PD' for 'pd'.
+        match = [n for n in names if n.lower() == word.lower()][:1]
+    return f"did you mean {' or '.join(repr(m) for m in match)}?" if match else ""
+
+
+#: ``difflib`` similarity from which a name is taken for a misspelling (its own default).
+CLOSE = 0.6
+#: A second name is offered when it is at most this much less similar than the closest:
+#: ``pdi`` -> ``pd`` (0.80) or ``pid`` (0.67); ``durration`` -> ``duration`` (0.94) only.
+ABOUT_AS_CLOSE = 0.15
 
 
 #: Most problems one :class:`ConfigError` describes; beyond them it says "and N more".
-MAX_LISTED = 5
+MAX_LISTED = 10
 
 
 def format_path(path: KeyPath) -> str:
