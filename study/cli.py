@@ -54,11 +54,14 @@ def _file_kind_hint(path, want: str):
     except ConfigError as exc:
         kind = _file_kind(path)
         if kind and kind != want:
+            # Its problems as the other kind of file are noise: the command is the mistake.
             use = "cdr-study run" if kind == "study" else "cdr-study simulate"
-            exc.message = (
-                f"{exc.message}; {path} looks like a {kind} file (a {want} file was "
-                f"expected): run it with '{use} {path}'"
-            )
+            raise ConfigError(
+                str(path),
+                (),
+                f"this looks like a {kind} file, not a {want} file: run it with "
+                f"'{use} {path}' (as a {want} file it has {exc.count} problem(s))",
+            ) from None
         raise
 
 
