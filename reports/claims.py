@@ -32,6 +32,13 @@ failed (status not ``ok``), a label named without a glob that has no run in a ca
 metric (unless ``nan: worst``, which reads NaN as the worst value, e.g. ``settle_z`` of a run
 that never came back) give a *missing* comparison, never a silent drop.
 
+A comparison the study itself rules out is *not applicable*, neither missing nor counted: a
+controller whose runs in a case are its runs in another case (the study resolves them to the
+same scenario, e.g. ``"TMPC:hold": tension`` in a wrench-hold case: TMPC commands tensions, so
+the hold does not apply to it) has no run of its own there. ``manifest.json`` lists these
+(``merged``, from :attr:`study.schemas.study.ResolvedStudy.merged`); the verdict counts them
+apart (``holds in 19 of 73 (15 ties, 2 not applicable)``).
+
 Plain data out (:class:`ClaimResult`, :class:`Comparison`); :func:`verdict_lines` gives the
 verdict in a few lines of text for a terminal.
 
@@ -61,9 +68,16 @@ __all__ = [
     "verdict_lines",
     "metric_unit",
     "format_margin",
+    "merged_runs",
+    "NOT_APPLICABLE",
 ]
 
 HOLDS, FAILS, TIE, MISSING = "holds", "fails", "tie", "missing"
+#: A comparison the study's own definition rules out (see the module doc): not counted.
+NOT_APPLICABLE = "not applicable"
+
+#: ``(label, case) -> other case``: a label's runs in a case that are its runs in another.
+Merged = Mapping[tuple[str, str], str]
 
 
 @dataclass(frozen=True)
@@ -112,9 +126,9 @@ class Comparison:
         trend, the subject's value in case a and in case b.
     margin : float
         Signed so that positive = the claim holds here, in the metric's unit.
-    outcome : {"holds", "fails", "tie", "missing"}
+    outcome : {"holds", "fails", "tie", "missing", "not applicable"}
     note : str
-        Why a comparison is missing.
+        Why a comparison is missing or not applicable.
     """
 
     case: str
@@ -149,10 +163,16 @@ class ClaimResult:
         return self.count(HOLDS) + self.count(FAILS)
 
     @property
+    def applicable(self) -> int:
+        """Comparisons that exist by the study's definition (all but the not applicable)."""
+        return len(self.comparisons) - self.count(NOT_APPLICABLE)
+
+    @property
     def verdict(self) -> str:
         """``holds`` (everywhere), ``holds where measured`` (everywhere decided, but some
-        comparisons missing: a failed run, a NaN), ``fails`` (nowhere), ``mixed``, ``tie`` or
-        ``no data``."""
+        comparisons missing: a failed run, a NaN), ``fails`` (nowhere), ``mixed``, ``tie``,
+        ``not applicable`` (no comparison exists) or ``no data``. Comparisons that are not
+        applicable do not change it."""
         h, f = self.count(HOLDS), self.count(FAILS)
         if h and f:
             return "mixed"
@@ -161,7 +181,11 @@ class ClaimResult:
             return f"{HOLDS} where measured" if self.count(MISSING) else HOLDS
         if f:
             return FAILS
-        return TIE if self.count(TIE) else "no data"
+        if self.count(TIE):
+            return TIE
+        if self.comparisons and not self.applicable:
+            return NOT_APPLICABLE
+        return "no data"
 
     def margins(self, outcome: str) -> tuple[float, float] | None:
         """(smallest, largest) finite margin among the comparisons with this outcome."""
@@ -364,8 +388,29 @@ def _outcome(margin: float, tol: float) -> str:
     return HOLDS if margin > 0 else FAILS
 
 
-def evaluate_claim(claim: Claim, rows: Sequence[Mapping]) -> ClaimResult:
+def _absent(label: str, case: str, merged: Merged, subject: str = "") -> tuple[str, str]:
+    """The outcome and note of a comparison with no run of ``label`` (a label or glob) in
+    ``case``: not applicable where the study merged its runs there into another case's."""
+    other = next(
+        (o for (lab, c), o in merged.items() if c == case and _matches(lab, [label])), None
+    )
+    who = f"{subject}: " if subject else ""
+    if other is None:
+        return MISSING, f"{who}no run of {label}"
+    return NOT_APPLICABLE, (
+        f"{who}{label} has no run of its own in {case}: its run there is its {other} run "
+        "(the case changes nothing it sees)"
+    )
+
+
+def evaluate_claim(
+    claim: Claim, rows: Sequence[Mapping], merged: Merged | None = None
+) -> ClaimResult:
     """Evaluate one claim on summary rows (dicts as :func:`reports.tables.read_summary` gives).
+
+    ``merged``: the labels' runs in a case that are their runs in another case (the results
+    folder's ``manifest.json``, see the module doc): comparisons with them there are not
+    applicable, where otherwise they would be missing.
 
     Returns
     -------
@@ -374,8 +419,9 @@ def evaluate_claim(claim: Claim, rows: Sequence[Mapping]) -> ClaimResult:
         (case, subject run) for a printed value, per (step of ``over``, subject run) for a
         trend; in summary order.
     """
+    merged = merged or {}
     if claim.kind == "trend":
-        return _evaluate_trend(claim, rows)
+        return _evaluate_trend(claim, rows, merged)
     cases = list(dict.fromkeys(_case(r) for r in rows))
     if claim.cases:
         cases = [c for c in cases if _matches(c, claim.cases)]
@@ -385,17 +431,10 @@ def evaluate_claim(claim: Claim, rows: Sequence[Mapping]) -> ClaimResult:
         cols = case_setting_columns(crow, setting_columns(rows))
         subj = [r for r in crow if _matches(_label(r), [claim.subject])]
         if not subj:
+            outcome, note = _absent(claim.subject, case, merged)
             comps.append(
                 Comparison(
-                    case,
-                    "",
-                    claim.subject,
-                    "-",
-                    math.nan,
-                    math.nan,
-                    math.nan,
-                    MISSING,
-                    f"no run of {claim.subject}",
+                    case, "", claim.subject, "-", math.nan, math.nan, math.nan, outcome, note
                 )
             )
             continue
@@ -448,23 +487,14 @@ def evaluate_claim(claim: Claim, rows: Sequence[Mapping]) -> ClaimResult:
             present = {_label(o) for o in others}
             for name in claim.against:
                 if not _is_glob(name) and name not in present:
+                    outcome, note = _absent(name, case, merged)
                     comps.append(
-                        Comparison(
-                            case,
-                            "",
-                            _label(s),
-                            name,
-                            sv,
-                            math.nan,
-                            math.nan,
-                            MISSING,
-                            f"no run of {name}",
-                        )
+                        Comparison(case, "", _label(s), name, sv, math.nan, math.nan, outcome, note)
                     )
     return ClaimResult(claim, tuple(comps))
 
 
-def _evaluate_trend(claim: Claim, rows: Sequence[Mapping]) -> ClaimResult:
+def _evaluate_trend(claim: Claim, rows: Sequence[Mapping], merged: Merged) -> ClaimResult:
     """A trend: per step (a -> b) of ``claim.over`` and per subject run in case a, the change
     to the run of the same label and setting in case b."""
     cols = setting_columns(rows)
@@ -477,18 +507,10 @@ def _evaluate_trend(claim: Claim, rows: Sequence[Mapping]) -> ClaimResult:
         rb = [r for r in subj if _case(r) == b]
         if not ra or not rb:
             gone = a if not ra else b
+            outcome, note = _absent(claim.subject, gone, merged)
+            note += f" in case {gone}" if outcome == MISSING else ""
             comps.append(
-                Comparison(
-                    "",
-                    "",
-                    claim.subject,
-                    step,
-                    math.nan,
-                    math.nan,
-                    math.nan,
-                    MISSING,
-                    f"no run of {claim.subject} in case {gone}",
-                )
+                Comparison("", "", claim.subject, step, math.nan, math.nan, math.nan, outcome, note)
             )
             continue
         # Settings: what varies among case a's subject runs (besides the label).
@@ -506,17 +528,11 @@ def _evaluate_trend(claim: Claim, rows: Sequence[Mapping]) -> ClaimResult:
             where = _label(s) if n_labels > 1 else ""
             setting = run_setting(s, scols)
             if o is None:
+                outcome, note = _absent(_label(s), b, merged)
+                note += f" in case {b}" if outcome == MISSING else ""
                 comps.append(
                     Comparison(
-                        where,
-                        setting,
-                        _label(s),
-                        step,
-                        math.nan,
-                        math.nan,
-                        math.nan,
-                        MISSING,
-                        f"no run of {_label(s)} in case {b}",
+                        where, setting, _label(s), step, math.nan, math.nan, math.nan, outcome, note
                     )
                 )
                 continue
@@ -543,9 +559,22 @@ def _trend_value(row: Mapping, claim: Claim) -> tuple[float, str]:
     return (math.inf if math.isinf(v) else v), note
 
 
-def evaluate_claims(claims: Sequence[Claim], rows: Sequence[Mapping]) -> list[ClaimResult]:
+def evaluate_claims(
+    claims: Sequence[Claim], rows: Sequence[Mapping], merged: Merged | None = None
+) -> list[ClaimResult]:
     """:func:`evaluate_claim` for each claim, in order."""
-    return [evaluate_claim(c, rows) for c in claims]
+    return [evaluate_claim(c, rows, merged) for c in claims]
+
+
+def merged_runs(manifest: Mapping) -> dict[tuple[str, str], str]:
+    """``(label, case) -> other case`` from a results folder's manifest (its ``merged``
+    list); {} for a manifest without it (written before it was kept) or a malformed one."""
+    out: dict[tuple[str, str], str] = {}
+    entries = manifest.get("merged") if isinstance(manifest, Mapping) else None
+    for e in entries if isinstance(entries, list) else []:
+        if isinstance(e, Mapping) and all(isinstance(e.get(k), str) for k in ("label", "case")):
+            out[(e["label"], e["case"])] = str(e.get("runs_of", ""))
+    return out
 
 
 def claims_of(results_dir: Path | str) -> list[ClaimResult]:
@@ -561,7 +590,17 @@ def claims_of(results_dir: Path | str) -> list[ClaimResult]:
         return []
     doc = yaml.safe_load(cfg.read_text(encoding="utf-8")) or {}
     claims = parse_claims(doc.get("claims") if isinstance(doc, dict) else None)
-    return evaluate_claims(claims, read_summary(summ)) if claims else []
+    if not claims:
+        return []
+    merged: dict[tuple[str, str], str] = {}
+    if (d / "manifest.json").is_file():
+        from study.core.resultsio import ResultsError, read_manifest
+
+        try:
+            merged = merged_runs(read_manifest(d / "manifest.json"))
+        except ResultsError:
+            pass  # an unreadable manifest: every absent run reads as missing
+    return evaluate_claims(claims, read_summary(summ), merged)
 
 
 # ---------------------------------------------------------------------------- wording
@@ -684,14 +723,17 @@ def summary_row(res: ClaimResult) -> dict[str, str]:
     fails = [x for x in res.comparisons if x.outcome == FAILS]
     ties = [x for x in res.comparisons if x.outcome == TIE]
     miss = [x for x in res.comparisons if x.outcome == MISSING]
-    n = len(res.comparisons)
-    totals = res.comparisons
-    count = f"{len(holds)} of {n}"
+    na = [x for x in res.comparisons if x.outcome == NOT_APPLICABLE]
+    # "all n but ..." counts what exists: not the comparisons that are not applicable
+    totals = [x for x in res.comparisons if x.outcome != NOT_APPLICABLE]
+    count = f"{len(holds)} of {res.applicable}"  # what is not applicable does not exist
     extra = []
     if ties:
         extra.append(f"{len(ties)} tie{'s' * (len(ties) > 1)}")
     if miss:
         extra.append(f"{len(miss)} missing")
+    if na:
+        extra.append(f"{len(na)} {NOT_APPLICABLE}")
     if extra:
         count += f" ({', '.join(extra)})"
     margins = []
@@ -723,6 +765,7 @@ def summary_row(res: ClaimResult) -> dict[str, str]:
         "fails": group_where(fails, universe=totals) or "nowhere",
         "ties": group_where(ties, universe=totals),
         "missing": group_where(miss, universe=totals),
+        "not_applicable": group_where(na),
         "margins": "; ".join(margins) or "-",
         "verdict": res.verdict,
     }
@@ -755,4 +798,14 @@ def verdict_lines(results_dir: Path | str, width: int = 100, where_lines: int = 
                 )
         if row["margins"] != "-":
             lines.append(f"  {row['margins']}")
+        if row["not_applicable"]:  # said once, short: why those comparisons are not counted
+            lines += textwrap.wrap(
+                f"{NOT_APPLICABLE} in: {row['not_applicable']} (no run of its own there)",
+                width,
+                initial_indent="  ",
+                subsequent_indent="    ",
+                break_on_hyphens=False,
+                max_lines=where_lines,
+                placeholder=" ... (see the report)",
+            )
     return lines

@@ -198,16 +198,16 @@ def plot_trend(
 ) -> Figure:
     """Trend claims at a glance: per claim and setting, the metric along the claim's cases, each
     step coloured by its outcome (blue: in the claimed direction, vermillion: against it, grey:
-    a tie or missing).
+    a tie, missing or not applicable).
 
     Parameters
     ----------
     claims : sequence of mappings
         One per panel: ``title`` (str), ``ylabel`` (str, with unit), ``cases`` (the ``over``
         labels, in order), ``values`` (one per case, display unit; NaN = no value, inf = never
-        back), ``outcomes`` (one per step: ``"holds"``, ``"fails"``, ``"tie"``, ``"missing"``);
-        optional ``setting`` (a second title line) and ``tolerance`` (display unit: the y range
-        spans at least 10 tolerances, so that a tie looks flat).
+        back), ``outcomes`` (one per step: ``"holds"``, ``"fails"``, ``"tie"``, ``"missing"``,
+        ``"not applicable"``); optional ``setting`` (a second title line) and ``tolerance``
+        (display unit: the y range spans at least 10 tolerances, so that a tie looks flat).
 
     Returns
     -------

@@ -312,7 +312,9 @@ def make_report(
     for r in rows:  # colours in summary order, so every figure agrees
         palette(_lab(r, roles))
     try:
-        claims = C.evaluate_claims(C.parse_claims(config.get("claims")), rows)
+        claims = C.evaluate_claims(
+            C.parse_claims(config.get("claims")), rows, C.merged_runs(manifest)
+        )
     except ValueError as exc:
         raise ReportError(f"{results_dir / 'config.resolved.yaml'}: {exc}") from None
     panels, left_out = _panels(rows, roles)
@@ -1246,6 +1248,8 @@ def verdict_table(claims) -> tuple[list[str], list[list[str]]]:
             where_fail += f". Ties: {s['ties']}"
         if s["missing"]:
             where_fail += f". Missing: {s['missing']}"
+        if s["not_applicable"]:  # by the study's definition: no run of its own there
+            where_fail += f". Not applicable (no run of its own): {s['not_applicable']}"
         rows.append([s["claim"], s["count"], s["holds"], where_fail, s["margins"]])
     return headers, rows
 
@@ -1531,7 +1535,10 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
         doc.para(
             "The claims this study states, evaluated per case and per setting from "
             "summary.csv; margins are signed so that a positive margin favours the claim, "
-            "and margins within the claim's tolerance count as ties. The figures of ",
+            "and margins within the claim's tolerance count as ties. A comparison is missing "
+            "when a run it needs failed or is absent; it is not applicable, and not counted, "
+            "when the study gives the controller no run of its own in that case (its run "
+            "there is another case's: the case changes nothing it sees). The figures of ",
             doc.ref("sec-glance"),
             " show the numbers behind it.",
             raw=[False, True, False],

@@ -9,8 +9,10 @@ from reports.claims import (
     FAILS,
     HOLDS,
     MISSING,
+    NOT_APPLICABLE,
     TIE,
     evaluate_claim,
+    merged_runs,
     parse_claims,
     summary_row,
     verdict_lines,
@@ -349,3 +351,129 @@ def test_a_claim_with_runs_that_failed_does_not_read_plain_holds():
     assert res.verdict == "holds where measured"
     res = evaluate_claim(_claim(against=None, value=6.0, tolerance=1e-6), rows[:2])
     assert res.verdict == HOLDS
+
+
+# ---------------------------------------------------------------------------- not applicable
+#: The wrench-hold case "a_wh": TMPC's run there is its run in "a" (the study resolved both to
+#: one scenario: the hold does not apply to a controller that commands tensions).
+WH_ROWS = [
+    _row("ENV", "a", 0.0884),
+    _row("TMPC", "a", 0.0900),
+    _row("ENV", "a_wh", 0.0880),
+    _row("ENV", "b", 0.0890),
+]
+MERGED = {("TMPC", "a_wh"): "a"}
+
+
+def test_a_run_the_study_merged_into_another_case_is_not_applicable_not_missing():
+    res = evaluate_claim(_claim(against=["TMPC"]), WH_ROWS, MERGED)
+    got = {c.case: c for c in res.comparisons}
+    assert got["a"].outcome == HOLDS
+    assert got["a_wh"].outcome == NOT_APPLICABLE
+    assert got["a_wh"].note == (
+        "TMPC has no run of its own in a_wh: its run there is its a run "
+        "(the case changes nothing it sees)"
+    )
+    assert got["b"].outcome == MISSING  # a run that should exist: not merged anywhere
+    assert res.applicable == 2 and res.verdict == "holds where measured"
+    row = summary_row(res)
+    assert row["count"] == "1 of 2 (1 missing, 1 not applicable)"
+    assert row["missing"] == "b: TMPC" and row["not_applicable"] == "a_wh: TMPC"
+    # without the study's word, the same absent run reads as missing (an older folder)
+    old = evaluate_claim(_claim(against=["TMPC"]), WH_ROWS)
+    assert [c.outcome for c in old.comparisons] == [HOLDS, MISSING, MISSING]
+
+
+def test_not_applicable_leaves_the_verdict_alone():
+    rows = WH_ROWS[:3]
+    res = evaluate_claim(_claim(against=["TMPC"]), rows, MERGED)
+    assert res.verdict == HOLDS, "a comparison that cannot exist does not make 'where measured'"
+    assert summary_row(res)["count"] == "1 of 1 (1 not applicable)"
+    # a subject merged away in a case, and a claim with nothing but such comparisons
+    res = evaluate_claim(_claim(subject="TMPC", against=["ENV"], cases=["a_wh"]), rows, MERGED)
+    assert [c.outcome for c in res.comparisons] == [NOT_APPLICABLE]
+    assert (
+        res.verdict == NOT_APPLICABLE and summary_row(res)["count"] == "0 of 0 (1 not applicable)"
+    )
+
+
+def test_a_trend_step_into_a_merged_case_is_not_applicable():
+    rows = [_row("TMPC", "a", 0.09), _row("TMPC", "c", 0.10)]
+    claim = _trend(subject="TMPC", over=["a", "a_wh", "c"])
+    res = evaluate_claim(claim, rows, MERGED)
+    assert [c.outcome for c in res.comparisons] == [NOT_APPLICABLE, NOT_APPLICABLE]
+    res = evaluate_claim(claim, rows)
+    assert [c.outcome for c in res.comparisons] == [MISSING, MISSING]
+
+
+def test_merged_runs_from_a_manifest():
+    manifest = {"merged": [{"label": "TMPC", "case": "a_wh", "runs_of": "a"}, {"label": 3}]}
+    assert merged_runs(manifest) == MERGED  # a malformed entry is left out
+    assert merged_runs({}) == {} and merged_runs({"merged": "x"}) == {}
+
+
+def _merge_study(hold_for_tmpc: str | None) -> dict:
+    case_wh = {"hold": "wrench"}
+    if hold_for_tmpc:
+        case_wh["T:hold"] = hold_for_tmpc
+    return {
+        "name": "wh",
+        "scenario": {
+            "rig": "two_cable",
+            "reference": {"kind": "constant", "position": [0.0, 0.78]},
+            "duration": 0.05,
+        },
+        "controllers": [
+            {"name": "pd", "label": "P"},
+            {"name": "pd", "label": "T", "params": {"kp": 900.0}},
+            {"name": "pd", "label": "Q", "params": {"period": 0.002}},
+        ],
+        "sweep": {
+            "cases": [{"label": "a", "set": {}}, {"label": "a_wh", "set": case_wh}],
+            # label-restricted: P's runs of the two kp values are one run in each case
+            "zip": {"Q:controller.params.kp": [100.0, 400.0]},
+        },
+        "claims": [{"name": "P lower", "metric": "max_err_z", "subject": "P", "against": ["T"]}],
+    }
+
+
+def test_the_study_names_the_runs_a_case_merges_into_another():
+    from study.schemas.study import load_study
+
+    res = load_study(_merge_study("tension"))
+    # T's wrench-hold run is its tension-hold run (one scenario, one id): no run of its own
+    # in a_wh. P and Q have one there (the hold is in their scenario). Q's two zip values
+    # give P and T one run per case: a merge within a case is not named.
+    assert res.merged == (("T", "a_wh", "a"),)
+    assert sorted((r.label, r.case) for r in res.runs) == [
+        ("P", "a"),
+        ("P", "a_wh"),
+        ("Q", "a"),
+        ("Q", "a"),
+        ("Q", "a_wh"),
+        ("Q", "a_wh"),
+        ("T", "a"),
+    ]
+    assert load_study(_merge_study(None)).merged == ()
+
+
+def test_a_results_folder_says_not_applicable_end_to_end(tmp_path):
+    from study.runs.runner import run_study
+    from study.schemas.study import load_study
+
+    out = tmp_path / "wh"
+    run_study(load_study(_merge_study("tension")), out, jobs=1, progress=False)
+    lines = verdict_lines(out)
+    # P against T: in a (a tie: a constant target, no error), not applicable in a_wh
+    assert lines[0] == "claim 'P lower': tie, holds in 0 of 1 (1 tie, 1 not applicable)", lines
+    assert any(ln.startswith("  not applicable in: a_wh: T") for ln in lines), lines
+    # the report's verdict table counts and names them apart too
+    from reports.report import make_report
+
+    make_report(out, jobs=1, formats="svg")
+    verdict = (out / "report" / "index.md").read_text().split("## Verdict", 1)[1]
+    verdict = verdict.split("\n## ", 1)[0]
+    assert "| 0 of 1 (1 tie, 1 not applicable) |" in verdict, verdict
+    assert "Not applicable (no run of its own): a_wh: T" in verdict, verdict
+    assert "issing" not in verdict, verdict
+

@@ -4,7 +4,8 @@ Results layout under the output folder::
 
     config.resolved.yaml   the study after extends and --set (itself a valid study file)
     demand.json            the demand check of each distinct (rig, limits, reference, timing)
-    manifest.json          versions, git commit, host, start/end, per-run status and wall time
+    manifest.json          versions, git commit, host, start/end, per-run status and wall time,
+                           the runs merged into another case's (no run of their own there)
     runs/<run id>.npz      one Record per run (written atomically by Record.save)
     summary.csv            one row per run: id, label, controller, case, rig, seed, status,
                            message, the swept keys, wall_time, every metric, demand columns
@@ -1030,6 +1031,12 @@ def run_study(
                         for r in resolved.runs
                         if r.id in info or r.id in old
                     },
+                    # a controller's runs in a case that are another case's (no run of its
+                    # own there): its comparisons there are not applicable (reports.claims)
+                    "merged": [
+                        {"label": lab, "case": case, "runs_of": other}
+                        for lab, case, other in resolved.merged
+                    ],
                 }
                 _atomic_write(
                     out / "manifest.json",

@@ -281,6 +281,12 @@ class ResolvedStudy:
     runs: list[StudyRun]
     sweep_keys: list[str]
     file: str = "<dict>"
+    #: ``(label, case, other case)``: the controller's runs in ``case`` are its runs in
+    #: ``other case`` (the same resolved scenarios, so one id, run once), and it has no run
+    #: of its own in ``case``: the case changes nothing it sees (``hold`` for a controller
+    #: that commands tensions). Its comparisons in ``case`` do not exist (:mod:`reports.claims`
+    #: reads them as not applicable, not as missing).
+    merged: tuple[tuple[str, str, str], ...] = ()
 
     @property
     def name(self) -> str:
@@ -663,8 +669,8 @@ def load_study(
     found = bool_as_number(doc, study.model_dump(mode="python"))  # e.g. seeds: [yes]
     if found:
         raise _relocate(ConfigError(file, *found), origins, file)
-    runs, keys = _resolve_runs(study, origins, file)
-    return ResolvedStudy(study, doc, runs, keys, file)
+    runs, keys, merged = _resolve_runs(study, origins, file)
+    return ResolvedStudy(study, doc, runs, keys, file, merged)
 
 
 #: Top-level keys of a study that the runs do not depend on: a problem in one of them is set
@@ -693,7 +699,9 @@ def _keep_going(err: ConfigError, doc: dict, origins: Origins, file: str) -> Con
 
 def _resolve_runs(
     study: Study, origins: Origins, file: str, probe: bool = False
-) -> tuple[list[StudyRun], list[str]]:
+) -> tuple[list[StudyRun], list[str], tuple[tuple[str, str, str], ...]]:
+    """The runs of a study, its sweep keys, and the runs merged into another case's
+    (:attr:`ResolvedStudy.merged`)."""
     base = copy.deepcopy(study.scenario)
     if isinstance(base.get("rig"), str):
         base["rig"] = {"preset": base["rig"]}
@@ -766,8 +774,10 @@ def _resolve_runs(
         sweep_keys.append("seed")
 
     with _gc_paused():
-        runs = _expand(study, base, specs, labels, ctrl_paths, points, parsed, origins, file, probe)
-    return runs, sweep_keys
+        runs, merged = _expand(
+            study, base, specs, labels, ctrl_paths, points, parsed, origins, file, probe
+        )
+    return runs, sweep_keys, merged
 
 
 @contextlib.contextmanager
@@ -798,8 +808,10 @@ def _expand(
     origins: Origins,
     file: str,
     probe: bool = False,
-) -> list[StudyRun]:
-    """Every run: controllers x points x seeds, validated and built, one per distinct id.
+) -> tuple[list[StudyRun], tuple[tuple[str, str, str], ...]]:
+    """Every run: controllers x points x seeds, validated and built, one per distinct id;
+    and the (label, case) pairs whose runs are all another case's (see
+    :attr:`ResolvedStudy.merged`).
 
     After a run's problem (or from the start with ``probe``), only a run of a controller or a
     case not built yet is still built, at most :data:`PROBE_RUNS` more, so that one error
@@ -812,6 +824,7 @@ def _expand(
     labels_tried: set[str] = set()
     cases_tried: set[str] = set()
     probes = 0
+    elsewhere: dict[tuple[str, str], str] = {}  # (label, case) -> the case whose run it is
     for spec, label, cpath in zip(specs, labels, ctrl_paths, strict=True):
         base_bools = _has_bool(base) or _has_bool(spec.params)
         for case, point, where in points:
@@ -847,10 +860,12 @@ def _expand(
                     continue
                 if run.id not in runs:
                     runs[run.id] = run
+                elif runs[run.id].case != case:  # this case's run is an earlier case's
+                    elsewhere.setdefault((label, case), runs[run.id].case)
     if errors:
         raise combine(errors, source=file)
     if probe:
-        return list(runs.values())  # a search for problems: no notes on what it built
+        return list(runs.values()), ()  # a search for problems: no notes on what it built
     checks.note_unchecked()
     if seeds is not None and len(seeds) > 1 and runs and not any(map(_random, runs.values())):
         # Each seed is then the same run again (with another id): most likely a mistake.
@@ -858,7 +873,9 @@ def _expand(
             f"warning: {file}: sweep.seeds has {len(seeds)} values but no run has a random "
             "source (measurement noise or effects): the seeds' runs are identical"
         )
-    return list(runs.values())
+    own = {(r.label, r.case) for r in runs.values()}
+    merged = tuple((lab, c, o) for (lab, c), o in elsewhere.items() if (lab, c) not in own)
+    return list(runs.values()), merged
 
 
 #: Runs built after a study's first problem, to name the other controllers' and cases' too.
