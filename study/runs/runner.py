@@ -29,7 +29,8 @@ Executors: ``local`` (a :class:`~concurrent.futures.ProcessPoolExecutor` of at m
 workers, never more than there are tasks, forked after the compiled loop's kernels are loaded
 here so that they start warm; short runs go in chunks of about :data:`CHUNK_STEPS` plant steps,
 at most ``jobs`` chunks in flight, and a board shared with the workers says which run of each
-chunk is going on and since when. When a worker dies, the run each chunk in flight was on is a
+chunk is going on and since when (so the progress bar moves per run, not per chunk). When a
+worker dies, the run each chunk in flight was on is a
 suspect: each is rerun alone in a fresh one-worker pool, the one that kills it again is
 recorded ``crashed``, the pool is rebuilt and the sweep goes on; a run past the timeout is
 recorded ``timeout``, its pool killed and rebuilt and the other runs in flight started again.
@@ -364,13 +365,24 @@ def _kill_pool(pool: ProcessPoolExecutor) -> None:
 
 
 # ---------------------------------------------------------------------------- executors
+#: Seconds between two looks at the board for the progress bar (when one is shown).
+PROGRESS_POLL = 0.25
+
+
 def _run_local(
     tasks: list[Task],
     jobs: int,
     fn: Callable = execute_run,
     timeout: float | None = None,
+    progress: Callable[[int], None] | None = None,
 ) -> Iterator[Result]:
     """Run tasks on a process pool; yields results as they finish (see the module doc).
+
+    ``progress`` (for a progress bar) is called with the number of runs that have finished
+    in the chunks still in flight (read from the board, which the workers write at each run
+    anyway: nothing more crosses the processes), at most every :data:`PROGRESS_POLL` s
+    and before the results of a chunk are yielded, so that a bar can move per run though
+    the results come per chunk.
 
     Short runs go to the workers in chunks (:func:`_take_chunk`), at most ``jobs`` chunks in
     flight; a board shared with the workers says which run of each chunk is going on and
@@ -393,6 +405,12 @@ def _run_local(
         with board.get_lock():
             i, t0 = int(board[2 * slot]), board[2 * slot + 1]
         return (i, t0, True) if i >= 0 else (0, t_sub, False)
+
+    def finished_in_flight(skip=()) -> int:
+        """Runs finished in the chunks in flight (less ``skip``): the index of the run each
+        is on (-1 before its first)."""
+        with board.get_lock():
+            return sum(max(0, int(board[2 * inflight[f][1]])) for f in inflight if f not in skip)
 
     def lost(fut, finished: int) -> tuple[list[Result], list]:
         """A chunk that will not return: results read back for its first ``finished`` runs,
@@ -418,7 +436,11 @@ def _run_local(
             if timeout:
                 first = min(where(f)[1] for f in inflight) + timeout
                 limit = max(0.0, first - time.monotonic())
+            if progress is not None:
+                limit = PROGRESS_POLL if limit is None else min(limit, PROGRESS_POLL)
             done, _ = wait(list(inflight), timeout=limit, return_when=FIRST_COMPLETED)
+            if progress is not None:
+                progress(finished_in_flight(done))  # those done count by their results, next
             broken = False
             for fut in done:
                 try:
@@ -921,15 +943,17 @@ def run_study(
                 f"(resumed), {len(todo)} to run",
                 file=sys.stderr,
             )
+        if executor == "local" and todo:
+            # Loaded (or compiled, said on stderr) before the bar starts, so that its rate
+            # and ETA are the runs' own, not a first-use compile's.
+            _warm_kernels(announce=shown)
+        bar = _progress(len(resolved.runs), n_resumed, shown)
+        count = _BarCount(bar, n_resumed)
         if executor == "local":
-            if todo:
-                # Loaded (or compiled, said on stderr) before the bar starts, so that its rate
-                # and ETA are the runs' own, not a first-use compile's.
-                _warm_kernels(announce=shown)
-            results = _run_local(todo, jobs, fn, timeout)
+            # the bar moves per finished run, though the results come per chunk
+            results = _run_local(todo, jobs, fn, timeout, count.in_flight if bar else None)
         else:
             results = _run_dask(todo, jobs, scheduler, cluster_kwargs, fn, timeout)
-        bar = _progress(len(resolved.runs), n_resumed, shown)
         failed = sum(r["status"] != "ok" for r in rows.values())
         interrupted = True
         try:
@@ -963,8 +987,8 @@ def run_study(
                         bar.write(
                             f"  {res.status:<16} {run.title}  [{run.id}]  {''.join(reason)}"[:160]
                         )
-                    bar.update(1)
-                    bar.set_postfix_str(f"failed {failed}")
+                    count.received_one()
+                    bar.set_postfix_str(f"failed {failed}", refresh=False)
             interrupted = False
         finally:
             with _signals_deferred():  # a second Ctrl-C must not cut the summary short
@@ -1168,6 +1192,31 @@ def _read_rows(path: Path) -> dict[str, dict]:
     """An existing summary.csv as ``{run id: {column: cell text}}``."""
     columns, table = read_summary_table(path)
     return {row[columns.index("id")]: dict(zip(columns, row, strict=True)) for row in table}
+
+
+class _BarCount:
+    """What the progress bar shows: the runs done, as the results received (resumed ones
+    included) and the runs finished in the chunks still in flight (:func:`_run_local`'s
+    ``progress``). The bar never moves back: a chunk's runs leave the in-flight count a
+    moment before its results arrive."""
+
+    def __init__(self, bar, received: int):
+        self.bar, self.received, self.ahead = bar, received, 0
+
+    def received_one(self) -> None:
+        self.received += 1
+        self._show()
+
+    def in_flight(self, n: int) -> None:
+        self.ahead = n
+        self._show()
+
+    def _show(self) -> None:
+        if self.bar is None:
+            return
+        target = min(self.bar.total, self.received + self.ahead)
+        if target > self.bar.n:
+            self.bar.update(target - self.bar.n)
 
 
 def _progress(total: int, initial: int, enabled: bool | None):
