@@ -13,7 +13,7 @@ import pytest
 
 from controllers.registry import ControllerLookupError, resolve
 from study.cli import main
-from study.schemas.scenario import Scenario, known_keys, validate_scenario
+from study.schemas.scenario import Scenario, known_keys, load_scenario, validate_scenario
 from study.schemas.study import load_study
 from study.schemas.yamlio import ConfigError, did_you_mean
 
@@ -144,7 +144,7 @@ def test_an_extended_files_problems_come_after_the_named_files(tmp_path):
     "edit, key, guess",
     [
         (("rig: two_cable", "rig: two_cabel"), "scenario.rig.preset", "'two_cable'"),
-        (("{kind: constant,", "{kind: constnt,"), "scenario.reference", "'constant'"),
+        (("{kind: constant,", "{kind: constnt,"), "scenario.reference.kind", "'constant'"),
         (("name: pd,", "name: PD,"), "controllers[0].name", "'pd'"),
         (
             ("horizon: 5", "horizon: 5, formulaton: sparse"),
@@ -215,7 +215,7 @@ def test_a_scenario_file_gets_the_guesses_too(tmp_path):
     }
     with pytest.raises(ConfigError) as info:
         validate_scenario(doc, "s.yaml")
-    assert info.value.key == "reference"
+    assert info.value.key == "reference.kind"
     assert info.value.message == "unknown kind 'sinusiod'; did you mean 'sinusoid'?"
 
 
@@ -224,3 +224,22 @@ def test_the_registry_guesses_a_controller_and_a_class():
         resolve("envelop")
     with pytest.raises(ControllerLookupError, match="did you mean 'ComputedTorquePD'"):
         resolve("controllers.pd:ComputedTorquePd")
+
+
+def test_a_scenario_files_controller_problems_come_with_its_schema_problems(tmp_path):
+    text = (
+        "rig: one_cable\n"
+        "reference: {kind: constant, position: 1.0}\n"
+        "controller: {name: pd, params: {kq: 1}}\n"
+        "duration: 1.0\n"
+        "hold: wrnch\n"
+    )
+    path = write(tmp_path, text, "scenario.yaml")
+    with pytest.raises(ConfigError) as info:
+        load_scenario(path)
+    assert str(info.value).splitlines() == [
+        f"{path}: 2 problems",
+        f"  {path}:3: controller.params.kq: unknown key; the keys here are period, kp, kd",
+        f"  {path}:5: hold: Input should be 'tension' or 'wrench', got 'wrnch'; "
+        "did you mean 'wrench'?",
+    ]

@@ -55,7 +55,7 @@ from plants.rigid_presets import RIGID_PRESETS, make_rigid_rig
 
 from ..core.interrupts import is_user_interrupt
 from ..loop.timing import DEFAULT_HOLD, HOLDS
-from .yamlio import ConfigError, KeyPath, did_you_mean, load_yaml
+from .yamlio import ConfigError, KeyPath, combine, did_you_mean, load_yaml
 
 __all__ = [
     "Scenario",
@@ -939,6 +939,9 @@ def pydantic_to_config_error(
         path = _key_path(loc)
         if err["type"] == "missing" and path in taken:
             continue
+        if err["type"] == "union_tag_invalid":  # name the tag's key: its line is the mistake's
+            key = _choices(str((err.get("ctx") or {}).get("discriminator", "")))
+            path = (*path, *key[:1])
         message = _describe_error(err)
         if err["type"] == "extra_forbidden" and path:
             message, meant = _unknown_key(
@@ -981,11 +984,30 @@ def validate_scenario(data: Any, file: str = "<dict>", lines: dict | None = None
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
-        raise pydantic_to_config_error(exc, file, lines, model=Scenario) from None
+        err = pydantic_to_config_error(exc, file, lines, model=Scenario)
+        more = controller_problems(data, file, lines)
+        raise (combine([err, more]) if more is not None else err) from None
     found = bool_as_number(data, scenario.model_dump(mode="python"))
     if found:
         raise _error(file, lines, *found)
     return scenario
+
+
+def controller_problems(scenario: Any, file: str, lines: dict) -> ConfigError | None:
+    """The problems of a scenario's controller alone (its name, its parameters), or None.
+
+    For a scenario that fails its schema, whose controller is then never built: the
+    controller is built without the rest of the scenario, so that one error names its
+    problems too (key paths under ``controller``).
+    """
+    try:
+        spec = ControllerSpec.model_validate(scenario.get("controller"))
+        build_controller(spec, file, lines, ("controller",))
+    except ConfigError as more:
+        return more
+    except Exception:  # noqa: BLE001 - only a search for more problems
+        return None
+    return None
 
 
 def load_scenario(path: str | Path) -> tuple[Scenario, dict]:

@@ -78,7 +78,7 @@ from .scenario import (
     Strict,
     _warn_once,
     bool_as_number,
-    build_controller,
+    controller_problems,
     hushed_warnings,
     pydantic_to_config_error,
 )
@@ -1084,14 +1084,8 @@ def _with_controller_problems(err: ConfigError, scen: dict, ctx: _RunContext) ->
     """``err`` (a run's scenario problems) with its controller's own (name, parameters): the
     controller is built alone, without the scenario, as the scenario's problems stop the
     build."""
-    try:
-        spec = ControllerSpec.model_validate(scen.get("controller"))
-        build_controller(spec, ctx.file, {}, ("controller",))
-    except ConfigError as more:
-        return combine([err, ctx.locate(more)], source=ctx.file)
-    except Exception:  # noqa: BLE001 - only a search for more problems: err is the answer
-        return err
-    return err
+    more = controller_problems(scen, ctx.file, {})
+    return err if more is None else combine([err, ctx.locate(more)], source=ctx.file)
 
 
 #: Scenario keys a controller's ``reset`` never sees (the set-up check is shared across them).
