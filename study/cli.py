@@ -54,11 +54,14 @@ def _file_kind_hint(path, want: str):
     except ConfigError as exc:
         kind = _file_kind(path)
         if kind and kind != want:
+            # Its problems as the other kind of file are noise: the command is the mistake.
             use = "cdr-study run" if kind == "study" else "cdr-study simulate"
-            exc.message = (
-                f"{exc.message}; {path} looks like a {kind} file (a {want} file was "
-                f"expected): run it with '{use} {path}'"
-            )
+            raise ConfigError(
+                str(path),
+                (),
+                f"this looks like a {kind} file, not a {want} file: run it with "
+                f"'{use} {path}' (as a {want} file it has {exc.count} problem(s))",
+            ) from None
         raise
 
 
@@ -532,7 +535,8 @@ def _dispatch(args) -> int:
         RecordError,
         UsageError,
     ) as exc:
-        return _fail(args, _one_line(str(exc)))
+        # A config error is a block when it lists several problems (one line each).
+        return _fail(args, str(exc) if isinstance(exc, ConfigError) else _one_line(str(exc)))
     except OSError as exc:  # e.g. --out names a file, a full disk, a folder we may not write
         where = f": {exc.filename}" if exc.filename else ""
         return _fail(args, f"{exc.strerror or _one_line(str(exc))}{where}")
