@@ -476,4 +476,3 @@ def test_a_results_folder_says_not_applicable_end_to_end(tmp_path):
     assert "| 0 of 1 (1 tie, 1 not applicable) |" in verdict, verdict
     assert "Not applicable (no run of its own): a_wh: T" in verdict, verdict
     assert "issing" not in verdict, verdict
-
