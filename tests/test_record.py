@@ -1,20 +1,30 @@
-"""The record file (format 3): every array back bit for bit, the rules it uses, old formats."""
+"""The record file (format 4): every array back bit for bit, the rules and blocks it uses, its
+zip, damaged and hostile files, and the formats before it (1 to 3)."""
 
 from __future__ import annotations
 
 import io
 import json
+import os
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from controllers.envelope import EnvelopeController
 from controllers.pd import ComputedTorquePD
-from plants import BoxLimit, Constant, Limits, Quintic, one_cable, two_cable
-from study.core.record import FORMAT, Record, RecordError
-from study.core.recordio import DEFLATE_ABOVE, STORE_ABOVE, decode, encode, npy_header, write_npz
+from plants import BoxLimit, Constant, Limits, Quintic, four_cable, one_cable, two_cable
+from plants.rigid_presets import HOME, make_rigid_rig
+from study.core import recordio
+from study.core.record import FORMAT, Record, RecordError, json_default
+from study.core.recordio import decode, encode, pack, unpack
 from study.loop import simulate
+from study.runs.tasks import run_scenario
+from study.schemas.scenario import validate_scenario
+from study.schemas.yamlio import load_yaml
+
+DATA = Path(__file__).parent / "data"
 
 
 def _same(a: Record, b: Record) -> None:
@@ -24,7 +34,7 @@ def _same(a: Record, b: Record) -> None:
         x, y = np.asarray(a.arrays[k]), np.asarray(b.arrays[k])
         assert (x.shape, x.dtype) == (y.shape, y.dtype), k
         assert x.tobytes() == y.tobytes(), k
-        assert y.flags.writeable, k  # readers get ordinary arrays back
+        assert y.flags.writeable and y.flags.c_contiguous, k  # ordinary arrays come back
     assert (a.status, a.message, a.meta) == (b.status, b.message, b.meta)
 
 
@@ -34,17 +44,94 @@ def _envelope(period=None, duration=0.8) -> Record:
     return simulate(one_cable(), limits, ctrl, Quintic([0.5], [1.4], 0.1, 0.5), duration)
 
 
-def _rules(path) -> dict:
+def _noisy_two_cable() -> Record:
+    # A noisy two-cable run at half the plant rate: statuses change, signals are not constant.
+    rec = simulate(
+        two_cable(),
+        Limits(box=BoxLimit([-4.0, -np.inf], [4.0, 30.0])),
+        ComputedTorquePD(),
+        Constant([0.1, 0.7]),
+        0.3,
+        noise=(1e-3, 1e-2),
+        seed=3,
+        period=0.002,
+    )
+    rec.arrays["ctrl_status"][::7] = "fallback"  # text with two labels: stored as codes
+    return rec
+
+
+def _bench() -> Record:
+    # The realism bench: tracker, winch drive, elastic cable (obs_x, tension_cmd, slack...).
+    data, _ = load_yaml("configs/realism/one_cable_bench.yaml")
+    data["duration"] = 0.3
+    return run_scenario(validate_scenario(data))
+
+
+def _rigid() -> Record:
+    h = HOME["cogiro"]
+    move = np.array([0.10, -0.06, 0.08, 0.05, -0.04, 0.10])
+    rig = make_rigid_rig("cogiro")
+    return simulate(rig, None, ComputedTorquePD(), Quintic(h, h + move, 0.05, 0.2), 0.25)
+
+
+def _four_cable() -> Record:
+    return simulate(
+        four_cable(), None, ComputedTorquePD(), Quintic([0, 0.6], [0.1, 0.7], 0, 0.2), 0.3
+    )
+
+
+#: A record of every plant kind the tests build: point mass on 1, 2 and 4 cables (a redundant
+#: one), the driven bench with its sensor, and a 6-DOF rigid platform.
+KINDS = {
+    "one_cable": _envelope,
+    "one_cable_held": lambda: _envelope(0.004),
+    "two_cable_noise": _noisy_two_cable,
+    "four_cable": _four_cable,
+    "bench_drive_sensor": _bench,
+    "rigid_cogiro": _rigid,
+}
+
+
+@pytest.fixture(scope="module")
+def records() -> dict[str, Record]:
+    return {k: make() for k, make in KINDS.items()}
+
+
+def _layout(path) -> dict:
     with np.load(path) as data:
-        return json.loads(str(data["_layout"]))["rules"]
+        return json.loads(recordio.text_of(data["_layout"]))
 
 
-@pytest.mark.parametrize("period", [None, 0.004])
-def test_an_envelope_record_comes_back_bit_for_bit(tmp_path, period):
-    rec = _envelope(period)
+def _rules(path) -> dict:
+    return _layout(path)["rules"]
+
+
+# ---------------------------------------------------------------------------- round trips
+@pytest.mark.parametrize("kind", list(KINDS))
+def test_every_plant_kind_comes_back_bit_for_bit(tmp_path, records, kind):
+    rec = records[kind]
     path = rec.save(tmp_path / "r.npz")
     back = Record.load(path)
     _same(rec, back)
+    assert Record.read_meta(path) == rec.meta
+    # written compressed, and as format 3 by the old writer: the same arrays again
+    _same(rec, Record.load(rec.save(tmp_path / "c.npz", compress=True)))
+    _same(rec, Record.load(_write_format3(rec, tmp_path / "v3.npz")))
+    # the loaded arrays share no values: writing into one leaves every other as it was
+    before = {k: a.copy() for k, a in back.arrays.items()}
+    for k, a in back.arrays.items():
+        a.reshape(-1).view(np.uint8)[:] ^= 0xFF
+        for j, b in back.arrays.items():
+            if j != k:
+                assert b.tobytes() == before[j].tobytes(), (k, j)
+        a.reshape(-1).view(np.uint8)[:] ^= 0xFF
+
+
+@pytest.mark.parametrize("period", [None, 0.004])
+def test_an_envelope_record_uses_its_rules(tmp_path, period):
+    rec = _envelope(period)
+    path = rec.save(tmp_path / "r.npz")
+    _same(rec, Record.load(path))
     rules = _rules(path)
     kinds = {next(iter(r)) for r in rules.values()}
     # the rules at work (so that the round trip above is not vacuous)
@@ -59,22 +146,14 @@ def test_an_envelope_record_comes_back_bit_for_bit(tmp_path, period):
     assert path.stat().st_size < 0.5 * sum(a.nbytes for a in rec.arrays.values())
 
 
-def test_noise_statuses_and_a_drive_come_back(tmp_path):
-    # A noisy two-cable run with a stop: statuses change, signals are not constant.
-    rec = simulate(
-        two_cable(),
-        Limits(box=BoxLimit([-4.0, -np.inf], [4.0, 30.0])),
-        ComputedTorquePD(),
-        Constant([0.1, 0.7]),
-        0.3,
-        noise=(1e-3, 1e-2),
-        seed=3,
-        period=0.002,
-    )
-    rec.arrays["ctrl_status"][::7] = "fallback"  # text with two labels: stored as codes
+def test_statuses_are_stored_as_codes(tmp_path):
+    rec = _noisy_two_cable()
     path = rec.save(tmp_path / "r.npz")
     _same(rec, Record.load(path))
-    assert _rules(path)["ctrl_status"] == {"labels": ["fallback", "ok"], "dtype": "<U24"}
+    layout = _layout(path)
+    assert layout["rules"]["ctrl_status"] == {"labels": ["fallback", "ok"], "dtype": "<U24"}
+    block, _, shape = layout["stored"]["ctrl_status"]
+    assert layout["blocks"][block] == "|u1" and shape == [len(rec.t_ctrl)]
 
 
 def test_rules_are_checked_bit_for_bit():
@@ -99,74 +178,6 @@ def test_rules_are_checked_bit_for_bit():
         assert back[k].tobytes() == a.tobytes() and back[k].dtype == a.dtype, k
 
 
-def test_files_are_plain_npz_and_floats_are_stored(tmp_path):
-    rec = _envelope(duration=1.5)  # 1500 rows: more than STORE_ABOVE
-    path = rec.save(tmp_path / "r.npz")
-    with zipfile.ZipFile(path) as zf:
-        assert zf.testzip() is None
-        kinds = {i.filename[:-4]: i.compress_type for i in zf.infolist()}
-    with np.load(path) as data:
-        assert int(data["_format"]) == FORMAT == 3
-        np.testing.assert_array_equal(data["x"], rec.x)  # a stored member is the array itself
-    members, _ = encode(rec.arrays)
-    big = [k for k, a in members.items() if a.dtype.kind == "f" and a.size > STORE_ABOVE]
-    assert "x" in big and all(kinds[k] == zipfile.ZIP_STORED for k in big)
-    assert kinds["limit_active"] == zipfile.ZIP_DEFLATED
-    small = rec.save(tmp_path / "c.npz", compress=True)
-    with zipfile.ZipFile(small) as zf:
-        assert {i.compress_type for i in zf.infolist()} == {zipfile.ZIP_DEFLATED}
-    assert small.stat().st_size < path.stat().st_size
-    _same(rec, Record.load(small))
-
-
-def test_the_record_is_a_valid_zip_with_the_stated_compression():
-    rec = _envelope()
-    members, _ = encode(rec.arrays)
-    data = write_npz(members)
-    with zipfile.ZipFile(io.BytesIO(data)) as zf:
-        for info in zf.infolist():
-            a = members[info.filename[: -len(".npy")]]
-            big_float = a.dtype.kind == "f" and a.size > STORE_ABOVE
-            # A small member (a constant's one row: mostly its 128-byte header) is stored too.
-            small = info.file_size <= DEFLATE_ABOVE
-            assert info.file_size == len(npy_header(a)) + a.nbytes, info.filename
-            want = zipfile.ZIP_STORED if big_float or small else zipfile.ZIP_DEFLATED
-            assert info.compress_type == want, info.filename
-            with zf.open(info) as fh:  # the member is what np.save writes for the array
-                buf = io.BytesIO()
-                np.save(buf, a if a.ndim == 0 else np.ascontiguousarray(a))
-                assert fh.read() == buf.getvalue(), info.filename
-    with zipfile.ZipFile(io.BytesIO(data)) as zf:
-        assert zf.testzip() is None
-
-
-def test_members_of_any_layout_are_written_as_np_save_writes_them():
-    # Stored members go to zipfile as the arrays' own buffers and headers are cached by dtype
-    # and shape: a strided or transposed array must still be written in C order, and two
-    # arrays of one shape but different dtypes must each get their own header.
-    rng = np.random.default_rng(3)
-    big = rng.standard_normal((3000, 2))
-    members = {
-        "strided": big[::2],  # (1500, 2), not contiguous
-        "transposed": big.T,  # (2, 3000), Fortran order
-        "f32": big[:, 0].astype(np.float32)[:2000],
-        "same_shape_ints": np.arange(2000, dtype=np.int32),
-        "text": np.array("a message"),  # 0-d, as _status and _meta
-        "flags": rng.random((700, 3)) > 0.5,
-        "empty": np.zeros((0, 2)),
-    }
-    data = write_npz(members)
-    with zipfile.ZipFile(io.BytesIO(data)) as zf, np.load(io.BytesIO(data)) as back:
-        assert zf.testzip() is None
-        for name, a in members.items():
-            got = back[name]
-            assert got.dtype == a.dtype and got.shape == a.shape, name
-            assert got.tobytes() == a.tobytes(), name
-            buf = io.BytesIO()
-            np.save(buf, a if a.ndim == 0 else np.ascontiguousarray(a))
-            assert zf.read(f"{name}.npy") == buf.getvalue(), name
-
-
 def test_constant_text_is_stored_as_one_row():
     # ctrl_status of a run without events: one label repeated; its row sample is shorter than
     # the array's row (numpy trims a text scalar), which must not hide that it is constant.
@@ -176,6 +187,295 @@ def test_constant_text_is_stored_as_one_row():
     assert members["ctrl_status"].shape == (1,)
     back = decode(members, layout)
     assert back["ctrl_status"].tobytes() == arrays["ctrl_status"].tobytes()
+
+
+# ---------------------------------------------------------------------------- blocks
+def _odd_arrays() -> dict[str, np.ndarray]:
+    """Arrays of every layout and dtype a writer must keep apart (no rule applies to them)."""
+    rng = np.random.default_rng(3)
+    big = rng.standard_normal((3000, 2))
+    return {
+        "strided": big[::2],  # (1500, 2), not contiguous
+        "transposed": big.T,  # (2, 3000), Fortran order
+        "f32": big[:, 0].astype(np.float32)[:2000],
+        "f32_2d": big.astype(np.float32)[:7],
+        "big_endian": big[:5].astype(">f8"),
+        "ints": np.arange(2000, dtype=np.int32),
+        "text": np.array("a message"),  # 0-d
+        "flags": rng.random((700, 3)) > 0.5,
+        "empty": np.zeros((0, 2)),
+        "scalar": np.array(2.5),
+        "wide": rng.standard_normal((4, 3, 2)),
+    }
+
+
+def test_blocks_hold_each_dtype_once_and_give_every_array_back():
+    arrays = _odd_arrays()
+    blocks, stored = pack(arrays)
+    dtypes = [dt.str for dt, _ in blocks]
+    assert sorted(dtypes) == sorted({a.dtype.str for a in arrays.values()})  # one block each
+    flat = [np.frombuffer(b"".join(bytes(p) for p in parts), dt) for dt, parts in blocks]
+    back = unpack(flat, {"blocks": dtypes, "stored": stored})
+    assert list(back) == list(arrays)
+    for k, a in arrays.items():
+        assert back[k].dtype == a.dtype and back[k].shape == a.shape, k
+        assert back[k].tobytes() == a.tobytes(), k
+    # the arrays of a block lie one after the other, in their order
+    b, offset, _ = stored["flags"]
+    assert (b, offset) == (dtypes.index("|b1"), 0)
+    assert stored["scalar"] == [dtypes.index("<f8"), 3000 + 6000, []]
+
+
+def test_a_file_of_odd_arrays_is_a_plain_npz_np_load_reads(tmp_path):
+    arrays = _odd_arrays()
+    members, layout = encode(arrays)
+    layout.update(status="ok", message="")
+    path = tmp_path / "odd.npz"
+    with open(path, "wb") as fh:
+        for p in recordio.record_pieces(members, layout, "{}"):
+            fh.write(p)
+    with zipfile.ZipFile(path) as zf:
+        assert zf.testzip() is None
+        names = [i.filename for i in zf.infolist()]
+        assert {i.compress_type for i in zf.infolist()} == {zipfile.ZIP_STORED}
+    n = len(layout["blocks"])
+    assert names == ["_format.npy", "_layout.npy"] + [f"_block{i}.npy" for i in range(n)] + [
+        "_meta.npy"
+    ]
+    with np.load(path, allow_pickle=False) as data:
+        assert int(data["_format"]) == FORMAT == 4
+        assert json.loads(recordio.text_of(data["_layout"]))["stored"] == layout["stored"]
+        for i, want in enumerate(layout["blocks"]):
+            block = data[f"_block{i}"]
+            assert block.dtype.str == want and block.ndim == 1
+        b, offset, shape = layout["stored"]["ints"]
+        got = data[f"_block{b}"][offset : offset + np.prod(shape)].reshape(shape)
+        assert got.tobytes() == arrays["ints"].tobytes()
+    with open(path, "rb") as fh, zipfile.ZipFile(fh) as zf:
+        back, _, meta = recordio.read_record(fh, zf)
+    assert meta == "{}"
+    for k, a in arrays.items():
+        assert back[k].dtype == a.dtype and back[k].shape == a.shape, k
+        assert back[k].tobytes() == a.tobytes(), k
+
+
+def test_a_sweep_record_is_a_handful_of_stored_members(tmp_path):
+    rec = _envelope(duration=1.5)
+    path = rec.save(tmp_path / "r.npz")
+    with zipfile.ZipFile(path) as zf:
+        assert zf.testzip() is None
+        infos = zf.infolist()
+    assert len(infos) == 6 and all(i.compress_type == zipfile.ZIP_STORED for i in infos)
+    layout = _layout(path)
+    assert layout["blocks"] == ["<f8", "|b1", "<U24"]
+    assert (layout["status"], layout["message"]) == (rec.status, rec.message)
+    small = rec.save(tmp_path / "c.npz", compress=True)
+    with zipfile.ZipFile(small) as zf:
+        assert {i.compress_type for i in zf.infolist()} == {zipfile.ZIP_DEFLATED}
+        assert zf.testzip() is None
+    assert small.stat().st_size < 0.8 * path.stat().st_size
+    _same(rec, Record.load(small))
+
+
+@pytest.mark.parametrize("compress", [False, True])
+def test_the_zip_layout_is_zipfiles_byte_for_byte(compress, monkeypatch):
+    # zip_pieces lays a record's zip out itself; zipfile, which writes the records too large
+    # for that layout, is the independent writer it must agree with.
+    rec = _envelope()
+    members, layout = encode(rec.arrays)
+    layout.update(status="ok", message="")
+    meta = json.dumps(rec.meta, default=json_default)
+    direct = b"".join(
+        bytes(p) for p in recordio.record_pieces(members, dict(layout), meta, compress=compress)
+    )
+    monkeypatch.setattr(recordio, "ZIP64_ABOVE", 0)  # every record through zipfile
+    pieces = recordio.record_pieces(members, dict(layout), meta, compress=compress)
+    assert len(pieces) == 1 and bytes(pieces[0]) == direct
+    with zipfile.ZipFile(io.BytesIO(direct)) as zf:
+        assert zf.testzip() is None
+
+
+def test_a_record_written_by_zipfile_loads(tmp_path, monkeypatch):
+    monkeypatch.setattr(recordio, "ZIP64_ABOVE", 0)
+    rec = _noisy_two_cable()
+    _same(rec, Record.load(rec.save(tmp_path / "r.npz")))
+
+
+def test_a_write_the_system_cuts_short_is_written_whole(tmp_path, monkeypatch):
+    # writev may write less than asked: the rest goes in the next calls, in order.
+    rec = _noisy_two_cable()
+    calls = []
+    real = os.writev
+
+    def short(fd, buffers):
+        calls.append(len(buffers))
+        first = memoryview(buffers[0]).cast("B")
+        return real(fd, [first[: max(1, first.nbytes // 3)]])  # a third of one buffer
+
+    monkeypatch.setattr(os, "writev", short)
+    path = rec.save(tmp_path / "r.npz")
+    monkeypatch.undo()
+    assert len(calls) > 20
+    _same(rec, Record.load(path))
+
+
+# ---------------------------------------------------------------------------- bad files
+def _saved(tmp_path) -> Path:
+    return _envelope(duration=0.2).save(tmp_path / "r.npz")
+
+
+def _rewrite(path: Path, out: Path, **replace) -> Path:
+    """``path`` with some members replaced by the given arrays (written by zipfile)."""
+    with zipfile.ZipFile(path) as zf:
+        members = {i.filename: zf.read(i) for i in zf.infolist()}
+    for name, a in replace.items():
+        buf = io.BytesIO()
+        np.save(buf, a)
+        members[f"{name}.npy"] = buf.getvalue()
+    with zipfile.ZipFile(out, "w") as zf:
+        for name, data in members.items():
+            zf.writestr(name, data)
+    return out
+
+
+def _bad(path: Path, why: str) -> str:
+    with pytest.raises(RecordError) as info:
+        Record.load(path)
+    msg = str(info.value)
+    assert str(path) in msg and why in msg and "\n" not in msg, msg
+    return msg
+
+
+def _put(**change):
+    """A change to a layout: ``stored__x=value`` sets ``layout["stored"]["x"]``; a callable
+    value is called with the layout (to place an array relative to where it is)."""
+
+    def apply(layout: dict) -> dict:
+        for key, value in change.items():
+            *path, last = key.split("__")
+            node = layout
+            for k in path:
+                node = node[k]
+            node[last] = value(layout) if callable(value) else value
+        return layout
+
+    return apply
+
+
+def _at(name: str, shift: int, rows: int = 200):
+    return lambda layout: [0, layout["stored"][name][1] + shift, [rows, 1]]
+
+
+HOSTILE = {
+    "offset_one_late": (_put(stored__xdot=_at("xdot", 1)), "placed at 201 to 401 of block 0"),
+    "offset_one_early": (_put(stored__xdot=_at("xdot", -1)), "the arrays before it end at 200"),
+    "overlap": (_put(stored__xd=_at("xdot", 0)), "the arrays before it end at 400"),
+    "past_the_end": (_put(stored__xdot=_at("xdot", 0, 10**6)), "the block holds"),
+    "float_shape": (_put(stored__xdot=[0, 200, [200, 1.0]]), "expected [block, offset, shape]"),
+    "bool_offset": (_put(stored__xdot=[0, True, [200, 1]]), "expected [block, offset, shape]"),
+    "no_such_block": (_put(stored__xdot=[7, 200, [200, 1]]), "a block below 3"),
+    "negative_shape": (_put(stored__xdot=[0, 200, [-200, -1]]), "expected [block, offset"),
+    "huge_shape": (_put(stored__xdot=[0, 200, [10**9, 10**9]]), "at most 10000000 per axis"),
+    "short_place": (_put(stored__xdot=[0, 200]), "expected [block, offset, shape]"),
+    "stored_list": (_put(stored=[1, 2]), "'stored' is not a mapping"),
+    "dtype_lost": (_put(blocks=["<f4", "|b1", "<U24"]), "block 0 holds <f8, the layout says '<f4'"),
+    "block_left_out": (_put(blocks=["<f8", "|b1"]), "lists 2 block(s), the file has 3"),
+    "block_missing": (_put(blocks=["<f8", "|b1", "<U24", "<i8"]), "_block3.npy is not in the"),
+    "not_a_dtype": (_put(blocks=["<f8", "|b1", "nonsense"]), "'nonsense' is not a dtype"),
+    "unknown_rule": (_put(rules__t={"spline": 3}), "unknown"),
+    "too_many_rows": (_put(rules__t={"arange": 0.001, "rows": 10**11}), "rows"),
+    "rule_forward": (_put(rules__x={"same": "env_upper"}), "not before it"),
+    "rules_not_a_mapping": (_put(rules=5), "not a mapping"),
+    "status_not_text": (_put(status=3), "no status and message"),
+}
+
+
+@pytest.mark.parametrize("case", list(HOSTILE))
+def test_a_hostile_layout_is_one_line_naming_the_file(tmp_path, case):
+    change, why = HOSTILE[case]
+    path = _saved(tmp_path)
+    layout = _layout(path)
+    assert layout["stored"]["xdot"] == [0, 200, [200, 1]]  # what the cases move
+    text = json.dumps(change(layout))
+    _bad(_rewrite(path, tmp_path / "bad.npz", _layout=np.array(text)), why)
+
+
+def test_layout_that_is_not_json_or_not_a_mapping(tmp_path):
+    path = _saved(tmp_path)
+    _bad(_rewrite(path, tmp_path / "a.npz", _layout=np.array("[1, 2")), "not valid JSON")
+    _bad(_rewrite(path, tmp_path / "b.npz", _layout=np.array("[1, 2]")), "not a mapping")
+
+
+def test_blocks_of_the_wrong_shape_or_kind_are_refused(tmp_path):
+    path = _saved(tmp_path)
+    with np.load(path) as data:
+        block = data["_block0"]
+    _bad(_rewrite(path, tmp_path / "a.npz", _block0=block.reshape(-1, 1)), "not one axis")
+    _bad(_rewrite(path, tmp_path / "b.npz", _block0=block[:-1]), "the block holds")
+    extra = np.concatenate([block, [1.0]])
+    _bad(_rewrite(path, tmp_path / "c.npz", _block0=extra), "its arrays take")
+    objects = np.array([{"a": 1}], dtype=object)
+    _bad(_rewrite(path, tmp_path / "d.npz", _block1=objects), "Python objects")
+
+
+def test_damaged_and_newer_files_are_one_line(tmp_path):
+    path = _saved(tmp_path)
+    data = bytearray(path.read_bytes())
+    with zipfile.ZipFile(path) as zf:
+        info = zf.getinfo("_block0.npy")
+        start = info.header_offset + 30 + len(info.filename) + 200
+    data[start] ^= 0x01  # one bit of one value flipped on the disk
+    flipped = tmp_path / "flipped.npz"
+    flipped.write_bytes(bytes(data))
+    _bad(flipped, "bad CRC-32")
+    cut = tmp_path / "cut.npz"
+    cut.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    _bad(cut, "truncated or not an .npz")
+    newer = _rewrite(path, tmp_path / "newer.npz", _format=np.array(5))
+    _bad(newer, "record format 5 by a newer cdr-study; this one reads formats 1 to 4")
+    _bad(_rewrite(path, tmp_path / "f.npz", _format=np.array([4, 4])), "its _format is")
+    no_meta = tmp_path / "no_meta.npz"
+    with zipfile.ZipFile(path) as zin, zipfile.ZipFile(no_meta, "w") as zout:
+        for i in zin.infolist():
+            if i.filename != "_meta.npy":
+                zout.writestr(i, zin.read(i))
+    _bad(no_meta, "_meta.npy")
+    # a block that is read is checked, and read_meta reads none of them
+    assert Record.read_meta(flipped) == Record.load(path).meta
+
+
+# ---------------------------------------------------------------------------- old formats
+def _write_format3(rec: Record, path: Path) -> Path:
+    """A format-3 file, as the format-3 writer laid it out: one member per stored array,
+    the rules in ``_layout``, status, message and metadata in their own members."""
+    members, layout = encode(rec.arrays)
+    np.savez(
+        path,
+        **members,
+        _status=np.array(rec.status),
+        _message=np.array(rec.message),
+        _meta=np.array(json.dumps(rec.meta, default=json_default)),
+        _layout=np.array(json.dumps(layout)),
+        _format=np.array(3),
+    )
+    return path
+
+
+@pytest.mark.parametrize("name", ["envelope_one_cable", "pd_two_cable_noise"])
+def test_format_3_files_of_the_old_writer_load(name):
+    # tests/data/*.v3.npz were written by the format-3 code (tests/data/make_format3.py),
+    # beside the same records' arrays as plain members (*.arrays.npz): the truth.
+    rec = Record.load(DATA / f"{name}.v3.npz")
+    with np.load(DATA / f"{name}.arrays.npz") as plain:
+        truth = {k: plain[k] for k in plain.files}
+    assert list(rec.arrays) == [k for k in truth if not k.startswith("_")]
+    for k, a in rec.arrays.items():
+        assert (a.dtype, a.shape) == (truth[k].dtype, truth[k].shape), k
+        assert a.tobytes() == truth[k].tobytes(), k
+    assert rec.status == str(truth["_status"]) and rec.meta == json.loads(str(truth["_meta"]))
+    assert Record.read_meta(DATA / f"{name}.v3.npz") == rec.meta
+    with np.load(DATA / f"{name}.v3.npz") as data:
+        assert int(data["_format"]) == 3 and "_layout" in data.files  # the rules were used
 
 
 def test_format_2_files_still_load(tmp_path):
@@ -191,6 +491,7 @@ def test_format_2_files_still_load(tmp_path):
         _format=np.array(2),
     )
     _same(rec, Record.load(path))
+    assert Record.read_meta(path) == rec.meta
 
 
 @pytest.mark.parametrize(
@@ -204,7 +505,7 @@ def test_format_2_files_still_load(tmp_path):
         ("[1, 2", "not valid JSON"),
     ],
 )
-def test_a_bad_layout_is_one_line_naming_the_file(tmp_path, layout, why):
+def test_a_bad_format_3_layout_is_one_line_naming_the_file(tmp_path, layout, why):
     rec = _envelope()
     path = tmp_path / "bad.npz"
     np.savez(
@@ -216,10 +517,7 @@ def test_a_bad_layout_is_one_line_naming_the_file(tmp_path, layout, why):
         _layout=np.array(layout),
         _format=np.array(3),
     )
-    with pytest.raises(RecordError) as info:
-        Record.load(path)
-    msg = str(info.value)
-    assert str(path) in msg and why in msg and "\n" not in msg
+    _bad(path, why)
 
 
 def test_read_meta_is_the_loaded_records_metadata(tmp_path):

@@ -57,18 +57,20 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .recordio import LayoutError, decode, encode, layout_text, npz_buffer
+from . import recordio
+from .recordio import LayoutError, decode, encode, read_npy, read_record, record_pieces, text_of
 
 __all__ = ["Record", "RecordError", "PLANT_FIELDS", "CTRL_FIELDS", "STATUSES", "FORMAT"]
 
 #: The record format this code writes (see the module docstring).
-FORMAT = 3
+FORMAT = recordio.FORMAT
 # Renamed arrays: either name reads the array (records built in memory by old code too).
 _ALIASES = {"solve_time": "step_time", "step_time": "solve_time"}
 
@@ -144,8 +146,8 @@ class Record:
         path : path
             The ``.npz`` file to write (format :data:`FORMAT`, see the module docstring).
         compress : bool
-            Deflate the large float arrays too (about a third smaller, and several times the
-            CPU time of writing them as they are; :mod:`study.core.recordio`).
+            Deflate every member (about a third smaller, and several times the CPU time of
+            writing the arrays as they are; :mod:`study.core.recordio`).
         sync : bool
             Flush the file to the disk before the rename (``fsync``). The runner's workers
             pass False: an ``fsync`` costs more than a short run, the rename is atomic for
@@ -164,15 +166,10 @@ class Record:
         except OSError as exc:
             raise OSError(exc.errno, exc.strerror, str(path.parent)) from None
         members, layout = encode(self.arrays)
-        members.update(
-            _status=np.array(self.status),
-            _message=np.array(self.message),
-            _meta=np.array(json.dumps(self.meta, default=json_default)),
-            _layout=np.array(layout_text(layout)),
-            _format=np.array(FORMAT),
-        )
+        layout["status"], layout["message"] = str(self.status), str(self.message)
         try:
-            atomic_write(path, npz_buffer(members, compress), sync=sync)
+            pieces = record_pieces(members, layout, _META_JSON.encode(self.meta), compress=compress)
+            atomic_write(path, pieces, sync=sync)
         except ResultsError as exc:  # the target changed kind since the check
             raise RecordError(str(exc)) from None
         return path
@@ -194,30 +191,25 @@ class Record:
             return RecordError(f"{path}: not a usable run record: {why}")
 
         try:
-            with np.load(path, allow_pickle=False) as data:
-                loaded = {k: data[k] for k in data.files}  # an object array raises here
-                if "_layout" in loaded:  # format 3: arrays kept once, by rule (recordio)
+            # Unbuffered: a stored member is read straight into its array (recordio.read_npy).
+            with open(path, "rb", buffering=0) as fh, zipfile.ZipFile(fh) as zf:
+                fmt = _format_of(fh, zf)
+                if fmt > FORMAT:
+                    raise bad(
+                        f"written in record format {fmt} by a newer cdr-study; this one "
+                        f"reads formats 1 to {FORMAT}"
+                    )
+                if fmt == 4:
                     try:
-                        layout = json.loads(str(loaded.pop("_layout")))
-                    except (ValueError, RecursionError):
-                        raise bad("its _layout is not valid JSON") from None
-                    try:
-                        loaded = decode(loaded, layout)
+                        arrays, layout, meta_text = read_record(fh, zf)
                     except LayoutError as exc:
                         raise bad(f"its _layout does not fit its arrays: {exc}") from None
-                if "step_time" not in loaded and "solve_time" in loaded:
-                    # Format 1 (and records built in memory by old code): the wall time of
-                    # each control step was called solve_time.
-                    loaded["step_time"] = loaded.pop("solve_time")
-                missing = [k for k in ("_status", "_message", "_meta") if k not in loaded]
-                missing += [k for k in (*PLANT_FIELDS, *CTRL_FIELDS) if k not in loaded]
-                if missing:
-                    more = f" and {len(missing) - 3} more" if len(missing) > 3 else ""
-                    raise bad(f"missing array(s) {', '.join(missing[:3])}{more}")
-                arrays = {k: v for k, v in loaded.items() if not k.startswith("_")}
-                status = str(loaded["_status"])
-                message = str(loaded["_message"])
-                meta_text = str(loaded["_meta"])
+                    status, message = layout.get("status"), layout.get("message")
+                    if not isinstance(status, str) or not isinstance(message, str):
+                        raise bad("its _layout has no status and message (text)")
+                else:
+                    fh.seek(0)
+                    arrays, status, message, meta_text = _load_npz(fh, bad)
         except RecordError:
             raise
         except FileNotFoundError:
@@ -225,11 +217,16 @@ class Record:
         except OSError as exc:
             raise bad(exc.strerror or "cannot read it") from None
         except ValueError as exc:
-            if "allow_pickle" in str(exc):
+            if "allow_pickle" in str(exc) or "Python objects" in str(exc):
                 raise bad("it holds Python objects (refused: allow_pickle=False)") from None
             raise bad(f"truncated or not an .npz file ({' '.join(str(exc).split())})") from None
         except Exception as exc:  # zipfile.BadZipFile, EOFError, zlib.error on a cut file
-            raise bad(f"truncated or not an .npz file ({type(exc).__name__})") from None
+            why = " ".join(str(exc).split())
+            raise bad(f"truncated or not an .npz file ({type(exc).__name__}: {why})") from None
+        missing = [k for k in (*PLANT_FIELDS, *CTRL_FIELDS) if k not in arrays]
+        if missing:
+            more = f" and {len(missing) - 3} more" if len(missing) > 3 else ""
+            raise bad(f"missing array(s) {', '.join(missing[:3])}{more}")
         try:
             meta = json.loads(meta_text)
         except (ValueError, RecursionError):
@@ -255,8 +252,8 @@ class Record:
         """
         path = Path(path)
         try:
-            with np.load(path, allow_pickle=False) as data:
-                meta = json.loads(str(data["_meta"]))
+            with open(path, "rb", buffering=0) as fh, zipfile.ZipFile(fh) as zf:
+                meta = json.loads(text_of(read_npy(fh, zf, "_meta.npy")))
         except Exception as exc:  # missing, cut short, no _meta, not JSON
             raise RecordError(f"{path}: no readable metadata ({type(exc).__name__})") from None
         if not isinstance(meta, dict):
@@ -275,3 +272,41 @@ def json_default(obj):
     if isinstance(obj, np.generic):
         return obj.item()
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+_META_JSON = json.JSONEncoder(separators=(",", ":"), default=json_default)
+
+
+def _format_of(fh, zf: zipfile.ZipFile) -> int:
+    """The record format of the zip ``zf`` on ``fh``: its ``_format``, 1 without one."""
+    if "_format.npy" not in zf.NameToInfo:
+        return 1
+    fmt = read_npy(fh, zf, "_format.npy")
+    if fmt.ndim != 0 or fmt.dtype.kind not in "iu":
+        raise ValueError(f"its _format is {fmt.dtype} of shape {fmt.shape}, not a number")
+    return int(fmt)
+
+
+def _load_npz(fh, bad) -> tuple[dict[str, np.ndarray], str, str, str]:
+    """The arrays, status, message and metadata text of a format-1, 2 or 3 file (one
+    member per array, read by ``np.load``)."""
+    with np.load(fh, allow_pickle=False) as data:
+        loaded = {k: data[k] for k in data.files}  # an object array raises here
+    if "_layout" in loaded:  # format 3: arrays kept once, by rule (recordio)
+        try:
+            layout = json.loads(str(loaded.pop("_layout")))
+        except (ValueError, RecursionError):
+            raise bad("its _layout is not valid JSON") from None
+        try:
+            loaded = decode(loaded, layout)
+        except LayoutError as exc:
+            raise bad(f"its _layout does not fit its arrays: {exc}") from None
+    if "step_time" not in loaded and "solve_time" in loaded:
+        # Format 1 (and records built in memory by old code): the wall time of each control
+        # step was called solve_time.
+        loaded["step_time"] = loaded.pop("solve_time")
+    missing = [k for k in ("_status", "_message", "_meta") if k not in loaded]
+    if missing:
+        raise bad(f"missing array(s) {', '.join(missing)}")
+    arrays = {k: v for k, v in loaded.items() if not k.startswith("_")}
+    return arrays, str(loaded["_status"]), str(loaded["_message"]), str(loaded["_meta"])

@@ -1,11 +1,11 @@
-"""A record's arrays as the members of an ``.npz`` file, each stored once (record format 3).
+"""A record's arrays as the members of an ``.npz`` file, each stored once (record format 4).
 
 A run's record holds many arrays that are not new data: the tension bounds of a constant limit
 repeat one row 5000 times, ``env_lower`` is the plant-rate copy of the controller's
 ``sig_env_lower``, ``t`` is ``k dt``. :func:`encode` keeps each such array as a rule (and at
 most one row of data) and :func:`decode` rebuilds it. A rule is used only when rebuilding it
 gives the array back bit for bit (NaN payloads and signed zeros included), so no recorded
-value changes. The rules (``_layout`` in the file, JSON, name -> rule):
+value changes. The rules (name -> rule, in the layout):
 
 =========================================  =================================================
 rule                                       the array is
@@ -16,20 +16,52 @@ rule                                       the array is
                                            signal held over each plant step)
 ``{"every": src, "ratio": r}``             ``src[::r]`` (``t_ctrl`` from ``t``)
 ``{"arange": dt, "rows": K}``              ``arange(K) * dt`` (``t``)
-``{"labels": labels, "dtype": d}``         ``array(labels, d)[codes]``: the stored member
+``{"labels": labels, "dtype": d}``         ``array(labels, d)[codes]``: the stored array
                                            holds the codes (``ctrl_status``)
 =========================================  =================================================
 
-``_layout`` is ``{"order": [names], "rules": {name: rule}}``: the arrays in the record's own
-order, and a rule only names arrays before it, so a file cannot make :func:`decode` loop. The file
-is still a plain ``.npz`` (``np.load`` reads every member); :meth:`Record.load
-<study.core.record.Record.load>` applies the rules.
+A rule only names arrays before it in the record's order, so a file cannot make
+:func:`decode` loop.
 
-Members are written with :mod:`zipfile`: float arrays of more than :data:`STORE_ABOVE` values
-uncompressed (deflate gains about a third on a run's trajectories and costs more CPU than the
-run itself) and handed to it as their own buffers; everything else is deflated when its ``.npy``
-is larger than :data:`DEFLATE_ABOVE` bytes (a constant's one row is mostly its header).
-``compress=True`` deflates every member.
+The file (format 4)
+-------------------
+What is stored (the arrays without a rule, a constant's one row, the codes of text) is laid
+into one flat block per dtype (:func:`pack`): the stored arrays of that dtype, each in C order,
+one after the other. A record is then a handful of zip members, whatever its number of arrays
+(a 5 s one-cable envelope run: 36 arrays, 6 members; format 3 wrote 30):
+
+=================  ==========================================================================
+member             holds
+=================  ==========================================================================
+``_format.npy``    the format, ``4`` (int64, 0-d)
+``_layout.npy``    JSON text (0-d bytes, UTF-8): ``order`` (every array's name, in the record's
+                   order), ``rules`` (name -> rule, above), ``blocks`` (the dtype of each
+                   block, e.g. ``["<f8", "|b1"]``), ``stored`` (name -> ``[block, offset,
+                   shape]``: the array is ``block[offset:offset + prod(shape)]`` reshaped,
+                   offset in values), ``status`` and ``message`` (the run's)
+``_block<i>.npy``  block ``i``: a 1-D array of dtype ``blocks[i]``
+``_meta.npy``      the metadata, JSON text (0-d bytes, UTF-8); read alone by
+                   :meth:`Record.read_meta <study.core.record.Record.read_meta>`
+=================  ==========================================================================
+
+The stored arrays of a block follow each other in the order of ``stored``, with no gap and
+nothing after the last: :func:`unpack` checks that every offset is where the arrays before it
+end and that every value of a block belongs to an array, so a layout cut from another file or
+an offset off by one is a :class:`LayoutError`, never an array read from the wrong place. The
+loaded arrays are views of the blocks (ordinary writeable, C-ordered arrays that share no
+values with each other).
+
+The file is a plain zip that ``np.load`` opens (each member is what ``np.save`` writes for its
+array). Every member is stored, not deflated: deflate gains about a third on a run's
+trajectories and costs more CPU than the run itself; ``compress=True`` deflates every member.
+:func:`zip_pieces` lays the zip out itself (local headers, central directory: the bytes
+:mod:`zipfile` writes for the same members) as a list of buffers, the arrays' own among them,
+so that the file is written with one ``writev`` and the data is copied once, into the file;
+:mod:`zipfile` writes the rare record of 2 GiB or more (ZIP64). :func:`read_npy` reads a stored
+member straight into a new array and checks its CRC-32, as :mod:`zipfile` does.
+
+Formats 1 to 3 (one member per array; 3 with the rules above in ``_layout``) are read by
+:meth:`Record.load <study.core.record.Record.load>` through ``np.load``.
 """
 
 from __future__ import annotations
@@ -37,7 +69,13 @@ from __future__ import annotations
 import functools
 import io
 import json
+import math
+import os
+import struct
+import sys
 import zipfile
+import zlib
+from collections.abc import Sequence
 from typing import Any, BinaryIO
 
 import numpy as np
@@ -45,24 +83,36 @@ import numpy as np
 __all__ = [
     "encode",
     "decode",
-    "write_npz",
-    "write_npz_to",
-    "npz_buffer",
+    "pack",
+    "unpack",
+    "record_pieces",
+    "zip_pieces",
+    "read_npy",
+    "read_record",
+    "text_of",
     "npy_header",
     "rows_equal",
+    "layout_text",
     "LayoutError",
-    "STORE_ABOVE",
-    "DEFLATE_ABOVE",
+    "FORMAT",
     "MAX_ROWS",
+    "MAX_VALUES",
+    "ZIP64_ABOVE",
 ]
 
-#: Float arrays with more values than this are stored, not deflated (unless ``compress``).
-STORE_ABOVE = 1024
-#: Other members are deflated when their ``.npy`` has more bytes than this (unless ``compress``).
-DEFLATE_ABOVE = 512
+#: The record format :func:`record_pieces` writes.
+FORMAT = 4
 #: The most rows a rule may ask for (a study's longest run, ``schemas.scenario.MAX_STEPS``):
-#: a hostile ``_layout`` must not make the reader allocate without bound.
+#: a hostile layout must not make the reader allocate without bound.
 MAX_ROWS = 10_000_000
+#: The most values an array a rule rebuilds may have (its rows times its row's values), and
+#: the widest text label, in characters: bounds on what a hostile layout can make the reader
+#: allocate (a study's widest record, a rigid platform's 10^7 steps of 8 tensions, is 8e7).
+MAX_VALUES = 64 * MAX_ROWS
+MAX_LABEL = 1024
+#: Records whose members add up to this many bytes or more are written by :mod:`zipfile`
+#: (ZIP64): the zip :func:`zip_pieces` lays out has 32-bit sizes and offsets.
+ZIP64_ABOVE = 1 << 31
 
 
 class LayoutError(ValueError):
@@ -71,7 +121,13 @@ class LayoutError(ValueError):
 
 def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
     """Bit-for-bit equality: shape, dtype and every byte (NaN == NaN, -0.0 != 0.0)."""
-    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+    if a.shape != b.shape or a.dtype != b.dtype:
+        return False
+    if a.nbytes > _MEMCMP_BELOW:
+        wa, wb = _words(a), _words(b)
+        if wa is not None and wb is not None:
+            return bool((wa == wb).all())
+    return a.tobytes() == b.tobytes()
 
 
 def _sample(a: np.ndarray) -> bytes:
@@ -101,23 +157,26 @@ def rows_equal(a: np.ndarray) -> bool:
     """Whether every row of ``a`` (at least 1-D, one row or more) has the first row's bytes
     (bit for bit: NaN payloads and signed zeros count)."""
     if a.nbytes > _MEMCMP_BELOW:
-        # The rows as unsigned words, each compared with the first: no copy of the array,
-        # where tobytes() and the repeated row of the memcmp below would copy it twice.
+        # The array as unsigned words, each row compared with the next (every row equals the
+        # next one: all equal the first): no copy of the array, and one pass over contiguous
+        # words (broadcasting the first row costs three times as much for a wide row).
         words = _words(a)
         if words is not None:
-            rows = words.reshape(a.shape[0], -1)
-            return bool((rows == rows[0]).all())
+            step = words.size // a.shape[0]
+            return bool((words[step:] == words[:-step]).all())
     # One comparison of the bytes with the first row repeated (a memcmp; comparing the rows
-    # with numpy costs ten times as much for a small array).
+    # with numpy costs twice as much for a small array).
     data = a.tobytes()  # C order whatever the strides
     width = len(data) // a.shape[0]
     return data == data[:width] * a.shape[0]
 
 
-#: Arrays of at most this many bytes are compared by one memcmp of their bytes (the fastest
-#: up to about a megabyte: a 5000-step run's 480 kB of text statuses take 50 us); larger ones
-#: as words, without the two copies of that many bytes.
-_MEMCMP_BELOW = 1 << 20
+#: Arrays of at most this many bytes are compared by one memcmp of their bytes, larger ones as
+#: words: the memcmp needs two copies of the array as Python bytes, and copies above the
+#: allocator's 128 kB threshold for fresh pages cost ten times their size's share (a 5000-step
+#: run's 480 kB of text statuses: 360 us by memcmp, 27 us as words; a 40 kB trajectory: 3 us
+#: by memcmp, 6 us as words).
+_MEMCMP_BELOW = 1 << 16
 
 
 def _words(a: np.ndarray) -> np.ndarray | None:
@@ -167,9 +226,10 @@ def encode(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[s
     ratio = _ratio(arrays)
     K = len(arrays["t"]) if ratio is not None else -1
     for name, a in arrays.items():
-        a = np.asarray(a)
+        if type(a) is not np.ndarray:
+            a = np.asarray(a)
         sample = _sample(a)
-        key = (a.shape, a.dtype.str, sample)
+        key = (a.shape, a.dtype, sample)  # dtypes hash and compare by value
         rule = None
         twins = by_bytes.get(key)
         twin = next((n for n in twins if _same_bits(done[n], a)), None) if twins else None
@@ -179,10 +239,16 @@ def encode(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[s
             rule, a_store = {"const": a.shape[0]}, a[:1]
         elif ratio is not None and a.ndim >= 1:
             rule = _derived(name, a, done, ratio, K)
-        if rule is None and a.ndim == 1 and a.dtype == np.float64 and len(a) >= 2 and a[0] == 0:
+        if rule is None and a.ndim == 1 and a.dtype == _F8 and len(a) >= 2 and a[0] == 0:
             if _same_bits(np.arange(len(a)) * a[1], a):
                 rule = {"arange": float(a[1]), "rows": len(a)}
-        if rule is None and a.dtype.kind == "U" and a.ndim == 1 and len(a) >= 2:
+        if (
+            rule is None
+            and a.dtype.kind == "U"
+            and a.ndim == 1
+            and len(a) >= 2
+            and a.dtype.itemsize <= 4 * MAX_LABEL
+        ):
             labels, codes = np.unique(a, return_inverse=True)
             if len(labels) <= 2**16:
                 rule = {"labels": labels.tolist(), "dtype": a.dtype.str}
@@ -196,6 +262,9 @@ def encode(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[s
         done[name] = a
         by_bytes.setdefault(key, []).append(name)
     return members, {"order": list(arrays), "rules": layout}
+
+
+_F8 = np.dtype(np.float64)
 
 
 def _derived(name: str, a: np.ndarray, done: dict, ratio: int, K: int) -> dict | None:
@@ -248,6 +317,13 @@ def decode(members: dict[str, np.ndarray], layout: Any) -> dict[str, np.ndarray]
     return out
 
 
+def _values(name: str, rows: int, width: int) -> None:
+    if rows * width > MAX_VALUES:
+        raise LayoutError(
+            f"the rule of {name!r} asks for {rows} rows of {width} values (at most {MAX_VALUES})"
+        )
+
+
 def _rows(n: Any) -> int:
     if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= MAX_ROWS:
         raise LayoutError(f"a rule asks for {n!r} rows (at most {MAX_ROWS})")
@@ -267,6 +343,7 @@ def _apply(name: str, rule: Any, stored: np.ndarray | None, out: dict) -> np.nda
         if stored is None or stored.ndim == 0 or stored.shape[0] != 1:
             raise LayoutError(f"{name!r} is constant but its stored row is missing")
         n = _rows(rule["const"])
+        _values(name, n, stored[0].size)
         return np.repeat(stored, n, axis=0)
     if "same" in rule:
         return _source(name, rule["same"], out).copy()
@@ -274,6 +351,7 @@ def _apply(name: str, rule: Any, stored: np.ndarray | None, out: dict) -> np.nda
         b, r, n = _source(name, rule["held"], out), int(rule["ratio"]), _rows(rule["rows"])
         if r < 1 or (n + r - 1) // r > len(b):
             raise LayoutError(f"the rule of {name!r} holds {rule['held']!r} past its end")
+        _values(name, n, b[0].size if len(b) else 0)
         return b[np.arange(n) // r]
     if "every" in rule:
         r = int(rule["ratio"])
@@ -285,71 +363,14 @@ def _apply(name: str, rule: Any, stored: np.ndarray | None, out: dict) -> np.nda
     if "labels" in rule:
         if stored is None or stored.dtype.kind != "u":
             raise LayoutError(f"{name!r} has labels but its codes are missing")
-        labels = np.array(rule["labels"], dtype=rule["dtype"])
-        if labels.dtype.kind != "U":
-            raise LayoutError(f"the labels of {name!r} are not text")
+        dtype = _dtype(rule["dtype"]) if isinstance(rule["dtype"], str) else None
+        if dtype is None or dtype.kind != "U" or dtype.itemsize > 4 * MAX_LABEL:
+            raise LayoutError(f"the labels of {name!r} are not text of at most {MAX_LABEL} letters")
+        labels = np.array(rule["labels"], dtype=dtype)
         if stored.size and int(stored.max()) >= len(labels):
             raise LayoutError(f"a code of {name!r} has no label")
         return labels[stored]
     raise LayoutError(f"the rule of {name!r} is unknown: {sorted(rule)}")
-
-
-def write_npz(members: dict[str, np.ndarray], compress: bool = False) -> bytes:
-    """The bytes of an ``.npz`` holding ``members`` (``np.load`` reads it; never pickles).
-
-    See :func:`write_npz_to`.
-    """
-    return bytes(npz_buffer(members, compress))
-
-
-def npz_buffer(members: dict[str, np.ndarray], compress: bool = False) -> memoryview:
-    """:func:`write_npz`'s bytes as a view of the buffer they were written into (no copy;
-    what :meth:`Record.save <study.core.record.Record.save>` hands to the file). Writing the
-    zip straight into the file was slower: zipfile seeks back to every member's header."""
-    buf = io.BytesIO()
-    write_npz_to(buf, members, compress)
-    return buf.getbuffer()
-
-
-def write_npz_to(fh: BinaryIO, members: dict[str, np.ndarray], compress: bool = False) -> None:
-    """Write an ``.npz`` holding ``members`` into the seekable binary file ``fh``.
-
-    Float arrays of more than :data:`STORE_ABOVE` values are stored uncompressed unless
-    ``compress``; the rest is deflated when its ``.npy`` is larger than :data:`DEFLATE_ABOVE`
-    bytes (a member of a few numbers is mostly its header, which deflate does not shrink).
-    Members carry a fixed time stamp, so the same arrays give the same bytes. Written by
-    :mod:`zipfile` (ZIP64 where sizes need it); a stored array goes to it as its own buffer
-    (no copy). Laying the zip out by hand saved about 1 ms a record, not worth a second zip
-    writer to maintain.
-    """
-    with zipfile.ZipFile(fh, "w", allowZip64=True) as zf:
-        for name, a in members.items():
-            a = np.asarray(a)
-            if a.dtype.hasobject:
-                raise ValueError(f"array {name!r} holds Python objects; records never pickle")
-            head = npy_header(a)
-            size = len(head) + a.nbytes
-            big_float = a.dtype.kind in "fc" and a.size > STORE_ABOVE
-            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-            info.external_attr = _MODE
-            if compress or (not big_float and size > DEFLATE_ABOVE):
-                info.compress_type = zipfile.ZIP_DEFLATED
-                zf.writestr(info, head + np.ascontiguousarray(a).tobytes(), compresslevel=1)
-                continue
-            info.compress_type = zipfile.ZIP_STORED
-            info.file_size = size  # zipfile decides on ZIP64 from it when the member opens
-            with zf.open(info, "w") as out:
-                out.write(head)
-                if a.nbytes:
-                    out.write(_buffer(a))
-
-
-def _buffer(a: np.ndarray) -> memoryview:
-    """``a``'s bytes in C order as a flat buffer (a view when ``a`` is C-contiguous)."""
-    return memoryview(np.ascontiguousarray(a).reshape(-1).view(np.uint8))
-
-
-_MODE = 0o644 << 16  # external attributes: a regular file, rw-r--r-- (as zipfile on Unix)
 
 
 def npy_header(a: np.ndarray) -> bytes:
@@ -373,4 +394,378 @@ def _header(dtype: np.dtype, shape: tuple[int, ...]) -> bytes:
 
 def layout_text(layout: dict) -> str:
     """The layout as the JSON text stored in ``_layout``."""
-    return json.dumps(layout, separators=(",", ":"), allow_nan=False)
+    return _LAYOUT_JSON.encode(layout)
+
+
+_LAYOUT_JSON = json.JSONEncoder(separators=(",", ":"), allow_nan=False)
+
+
+# ---------------------------------------------------------------------------- blocks
+def pack(members: dict[str, np.ndarray]) -> tuple[list[tuple[np.dtype, list]], dict[str, list]]:
+    """Lay the stored arrays into one flat block per dtype (format 4).
+
+    Parameters
+    ----------
+    members : dict of str to ndarray
+        What to store, by name (:func:`encode`'s first result).
+
+    Returns
+    -------
+    blocks : list of (dtype, list of buffers)
+        Each block's dtype and its arrays' bytes in C order (views where the arrays are
+        C-contiguous), in the order of ``members``.
+    stored : dict of str to list
+        Each array's ``[block, offset, shape]``, offset in values (the layout's ``stored``).
+
+    Raises
+    ------
+    ValueError
+        An array of Python objects (records never pickle).
+    """
+    index: dict[np.dtype, int] = {}
+    blocks: list[tuple[np.dtype, list]] = []
+    sizes: list[int] = []
+    stored: dict[str, list] = {}
+    for name, a in members.items():
+        if type(a) is not np.ndarray:
+            a = np.asarray(a)
+        dt = a.dtype
+        if dt.hasobject:
+            raise ValueError(f"array {name!r} holds Python objects; records never pickle")
+        i = index.get(dt)
+        if i is None:
+            i = index[dt] = len(blocks)
+            blocks.append((dt, []))
+            sizes.append(0)
+        stored[name] = [i, sizes[i], list(a.shape)]
+        if a.size:
+            blocks[i][1].append(_buffer(a))
+            sizes[i] += a.size
+    return blocks, stored
+
+
+def unpack(blocks: list[np.ndarray], layout: dict) -> dict[str, np.ndarray]:
+    """The stored arrays, as views of the blocks, from the layout's ``blocks`` and ``stored``.
+
+    Raises
+    ------
+    LayoutError
+        A block whose dtype is not the layout's, or a place that is malformed, not where the
+        arrays before it in its block end, or past the block's end; a block with values no
+        array takes.
+    """
+    dtypes, stored = layout.get("blocks"), layout.get("stored")
+    if not isinstance(dtypes, list) or len(dtypes) != len(blocks):
+        raise LayoutError(f"the layout lists {_count(dtypes)} block(s), the file has {len(blocks)}")
+    if not isinstance(stored, dict):
+        raise LayoutError(
+            "the layout's 'stored' is not a mapping of name to [block, offset, shape]"
+        )
+    for i, (want, block) in enumerate(zip(dtypes, blocks, strict=True)):
+        if not isinstance(want, str) or _dtype(want) != block.dtype:
+            raise LayoutError(f"block {i} holds {block.dtype.str}, the layout says {want!r}")
+    ends = [0] * len(blocks)
+    out: dict[str, np.ndarray] = {}
+    for name, place in stored.items():
+        b, offset, shape = _place(name, place, len(blocks))
+        n = math.prod(shape)
+        if offset != ends[b] or offset + n > len(blocks[b]):
+            raise LayoutError(
+                f"{name!r} is placed at {offset} to {offset + n} of block {b}; the arrays "
+                f"before it end at {ends[b]} and the block holds {len(blocks[b])} values"
+            )
+        ends[b] = offset + n
+        out[name] = blocks[b][offset : offset + n].reshape(shape)
+    for b, block in enumerate(blocks):
+        if ends[b] != len(block):
+            raise LayoutError(f"block {b} holds {len(block)} values, its arrays take {ends[b]}")
+    return out
+
+
+def _count(x: Any) -> str:
+    return str(len(x)) if isinstance(x, list) else "no"
+
+
+@functools.lru_cache(maxsize=256)
+def _dtype(text: str) -> np.dtype:
+    try:
+        return np.dtype(text)
+    except (TypeError, ValueError):
+        raise LayoutError(f"{text!r} is not a dtype") from None
+
+
+def _place(name: str, place: Any, n_blocks: int) -> tuple[int, int, list[int]]:
+    """``[block, offset, shape]`` checked: whole numbers in range (no bools)."""
+    if type(place) is list and len(place) == 3:
+        b, offset, shape = place
+        if type(b) is int and type(offset) is int and type(shape) is list:
+            if 0 <= b < n_blocks and offset >= 0 and all(_is_count(v) for v in shape):
+                return b, offset, shape
+    raise LayoutError(
+        f"the place of {name!r} is {place!r}; expected [block, offset, shape] with a block "
+        f"below {n_blocks}, an offset >= 0 and a shape of at most {MAX_ROWS} per axis"
+    )
+
+
+def _is_count(v: Any) -> bool:
+    return type(v) is int and 0 <= v <= MAX_ROWS
+
+
+# ---------------------------------------------------------------------------- writing
+def record_pieces(
+    members: dict[str, np.ndarray], layout: dict, meta_text: str, *, compress: bool = False
+) -> list:
+    """The bytes of a format-4 record file, as a list of buffers to write one after the other.
+
+    Parameters
+    ----------
+    members, layout
+        :func:`encode`'s results; ``layout`` also carries the run's ``status`` and
+        ``message``, and gets the blocks' ``blocks`` and ``stored`` (:func:`pack`).
+    meta_text : str
+        The metadata as JSON text.
+    compress : bool
+        Deflate every member.
+    """
+    blocks, stored = pack(members)
+    layout["blocks"] = [dt.str for dt, _ in blocks]
+    layout["stored"] = stored
+    entries = [("_format.npy", [_npy(np.array(FORMAT, dtype=np.int64))])]
+    entries.append(("_layout.npy", [_npy(_text_array(layout_text(layout)))]))
+    for i, (dt, parts) in enumerate(blocks):
+        count = sum(p.nbytes for p in parts) // dt.itemsize
+        entries.append((f"_block{i}.npy", [_header(dt, (count,)), *parts]))
+    entries.append(("_meta.npy", [_npy(_text_array(meta_text))]))
+    return zip_pieces(entries, compress)
+
+
+def _npy(a: np.ndarray) -> bytes:
+    """A small array (0-d) as the bytes of its ``.npy``."""
+    return _header(a.dtype, a.shape) + a.tobytes()
+
+
+def _text_array(text: str) -> np.ndarray:
+    """JSON text as a 0-d bytes array of its UTF-8 (a quarter of numpy's 4-byte unicode)."""
+    return np.array(text.encode("utf-8"), dtype=np.bytes_)
+
+
+def text_of(a: np.ndarray) -> str:
+    """The text of a 0-d text member: UTF-8 bytes (format 4) or unicode (formats 1 to 3)."""
+    if a.ndim == 0 and a.dtype.kind == "S":
+        return a[()].decode("utf-8")
+    if a.ndim == 0 and a.dtype.kind == "U":
+        return str(a[()])
+    raise ValueError(f"a text member holds {a.dtype} of shape {a.shape}, not one text")
+
+
+# The zip records (APPNOTE 4.3.7, 4.3.12, 4.3.16) as zipfile packs them.
+_LOCAL = struct.Struct("<4s2B4HL2L2H")
+_CENTRAL = struct.Struct("<4s4B4HL2L5H2L")
+_END = struct.Struct("<4s4H2LH")
+_VERSION = 20  # zip 2.0: deflate, no ZIP64 (zipfile's default)
+_SYSTEM = 0 if sys.platform == "win32" else 3  # "made by" as zipfile says it (3: Unix)
+_DOSDATE = (1 << 5) | 1  # 1980-01-01, the fixed time stamp (its time 00:00:00 is 0)
+_MODE = 0o644 << 16  # external attributes: a regular file, rw-r--r-- (as zipfile on Unix)
+
+
+def zip_pieces(entries: Sequence[tuple[str, Sequence]], compress: bool = False) -> list:
+    """A zip of ``entries`` (ASCII name, the member's bytes as a list of buffers) as a list of
+    buffers: headers, then the member's own buffers (not copied), ..., the central directory.
+
+    The bytes are those :mod:`zipfile` writes for the same members (time stamp 1980-01-01,
+    mode rw-r--r--; deflate raw at level 1 with ``compress``), which writes them itself when
+    they add up to :data:`ZIP64_ABOVE` bytes or more (ZIP64 records).
+    """
+    total = sum(_nbytes(p) for _, parts in entries for p in parts)
+    if total >= ZIP64_ABOVE or len(entries) >= 0xFFFF:
+        return [_zipfile_bytes(entries, compress)]
+    out: list = []
+    central: list[bytes] = []
+    offset = 0
+    method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
+    for name, parts in entries:
+        fname = name.encode("ascii")
+        crc = size = 0
+        for p in parts:
+            crc = zlib.crc32(p, crc)
+            size += _nbytes(p)
+        body = _deflate(parts) if compress else parts
+        csize = sum(_nbytes(p) for p in body) if compress else size
+        head = _LOCAL.pack(
+            b"PK\x03\x04", _VERSION, 0, 0, method, 0, _DOSDATE, crc, csize, size, len(fname), 0
+        )
+        out += (head, fname, *body)
+        central.append(
+            _CENTRAL.pack(
+                *(b"PK\x01\x02", _VERSION, _SYSTEM, _VERSION, 0, 0, method, 0, _DOSDATE),
+                *(crc, csize, size, len(fname), 0, 0, 0, 0, _MODE, offset),
+            )
+            + fname
+        )
+        offset += len(head) + len(fname) + csize
+    cdir = b"".join(central)
+    n = len(entries)
+    out += (cdir, _END.pack(b"PK\x05\x06", 0, 0, n, n, len(cdir), offset, 0))
+    return out
+
+
+def _nbytes(p) -> int:
+    return p.nbytes if isinstance(p, memoryview) else len(p)
+
+
+def _deflate(parts: Sequence) -> list[bytes]:
+    z = zlib.compressobj(1, zlib.DEFLATED, -15)  # raw deflate, as zipfile's at level 1
+    out = [z.compress(p) for p in parts]
+    out.append(z.flush())
+    return [c for c in out if c]
+
+
+def _zipfile_bytes(entries: Sequence[tuple[str, Sequence]], compress: bool) -> memoryview:
+    """:func:`zip_pieces`'s zip written by :mod:`zipfile` (ZIP64 where sizes need it)."""
+    buf = io.BytesIO()
+    method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
+    with zipfile.ZipFile(buf, "w", method, allowZip64=True, compresslevel=1) as zf:
+        for name, parts in entries:
+            info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+            info.external_attr = _MODE
+            info.compress_type = method
+            # The deflate level of a member opened for writing (Python 3.13 names it in public).
+            setattr(
+                info, "compress_level" if hasattr(info, "compress_level") else "_compresslevel", 1
+            )
+            info.file_size = sum(_nbytes(p) for p in parts)  # zipfile decides on ZIP64 from it
+            with zf.open(info, "w") as fh:
+                for p in parts:
+                    fh.write(p)
+    return buf.getbuffer()
+
+
+def _buffer(a: np.ndarray) -> memoryview:
+    """``a``'s bytes in C order as a flat buffer (a view when ``a`` is C-contiguous)."""
+    try:
+        return memoryview(a).cast("B")  # C-contiguous, not empty: its own bytes
+    except (TypeError, ValueError):  # strided or Fortran-ordered: a C-ordered copy
+        return memoryview(np.ascontiguousarray(a).reshape(-1).view(np.uint8))
+
+
+# ---------------------------------------------------------------------------- reading
+def read_npy(fh: BinaryIO, zf: zipfile.ZipFile, name: str) -> np.ndarray:
+    """The array in member ``name`` of the zip ``zf`` open on the binary file ``fh``: a new,
+    writeable array (a stored member is read straight into it), its CRC-32 checked.
+
+    Raises
+    ------
+    KeyError
+        No such member.
+    zipfile.BadZipFile
+        The member is cut short, fails its CRC, or is not where the directory says.
+    ValueError
+        Not a ``.npy`` of plain values (an object array is refused, never unpickled).
+    """
+    info = zf.getinfo(name)
+    if info.compress_type == zipfile.ZIP_STORED and not info.flag_bits & 1:
+        raw = _read_stored(fh, info)
+    else:  # deflated (compress=True, or another writer): zipfile inflates and checks the CRC
+        raw = np.frombuffer(bytearray(zf.read(info)), np.uint8)
+    head = raw[: min(len(raw), _HEAD_MAX)].tobytes()
+    dtype, shape, fortran, start = _npy_head(head[: _head_length(head)])
+    count = math.prod(shape)
+    if len(raw) - start != count * dtype.itemsize:
+        raise ValueError(f"{name}: {len(raw) - start} data bytes for {count} value(s) of {dtype}")
+    data = raw[start:]
+    if dtype.itemsize and start % dtype.alignment:
+        data = data.copy()  # another writer's header length: realign
+    a = data.view(dtype) if dtype.itemsize else np.empty(count, dtype)
+    return a.reshape(shape, order="F" if fortran else "C")
+
+
+_HEAD_MAX = 10_016  # numpy's own limit on a header (max_header_size) and its prefix
+
+
+def _read_stored(fh: BinaryIO, info: zipfile.ZipInfo) -> np.ndarray:
+    """A stored member's bytes read into a new uint8 array, its local header and CRC checked."""
+    size = info.file_size
+    fh.seek(info.header_offset)
+    local = fh.read(_LOCAL.size)
+    if len(local) != _LOCAL.size or local[:4] != b"PK\x03\x04":
+        raise zipfile.BadZipFile(f"{info.filename}: no local header where the directory says")
+    name_len, extra_len = struct.unpack_from("<2H", local, 26)
+    if fh.read(name_len) != info.orig_filename.encode("utf-8", "replace"):
+        raise zipfile.BadZipFile(f"{info.filename}: the local header names another member")
+    fh.seek(extra_len, os.SEEK_CUR)
+    if info.compress_size != size or fh.tell() + size > os.fstat(fh.fileno()).st_size:
+        raise zipfile.BadZipFile(f"{info.filename}: cut short")
+    raw = np.empty(size, np.uint8)
+    view, got = memoryview(raw), 0
+    while got < size:  # one read for a regular file; more if a signal cuts it short
+        n = fh.readinto(view[got:])
+        if not n:
+            raise zipfile.BadZipFile(f"{info.filename}: cut short")
+        got += n
+    if zlib.crc32(raw) != info.CRC:
+        raise zipfile.BadZipFile(f"{info.filename}: bad CRC-32 (the file is damaged)")
+    return raw
+
+
+def _head_length(head: bytes) -> int:
+    """The length of the ``.npy`` header at the start of ``head`` (magic to data)."""
+    if len(head) < 10 or head[:6] != b"\x93NUMPY":
+        raise ValueError("not a .npy member")
+    if head[6] == 1:
+        return 10 + struct.unpack_from("<H", head, 8)[0]
+    if len(head) >= 12:
+        return 12 + struct.unpack_from("<I", head, 8)[0]
+    raise ValueError("not a .npy member")
+
+
+@functools.lru_cache(maxsize=256)
+def _npy_head(head: bytes) -> tuple[np.dtype, tuple[int, ...], bool, int]:
+    """dtype, shape, Fortran order and data offset of a ``.npy`` header, by
+    :mod:`numpy.lib.format`'s own readers (cached: a sweep's records repeat a few headers)."""
+    fmt = np.lib.format
+    fp = io.BytesIO(head)
+    version = fmt.read_magic(fp)
+    if version == (1, 0):
+        shape, fortran, dtype = fmt.read_array_header_1_0(fp)
+    elif version == (2, 0):
+        shape, fortran, dtype = fmt.read_array_header_2_0(fp)
+    else:
+        raise ValueError(f".npy version {version} is not read here")
+    if dtype.hasobject:
+        raise ValueError("it holds Python objects (refused: allow_pickle=False)")
+    if fp.tell() != len(head):
+        raise ValueError("a .npy header of the wrong length")
+    return dtype, shape, fortran, len(head)
+
+
+def read_record(fh: BinaryIO, zf: zipfile.ZipFile) -> tuple[dict[str, np.ndarray], dict, str]:
+    """The arrays, layout and metadata text of the format-4 record in the zip ``zf`` on ``fh``.
+
+    Raises
+    ------
+    LayoutError
+        A layout that is not JSON, or does not fit the blocks (:func:`unpack`, :func:`decode`).
+    KeyError, ValueError, zipfile.BadZipFile
+        A member missing or damaged (:func:`read_npy`).
+    """
+    try:
+        layout = json.loads(text_of(read_npy(fh, zf, "_layout.npy")))
+    except (ValueError, RecursionError):
+        raise LayoutError("it is not valid JSON") from None
+    if not isinstance(layout, dict):
+        raise LayoutError("it is not a mapping")
+    dtypes = layout.get("blocks")
+    n = len(dtypes) if isinstance(dtypes, list) else 0
+    names = set(zf.NameToInfo)
+    missing = [f"_block{i}.npy" for i in range(n) if f"_block{i}.npy" not in names]
+    if missing:
+        raise LayoutError(f"the layout lists {n} block(s); {missing[0]} is not in the file")
+    present = sum(1 for k in names if k.startswith("_block") and k.endswith(".npy"))
+    if present != n:  # a block the layout does not place would be silently dropped
+        raise LayoutError(f"the layout lists {n} block(s), the file has {present}")
+    blocks = [read_npy(fh, zf, f"_block{i}.npy") for i in range(n)]
+    for i, b in enumerate(blocks):
+        if b.ndim != 1:
+            raise LayoutError(f"block {i} has shape {b.shape}, not one axis")
+    arrays = decode(unpack(blocks, layout), layout)
+    return arrays, layout, text_of(read_npy(fh, zf, "_meta.npy"))

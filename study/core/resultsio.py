@@ -19,6 +19,7 @@ import json
 import os
 import stat
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +31,7 @@ __all__ = [
     "read_resolved_config",
     "read_summary_table",
     "atomic_write",
+    "write_all",
     "check_target",
     "find_symlink",
     "refuse_symlinks",
@@ -184,11 +186,15 @@ _UMASK = os.umask(0o022)
 os.umask(_UMASK)
 
 
-def atomic_write(path: str | os.PathLike, data: bytes | str, *, sync: bool = True) -> Path:
+def atomic_write(
+    path: str | os.PathLike, data: bytes | str | Sequence, *, sync: bool = True
+) -> Path:
     """Write ``data`` to ``path`` atomically: a reader sees the old file or the new one, whole.
 
-    ``data`` is bytes or any buffer (written as it is, without a copy: a record's zip is a view
-    of the buffer it was written into), or text (written as UTF-8).
+    ``data`` is bytes or any buffer (written as it is, without a copy), text (written as
+    UTF-8), or a list or tuple of buffers written one after the other, with as few ``writev``
+    calls as the system allows (a record: its zip headers and its arrays' own buffers, see
+    :func:`study.core.recordio.zip_pieces`).
 
     The target must be a regular file or new (:func:`check_target`). A failure (disk full, no
     permission) removes the temporary file and raises ``OSError`` naming ``path`` itself, not
@@ -197,18 +203,24 @@ def atomic_write(path: str | os.PathLike, data: bytes | str, *, sync: bool = Tru
     only an operating-system crash may leave the file empty or cut short.
     """
     path = check_target(path)
-    raw = data.encode("utf-8") if isinstance(data, str) else memoryview(data)
+    if isinstance(data, str):
+        pieces = [data.encode("utf-8")]
+    elif isinstance(data, (list, tuple)):
+        pieces = list(data)
+    else:
+        pieces = [data]
     tmp = None
     try:
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        with os.fdopen(fd, "wb") as fh:
+        try:
             # mkstemp makes the file private (0600); results are for sharing: give it the
             # mode a plain open() would (0666 less the umask).
-            os.fchmod(fh.fileno(), 0o666 & ~_UMASK)
-            fh.write(raw)
-            fh.flush()
+            os.fchmod(fd, 0o666 & ~_UMASK)
+            write_all(fd, pieces)
             if sync:
-                os.fsync(fh.fileno())
+                os.fsync(fd)
+        finally:
+            os.close(fd)
         os.replace(tmp, path)
     except OSError as exc:
         if tmp is not None:
@@ -220,6 +232,41 @@ def atomic_write(path: str | os.PathLike, data: bytes | str, *, sync: bool = Tru
             Path(tmp).unlink(missing_ok=True)  # never leave a partial file behind
         raise
     return path
+
+
+def write_all(fd: int, pieces: Sequence) -> None:
+    """Write every byte of the buffers ``pieces``, in order, to the file descriptor ``fd``.
+
+    ``writev`` takes up to ``IOV_MAX`` buffers a call and may write less than asked (a signal,
+    a full disk: then the next call raises); what is left is written by the next call.
+    """
+    views = [v for v in (memoryview(p).cast("B") for p in pieces) if v.nbytes]
+    i = 0
+    while i < len(views):
+        batch = views[i : i + _IOV_MAX]
+        n = os.writev(fd, batch) if _WRITEV else os.write(fd, batch[0])
+        if n <= 0:
+            raise OSError(errno.EIO, "the system wrote nothing")
+        while n:  # skip what was written; a piece written in part keeps its rest
+            if n >= views[i].nbytes:
+                n -= views[i].nbytes
+                i += 1
+            else:
+                views[i], n = views[i][n:], 0
+
+
+_WRITEV = hasattr(os, "writev")  # not on Windows: one os.write a piece there
+
+
+def _iov_max() -> int:
+    """Buffers a ``writev`` call may take (POSIX allows as few as 16)."""
+    try:
+        return max(16, min(os.sysconf("SC_IOV_MAX"), 1024))
+    except (AttributeError, ValueError, OSError):
+        return 16
+
+
+_IOV_MAX = _iov_max()
 
 
 def find_symlink(root: str | os.PathLike) -> Path | None:
