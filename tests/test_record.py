@@ -531,3 +531,56 @@ def test_read_meta_is_the_loaded_records_metadata(tmp_path):
     bad.write_bytes(b"not a zip")
     with pytest.raises(RecordError, match="b.npz"):
         Record.read_meta(bad)
+
+
+def test_large_arrays_are_the_same_only_when_every_bit_is():
+    # Arrays above the memcmp size are compared as words: one flipped bit far from the rows
+    # the key samples, or a NaN of another payload, keeps an array stored.
+    K = recordio._MEMCMP_BELOW // 16 + 1000  # (K, 2) float64: above the memcmp size
+    rng = np.random.default_rng(5)
+    a = rng.standard_normal((K, 2))
+    a[K // 5, 0] = np.nan
+    twin, odd, late, nan = a.copy(), a.copy(), a.copy(), a.copy()
+    odd[K // 3, 1] = np.nextafter(odd[K // 3, 1], np.inf)
+    late[K - 2, 1] = -late[K - 2, 1]  # the row before the last: the second half counts too
+    nan[K // 5, 0] = np.float64(np.uint64(0x7FF8000000000001).view(np.float64))
+    arrays = {"a": a, "twin": twin, "odd": odd, "late": late, "nan": nan}
+    assert all(v.nbytes > recordio._MEMCMP_BELOW for v in arrays.values())
+    members, layout = encode(arrays)
+    assert layout["rules"] == {"twin": {"same": "a"}}
+    back = decode(members, layout)
+    for k, v in arrays.items():
+        assert back[k].tobytes() == v.tobytes(), k
+
+
+def test_a_large_constant_is_found_only_when_every_row_is_the_first():
+    # The word comparison of a large array sees every row, the last ones too.
+    K = recordio._MEMCMP_BELOW // 16 + 1000
+    const = np.full((K, 2), 0.25)
+    late = const.copy()
+    late[K - 2, 1] = np.nextafter(0.25, 1.0)
+    three_quarters = const.copy()
+    three_quarters[3 * K // 4, 0] = -0.25
+    text = np.full(K, "ok", "<U24")
+    text_late = text.copy()
+    text_late[-2] = "oj"
+    arrays = {"c": const, "late": late, "tq": three_quarters, "text": text, "text_late": text_late}
+    members, layout = encode(arrays)
+    rules = layout["rules"]
+    assert rules["c"] == {"const": K} and rules["text"] == {"const": K}
+    assert "const" not in rules.get("late", {}) and "const" not in rules.get("tq", {})
+    assert "const" not in rules.get("text_late", {})
+    back = decode(members, layout)
+    for k, a in arrays.items():
+        assert back[k].tobytes() == a.tobytes(), k
+
+
+def test_labels_are_narrow_text():
+    # A label wider than MAX_LABEL letters is refused by the reader, so the writer keeps such
+    # text as it is.
+    wide = np.array(["a" * (recordio.MAX_LABEL + 1), "b"] * 3)
+    members, layout = encode({"t": np.arange(6) * 0.5, "wide": wide})
+    assert "wide" not in layout["rules"] and members["wide"] is wide
+    hostile = {"order": ["s"], "rules": {"s": {"labels": ["ok"], "dtype": "<U100000"}}}
+    with pytest.raises(recordio.LayoutError, match="at most 1024 letters"):
+        decode({"s": np.zeros(3, np.uint8)}, hostile)

@@ -40,17 +40,21 @@ The controller's signals are its own: ``meta["signals"]`` carries the units and 
 declares (:class:`controllers.base.Signal`), and ``meta["loop"]`` which loop ran the record
 (``{"path": "compiled" | "python", "controller": "compiled" | "python", "why": ...}``).
 
-Format versions (``_format`` in the file): 3 stores each array once and compactly (see
-:mod:`study.core.recordio`): an array constant over the run is kept as one row, an array equal to
-another one (``tension`` of a one-cable rig is ``w_applied``; ``env_lower`` is the held
-``sig_env_lower``), ``t`` (``k dt``), ``t_ctrl`` (every ``ratio``-th ``t``) and a held plant-rate
-copy of a control-rate signal are kept as a rule in ``_layout``, the step statuses as codes;
-large float arrays are stored uncompressed (deflate costs more than the run and saves a third).
-Every rule is checked bit for bit before it is used, and :meth:`Record.load` expands the arrays,
-so a reader gets the same arrays as before. 2 renamed the wall time of each controller step
-from ``solve_time`` to ``step_time`` (``solver_time`` is the solver's own) and records the
-envelope only for controllers that declare one. Version-1 files (no ``_format``) load with
-``solve_time`` renamed; ``rec.solve_time`` still reads ``step_time``. Formats 1, 2 and 3 load.
+Format versions (``_format`` in the file): 4 keeps 3's rules and lays what is stored into one
+flat block per dtype, so that a record is six or so zip members whatever its number of arrays
+(``_format``, ``_layout``: the rules, where each stored array lies in its block, the status and
+message; ``_block<i>``; ``_meta``; see :mod:`study.core.recordio`), all stored uncompressed,
+and reads and writes in well under a millisecond for a 5 s run. 3 stores each array once and
+compactly: an array constant over the run is kept as one row, an array equal to another one
+(``tension`` of a one-cable rig is ``w_applied``; ``env_lower`` is the held
+``sig_env_lower``), ``t`` (``k dt``), ``t_ctrl`` (every ``ratio``-th ``t``) and a held
+plant-rate copy of a control-rate signal are kept as a rule in ``_layout``, the step statuses
+as codes, one zip member per array. Every rule is checked bit for bit before it is used, and
+:meth:`Record.load` expands the arrays, so a reader gets the same arrays as before. 2 renamed
+the wall time of each controller step from ``solve_time`` to ``step_time`` (``solver_time`` is
+the solver's own) and records the envelope only for controllers that declare one. Version-1
+files (no ``_format``) load with ``solve_time`` renamed; ``rec.solve_time`` still reads
+``step_time``. Formats 1 to 4 load; a newer one is refused, naming its format.
 """
 
 from __future__ import annotations
