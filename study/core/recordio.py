@@ -130,29 +130,6 @@ def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
     return a.tobytes() == b.tobytes()
 
 
-def _sample(a: np.ndarray) -> bytes:
-    """A few rows of ``a`` (first, middle, last): a cheap key for finding equal arrays."""
-    if a.ndim == 0 or a.shape[0] == 0:
-        return a.tobytes()
-    n = a.shape[0]
-    return a[0].tobytes() + a[n // 2].tobytes() + a[n - 1].tobytes()
-
-
-def _is_const(a: np.ndarray, sample: bytes | None = None) -> bool:
-    """Whether every row of ``a`` has the first row's bytes (NaN payloads, signed zeros).
-
-    ``sample`` is ``_sample(a)`` when the caller has it: its three rows settle most arrays.
-    """
-    if a.ndim == 0 or a.shape[0] < 2:
-        return False
-    if sample is None:
-        sample = _sample(a)
-    third = len(sample) // 3  # a row's bytes, as _sample saw it (a text scalar's are trimmed)
-    if sample != sample[:third] * 3:
-        return False  # most arrays change: first, middle and last rows already differ
-    return rows_equal(a)
-
-
 def rows_equal(a: np.ndarray) -> bool:
     """Whether every row of ``a`` (at least 1-D, one row or more) has the first row's bytes
     (bit for bit: NaN payloads and signed zeros count)."""
@@ -222,46 +199,69 @@ def encode(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[s
     members: dict[str, np.ndarray] = {}
     layout: dict[str, dict] = {}
     done: dict[str, np.ndarray] = {}  # arrays already placed, by name (rules point back only)
-    by_bytes: dict[tuple, list[str]] = {}  # (shape, dtype, a few rows) -> names, checked in full
+    by_key: dict[tuple, list[str]] = {}  # (shape, three rows) -> names, checked in full
     ratio = _ratio(arrays)
+    derive = ratio is not None and ratio > 1  # ratio 1: held and every-th copies are "same"
     K = len(arrays["t"]) if ratio is not None else -1
     for name, a in arrays.items():
         if type(a) is not np.ndarray:
             a = np.asarray(a)
-        sample = _sample(a)
-        key = (a.shape, a.dtype, sample)  # dtypes hash and compare by value
-        rule = None
-        twins = by_bytes.get(key)
-        twin = next((n for n in twins if _same_bits(done[n], a)), None) if twins else None
-        if twin is not None:
-            rule = {"same": twin}
-        elif _is_const(a, sample):
-            rule, a_store = {"const": a.shape[0]}, a[:1]
-        elif ratio is not None and a.ndim >= 1:
-            rule = _derived(name, a, done, ratio, K)
-        if rule is None and a.ndim == 1 and a.dtype == _F8 and len(a) >= 2 and a[0] == 0:
-            if _same_bits(np.arange(len(a)) * a[1], a):
-                rule = {"arange": float(a[1]), "rows": len(a)}
-        if (
-            rule is None
-            and a.dtype.kind == "U"
-            and a.ndim == 1
-            and len(a) >= 2
-            and a.dtype.itemsize <= 4 * MAX_LABEL
-        ):
-            labels, codes = np.unique(a, return_inverse=True)
-            if len(labels) <= 2**16:
-                rule = {"labels": labels.tolist(), "dtype": a.dtype.str}
-                a_store = codes.astype(np.uint8 if len(labels) <= 256 else np.uint16)
-        if rule is None:
-            members[name] = a
+        if a.dtype.hasobject:
+            raise ValueError(f"array {name!r} holds Python objects; records never pickle")
+        shape = a.shape
+        n = shape[0] if shape else 0
+        if n:
+            # First, middle and last rows: a cheap key for finding equal arrays (the dtype is
+            # compared with the bytes), and most arrays that change already differ there.
+            # (Slices: a 1-D array's a[0].tobytes() goes through a scalar, twice as slow.)
+            m = n // 2
+            first, middle, last = a[:1].tobytes(), a[m : m + 1].tobytes(), a[n - 1 :].tobytes()
+            key = (shape, first, middle, last)
+            flat = n > 1 and first == middle == last
         else:
+            key, flat = (shape, a.tobytes()), False
+        rule = None
+        twins = by_key.get(key)
+        if twins is not None:
+            for other in twins:
+                if _same_bits(done[other], a):
+                    rule = {"same": other}
+                    break
+        if rule is None:
+            if flat and rows_equal(a):
+                rule = {"const": n}
+                members[name] = a[:1]
+            elif derive and a.ndim >= 1:
+                rule = _derived(name, a, done, ratio, K)
+            if rule is None and a.ndim == 1:
+                rule = _arange_or_labels(name, a, members)
+            if rule is None:
+                members[name] = a
+        if rule is not None:
             layout[name] = rule
-            if "const" in rule or "labels" in rule:
-                members[name] = a_store
         done[name] = a
-        by_bytes.setdefault(key, []).append(name)
+        if twins is None:
+            by_key[key] = [name]
+        else:
+            twins.append(name)
     return members, {"order": list(arrays), "rules": layout}
+
+
+def _arange_or_labels(name: str, a: np.ndarray, members: dict) -> dict | None:
+    """An ``arange`` rule for a 1-D float array ``k dt``; a ``labels`` rule (its codes put in
+    ``members``) for 1-D text; or None."""
+    n = len(a)
+    if n < 2:
+        return None
+    if a.dtype == _F8:
+        if a[0] == 0 and _same_bits(np.arange(n) * a[1], a):
+            return {"arange": float(a[1]), "rows": n}
+    elif a.dtype.kind == "U" and a.dtype.itemsize <= 4 * MAX_LABEL:
+        labels, codes = np.unique(a, return_inverse=True)
+        if len(labels) <= 2**16:
+            members[name] = codes.astype(np.uint8 if len(labels) <= 256 else np.uint16)
+            return {"labels": labels.tolist(), "dtype": a.dtype.str}
+    return None
 
 
 _F8 = np.dtype(np.float64)
@@ -397,7 +397,8 @@ def layout_text(layout: dict) -> str:
     return _LAYOUT_JSON.encode(layout)
 
 
-_LAYOUT_JSON = json.JSONEncoder(separators=(",", ":"), allow_nan=False)
+# The layout is built here, of plain lists and dicts: no cycle to look for.
+_LAYOUT_JSON = json.JSONEncoder(separators=(",", ":"), allow_nan=False, check_circular=False)
 
 
 # ---------------------------------------------------------------------------- blocks
@@ -438,9 +439,10 @@ def pack(members: dict[str, np.ndarray]) -> tuple[list[tuple[np.dtype, list]], d
             blocks.append((dt, []))
             sizes.append(0)
         stored[name] = [i, sizes[i], list(a.shape)]
-        if a.size:
+        size = a.size
+        if size:
             blocks[i][1].append(_buffer(a))
-            sizes[i] += a.size
+            sizes[i] += size
     return blocks, stored
 
 

@@ -240,7 +240,7 @@ def write_all(fd: int, pieces: Sequence) -> None:
     ``writev`` takes up to ``IOV_MAX`` buffers a call and may write less than asked (a signal,
     a full disk: then the next call raises); what is left is written by the next call.
     """
-    views = [v for v in (memoryview(p).cast("B") for p in pieces) if v.nbytes]
+    views = [v for v in map(_flat, pieces) if len(v)]
     i = 0
     while i < len(views):
         batch = views[i : i + _IOV_MAX]
@@ -248,11 +248,18 @@ def write_all(fd: int, pieces: Sequence) -> None:
         if n <= 0:
             raise OSError(errno.EIO, "the system wrote nothing")
         while n:  # skip what was written; a piece written in part keeps its rest
-            if n >= views[i].nbytes:
-                n -= views[i].nbytes
+            if n >= len(views[i]):
+                n -= len(views[i])
                 i += 1
             else:
-                views[i], n = views[i][n:], 0
+                views[i], n = memoryview(views[i])[n:], 0
+
+
+def _flat(p) -> bytes | memoryview:
+    """A buffer as bytes or a flat byte view, whose ``len`` is its size in bytes."""
+    if type(p) is bytes or (type(p) is memoryview and p.ndim == 1 and p.itemsize == 1):
+        return p
+    return memoryview(p).cast("B")
 
 
 _WRITEV = hasattr(os, "writev")  # not on Windows: one os.write a piece there
