@@ -158,23 +158,20 @@ class Record:
             every reader whatever happens to the writing process, and a record a power loss
             cut short fails :meth:`load`, so a resume runs it again.
         """
-        from .resultsio import ResultsError, atomic_write, check_target
+        from .resultsio import ResultsError, atomic_write
 
         path = Path(path)
-        try:
-            check_target(path)
-        except ResultsError as exc:
-            raise RecordError(str(exc)) from None
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise OSError(exc.errno, exc.strerror, str(path.parent)) from None
+        if not os.path.isdir(path.parent):  # one stat when it is there (a sweep's runs/)
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise OSError(exc.errno, exc.strerror, str(path.parent)) from None
         members, layout = encode(self.arrays)
         layout["status"], layout["message"] = str(self.status), str(self.message)
         try:
             pieces = record_pieces(members, layout, _META_JSON.encode(self.meta), compress=compress)
             atomic_write(path, pieces, sync=sync)
-        except ResultsError as exc:  # the target changed kind since the check
+        except ResultsError as exc:  # a link, a FIFO, a folder... (resultsio.check_target)
             raise RecordError(str(exc)) from None
         return path
 

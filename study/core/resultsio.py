@@ -15,10 +15,10 @@ import csv
 import errno
 import fnmatch
 import io
+import itertools
 import json
 import os
 import stat
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -211,7 +211,7 @@ def atomic_write(
         pieces = [data]
     tmp = None
     try:
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        fd, tmp = _temporary(path)
         try:
             # mkstemp makes the file private (0600); results are for sharing: give it the
             # mode a plain open() would (0666 less the umask).
@@ -232,6 +232,27 @@ def atomic_write(
             Path(tmp).unlink(missing_ok=True)  # never leave a partial file behind
         raise
     return path
+
+
+def _temporary(path: Path) -> tuple[int, str]:
+    """A new private file beside ``path``, ``.<name>.<pid>-<n>.tmp`` (:data:`TMP_GLOB`), open
+    for writing: what ``tempfile.mkstemp`` makes, for half its cost (no random name: the
+    process id and a counter are unique among the writers, and O_EXCL refuses any file or
+    link already there, when the next number is tried)."""
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _CLOEXEC | _BINARY
+    for _ in range(1000):
+        tmp = os.path.join(path.parent, f".{path.name}.{os.getpid()}-{next(_COUNTER)}.tmp")
+        try:
+            return os.open(tmp, flags, 0o600), tmp
+        except FileExistsError:
+            continue  # left over from a process of the same id that died: take the next
+    raise FileExistsError(errno.EEXIST, "no free temporary file name", str(path))
+
+
+_COUNTER = itertools.count()
+_NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
+_CLOEXEC = getattr(os, "O_CLOEXEC", 0)
+_BINARY = getattr(os, "O_BINARY", 0)
 
 
 def write_all(fd: int, pieces: Sequence) -> None:
