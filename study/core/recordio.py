@@ -52,7 +52,8 @@ loaded arrays are views of the blocks (ordinary writeable, C-ordered arrays that
 values with each other).
 
 The file is a plain zip that ``np.load`` opens (each member is what ``np.save`` writes for its
-array). Every member is stored, not deflated: deflate gains about a third on a run's
+array): without this package, ``x`` is ``data[f"_block{b}"][o:o + prod(shape)].reshape(shape)``
+for ``[b, o, shape] = json.loads(data["_layout"][()])["stored"]["x"]``. Every member is stored, not deflated: deflate gains about a third on a run's
 trajectories and costs more CPU than the run itself; ``compress=True`` deflates every member.
 :func:`zip_pieces` lays the zip out itself (local headers, central directory: the bytes
 :mod:`zipfile` writes for the same members) as a list of buffers, the arrays' own among them,
