@@ -248,9 +248,11 @@ def test_a_file_of_odd_arrays_is_a_plain_npz_np_load_reads(tmp_path):
         for i, want in enumerate(layout["blocks"]):
             block = data[f"_block{i}"]
             assert block.dtype.str == want and block.ndim == 1
-        b, offset, shape = layout["stored"]["ints"]
-        got = data[f"_block{b}"][offset : offset + np.prod(shape)].reshape(shape)
-        assert got.tobytes() == arrays["ints"].tobytes()
+        # an array read with numpy alone, as recordio's docstring says
+        for name in ("ints", "wide", "f32_2d"):
+            b, o, shape = json.loads(data["_layout"][()])["stored"][name]
+            got = data[f"_block{b}"][o : o + np.prod(shape)].reshape(shape)
+            assert got.tobytes() == arrays[name].tobytes() and got.shape == arrays[name].shape
     with open(path, "rb") as fh, zipfile.ZipFile(fh) as zf:
         back, _, meta = recordio.read_record(fh, zf)
     assert meta == "{}"
@@ -433,13 +435,13 @@ def test_damaged_and_newer_files_are_one_line(tmp_path):
     _bad(cut, "truncated or not an .npz")
     newer = _rewrite(path, tmp_path / "newer.npz", _format=np.array(5))
     _bad(newer, "record format 5 by a newer cdr-study; this one reads formats 1 to 4")
-    _bad(_rewrite(path, tmp_path / "f.npz", _format=np.array([4, 4])), "its _format is")
+    _bad(_rewrite(path, tmp_path / "f.npz", _format=np.array([4, 4])), "its _format is int64 of")
     no_meta = tmp_path / "no_meta.npz"
     with zipfile.ZipFile(path) as zin, zipfile.ZipFile(no_meta, "w") as zout:
         for i in zin.infolist():
             if i.filename != "_meta.npy":
                 zout.writestr(i, zin.read(i))
-    _bad(no_meta, "_meta.npy")
+    _bad(no_meta, "it has no member _meta.npy")
     # a block that is read is checked, and read_meta reads none of them
     assert Record.read_meta(flipped) == Record.load(path).meta
 

@@ -194,7 +194,10 @@ class Record:
         try:
             # Unbuffered: a stored member is read straight into its array (recordio.read_npy).
             with open(path, "rb", buffering=0) as fh, zipfile.ZipFile(fh) as zf:
-                fmt = _format_of(fh, zf)
+                try:
+                    fmt = _format_of(fh, zf)
+                except LayoutError as exc:
+                    raise bad(str(exc)) from None
                 if fmt > FORMAT:
                     raise bad(
                         f"written in record format {fmt} by a newer cdr-study; this one "
@@ -217,6 +220,8 @@ class Record:
             raise bad("no such file") from None
         except OSError as exc:
             raise bad(exc.strerror or "cannot read it") from None
+        except KeyError as exc:  # a format-4 member (recordio.read_npy)
+            raise bad(f"it has no member {exc.args[0]}") from None
         except ValueError as exc:
             if "allow_pickle" in str(exc) or "Python objects" in str(exc):
                 raise bad("it holds Python objects (refused: allow_pickle=False)") from None
@@ -284,7 +289,7 @@ def _format_of(fh, zf: zipfile.ZipFile) -> int:
         return 1
     fmt = read_npy(fh, zf, "_format.npy")
     if fmt.ndim != 0 or fmt.dtype.kind not in "iu":
-        raise ValueError(f"its _format is {fmt.dtype} of shape {fmt.shape}, not a number")
+        raise LayoutError(f"its _format is {fmt.dtype} of shape {fmt.shape}, not a whole number")
     return int(fmt)
 
 

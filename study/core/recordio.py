@@ -53,8 +53,9 @@ values with each other).
 
 The file is a plain zip that ``np.load`` opens (each member is what ``np.save`` writes for its
 array): without this package, ``x`` is ``data[f"_block{b}"][o:o + prod(shape)].reshape(shape)``
-for ``[b, o, shape] = json.loads(data["_layout"][()])["stored"]["x"]``. Every member is stored, not deflated: deflate gains about a third on a run's
-trajectories and costs more CPU than the run itself; ``compress=True`` deflates every member.
+for ``[b, o, shape] = json.loads(data["_layout"][()])["stored"]["x"]``. Every member is
+stored, not deflated: deflate gains about a third on a run's trajectories and costs more CPU
+than the run itself; ``compress=True`` deflates every member.
 :func:`zip_pieces` lays the zip out itself (local headers, central directory: the bytes
 :mod:`zipfile` writes for the same members) as a list of buffers, the arrays' own among them,
 so that the file is written with one ``writev`` and the data is copied once, into the file;
@@ -665,7 +666,10 @@ def read_npy(fh: BinaryIO, zf: zipfile.ZipFile, name: str) -> np.ndarray:
     ValueError
         Not a ``.npy`` of plain values (an object array is refused, never unpickled).
     """
-    info = zf.getinfo(name)
+    try:
+        info = zf.getinfo(name)
+    except KeyError:
+        raise KeyError(name) from None  # the member's name alone (zipfile's says more)
     if info.compress_type == zipfile.ZIP_STORED and not info.flag_bits & 1:
         raw = _read_stored(fh, info)
     else:  # deflated (compress=True, or another writer): zipfile inflates and checks the CRC
