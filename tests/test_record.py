@@ -586,3 +586,14 @@ def test_labels_are_narrow_text():
     hostile = {"order": ["s"], "rules": {"s": {"labels": ["ok"], "dtype": "<U100000"}}}
     with pytest.raises(recordio.LayoutError, match="at most 1024 letters"):
         decode({"s": np.zeros(3, np.uint8)}, hostile)
+
+
+def test_a_record_of_old_code_saved_now_reads_its_step_time(tmp_path):
+    # Records built in memory by old code call the wall time of each step solve_time; saved
+    # in format 4 they load as every record does, with step_time (rec.solve_time still reads).
+    rec = _envelope(duration=0.1)
+    arrays = {("solve_time" if k == "step_time" else k): v for k, v in rec.arrays.items()}
+    back = Record.load(Record(arrays, rec.status, rec.message, rec.meta).save(tmp_path / "a.npz"))
+    assert "solve_time" not in back.arrays
+    assert back.step_time.tobytes() == rec.step_time.tobytes()
+    assert back.solve_time is back.step_time

@@ -488,3 +488,73 @@ def bench_load(n_cases: int) -> dict:
 @bench_item("Study load: load_study of the large sweep (issue 14's gate: <= 0.5 ms a run)")
 def _item_load(quick: bool) -> list[dict]:
     return [bench_load(n) for n in ((1_000,) if quick else (1_000, 10_000))]
+
+
+# ---------------------------------------------------------------------------- a record file
+def bench_record(repeats: int) -> list[dict]:
+    """``Record.save``, ``Record.load`` and ``Record.read_meta`` of one run of the large sweep
+    (5 s, 5000 plant steps): wall time a call, ms (median and 95th percentile over ``repeats``),
+    mean CPU time a call, and the file's size.
+
+    Each save writes a new file, as a sweep's workers do (replacing a file costs the freeing of
+    the old one's pages too); the files are removed in rounds of 100, outside the timing.
+    """
+    import os
+    import tempfile
+
+    from ..core.record import Record
+    from ..runs.tasks import run_scenario
+    from ..schemas.study import load_study
+
+    study = load_study(sweep_study(4))
+    run = study.runs[0]
+    meta = {"run_id": run.id, "study": study.name, "label": run.label}
+    rec = run_scenario(run.spec, meta=meta, checked=True)
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="cdr-bench-record-") as tmp:
+        path = rec.save(Path(tmp) / "r.npz", sync=False)
+
+        def timed(call, n: int) -> tuple[list[float], list[float]]:
+            wall, cpu = [], []
+            for i in range(n):
+                c0, t0 = time.process_time(), time.perf_counter()
+                call(i)
+                wall.append(time.perf_counter() - t0)
+                cpu.append(time.process_time() - c0)
+            return wall, cpu
+
+        def saves(n: int) -> tuple[list[float], list[float]]:
+            wall, cpu = [], []
+            for start in range(0, n, 100):
+                k = min(100, n - start)
+                w, c = timed(lambda i: rec.save(Path(tmp) / f"s{i}.npz", sync=False), k)
+                wall, cpu = wall + w, cpu + c
+                for i in range(k):
+                    os.unlink(Path(tmp) / f"s{i}.npz")
+            return wall, cpu
+
+        saves(20)  # first-use costs (header caches, imports) are not a record's
+        calls = {
+            "save": saves,
+            "load": lambda n: timed(lambda i: Record.load(path), n),
+            "read_meta": lambda n: timed(lambda i: Record.read_meta(path), n),
+        }
+        for what, measure in calls.items():
+            wall, cpu = measure(repeats)
+            s = _stats(np.array(wall) * 1e3)
+            rows.append(
+                {
+                    "item": f"Record.{what}, one-cable envelope, 5000 steps",
+                    "median_ms": s["median"],
+                    "p95_ms": s["p95"],
+                    "cpu_mean_ms": float(np.mean(cpu) * 1e3),
+                    "n": s["n"],
+                    "file_mb": path.stat().st_size / 1e6,
+                }
+            )
+    return rows
+
+
+@bench_item("Record file: save, load and read_meta of a large-sweep run (gate: save <= 1 ms)")
+def _item_record(quick: bool) -> list[dict]:
+    return bench_record(100 if quick else 1000)

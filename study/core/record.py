@@ -229,6 +229,10 @@ class Record:
         except Exception as exc:  # zipfile.BadZipFile, EOFError, zlib.error on a cut file
             why = " ".join(str(exc).split())
             raise bad(f"truncated or not an .npz file ({type(exc).__name__}: {why})") from None
+        if "step_time" not in arrays and "solve_time" in arrays:
+            # Format 1 (and records built in memory by old code, saved in any format): the
+            # wall time of each control step was called solve_time.
+            arrays["step_time"] = arrays.pop("solve_time")
         missing = [k for k in (*PLANT_FIELDS, *CTRL_FIELDS) if k not in arrays]
         if missing:
             more = f" and {len(missing) - 3} more" if len(missing) > 3 else ""
@@ -307,10 +311,6 @@ def _load_npz(fh, bad) -> tuple[dict[str, np.ndarray], str, str, str]:
             loaded = decode(loaded, layout)
         except LayoutError as exc:
             raise bad(f"its _layout does not fit its arrays: {exc}") from None
-    if "step_time" not in loaded and "solve_time" in loaded:
-        # Format 1 (and records built in memory by old code): the wall time of each control
-        # step was called solve_time.
-        loaded["step_time"] = loaded.pop("solve_time")
     missing = [k for k in ("_status", "_message", "_meta") if k not in loaded]
     if missing:
         raise bad(f"missing array(s) {', '.join(missing)}")
