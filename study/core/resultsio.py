@@ -213,9 +213,6 @@ def atomic_write(
     try:
         fd, tmp = _temporary(path)
         try:
-            # mkstemp makes the file private (0600); results are for sharing: give it the
-            # mode a plain open() would (0666 less the umask).
-            os.fchmod(fd, 0o666 & ~_UMASK)
             write_all(fd, pieces)
             if sync:
                 os.fsync(fd)
@@ -235,15 +232,16 @@ def atomic_write(
 
 
 def _temporary(path: Path) -> tuple[int, str]:
-    """A new private file beside ``path``, ``.<name>.<pid>-<n>.tmp`` (:data:`TMP_GLOB`), open
-    for writing: what ``tempfile.mkstemp`` makes, for half its cost (no random name: the
-    process id and a counter are unique among the writers, and O_EXCL refuses any file or
-    link already there, when the next number is tried)."""
+    """A new file beside ``path``, ``.<name>.<pid>-<n>.tmp`` (:data:`TMP_GLOB`), open for
+    writing, with the mode a plain ``open()`` gives (0666 less the umask: results are for
+    sharing, where ``tempfile.mkstemp``'s file is private). Half mkstemp's cost: no random name
+    (the process id and a counter are unique among the writers, and O_EXCL refuses any file
+    or link already there, when the next number is tried) and no chmod after it."""
     flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _CLOEXEC | _BINARY
     for _ in range(1000):
         tmp = os.path.join(path.parent, f".{path.name}.{os.getpid()}-{next(_COUNTER)}.tmp")
         try:
-            return os.open(tmp, flags, 0o600), tmp
+            return os.open(tmp, flags, 0o666 & ~_UMASK), tmp
         except FileExistsError:
             continue  # left over from a process of the same id that died: take the next
     raise FileExistsError(errno.EEXIST, "no free temporary file name", str(path))
