@@ -249,6 +249,15 @@ def encode(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[s
     return members, {"order": list(arrays), "rules": layout}
 
 
+@functools.lru_cache(maxsize=16)
+def _arange(n: int, step: bytes) -> np.ndarray:
+    """``arange(n) * dt`` for the float64 ``dt`` of the bytes ``step`` (read-only; cached by
+    the bits, so that -0.0 and NaN are their own keys: a sweep's runs share a few)."""
+    out = np.arange(n) * np.frombuffer(step, _F8)[0]
+    out.flags.writeable = False
+    return out
+
+
 def _arange_or_labels(name: str, a: np.ndarray, members: dict) -> dict | None:
     """An ``arange`` rule for a 1-D float array ``k dt``; a ``labels`` rule (its codes put in
     ``members``) for 1-D text; or None."""
@@ -256,7 +265,7 @@ def _arange_or_labels(name: str, a: np.ndarray, members: dict) -> dict | None:
     if n < 2:
         return None
     if a.dtype == _F8:
-        if a[0] == 0 and _same_bits(np.arange(n) * a[1], a):
+        if a[0] == 0 and _same_bits(_arange(n, a[1:2].tobytes()), a):
             return {"arange": float(a[1]), "rows": n}
     elif a.dtype.kind == "U" and a.dtype.itemsize <= 4 * MAX_LABEL:
         labels, codes = np.unique(a, return_inverse=True)
@@ -534,7 +543,7 @@ def record_pieces(
     blocks, stored = pack(members)
     layout["blocks"] = [dt.str for dt, _ in blocks]
     layout["stored"] = stored
-    entries = [("_format.npy", [_npy(np.array(FORMAT, dtype=np.int64))])]
+    entries = [("_format.npy", [_FORMAT_NPY])]
     entries.append(("_layout.npy", [_npy(_text_array(layout_text(layout)))]))
     for i, (dt, parts) in enumerate(blocks):
         count = sum(p.nbytes for p in parts) // dt.itemsize
@@ -546,6 +555,9 @@ def record_pieces(
 def _npy(a: np.ndarray) -> bytes:
     """A small array (0-d) as the bytes of its ``.npy``."""
     return _header(a.dtype, a.shape) + a.tobytes()
+
+
+_FORMAT_NPY = _npy(np.array(FORMAT, dtype=np.int64))
 
 
 def _text_array(text: str) -> np.ndarray:
