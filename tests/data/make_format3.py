@@ -1,24 +1,53 @@
-"""Write small format-3 records with the code of the tree on PYTHONPATH (main's), and each as a
-plain np.savez_compressed file of its arrays (the truth the format-3 file must load as)."""
-import json, sys
+"""Write the format-3 records of tests/data with the format-3 code (commit 0ee8ced), each beside
+its arrays as a plain ``np.savez_compressed`` file (the truth the format-3 file must load as).
+
+Run from a checkout of that commit: ``PYTHONPATH=. python tests/data/make_format3.py OUT``.
+"""
+
+import json
+import sys
 from pathlib import Path
+
 import numpy as np
+
 from controllers.envelope import EnvelopeController
 from controllers.pd import ComputedTorquePD
 from plants import BoxLimit, Constant, Limits, Quintic, one_cable, two_cable
 from study.core.record import FORMAT, Record, json_default
 from study.loop import simulate
-assert FORMAT == 3
-out = Path(sys.argv[1]); out.mkdir(parents=True, exist_ok=True)
-ctrl = EnvelopeController(params={"preset": "one_cable", "period": 0.004})
-env = simulate(one_cable(), Limits(box=BoxLimit([-np.inf], [5.2])), ctrl, Quintic([0.5], [1.4], 0.02, 0.1), 0.12)
-two = simulate(two_cable(), Limits(box=BoxLimit([-4.0, -np.inf], [4.0, 30.0])), ComputedTorquePD(),
-               Constant([0.1, 0.7]), 0.1, noise=(1e-3, 1e-2), seed=3, period=0.002)
-two.arrays["ctrl_status"][::7] = "fallback"
+
+assert FORMAT == 3, "run with the format-3 code"
+out = Path(sys.argv[1])
+out.mkdir(parents=True, exist_ok=True)
+env = simulate(
+    one_cable(),
+    Limits(box=BoxLimit([-np.inf], [5.2])),
+    EnvelopeController(params={"preset": "one_cable", "period": 0.004}),  # held and every-th
+    Quintic([0.5], [1.4], 0.02, 0.1),
+    0.12,
+)
+two = simulate(
+    two_cable(),
+    Limits(box=BoxLimit([-4.0, -np.inf], [4.0, 30.0])),
+    ComputedTorquePD(),
+    Constant([0.1, 0.7]),
+    0.1,
+    noise=(1e-3, 1e-2),
+    seed=3,
+    period=0.002,
+)
+two.arrays["ctrl_status"][::7] = "fallback"  # statuses as labels
 for name, rec in (("envelope_one_cable", env), ("pd_two_cable_noise", two)):
     rec.save(out / f"{name}.v3.npz")
-    np.savez_compressed(out / f"{name}.arrays.npz", **rec.arrays, _status=np.array(rec.status),
-                        _message=np.array(rec.message), _meta=np.array(json.dumps(rec.meta, default=json_default)))
+    np.savez_compressed(
+        out / f"{name}.arrays.npz",
+        **rec.arrays,
+        _status=np.array(rec.status),
+        _message=np.array(rec.message),
+        _meta=np.array(json.dumps(rec.meta, default=json_default)),
+    )
     back = Record.load(out / f"{name}.v3.npz")
-    for k in rec.arrays: assert back.arrays[k].tobytes() == rec.arrays[k].tobytes()
-    with np.load(out / f"{name}.v3.npz") as d: print(name, json.loads(str(d["_layout"]))["rules"])
+    for k in rec.arrays:
+        assert back.arrays[k].tobytes() == rec.arrays[k].tobytes(), k
+    with np.load(out / f"{name}.v3.npz") as data:
+        print(name, json.loads(str(data["_layout"]))["rules"])
