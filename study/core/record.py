@@ -43,8 +43,9 @@ declares (:class:`controllers.base.Signal`), and ``meta["loop"]`` which loop ran
 Format versions (``_format`` in the file): 4 keeps 3's rules and lays what is stored into one
 flat block per dtype, so that a record is six or so zip members whatever its number of arrays
 (``_format``, ``_layout``: the rules, where each stored array lies in its block, the status and
-message; ``_block<i>``; ``_meta``; see :mod:`study.core.recordio`), all stored uncompressed,
-and reads and writes in well under a millisecond for a 5 s run. 3 stores each array once and
+message; ``_block<i>``; ``_meta``; see :mod:`study.core.recordio`), all stored uncompressed:
+a 5 s one-cable run's record saves in about 1.2 ms and loads in about 1 ms, where format 3 took
+about 4 and 7 ms (``cdr-study bench --only Record``). 3 stores each array once and
 compactly: an array constant over the run is kept as one row, an array equal to another one
 (``tension`` of a one-cable rig is ``w_applied``; ``env_lower`` is the held
 ``sig_env_lower``), ``t`` (``k dt``), ``t_ctrl`` (every ``ratio``-th ``t``) and a held
