@@ -121,15 +121,24 @@ class LayoutError(ValueError):
     """A ``_layout`` that does not describe the file's arrays."""
 
 
-def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
-    """Bit-for-bit equality: shape, dtype and every byte (NaN == NaN, -0.0 != 0.0)."""
+def _same_bits(a: np.ndarray, b: np.ndarray, raw: dict | None = None, key: str = "") -> bool:
+    """Bit-for-bit equality: shape, dtype and every byte (NaN == NaN, -0.0 != 0.0).
+
+    ``raw`` keeps ``a``'s bytes under ``key`` for the next comparison with ``a`` (the
+    constant zeros of a run are the twin of several signals).
+    """
     if a.shape != b.shape or a.dtype != b.dtype:
         return False
     if a.nbytes > _MEMCMP_BELOW:
         wa, wb = _words(a), _words(b)
         if wa is not None and wb is not None:
             return bool((wa == wb).all())
-    return a.tobytes() == b.tobytes()
+    if raw is None:
+        return a.tobytes() == b.tobytes()
+    data = raw.get(key)
+    if data is None:
+        data = raw[key] = a.tobytes()
+    return data == b.tobytes()
 
 
 def rows_equal(a: np.ndarray) -> bool:
@@ -202,6 +211,7 @@ def encode(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[s
     layout: dict[str, dict] = {}
     done: dict[str, np.ndarray] = {}  # arrays already placed, by name (rules point back only)
     by_key: dict[tuple, list[str]] = {}  # (shape, three rows) -> names, checked in full
+    raw: dict[str, bytes] = {}  # the bytes of arrays compared as twins (a source has several)
     ratio = _ratio(arrays)
     derive = ratio is not None and ratio > 1  # ratio 1: held and every-th copies are "same"
     K = len(arrays["t"]) if ratio is not None else -1
@@ -226,7 +236,7 @@ def encode(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[s
         twins = by_key.get(key)
         if twins is not None:
             for other in twins:
-                if _same_bits(done[other], a):
+                if _same_bits(done[other], a, raw, other):
                     rule = {"same": other}
                     break
         if rule is None:
