@@ -244,9 +244,17 @@ def identity(old_tree: Path, quick: bool = False) -> list[dict]:
             again = Record.load(tmp / "again" / f"{name}.npz")
             readable = Record.load(tmp / "readable" / f"{name}.npz")
             rd = compare_records(old, readable)
-            rd.pop("_scale"), rd.pop("_status")
+            rd_scale = rd.pop("_scale")
+            rd.pop("_status")
+            # as below: an array that is rounding noise (e.g. an envelope state driven by
+            # [u - v]+ of a command that is never limited, ~1e-17) is not a difference
             rd_worst = max(
-                (v if isinstance(v, float) else np.inf for v in rd.values()), default=0.0
+                (
+                    v if isinstance(v, float) else np.inf
+                    for k, v in rd.items()
+                    if not (isinstance(v, float) and rd_scale.get(k, 1.0) < 1e-9)
+                ),
+                default=0.0,
             )
             diff = compare_records(old, new)
             scale = diff.pop("_scale")
