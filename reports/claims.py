@@ -785,22 +785,10 @@ def verdict_lines(results_dir: Path | str, width: int = 100, where_lines: int = 
     for res in claims_of(results_dir):
         row = summary_row(res)
         lines.append(f"claim '{row['name']}': {res.verdict}, holds in {row['count']}")
-        for key in ("holds", "fails"):
-            if row[key] != "nowhere" or key == "holds":
-                lines += textwrap.wrap(
-                    f"{key} in: {row[key]}",
-                    width,
-                    initial_indent="  ",
-                    subsequent_indent="    ",
-                    break_on_hyphens=False,
-                    max_lines=where_lines,
-                    placeholder=" ... (see the report)",
-                )
-        if row["margins"] != "-":
-            lines.append(f"  {row['margins']}")
-        if row["not_applicable"]:  # said once, short: why those comparisons are not counted
-            lines += textwrap.wrap(
-                f"{NOT_APPLICABLE} in: {row['not_applicable']} (no run of its own there)",
+
+        def where(text: str) -> list[str]:
+            return textwrap.wrap(
+                text,
                 width,
                 initial_indent="  ",
                 subsequent_indent="    ",
@@ -808,4 +796,13 @@ def verdict_lines(results_dir: Path | str, width: int = 100, where_lines: int = 
                 max_lines=where_lines,
                 placeholder=" ... (see the report)",
             )
+
+        for key in ("holds", "fails"):
+            if row[key] != "nowhere" or key == "holds":
+                lines += where(f"{key} in: {row[key]}")
+        if row["margins"] != "-":
+            lines.append(f"  {row['margins']}")
+        if row["not_applicable"]:  # said once, short: why those comparisons are not counted
+            na = row["not_applicable"]
+            lines += where(f"{NOT_APPLICABLE} in: {na} (no run of its own there)")
     return lines

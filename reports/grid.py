@@ -33,6 +33,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
 from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
 
+from .claims import _num  # a summary cell as a number (NaN for text or none)
 from .style import DOUBLE, SINGLE, style
 
 __all__ = [
@@ -69,15 +70,6 @@ def grid_keys(config: Mapping) -> list[str]:
     grid = ((config or {}).get("sweep") or {}).get("grid") or {}
     keys = [k for k, v in grid.items() if isinstance(v, list) and len(v) >= 2]
     return keys if len(keys) == 2 else []
-
-
-def _num(v) -> float:
-    if isinstance(v, bool) or v is None:
-        return math.nan
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return math.nan
 
 
 def _tick(v: float) -> str:
