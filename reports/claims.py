@@ -331,10 +331,11 @@ def short_key(col: str) -> str:
     return col.rsplit(".", 1)[-1]
 
 
-def fmt_value(v) -> str:
-    """A swept value as short text (numbers to 6 significant digits, 1e+04 as 1e4)."""
+def fmt_value(v, big: float = 1e3) -> str:
+    """A swept value as short text (numbers to 6 significant digits, 1e+04 as 1e4; a float
+    from ``big`` up, or below 1e-3, in e-notation)."""
     if isinstance(v, float):
-        if v != 0 and (abs(v) >= 1e3 or abs(v) < 1e-3):
+        if v != 0 and (abs(v) >= big or abs(v) < 1e-3):
             m, e = f"{v:.2e}".split("e")
             m = m.rstrip("0").rstrip(".")
             return f"{m}e{int(e)}"

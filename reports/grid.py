@@ -33,7 +33,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
 from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
 
-from .claims import _num  # a summary cell as a number (NaN for text or none)
+from .claims import _num, fmt_value  # _num: a summary cell as a number (NaN for text)
 from .style import DOUBLE, SINGLE, style
 
 __all__ = [
@@ -74,10 +74,7 @@ def grid_keys(config: Mapping) -> list[str]:
 
 def _tick(v: float) -> str:
     """A swept value as a tick label: ``1600``, ``0.25``, ``1e6`` (never ``1.6e+03``)."""
-    if v != 0 and (abs(v) >= 1e5 or abs(v) < 1e-3):
-        m, e = f"{v:.2e}".split("e")
-        return f"{m.rstrip('0').rstrip('.')}e{int(e)}"
-    return f"{v:.6g}"
+    return fmt_value(float(v), big=1e5)
 
 
 def _spacing(xs: Sequence[float]) -> str:

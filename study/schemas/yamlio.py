@@ -196,11 +196,7 @@ def did_you_mean(word: object, choices: Iterable[object]) -> str:
     """``"did you mean 'x'?"`` for the choice closest to ``word`` (``difflib``), ``'x' or 'y'``
     when a second one is about as close, or ``""`` when none is close (a list of every choice
     says more then)."""
-    names = [str(c) for c in choices]
-    return _meant(str(word), names)
-
-
-def _meant(word: str, names: list[str]) -> str:
+    word, names = str(word), [str(c) for c in choices]
     scored = sorted(
         ((difflib.SequenceMatcher(None, word, n).ratio(), n) for n in names), reverse=True
     )
