@@ -2,10 +2,10 @@
 (issues #16 and #17).
 
 Each case runs the same scenario on both loops (``simulate(..., compiled=False)`` is the
-reference) and asks for the same status, message and arrays: bit for bit where the arithmetic
-is the same (the drive, the tracker), to 1e-12 of each array's scale where it is not: a rigid
-platform (its wrench matrix's ``R b_j`` and the tension distribution's linear solve are summed
-in another order by numpy than by the kernel) and a model gap (numpy's matrix products).
+reference) and asks for the same status, message and arrays, floats to 1e-12 of each array's
+scale: two implementations never promise bit identity (numpy's SIMD kernels and numba's libm
+differ in the last bit on some CPUs; numpy sums a rigid platform's ``R b_j`` and a model gap's
+matrix products in another order than the kernel). See ``tests/crossimpl.py``.
 Runs are short (0.25-0.3 s).
 """
 
@@ -15,6 +15,7 @@ import functools
 
 import numpy as np
 import pytest
+from crossimpl import RTOL, assert_close, assert_same_run
 
 import study.loop as loop_mod
 from controllers.base import Command, Controller, ControllerParams
@@ -47,25 +48,12 @@ from study.schemas.yamlio import load_yaml
 REF2 = Quintic([0.0, 0.6], [0.1, 0.75], 0.05, 0.25)
 
 
-def _same(a, b, rtol=0.0):
-    """``a`` (readable) and ``b`` (compiled): the same status, message and arrays; floats bit
-    for bit (``rtol=0``) or to ``rtol`` of each array's largest magnitude."""
+def _same(a, b, rtol=RTOL):
+    """``a`` (readable) and ``b`` (compiled): the same status, message and arrays, floats to
+    ``rtol`` of each array's scale (two implementations: ``tests/crossimpl.py``)."""
     loop = b.meta["loop"]
     assert a.meta["loop"]["path"] == "python" and loop["path"] == "compiled", loop
-    assert (a.status, a.message) == (b.status, b.message)
-    assert set(a.arrays) == set(b.arrays)
-    for key, x in a.arrays.items():
-        y = b.arrays[key]
-        assert x.shape == y.shape, key
-        if key in ("step_time", "solver_time"):  # wall times
-            continue
-        if x.dtype.kind != "f" or rtol == 0.0:
-            np.testing.assert_array_equal(y, x, err_msg=key)
-            continue
-        fin = np.isfinite(x)
-        np.testing.assert_array_equal(np.isfinite(y), fin, err_msg=key)
-        scale = max(np.abs(x[fin]).max() if fin.any() else 0.0, 1e-300)
-        np.testing.assert_allclose(y[fin], x[fin], rtol=0, atol=rtol * scale, err_msg=key)
+    assert_same_run(a, b, rtol)
 
 
 def _both(make_run):
@@ -83,6 +71,7 @@ ESTIMATORS = {
 }
 
 
+@pytest.mark.cross_impl
 @pytest.mark.parametrize("est", ESTIMATORS)
 def test_the_compiled_law_observes_through_the_tracker_as_the_readable_loop(est):
     def run(compiled):
@@ -101,6 +90,7 @@ def test_the_compiled_law_observes_through_the_tracker_as_the_readable_loop(est)
         np.testing.assert_allclose(q, np.round(q), atol=1e-6)
 
 
+@pytest.mark.cross_impl
 def test_noise_sensor_and_time_varying_limits_on_the_compiled_law():
     sched = Schedule([0.0, 0.15, 0.3], [[60.0, 60.0], [24.0, 24.0], [40.0, 40.0]])
     lim = Limits(tension=TensionLimit([1.0, 1.0], sched), box=BoxLimit([-5.0, 28.0], [5.0, 31.0]))
@@ -120,6 +110,7 @@ def test_noise_sensor_and_time_varying_limits_on_the_compiled_law():
     assert b.limit_active.any()
 
 
+@pytest.mark.cross_impl
 @pytest.mark.parametrize("ctrl", ["envelope", "pd"])
 def test_model_mismatch_and_every_disturbance_kind(ctrl):
     rig = two_cable()
@@ -139,7 +130,7 @@ def test_model_mismatch_and_every_disturbance_kind(ctrl):
     a, b = _both(run)
     # numpy's SIMD exp/tan (the envelope's) and its matrix products differ from the kernel's in
     # the last bit on a few arguments; the closed loop carries that along (test_kernels.py).
-    _same(a, b, rtol=1e-12)
+    _same(a, b)
 
 
 # ---------------------------------------------------------------------------- the drive
@@ -150,6 +141,7 @@ def _driven_two_cable():
     return DrivenRig.wrap(rig, WinchDrive(winch, ElasticCable(2e4, 20.0), compiled=True)), rig
 
 
+@pytest.mark.cross_impl
 @pytest.mark.parametrize("ctrl", ["envelope", "tension_pd"])
 def test_winches_and_elastic_cables_in_the_compiled_loop(ctrl):
     """A battery that sags into the torque limit, an upward push that slackens the cables."""
@@ -168,8 +160,10 @@ def test_winches_and_elastic_cables_in_the_compiled_loop(ctrl):
     assert b.meta["loop"]["controller"] == ("compiled" if ctrl == "envelope" else "python")
     assert set(ra) == set(rb)
     for key in ra:
-        np.testing.assert_array_equal(rb[key], ra[key], err_msg=key)
-    assert sa == sb and ka == kb == 300
+        assert_close(rb[key], ra[key], err_msg=key)
+    assert set(sa) == set(sb) and ka == kb == 300
+    for key in sa:
+        assert_close(sb[key], sa[key], err_msg=key)
     assert sa["slack_count"][0] > 0 and ra["slack"].any()  # the push slackened a cable
     assert ra["motor_torque"].max() >= 0.25 - 1e-9  # the sagging battery's limit bound
     tq = ra["motor_torque"]
@@ -197,6 +191,7 @@ def _bench(**effects):
     return validate_scenario(data)
 
 
+@pytest.mark.cross_impl
 def test_the_paper_bench_runs_on_the_compiled_loop_as_on_the_readable_one(monkeypatch):
     """The one-cable bench of configs/realism: tracker (noise, quantum, delay, filtered
     difference), winch, elastic cable and a disturbance, with the envelope's compiled law."""
@@ -238,6 +233,7 @@ def _rigid_ref():
     return Quintic(h, h + MOVE, 0.05, 0.25)
 
 
+@pytest.mark.cross_impl
 @pytest.mark.parametrize(
     "ctrl,hold,limited,disturbed",
     [
@@ -266,7 +262,7 @@ def test_the_rigid_platform_runs_on_the_compiled_loop(cogiro, ctrl, hold, limite
     a, b = _both(run)
     # A bound that binds sends steps through OSQP (the readable actuator, on both loops), whose
     # iterations carry the wrench matrices' last-bit differences a little further.
-    _same(a, b, rtol=1e-11 if limited else 1e-12)
+    _same(a, b)
     assert b.meta["loop"]["controller"] == "python"  # the laws are the point mass's
     if disturbed:  # the wrench moved the platform (against the run without it)
         calm = simulate(cogiro, lim, make_controller(ctrl, {}), _rigid_ref(), 0.3, hold=hold)
@@ -310,6 +306,7 @@ def test_a_rigid_rig_with_a_model_gap_stays_on_the_readable_loop(cogiro):
     assert rec.meta["loop"]["path"] == "python" and "model gap" in rec.meta["loop"]["why"]
 
 
+@pytest.mark.cross_impl
 def test_a_point_mass_run_with_everything_off_is_as_before():
     """The plant-kind dispatch leaves the point mass's run as it was (one cable, PD)."""
     a, b = _both(

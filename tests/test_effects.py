@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from crossimpl import assert_same_run
 
 from controllers.base import Command, Controller
 from plants import Constant, Quintic, one_cable, two_cable
@@ -65,6 +66,7 @@ def test_tracker_with_everything_off_gives_the_ideal_run_exactly():
     assert LaserTracker().ideal
 
 
+@pytest.mark.cross_impl
 def test_a_python_controller_sees_the_tracker_on_the_compiled_loop_as_on_the_readable_one():
     rig, ref = two_cable(), Quintic([0.0, 0.6], [0.1, 0.75], 0.1, 0.5)
     recs = {}
@@ -76,8 +78,7 @@ def test_a_python_controller_sees_the_tracker_on_the_compiled_loop_as_on_the_rea
         )  # fmt: skip
     a, b = recs[False], recs[True]
     assert b.meta["loop"]["path"] == "compiled" and a.meta["loop"]["path"] == "python"
-    for key in ("x", "xdot", "tension", "obs_x", "obs_xdot"):
-        np.testing.assert_allclose(b.arrays[key], a.arrays[key], rtol=1e-12, atol=1e-12)
+    assert_same_run(a, b)  # two implementations: to 1e-12 of each array's scale
     assert np.abs(a.obs_x - a.x[::2]).max() > 1e-4
     # The envelope controller's compiled law observes through the tracker's kernel twin.
     env = run_scenario(_scenario({"sensor": {"delay": 1}}))
@@ -270,6 +271,7 @@ def test_a_mismatched_mass_reaches_the_controller_model_only():
     assert rec2.meta["rig"]["mass"] == 0.51
 
 
+@pytest.mark.cross_impl
 def test_a_mismatched_model_runs_on_the_compiled_loop_as_on_the_readable_one():
     from controllers.envelope import EnvelopeController
 
@@ -282,7 +284,7 @@ def test_a_mismatched_model_runs_on_the_compiled_loop_as_on_the_readable_one():
         for c in (False, True)
     }
     assert recs[True].meta["loop"]["path"] == "compiled"
-    np.testing.assert_allclose(recs[True].x, recs[False].x, rtol=1e-11, atol=1e-11)
+    assert_same_run(recs[False], recs[True])
     ideal = simulate(rig, None, EnvelopeController(preset="two_cable"), ref, 0.6)
     assert np.abs(ideal.tension - recs[True].tension).max() > 0.1  # the model mattered
 
@@ -323,6 +325,7 @@ def test_a_constant_disturbance_accelerates_the_plant_by_f_over_m():
     np.testing.assert_allclose(np.diff(rec.xdot[:, 0]), 1e-3 * 0.3 / 0.51, rtol=1e-9)
 
 
+@pytest.mark.cross_impl
 @pytest.mark.parametrize("ctrl", ["envelope", "pid"])
 def test_disturbances_run_on_the_compiled_loop_as_on_the_readable_one(ctrl):
     rig, ref = two_cable(), Quintic([0.0, 0.6], [0.1, 0.75], 0.1, 0.5)
@@ -342,8 +345,7 @@ def test_disturbances_run_on_the_compiled_loop_as_on_the_readable_one(ctrl):
         recs[compiled] = simulate(rig, None, c, ref, 0.6, disturbance=dist, compiled=compiled)
     a, b = recs[False], recs[True]
     assert a.meta["loop"]["path"] == "python" and b.meta["loop"]["path"] == "compiled"
-    for key in ("x", "xdot", "tension", "w_applied"):
-        np.testing.assert_allclose(b.arrays[key], a.arrays[key], rtol=1e-11, atol=1e-11)
+    assert_same_run(a, b)
     # and the disturbance moved the platform (against the run without it)
     plain = simulate(rig, None, resolve(ctrl)(params), ref, 0.6)
     assert np.abs(plain.x - b.x).max() > 1e-6

@@ -2,7 +2,8 @@
 
 The readable loop (``simulate(..., compiled=False)``) is today's numpy code; the kernels repeat
 its arithmetic, so the two agree to rounding (numba's libm and numpy's SIMD exp/tan/pow
-differ in the last bit on a few percent of arguments; closed loops carry that along).
+differ in the last bit on a few percent of arguments; closed loops carry that along): to
+1e-12 of each array's scale (``tests/crossimpl.py``; the tests marked ``cross_impl``).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from crossimpl import RTOL, assert_close, assert_same_run
 
 import study.core.interrupts as interrupts
 from controllers.base import Command, ControlContext, Controller, Signal
@@ -54,21 +56,10 @@ def _box(rig):
     return Limits(box=BoxLimit([-np.inf, 28.9], [np.inf, hi]))
 
 
-def _same(a, b, rtol=1e-9):
-    """Every recorded array equal (bools, strings exactly; floats to ``rtol`` of its scale)."""
-    assert a.status == b.status, (a.message, b.message)
-    assert set(a.arrays) == set(b.arrays)
-    for key, x in a.arrays.items():
-        y = b.arrays[key]
-        assert x.shape == y.shape, key
-        if key in ("step_time", "solver_time"):
-            continue
-        if x.dtype.kind != "f":
-            np.testing.assert_array_equal(x, y, err_msg=key)
-            continue
-        fin = np.isfinite(x)
-        scale = np.abs(x[fin]).max() if fin.any() else 0.0
-        np.testing.assert_allclose(x, y, rtol=0, atol=rtol * max(scale, 1e-6), err_msg=key)
+def _same(a, b, rtol=RTOL):
+    """Every recorded array of the readable (``a``) and compiled (``b``) loop: two
+    implementations, so floats to ``rtol`` of each array's scale (``tests/crossimpl.py``)."""
+    assert_same_run(a, b, rtol)
 
 
 class TensionPD(Controller):
@@ -87,6 +78,7 @@ class TensionPD(Controller):
 
 
 # ---------------------------------------------------------------------------- loop vs reference
+@pytest.mark.cross_impl
 @pytest.mark.parametrize("rig", [one_cable(), two_cable(), four_cable()], ids=lambda r: r.name)
 @pytest.mark.parametrize("hold", ["tension", "wrench"])
 @pytest.mark.parametrize("make", ["envelope", "pd_10ms", "tension_pd"])
@@ -103,6 +95,7 @@ def test_compiled_loop_equals_the_readable_loop(rig, hold, make):
     _same(a, b)
 
 
+@pytest.mark.cross_impl
 def test_every_limit_kind_and_noise_through_both_loops():
     rig = two_cable()
     sched = Schedule([0.0, 0.5, 1.0], [[60.0, 60.0], [22.0, 22.0], [40.0, 40.0]])
@@ -118,6 +111,7 @@ def test_every_limit_kind_and_noise_through_both_loops():
         assert b.limit_active.any() and b.meta["loop"]["path"] == "compiled"
 
 
+@pytest.mark.cross_impl
 def test_a_redundant_rig_keeps_its_qp_steps_in_the_kernel():
     # The kernel solves the distribution QPs with the active-set solvers the readable
     # distributor calls: no step leaves the kernel, and both loops agree to rounding (W @ F
@@ -169,6 +163,7 @@ def test_a_borrowed_view_is_the_array_itself():
     assert np.all(base[1::2] == 0.0) and np.all(base[::2, 0] == 0.0)  # nothing else touched
 
 
+@pytest.mark.cross_impl
 def test_rk4_kernel_is_the_rigs_rk4_step():
     rng = np.random.default_rng(0)
     anchors3 = np.array([[0, 0, 2.0], [1, 0, 2.0], [0, 1, 2.0], [1, 1, 2.0]])
@@ -183,12 +178,10 @@ def test_rk4_kernel_is_the_rigs_rk4_step():
             out = np.empty(2 * n)
             pk.rk4(x, F, rig.anchors, 1.0 / rig.mass, rig.g_vec, 1e-3, out, np.empty(m))
             ref = rig.rk4_step(x, F, 1e-3)
-            if n <= 2:
-                np.testing.assert_array_equal(out, ref)  # the same float arithmetic
-            else:
-                np.testing.assert_allclose(out, ref, rtol=1e-14, atol=1e-15)
+            assert_close(out, ref)
 
 
+@pytest.mark.cross_impl
 @pytest.mark.parametrize("rig", [one_cable(), two_cable(), four_cable()], ids=lambda r: r.name)
 def test_actuator_kernels_are_the_actuator(rig):
     rng = np.random.default_rng(1)
@@ -209,8 +202,8 @@ def test_actuator_kernels_are_the_actuator(rig):
             st = pk.actuate_wrench(W, w_cmd, has_box, blo, bhi, tlo, thi, pre, F, w, b, s)
             if st != pk.DIST_PYTHON:
                 ref = act.from_wrench(0.0, W, w_cmd)
-                np.testing.assert_allclose(F, ref.tension, rtol=1e-12, atol=1e-12)
-                np.testing.assert_allclose(w, ref.w_applied, rtol=1e-12, atol=1e-12)
+                assert_close(F, ref.tension)
+                assert_close(w, ref.w_applied)
                 np.testing.assert_array_equal(b != 0, ref.binding)
                 assert ref.reachable == (st == pk.DIST_REACHABLE)
                 checked += 1
@@ -219,8 +212,8 @@ def test_actuator_kernels_are_the_actuator(rig):
             st = pk.actuate_tension(W, f_cmd, has_box, blo, bhi, tlo, thi, pre, F, w, b, s)
             if st != pk.DIST_PYTHON:
                 ref = act.from_tension(0.0, W, f_cmd)
-                np.testing.assert_allclose(F, ref.tension, rtol=1e-12, atol=1e-12)
-                np.testing.assert_allclose(w, ref.w_applied, rtol=1e-12, atol=1e-12)
+                assert_close(F, ref.tension)
+                assert_close(w, ref.w_applied)
                 np.testing.assert_array_equal(b != 0, ref.binding)
                 assert ref.reachable == (st == pk.DIST_REACHABLE)
                 checked += 1
@@ -229,6 +222,7 @@ def test_actuator_kernels_are_the_actuator(rig):
     assert unreachable > 0
 
 
+@pytest.mark.cross_impl
 def test_envelope_law_kernel_is_the_controllers_step():
     rig = two_cable()
     ctx = ControlContext(rig, Limits(), Constant([0.0, 0.7]), 1e-3, 1.0)
@@ -251,12 +245,10 @@ def test_envelope_law_kernel_is_the_controllers_step():
         sig, w = np.empty(len(ENVELOPE_SIGNALS) * 2), np.empty(2)
         rpv = np.concatenate((rp, rv))[None]
         code = envelope_law(law.params, law.state, t, p, v, rpv, 0, w_last, sig, w, np.empty(6))
-        np.testing.assert_allclose(w, cmd.value, rtol=1e-12, atol=1e-9)
+        assert_close(w, cmd.value)
         assert code == (cmd.status == "violation")
         for i, name in enumerate(ENVELOPE_SIGNALS):
-            np.testing.assert_allclose(
-                sig[2 * i : 2 * i + 2], cmd.signals[name], rtol=1e-11, atol=1e-14, err_msg=name
-            )
+            assert_close(sig[2 * i : 2 * i + 2], cmd.signals[name], err_msg=name)
         # the delivered force lags and saturates: unequal rates widen the two sides apart
         w_last = np.clip(cmd.value, [-1, 28.9], [1, 29.42])
     assert ref_ctrl._g1[0].max() != ref_ctrl._g1[1].max()

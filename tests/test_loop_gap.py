@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from crossimpl import assert_close, assert_same_run
 
 from controllers.envelope import EnvelopeController
 from controllers.pd import ComputedTorquePD
@@ -44,22 +45,23 @@ def test_with_an_anchor_mismatch_the_plant_gets_w_true_of_the_models_tensions(ki
     assert miss > 0.1
 
 
+@pytest.mark.cross_impl
 @pytest.mark.parametrize("kind", ["envelope", "pd"])
 def test_the_compiled_loop_closes_the_gap_as_the_readable_one(kind):
     rig = two_cable()
     model = mismatched_model(rig, Mismatch(mass_fraction=0.05, anchor_offset=[0.02, -0.01]))
     a, b = (simulate(rig, None, _ctrl(kind), REF, 0.4, model=model, compiled=c) for c in (0, 1))
     assert a.meta["loop"]["path"] == "python" and b.meta["loop"]["path"] == "compiled"
-    for key in ("x", "tension", "w_applied", "w_cmd"):
-        np.testing.assert_allclose(b.arrays[key], a.arrays[key], rtol=1e-11, atol=1e-11)
+    assert_same_run(a, b)  # two implementations: to 1e-12 of each array's scale
 
 
+@pytest.mark.cross_impl
 def test_a_wrench_hold_redistributes_with_the_model_every_plant_step():
     rig = two_cable()
     model = mismatched_model(rig, Mismatch(anchor_offset=[0.03, 0.0]))
     kw = dict(model=model, period=0.01, hold="wrench")
     a, b = (simulate(rig, None, ComputedTorquePD(), REF, 0.3, compiled=c, **kw) for c in (0, 1))
-    np.testing.assert_allclose(b.tension, a.tension, rtol=1e-11, atol=1e-11)
+    assert_close(b.tension, a.tension)
     k = 5  # between control steps: the held command, redistributed at this pose
     dist = TensionDistributor(2, 2, rig.preload)
     lo, hi = np.full(2, rig.tension_min), np.full(2, np.inf)

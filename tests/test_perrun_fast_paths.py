@@ -98,6 +98,7 @@ def test_status_count_matches_the_elementwise_count(status):
     assert M._count_not_ok(status) == want
 
 
+@pytest.mark.cross_impl
 def test_statuses_of_the_compiled_loop_match_the_readable_one():
     # A run with two statuses (a tight envelope under sensor noise: the gather) and one with
     # one status throughout (the fill) give the readable loop's ctrl_status and limit flags.

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import qpsolvers
 from hypothesis import HealthCheck, given, settings
+from crossimpl import assert_close
 from hypothesis import strategies as st
 
 from plants import TensionDistributor
@@ -173,24 +174,26 @@ def test_distributor_active_set_agrees_with_osqp(inst):
     np.testing.assert_allclose(a.tension, b.tension, atol=1e-5 * (1 + np.abs(b.tension).max()))
 
 
+@pytest.mark.cross_impl
 @settings(max_examples=40, deadline=None)
 @given(instances())
-def test_compiled_solvers_are_their_python_source_bit_for_bit(inst):
-    # The same source run by the interpreter: numba keeps IEEE arithmetic (no fastmath), so
-    # the readable distributor and the kernel cannot drift apart by a compiler's liberties.
+def test_compiled_solvers_are_their_python_source(inst):
+    # The same source run by the interpreter: numba keeps IEEE arithmetic (no fastmath), but
+    # numpy's reductions and SIMD paths in the interpreted run are another implementation of
+    # the sums, so the two agree to 1e-12 of the tensions' scale (tests/crossimpl.py).
     W, w, lo, hi, pre, inside = inst
     n, m = W.shape
     F1, F2 = np.empty(m), np.empty(m)
     assert pk.nearest_qp(W, w, lo, hi, pre, NEAREST_DELTA, F1) == pk.nearest_qp.py_func(
         W, w, lo, hi, pre, NEAREST_DELTA, F2
     )
-    np.testing.assert_array_equal(F1, F2)
+    assert_close(F1, F2)
     if n < m:
         G1, G2 = np.empty(m), np.empty(m)
         s1 = pk.redundant_qp(W, w, lo, hi, pre, G1)
         assert s1 == _py_redundant(W, w, lo, hi, pre, G2)
         if s1 == pk.QP_SOLVED:
-            np.testing.assert_array_equal(G1, G2)
+            assert_close(G1, G2)
 
 
 def _py_redundant(*args):

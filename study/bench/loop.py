@@ -154,6 +154,22 @@ def compare_arrays(a: np.ndarray, b: np.ndarray) -> float | str:
     return float(np.abs(a[fa] - b[fb]).max() / scale) if scale > 0 else float("inf")
 
 
+#: Where two implementations meet (old and new code, the readable and the compiled loop) they
+#: agree to this fraction of each array's own scale: numba calls libm where numpy picks SIMD
+#: kernels by the CPU, which differ in the last bit (tests/crossimpl.py holds the tests to it).
+CROSS_IMPL_RTOL = 1e-12
+
+
+def agreement(rel: float) -> str:
+    """A largest relative difference in words: ``"within 1e-12"`` where two implementations
+    meet, ``"bit for bit"`` only when nothing differs, else how much they differ."""
+    if rel == 0.0:
+        return "bit for bit"
+    if rel <= CROSS_IMPL_RTOL:
+        return f"within {CROSS_IMPL_RTOL:g}"
+    return f"differs by {rel:.2g}"
+
+
 def compare_records(old, new, skip=("step_time", "solve_time", "solver_time")) -> dict:
     """Per array of ``old`` (a Record): its largest relative difference to ``new``.
 
@@ -277,12 +293,14 @@ def identity(old_tree: Path, quick: bool = False) -> list[dict]:
                     + "/"
                     + new.meta.get("loop", {}).get("controller", "?"),
                     "max_rel_diff": worst,
+                    "agreement": agreement(worst),
                     "worst_array": worst_key,
                     "noise_arrays": ", ".join(sorted(noise)) or "-",
                     "other": "; ".join(f"{k}: {v}" for k, v in words.items()) or "-",
                     "metrics_differ_9sig": ", ".join(compare_metrics(old, new)) or "none",
                     "rerun_identical": all(v == 0.0 for v in rerun.values()),
                     "readable_vs_old": rd_worst,
+                    "readable_vs_old_agreement": agreement(rd_worst),
                     "wall_old_s": w_old[name],
                     "wall_new_s": w_new[name],
                 }
