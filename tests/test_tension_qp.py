@@ -13,8 +13,8 @@ import warnings
 import numpy as np
 import pytest
 import qpsolvers
-from hypothesis import HealthCheck, given, settings
 from crossimpl import assert_close
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from plants import TensionDistributor
