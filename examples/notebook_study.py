@@ -19,7 +19,13 @@
 
 # %%
 import os
+import sys
 from pathlib import Path
+
+try:  # the summary cell needs pandas; say so before six runs, not after them
+    import pandas  # noqa: F401
+except ModuleNotFoundError:
+    sys.exit("examples/notebook_study.py needs pandas: python -m pip install -e '.[pandas]'")
 
 import matplotlib
 
