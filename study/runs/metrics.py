@@ -45,6 +45,12 @@ chatter_<d>          N/s     total variation per second of the command w_cmd ove
 t_end                s       time simulated (the run may stop early)
 ===================  ======  ================================================================
 
+What the plant received outside the limits (the delivered force ``w_applied`` outside its box,
+per DOF, and each cable's tension outside its bounds; NaN where there is no limit to exceed):
+``box_excess_time_<d>``, ``box_excess_max_<d>``, ``box_excess_time``,
+``tension_excess_time_<j>``, ``tension_excess_max_<j>``, ``tension_excess_time``, in s and N
+(:mod:`study.runs.excess`).
+
 Runs whose plant has a drive (``effects.drive``: winches and elastic cables, whose record
 carries ``slack`` and ``torque_index`` (K, n_cables)) add the columns below; runs without one
 do not have them (an empty ``summary.csv`` cell, as ``env_violations_<d>`` for a controller
@@ -82,6 +88,7 @@ from ..core.bands import BAND, BAND_ANGLE, dof_bands
 from ..core.record import Record
 from ..core.recordio import rows_equal
 from .chatter import chatter_metrics
+from .excess import limit_excess_metrics
 
 __all__ = [
     "run_metrics",
@@ -244,6 +251,7 @@ def run_metrics(
     status = np.asarray(rec.arrays.get("ctrl_status", np.zeros(0, "<U2")))
     out["ctrl_not_ok"] = float(_count_not_ok(status))
 
+    out.update(limit_excess_metrics(rec, names, dt))  # box_excess_*, tension_excess_*
     out.update(drive_metrics(rec, dt))
     out.update(chatter_metrics(rec, names, dt))  # chatter_<d>, ...: study/runs/chatter.py
 
