@@ -9,6 +9,7 @@ import pytest
 from controllers.base import ControlContext, Observation
 from controllers.mpc_linear import LinearMPC
 from study.bench.mpc import DoMPCLinear, OptiLinear, _scenario
+from study.loop import simulate
 
 
 def _observations(ref, n=6):
@@ -46,3 +47,19 @@ def test_peer_first_input_matches_the_exact_qp(make):
         assert np.abs(w - we).max() < 1e-3
         on_bound += bool(np.isclose(we[1], 29.42, atol=1e-6) or np.isclose(we[1], 28.9, atol=1e-6))
     assert on_bound >= 1  # the comparison covers the constrained case
+
+
+def test_dompc_peer_keeps_controller_compiled_callable():
+    # The loop asks every controller for a compiled law (``ctrl.compiled()``): an instance
+    # attribute named ``compiled`` (do-mpc's NLP flag) would make that call a TypeError and
+    # end every do-mpc run in ``controller_error``.
+    peer = DoMPCLinear(tuned=True, compile_nlp=False, horizon=10)
+    assert callable(peer.compiled) and peer.compiled() is None
+    assert peer.nlp_compiled is False
+    try:
+        rig, limits, ref = _scenario("two_cable")
+        rec = simulate(rig, limits, peer, ref, 0.05, 1e-3)
+    except ImportError:
+        pytest.skip("do-mpc is an optional bench dependency")
+    assert rec.status == "ok", rec.message
+    assert callable(peer.compiled) and peer.compiled() is None

@@ -135,6 +135,11 @@ class DoMPCLinear(LinearMPC):
     assignment (an index map built once), do-mpc's storage of solver statistics off, and the
     NLP compiled to C when a compiler is found (``compile_nlp``). ``tuned=False``: do-mpc's
     defaults, parameters filled entry by entry.
+
+    Attributes
+    ----------
+    nlp_compiled : bool
+        The NLP was compiled to C (set by :meth:`reset`; False without a compiler).
     """
 
     name = "mpc_linear_dompc"
@@ -142,7 +147,9 @@ class DoMPCLinear(LinearMPC):
     def __init__(self, params=None, tuned: bool = True, compile_nlp: bool = True, **kw):
         super().__init__(params, **kw)
         self.tuned, self.compile_nlp = tuned, compile_nlp
-        self.compiled = False
+        # Whether do-mpc's NLP was compiled to C; not ``compiled``, which would hide
+        # Controller.compiled() (the loop calls it to ask for a compiled law).
+        self.nlp_compiled = False
 
     def reset(self, ctx):
         import casadi as ca
@@ -213,9 +220,9 @@ class DoMPCLinear(LinearMPC):
                 # unimported ``nlpsol``; its last step, done here as it intends:
                 lib = os.path.join(tmp, "nlp.so")
                 mpc.S = ca.nlpsol("solver_compiled", "ipopt", lib, mpc.settings.nlpsol_opts)
-            self.compiled = True
+            self.nlp_compiled = True
         except Exception:  # experimental in do-mpc: a failure leaves the uncompiled NLP
-            self.compiled = False
+            self.nlp_compiled = False
         finally:
             os.chdir(cwd)
 
@@ -473,7 +480,7 @@ def bench_linear_peers(quick: bool = False, rig_name: str = "two_cable") -> list
         r["x_peer"] = r["step_median_ms"] / base
         r["x_peer_alone"] = r["alone_median_ms"] / base_alone
         if isinstance(inner, DoMPCLinear):
-            r["note"] = "compiled NLP" if inner.compiled else "NLP not compiled"
+            r["note"] = "compiled NLP" if inner.nlp_compiled else "NLP not compiled"
         rows.append(r)
     return rows
 
