@@ -22,8 +22,10 @@ Resume: a run whose ``runs/<id>.npz`` exists, loads, and carries the same ``run_
 metadata is not run again; its metrics are recomputed from the file. A run that raised outside
 the simulation loop (status ``error``), whose worker process died (``crashed``) or that ran
 past the run timeout (``timeout``) has no file, so a rerun tries it again (its earlier summary
-row is kept until then); runs whose record says ``diverged``, ``controller_error`` ... are
-results and are kept.
+row is kept until then). A record whose status is in :data:`RETRIED_STATUSES`
+(``controller_error``: the controller raised or answered something malformed) is a fault of
+the code, not a result, and is run again too; runs whose record says ``diverged``,
+``hit_floor``, ``solver_failed`` ... are results of the physics and are kept.
 
 Executors: ``local`` (a :class:`~concurrent.futures.ProcessPoolExecutor` of at most ``jobs``
 workers, never more than there are tasks, forked after the compiled loop's kernels are loaded
