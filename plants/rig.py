@@ -360,6 +360,7 @@ class Rig:
             "anchors": self.anchors.tolist(),
             "mass": self.mass,
             "gravity": self.gravity,
+            "g_vec": self.g_vec.tolist(),  # m/s^2 per DOF: where gravity acts, for readers
             "dof_names": list(self.dof_names),
             "frame_lower": self.frame_lower.tolist(),
             "frame_upper": self.frame_upper.tolist(),

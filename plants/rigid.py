@@ -527,6 +527,7 @@ class RigidRig:
             "mass": self.mass,
             "inertia": self.inertia.tolist(),
             "gravity": self.gravity,
+            "g_vec": self.g_vec.tolist(),  # m/s^2 per DOF: where gravity acts, for readers
             "dof_names": list(self.dof_names),
             "dof_units": list(self.dof_units),
             "frame_lower": self.frame_lower.tolist(),

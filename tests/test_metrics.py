@@ -137,6 +137,54 @@ def test_tension_effort_envelope_and_solve_time():
     assert m["solve_median"] == pytest.approx(np.median(solve))
 
 
+def _hover_record(rig, extra, old: bool = False) -> Record:
+    """A rig's record at rest whose wrench is hover's (by hand: ``m g`` up the vertical
+    translation z) plus ``extra`` (n_dof,) N (N m on an angle); ``old``: without ``g_vec``."""
+    n, K = rig.n_dof, 500
+    hover = np.zeros(n)
+    hover[rig.dof_names.index("z")] = rig.mass * rig.gravity  # N, z up
+    w = np.tile(hover + np.asarray(extra, float), (K, 1))
+    rec = record(np.zeros((K, n)), w=w, mass=rig.mass, gravity=rig.gravity, dof=rig.dof_names)
+    rec.meta["rig"] = rig.describe()
+    if old:  # a record saved before the rig described its gravity vector
+        del rec.meta["rig"]["g_vec"]
+    return rec
+
+
+def _rigs():
+    from plants import two_cable
+    from plants.rigid_presets import cogiro
+
+    return {"cogiro": cogiro(), "two_cable": two_cable()}
+
+
+@pytest.mark.parametrize("old", [False, True], ids=["g_vec", "old-record"])
+@pytest.mark.parametrize("name", ["cogiro", "two_cable"])
+def test_effort_dyn_of_a_hovering_platform_is_zero(name, old):
+    # A 6-DOF rigid platform's last DOF is its yaw: gravity there would count hover's
+    # (m g)^2 twice (on z, not cancelled, and on yaw), 2 (m g)^2 T instead of 0.
+    rec = _hover_record(_rigs()[name], np.zeros(_rigs()[name].n_dof), old)
+    m = run_metrics(rec)
+    assert m["effort_dyn"] == pytest.approx(0.0, abs=1e-12)
+    assert m["effort"] > 0
+
+
+@pytest.mark.parametrize("old", [False, True], ids=["g_vec", "old-record"])
+@pytest.mark.parametrize(
+    ("name", "extra", "by_hand"),
+    [
+        # N on x, z and N m on psi beyond hover: 1^2 + 0.5^2 + 2^2
+        ("cogiro", [1.0, 0.0, 0.5, 0.0, 0.0, 2.0], 5.25),
+        # N on x and z beyond hover: 0.3^2 + 0.4^2
+        ("two_cable", [0.3, -0.4], 0.25),
+    ],
+)
+def test_effort_dyn_is_the_effort_beyond_hover(name, extra, by_hand, old):
+    rec = _hover_record(_rigs()[name], extra, old)
+    T = len(rec.t) * DT  # s
+    assert run_metrics(rec)["effort_dyn"] == pytest.approx(by_hand * T, rel=1e-12)
+
+
 def test_no_violation_signal_counts_zero_and_empty_record_is_nan():
     assert run_metrics(record(np.zeros(10)))["env_violations"] == 0
     m = run_metrics(record(np.zeros((0, 1))))

@@ -33,7 +33,9 @@ tension_mean_<j>     N       mean tension of cable j
 tension_rate_max     N/s     max |dF/dt| over all cables (first differences on the plant grid)
 effort               N^2 s   integral of ||w_applied||^2 dt
 effort_dyn           N^2 s   integral of ||w_applied + m g||^2 dt: the effort beyond holding
-                             the weight (``m g`` is the gravity force, so ``-m g`` is hover)
+                             the weight (``m g`` is the gravity force, so ``-m g`` is hover;
+                             ``g`` the rig's gravity vector per DOF, :func:`gravity_vector`:
+                             on the vertical translation z, never a rigid platform's yaw)
 solve_median/p95/max s       of the wall time of each ``controller.step``
 fallbacks            -       control steps where the controller applied a fallback (its
                              ``sig_fallback`` signal non-zero: a failed or iteration-limited
@@ -74,6 +76,7 @@ bounds at the reference's pose. Where it fails, no controller can track the refe
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -86,6 +89,7 @@ from .chatter import chatter_metrics
 __all__ = [
     "run_metrics",
     "drive_metrics",
+    "gravity_vector",
     "RATED_INDEX",
     "TIMING_METRICS",
     "DemandResult",
@@ -166,6 +170,40 @@ def _count_not_ok(status: np.ndarray) -> int:
     return int(np.count_nonzero((status != "ok") & (status != "")))
 
 
+def gravity_vector(rig: Mapping, n_dof: int) -> np.ndarray:
+    """The gravity acceleration per DOF (n_dof,) m/s^2 of a record's rig (``meta["rig"]``).
+
+    The rig's own ``g_vec`` where the record carries it. An older record has only the
+    magnitude ``gravity``; its vector is then the one the rig classes define: along -z, which
+    is the translation z (DOF 2 of ``[x, y, z, phi, theta, psi]``) of a rigid platform
+    (:class:`plants.rigid.RigidRig`, ``kind: rigid``) and the last DOF of a point mass
+    (:class:`plants.rig.Rig`). Resumed studies recompute their metrics from such files.
+
+    Parameters
+    ----------
+    rig : mapping
+        The rig's description (``Rig.describe()``).
+    n_dof : int
+        DOF of the record.
+
+    Returns
+    -------
+    (n_dof,) array, m/s^2
+        NaN on the vertical DOF when the rig's gravity is not recorded.
+    """
+    if "g_vec" in rig:
+        g_vec = np.asarray(rig["g_vec"], float)
+        if g_vec.shape == (n_dof,):
+            return g_vec
+    g = float(rig.get("gravity", np.nan))
+    g_vec = np.zeros(n_dof)
+    if rig.get("kind") == "rigid" and n_dof == 6:
+        g_vec[2] = -g  # the rigid platform's z translation, not its yaw (the last DOF)
+    elif n_dof:
+        g_vec[-1] = -g
+    return g_vec
+
+
 def run_metrics(
     rec: Record, band: float = BAND, band_angle: float = BAND_ANGLE
 ) -> dict[str, float]:
@@ -231,11 +269,9 @@ def run_metrics(
 
     w = rec.w_applied
     rig = rec.meta.get("rig", {})
-    m, g = float(rig.get("mass", np.nan)), float(rig.get("gravity", np.nan))
-    g_vec = np.zeros(len(names))
-    g_vec[-1] = -g
+    m = float(rig.get("mass", np.nan))
     out["effort"] = float(_nansum(w**2) * dt)
-    out["effort_dyn"] = float(_nansum((w + m * g_vec) ** 2) * dt)
+    out["effort_dyn"] = float(_nansum((w + m * gravity_vector(rig, len(names))) ** 2) * dt)
 
     fb = rec.arrays.get("sig_fallback")
     out["fallbacks"] = (
