@@ -138,8 +138,11 @@ class Command:
         recorded per step as ``ctrl_status``. What a status means for the run is the
         controller's :meth:`Controller.run_status`.
     solver_time : float, s
-        The solver's own timing, if it has one; recorded as ``solver_time``. (The loop also
-        times every step by wall clock: the record's ``step_time``.)
+        The time the controller's solver took, if it has one; recorded as ``solver_time``.
+        Best the wall clock around the solver's calls, which never exceeds the step's (the
+        tension MPC's): a solver's own report may run on another clock (Clarabel's exceeded the
+        step's wall time), and goes in a signal of its own. (The loop also times every step by
+        wall clock: the record's ``step_time``.)
     signals : mapping of str to float or array
         Internal signals to record at the control rate (same keys and shapes every step), as
         ``sig_<name>``; :attr:`Controller.signals` declares their units and meaning.

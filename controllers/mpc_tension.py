@@ -43,6 +43,7 @@ applies the shifted previous plan (``fallback`` = 1).
 
 from __future__ import annotations
 
+import time
 from typing import Literal
 
 import casadi as ca
@@ -68,7 +69,7 @@ from ._qp import (
     solve_qpsolvers,
     wrench_reference,
 )
-from .base import Command, ControlContext, Controller, Observation
+from .base import Command, ControlContext, Controller, Observation, Signal
 from .spatial import symbolic_model
 
 __all__ = [
@@ -223,12 +224,27 @@ class TensionMPC(PresetMixin, Controller):
     Signals: ``iterations`` (solver iterations, summed over rounds), ``iter_limit`` (1 when a
     solve stopped at the solver's iteration or time limit), ``fallback``, ``cost``
     (the QP's predicted cost J), ``model_defect`` (largest ``|x_next - (A x + B F + c)|`` of the
-    plan under the nonlinear model, m or m/s: how good the linearisation was).
+    plan under the nonlinear model, m or m/s: how good the linearisation was),
+    ``qp_solver_time`` (s, the QP solver's own report of its time, summed over rounds:
+    Clarabel's ``solve_time``, OSQP's ``run_time``).
+
+    Timing: the record's ``solver_time`` is the wall clock around the QP solver's calls
+    (summed over rounds), so never more than the step's wall time ``step_time``; the solver's
+    own figure, on its own clock, is the signal ``qp_solver_time`` (it exceeded ``step_time``
+    on 13 % of the steps in issue 23, so it is not the step's time).
     """
 
     name = "mpc_tension"
     output = "tension"
     Params = TensionMPCParams
+    signals = (
+        Signal("iterations", "scalar", "-", "QP solver iterations, summed over rounds"),
+        Signal("iter_limit", "scalar", "-", "1 when a solve stopped at its iteration/time limit"),
+        Signal("fallback", "scalar", "-", "1 when the shifted previous plan was applied"),
+        Signal("cost", "scalar", "-", "the QP's predicted tracking cost J"),
+        Signal("model_defect", "scalar", "m or m/s", "linearisation error along the plan"),
+        Signal("qp_solver_time", "scalar", "s", "the QP solver's own reported time (its clock)"),
+    )
 
     def reset(self, ctx: ControlContext) -> None:
         prm, rig = self.params, ctx.rig
@@ -438,6 +454,7 @@ class TensionMPC(PresetMixin, Controller):
         E = self._E
         ls, us, Axs = E * (l - Azr), E * (u - Azr), Ax * self._sA
         self._last_scaled = (ls, us, Axs)
+        t0 = time.perf_counter()
         if self._clarabel is not None:
             res = self._clarabel.solve(self._q0, ls, us, Axs)
         elif self._osqp is not None:
@@ -456,10 +473,14 @@ class TensionMPC(PresetMixin, Controller):
                 self.params.solver,
                 **self.params.solver_options,
             )
+        # The wall clock around the solver's call, as the other controllers time their
+        # solvers: the solver's own report (Clarabel's solve_time) is on another clock and
+        # exceeded the whole step's wall time on 13 % of the steps.
+        wall = time.perf_counter() - t0
         self._scaled_x = res.x
         res.x = zr + self._D * res.x
         res.obj /= self._cost_scale
-        return res, A, B, c
+        return res, A, B, c, wall
 
     def step(self, obs: Observation) -> Command:
         prm, ctx = self.params, self._ctx
@@ -478,11 +499,12 @@ class TensionMPC(PresetMixin, Controller):
         else:
             Xb, Fb = Rx[:N].copy(), Fref
         Xb[0] = x0
-        iters, solve_time, defect, limited = 0, 0.0, np.nan, 0.0
+        iters, solver_wall, reported, defect, limited = 0, 0.0, 0.0, np.nan, 0.0
         for _ in range(prm.iterations):
-            res, A, B, c = self._solve_once(x0, Xb, Fb, Rx, Fref, Flo, Fhi, blo, bhi)
+            res, A, B, c, wall = self._solve_once(x0, Xb, Fb, Rx, Fref, Flo, Fhi, blo, bhi)
             iters += res.iterations
-            solve_time += res.solve_time
+            solver_wall += wall
+            reported += res.solve_time
             if res.status in ("max_iter", "max_time"):
                 limited = 1.0
             if not res.ok:
@@ -511,12 +533,13 @@ class TensionMPC(PresetMixin, Controller):
             F,
             "tension",
             res.status,
-            solve_time,
+            solver_wall,
             {
                 "iterations": float(iters),
                 "iter_limit": limited,
                 "fallback": fallback,
                 "cost": res.obj,
                 "model_defect": defect,
+                "qp_solver_time": reported,
             },
         )

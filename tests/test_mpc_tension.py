@@ -302,3 +302,21 @@ def test_two_tmpcs_sharing_one_reference_table_keep_their_own_input_references()
     zero = tension_reference(shared[1].params, ctx, obs, times, table, shared[1]._ref_cache)[1]
     ff = tension_reference(shared[0].params, ctx, obs, times, table, shared[0]._ref_cache)[1]
     assert np.all(zero == 0.0) and np.all(ff > 1.0)
+
+
+@pytest.mark.parametrize("solver", ["clarabel", "osqp"])
+def test_solver_time_is_wall_clock_within_the_step(solver):
+    """The record's ``solver_time`` is the wall clock around the QP solver's calls (within
+    the step's wall time ``step_time``); the solver's own report is the separate signal
+    ``qp_solver_time`` (Clarabel's exceeded the step's wall time on 13 % of the steps)."""
+    rig = make_rig("two_cable")
+    ref = _ref("two_cable")
+    ctrl = TensionMPC(horizon=10, iterations=2, solver=solver)  # two rounds: sums of two
+    rec = simulate(rig, None, ctrl, ref, 0.2, x0=_x0(ref))
+    assert rec.status == "ok", rec.message
+    a = rec.arrays
+    step, wall, own = a["step_time"], a["solver_time"], a["sig_qp_solver_time"]
+    assert np.all(np.isfinite(step)) and np.all(wall > 0) and np.all(own > 0)
+    assert np.all(wall <= step)  # s: the solver's calls are inside the step
+    assert not np.array_equal(wall, own)  # two clocks, two arrays
+    assert rec.meta["signals"]["qp_solver_time"]["unit"] == "s"

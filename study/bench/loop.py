@@ -154,7 +154,12 @@ def compare_arrays(a: np.ndarray, b: np.ndarray) -> float | str:
     return float(np.abs(a[fa] - b[fb]).max() / scale) if scale > 0 else float("inf")
 
 
-def compare_records(old, new, skip=("step_time", "solve_time", "solver_time")) -> dict:
+#: Arrays of wall-clock times: never the same twice, so not compared (the tension MPC's
+#: solver reports its own time as the signal ``qp_solver_time``).
+TIMING_ARRAYS = ("step_time", "solve_time", "solver_time", "sig_qp_solver_time")
+
+
+def compare_records(old, new, skip=TIMING_ARRAYS) -> dict:
     """Per array of ``old`` (a Record): its largest relative difference to ``new``.
 
     Also ``"_status"`` (both statuses) and ``"_scale"`` (each array's largest magnitude, to

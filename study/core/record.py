@@ -20,7 +20,8 @@ limit_active       (K, n_dof)            bool     delivered differs from command
 unreachable        (K,)                  bool     command not realisable within the bounds
 t_ctrl             (J,)                  s        control-step times
 step_time          (J,)                  s        wall time of each ``controller.step``
-solver_time        (J,)                  s        the solver's own timing (NaN if none)
+solver_time        (J,)                  s        the controller's timing of its solver
+                                                  (NaN if none; ``Command.solver_time``)
 ctrl_status        (J,)                  -        controller status per step
 sig_<name>         (J, ...)              -        the controller's own signals
 <name>             (K, ...)              -        a signal declared ``plant_rate``, held over
