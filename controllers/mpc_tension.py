@@ -473,9 +473,9 @@ class TensionMPC(PresetMixin, Controller):
                 self.params.solver,
                 **self.params.solver_options,
             )
-        # The wall clock around the solver's call, as the other controllers time their
-        # solvers: the solver's own report (Clarabel's solve_time) is on another clock and
-        # exceeded the whole step's wall time on 13 % of the steps.
+        # The wall clock around the solver's call, a part of the step's own wall time: the
+        # solver's own report (Clarabel's solve_time) is on another clock, and exceeded the
+        # whole step's wall time on 13 % of the steps (issue 23).
         wall = time.perf_counter() - t0
         self._scaled_x = res.x
         res.x = zr + self._D * res.x
