@@ -31,7 +31,7 @@ RTOL = 1e-12
 SCALE_FLOOR = 1e-3
 
 #: Arrays that are wall-clock times, never compared.
-WALL_TIMES = ("step_time", "solver_time", "qp_solver_time")
+WALL_TIMES = ("step_time", "solve_time", "solver_time", "sig_qp_solver_time")
 
 
 def assert_close(actual, desired, rtol: float = RTOL, err_msg: str = "") -> None:
