@@ -16,8 +16,10 @@ import sys
 from dataclasses import dataclass
 from importlib.metadata import entry_points
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from .base import Controller
+if TYPE_CHECKING:
+    from .base import Controller
 
 __all__ = [
     "BUILTINS",
@@ -140,6 +142,8 @@ def resolve(name: str) -> type[Controller]:
                 f"unknown controller {name!r}; {hint} (or give 'module:Class')"
             )
         cls = _import_target(eps[name][0])
+    from .base import Controller  # pydantic and the plants: not needed to list the names
+
     if not (isinstance(cls, type) and issubclass(cls, Controller)):
         raise ControllerLookupError(f"{name!r} is not a subclass of controllers.Controller")
     return cls

@@ -8,10 +8,12 @@ a whole run's reference is computed once, vectorised, before the loop starts.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+
+if TYPE_CHECKING:
+    from scipy.interpolate import CubicSpline
 
 __all__ = ["RefSample", "Reference", "Constant", "Sinusoid", "Quintic", "Waypoints", "Stack", "Sum"]
 
@@ -192,6 +194,8 @@ class Waypoints(Reference):
             raise ValueError("waypoints: times must increase strictly and points be finite")
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "points", pts)
+        from scipy.interpolate import CubicSpline  # SciPy: only the waypoints need it
+
         object.__setattr__(self, "_spline", CubicSpline(times, pts, bc_type="clamped", axis=0))
 
     @property

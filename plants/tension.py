@@ -24,11 +24,15 @@ solve (``scipy.optimize.lsq_linear``) backs OSQP up on badly scaled requests.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import osqp
-import scipy.sparse as sp
-from scipy.optimize import lsq_linear
+
+if TYPE_CHECKING:
+    import osqp
+
+# OSQP and SciPy (about 0.6 s to import) are imported where they are first used: the default
+# active-set method never needs them, and neither does a command that only builds rigs.
 
 __all__ = ["Distribution", "TensionDistributor"]
 
@@ -116,6 +120,9 @@ class TensionDistributor:
 
     # ------------------------------------------------------------------ OSQP set-up (once)
     def _setup_eq(self) -> osqp.OSQP:
+        import osqp
+        import scipy.sparse as sp
+
         n, m = self.n_dof, self.n_cables
         # A = [W; I] with a dense W block. Built from a pattern of ones so that no entry of W
         # that happens to be zero at set-up is dropped from the sparsity pattern.
@@ -126,6 +133,9 @@ class TensionDistributor:
         return prob
 
     def _setup_near(self) -> osqp.OSQP:
+        import osqp
+        import scipy.sparse as sp
+
         m = self.n_cables
         P = sp.csc_matrix(np.triu(np.ones((m, m))))
         prob = osqp.OSQP()
@@ -216,6 +226,8 @@ class TensionDistributor:
 
     def _osqp(self, W, w, lo, hi) -> Distribution:
         """The QPs by OSQP (and lsq_linear where OSQP fails)."""
+        import osqp
+
         n, m = self.n_dof, self.n_cables
         if n < m:
             if self._eq is None:
@@ -230,6 +242,8 @@ class TensionDistributor:
         return self._nearest(W, w, lo, hi)
 
     def _nearest(self, W, w, lo, hi) -> Distribution:
+        import osqp
+
         if self._near is None:
             self._near = self._setup_near()
         P = W.T @ W + _DELTA * np.eye(self.n_cables)
@@ -250,6 +264,8 @@ class TensionDistributor:
             free = lo_b < hi_b
             F = np.array(lo_b, dtype=float)
             if free.any():
+                from scipy.optimize import lsq_linear
+
                 r = w - W[:, ~free] @ F[~free]
                 sol = lsq_linear(W[:, free], r, bounds=(lo_b[free], hi_b[free]), method="bvls")
                 if not sol.success:

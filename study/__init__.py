@@ -3,28 +3,30 @@
 Sub-packages by job: :mod:`study.loop` (the closed loop and its seams), :mod:`study.schemas`
 (scenario and study files), :mod:`study.runs` (the runner and its results store),
 :mod:`study.bench` (``cdr-study bench``); :mod:`study.cli` is the command line.
+
+The names below are imported on first use (PEP 562, :func:`plants._lazy.lazy_exports`):
+``import study.cli`` does not load the schemas, the loop's numba kernels or the solvers.
 """
 
-from .core.record import Record
-from .loop import SimulationError, simulate
-from .loop.check import check_controller
-from .runs.api import Results, load_results, run
-from .runs.runner import run_study
-from .runs.tasks import run_scenario
-from .schemas.scenario import load_scenario, validate_scenario
-from .schemas.study import load_study
+from __future__ import annotations
 
-__all__ = [
-    "Record",
-    "Results",
-    "SimulationError",
-    "check_controller",
-    "load_results",
-    "load_scenario",
-    "load_study",
-    "run",
-    "run_scenario",
-    "run_study",
-    "simulate",
-    "validate_scenario",
-]
+from plants._lazy import lazy_exports
+
+#: public name -> the submodule that defines it
+_LAZY = {
+    "Record": ".core.record",
+    "Results": ".runs.api",
+    "SimulationError": ".loop.timing",
+    "check_controller": ".loop.check",
+    "load_results": ".runs.api",
+    "load_scenario": ".schemas.scenario",
+    "load_study": ".schemas.study",
+    "run": ".runs.api",
+    "run_scenario": ".runs.tasks",
+    "run_study": ".runs.runner",
+    "simulate": ".loop.run",
+    "validate_scenario": ".schemas.scenario",
+}
+
+__all__ = list(_LAZY)
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)

@@ -16,17 +16,13 @@ import traceback
 from importlib import metadata
 from pathlib import Path
 
-import numpy as np
-
-from reports.errors import ReportError
-
 from .core import interrupts
 from .core.bands import BAND, BAND_ANGLE
-from .core.record import Record, RecordError
-from .core.resultsio import ResultsError, check_target
-from .loop import SimulationError
-from .runs.runner import DEFAULT_RUN_TIMEOUT, MAX_JOBS, RunnerError
-from .schemas.yamlio import ConfigError
+from .runs.defaults import DEFAULT_RUN_TIMEOUT, MAX_JOBS
+
+# Each command imports what it uses, in its function: the schemas (pydantic), the loop (numba),
+# the solvers and the reports (matplotlib, Typst) take about a second to import, which
+# ``--version``, ``--help`` and ``list`` need not wait for (tests/test_startup.py).
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
@@ -49,6 +45,8 @@ def _out_path(text: str | None, what: str) -> Path | None:
 def _file_kind_hint(path, want: str):
     """Add "this is a study file: use run" (or the reverse) to a schema error on a file of the
     other kind, whose first error (an unknown top-level key) would otherwise mislead."""
+    from .schemas.yamlio import ConfigError
+
     try:
         yield
     except ConfigError as exc:
@@ -67,7 +65,7 @@ def _file_kind_hint(path, want: str):
 
 def _file_kind(path) -> str:
     """ "study" or "scenario" from a file's top-level keys, or "" if it is neither or unreadable."""
-    from .schemas.yamlio import load_yaml
+    from .schemas.yamlio import ConfigError, load_yaml
 
     try:
         doc, _ = load_yaml(path)
@@ -83,6 +81,9 @@ def _file_kind(path) -> str:
 
 
 def _cmd_simulate(args) -> int:
+    import numpy as np
+
+    from .core.resultsio import check_target
     from .schemas.scenario import load_scenario
 
     out = _out_path(args.out, "record file (.npz)")
@@ -217,6 +218,8 @@ def _print_ending(results, pdf: Path | None, resolved=None) -> None:
 def _dof_units(results) -> dict[str, str]:
     """DOF name -> unit of the study's rig(s), from each rig's first record ({} if none is
     readable: every DOF is then shown in m)."""
+    from .core.record import Record, RecordError
+
     out: dict[str, str] = {}
     firsts = {r.get("rig"): r for r in reversed(results.rows) if r.get("status") == "ok"}
     for row in firsts.values():
@@ -523,10 +526,21 @@ def main(argv: list[str] | None = None) -> int:
         return _dispatch(args)
 
 
-def _dispatch(args) -> int:
-    try:
-        return args.func(args)
-    except (
+def _input_errors() -> tuple[type[Exception], ...]:
+    """The exceptions that mean a bad input: one message, exit code 2.
+
+    Imported when an error is caught, not at start-up: their modules load the schemas, the
+    loop and the runner (about a second), which ``cdr-study list`` does not need.
+    """
+    from reports.errors import ReportError
+
+    from .core.record import RecordError
+    from .core.resultsio import ResultsError
+    from .loop.timing import SimulationError
+    from .runs.runner import RunnerError
+    from .schemas.yamlio import ConfigError
+
+    return (
         ConfigError,
         RunnerError,
         SimulationError,
@@ -534,14 +548,32 @@ def _dispatch(args) -> int:
         ResultsError,
         RecordError,
         UsageError,
-    ) as exc:
+    )
+
+
+def _error_message(exc: Exception) -> str | None:
+    """The one message of an error the user can mend, or None for a fault (re-raised)."""
+    from .schemas.yamlio import ConfigError
+
+    if isinstance(exc, _input_errors()):
         # A config error is a block when it lists several problems (one line each).
-        return _fail(args, str(exc) if isinstance(exc, ConfigError) else _one_line(str(exc)))
-    except OSError as exc:  # e.g. --out names a file, a full disk, a folder we may not write
+        return str(exc) if isinstance(exc, ConfigError) else _one_line(str(exc))
+    if isinstance(exc, OSError):  # e.g. --out names a file, a full disk, an unwritable folder
         where = f": {exc.filename}" if exc.filename else ""
-        return _fail(args, f"{exc.strerror or _one_line(str(exc))}{where}")
-    except RecursionError:
-        return _fail(args, "input nested too deeply to be read")
+        return f"{exc.strerror or _one_line(str(exc))}{where}"
+    if isinstance(exc, RecursionError):
+        return "input nested too deeply to be read"
+    return None
+
+
+def _dispatch(args) -> int:
+    try:
+        return args.func(args)
+    except Exception as exc:
+        message = _error_message(exc)
+        if message is None:
+            raise
+        return _fail(args, message)
     except KeyboardInterrupt as exc:
         if not interrupts.is_user_interrupt(exc) and not interrupts.requested():
             # Raised by a user's controller outside a run's loop (never the user's Ctrl-C).

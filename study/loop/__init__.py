@@ -8,40 +8,42 @@
   and hold rules.
 
 See ``docs/architecture.md``.
+
+The names below are imported on first use (PEP 562, :func:`plants._lazy.lazy_exports`):
+``from study.loop.timing import SimulationError`` does not compile or load the kernels.
 """
 
-from .run import simulate
-from .seams import (
-    ConstantForce,
-    Disturbance,
-    HoldPolicy,
-    NoisySensor,
-    Sensor,
-    TensionHold,
-    WrenchHold,
-)
-from .timing import (
-    DEFAULT_HOLD,
-    HOLDS,
-    SimulationError,
-    check_timing,
-    control_period,
-    control_ratio,
-)
+from __future__ import annotations
 
-__all__ = [
-    "simulate",
-    "SimulationError",
-    "check_timing",
-    "control_period",
-    "control_ratio",
-    "HOLDS",
-    "DEFAULT_HOLD",
-    "Sensor",
-    "NoisySensor",
-    "Disturbance",
-    "ConstantForce",
-    "HoldPolicy",
-    "TensionHold",
-    "WrenchHold",
-]
+from plants._lazy import lazy_exports
+
+#: public name -> the submodule that defines it
+_LAZY = {
+    "simulate": ".run",
+    **dict.fromkeys(
+        (
+            "ConstantForce",
+            "Disturbance",
+            "HoldPolicy",
+            "NoisySensor",
+            "Sensor",
+            "TensionHold",
+            "WrenchHold",
+        ),
+        ".seams",
+    ),
+    **dict.fromkeys(
+        (
+            "DEFAULT_HOLD",
+            "HOLDS",
+            "SimulationError",
+            "check_timing",
+            "control_period",
+            "control_ratio",
+        ),
+        ".timing",
+    ),
+}
+
+__all__ = list(_LAZY)
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)

@@ -93,6 +93,7 @@ from ..core.resultsio import (
 from ..schemas.scenario import validate_scenario
 from ..schemas.study import ResolvedStudy, StudyRun, run_id
 from ._threads import single_threaded_blas
+from .defaults import DEFAULT_RUN_TIMEOUT, MAX_JOBS
 from .metrics import demand_check, run_metrics
 from .tasks import Result, Task, run_scenario
 
@@ -795,10 +796,6 @@ def _write_summary(path: Path, rows: list[dict]) -> None:
 
 
 # ---------------------------------------------------------------------------- the runner
-#: Default run timeout, s: a run (one simulation) still going after this is stopped.
-DEFAULT_RUN_TIMEOUT = 3600.0
-#: Most worker processes a study may ask for (more would only thrash a machine).
-MAX_JOBS = 256
 #: Files the runner writes at the top of a results folder.
 _OWN_FILES = ("config.resolved.yaml", "demand.json", "manifest.json", "summary.csv", ".lock")
 
