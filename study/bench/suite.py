@@ -558,3 +558,60 @@ def bench_record(repeats: int) -> list[dict]:
 @bench_item("Record file: save, load and read_meta of a large-sweep run (target: save <= 1 ms)")
 def _item_record(quick: bool) -> list[dict]:
     return bench_record(100 if quick else 1000)
+
+
+# ---------------------------------------------------------------------------- start-up
+#: The console script's own call (``[project.scripts]`` in pyproject.toml), run as ``-c`` so
+#: that the bench times the tree it runs from, installed or not.
+_CLI = "import sys; from study.cli import main; sys.exit(main())"
+
+#: What is timed: label -> (arguments after the interpreter, goal as a multiple of numpy's).
+STARTUP_COMMANDS: dict[str, tuple[tuple[str, ...], float | None]] = {
+    'python -c "import numpy"': (("-c", "import numpy"), None),
+    "cdr-study --version": (("-c", _CLI, "--version"), 2.0),
+    "cdr-study list": (("-c", _CLI, "list"), 3.0),
+}
+
+
+def bench_startup(repeats: int) -> list[dict]:
+    """Wall time of a fresh process for each of :data:`STARTUP_COMMANDS`, side by side.
+
+    Each command runs ``repeats`` times, the commands taking turns (one round each at a time)
+    so that a change in the machine's load falls on all of them alike; the ratio is each
+    median over ``import numpy``'s, the floor any command of this package pays.
+    """
+    import os
+    import subprocess
+    import sys
+
+    root = str(Path(__file__).resolve().parents[2])
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join(filter(None, (root, os.environ.get("PYTHONPATH")))),
+    }
+    walls: dict[str, list[float]] = {label: [] for label in STARTUP_COMMANDS}
+    for _ in range(repeats + 1):  # round 0 warms the file cache and is not counted
+        for label, (args, _goal) in STARTUP_COMMANDS.items():
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, *args], env=env, capture_output=True, check=True)
+            walls[label].append(time.perf_counter() - t0)
+    base = float(np.median(walls['python -c "import numpy"'][1:]))
+    rows = []
+    for label, (_args, goal) in STARTUP_COMMANDS.items():
+        s = _stats(np.array(walls[label][1:]) * 1e3)
+        ratio = s["median"] / 1e3 / base
+        rows.append(
+            {
+                "item": label,
+                "wall_ms": s,
+                "x_numpy": ratio,
+                "goal": f"<= {goal:g}x" if goal else "",
+                "met": ("yes" if ratio <= goal else "no") if goal else "",
+            }
+        )
+    return rows
+
+
+@bench_item("Start-up: a fresh process's wall time against import numpy (issue 23)")
+def _item_startup(quick: bool) -> list[dict]:
+    return bench_startup(5 if quick else 21)
