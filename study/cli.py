@@ -12,6 +12,7 @@ import argparse
 import contextlib
 import re
 import sys
+import time
 import traceback
 from importlib import metadata
 from pathlib import Path
@@ -91,9 +92,13 @@ def _cmd_simulate(args) -> int:
         scenario, lines = load_scenario(args.config)
     out = out or Path("results") / f"{scenario.name}.npz"
     check_target(out)  # before the run: a FIFO, a device, a link or a folder is refused
+    from .loop.warmup import compiling_note, warm_kernels
     from .runs.tasks import run_scenario
 
+    compile_s = warm_kernels()  # on a first run, says so on stderr and compiles
+    t0 = time.perf_counter()
     rec = run_scenario(scenario, str(args.config), lines)
+    wall = time.perf_counter() - t0
     names = rec.meta["rig"]["dof_names"]
     rec.save(out)
     err = np.abs(rec.error)
@@ -112,6 +117,8 @@ def _cmd_simulate(args) -> int:
         print("  max tension " + ", ".join(f"{f:.3g} N" for f in np.nanmax(rec.tension, 0)))
         print(f"  median step {np.nanmedian(rec.solve_time) * 1e6:.1f} us")
     print(f"  record: {out}")
+    if compile_s:
+        print(f"  run in {wall:.1f} s{compiling_note(compile_s)}")
     return 0 if rec.status == "ok" else 1
 
 
@@ -191,6 +198,7 @@ def _print_ending(results, pdf: Path | None, resolved=None) -> None:
             results.counts(),
             man.get("n_resumed", 0),
             man.get("elapsed", float("nan")),
+            man.get("compile_s", 0.0),
         )
     )
     try:

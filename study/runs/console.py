@@ -13,6 +13,8 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
+from ..loop.warmup import compiling_note
+
 __all__ = [
     "case_only_keys",
     "counts_line",
@@ -146,12 +148,22 @@ def run_lines(
     return [run_line(r, n, width) for r, n in zip(shown, names, strict=True)]
 
 
-def counts_line(name: str, counts: dict[str, int], n_resumed: int, elapsed: float) -> str:
-    """``study: 93 runs (90 ok, 3 diverged), 0 resumed, 55.2 s``; ``ok`` first."""
+def counts_line(
+    name: str, counts: dict[str, int], n_resumed: int, elapsed: float, compile_s: float = 0.0
+) -> str:
+    """``study: 93 runs (90 ok, 3 diverged), 0 resumed, 55.2 s``; ``ok`` first.
+
+    ``compile_s``, the part of ``elapsed`` spent compiling the loop's kernels (a first run),
+    is stated apart: ``..., 41.5 s (plus 52 s compiling the kernels once)``.
+    """
     order = sorted(counts, key=lambda s: (s != "ok", s))
     total = sum(counts.values())
     text = ", ".join(f"{counts[s]} {s}" for s in order)
-    tail = f", {elapsed:.1f} s" if isinstance(elapsed, float) and math.isfinite(elapsed) else ""
+    tail = ""
+    if isinstance(elapsed, float) and math.isfinite(elapsed):
+        if not (isinstance(compile_s, float) and 0 < compile_s <= elapsed):
+            compile_s = 0.0  # none, or an old manifest's
+        tail = f", {elapsed - compile_s:.1f} s{compiling_note(compile_s)}"
     return f"{name}: {total} runs ({text}), {n_resumed} resumed{tail}"
 
 

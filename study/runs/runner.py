@@ -241,46 +241,26 @@ def _worker_init(runner_pid: int, board=None) -> None:
     threading.Thread(target=watch, name="cdr-study-runner-watch", daemon=True).start()
 
 
-_WARM = {"done": False}
+def _warm_kernels(announce: bool = True) -> float:
+    """Load the compiled loop's kernels here, once, before the workers start; returns the
+    seconds spent compiling them (0.0 when numba's disk cache held them).
 
-
-def _warm_kernels(announce: bool | None = None) -> None:
-    """Load the compiled loop's kernels here, once, before the workers are forked.
-
-    Loading them (numba's machine code from its disk cache, and numba itself) takes seconds in
-    a new process. Forked workers inherit what the runner has loaded: they start warm, a pool
-    rebuilt after a timeout or a crash too, and they share those pages instead of each holding
-    a copy. Pointless, and skipped, when workers are spawned rather than forked.
-    ``announce``: say on stderr when they must be compiled first (default: when stderr is a
-    terminal; the runner passes whether its progress bar is shown).
+    Loading them (numba's machine code from its disk cache, and numba itself) takes about a
+    second in a new process. Forked workers inherit what the runner has loaded: they start
+    warm, a pool rebuilt after a timeout or a crash too, and they share those pages instead of
+    each holding a copy. Spawned workers load their own: the runner then warms only to
+    compile (once, into the disk cache the workers load from). ``announce``: say on stderr
+    that they compile, with an estimate (:func:`study.loop.warmup.compile_line`), before a
+    compile.
     """
-    if _WARM["done"] or multiprocessing.get_start_method() != "fork":
-        return
-    _WARM["done"] = True
-    if (sys.stderr.isatty() if announce is None else announce) and not _kernels_cached():
-        print(
-            "compiling the compiled loop's kernels (first use after an install or upgrade: "
-            "1-3 minutes; cached on disk after)",
-            file=sys.stderr,
-            flush=True,
-        )
-    with contextlib.suppress(Exception):  # only an optimisation: a worker loads them anyway
-        from controllers.registry import resolve
-        from plants import Constant, one_cable
+    from ..loop import warmup
 
-        from .. import loop
-
-        loop.simulate(one_cable(), None, resolve("pd")(), Constant([1.0]), 0.002)
-
-
-def _kernels_cached() -> bool:
-    """Whether numba's disk cache holds the loop kernel (an index file beside its source)."""
+    if multiprocessing.get_start_method() != "fork" and not warmup.uncached_kernels():
+        return 0.0
     try:
-        from ..loop import kernels
-
-        return os.path.exists(kernels.advance._cache._cache_file._index_path)
-    except Exception:  # numba internals moved: assume cached, say nothing
-        return True
+        return warmup.warm_kernels(announce)
+    except Exception:  # only an optimisation: a worker loads (or compiles) them anyway
+        return 0.0
 
 
 def _new_pool(jobs: int, board=None) -> ProcessPoolExecutor:
@@ -940,10 +920,11 @@ def run_study(
                 f"(resumed), {len(todo)} to run",
                 file=sys.stderr,
             )
+        compile_s = 0.0
         if executor == "local" and todo:
-            # Loaded (or compiled, said on stderr) before the bar starts, so that its rate
-            # and ETA are the runs' own, not a first-use compile's.
-            _warm_kernels(announce=shown)
+            # Loaded (or compiled, said on stderr, a terminal or not) before the bar starts,
+            # so that its rate and ETA are the runs' own, not a first-use compile's.
+            compile_s = _warm_kernels(announce=progress is not False)
         bar = _progress(len(resolved.runs), n_resumed, shown)
         count = _BarCount(bar, n_resumed)
         if executor == "local":
@@ -1035,6 +1016,7 @@ def run_study(
                     "ended": _now(),
                     "interrupted": interrupted,
                     "elapsed": time.perf_counter() - t0,
+                    "compile_s": compile_s,  # of the elapsed: compiling the loop's kernels
                     "executor": executor,
                     "jobs": jobs,
                     "scheduler": scheduler,

@@ -1,0 +1,145 @@
+"""The first run says that it compiles the kernels, for about how long, and states it apart.
+
+A cold compile takes about a minute: the decision (which kernels numba's disk cache lacks) is
+checked for real in a fresh process with an empty cache, and the line and the run's ending
+with the cache check mocked.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from study.cli import main
+from study.loop import warmup
+from study.runs.console import counts_line
+
+ROOT = Path(__file__).resolve().parents[1]
+LINE = "compiling the simulation kernels (first run only, ~"
+CONFIG = ROOT / "configs" / "section4a" / "one_cable_limit2.yaml"
+
+
+@pytest.fixture
+def fresh(monkeypatch):
+    """This process as one that has not warmed the kernels yet (restored after the test)."""
+    monkeypatch.setitem(warmup._STATE, "done", False)
+
+
+def _cold(monkeypatch, names=("study.loop.kernels.advance", "plants.kernels.rk4")):
+    """The cache check answering "these are not cached"; the warm-up's run does happen (the
+    kernels are cached for real, so it takes milliseconds: the 'compile' is then that)."""
+    monkeypatch.setattr(warmup, "uncached_kernels", lambda: list(names))
+
+
+def test_the_estimate_is_a_constant_per_kernel():
+    assert warmup.compile_estimate([]) == 0.0
+    assert warmup.compile_estimate(["study.loop.kernels.advance"]) == warmup.ADVANCE_COMPILE_S
+    names = ["study.loop.kernels.advance", "plants.kernels.rk4", "plants.kernels.matvec"]
+    assert warmup.compile_estimate(names) == (
+        warmup.ADVANCE_COMPILE_S + 2 * warmup.KERNEL_COMPILE_S
+    )
+
+
+def test_the_line_and_the_note():
+    assert warmup.compile_line(57.6) == f"{LINE}60 s)"
+    assert warmup.compile_line(21.0) == f"{LINE}20 s)"
+    assert warmup.compile_line(3.4) == f"{LINE}3 s)"
+    assert warmup.compile_line(0.2) == f"{LINE}1 s)"
+    assert warmup.compiling_note(52.4) == " (plus 52 s compiling the kernels once)"
+    assert warmup.compiling_note(0.0) == ""
+
+
+def test_the_run_ending_states_the_compile_apart():
+    line = counts_line("demo", {"ok": 93}, 0, 93.5, 52.0)
+    assert line == "demo: 93 runs (93 ok), 0 resumed, 41.5 s (plus 52 s compiling the kernels once)"
+    assert counts_line("demo", {"ok": 3}, 0, 4.0) == "demo: 3 runs (3 ok), 0 resumed, 4.0 s"
+    assert counts_line("demo", {"ok": 3}, 0, 4.0, 9.0).endswith(", 4.0 s")  # not more than all
+
+
+def test_only_advance_decides_whether_a_compile_happens(monkeypatch):
+    """Its machine code holds its callees': when it is cached, nothing is compiled, whatever
+    the callees' own cache entries say."""
+    kernels = warmup.loop_kernels()
+    assert kernels[0].__name__ == "advance" and len(kernels) > 20
+    monkeypatch.setattr(warmup, "is_cached", lambda k: k is kernels[0])
+    assert warmup.uncached_kernels() == []
+    monkeypatch.setattr(warmup, "is_cached", lambda k: k is not kernels[0])
+    assert warmup.uncached_kernels() == ["study.loop.kernels.advance"]
+
+
+def test_an_empty_cache_is_seen_as_one_to_compile(tmp_path):
+    """In a fresh process with numba's cache pointed at an empty folder (nothing compiled)."""
+    env = {
+        **os.environ,
+        "NUMBA_CACHE_DIR": str(tmp_path),
+        "PYTHONPATH": os.pathsep.join(filter(None, (str(ROOT), os.environ.get("PYTHONPATH")))),
+    }
+    code = "from study.loop import warmup; print(len(warmup.uncached_kernels()))"
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+    )
+    assert int(out.stdout) == len(warmup.loop_kernels())
+
+
+def test_a_warm_cache_is_seen_as_nothing_to_compile(fresh, capsys):
+    assert warmup.warm_kernels() == 0.0  # loads (or compiles, cold: then caches) the kernels
+    capsys.readouterr()
+    assert warmup.uncached_kernels() == []
+
+
+def test_warming_says_it_compiles_only_on_a_cache_miss(fresh, monkeypatch, capsys):
+    monkeypatch.setattr(warmup, "uncached_kernels", list)
+    assert warmup.warm_kernels() == 0.0
+    assert capsys.readouterr().err == ""
+    monkeypatch.setitem(warmup._STATE, "done", False)
+    _cold(monkeypatch)
+    assert warmup.warm_kernels() > 0.0
+    assert capsys.readouterr().err == warmup.compile_line(21.0) + "\n"
+    assert warmup.warm_kernels() == 0.0  # once per process
+    assert capsys.readouterr().err == ""
+
+
+def test_simulate_says_it_compiles_first_and_states_the_run_apart(
+    fresh, monkeypatch, tmp_path, capsys
+):
+    _cold(monkeypatch)
+    assert main(["simulate", str(CONFIG), "--out", str(tmp_path / "r.npz")]) == 0
+    captured = capsys.readouterr()
+    assert captured.err.splitlines() == [warmup.compile_line(21.0)]  # stderr, not a terminal
+    last = captured.out.splitlines()[-1]
+    assert last.startswith("  run in ") and last.endswith(" s compiling the kernels once)")
+
+
+def test_simulate_on_a_warm_cache_says_nothing_of_compiling(fresh, tmp_path, capsys):
+    warmup.warm_kernels()
+    capsys.readouterr()
+    assert main(["simulate", str(CONFIG), "--out", str(tmp_path / "r.npz")]) == 0
+    captured = capsys.readouterr()
+    assert "compil" not in captured.err + captured.out
+
+
+def test_run_says_it_compiles_before_the_runs(fresh, monkeypatch, tmp_path, capsys):
+    _cold(monkeypatch)
+    doc = {
+        "name": "tiny",
+        "scenario": {
+            "rig": "one_cable",
+            "reference": {"kind": "constant", "position": 1.0},
+            "duration": 0.05,
+        },
+        "controllers": [{"name": "pd"}],
+    }
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--no-report", "--jobs", "1"]) == 0
+    captured = capsys.readouterr()
+    err = captured.err.splitlines()
+    assert err[0].startswith("tiny: 1 run(s)") and err[1] == warmup.compile_line(21.0)
+    counts = next(ln for ln in captured.out.splitlines() if ln.startswith("tiny: 1 runs"))
+    assert counts.endswith(" s compiling the kernels once)")
