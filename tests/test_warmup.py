@@ -34,15 +34,18 @@ def _cold(monkeypatch, names=("study.loop.kernels.advance", "plants.kernels.rk4"
     """The cache check answering "these are not cached"; the warm-up's run does happen (the
     kernels are cached for real, so it takes milliseconds: the 'compile' is then that)."""
     monkeypatch.setattr(warmup, "uncached_kernels", lambda: list(names))
+    monkeypatch.setattr(warmup, "busy_factor", lambda: 1.0)  # an idle machine's estimate
 
 
 def test_the_estimate_is_a_constant_per_kernel():
     assert warmup.compile_estimate([]) == 0.0
     assert warmup.compile_estimate(["study.loop.kernels.advance"]) == warmup.ADVANCE_COMPILE_S
     names = ["study.loop.kernels.advance", "plants.kernels.rk4", "plants.kernels.matvec"]
-    assert warmup.compile_estimate(names) == (
-        warmup.ADVANCE_COMPILE_S + 2 * warmup.KERNEL_COMPILE_S
-    )
+    one = warmup.ADVANCE_COMPILE_S + 2 * warmup.KERNEL_COMPILE_S
+    assert warmup.compile_estimate(names) == one
+    assert warmup.compile_estimate(names, busy=3.0) == 3 * one  # a loaded machine
+    assert warmup.compile_estimate(names, busy=0.2) == one  # never below an idle machine's
+    assert warmup.busy_factor() >= 1.0
 
 
 def test_the_line_and_the_note():

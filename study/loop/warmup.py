@@ -10,6 +10,7 @@ returns the seconds spent compiling, which the command line states apart from th
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 import types
@@ -17,6 +18,7 @@ import types
 __all__ = [
     "ADVANCE_COMPILE_S",
     "KERNEL_COMPILE_S",
+    "busy_factor",
     "compile_estimate",
     "compile_line",
     "compiling_note",
@@ -32,7 +34,7 @@ __all__ = [
 # uncached, 24 s of CPU time. The rest, over the 36 other kernels, is about 1.2 s each; scaled
 # to the quiet machine's 57 s: 20 s for ``advance`` and 1 s for each other kernel. The
 # kernels' sizes differ (the QP solvers take longer than the small helpers) and a busy
-# machine takes up to twice as long: the line says "~".
+# machine takes longer (:func:`busy_factor`): the line says "~".
 #: Seconds numba takes to compile ``advance`` when the kernels it calls are cached.
 ADVANCE_COMPILE_S = 20.0
 #: Seconds for each other kernel (a plant, sensor, law or QP kernel) it has to compile too.
@@ -99,13 +101,32 @@ def uncached_kernels() -> list[str]:
     return [f"{k.py_func.__module__}.{k.__name__}" for k in kernels if not is_cached(k)]
 
 
-def compile_estimate(names: list[str]) -> float:
+def compile_estimate(names: list[str], busy: float = 1.0) -> float:
     """Seconds to compile ``names`` (from :func:`uncached_kernels`): a constant per kernel,
-    :data:`ADVANCE_COMPILE_S` for the loop's entry and :data:`KERNEL_COMPILE_S` for each other.
-    """
+    :data:`ADVANCE_COMPILE_S` for the loop's entry and :data:`KERNEL_COMPILE_S` for each other,
+    times ``busy`` (:func:`busy_factor`: how much slower a loaded machine compiles)."""
     if not names:
         return 0.0
-    return ADVANCE_COMPILE_S + KERNEL_COMPILE_S * sum(not n.endswith(".advance") for n in names)
+    n_other = sum(not n.endswith(".advance") for n in names)
+    return (ADVANCE_COMPILE_S + KERNEL_COMPILE_S * n_other) * max(1.0, busy)
+
+
+def busy_factor() -> float:
+    """How many times slower than on an idle machine a compile (one thread) runs now: the
+    1-minute load average over the cores, at least 1; 1 where the load is not known.
+
+    A compile is one busy thread: with more runnable threads than cores it gets about a
+    core's ``cores / load`` (a compile measured at 57 s idle took 166 s at a load of 7 on
+    2 cores: 2.9x, the load said 3.5x).
+    """
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cores = os.cpu_count() or 1
+    try:
+        return max(1.0, os.getloadavg()[0] / cores)
+    except (AttributeError, OSError):  # no load average (Windows)
+        return 1.0
 
 
 def compile_line(seconds: float) -> str:
@@ -147,7 +168,8 @@ def warm_kernels(announce: bool = True) -> float:
     _STATE["done"] = True
     names = uncached_kernels()
     if names and announce:
-        print(compile_line(compile_estimate(names)), file=sys.stderr, flush=True)
+        estimate = compile_estimate(names, busy_factor())
+        print(compile_line(estimate), file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     _run_once()
     return time.perf_counter() - t0 if names else 0.0

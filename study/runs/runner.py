@@ -241,23 +241,25 @@ def _worker_init(runner_pid: int, board=None) -> None:
     threading.Thread(target=watch, name="cdr-study-runner-watch", daemon=True).start()
 
 
-def _warm_kernels(announce: bool = True) -> float:
+def _warm_kernels(announce: bool = True, forked: bool = True) -> float:
     """Load the compiled loop's kernels here, once, before the workers start; returns the
     seconds spent compiling them (0.0 when numba's disk cache held them).
 
     Loading them (numba's machine code from its disk cache, and numba itself) takes about a
     second in a new process. Forked workers inherit what the runner has loaded: they start
     warm, a pool rebuilt after a timeout or a crash too, and they share those pages instead of
-    each holding a copy. Spawned workers load their own: the runner then warms only to
-    compile (once, into the disk cache the workers load from). ``announce``: say on stderr
-    that they compile, with an estimate (:func:`study.loop.warmup.compile_line`), before a
-    compile.
+    each holding a copy. Workers that are not forked from here (spawned, or Dask's on this
+    machine: ``forked=False``) load their own: the runner then warms only to compile, once,
+    into the disk cache they load from, instead of each worker compiling at once.
+    ``announce``: say on stderr that they compile, with an estimate
+    (:func:`study.loop.warmup.compile_line`), before a compile.
     """
     from ..loop import warmup
 
-    if multiprocessing.get_start_method() != "fork" and not warmup.uncached_kernels():
-        return 0.0
     try:
+        forked = forked and multiprocessing.get_start_method() == "fork"
+        if not forked and not warmup.uncached_kernels():
+            return 0.0
         return warmup.warm_kernels(announce)
     except Exception:  # only an optimisation: a worker loads (or compiles) them anyway
         return 0.0
@@ -921,10 +923,11 @@ def run_study(
                 file=sys.stderr,
             )
         compile_s = 0.0
-        if executor == "local" and todo:
+        if todo and (executor == "local" or scheduler is None):
             # Loaded (or compiled, said on stderr, a terminal or not) before the bar starts,
-            # so that its rate and ETA are the runs' own, not a first-use compile's.
-            compile_s = _warm_kernels(announce=progress is not False)
+            # so that its rate and ETA are the runs' own, not a first-use compile's. A Dask
+            # cluster elsewhere (--scheduler) has its own disk cache: not warmed from here.
+            compile_s = _warm_kernels(progress is not False, forked=executor == "local")
         bar = _progress(len(resolved.runs), n_resumed, shown)
         count = _BarCount(bar, n_resumed)
         if executor == "local":
