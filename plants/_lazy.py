@@ -27,7 +27,8 @@ def lazy_exports(
     package : str
         The package's ``__name__``.
     table : Mapping[str, str]
-        Public name -> the submodule defining it, relative to the package (``".rig"``).
+        Public name -> the submodule defining it, relative to the package (``".rig"``); a
+        static table in the package's code (an absolute name is refused).
 
     Returns
     -------
@@ -42,6 +43,9 @@ def lazy_exports(
         __all__ = list(_LAZY)
         __getattr__, __dir__ = lazy_exports(__name__, _LAZY)
     """
+    outside = sorted({where for where in table.values() if not where.startswith(".")})
+    if outside:  # only the package's own modules: never a name from elsewhere (or from data)
+        raise ValueError(f"{package}: lazy names must come from its submodules, not {outside}")
 
     def __getattr__(name: str) -> object:
         where = table.get(name)

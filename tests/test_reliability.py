@@ -365,6 +365,9 @@ def _calls(tree: ast.AST):
                 yield node, f.value.id if isinstance(f.value, ast.Name) else "?", f.attr
 
 
+IMPORTS_BY_NAME = ("controllers/registry.py", "plants/_lazy.py")
+
+
 def test_no_module_can_execute_code_from_data():
     """No eval/exec/pickle/unsafe YAML anywhere; np.load always with allow_pickle=False."""
     problems = []
@@ -386,7 +389,9 @@ def test_no_module_can_execute_code_from_data():
                 v = kw.get("allow_pickle")
                 if not (isinstance(v, ast.Constant) and v.value is False):
                     problems.append(f"{where}:{node.lineno} np.load without allow_pickle=False")
-            if name == "import_module" and where.as_posix() != "controllers/registry.py":
+            # the registry (a config's 'module:Class') and the packages' lazy names (a static
+            # table of their own submodules, refused otherwise: plants/_lazy.py)
+            if name == "import_module" and where.as_posix() not in IMPORTS_BY_NAME:
                 problems.append(f"{where}:{node.lineno} imports by name outside the registry")
         for node in ast.walk(tree):
             if isinstance(node, ast.Attribute) and node.attr in ("Loader", "UnsafeLoader"):
