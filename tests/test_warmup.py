@@ -28,6 +28,7 @@ CONFIG = ROOT / "configs" / "section4a" / "one_cable_limit2.yaml"
 def fresh(monkeypatch):
     """This process as one that has not warmed the kernels yet (restored after the test)."""
     monkeypatch.setitem(warmup._STATE, "done", False)
+    monkeypatch.setitem(warmup._STATE, "announced", False)
 
 
 def _cold(monkeypatch, names=("study.loop.kernels.advance", "plants.kernels.rk4")):
@@ -143,6 +144,30 @@ def test_run_says_it_compiles_before_the_runs(fresh, monkeypatch, tmp_path, caps
     assert main(["run", str(path), "--out", str(out), "--no-report", "--jobs", "1"]) == 0
     captured = capsys.readouterr()
     err = captured.err.splitlines()
-    assert err[0].startswith("tiny: 1 run(s)") and err[1] == warmup.compile_line(21.0)
+    # once, at load (the workspace check comes first) or before the runs, a terminal or not
+    assert err.count(warmup.compile_line(21.0)) == 1 and len(err) == 2, err
     counts = next(ln for ln in captured.out.splitlines() if ln.startswith("tiny: 1 runs"))
     assert counts.endswith(" s compiling the kernels once)")
+
+
+def test_a_step_before_the_warm_up_says_it_first_and_once(fresh, monkeypatch, capsys):
+    """A rigid platform's workspace check at load calls the compiled QPs before the runner's
+    warm-up: the line comes before them, and the warm-up does not say it again."""
+    _cold(monkeypatch)
+    warmup.announce_compile()
+    warmup.announce_compile()
+    assert capsys.readouterr().err == warmup.compile_line(21.0) + "\n"
+    assert warmup.warm_kernels() > 0.0
+    assert capsys.readouterr().err == ""
+
+
+def test_the_workspace_check_announces_before_it_runs(fresh, monkeypatch):
+    from study.schemas import scenario
+
+    calls = []
+    monkeypatch.setattr(warmup, "announce_compile", lambda: calls.append("announce"))
+    monkeypatch.setattr(scenario, "_WORKSPACE_CACHE", {})
+    monkeypatch.setattr("plants.workspace.limits_warnings", lambda *a: calls.append("check") or [])
+    spec, _ = scenario.load_scenario(CONFIG)
+    spec.workspace_warnings(None, None, None)
+    assert calls[-2:] == ["announce", "check"]

@@ -18,6 +18,7 @@ import types
 __all__ = [
     "ADVANCE_COMPILE_S",
     "KERNEL_COMPILE_S",
+    "announce_compile",
     "busy_factor",
     "compile_estimate",
     "compile_line",
@@ -40,8 +41,8 @@ ADVANCE_COMPILE_S = 20.0
 #: Seconds for each other kernel (a plant, sensor, law or QP kernel) it has to compile too.
 KERNEL_COMPILE_S = 1.0
 
-#: What has been warmed in this process: the kernels are loaded once.
-_STATE = {"done": False}
+#: What this process has done: the kernels are loaded once, the line said once.
+_STATE = {"done": False, "announced": False}
 
 
 def loop_kernels() -> list:
@@ -147,6 +148,21 @@ def compiling_note(seconds: float) -> str:
     return f" (plus {seconds:.0f} s compiling the kernels once)"
 
 
+def announce_compile() -> None:
+    """Say :func:`compile_line` on stderr, once per process, when the loop's kernels are not
+    cached; compile nothing. For a step that calls a few kernels before the warm-up (a rigid
+    platform's workspace check at load calls the QP kernels): the line comes before them."""
+    if _STATE["announced"] or _STATE["done"]:
+        return
+    try:
+        names = uncached_kernels()
+    except ImportError:  # no numba: nothing to compile
+        return
+    if names:
+        _STATE["announced"] = True
+        print(compile_line(compile_estimate(names, busy_factor())), file=sys.stderr, flush=True)
+
+
 def warm_kernels(announce: bool = True) -> float:
     """Load the compiled loop's kernels into this process, compiling them first when numba's
     disk cache does not hold them; once per process.
@@ -166,8 +182,11 @@ def warm_kernels(announce: bool = True) -> float:
     if _STATE["done"]:
         return 0.0
     _STATE["done"] = True
-    names = uncached_kernels()
-    if names and announce:
+    try:
+        names = uncached_kernels()
+    except ImportError:  # no numba: nothing to compile (the run says the compiled loop is off)
+        return 0.0
+    if names and announce and not _STATE["announced"]:
         estimate = compile_estimate(names, busy_factor())
         print(compile_line(estimate), file=sys.stderr, flush=True)
     t0 = time.perf_counter()

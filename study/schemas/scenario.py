@@ -563,6 +563,9 @@ class Scenario(Strict):
         if key not in _WORKSPACE_CACHE:
             from plants.workspace import limits_warnings
 
+            from ..loop.warmup import announce_compile
+
+            announce_compile()  # the check may call the compiled QPs: a first run says so first
             _WORKSPACE_CACHE[key] = limits_warnings(rig, limits, reference, self.duration)
         return list(_WORKSPACE_CACHE[key])
 
