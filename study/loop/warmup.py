@@ -6,6 +6,8 @@ and keeps the machine code in its disk cache: later processes load it in about a
 :func:`warm_kernels` loads or compiles it up front, and on a cache miss first says so in one
 line (:func:`compile_line`), so that a first run's silent minute is not taken for a hang; it
 returns the seconds spent compiling, which the command line states apart from the run's own.
+:func:`announce_compile` says the line alone, earlier, where a step before the warm-up calls a
+few kernels (a rigid platform's workspace check at load); the line is said once per process.
 """
 
 from __future__ import annotations
