@@ -11,11 +11,13 @@ files next to the source; numbered captions and cross-references are Typst's own
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from study.core.resultsio import atomic_write as _atomic_write
+
+from .tableshape import check_rows, column_widths
 
 __all__ = ["lit", "text", "Document", "atomic_write", "compile_pdf", "label_id"]
 
@@ -103,13 +105,20 @@ class Document:
         rows: Sequence[Sequence[str]],
         caption: str,
         name: str,
-        widths: Sequence[str] | None = None,
+        widths: Mapping[str, str] | Sequence[str] | None = None,
         align: Sequence[str] | None = None,
         size: str = "8pt",
         notes: Sequence[str] = (),
     ) -> None:
-        """A numbered table (caption above), header row bold, thin rules (booktabs style)."""
+        """A numbered table (caption above), header row bold, thin rules (booktabs style).
+
+        ``widths`` is best a mapping header -> width (:func:`reports.tableshape.column_widths`:
+        the widths follow the header); every row must have the header's column count
+        (:class:`reports.tableshape.TableShapeError` otherwise).
+        """
         n = len(headers)
+        check_rows(headers, rows, name)
+        widths = column_widths(headers, widths, name)
         cols = "(" + ", ".join(widths) + ")" if widths else str(n)
         al = "(" + ", ".join(align) + ")" if align else "left"
         head = ", ".join(f"[*{text(h)}*]" for h in headers)

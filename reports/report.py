@@ -66,6 +66,7 @@ from .document import Document, atomic_write, compile_pdf  # noqa: E402
 from .style import Palette  # noqa: E402
 from .summary import summarise  # noqa: E402
 from .tables import Table, classify_columns, paper_table, read_summary, results_tables  # noqa: E402
+from .tableshape import check_rows  # noqa: E402
 
 __all__ = [
     "make_report",
@@ -398,9 +399,7 @@ def make_report(
 
     roles = classify_columns(rows)
     roles["panel_params"] = panel_params(rows, roles)
-    palette = Palette()
-    for r in rows:  # colours in summary order, so every figure agrees
-        palette(_lab(r, roles))
+    palette = Palette(_lab(r, roles) for r in rows)  # every figure (and report) agrees
     try:
         claims = C.evaluate_claims(
             C.parse_claims(config.get("claims")), rows, C.merged_runs(manifest)
@@ -1257,7 +1256,7 @@ def figure_of(kind: str, payload: dict, colors: Sequence[str] = (), cache: dict 
     payload : dict
         The job's plain data.
     colors : sequence of str
-        Controller labels in the order that fixes their colours (every figure agrees).
+        The report's controller labels (:class:`reports.style.Palette`: every figure agrees).
     cache : dict, optional
         Records already read, by path (filled as records are read); figures never modify them.
 
@@ -1269,9 +1268,7 @@ def figure_of(kind: str, payload: dict, colors: Sequence[str] = (), cache: dict 
     from . import figures as F
     from . import glance as G
 
-    palette = Palette()
-    for lab in colors:
-        palette(lab)
+    palette = Palette(colors)
     if kind == "glance":
         return G.plot_glance(
             payload["runs"], payload["metrics"], payload["reference"], palette=palette
@@ -1648,6 +1645,20 @@ def _set(doc: dict, path: str, value) -> None:
     doc[keys[-1]] = value
 
 
+#: Column widths of the case table, by header (a column the study lacks drops its width).
+CASE_WIDTHS = {
+    "case": "1fr",
+    "rig": "0.8fr",
+    "box on the generalised force (N)": "1.5fr",
+    "headroom (N)": "0.6fr",
+    "tension limit": "1.2fr",
+    "effects": "2fr",
+    "reference (per DOF)": "2.4fr",
+    "duration (s)": "0.6fr",
+    "hold": "0.6fr",
+}
+
+
 def case_table(config: Mapping) -> tuple[list[str], list[list[str]]]:
     """One line per case: rig, box (N), headroom above the weight (N), the tension limit and
     the realism effects (when a case has them), reference, duration, hold; the long values
@@ -1874,7 +1885,7 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
         rows,
         "Cases (the long values are named by the case label from here on).",
         "tab-cases",
-        widths=["1fr", "0.8fr", "1.5fr", "0.6fr", "2.4fr", "0.6fr", "0.6fr"],
+        widths=CASE_WIDTHS,
         size="7pt",
     )
     h, rows = controller_table(cfg)
@@ -1883,7 +1894,7 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
         rows,
         "Controllers and the parameters the study sets (the rest are defaults).",
         "tab-controllers",
-        widths=["1fr", "1fr", "4fr"],
+        widths={"parameters set by the study": "4fr"},
         size="7.5pt",
     )
     sl = sweep_lines(cfg)
@@ -1968,6 +1979,7 @@ class _NoAliases(yaml.SafeDumper):
 
 
 def _md_table(headers, rows) -> str:
+    check_rows(headers, rows, "index.md table")
     esc = lambda s: str(s).replace("|", r"\|").replace("\n", " ")  # noqa: E731
     out = ["| " + " | ".join(map(esc, headers)) + " |", "|" + "---|" * len(headers)]
     out += ["| " + " | ".join(esc(c) for c in r) + " |" for r in rows]

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .paper import PAPER_VALUES, source_label
+from .tableshape import check_rows
 
 __all__ = [
     "Column",
@@ -377,8 +378,14 @@ class Table:
             return f"{v:.{self.digits}g}"
         return str(v)
 
+    def check(self) -> None:
+        """Raise :class:`reports.tableshape.TableShapeError` unless every row has the
+        header's column count (each renderer checks first)."""
+        check_rows(self.headers, self.rows, self.title)
+
     def to_markdown(self) -> str:
         """GitHub-flavoured Markdown, with the title as a heading and the notes below."""
+        self.check()
         esc = lambda s: s.replace("|", r"\|")  # noqa: E731
         lines = [
             f"### {self.title}",
@@ -393,6 +400,7 @@ class Table:
 
     def to_csv(self) -> str:
         """CSV with full-precision numbers (empty cell for missing), headers with units."""
+        self.check()
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(self.headers)
@@ -409,6 +417,7 @@ class Table:
 
     def to_latex(self, label: str | None = None) -> str:
         """A LaTeX ``table`` with booktabs rules (``\\usepackage{booktabs}``)."""
+        self.check()
         align = "".join("r" if self._numeric(j) else "l" for j in range(len(self.headers)))
         out = [r"\begin{table}[t]", r"\centering", rf"\caption{{{_tex(self.title)}}}"]
         if label:
