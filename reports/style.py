@@ -3,14 +3,16 @@
 IEEE Transactions columns are 3.5 in (single) and 7.16 in (double) wide; figures are made at
 those widths so that their fonts print at the size they are set to (8 pt text, 7 pt ticks).
 Colours come from a colour-blind-safe palette (Okabe-Ito); a label keeps its colour across every
-figure of a report: known controller names get fixed colours, any other label gets the next
-free colour in the order it was first asked for.
+figure and every report: the built-in controller families get fixed colours, any other label a
+colour chosen by a hash of the label (:func:`home_color`).
 """
 
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator
+import re
+import zlib
+from collections.abc import Iterable, Iterator
 
 import matplotlib as mpl
 import numpy as np
@@ -20,6 +22,7 @@ __all__ = [
     "DOUBLE",
     "RC",
     "Palette",
+    "home_color",
     "style",
     "figsize",
     "decimate",
@@ -88,8 +91,20 @@ _EXTRA = (
     "#888888",
 )
 _COLORS = _OKABE_ITO + _EXTRA
-#: Fixed colours for the controllers the study compares (matched on the label's prefix).
-_KNOWN = {"envelope": "#0072B2", "mpc": "#D55E00", "pd": "#009E73"}
+#: Fixed colours of the built-in controller families, by label (case-insensitive; a label
+#: ``ENV`` and ``envelope`` are the same family). A label that is a family's name, or its name
+#: and a space or ``(`` (``envelope (printed 19)``), gets the family's colour in every report.
+_KNOWN = {
+    "env": "#0072B2",
+    "envelope": "#0072B2",
+    "mpc": "#D55E00",
+    "tmpc": "#009E73",
+    "nmpc": "#CC79A7",
+    "pid": "#E69F00",
+    "lqr": "#56B4E9",
+    "pd": "#882255",
+}
+_FAMILY_COLORS = frozenset(_KNOWN.values())
 
 TARGET_STYLE = {"color": "black", "linestyle": "--", "linewidth": 0.9}
 LIMIT_STYLE = {"color": "#444444", "linestyle": ":", "linewidth": 1.0}
@@ -101,29 +116,59 @@ SHADE_ALPHA = 0.22
 MAX_SERIES = 6
 
 
-class Palette:
-    """Colour per controller label, stable within one palette (one report).
+def _family(label: str) -> str | None:
+    """The built-in family a label names (``"ENV"``, ``"envelope (printed 19)"`` ...), or None
+    (``"ENV-2ms"`` is a label of its own)."""
+    head = re.split(r"[ (]", label.strip().lower(), maxsplit=1)[0]
+    return head if head in _KNOWN else None
 
-    Labels starting with a known controller name (``envelope``, ``mpc``, ``pd``) get that
-    controller's colour the first time; a second label with the same prefix (two MPC tunings)
-    and any other label get the next unused palette colour (18 distinct colours, then they
-    repeat).
+
+def home_color(label: str) -> str:
+    """The colour ``label`` asks for, whatever else a report shows: its family's fixed colour
+    (:data:`_KNOWN`), else a colour chosen by a hash of the label (stable across runs and
+    machines: ``zlib.crc32``, not Python's salted ``hash``) among the colours no family holds."""
+    return _probe_order(label)[0]
+
+
+def _probe_order(label: str) -> list[str]:
+    """Every palette colour in the order ``label`` takes them: its home colour first, then the
+    colours no family holds (cyclically after it), then the families' colours."""
+    fam = _family(label)
+    free = [c for c in _COLORS if c not in _FAMILY_COLORS]
+    i = zlib.crc32(label.encode("utf-8")) % len(free)
+    ring = free[i:] + free[:i] + [c for c in _COLORS if c in _FAMILY_COLORS]
+    return [_KNOWN[fam], *ring] if fam is not None else ring
+
+
+class Palette:
+    """Colour per controller label, the same in every report.
+
+    A label gets its :func:`home_color` (a built-in family's fixed colour, else one chosen by
+    a hash of the label), so ENV is blue in every study whatever its other controllers. Only
+    when two labels of one palette ask for the same colour does the later one (in sorted
+    order, for the labels given to the constructor) take the next free colour after it (18
+    distinct colours, then they repeat).
+
+    Parameters
+    ----------
+    labels : iterable of str, optional
+        Every label the report will show; given here, the colours do not depend on the order
+        in which figures ask for them.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, labels: Iterable[str] = ()) -> None:
         self._colors: dict[str, str] = {}
+        for label in sorted(set(labels), key=lambda s: (_family(s) is None, s)):
+            self(label)
 
     def __call__(self, label: str) -> str:
         if label in self._colors:
             return self._colors[label]
         used = set(self._colors.values())
-        key = label.lower()
-        color = next(
-            (c for name, c in _KNOWN.items() if key.startswith(name) and c not in used), None
-        )
-        if color is None:
-            free = [c for c in _COLORS if c not in used]
-            color = free[0] if free else _COLORS[len(self._colors) % len(_COLORS)]
+        order = _probe_order(label)
+        color = next((c for c in order if c not in used), None)
+        if color is None:  # every colour taken: they repeat
+            color = order[len(self._colors) % len(order)]
         self._colors[label] = color
         return color
 
