@@ -62,6 +62,7 @@ from study.core.record import Record, RecordError  # noqa: E402
 from study.core.resultsio import ResultsError, read_manifest, read_resolved_config  # noqa: E402
 
 from . import claims as C  # noqa: E402
+from .applies import applies_to, cell_text  # noqa: E402
 from .document import Document, atomic_write, compile_pdf  # noqa: E402
 from .style import Palette  # noqa: E402
 from .summary import summarise  # noqa: E402
@@ -642,7 +643,8 @@ def _robustness_jobs(config, rows, panels, results_dir) -> list[FigJob]:
         jobs.append(FigJob(
             f"robustness_{m}", f"{RB.metric_label(m)} against each effect's level (off: the "
             "ideal rig), one line per controller; a cross is a run that stopped (diverged, "
-            "hit the tension floor) at what it measured until then.", "glance", "robustness",
+            "hit the tension floor) at what it measured until then." + _na_note(rows, m),
+            "glance", "robustness",
             {"rows": [dict(r) for r in rows], "metric": m, "families": fams},
         ))  # fmt: skip
     drive: dict[str, dict[str, str]] = {}  # per case and rig (not the panels: capped)
@@ -658,6 +660,16 @@ def _robustness_jobs(config, rows, panels, results_dir) -> list[FigJob]:
             "torque) as the winches delivered it.", "paper", "torque_index", {"runs": runs},
         ))  # fmt: skip
     return jobs
+
+
+def _na_note(rows, col: str) -> str:
+    """A caption's note naming the controllers a metric does not apply to ("" if none)."""
+    need = applies_to(col)
+    if need is None:
+        return ""
+    has = {str(r.get("label")) for r in rows if not math.isnan(_f(r.get(col)))}
+    na = [lab for lab in dict.fromkeys(str(r.get("label")) for r in rows) if lab not in has]
+    return f" n/a (no line) for {', '.join(na)}: the metric needs {need}." if na else ""
 
 
 def _lab(r: Mapping, roles) -> str:
@@ -1786,11 +1798,7 @@ def panel_results_table(ctx: _Context, pname: str, prows: list) -> tuple[list, l
                 v *= 1e3
             elif C.metric_unit(c) == "m":
                 v *= 1e3
-            cells.append(
-                "never"
-                if c.startswith("settle") and math.isnan(v)
-                else ("-" if math.isnan(v) else f"{v:.4g}")
-            )
+            cells.append(cell_text(c, v, cells[2]))
         out.append(cells)
     return headers, out
 

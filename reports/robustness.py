@@ -275,7 +275,10 @@ def plot_robustness(
             ax.set_ylabel(metric_label(metric), fontsize=6.5)
             ax.ticklabel_format(axis="y", useOffset=False, style="plain")
             ax.set_title(f"({chr(97 + k)})", loc="left", fontsize=6.5)
-        handles = [Line2D([], [], color=palette(lab), lw=1.1, label=lab) for lab in labels]
+        # Only the controllers drawn: a metric that does not apply to a controller (an
+        # envelope metric of one without an envelope) has no line of it, nor a key.
+        shown = [lab for lab in labels if any(k[1] == lab for k in points)]
+        handles = [Line2D([], [], color=palette(lab), lw=1.1, label=lab) for lab in shown]
         if len(settings) > 1:
             handles += [
                 Line2D([], [], color="#444444", ls=dash[s], lw=1.1, label=_short(s))

@@ -137,8 +137,13 @@ def test_tension_effort_envelope_and_solve_time():
     assert m["solve_median"] == pytest.approx(np.median(solve))
 
 
-def test_no_violation_signal_counts_zero_and_empty_record_is_nan():
-    assert run_metrics(record(np.zeros(10)))["env_violations"] == 0
+def test_envelope_metrics_do_not_apply_without_an_envelope_and_empty_record_is_nan():
+    rec = record(np.zeros(10))
+    rec = Record(
+        {k: v for k, v in rec.arrays.items() if not k.startswith("env_")}, "ok", "", rec.meta
+    )
+    m = run_metrics(rec)  # a controller that keeps no envelope (no env_lower/env_upper)
+    assert np.isnan(m["env_violations"]) and np.isnan(m["env_outside_time"])
     m = run_metrics(record(np.zeros((0, 1))))
     assert np.isnan(m["max_err_z"]) and m["t_end"] == 0.0
 

@@ -24,10 +24,12 @@ settle_<d>           s       when |x_d - xd_d| is back within its band for good:
                              compares any two controllers on the same reference
 unreachable_time     s       time the actuator could not realise the (boxed) command
 env_violations       -       control steps whose ``sig_violation`` signal is non-zero (the
-                             controller's own count; 0 if it emits none); and per DOF,
+                             controller's own count; empty, not 0, for a controller that
+                             keeps no envelope and so emits none); and per DOF,
                              ``env_violations_<d>``, when the signal has one entry per DOF
 env_outside_time     s       time the error was outside a finite recorded envelope
-                             ``[env_lower, env_upper]`` (0 without an envelope)
+                             ``[env_lower, env_upper]`` (empty without an envelope: the
+                             metric does not apply, the report shows n/a)
 tension_max_<j>      N       max tension of cable j
 tension_mean_<j>     N       mean tension of cable j
 tension_rate_max     N/s     max |dF/dt| over all cables (first differences on the plant grid)
@@ -205,7 +207,9 @@ def run_metrics(
     out["unreachable_time"] = float(np.asarray(rec.unreachable, bool).sum() * dt)
 
     viol = rec.arrays.get("sig_violation")
-    if viol is None or viol.size == 0:
+    if viol is None:  # a controller that keeps no envelope: the count does not apply
+        out["env_violations"] = np.nan
+    elif viol.size == 0:
         out["env_violations"] = 0.0
     else:
         v = np.asarray(viol, float).reshape(len(viol), -1)
@@ -215,8 +219,8 @@ def run_metrics(
             for i, d in enumerate(names):
                 out[f"env_violations_{d}"] = float(np.count_nonzero(hit[:, i]))
     lo, hi = rec.arrays.get("env_lower"), rec.arrays.get("env_upper")
-    if lo is None or hi is None:  # a controller without an envelope
-        out["env_outside_time"] = 0.0
+    if lo is None or hi is None:  # a controller without an envelope: does not apply
+        out["env_outside_time"] = np.nan
     else:
         with np.errstate(invalid="ignore"):
             outside = (np.isfinite(lo) & (e < lo)) | (np.isfinite(hi) & (e > hi))
