@@ -134,9 +134,15 @@ class Document:
             f"}}) <{label_id(name)}>\n{note}\n"
         )
 
-    def raw_block(self, s: str, size: str = "6.5pt") -> None:
-        """Monospaced text (e.g. the resolved config), exactly as given."""
-        self.parts.append(f"#block(text(size: {size}, raw({lit_block(s)}, block: true)))\n\n")
+    def raw_block(self, s: str, size: str = "7pt") -> None:
+        """Monospaced text (e.g. the resolved config), exactly as given, at ``size`` itself
+        (Typst sets raw text at 0.8 em: a show rule sizes it absolutely) and at least
+        :data:`MIN_TEXT_PT`; a line too long for the page wraps (Typst breaks it at a space)."""
+        if _pt(size) < MIN_TEXT_PT:
+            raise ValueError(f"raw_block: {size} is below the report's {MIN_TEXT_PT:g} pt minimum")
+        self.parts.append(
+            f"#block({{ show raw: set text(size: {size}); raw({lit_block(s)}, block: true) }})\n\n"
+        )
 
     def pagebreak(self) -> None:
         self.parts.append("#pagebreak()\n")
@@ -155,6 +161,18 @@ class Document:
             "#outline(depth: 2)\n\n"
         )
         return head + "".join(self.parts)
+
+
+#: The smallest text a report prints, pt (tables, notes, the config appendix).
+MIN_TEXT_PT = 7.0
+
+
+def _pt(size: str) -> float:
+    """A Typst length in pt (``"7pt"``, ``"7.5pt"``) as a number."""
+    m = re.fullmatch(r"\s*([0-9.]+)\s*pt\s*", str(size))
+    if not m:
+        raise ValueError(f"text size {size!r}: give it in pt (e.g. '7pt')")
+    return float(m.group(1))
 
 
 def lit_block(s: str) -> str:

@@ -64,6 +64,14 @@ from study.core.resultsio import ResultsError, read_manifest, read_resolved_conf
 from . import claims as C  # noqa: E402
 from .applies import applies_to, cell_text  # noqa: E402
 from .document import Document, atomic_write, compile_pdf  # noqa: E402
+from .outputs import write_outputs  # noqa: E402
+from .studyfacts import (  # noqa: E402
+    LIMIT_KINDS,
+    binding_words,
+    case_scenarios,
+    is_paper_study,
+    limit_kinds,
+)
 from .style import Palette  # noqa: E402
 from .summary import summarise  # noqa: E402
 from .tables import Table, classify_columns, paper_table, read_summary, results_tables  # noqa: E402
@@ -423,6 +431,7 @@ def make_report(
         claims,
         band_angle,
         picks=picks,
+        limits=limit_kinds(config),
     )
     grid_jobs = _grid_jobs(config, rows, roles, err_col, results_dir)
     jobs_list = _robustness_jobs(config, rows, panels, results_dir) + grid_jobs + jobs_list
@@ -476,6 +485,7 @@ def make_report(
     gifs = _gifs(out, panels, _load(results_dir, panels)[0]) if gif else []
     atomic_write(out / "contents.json", json.dumps(contents, indent=1) + "\n")
     atomic_write(out / "index.md", _index(ctx, gifs))
+    write_outputs(out, _written(ctx, gifs, pdf_path))
     say(f"made in {time.perf_counter() - t0:.1f} s")  # the caller prints the path
     return pdf_path
 
@@ -662,6 +672,17 @@ def _robustness_jobs(config, rows, panels, results_dir) -> list[FigJob]:
     return jobs
 
 
+def _has_envelope(row: Mapping) -> bool:
+    """Whether a run kept an envelope (its envelope metric applies: a number, not empty)."""
+    return _is_num(row.get("env_outside_time"))
+
+
+def _binds_clause(limits: Sequence[str]) -> str:
+    """ " and the intervals <a limit of the study's kinds binds>" ("" for a study without)."""
+    words = binding_words(limits)
+    return f" and the intervals {words}" if words else ""
+
+
 def _na_note(rows, col: str) -> str:
     """A caption's note naming the controllers a metric does not apply to ("" if none)."""
     need = applies_to(col)
@@ -736,7 +757,10 @@ def _plan(
     band_angle=BAND_ANGLE,
     *,
     picks: Mapping[str, Sequence[str]] | None = None,
+    limits: Sequence[str] = LIMIT_KINDS,
 ) -> list[FigJob]:
+    """The figures of the report, in order; ``limits`` are the limit kinds the study sets
+    (:func:`reports.studyfacts.limit_kinds`): the captions name only those."""
     jobs: list[FigJob] = []
     metrics = _glance_metrics(err_col, settle_col)
     runs_dir = results_dir / "runs"
@@ -808,9 +832,10 @@ def _plan(
         jobs.append(
             FigJob(
                 f"compare_{_slug(pname)}",
-                f"{_title(pname)}: trajectories against the target, with the envelope band of "
-                f"{ref} (left), and tracking errors with the instants each is back within the "
-                f"{words} band and the intervals its force is on a bound (right), "
+                f"{_title(pname)}: trajectories against the target"
+                + (f", with the envelope band of {ref}" if _has_envelope(labels[ref]) else "")
+                + f" (left), and tracking errors with the instants each is back within the "
+                f"{words} band" + _binds_clause(limits) + f" (right), "
                 f"{', '.join(group)}.{shown}" + _unfinished({g: labels[g] for g in group}, roles),
                 "paper",
                 "compare",
@@ -833,8 +858,9 @@ def _plan(
         jobs.append(
             FigJob(
                 f"control_input_{_slug(pname)}",
-                f"{_title(pname)}: generalised force delivered (and commanded, where it differs) "
-                f"against the box, {', '.join(group)}.",
+                f"{_title(pname)}: generalised force delivered (and commanded, where it differs)"
+                + (" against the box" if "box" in limits else "")
+                + f", {', '.join(group)}.",
                 "appendix",
                 "control_input",
                 {"runs": {lab: path(labels[lab]) for lab in group}},
@@ -1495,6 +1521,21 @@ def _gifs(out: Path, panels, records) -> list[Path]:
     return paths
 
 
+def _written(ctx, gifs, pdf_path: Path) -> list[Path]:
+    """Every file this report wrote: the figures drawn (each format), the tables, the
+    animations, the PDF and its source, the web view."""
+    out = pdf_path.parent
+    figs = [
+        out / "figures" / f"{j.name}.{fmt}"
+        for j in ctx.figs
+        if j.number not in ctx.failed
+        for fmt in ("svg", *ctx.formats)
+    ]
+    tabs = [out / "tables" / f"{s}.{ext}" for s, _ in ctx.tables for ext in ("md", "csv", "tex")]
+    own = [pdf_path, pdf_path.with_suffix(".typ"), out / "index.md", out / "contents.json"]
+    return [*own, *figs, *tabs, *gifs]
+
+
 # ---------------------------------------------------------------------------- the document
 @dataclass
 class _Context:
@@ -1650,13 +1691,6 @@ def _effects_text(effects) -> str:
     return "; ".join(out) or "none"
 
 
-def _set(doc: dict, path: str, value) -> None:
-    keys = path.split(".")
-    for k in keys[:-1]:
-        doc = doc.setdefault(k, {}) if isinstance(doc.get(k), dict) or k not in doc else doc[k]
-    doc[keys[-1]] = value
-
-
 #: Column widths of the case table, by header (a column the study lacks drops its width).
 CASE_WIDTHS = {
     "case": "1fr",
@@ -1673,33 +1707,12 @@ CASE_WIDTHS = {
 
 def case_table(config: Mapping) -> tuple[list[str], list[list[str]]]:
     """One line per case: rig, box (N), headroom above the weight (N), the tension limit and
-    the realism effects (when a case has them), reference, duration, hold; the long values
-    (references, boxes) appear here once, named by the case label."""
-    import copy
-
-    scen = config.get("scenario") or {}
-    cases = ((config.get("sweep") or {}).get("cases")) or [{"label": "(the scenario)", "set": {}}]
-    headers = [
-        "case",
-        "rig",
-        "box on the generalised force (N)",
-        "headroom (N)",
-        "tension limit",
-        "effects",
-        "reference (per DOF)",
-        "duration (s)",
-        "hold",
-    ]
+    the realism effects, reference, duration, hold; the long values (references, boxes)
+    appear here once, named by the case label. A column no case has a value of (a box, a
+    tension limit, effects) is left out."""
+    headers = list(CASE_WIDTHS)
     out = []
-    for c in cases:
-        s = copy.deepcopy(dict(scen))
-        for k, v in (c.get("set") or {}).items():
-            if ":" in k:
-                continue
-            if k == "limits.box":
-                s.setdefault("limits", {})["box"] = v
-            else:
-                _set(s, k, v)
+    for label, s in case_scenarios(config):
         rig = s.get("rig")
         rig = rig.get("preset", "custom") if isinstance(rig, Mapping) else str(rig)
         box = (s.get("limits") or {}).get("box")
@@ -1710,7 +1723,7 @@ def case_table(config: Mapping) -> tuple[list[str], list[list[str]]]:
                 head = f"{up[-1] - _weight(rig):+.3g}"
         out.append(
             [
-                str(c.get("label")),
+                label,
                 rig,
                 _box_text(box),
                 head,
@@ -1721,9 +1734,9 @@ def case_table(config: Mapping) -> tuple[list[str], list[list[str]]]:
                 str(s.get("hold", "tension")),
             ]
         )
-    # The tension-limit and effects columns only when some case has one (the table's width).
-    for col in (5, 4):
-        if all(row[col] == "none" for row in out):
+    empty = {2: "none", 3: "-", 4: "none", 5: "none"}  # what a column without a value says
+    for col in sorted(empty, reverse=True):
+        if all(row[col] == empty[col] for row in out):
             del headers[col]
             for row in out:
                 del row[col]
@@ -1885,7 +1898,12 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
         doc.ref("tab-cases"),
         ", the controllers as in ",
         doc.ref("tab-controllers"),
-        ". Headroom: the box's upper bound on the last DOF minus the weight m g.",
+        "."
+        + (
+            " Headroom: the box's upper bound on the last DOF minus the weight m g."
+            if "headroom (N)" in h
+            else ""
+        ),
         raw=[False, True, False, True, False],
     )
     add_table(
@@ -1928,11 +1946,14 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
         )
     for j in figs["glance"]:
         add_fig(j)
-    doc.heading("Paper-style figures", label="sec-paper")
-    contents.append({"kind": "section", "name": "paper", "title": "Paper-style figures"})
+    paper = is_paper_study(cfg)
+    title = "Paper-style figures" if paper else "Trajectories and tensions"
+    doc.heading(title, label="sec-paper")
+    contents.append({"kind": "section", "name": "paper", "title": title})
     doc.para(
-        "The analogues of the paper's Figs. 13-15: per case the trajectories and errors "
-        "of the reference controller and the first others, and their cable tensions."
+        ("The analogues of the paper's Figs. 13-15: per" if paper else "Per")
+        + " case the trajectories and errors of the reference controller and the first "
+        "others, and their cable tensions."
     )
     for j in figs["paper"]:
         add_fig(j)
@@ -2014,7 +2035,10 @@ def _index(ctx: _Context, gifs) -> str:
     n = 0
     for sec, title in (
         ("glance", "Results at a glance"),
-        ("paper", "Paper-style figures"),
+        (
+            "paper",
+            "Paper-style figures" if is_paper_study(ctx.config) else "Trajectories and tensions",
+        ),
         ("appendix", "Appendix: per-run figures"),
     ):
         out += [f"## {title}", ""]

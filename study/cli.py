@@ -212,6 +212,7 @@ def _print_ending(results, pdf: Path | None, resolved=None) -> None:
     print(f"summary: {results.out / 'summary.csv'}")
     if pdf is not None:
         print(f"report:  {pdf}")
+        _print_outputs(pdf)
 
 
 def _dof_units(results) -> dict[str, str]:
@@ -239,8 +240,17 @@ def _cmd_report(args) -> int:
         formats=args.formats,
         progress=sys.stderr.isatty(),
     )
-    print(f"report: {pdf}")
+    print(f"report:  {pdf}")
+    _print_outputs(pdf)
     return 0
+
+
+def _print_outputs(pdf: Path) -> None:
+    """Where every file of the report went: a line per folder, its count per format."""
+    from reports.outputs import output_lines
+
+    for line in output_lines(Path(pdf).parent):
+        print(f"  {line}")
 
 
 def _cmd_plot(args) -> int:

@@ -344,10 +344,15 @@ def test_report_formats_and_progress(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
     assert main(["report", str(out), "--formats", "svg,png,pdf"]) == 0
     captured = capsys.readouterr()
-    assert captured.out.strip() == f"report: {out / 'report' / 'report.pdf'}"
+    lines = captured.out.strip().splitlines()
+    assert lines[0] == f"report:  {out / 'report' / 'report.pdf'}"
     assert "report: typesetting" in captured.err and "figures" in captured.err
     figs = out / "report" / "figures"
     svgs = sorted(p.stem for p in figs.glob("*.svg"))
+    # where every output went: the figures' folder, its count per format; the tables' folder
+    n = len(svgs)
+    assert f"  figures: {figs}/ ({n} pdf, {n} png, {n} svg)" in lines
+    assert any(ln.startswith(f"  tables:  {out / 'report' / 'tables'}/ (") for ln in lines)
     assert svgs and svgs == sorted(p.stem for p in figs.glob("*.png"))
     assert svgs == sorted(p.stem for p in figs.glob("*.pdf"))
     assert all(p.read_bytes().startswith(b"\x89PNG") for p in figs.glob("*.png"))
