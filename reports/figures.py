@@ -1382,9 +1382,35 @@ def timed_per_step(rec: Record) -> bool | None:
 
 # ---------------------------------------------------------------------------- the rig
 def _planar(rec: Record, p: np.ndarray) -> np.ndarray:
-    """(K, n_dof) positions as (K, 2) points (x, z); a 1-DOF rig moves along z at x = 0."""
+    """(K, n_dof) positions of a point-mass rig as (K, 2) points (x, z); a 1-DOF rig moves
+    along z at x = 0. A rig of another dimension is no plane's: an error, never a line (a
+    rigid rig is drawn in 3-D, :func:`reports.spatial.draw_record_rigs`)."""
     p = np.atleast_2d(p)
-    return p if p.shape[1] == 2 else np.column_stack((np.zeros(len(p)), p[:, 0]))
+    if p.shape[1] == 2:
+        return p
+    if p.shape[1] == 1:
+        return np.column_stack((np.zeros(len(p)), p[:, 0]))
+    raise ValueError(f"a rig of {p.shape[1]} DOF is not drawn in a plane (only 1 or 2 DOF)")
+
+
+def _is_rigid(rec: Record) -> bool:
+    """Whether ``rec`` is a run of a rigid (spatial) platform, drawn in 3-D."""
+    return (((rec.meta or {}).get("rig")) or {}).get("kind") == "rigid"
+
+
+def _rig_panel(fig: Figure, ax: Axes, recs, palette, snapshots: int, name: str) -> Axes:
+    """Draw one rig of :func:`plot_rigs` on ``ax`` (a planar rig) or on a 3-D axes put in its
+    place (a rigid rig); returns the axes drawn on."""
+    if not _is_rigid(next(iter(recs.values()))):
+        plot_rig(recs, ax=ax, palette=palette, snapshots=snapshots, title=name, legend=False)
+        return ax
+    from .spatial import draw_record_rigs
+
+    spec = ax.get_subplotspec()
+    ax.remove()
+    ax3 = fig.add_subplot(spec, projection="3d")
+    draw_record_rigs(ax3, recs, palette, title=name)
+    return ax3
 
 
 def _anchors(rec: Record) -> np.ndarray:
@@ -1537,15 +1563,16 @@ def plot_rigs(
         axes = fig.subplots(nrows, ncols, squeeze=False)
         for j in range(nrows * ncols, n, -1):
             fig.delaxes(axes.flat[j - 1])
+        drawn = []
         for ax, (name, recs) in zip(axes.flat, groups.items(), strict=False):
             recs = _as_mapping(recs)
-            plot_rig(recs, ax=ax, palette=palette, snapshots=snapshots, title=name, legend=False)
+            drawn.append(_rig_panel(fig, ax, recs, palette, snapshots, name))
             for label in recs:
                 key.controller(label, palette(label))
         key.target()
         key.style("cables", _proxy_line(color="#777777", linewidth=0.6))
         key.style("anchors", _proxy_line(color="black", marker="^", linestyle="none"))
-        _panel_labels([ax for ax in axes.flat if ax in fig.axes])
+        _panel_labels(drawn)
         if title:
             fig.suptitle(title)
         key.draw(fig, loc="outside lower center")

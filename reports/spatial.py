@@ -91,12 +91,12 @@ def _error_label(name: str) -> str:
 class _RigArtists:
     """The moving artists of one drawn rig (cables, platform, attachment points)."""
 
-    def __init__(self, ax, rig, pose: np.ndarray) -> None:
+    def __init__(self, ax, rig, pose: np.ndarray, cable_color: str = _CABLE) -> None:
         self.rig = rig
         B = rig.attachment_points(pose)
         A = rig.anchors
         self.cables = [
-            ax.plot(*np.column_stack((A[j], B[j])), color=_CABLE, lw=0.8, gid="cable")[0]
+            ax.plot(*np.column_stack((A[j], B[j])), color=cable_color, lw=0.8, gid="cable")[0]
             for j in range(rig.n_cables)
         ]
         self.body = Poly3DCollection(
@@ -118,7 +118,15 @@ class _RigArtists:
         return [*self.cables, self.body, self.points]
 
 
-def draw_rig(ax, rig, pose: np.ndarray, path: np.ndarray | None = None) -> _RigArtists:
+def draw_rig(
+    ax,
+    rig,
+    pose: np.ndarray,
+    path: np.ndarray | None = None,
+    *,
+    cable_color: str = _CABLE,
+    anchor_marker: str = "s",
+) -> _RigArtists:
     """Draw ``rig`` at ``pose`` (6,) on a 3-D axes: frame, anchors, cables, platform, path.
 
     Parameters
@@ -128,14 +136,17 @@ def draw_rig(ax, rig, pose: np.ndarray, path: np.ndarray | None = None) -> _RigA
     pose : (6,) array, m and rad
     path : (K, 3) or (K, 6) array, optional
         Positions (m) of the centre of mass to draw as a line.
+    cable_color, anchor_marker : str
+        How the cables and anchors look (a figure with controllers' paths draws the cables
+        grey, not in a controller's colour).
     """
     A = rig.anchors
     lo = np.minimum(A.min(axis=0), rig.frame_lower)
     hi = np.maximum(A.max(axis=0), rig.frame_upper)
     for e in _box_edges(rig.frame_lower, rig.frame_upper):
         ax.plot(*e.T, color="0.6", lw=0.5, ls="--", gid="frame")
-    ax.plot(*A.T, "s", color="k", ms=3, gid="anchor")
-    art = _RigArtists(ax, rig, pose)
+    ax.plot(*A.T, anchor_marker, color="k", ms=3, gid="anchor")
+    art = _RigArtists(ax, rig, pose, cable_color)
     if path is not None:
         P = np.asarray(path)[:, :3]
         ax.plot(*P.T, color=_PATH, lw=1.0, gid="path")
@@ -272,10 +283,9 @@ def workspace_figure(rig, grid, title: str | None = None) -> Figure:
     return fig
 
 
-def record_rig_figure(record, title: str | None = None) -> Figure:
-    """The 3-D rig drawing of a rigid-platform run (:class:`study.core.record.Record`): the rig
-    rebuilt from the record's ``meta["rig"]`` at the run's last pose, with the centre of mass's
-    path over the run (what :func:`reports.figures.plot_rig` draws for a rigid rig)."""
+def rig_of_record(record):
+    """The :class:`plants.RigidRig` of a rigid-platform run, rebuilt from its record's
+    ``meta["rig"]``."""
     from plants.rigid import RigidRig
 
     d = dict(record.meta["rig"])
@@ -283,6 +293,52 @@ def record_rig_figure(record, title: str | None = None) -> Figure:
     kw = {k: d[k] for k in (*keep, "frame_upper", "tension_min", "preload") if k in d}
     if "dof_names" in d:
         kw["dof_names"] = tuple(d["dof_names"])
-    rig = RigidRig(**kw)
+    return RigidRig(**kw)
+
+
+def record_rig_figure(record, title: str | None = None) -> Figure:
+    """The 3-D rig drawing of a rigid-platform run (:class:`study.core.record.Record`): the rig
+    rebuilt from the record's ``meta["rig"]`` at the run's last pose, with the centre of mass's
+    path over the run (what :func:`reports.figures.plot_rig` draws for a rigid rig)."""
     x = np.asarray(record.x)
-    return rig_figure(rig, x[-1], path=x[:, :3], title=title)
+    return rig_figure(rig_of_record(record), x[-1], path=x[:, :3], title=title)
+
+
+def draw_record_rigs(ax, records, palette, title: str = "") -> None:
+    """One panel of :func:`reports.figures.plot_rigs` for a spatial rig, in 3-D: the frame,
+    the anchors, the cables (grey) and the platform of the first run at its last pose, the
+    target path (dashed) and every run's centre-of-mass path in its controller's colour.
+
+    Parameters
+    ----------
+    ax : mpl_toolkits.mplot3d.Axes3D
+    records : mapping label -> Record
+        Runs of one rigid rig.
+    palette : reports.style.Palette
+    title : str
+    """
+    first = next(iter(records.values()))
+    x = np.asarray(first.x)
+    rig = rig_of_record(first)
+    art = draw_rig(ax, rig, x[-1], cable_color="#777777", anchor_marker="^")
+    # The platform in greys: no controller's colour on what is not its data.
+    art.body.set_facecolor("#BBBBBB")
+    art.body.set_edgecolor("#777777")
+    art.body.set_alpha(0.35)
+    art.points.set_color("#555555")
+    lo = np.minimum(rig.anchors.min(axis=0), rig.frame_lower)
+    hi = np.maximum(rig.anchors.max(axis=0), rig.frame_upper)
+    ax._min_span = {"x": float(hi[0] - lo[0]), "y": float(hi[1] - lo[1])}  # the rig's extent
+    sl = decimate(len(x))
+    xd = np.asarray(first.xd)[sl, :3]
+    ax.plot(*xd.T, **{**TARGET_STYLE, "gid": "target"}, label="target")
+    for label, rec in records.items():
+        p = np.asarray(rec.x)[decimate(len(rec.x)), :3]
+        ax.plot(*p.T, color=palette(label), lw=1.0, gid="path", label=label)
+    from matplotlib.ticker import MaxNLocator
+
+    ax.tick_params(labelsize=5.5, pad=0)
+    for axis in ("x", "y", "z"):
+        getattr(ax, f"{axis}axis").set_major_locator(MaxNLocator(4))
+        getattr(ax, f"set_{axis}label")(f"{axis} (m)", fontsize=6, labelpad=3)
+    ax.set_title(title, loc="left", pad=2)

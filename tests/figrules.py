@@ -79,6 +79,9 @@ ALLOWED_COLORS = {
 }
 # Lines that are not data series: guides drawn by the figure functions.
 _GUIDES = {"target", "limit", "recovery", "reference", "cable", "guide", "clip-marker", "zero"}
+# The drawing of a rig in 3-D (reports/spatial.py): its frame, anchors and platform's
+# attachment points are the rig, not data series.
+_GUIDES |= {"frame", "anchor", "attachment"}
 _KEY_PATH = re.compile(r"\b[a-z][a-z0-9_]*\.[a-z][a-z0-9_]*\.[a-z0-9_\[\]]+")
 _PANEL = re.compile(r"^\(([a-z])\)")
 
