@@ -157,11 +157,21 @@ class Document:
             '#set heading(numbering: "1.1")\n'
             "#show figure.where(kind: table): set figure.caption(position: top)\n"
             "#show figure: set block(breakable: false)\n"
+            f"{KEEP_WITH_NEXT}\n"
             f'#align(center)[#text(size: 17pt, weight: "bold", {lit(self.title)})\n\n{sub}{meta}]\n'
             "#outline(depth: 2)\n\n"
         )
         return head + "".join(self.parts)
 
+
+#: No heading alone at a page foot: a heading takes the page only with room under it for
+#: :data:`HEADING_ROOM` of what follows (else it starts the next page), and sticks to the
+#: block after it (a figure, a table).
+HEADING_ROOM = "6em"
+KEEP_WITH_NEXT = (
+    f"#show heading: it => block(breakable: false, sticky: true, {{ it; v({HEADING_ROOM}) }})"
+    f" + v(-{HEADING_ROOM})"
+)
 
 #: The smallest text a report prints, pt (tables, notes, the config appendix).
 MIN_TEXT_PT = 7.0

@@ -1696,7 +1696,7 @@ CASE_WIDTHS = {
     "case": "1fr",
     "rig": "0.8fr",
     "box on the generalised force (N)": "1.5fr",
-    "headroom (N)": "0.6fr",
+    "headroom (N)": "0.8fr",
     "tension limit": "1.2fr",
     "effects": "2fr",
     "reference (per DOF)": "2.4fr",
@@ -1993,7 +1993,7 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
     doc.heading("Resolved configuration", label="sec-app-config")
     contents.append({"kind": "section", "name": "config", "title": "Resolved configuration"})
     doc.raw_block(
-        yaml.dump(cfg, Dumper=_NoAliases, sort_keys=False, default_flow_style=None, width=110)
+        yaml.dump(cfg, Dumper=_NoAliases, sort_keys=False, default_flow_style=None, width=100)
         if cfg
         else "(no config.resolved.yaml in the results folder)"
     )
