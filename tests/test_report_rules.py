@@ -213,7 +213,7 @@ def test_no_text_below_7_pt_the_config_appendix_included(built):
 
 
 # ---------------------------------------------------------------------------- headings
-@pytest.mark.parametrize("fill", [600, 640, 670, 700])
+@pytest.mark.parametrize("fill", [600, 650, 670, 680, 690, 700])
 def test_no_heading_alone_at_a_page_foot(tmp_path, fill):
     """Filler of ``fill`` pt, then a heading and a long raw block: the heading's page also
     holds the block's first lines (or the heading starts the next page)."""
@@ -225,7 +225,7 @@ def test_no_heading_alone_at_a_page_foot(tmp_path, fill):
     pdf = R.compile_pdf(doc.source(), tmp_path, tmp_path / "t.pdf")
     pages = [p.extract_text() for p in pypdf.PdfReader(pdf).pages]
     (at,) = [i for i, t in enumerate(pages) if "Resolved configuration" in t and i > 0]
-    assert "line-04" in pages[at], f"heading alone at the foot of page {at + 1}"
+    assert "line-05" in pages[at], f"heading alone at the foot of page {at + 1}"
 
 
 # ---------------------------------------------------------------------------- rigs
