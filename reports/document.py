@@ -11,11 +11,13 @@ files next to the source; numbered captions and cross-references are Typst's own
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from study.core.resultsio import atomic_write as _atomic_write
+
+from .tableshape import check_rows, column_widths
 
 __all__ = ["lit", "text", "Document", "atomic_write", "compile_pdf", "label_id"]
 
@@ -103,13 +105,20 @@ class Document:
         rows: Sequence[Sequence[str]],
         caption: str,
         name: str,
-        widths: Sequence[str] | None = None,
+        widths: Mapping[str, str] | Sequence[str] | None = None,
         align: Sequence[str] | None = None,
         size: str = "8pt",
         notes: Sequence[str] = (),
     ) -> None:
-        """A numbered table (caption above), header row bold, thin rules (booktabs style)."""
+        """A numbered table (caption above), header row bold, thin rules (booktabs style).
+
+        ``widths`` is best a mapping header -> width (:func:`reports.tableshape.column_widths`:
+        the widths follow the header); every row must have the header's column count
+        (:class:`reports.tableshape.TableShapeError` otherwise).
+        """
         n = len(headers)
+        check_rows(headers, rows, name)
+        widths = column_widths(headers, widths, name)
         cols = "(" + ", ".join(widths) + ")" if widths else str(n)
         al = "(" + ", ".join(align) + ")" if align else "left"
         head = ", ".join(f"[*{text(h)}*]" for h in headers)
@@ -125,9 +134,15 @@ class Document:
             f"}}) <{label_id(name)}>\n{note}\n"
         )
 
-    def raw_block(self, s: str, size: str = "6.5pt") -> None:
-        """Monospaced text (e.g. the resolved config), exactly as given."""
-        self.parts.append(f"#block(text(size: {size}, raw({lit_block(s)}, block: true)))\n\n")
+    def raw_block(self, s: str, size: str = "7pt") -> None:
+        """Monospaced text (e.g. the resolved config), exactly as given, at ``size`` itself
+        (Typst sets raw text at 0.8 em: a show rule sizes it absolutely) and at least
+        :data:`MIN_TEXT_PT`; a line too long for the page wraps (Typst breaks it at a space)."""
+        if _pt(size) < MIN_TEXT_PT:
+            raise ValueError(f"raw_block: {size} is below the report's {MIN_TEXT_PT:g} pt minimum")
+        self.parts.append(
+            f"#block({{ show raw: set text(size: {size}); raw({lit_block(s)}, block: true) }})\n\n"
+        )
 
     def pagebreak(self) -> None:
         self.parts.append("#pagebreak()\n")
@@ -142,10 +157,32 @@ class Document:
             '#set heading(numbering: "1.1")\n'
             "#show figure.where(kind: table): set figure.caption(position: top)\n"
             "#show figure: set block(breakable: false)\n"
+            f"{KEEP_WITH_NEXT}\n"
             f'#align(center)[#text(size: 17pt, weight: "bold", {lit(self.title)})\n\n{sub}{meta}]\n'
             "#outline(depth: 2)\n\n"
         )
         return head + "".join(self.parts)
+
+
+#: No heading alone at a page foot: a heading takes the page only with room under it for
+#: :data:`HEADING_ROOM` of what follows (else it starts the next page), and sticks to the
+#: block after it (a figure, a table).
+HEADING_ROOM = "6em"
+KEEP_WITH_NEXT = (
+    f"#show heading: it => block(breakable: false, sticky: true, {{ it; v({HEADING_ROOM}) }})"
+    f" + v(-{HEADING_ROOM})"
+)
+
+#: The smallest text a report prints, pt (tables, notes, the config appendix).
+MIN_TEXT_PT = 7.0
+
+
+def _pt(size: str) -> float:
+    """A Typst length in pt (``"7pt"``, ``"7.5pt"``) as a number."""
+    m = re.fullmatch(r"\s*([0-9.]+)\s*pt\s*", str(size))
+    if not m:
+        raise ValueError(f"text size {size!r}: give it in pt (e.g. '7pt')")
+    return float(m.group(1))
 
 
 def lit_block(s: str) -> str:

@@ -62,10 +62,20 @@ from study.core.record import Record, RecordError  # noqa: E402
 from study.core.resultsio import ResultsError, read_manifest, read_resolved_config  # noqa: E402
 
 from . import claims as C  # noqa: E402
+from .applies import applies_to, cell_text  # noqa: E402
 from .document import Document, atomic_write, compile_pdf  # noqa: E402
+from .outputs import write_outputs  # noqa: E402
+from .studyfacts import (  # noqa: E402
+    LIMIT_KINDS,
+    binding_words,
+    case_scenarios,
+    is_paper_study,
+    limit_kinds,
+)
 from .style import Palette  # noqa: E402
 from .summary import summarise  # noqa: E402
 from .tables import Table, classify_columns, paper_table, read_summary, results_tables  # noqa: E402
+from .tableshape import check_rows  # noqa: E402
 
 __all__ = [
     "make_report",
@@ -398,9 +408,7 @@ def make_report(
 
     roles = classify_columns(rows)
     roles["panel_params"] = panel_params(rows, roles)
-    palette = Palette()
-    for r in rows:  # colours in summary order, so every figure agrees
-        palette(_lab(r, roles))
+    palette = Palette(_lab(r, roles) for r in rows)  # every figure (and report) agrees
     try:
         claims = C.evaluate_claims(
             C.parse_claims(config.get("claims")), rows, C.merged_runs(manifest)
@@ -423,6 +431,7 @@ def make_report(
         claims,
         band_angle,
         picks=picks,
+        limits=limit_kinds(config),
     )
     grid_jobs = _grid_jobs(config, rows, roles, err_col, results_dir)
     jobs_list = _robustness_jobs(config, rows, panels, results_dir) + grid_jobs + jobs_list
@@ -476,6 +485,7 @@ def make_report(
     gifs = _gifs(out, panels, _load(results_dir, panels)[0]) if gif else []
     atomic_write(out / "contents.json", json.dumps(contents, indent=1) + "\n")
     atomic_write(out / "index.md", _index(ctx, gifs))
+    write_outputs(out, _written(ctx, gifs, pdf_path))
     say(f"made in {time.perf_counter() - t0:.1f} s")  # the caller prints the path
     return pdf_path
 
@@ -643,7 +653,8 @@ def _robustness_jobs(config, rows, panels, results_dir) -> list[FigJob]:
         jobs.append(FigJob(
             f"robustness_{m}", f"{RB.metric_label(m)} against each effect's level (off: the "
             "ideal rig), one line per controller; a cross is a run that stopped (diverged, "
-            "hit the tension floor) at what it measured until then.", "glance", "robustness",
+            "hit the tension floor) at what it measured until then." + _na_note(rows, m),
+            "glance", "robustness",
             {"rows": [dict(r) for r in rows], "metric": m, "families": fams},
         ))  # fmt: skip
     drive: dict[str, dict[str, str]] = {}  # per case and rig (not the panels: capped)
@@ -659,6 +670,27 @@ def _robustness_jobs(config, rows, panels, results_dir) -> list[FigJob]:
             "torque) as the winches delivered it.", "paper", "torque_index", {"runs": runs},
         ))  # fmt: skip
     return jobs
+
+
+def _has_envelope(row: Mapping) -> bool:
+    """Whether a run kept an envelope (its envelope metric applies: a number, not empty)."""
+    return _is_num(row.get("env_outside_time"))
+
+
+def _binds_clause(limits: Sequence[str]) -> str:
+    """ " and the intervals <a limit of the study's kinds binds>" ("" for a study without)."""
+    words = binding_words(limits)
+    return f" and the intervals {words}" if words else ""
+
+
+def _na_note(rows, col: str) -> str:
+    """A caption's note naming the controllers a metric does not apply to ("" if none)."""
+    need = applies_to(col)
+    if need is None:
+        return ""
+    has = {str(r.get("label")) for r in rows if not math.isnan(_f(r.get(col)))}
+    na = [lab for lab in dict.fromkeys(str(r.get("label")) for r in rows) if lab not in has]
+    return f" n/a (no line) for {', '.join(na)}: the metric needs {need}." if na else ""
 
 
 def _lab(r: Mapping, roles) -> str:
@@ -725,7 +757,10 @@ def _plan(
     band_angle=BAND_ANGLE,
     *,
     picks: Mapping[str, Sequence[str]] | None = None,
+    limits: Sequence[str] = LIMIT_KINDS,
 ) -> list[FigJob]:
+    """The figures of the report, in order; ``limits`` are the limit kinds the study sets
+    (:func:`reports.studyfacts.limit_kinds`): the captions name only those."""
     jobs: list[FigJob] = []
     metrics = _glance_metrics(err_col, settle_col)
     runs_dir = results_dir / "runs"
@@ -797,9 +832,10 @@ def _plan(
         jobs.append(
             FigJob(
                 f"compare_{_slug(pname)}",
-                f"{_title(pname)}: trajectories against the target, with the envelope band of "
-                f"{ref} (left), and tracking errors with the instants each is back within the "
-                f"{words} band and the intervals its force is on a bound (right), "
+                f"{_title(pname)}: trajectories against the target"
+                + (f", with the envelope band of {ref}" if _has_envelope(labels[ref]) else "")
+                + f" (left), and tracking errors with the instants each is back within the "
+                f"{words} band" + _binds_clause(limits) + f" (right), "
                 f"{', '.join(group)}.{shown}" + _unfinished({g: labels[g] for g in group}, roles),
                 "paper",
                 "compare",
@@ -822,8 +858,9 @@ def _plan(
         jobs.append(
             FigJob(
                 f"control_input_{_slug(pname)}",
-                f"{_title(pname)}: generalised force delivered (and commanded, where it differs) "
-                f"against the box, {', '.join(group)}.",
+                f"{_title(pname)}: generalised force delivered (and commanded, where it differs)"
+                + (" against the box" if "box" in limits else "")
+                + f", {', '.join(group)}.",
                 "appendix",
                 "control_input",
                 {"runs": {lab: path(labels[lab]) for lab in group}},
@@ -1257,7 +1294,7 @@ def figure_of(kind: str, payload: dict, colors: Sequence[str] = (), cache: dict 
     payload : dict
         The job's plain data.
     colors : sequence of str
-        Controller labels in the order that fixes their colours (every figure agrees).
+        The report's controller labels (:class:`reports.style.Palette`: every figure agrees).
     cache : dict, optional
         Records already read, by path (filled as records are read); figures never modify them.
 
@@ -1269,9 +1306,7 @@ def figure_of(kind: str, payload: dict, colors: Sequence[str] = (), cache: dict 
     from . import figures as F
     from . import glance as G
 
-    palette = Palette()
-    for lab in colors:
-        palette(lab)
+    palette = Palette(colors)
     if kind == "glance":
         return G.plot_glance(
             payload["runs"], payload["metrics"], payload["reference"], palette=palette
@@ -1486,6 +1521,21 @@ def _gifs(out: Path, panels, records) -> list[Path]:
     return paths
 
 
+def _written(ctx, gifs, pdf_path: Path) -> list[Path]:
+    """Every file this report wrote: the figures drawn (each format), the tables, the
+    animations, the PDF and its source, the web view."""
+    out = pdf_path.parent
+    figs = [
+        out / "figures" / f"{j.name}.{fmt}"
+        for j in ctx.figs
+        if j.number not in ctx.failed
+        for fmt in ("svg", *ctx.formats)
+    ]
+    tabs = [out / "tables" / f"{s}.{ext}" for s, _ in ctx.tables for ext in ("md", "csv", "tex")]
+    own = [pdf_path, pdf_path.with_suffix(".typ"), out / "index.md", out / "contents.json"]
+    return [*own, *figs, *tabs, *gifs]
+
+
 # ---------------------------------------------------------------------------- the document
 @dataclass
 class _Context:
@@ -1641,42 +1691,28 @@ def _effects_text(effects) -> str:
     return "; ".join(out) or "none"
 
 
-def _set(doc: dict, path: str, value) -> None:
-    keys = path.split(".")
-    for k in keys[:-1]:
-        doc = doc.setdefault(k, {}) if isinstance(doc.get(k), dict) or k not in doc else doc[k]
-    doc[keys[-1]] = value
+#: Column widths of the case table, by header (a column the study lacks drops its width).
+CASE_WIDTHS = {
+    "case": "1fr",
+    "rig": "0.8fr",
+    "box on the generalised force (N)": "1.5fr",
+    "headroom (N)": "0.8fr",
+    "tension limit": "1.2fr",
+    "effects": "2fr",
+    "reference (per DOF)": "2.4fr",
+    "duration (s)": "0.6fr",
+    "hold": "0.6fr",
+}
 
 
 def case_table(config: Mapping) -> tuple[list[str], list[list[str]]]:
     """One line per case: rig, box (N), headroom above the weight (N), the tension limit and
-    the realism effects (when a case has them), reference, duration, hold; the long values
-    (references, boxes) appear here once, named by the case label."""
-    import copy
-
-    scen = config.get("scenario") or {}
-    cases = ((config.get("sweep") or {}).get("cases")) or [{"label": "(the scenario)", "set": {}}]
-    headers = [
-        "case",
-        "rig",
-        "box on the generalised force (N)",
-        "headroom (N)",
-        "tension limit",
-        "effects",
-        "reference (per DOF)",
-        "duration (s)",
-        "hold",
-    ]
+    the realism effects, reference, duration, hold; the long values (references, boxes)
+    appear here once, named by the case label. A column no case has a value of (a box, a
+    tension limit, effects) is left out."""
+    headers = list(CASE_WIDTHS)
     out = []
-    for c in cases:
-        s = copy.deepcopy(dict(scen))
-        for k, v in (c.get("set") or {}).items():
-            if ":" in k:
-                continue
-            if k == "limits.box":
-                s.setdefault("limits", {})["box"] = v
-            else:
-                _set(s, k, v)
+    for label, s in case_scenarios(config):
         rig = s.get("rig")
         rig = rig.get("preset", "custom") if isinstance(rig, Mapping) else str(rig)
         box = (s.get("limits") or {}).get("box")
@@ -1687,7 +1723,7 @@ def case_table(config: Mapping) -> tuple[list[str], list[list[str]]]:
                 head = f"{up[-1] - _weight(rig):+.3g}"
         out.append(
             [
-                str(c.get("label")),
+                label,
                 rig,
                 _box_text(box),
                 head,
@@ -1698,9 +1734,9 @@ def case_table(config: Mapping) -> tuple[list[str], list[list[str]]]:
                 str(s.get("hold", "tension")),
             ]
         )
-    # The tension-limit and effects columns only when some case has one (the table's width).
-    for col in (5, 4):
-        if all(row[col] == "none" for row in out):
+    empty = {2: "none", 3: "-", 4: "none", 5: "none"}  # what a column without a value says
+    for col in sorted(empty, reverse=True):
+        if all(row[col] == empty[col] for row in out):
             del headers[col]
             for row in out:
                 del row[col]
@@ -1775,11 +1811,7 @@ def panel_results_table(ctx: _Context, pname: str, prows: list) -> tuple[list, l
                 v *= 1e3
             elif C.metric_unit(c) == "m":
                 v *= 1e3
-            cells.append(
-                "never"
-                if c.startswith("settle") and math.isnan(v)
-                else ("-" if math.isnan(v) else f"{v:.4g}")
-            )
+            cells.append(cell_text(c, v, cells[2]))
         out.append(cells)
     return headers, out
 
@@ -1866,7 +1898,12 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
         doc.ref("tab-cases"),
         ", the controllers as in ",
         doc.ref("tab-controllers"),
-        ". Headroom: the box's upper bound on the last DOF minus the weight m g.",
+        "."
+        + (
+            " Headroom: the box's upper bound on the last DOF minus the weight m g."
+            if "headroom (N)" in h
+            else ""
+        ),
         raw=[False, True, False, True, False],
     )
     add_table(
@@ -1874,7 +1911,7 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
         rows,
         "Cases (the long values are named by the case label from here on).",
         "tab-cases",
-        widths=["1fr", "0.8fr", "1.5fr", "0.6fr", "2.4fr", "0.6fr", "0.6fr"],
+        widths=CASE_WIDTHS,
         size="7pt",
     )
     h, rows = controller_table(cfg)
@@ -1883,7 +1920,7 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
         rows,
         "Controllers and the parameters the study sets (the rest are defaults).",
         "tab-controllers",
-        widths=["1fr", "1fr", "4fr"],
+        widths={"parameters set by the study": "4fr"},
         size="7.5pt",
     )
     sl = sweep_lines(cfg)
@@ -1909,11 +1946,14 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
         )
     for j in figs["glance"]:
         add_fig(j)
-    doc.heading("Paper-style figures", label="sec-paper")
-    contents.append({"kind": "section", "name": "paper", "title": "Paper-style figures"})
+    paper = is_paper_study(cfg)
+    title = "Paper-style figures" if paper else "Trajectories and tensions"
+    doc.heading(title, label="sec-paper")
+    contents.append({"kind": "section", "name": "paper", "title": title})
     doc.para(
-        "The analogues of the paper's Figs. 13-15: per case the trajectories and errors "
-        "of the reference controller and the first others, and their cable tensions."
+        ("The analogues of the paper's Figs. 13-15: per" if paper else "Per")
+        + " case the trajectories and errors of the reference controller and the first "
+        "others, and their cable tensions."
     )
     for j in figs["paper"]:
         add_fig(j)
@@ -1953,7 +1993,7 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
     doc.heading("Resolved configuration", label="sec-app-config")
     contents.append({"kind": "section", "name": "config", "title": "Resolved configuration"})
     doc.raw_block(
-        yaml.dump(cfg, Dumper=_NoAliases, sort_keys=False, default_flow_style=None, width=110)
+        yaml.dump(cfg, Dumper=_NoAliases, sort_keys=False, default_flow_style=None, width=100)
         if cfg
         else "(no config.resolved.yaml in the results folder)"
     )
@@ -1968,6 +2008,7 @@ class _NoAliases(yaml.SafeDumper):
 
 
 def _md_table(headers, rows) -> str:
+    check_rows(headers, rows, "index.md table")
     esc = lambda s: str(s).replace("|", r"\|").replace("\n", " ")  # noqa: E731
     out = ["| " + " | ".join(map(esc, headers)) + " |", "|" + "---|" * len(headers)]
     out += ["| " + " | ".join(esc(c) for c in r) + " |" for r in rows]
@@ -1994,7 +2035,10 @@ def _index(ctx: _Context, gifs) -> str:
     n = 0
     for sec, title in (
         ("glance", "Results at a glance"),
-        ("paper", "Paper-style figures"),
+        (
+            "paper",
+            "Paper-style figures" if is_paper_study(ctx.config) else "Trajectories and tensions",
+        ),
         ("appendix", "Appendix: per-run figures"),
     ):
         out += [f"## {title}", ""]
