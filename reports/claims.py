@@ -1,7 +1,9 @@
 """Claims as data: the questions a study file asks, evaluated on its ``summary.csv`` rows.
 
-A study file states its claims in a ``claims:`` section (schema:
-``study.schemas.study.ClaimSpec``)::
+A study file states its claims in a ``claims:`` section; each entry is validated by the study's
+schema, :class:`study.schemas.study.ClaimSpec` (the one schema: :func:`parse_claims` reads a
+results folder's claims through it, so a bad entry is one message naming the file and the
+key, as at load)::
 
     claims:
       - name: deviates less
@@ -10,34 +12,56 @@ A study file states its claims in a ``claims:`` section (schema:
         subject: ENV               # the controller the claim is about
         against: ["MPC*", TMPC]    # labels or globs it is compared with
         better: lower              # ENV's value should be the lower one
-        tolerance: 1.0e-4          # m: margins within it are ties
+        # margin: default max(0.1 mm, 1 % of the larger value): differences within are ties
       - name: printed max error
         metric: max_err_z
         subject: ENV
         value: 0.097               # a printed number ...
-        tolerance: 0.01            # ... matched within 1 cm
+        margin: 0.01               # ... matched within 1 cm
         cases: [two_printed]
       - name: error grows with bA
         metric: max_err_z
         subject: ENV
         trend: increasing          # the metric rises ...
         over: [bA=0.16, paper, bA=0.64]   # ... along these cases, in this order
-        tolerance: 1.0e-5          # m: steps within it are ties
 
 A comparison is evaluated per *case* (the ``case`` column) and per *setting* (the other swept
 columns, e.g. an MPC's weight): each run of the subject against each run of a matching label in
 the same case. Its *margin* is signed so that a positive margin means the claim holds
-(``other - subject`` for ``better: lower``); ``|margin| <= tolerance`` is a tie. A run that
-failed (status not ``ok``), a label named without a glob that has no run in a case, and a NaN
-metric (unless ``nan: worst``, which reads NaN as the worst value, e.g. ``settle_z`` of a run
-that never came back) give a *missing* comparison, never a silent drop.
+(``other - subject`` for ``better: lower``).
+
+**Margin of practical equivalence.** A difference up to ``ClaimSpec.tie_margin(a, b) =
+max(abs, rel * max(|a|, |b|))`` is a *tie* ("tie within the margin"; for a printed number, a
+match). By default ``abs`` is the metric's resolution (:mod:`study.runs.resolution`: 0.1 mm for
+a position error, 0.01 s for a time) and ``rel`` 1 %; ``margin: x`` is the absolute margin x
+alone, ``margin: {abs: .., rel: ..}`` either part. The older ``tolerance`` and ``rel_tolerance``
+read as ``{abs: tolerance, rel: rel_tolerance}`` (0 for the one not given), as before.
+
+**Failures count.** A run that did not end ``ok`` (diverged, hit the floor, a controller error,
+a solver failure: ``study.core.record.STATUSES``) loses its comparisons: the other run wins
+(the claim fails where the subject failed, holds where the compared run failed); when both
+failed, the comparison is a *tie of failures*. A printed number is not reproduced by a run
+that failed (fails). In a trend a failed run reads as the worst value, +inf. The verdict says
+so ("ENV diverged in 3 cases (6 comparisons): counted as losses").
+
+**Missing and no value.** A comparison is *missing* only where no run exists: a label named
+without a glob that has no run in a case. Where both runs exist and finished but the metric is
+NaN (unless ``nan: worst``, which reads NaN as the worst value, e.g. ``settle_z`` of a run that
+never came back) or not a column, it has *no value*. Neither is ever dropped silently.
+
+**Limits kept.** A comparison claim counts only runs whose delivered force and tensions kept
+their limits (``box_excess_time`` and ``tension_excess_time`` 0, or NaN: no such limit;
+:mod:`study.runs.excess`): a comparison with a run that left its limit is *excluded* (not
+counted) and the verdict names the run and how long it was outside. ``limits_kept: ignore``
+counts them all the same (still named). The failure rule comes first: a run that failed
+loses, whether or not it kept its limit.
 
 A comparison the study itself rules out is *not applicable*, neither missing nor counted: a
 controller whose runs in a case are its runs in another case (the study resolves them to the
 same scenario, e.g. ``"TMPC:hold": tension`` in a wrench-hold case: TMPC commands tensions, so
 the hold does not apply to it) has no run of its own there. ``manifest.json`` lists these
 (``merged``, from :attr:`study.schemas.study.ResolvedStudy.merged`); the verdict counts them
-apart (``holds in 19 of 73 (15 ties, 2 not applicable)``).
+apart (``holds in 19 of 73 (15 ties within the margin, 2 not applicable)``).
 
 Plain data out (:class:`ClaimResult`, :class:`Comparison`); :func:`verdict_lines` gives the
 verdict in a few lines of text for a terminal.
@@ -46,7 +70,7 @@ A *trend* (``trend: increasing`` or ``decreasing`` with ``over:``, case labels i
 claim about one controller across cases, e.g. a parameter's effect in a one-at-a-time sweep:
 each step between consecutive cases of ``over`` is a comparison of the subject's run in the one
 with its run of the same setting in the next; its margin is the step's change, signed so that
-positive = in the claimed direction; steps within ``tolerance`` are ties. With ``nan: worst`` a
+positive = in the claimed direction; steps within the margin are ties. With ``nan: worst`` a
 NaN reads as +inf (e.g. ``settle_z`` of a run that never came back: the latest).
 """
 
@@ -58,8 +82,13 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pydantic import Field, ValidationError
+
+from study.schemas.scenario import Strict, pydantic_to_config_error
+from study.schemas.study import ClaimSpec
+
 __all__ = [
-    "Claim",
+    "ClaimSpec",
     "Comparison",
     "ClaimResult",
     "parse_claims",
@@ -68,43 +97,34 @@ __all__ = [
     "verdict_lines",
     "metric_unit",
     "format_margin",
+    "margin_text",
     "merged_runs",
     "NOT_APPLICABLE",
+    "NO_VALUE",
+    "EXCLUDED",
 ]
 
 HOLDS, FAILS, TIE, MISSING = "holds", "fails", "tie", "missing"
 #: A comparison the study's own definition rules out (see the module doc): not counted.
 NOT_APPLICABLE = "not applicable"
+#: Both runs exist and finished, but the metric has no value (NaN, or no such column).
+NO_VALUE = "no value"
+#: A comparison with a run whose delivered force or tensions left their limit (a claim with
+#: ``limits_kept: required``): not counted, and named in the verdict.
+EXCLUDED = "excluded"
+#: Outcomes that are not counted in "holds in k of n".
+UNCOUNTED = (NOT_APPLICABLE, EXCLUDED)
+
+#: How the verdict words a run's status (study.core.record.STATUSES) that is not ``ok``.
+STATUS_WORDS = {
+    "diverged": "diverged",
+    "hit_floor": "hit the floor",
+    "controller_error": "ended in a controller error",
+    "solver_failed": "ended in a solver failure",
+}
 
 #: ``(label, case) -> other case``: a label's runs in a case that are its runs in another.
 Merged = Mapping[tuple[str, str], str]
-
-
-@dataclass(frozen=True)
-class Claim:
-    """One claim of a study (the fields of the study file's ``claims:`` entries)."""
-
-    name: str
-    metric: str
-    subject: str
-    against: tuple[str, ...] = ()
-    value: float | None = None
-    better: str = "lower"
-    tolerance: float = 0.0
-    rel_tolerance: float = 0.0
-    cases: tuple[str, ...] = ()
-    nan: str = "missing"
-    text: str = ""
-    trend: str | None = None
-    over: tuple[str, ...] = ()
-
-    @property
-    def kind(self) -> str:
-        """``"compare"`` (subject against other controllers), ``"value"`` (a printed number)
-        or ``"trend"`` (the subject's metric across the cases of ``over``, in order)."""
-        if self.trend is not None:
-            return "trend"
-        return "value" if self.value is not None else "compare"
 
 
 @dataclass(frozen=True)
@@ -122,13 +142,23 @@ class Comparison:
         The subject's label, and the compared label (``"paper"`` for a printed number; for a
         trend the step, ``"a → b"``, between two cases of ``over``).
     subject_value, other_value : float
-        The metric, in the summary's unit (NaN when missing; inf for ``nan: worst``); for a
-        trend, the subject's value in case a and in case b.
+        The metric, in the summary's unit (NaN when missing; inf for ``nan: worst`` and for a
+        failed run in a trend); for a trend, the subject's value in case a and in case b.
     margin : float
-        Signed so that positive = the claim holds here, in the metric's unit.
-    outcome : {"holds", "fails", "tie", "missing", "not applicable"}
+        Signed so that positive = the claim holds here, in the metric's unit (+-inf when one
+        side failed).
+    outcome : {"holds", "fails", "tie", "missing", "no value", "excluded", "not applicable"}
     note : str
-        Why a comparison is missing or not applicable.
+        Why a comparison is missing, has no value, is excluded or not applicable, or which
+        run failed.
+    within : float
+        The margin of practical equivalence of this comparison (``ClaimSpec.tie_margin``):
+        a ``|margin|`` up to it is a tie. NaN where no two values were compared.
+    failed : tuple of (label, status, case)
+        The runs of this comparison that did not end ``ok``.
+    left_limit : tuple of (label, str)
+        The runs whose delivered force or tensions left their limit, with how long
+        (``"box 0.12 s"``).
     """
 
     case: str
@@ -140,6 +170,9 @@ class Comparison:
     margin: float
     outcome: str
     note: str = ""
+    within: float = math.nan
+    failed: tuple[tuple[str, str, str], ...] = ()
+    left_limit: tuple[tuple[str, str], ...] = ()
 
     @property
     def where(self) -> str:
@@ -151,7 +184,7 @@ class Comparison:
 class ClaimResult:
     """A claim and its comparisons, in summary order."""
 
-    claim: Claim
+    claim: ClaimSpec
     comparisons: tuple[Comparison, ...] = field(default_factory=tuple)
 
     def count(self, outcome: str) -> int:
@@ -159,7 +192,7 @@ class ClaimResult:
 
     @property
     def decided(self) -> int:
-        """Comparisons that hold or fail (ties and missing ones left out)."""
+        """Comparisons that hold or fail (ties, missing and the rest left out)."""
         return self.count(HOLDS) + self.count(FAILS)
 
     @property
@@ -168,17 +201,23 @@ class ClaimResult:
         return len(self.comparisons) - self.count(NOT_APPLICABLE)
 
     @property
+    def counted(self) -> int:
+        """Comparisons counted in "holds in k of n": the applicable ones not excluded."""
+        return self.applicable - self.count(EXCLUDED)
+
+    @property
     def verdict(self) -> str:
         """``holds`` (everywhere), ``holds where measured`` (everywhere decided, but some
-        comparisons missing: a failed run, a NaN), ``fails`` (nowhere), ``mixed``, ``tie``,
-        ``not applicable`` (no comparison exists) or ``no data``. Comparisons that are not
-        applicable do not change it."""
+        comparisons missing, without a value or excluded), ``fails`` (nowhere), ``mixed``,
+        ``tie``, ``not applicable`` (no comparison exists) or ``no data``. Comparisons that
+        are not applicable do not change it."""
         h, f = self.count(HOLDS), self.count(FAILS)
         if h and f:
             return "mixed"
         if h:
-            # A claim about every run must not read "holds" when some runs never finished.
-            return f"{HOLDS} where measured" if self.count(MISSING) else HOLDS
+            # A claim about every run must not read "holds" when some runs are not counted.
+            gaps = self.count(MISSING) + self.count(NO_VALUE) + self.count(EXCLUDED)
+            return f"{HOLDS} where measured" if gaps else HOLDS
         if f:
             return FAILS
         if self.count(TIE):
@@ -195,63 +234,26 @@ class ClaimResult:
 
 
 # ---------------------------------------------------------------------------- parsing
-def parse_claims(entries: Sequence[Mapping] | None) -> list[Claim]:
-    """Claims from the ``claims:`` section of a (resolved) study document.
+def parse_claims(entries: Sequence[Mapping] | None, file: str = "<dict>") -> list[ClaimSpec]:
+    """Claims from the ``claims:`` section of a (resolved) study document, validated by the
+    study's own schema (:class:`study.schemas.study.ClaimSpec`).
 
     Raises
     ------
-    ValueError
-        An entry without ``name``/``metric``/``subject``, with none or more than one of
-        ``against``, ``value`` and ``trend``, or a trend without two cases in ``over``
-        (``load_study`` reports these with file and key first).
+    ConfigError
+        (a ``ValueError``) naming ``file``, the key (``claims[2].margin``) and what was
+        expected, as :func:`study.schemas.study.load_study` does.
     """
-    out = []
-    for i, e in enumerate(entries or []):
-        if not isinstance(e, Mapping):
-            raise ValueError(f"claims[{i}]: expected a mapping, got {type(e).__name__}")
-        missing = [k for k in ("name", "metric", "subject") if not e.get(k)]
-        if missing:
-            raise ValueError(f"claims[{i}]: missing {', '.join(missing)}")
-        against = e.get("against") or []
-        if isinstance(against, str):
-            against = [against]
-        value = e.get("value")
-        trend = e.get("trend")
-        if sum((bool(against), value is not None, trend is not None)) != 1:
-            raise ValueError(
-                f"claims[{i}] ({e['name']}): give exactly one of 'against', 'value', 'trend'"
-            )
-        over = e.get("over") or []
-        over = [over] if isinstance(over, str) else list(over)
-        if trend is not None:
-            if trend not in ("increasing", "decreasing"):
-                raise ValueError(
-                    f"claims[{i}] ({e['name']}): trend must be 'increasing' or 'decreasing', "
-                    f"got {trend!r}"
-                )
-            if len(over) < 2:
-                raise ValueError(
-                    f"claims[{i}] ({e['name']}): a trend needs 'over', at least two case labels"
-                )
-        cases = e.get("cases") or []
-        out.append(
-            Claim(
-                name=str(e["name"]),
-                metric=str(e["metric"]),
-                subject=str(e["subject"]),
-                against=tuple(str(a) for a in against),
-                value=None if value is None else float(value),
-                better=str(e.get("better", "lower")),
-                tolerance=float(e.get("tolerance", 0.0)),
-                rel_tolerance=float(e.get("rel_tolerance", 0.0)),
-                cases=tuple(str(c) for c in ([cases] if isinstance(cases, str) else cases)),
-                nan=str(e.get("nan", "missing")),
-                text=str(e.get("text", "")),
-                trend=None if trend is None else str(trend),
-                over=tuple(str(c) for c in over),
-            )
-        )
-    return out
+    try:
+        return list(_Claims.model_validate({"claims": entries or []}).claims)
+    except ValidationError as exc:
+        raise pydantic_to_config_error(exc, file, {}, model=_Claims) from None
+
+
+class _Claims(Strict):
+    """The ``claims:`` section alone (a results folder's study, read back)."""
+
+    claims: list[ClaimSpec] = Field(default_factory=list)
 
 
 # ---------------------------------------------------------------------------- evaluating
@@ -362,9 +364,17 @@ def _is_glob(p: str) -> bool:
     return any(ch in p for ch in "*?[")
 
 
-def _value(row: Mapping, claim: Claim) -> tuple[float, str]:
-    if not _ok(row):
-        return math.nan, f"run {row.get('status')}"
+def _status(row: Mapping) -> str:
+    """A run's status, "" for one that ended ``ok`` (or a summary without the column)."""
+    return "" if _ok(row) else str(row.get("status"))
+
+
+def _failure_note(label: str, status: str) -> str:
+    return f"{label} {STATUS_WORDS.get(status, status)}"
+
+
+def _value(row: Mapping, claim: ClaimSpec) -> tuple[float, str]:
+    """The claim's metric of a run that finished, and why it has none ("" if it has)."""
     if claim.metric not in row:
         return math.nan, f"no column {claim.metric}"
     v = _num(row.get(claim.metric))
@@ -375,16 +385,27 @@ def _value(row: Mapping, claim: Claim) -> tuple[float, str]:
     return v, ""
 
 
-def _margin(claim: Claim, subject: float, other: float) -> float:
+def _left_limit(row: Mapping) -> str:
+    """How long a run's delivered force or tensions were outside their limit, e.g.
+    ``"box 0.12 s"`` ("" if they kept it, or the run has no limit: a NaN column)."""
+    parts = []
+    for col, what in (("box_excess_time", "box"), ("tension_excess_time", "tensions")):
+        v = _num(row.get(col))
+        if math.isfinite(v) and v > 0:
+            parts.append(f"{what} {v:.3g} s")
+    return ", ".join(parts)
+
+
+def _margin(claim: ClaimSpec, subject: float, other: float) -> float:
     if math.isinf(subject) and math.isinf(other) and subject == other:
         return 0.0  # both never settled: a tie
     return other - subject if claim.better == "lower" else subject - other
 
 
-def _outcome(margin: float, tol: float) -> str:
+def _outcome(margin: float, within: float) -> str:
     if math.isnan(margin):
-        return MISSING
-    if abs(margin) <= tol:
+        return NO_VALUE
+    if abs(margin) <= within:  # inside the margin of practical equivalence: a tie
         return TIE
     return HOLDS if margin > 0 else FAILS
 
@@ -405,7 +426,7 @@ def _absent(label: str, case: str, merged: Merged, subject: str = "") -> tuple[s
 
 
 def evaluate_claim(
-    claim: Claim, rows: Sequence[Mapping], merged: Merged | None = None
+    claim: ClaimSpec, rows: Sequence[Mapping], merged: Merged | None = None
 ) -> ClaimResult:
     """Evaluate one claim on summary rows (dicts as :func:`reports.tables.read_summary` gives).
 
@@ -440,18 +461,8 @@ def evaluate_claim(
             )
             continue
         for s in subj:
-            sv, snote = _value(s, claim)
             if claim.kind == "value":
-                printed = float(claim.value)
-                tol = max(claim.tolerance, claim.rel_tolerance * abs(printed))
-                dev = sv - printed
-                margin = tol - abs(dev) if math.isfinite(dev) else math.nan
-                out = MISSING if math.isnan(margin) else (HOLDS if margin >= 0 else FAILS)
-                comps.append(
-                    Comparison(
-                        case, run_setting(s, cols), _label(s), "paper", sv, printed, dev, out, snote
-                    )
-                )
+                comps.append(_compare_value(claim, case, s, cols))
                 continue
             # Runs of a grid point compare only with the same grid point: columns every
             # controller takes (no "LABEL:" prefix) must agree.
@@ -464,28 +475,9 @@ def evaluate_claim(
                 and not _matches(_label(r), [claim.subject])
                 and all(repr(r.get(c)) == repr(s.get(c)) for c in shared)
             ]
-            for o in others:
-                ov, onote = _value(o, claim)
-                m = math.nan if (snote or onote) else _margin(claim, sv, ov)
-                note = "; ".join(
-                    n
-                    for n in (snote and f"{_label(s)}: {snote}", onote and f"{_label(o)}: {onote}")
-                    if n
-                )
-                comps.append(
-                    Comparison(
-                        case,
-                        run_setting(o, cols),
-                        _label(s),
-                        _label(o),
-                        sv,
-                        ov,
-                        m,
-                        _outcome(m, claim.tolerance),
-                        note,
-                    )
-                )
+            comps += [_compare_runs(claim, case, s, o, cols) for o in others]
             present = {_label(o) for o in others}
+            sv = _value(s, claim)[0] if not _status(s) else math.nan
             for name in claim.against:
                 if not _is_glob(name) and name not in present:
                     outcome, note = _absent(name, case, merged)
@@ -495,7 +487,62 @@ def evaluate_claim(
     return ClaimResult(claim, tuple(comps))
 
 
-def _evaluate_trend(claim: Claim, rows: Sequence[Mapping], merged: Merged) -> ClaimResult:
+def _compare_value(claim: ClaimSpec, case: str, s: Mapping, cols: Sequence[str]) -> Comparison:
+    """The subject's run against the printed number: a match within the margin holds; a run
+    that failed reproduces no number (fails)."""
+    printed = float(claim.value)
+    setting, label, status = run_setting(s, cols), _label(s), _status(s)
+    if status:
+        note = f"{_failure_note(label, status)}: counted as a loss"
+        return Comparison(
+            case, setting, label, "paper", math.nan, printed, math.nan, FAILS, note,
+            failed=((label, status, case),),
+        )  # fmt: skip
+    sv, note = _value(s, claim)
+    dev = sv - printed
+    within = claim.tie_margin(sv, printed)
+    if not math.isfinite(dev):
+        out = NO_VALUE
+    else:
+        out = HOLDS if abs(dev) <= within else FAILS
+    return Comparison(case, setting, label, "paper", sv, printed, dev, out, note, within)
+
+
+def _compare_runs(
+    claim: ClaimSpec, case: str, s: Mapping, o: Mapping, cols: Sequence[str]
+) -> Comparison:
+    """The subject's run ``s`` against the run ``o``: the failure rule first (a run that did
+    not end ``ok`` loses; two that failed tie), then the limit rule (a run that left its
+    limit excludes the comparison under ``limits_kept: required``), then the metric."""
+    sl, ol = _label(s), _label(o)
+    setting = run_setting(o, cols)
+    left = tuple((lab, t) for lab, t in ((sl, _left_limit(s)), (ol, _left_limit(o))) if t)
+    sf, of = _status(s), _status(o)
+    if sf or of:
+        failed = tuple((lab, st, case) for lab, st in ((sl, sf), (ol, of)) if st)
+        if sf and of:
+            margin, outcome, note = 0.0, TIE, "both failed: a tie of failures"
+        else:
+            margin, outcome = (-math.inf, FAILS) if sf else (math.inf, HOLDS)
+            note = f"{_failure_note(*failed[0][:2])}: counted as a loss"
+        return Comparison(
+            case, setting, sl, ol, math.nan, math.nan, margin, outcome, note,
+            failed=failed, left_limit=left,
+        )  # fmt: skip
+    sv, snote = _value(s, claim)
+    ov, onote = _value(o, claim)
+    if left and claim.limits_kept == "required":
+        note = "left the limit: " + "; ".join(f"{lab} ({t})" for lab, t in left)
+        return Comparison(case, setting, sl, ol, sv, ov, math.nan, EXCLUDED, note, left_limit=left)
+    m = math.nan if (snote or onote) else _margin(claim, sv, ov)
+    within = claim.tie_margin(sv, ov)
+    note = "; ".join(n for n in (snote and f"{sl}: {snote}", onote and f"{ol}: {onote}") if n)
+    return Comparison(
+        case, setting, sl, ol, sv, ov, m, _outcome(m, within), note, within, left_limit=left
+    )
+
+
+def _evaluate_trend(claim: ClaimSpec, rows: Sequence[Mapping], merged: Merged) -> ClaimResult:
     """A trend: per step (a -> b) of ``claim.over`` and per subject run in case a, the change
     to the run of the same label and setting in case b."""
     cols = setting_columns(rows)
@@ -537,31 +584,43 @@ def _evaluate_trend(claim: Claim, rows: Sequence[Mapping], merged: Merged) -> Cl
                     )
                 )
                 continue
-            va, na = _trend_value(s, claim)
-            vb, nb = _trend_value(o, claim)
-            if na or nb:
-                m = math.nan
-            elif math.isinf(va) and math.isinf(vb):
-                m = 0.0  # never back in both: no change
-            else:
-                m = vb - va if claim.trend == "increasing" else va - vb
-            note = "; ".join(n for n in (na and f"{a}: {na}", nb and f"{b}: {nb}") if n)
-            comps.append(
-                Comparison(
-                    where, setting, _label(s), step, va, vb, m, _outcome(m, claim.tolerance), note
-                )
-            )
+            comps.append(_trend_step(claim, (a, s), (b, o), where, setting, step))
     return ClaimResult(claim, tuple(comps))
 
 
-def _trend_value(row: Mapping, claim: Claim) -> tuple[float, str]:
-    # NaN as "worst" in a trend is +inf (the latest time), whatever 'better' says.
+def _trend_step(claim: ClaimSpec, sa, sb, where: str, setting: str, step: str) -> Comparison:
+    """One step of a trend: the subject's run in case a, ``sa = (a, row)``, to its run in
+    case b; a run that failed reads as the worst value (+inf), as a NaN with ``nan: worst``."""
+    (a, ra), (b, rb) = sa, sb
+    va, na = _trend_value(ra, claim)
+    vb, nb = _trend_value(rb, claim)
+    failed = tuple((_label(r), st, c) for c, r in ((a, ra), (b, rb)) if (st := _status(r)))
+    if na or nb:
+        m = math.nan
+    elif math.isinf(va) and math.isinf(vb):
+        m = 0.0  # never back (or failed) in both: no change
+    else:
+        m = vb - va if claim.trend == "increasing" else va - vb
+    notes = [f"{c}: {n}" for c, n in ((a, na), (b, nb)) if n]
+    notes += [f"{c}: {_failure_note(lab, st)}, read as the worst value" for lab, st, c in failed]
+    within = claim.tie_margin(va, vb)
+    return Comparison(
+        where, setting, _label(ra), step, va, vb, m, _outcome(m, within), "; ".join(notes),
+        within, failed=failed,
+    )  # fmt: skip
+
+
+def _trend_value(row: Mapping, claim: ClaimSpec) -> tuple[float, str]:
+    # NaN as "worst" in a trend is +inf (the latest time), whatever 'better' says; so is a
+    # run that failed (the caller names it).
+    if _status(row):
+        return math.inf, ""
     v, note = _value(row, claim)
     return (math.inf if math.isinf(v) else v), note
 
 
 def evaluate_claims(
-    claims: Sequence[Claim], rows: Sequence[Mapping], merged: Merged | None = None
+    claims: Sequence[ClaimSpec], rows: Sequence[Mapping], merged: Merged | None = None
 ) -> list[ClaimResult]:
     """:func:`evaluate_claim` for each claim, in order."""
     return [evaluate_claim(c, rows, merged) for c in claims]
@@ -590,7 +649,7 @@ def claims_of(results_dir: Path | str) -> list[ClaimResult]:
     if not cfg.is_file() or not summ.is_file():
         return []
     doc = yaml.safe_load(cfg.read_text(encoding="utf-8")) or {}
-    claims = parse_claims(doc.get("claims") if isinstance(doc, dict) else None)
+    claims = parse_claims(doc.get("claims") if isinstance(doc, dict) else None, str(cfg))
     if not claims:
         return []
     merged: dict[tuple[str, str], str] = {}
@@ -606,27 +665,24 @@ def claims_of(results_dir: Path | str) -> list[ClaimResult]:
 
 # ---------------------------------------------------------------------------- wording
 def metric_unit(metric: str) -> str:
-    """The unit of a summary column, from its name (``max_err_z`` m, ``settle_z`` s)."""
-    m = metric.lower()
-    if m.startswith("chatter"):  # study/runs/chatter.py
-        if m in ("chattering",) or m.startswith("chatter_reversals"):
-            return ""
-        if m == "chatter":
-            return "1/s"
-        return "N m/s" if m.endswith(("_phi", "_theta", "_psi")) else "N/s"
-    if m.endswith(("_phi", "_theta", "_psi")) and ("err" in m or m.startswith("iae")):
-        return "rad s" if m.startswith("iae") else "rad"  # a rigid platform's Euler angles
-    if "rate" in m and m.startswith("tension"):
-        return "N/s"
-    if m.startswith(("tension", "max_f")):
-        return "N"
-    if "err" in m and not m.startswith("iae"):
-        return "m"
-    if m.startswith("iae"):
-        return "m s"
-    if any(k in m for k in ("settle", "recovery", "time", "solve")):
-        return "s"
-    return ""
+    """The unit of a summary column (``max_err_z`` m, ``settle_z`` s; "" for a count or a
+    column not listed), from :mod:`study.runs.resolution`."""
+    from study.runs.resolution import resolution_of
+
+    return resolution_of(metric).unit
+
+
+def margin_text(claim: ClaimSpec) -> str:
+    """A claim's margin of practical equivalence in words: ``"max(0.1 mm, 1 % of the larger
+    value)"``, ``"0.01 mm"`` (absolute only), ``"2 % of the larger value"``."""
+    ab, rel = claim.margin_parts()
+    unit = metric_unit(claim.metric)
+    parts = []
+    if ab > 0 or rel == 0:
+        parts.append(format_margin(ab, unit))
+    if rel > 0:
+        parts.append(f"{rel * 100:.3g} % of the larger value")
+    return parts[0] if len(parts) == 1 else f"max({', '.join(parts)})"
 
 
 def format_margin(v: float, unit: str) -> str:
@@ -715,37 +771,69 @@ def _where_value(comps: Sequence[Comparison], max_items: int) -> str:
     return ", ".join(items[:max_items]) + more
 
 
-def summary_row(res: ClaimResult) -> dict[str, str]:
-    """The verdict table's cells of one claim: claim, holds (k of n), where it holds, where it
-    fails, margins."""
+def _plural(n: int, word: str, many: str = "") -> str:
+    return f"{n} {word if n == 1 else (many or word + 's')}"
+
+
+def failure_text(res: ClaimResult) -> str:
+    """The runs of a claim's comparisons that did not end ``ok`` and how they were counted:
+    ``"ENV diverged in 3 cases (6 comparisons): counted as losses"``; "" if none failed."""
+    by: dict[tuple[str, str], dict[str, int]] = {}
+    both: set[str] = set()
+    for c in res.comparisons:
+        if len(c.failed) > 1 and c.outcome == TIE:
+            both.add(c.case)
+        for lab, st, case in c.failed:
+            cases = by.setdefault((lab, st), {})
+            cases[case] = cases.get(case, 0) + 1
+    how = "read as the worst value" if res.claim.kind == "trend" else "counted as losses"
+    parts = []
+    for (lab, st), cases in by.items():
+        n = sum(cases.values())
+        where = ", ".join(c for c in cases if c) if len(cases) <= 3 else ""
+        place = f"in {where}" if where else f"in {_plural(len(cases), 'case')}"
+        parts.append(f"{_failure_note(lab, st)} {place} ({_plural(n, 'comparison')}): {how}")
+    if both and res.claim.kind != "trend":
+        parts.append(f"both sides failed in {_plural(len(both), 'case')}: ties of failures")
+    return "; ".join(parts)
+
+
+def limits_text(res: ClaimResult, max_items: int = 6) -> str:
+    """The runs whose delivered force or tensions left their limit, and whether the claim
+    excluded their comparisons: ``"outside the limit: ENV in two (box 0.12 s); excluded"``."""
+    runs = list(dict.fromkeys((lab, c.case, t) for c in res.comparisons for lab, t in c.left_limit))
+    if not runs:
+        return ""
+    shown = [f"{lab} in {case} ({t})" if case else f"{lab} ({t})" for lab, case, t in runs]
+    more = f", +{len(shown) - max_items} more" if len(shown) > max_items else ""
+    if res.claim.limits_kept == "required":
+        rule = f"{_plural(res.count(EXCLUDED), 'comparison')} excluded (limits_kept: required)"
+    else:
+        rule = "counted all the same (limits_kept: ignore)"
+    return f"delivered force outside the limit: {', '.join(shown[:max_items])}{more}; {rule}"
+
+
+def _count_text(res: ClaimResult) -> str:
+    """``"3 of 7 (2 ties within the margin, 1 missing, 2 excluded)"``: what is not applicable
+    or excluded is not in n."""
+    count = f"{res.count(HOLDS)} of {res.counted}"
+    extra = []
+    if res.count(TIE):
+        extra.append(_plural(res.count(TIE), "tie") + " within the margin")
+    for outcome in (MISSING, NO_VALUE, EXCLUDED, NOT_APPLICABLE):
+        if res.count(outcome):
+            extra.append(f"{res.count(outcome)} {outcome}")
+    return count + (f" ({', '.join(extra)})" if extra else "")
+
+
+def _margins_text(res: ClaimResult) -> list[str]:
     c = res.claim
     unit = metric_unit(c.metric)
-    holds = [x for x in res.comparisons if x.outcome == HOLDS]
-    fails = [x for x in res.comparisons if x.outcome == FAILS]
-    ties = [x for x in res.comparisons if x.outcome == TIE]
-    miss = [x for x in res.comparisons if x.outcome == MISSING]
-    na = [x for x in res.comparisons if x.outcome == NOT_APPLICABLE]
-    # "all n but ..." counts what exists: not the comparisons that are not applicable
-    totals = [x for x in res.comparisons if x.outcome != NOT_APPLICABLE]
-    count = f"{len(holds)} of {res.applicable}"  # what is not applicable does not exist
-    extra = []
-    if ties:
-        extra.append(f"{len(ties)} tie{'s' * (len(ties) > 1)}")
-    if miss:
-        extra.append(f"{len(miss)} missing")
-    if na:
-        extra.append(f"{len(na)} {NOT_APPLICABLE}")
-    if extra:
-        count += f" ({', '.join(extra)})"
     margins = []
     if c.kind == "value":
         devs = [x.margin for x in res.comparisons if math.isfinite(x.margin)]
         if devs:
-            tol = max(c.tolerance, c.rel_tolerance * abs(c.value))
-            margins.append(
-                f"ours - printed: {_range((min(devs), max(devs)), unit)} "
-                f"(tolerance {format_margin(tol, unit)})"
-            )
+            margins.append(f"ours - printed: {_range((min(devs), max(devs)), unit)}")
     elif c.kind == "trend":
         if res.margins(HOLDS):
             margins.append(f"{c.trend} by {_range(res.margins(HOLDS), unit)} per step")
@@ -758,16 +846,36 @@ def summary_row(res: ClaimResult) -> dict[str, str]:
         if res.margins(FAILS):
             lo, hi = res.margins(FAILS)
             margins.append(f"fails by {_range((-hi, -lo), unit)}")
+    return [*margins, f"margin {margin_text(c)}"]
+
+
+def summary_row(res: ClaimResult) -> dict[str, str]:
+    """The verdict table's cells of one claim: claim, holds (k of n), where it holds, where it
+    fails, ties, missing, no value, excluded, not applicable, the failed runs, the runs that
+    left their limit, margins (the margin of practical equivalence last)."""
+    c = res.claim
+
+    def where(outcome: str) -> str:
+        comps = [x for x in res.comparisons if x.outcome == outcome]
+        return group_where(comps, universe=totals)
+
+    # "all n but ..." counts what exists: not the comparisons that are not applicable
+    totals = [x for x in res.comparisons if x.outcome != NOT_APPLICABLE]
     return {
         "claim": c.text or c.name,
         "name": c.name,
-        "count": count,
-        "holds": group_where(holds, universe=totals) or "nowhere",
-        "fails": group_where(fails, universe=totals) or "nowhere",
-        "ties": group_where(ties, universe=totals),
-        "missing": group_where(miss, universe=totals),
-        "not_applicable": group_where(na),
-        "margins": "; ".join(margins) or "-",
+        "count": _count_text(res),
+        "holds": where(HOLDS) or "nowhere",
+        "fails": where(FAILS) or "nowhere",
+        "ties": where(TIE),
+        "missing": where(MISSING),
+        "no_value": where(NO_VALUE),
+        "excluded": where(EXCLUDED),
+        "not_applicable": group_where([x for x in res.comparisons if x.outcome == NOT_APPLICABLE]),
+        "failures": failure_text(res),
+        "limits": limits_text(res),
+        "margin": margin_text(c),
+        "margins": "; ".join(_margins_text(res)),
         "verdict": res.verdict,
     }
 
@@ -778,31 +886,35 @@ def verdict_lines(results_dir: Path | str, width: int = 100, where_lines: int = 
 
     Per claim: the headline (verdict, holds in k of n), where it holds and where it fails in at
     most ``where_lines`` lines each (cut with "..."; the report's verdict table has them
-    whole), and the margins.
+    whole), the margins with the margin of practical equivalence, the runs that failed (and
+    how they were counted) and the runs that left their limit.
     """
     import textwrap
+
+    def where(text: str) -> list[str]:
+        return textwrap.wrap(
+            text,
+            width,
+            initial_indent="  ",
+            subsequent_indent="    ",
+            break_on_hyphens=False,
+            max_lines=where_lines,
+            placeholder=" ... (see the report)",
+        )
 
     lines = []
     for res in claims_of(results_dir):
         row = summary_row(res)
         lines.append(f"claim '{row['name']}': {res.verdict}, holds in {row['count']}")
-
-        def where(text: str) -> list[str]:
-            return textwrap.wrap(
-                text,
-                width,
-                initial_indent="  ",
-                subsequent_indent="    ",
-                break_on_hyphens=False,
-                max_lines=where_lines,
-                placeholder=" ... (see the report)",
-            )
-
         for key in ("holds", "fails"):
             if row[key] != "nowhere" or key == "holds":
                 lines += where(f"{key} in: {row[key]}")
-        if row["margins"] != "-":
-            lines.append(f"  {row['margins']}")
+        lines.append(f"  {row['margins']}")
+        for key in ("failures", "limits"):  # said whole: what a reader must not miss
+            if row[key]:
+                lines += textwrap.wrap(
+                    row[key], width, initial_indent="  ", subsequent_indent="    "
+                )
         if row["not_applicable"]:  # said once, short: why those comparisons are not counted
             na = row["not_applicable"]
             lines += where(f"{NOT_APPLICABLE} in: {na} (no run of its own there)")

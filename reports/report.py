@@ -402,11 +402,10 @@ def make_report(
     for r in rows:  # colours in summary order, so every figure agrees
         palette(_lab(r, roles))
     try:
-        claims = C.evaluate_claims(
-            C.parse_claims(config.get("claims")), rows, C.merged_runs(manifest)
-        )
-    except ValueError as exc:
-        raise ReportError(f"{results_dir / 'config.resolved.yaml'}: {exc}") from None
+        parsed = C.parse_claims(config.get("claims"), str(results_dir / "config.resolved.yaml"))
+        claims = C.evaluate_claims(parsed, rows, C.merged_runs(manifest))
+    except ValueError as exc:  # a ConfigError: it names the file and the key
+        raise ReportError(str(exc)) from None
     err_col, settle_col = _glance_columns(rows, claims)
     all_panels = _all_panels(rows, roles)
     picks = panel_picks(all_panels, roles, err_col)
@@ -941,7 +940,12 @@ def _trend_jobs(claims) -> list[FigJob]:
                 {
                     "title": c.name,
                     "setting": ", ".join(t for t in (where, setting) if t),
-                    "tolerance": c.tolerance * scale,
+                    # the widest margin of practical equivalence of the panel's steps
+                    "tolerance": max(
+                        (x.within for x in by_step.values() if math.isfinite(x.within)),
+                        default=0.0,
+                    )
+                    * scale,
                     "ylabel": ylabel,
                     "cases": list(c.over),
                     "values": vals,
@@ -956,7 +960,7 @@ def _trend_jobs(claims) -> list[FigJob]:
                 f"trends{part}",
                 "The study's trend claims: per claim (and setting) the metric along the claim's "
                 "cases, in order; a blue step goes the claimed way, a vermillion one against "
-                "it, a grey one is a tie (within the claim's tolerance) or has no value. Open "
+                "it, a grey one is a tie (within the claim's margin) or has no value. Open "
                 "marker: never back within the band.",
                 "glance",
                 "trend",
@@ -1541,8 +1545,12 @@ def verdict_table(claims) -> tuple[list[str], list[list[str]]]:
         where_fail = s["fails"]
         if s["ties"]:
             where_fail += f". Ties: {s['ties']}"
-        if s["missing"]:
-            where_fail += f". Missing: {s['missing']}"
+        for key in ("missing", "no_value", "excluded"):
+            if s[key]:
+                where_fail += f". {key.replace('_', ' ').capitalize()}: {s[key]}"
+        for key in ("failures", "limits"):  # failed runs and runs that left their limit
+            if s[key]:
+                where_fail += f". {s[key][0].upper()}{s[key][1:]}"
         if s["not_applicable"]:  # by the study's definition: no run of its own there
             where_fail += f". Not applicable (no run of its own): {s['not_applicable']}"
         rows.append([s["claim"], s["count"], s["holds"], where_fail, s["margins"]])
@@ -1833,8 +1841,10 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
         doc.para(
             "The claims this study states, evaluated per case and per setting from "
             "summary.csv; margins are signed so that a positive margin favours the claim, "
-            "and margins within the claim's tolerance count as ties. A comparison is missing "
-            "when a run it needs failed or is absent; it is not applicable, and not counted, "
+            "and margins within the claim's margin of practical equivalence count as ties. A "
+            "run that failed (diverged, hit the floor, a fault) loses its comparisons; a "
+            "comparison is missing when a run it needs is absent; it is not applicable, and "
+            "not counted, "
             "when the study gives the controller no run of its own in that case (its run "
             "there is another case's: the case changes nothing it sees). The figures of ",
             doc.ref("sec-glance"),

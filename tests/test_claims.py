@@ -9,6 +9,7 @@ from reports.claims import (
     FAILS,
     HOLDS,
     MISSING,
+    NO_VALUE,
     NOT_APPLICABLE,
     TIE,
     evaluate_claim,
@@ -63,11 +64,11 @@ def test_compare_holds_fails_and_ties_with_margins_by_hand():
     assert got[("a", "MPC-np", "")] == (HOLDS, pytest.approx(0.0002))
     assert got[("b", "MPC", "q_pos=1e4")] == (TIE, 0.0)
     assert got[("b", "MPC", "q_pos=100")][0] == HOLDS
-    # A failed run is a missing comparison, with the reason, never dropped.
-    miss = [c for c in res.comparisons if c.outcome == MISSING]
-    assert [(c.case, c.other) for c in miss] == [("b", "MPC-np")]
-    assert "failed" in miss[0].note
-    assert (res.count(HOLDS), res.count(FAILS), res.count(TIE), res.count(MISSING)) == (3, 1, 1, 1)
+    # A failed run loses its comparison (ENV wins it), with the reason, never dropped.
+    lost = next(c for c in res.comparisons if c.case == "b" and c.other == "MPC-np")
+    assert lost.outcome == HOLDS and lost.note == "MPC-np failed: counted as a loss"
+    assert lost.failed == (("MPC-np", "failed", "b"),)
+    assert (res.count(HOLDS), res.count(FAILS), res.count(TIE), res.count(MISSING)) == (4, 1, 1, 0)
     assert res.verdict == "mixed"
 
 
@@ -78,10 +79,10 @@ def test_tolerance_turns_small_margins_into_ties():
 
 
 def test_nan_metric_missing_by_default_and_worst_on_request():
-    # ENV never settles in case b (NaN): missing by default ...
+    # ENV never settles in case b (NaN): no value by default (MPC-np failed: a loss) ...
     res = evaluate_claim(_claim(metric="settle_z", tolerance=1e-3), ROWS)
-    b = [c for c in res.comparisons if c.case == "b"]
-    assert all(c.outcome == MISSING for c in b)
+    b = [c.outcome for c in res.comparisons if c.case == "b"]
+    assert b == [NO_VALUE, NO_VALUE, HOLDS]
     # ... with nan: worst, NaN is "never", later than any time: ENV loses to the MPC that
     # settles, and ties the one that never settles either.
     res = evaluate_claim(_claim(metric="settle_z", tolerance=1e-3, nan="worst"), ROWS)
@@ -94,7 +95,7 @@ def test_nan_metric_missing_by_default_and_worst_on_request():
 
 
 def test_higher_is_better_flips_the_sign():
-    res = evaluate_claim(_claim(better="higher"), ROWS[:4])
+    res = evaluate_claim(_claim(better="higher", margin=0), ROWS[:4])
     assert [c.outcome for c in res.comparisons] == [HOLDS, FAILS, FAILS]
 
 
@@ -118,19 +119,21 @@ def test_printed_value_within_tolerance():
 
 
 def test_parse_rejects_both_or_neither_kind():
+    m = "max_err_z"
     with pytest.raises(ValueError, match="exactly one"):
-        parse_claims([{"name": "x", "metric": "m", "subject": "ENV"}])
+        parse_claims([{"name": "x", "metric": m, "subject": "ENV"}])
     with pytest.raises(ValueError, match="exactly one"):
-        parse_claims([{"name": "x", "metric": "m", "subject": "ENV", "against": ["A"], "value": 1}])
-    with pytest.raises(ValueError, match="missing metric"):
+        parse_claims([{"name": "x", "metric": m, "subject": "ENV", "against": ["A"], "value": 1}])
+    with pytest.raises(ValueError, match=r"claims\[0\]\.metric: required key is missing"):
         parse_claims([{"name": "x", "subject": "ENV", "value": 1}])
 
 
 def test_summary_row_names_places_and_margins():
     row = summary_row(evaluate_claim(_claim(tolerance=1e-5), ROWS))
-    assert row["count"] == "3 of 6 (1 tie, 1 missing)"
+    assert row["count"] == "4 of 6 (1 tie within the margin)"
     assert row["fails"] == "a: MPC (q_pos=1e4)"
-    assert row["holds"].startswith("a: MPC (q_pos=100), MPC-np; b: MPC (q_pos=100)")
+    assert row["holds"].startswith("a: MPC (q_pos=100), MPC-np; b: MPC (q_pos=100), MPC-np")
+    assert row["failures"] == "MPC-np failed in b (1 comparison): counted as losses"
     assert "holds by 0.2 mm to 1.6 mm" in row["margins"]
     assert "fails by 1.5 mm" in row["margins"]
 
@@ -165,8 +168,14 @@ def test_verdict_lines_from_a_results_folder(tmp_path):
     claims = [{"name": "ENV lower", "metric": "max_err_z", "subject": "ENV", "against": ["MPC*"]}]
     (tmp_path / "config.resolved.yaml").write_text(yaml.safe_dump({"claims": claims}))
     lines = verdict_lines(tmp_path)
-    assert lines[0] == "claim 'ENV lower': mixed, holds in 3 of 6 (1 tie, 1 missing)"
+    # the default margin, max(0.1 mm, 1 % of the larger): 0.2 mm of 88 mm and 1.2 mm of
+    # 230 mm are ties; 1.5 mm and 1.6 mm of 88-90 mm are not
+    assert lines[0] == "claim 'ENV lower': mixed, holds in 2 of 6 (3 ties within the margin)"
     assert any("fails in: a: MPC (q_pos=1e4)" in ln for ln in lines)
+    assert "  holds by 1.6 mm; fails by 1.5 mm; margin max(0.1 mm, 1 % of the larger value)" in (
+        lines
+    )
+    assert "  MPC-np failed in b (1 comparison): counted as losses" in lines
 
 
 def test_grid_points_compare_only_with_the_same_point():
@@ -226,7 +235,7 @@ def test_trend_steps_margins_and_ties_by_hand():
     assert [x.outcome for x in res.comparisons] == [FAILS, FAILS, TIE]
     assert res.comparisons[0].margin == pytest.approx(2.7e-4 - 4.5e-4)
     row = summary_row(res)
-    assert row["count"] == "0 of 3 (1 tie)"
+    assert row["count"] == "0 of 3 (1 tie within the margin)"
     assert "against it by 0.18 mm to 0.22 mm" in row["margins"]
 
 
@@ -238,20 +247,20 @@ def test_trend_order_is_the_over_list_not_the_summary_order():
 
 def test_trend_nan_and_missing_cases():
     over = ["paper", "bA=0.64", "bA=1.28"]
-    # settle_z NaN at bA=0.64 (never back): missing by default, both its steps
+    # settle_z NaN at bA=0.64 (never back): no value by default, both its steps
     res = evaluate_claim(_trend(metric="settle_z", over=over), TREND_ROWS)
-    assert [x.outcome for x in res.comparisons] == [MISSING, MISSING]
+    assert [x.outcome for x in res.comparisons] == [NO_VALUE, NO_VALUE]
     assert "bA=0.64: settle_z is NaN" in res.comparisons[0].note
     # ... with nan: worst it is +inf: later than 4.79 (rises), then 4.80 is sooner (falls)
     res = evaluate_claim(_trend(metric="settle_z", over=over, nan="worst"), TREND_ROWS)
     assert [x.outcome for x in res.comparisons] == [HOLDS, FAILS]
-    # a case with no run of the subject, and a failed run: missing, named
-    rows = [*TREND_ROWS[:2], _row("ENV", "bA=0.64", 0.1, status="failed")]
+    # a case with no run of the subject: missing; a run that diverged: the worst value
+    rows = [*TREND_ROWS[:2], _row("ENV", "bA=0.64", 0.1, status="diverged")]
     res = evaluate_claim(_trend(over=["paper", "nope", "paper", "bA=0.64"]), rows)
     assert [(x.outcome, x.note) for x in res.comparisons] == [
         (MISSING, "no run of ENV in case nope"),
         (MISSING, "no run of ENV in case nope"),
-        (MISSING, "bA=0.64: run failed"),
+        (HOLDS, "bA=0.64: ENV diverged, read as the worst value"),
     ]
 
 
@@ -274,13 +283,13 @@ def test_trend_schema_and_parse_errors():
     from study.schemas.study import ClaimSpec
 
     with pytest.raises(ValueError, match="exactly one"):
-        parse_claims([{"name": "x", "metric": "m", "subject": "E", "trend": "increasing",
+        parse_claims([{"name": "x", "metric": "max_err_z", "subject": "E", "trend": "increasing",
                        "value": 1.0, "over": ["a", "b"]}])  # fmt: skip
     with pytest.raises(ValueError, match="at least two"):
-        parse_claims([{"name": "x", "metric": "m", "subject": "E", "trend": "increasing"}])
+        parse_claims([{"name": "x", "metric": "max_err_z", "subject": "E", "trend": "increasing"}])
     with pytest.raises(ValueError, match="'increasing' or 'decreasing'"):
-        parse_claims([{"name": "x", "metric": "m", "subject": "E", "trend": "up", "over": "ab"}])
-    ok = {"name": "x", "metric": "m", "subject": "E", "trend": "decreasing", "over": ["a", "b"]}
+        parse_claims([{"name": "x", "metric": "max_err_z", "subject": "E", "trend": "up", "over": "ab"}])
+    ok = {"name": "x", "metric": "max_err_z", "subject": "E", "trend": "decreasing", "over": ["a", "b"]}
     assert ClaimSpec.model_validate(ok).trend == "decreasing"
     with pytest.raises(ValueError, match="at least two"):
         ClaimSpec.model_validate({**ok, "over": ["a"]})
@@ -347,7 +356,13 @@ def test_a_claim_with_runs_that_failed_does_not_read_plain_holds():
     no metric; the verdict must say the claim holds only where it was measured."""
     rows = [_row("ENV", "a", 6.0), _row("ENV", "b", 6.0), _row("ENV", "c", NAN, status="diverged")]
     res = evaluate_claim(_claim(against=None, value=6.0, tolerance=1e-6), rows)
-    assert [c.outcome for c in res.comparisons] == [HOLDS, HOLDS, MISSING]
+    assert [c.outcome for c in res.comparisons] == [HOLDS, HOLDS, FAILS]  # it did not simulate
+    assert res.comparisons[2].note == "ENV diverged: counted as a loss"
+    assert res.verdict == "mixed"
+    # a NaN of a run that finished: the claim holds where measured
+    rows[2] = _row("ENV", "c", NAN)
+    res = evaluate_claim(_claim(against=None, value=6.0, tolerance=1e-6), rows)
+    assert [c.outcome for c in res.comparisons] == [HOLDS, HOLDS, NO_VALUE]
     assert res.verdict == "holds where measured"
     res = evaluate_claim(_claim(against=None, value=6.0, tolerance=1e-6), rows[:2])
     assert res.verdict == HOLDS
@@ -465,7 +480,9 @@ def test_a_results_folder_says_not_applicable_end_to_end(tmp_path):
     run_study(load_study(_merge_study("tension")), out, jobs=1, progress=False)
     lines = verdict_lines(out)
     # P against T: in a (a tie: a constant target, no error), not applicable in a_wh
-    assert lines[0] == "claim 'P lower': tie, holds in 0 of 1 (1 tie, 1 not applicable)", lines
+    assert lines[0] == (
+        "claim 'P lower': tie, holds in 0 of 1 (1 tie within the margin, 1 not applicable)"
+    ), lines
     assert any(ln.startswith("  not applicable in: a_wh: T") for ln in lines), lines
     # the report's verdict table counts and names them apart too
     from reports.report import make_report
@@ -473,6 +490,6 @@ def test_a_results_folder_says_not_applicable_end_to_end(tmp_path):
     make_report(out, jobs=1, formats="svg")
     verdict = (out / "report" / "index.md").read_text().split("## Verdict", 1)[1]
     verdict = verdict.split("\n## ", 1)[0]
-    assert "| 0 of 1 (1 tie, 1 not applicable) |" in verdict, verdict
+    assert "| 0 of 1 (1 tie within the margin, 1 not applicable) |" in verdict, verdict
     assert "Not applicable (no run of its own): a_wh: T" in verdict, verdict
     assert "issing" not in verdict, verdict

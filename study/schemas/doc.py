@@ -67,6 +67,12 @@ SECTIONS: list[tuple[str, type[BaseModel], str]] = [
         "One of: `against` (a comparison between controllers, per case and setting), `value` "
         "(a printed number), `trend` with `over` (the subject's metric along ordered cases).",
     ),
+    (
+        "claims[i].margin",
+        S.MarginSpec,
+        "The margin of practical equivalence: a difference up to max(abs, rel x the larger "
+        "|value|) is a tie. A plain number is `{abs: number, rel: 0}`.",
+    ),
 ]
 
 
@@ -97,6 +103,7 @@ def _type_name(annotation) -> str:
     text = re.sub(r"typing\.|study\.schemas\.\w+\.|pydantic\.\w+\.", "", text)
     text = _strip_annotated(text)
     text = re.sub(r"Optional\[(.*)\]$", r"\1 | None", text)
+    text = re.sub(r"^Union\[([^\[\]]*)\]$", lambda m: m.group(1).replace(", ", " | "), text)
     text = text.replace("NoneType", "null").replace("<class '", "").replace("'>", "")
     return text
 

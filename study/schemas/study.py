@@ -145,13 +145,44 @@ class MetricsSpec(Strict):
     )
 
 
+class MarginSpec(Strict):
+    """A claim's practical-equivalence margin: a difference up to ``max(abs, rel * larger)``
+    is a tie, where *larger* is the larger magnitude of the two values compared."""
+
+    abs: Annotated[float, Field(ge=0)] | None = Field(
+        None, description="in the metric's unit, >= 0; default the metric's resolution"
+    )
+    rel: Annotated[float, Field(ge=0)] | None = Field(
+        None, description="fraction of the larger of the two values, >= 0; default 0.01"
+    )
+
+
+#: The relative part of a claim's default margin: 1 % of the larger of the two values.
+DEFAULT_REL_MARGIN = 0.01
+
+
+def _as_list(v):
+    """A single label or case, written without brackets, as a one-item list (null: none)."""
+    if v is None:
+        return []
+    return [v] if isinstance(v, str) else v
+
+
 class ClaimSpec(Strict):
     """One question a study asks of its ``summary.csv`` (evaluated by :mod:`reports.claims`).
 
     A comparison (``against``: the subject's metric beats each matching controller's, per
-    case and setting), a printed number (``value``: the subject's metric is within
-    ``tolerance`` of it), or a trend (``trend`` with ``over``: the subject's metric rises or
+    case and setting), a printed number (``value``: the subject's metric is within the
+    margin of it), or a trend (``trend`` with ``over``: the subject's metric rises or
     falls along the listed cases, step by step).
+
+    The *margin* of practical equivalence: a difference of two values up to
+    ``max(abs, rel * max(|a|, |b|))`` is a tie (for a printed number: a match). By default
+    ``abs`` is the metric's resolution (:mod:`study.runs.resolution`: 0.1 mm for a position
+    error, 0.01 s for a time) and ``rel`` is 1 %; ``margin: x`` is the absolute margin ``x``
+    alone; ``margin: {abs: .., rel: ..}`` sets either part (the other keeps its default).
+    The older ``tolerance`` / ``rel_tolerance`` still read, as ``abs`` / ``rel`` with 0 for
+    the one not given (so an old study's verdict does not change).
     """
 
     name: str = Field(min_length=1, description="short name of the claim")
@@ -163,16 +194,25 @@ class ClaimSpec(Strict):
     )
     value: float | None = Field(None, description="printed number to match, metric's unit")
     better: Literal["lower", "higher"] = Field("lower", description="which value wins")
-    tolerance: Annotated[float, Field(ge=0)] = Field(
-        0.0,
-        description="comparison, trend: margins within it are ties; value: allowed deviation",
+    margin: Annotated[float, Field(ge=0)] | MarginSpec | None = Field(
+        None,
+        description="differences within it are ties: a number >= 0 (absolute, metric's unit) "
+        "or {abs, rel}; default max(the metric's resolution, 1 % of the larger value)",
     )
-    rel_tolerance: Annotated[float, Field(ge=0)] = Field(
-        0.0, description="value: allowed deviation as a fraction of the printed number"
+    tolerance: Annotated[float, Field(ge=0)] | None = Field(
+        None, description="older form of margin, >= 0: {abs: tolerance, rel: 0}"
+    )
+    rel_tolerance: Annotated[float, Field(ge=0)] | None = Field(
+        None, description="older form of margin, >= 0: {abs: 0, rel: rel_tolerance}"
+    )
+    limits_kept: Literal["required", "ignore"] = Field(
+        "required",
+        description="comparison: count only runs whose delivered force and tensions kept "
+        "their limits (box_excess_time, tension_excess_time 0), or count all ('ignore')",
     )
     cases: list[str] = Field(default_factory=list, description="case labels or globs; [] = all")
     nan: Literal["missing", "worst"] = Field(
-        "missing", description="a NaN metric: no data, or the worst value (e.g. never settled)"
+        "missing", description="a NaN metric: no value, or the worst value (e.g. never settled)"
     )
     trend: Literal["increasing", "decreasing"] | None = Field(
         None, description="the metric rises or falls along the cases of 'over', in order"
@@ -180,6 +220,28 @@ class ClaimSpec(Strict):
     over: list[str] = Field(
         default_factory=list, description="trend: case labels in the order of the parameter"
     )
+
+    @field_validator("against", "cases", "over", mode="before")
+    @classmethod
+    def _single(cls, v):
+        return _as_list(v)
+
+    @field_validator("metric")
+    @classmethod
+    def _known_metric(cls, v):
+        # A misspelt metric would only show as "no value" in every comparison of the verdict.
+        from ..runs.resolution import RESOLUTIONS, is_metric
+
+        if is_metric(v):
+            return v
+        tail = v.rsplit("_", 1)[-1]
+        names = [p[:-1] + tail if p.endswith("_*") else p.rstrip("*") for p, _ in RESOLUTIONS]
+        hint = did_you_mean(v, names)
+        raise ValueError(
+            f"not a summary.csv metric: {v!r}"
+            + (f"; {hint}" if hint else "")
+            + " (the metrics: study/runs/resolution.py, docs/metrics.md)"
+        )
 
     @model_validator(mode="after")
     def _one_kind(self):
@@ -191,7 +253,47 @@ class ClaimSpec(Strict):
             )
         if self.trend is not None and len(self.over) < 2:
             raise ValueError("a trend needs 'over': at least two case labels, in order")
+        if self.margin is not None and (
+            self.tolerance is not None or self.rel_tolerance is not None
+        ):
+            raise ValueError(
+                "give 'margin' or the older 'tolerance'/'rel_tolerance', not both "
+                "(margin: {abs: <tolerance>, rel: <rel_tolerance>})"
+            )
         return self
+
+    @property
+    def kind(self) -> str:
+        """``"compare"`` (subject against other controllers), ``"value"`` (a printed number)
+        or ``"trend"`` (the subject's metric across the cases of ``over``, in order)."""
+        if self.trend is not None:
+            return "trend"
+        return "value" if self.value is not None else "compare"
+
+    def margin_parts(self) -> tuple[float, float]:
+        """``(abs, rel)`` of the margin, defaults filled in (see the class docstring)."""
+        from ..runs.resolution import resolution_of
+
+        m = self.margin
+        if m is None and (self.tolerance is not None or self.rel_tolerance is not None):
+            return self.tolerance or 0.0, self.rel_tolerance or 0.0  # the older keys
+        if isinstance(m, float | int):
+            return float(m), 0.0
+        floor = resolution_of(self.metric).resolution
+        if m is None:
+            return floor, DEFAULT_REL_MARGIN
+        return (
+            floor if m.abs is None else m.abs,
+            DEFAULT_REL_MARGIN if m.rel is None else m.rel,
+        )
+
+    def tie_margin(self, a: float, b: float) -> float:
+        """The margin of a comparison of the values ``a`` and ``b``: ``max(abs, rel *
+        max(|a|, |b|))``, of their finite magnitudes (an infinite value, "never back", is
+        decided by any finite one)."""
+        ab, rel = self.margin_parts()
+        mags = [abs(x) for x in (a, b) if math.isfinite(x)]
+        return max(ab, rel * max(mags, default=0.0))
 
 
 class Study(Strict):
