@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 import yaml
 
 from reports.claims import (
+    EXCLUDED,
     FAILS,
     HOLDS,
     MISSING,
@@ -13,6 +16,8 @@ from reports.claims import (
     NOT_APPLICABLE,
     TIE,
     evaluate_claim,
+    failure_text,
+    margin_text,
     merged_runs,
     parse_claims,
     summary_row,
@@ -288,8 +293,10 @@ def test_trend_schema_and_parse_errors():
     with pytest.raises(ValueError, match="at least two"):
         parse_claims([{"name": "x", "metric": "max_err_z", "subject": "E", "trend": "increasing"}])
     with pytest.raises(ValueError, match="'increasing' or 'decreasing'"):
-        parse_claims([{"name": "x", "metric": "max_err_z", "subject": "E", "trend": "up", "over": "ab"}])
-    ok = {"name": "x", "metric": "max_err_z", "subject": "E", "trend": "decreasing", "over": ["a", "b"]}
+        parse_claims([{"name": "x", "metric": "max_err_z", "subject": "E", "trend": "up",
+                       "over": "ab"}])  # fmt: skip
+    ok = {"name": "x", "metric": "max_err_z", "subject": "E", "trend": "decreasing"}
+    ok["over"] = ["a", "b"]
     assert ClaimSpec.model_validate(ok).trend == "decreasing"
     with pytest.raises(ValueError, match="at least two"):
         ClaimSpec.model_validate({**ok, "over": ["a"]})
@@ -493,3 +500,202 @@ def test_a_results_folder_says_not_applicable_end_to_end(tmp_path):
     assert "| 0 of 1 (1 tie within the margin, 1 not applicable) |" in verdict, verdict
     assert "Not applicable (no run of its own): a_wh: T" in verdict, verdict
     assert "issing" not in verdict, verdict
+
+
+# ---------------------------------------------------------------------------- margin
+def _pair(env, mpc, metric="max_err_z", **extra):
+    """ENV and MPC in one case, ``metric`` set to the two values (extra: other columns)."""
+    rows = [_row("ENV", "a", NAN), _row("MPC", "a", NAN)]
+    for r, v in zip(rows, (env, mpc), strict=True):
+        r[metric] = v
+        r.update(extra.get(r["label"], {}))
+    return rows
+
+
+def test_a_difference_inside_the_margin_is_a_tie():
+    # 1.0 against 1.5 with a margin of 0.5 (all exact in binary): on the margin is a tie
+    res = evaluate_claim(_claim(margin=0.5), _pair(1.0, 1.5))
+    assert [(c.outcome, c.margin, c.within) for c in res.comparisons] == [(TIE, 0.5, 0.5)]
+    assert res.verdict == TIE and summary_row(res)["count"] == "0 of 1 (1 tie within the margin)"
+    assert (
+        evaluate_claim(_claim(margin=0.5), _pair(1.0, 1.5 + 1e-9)).comparisons[0].outcome == HOLDS
+    )
+    assert evaluate_claim(_claim(margin=0.5), _pair(1.5, 1.0)).comparisons[0].outcome == TIE
+    # a mapping: rel of the larger value, here 10 % of 2.0 = 0.2 > abs 0.1
+    c = _claim(margin={"abs": 0.1, "rel": 0.1})
+    assert evaluate_claim(c, _pair(1.8, 2.0)).comparisons[0].outcome == TIE
+    assert evaluate_claim(c, _pair(1.75, 2.0)).comparisons[0].outcome == HOLDS
+
+
+def test_the_default_margin_is_the_resolution_or_one_percent_of_the_larger_value():
+    from study.runs.resolution import resolution_of
+
+    c = _claim()  # max_err_z: resolution 0.1 mm
+    assert c.margin_parts() == (1e-4, 0.01)
+    assert c.tie_margin(0.0880, 0.0888) == pytest.approx(0.000888)  # 1 % of 88.8 mm
+    assert c.tie_margin(0.0020, 0.0030) == 1e-4  # 1 % of 3 mm is 0.03 mm: the resolution
+    assert c.tie_margin(0.0020, math.inf) == 1e-4  # "never" is decided by any finite value
+    by_hand = [  # (env, mpc, outcome): ENV lower is better
+        (0.0880, 0.0888, TIE),  # 0.8 mm < 0.888 mm
+        (0.0880, 0.0890, HOLDS),  # 1.0 mm > 0.89 mm
+        (0.0020, 0.00209, TIE),  # 0.09 mm < 0.1 mm
+        (0.0020, 0.00212, HOLDS),  # 0.12 mm > 0.1 mm
+    ]
+    for env, mpc, out in by_hand:
+        assert evaluate_claim(c, _pair(env, mpc)).comparisons[0].outcome == out, (env, mpc)
+    t = _claim(metric="settle_z")  # a time: 0.01 s
+    assert t.tie_margin(0.50, 0.60) == pytest.approx(0.01)
+    assert t.tie_margin(6.29, 6.41) == pytest.approx(0.0641)
+    assert resolution_of("iae_z") == resolution_of("max_err_z").__class__("m s", 1e-4)
+    assert resolution_of("max_err_psi").unit == "rad"
+    assert resolution_of("tension_mean_2").resolution == 0.01
+    assert resolution_of("solve_p95").resolution == 1e-5
+    assert margin_text(c) == "max(0.1 mm, 1 % of the larger value)"
+    assert margin_text(_claim(margin=2e-5)) == "0.02 mm"
+
+
+def test_the_older_tolerance_still_reads_as_the_margin():
+    c = _claim(tolerance=1e-5)
+    assert c.margin_parts() == (1e-5, 0.0)  # exactly the old rule: no 1 % part
+    assert evaluate_claim(c, _pair(0.0880, 0.0888)).comparisons[0].outcome == HOLDS
+    assert _claim(rel_tolerance=0.05).margin_parts() == (0.0, 0.05)
+    value = _claim(against=None, value=0.097, tolerance=0.01)
+    assert value.margin_parts() == (0.01, 0.0) and margin_text(value) == "10 mm"
+    with pytest.raises(ValueError, match="give 'margin' or the older"):
+        _claim(margin=1e-4, tolerance=1e-5)
+
+
+def test_every_metric_a_run_writes_has_a_unit_and_a_resolution():
+    from controllers.pd import ComputedTorquePD
+    from plants import BoxLimit, Constant, Limits, two_cable
+    from study import simulate
+    from study.runs.metrics import run_metrics
+    from study.runs.resolution import is_metric
+
+    box = Limits(box=BoxLimit([-math.inf, 28.9], [math.inf, 29.42]))
+    rec = simulate(two_cable(), box, ComputedTorquePD(), Constant([0.0, 0.7]), 0.02)
+    names = list(run_metrics(rec))
+    assert "box_excess_time" in names
+    assert [n for n in names if not is_metric(n)] == []
+
+
+# ---------------------------------------------------------------------------- failures
+FAIL_ROWS = [
+    _row("ENV", "a", NAN, status="diverged"),
+    _row("MPC", "a", 0.09),
+    _row("ENV", "b", 0.30, status="diverged"),  # a metric up to the divergence: still a loss
+    _row("MPC", "b", 0.50),
+    _row("ENV", "c", NAN, status="diverged"),
+    _row("MPC", "c", 0.09),
+    _row("ENV", "d", 0.08),
+    _row("MPC", "d", NAN, status="hit_floor"),
+    _row("ENV", "e", NAN, status="diverged"),
+    _row("MPC", "e", NAN, status="solver_failed"),
+    _row("ENV", "f", 0.08),
+]
+
+
+def test_a_run_that_failed_loses_its_comparison_and_the_verdict_says_so(tmp_path):
+    import csv
+
+    res = evaluate_claim(_claim(against=["MPC"]), FAIL_ROWS)
+    got = {c.case: (c.outcome, c.margin) for c in res.comparisons}
+    assert got["a"] == got["b"] == got["c"] == (FAILS, -math.inf)  # ENV diverged: MPC wins
+    assert got["d"] == (HOLDS, math.inf)  # MPC hit the floor: ENV wins
+    assert got["e"] == (TIE, 0.0)  # both failed: a tie of failures
+    assert got["f"][0] == MISSING  # no run of MPC: only that is missing
+    assert res.verdict == "mixed"
+    text = failure_text(res)
+    assert "ENV diverged in 4 cases (4 comparisons): counted as losses" in text
+    assert "MPC hit the floor in d (1 comparison): counted as losses" in text
+    assert "both sides failed in 1 case: ties of failures" in text
+    with open(tmp_path / "summary.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, list(FAIL_ROWS[0]))
+        w.writeheader()
+        w.writerows({k: ("" if v is None else v) for k, v in r.items()} for r in FAIL_ROWS)
+    claims = [{"name": "ENV lower", "metric": "max_err_z", "subject": "ENV", "against": ["MPC"]}]
+    (tmp_path / "config.resolved.yaml").write_text(yaml.safe_dump({"claims": claims}))
+    lines = verdict_lines(tmp_path, width=200)
+    assert (
+        lines[0] == "claim 'ENV lower': mixed, holds in 1 of 6 (1 tie within the margin, 1 missing)"
+    )
+    assert any("ENV diverged in 4 cases (4 comparisons): counted as losses" in ln for ln in lines)
+    assert any(ln.startswith("  missing") for ln in lines) is False  # missing is counted, not a row
+
+
+def test_missing_means_only_that_no_run_exists():
+    res = evaluate_claim(_claim(against=["MPC"]), FAIL_ROWS)
+    miss = [(c.case, c.note) for c in res.comparisons if c.outcome == MISSING]
+    assert miss == [("f", "no run of MPC")]
+    assert summary_row(res)["missing"] == "f: MPC"
+
+
+# ---------------------------------------------------------------------------- limits kept
+def test_a_run_that_left_its_limit_is_excluded_from_a_limit_claim_and_named():
+    left = {"ENV": {"box_excess_time": 0.12, "tension_excess_time": NAN}}
+    kept = {"ENV": {"box_excess_time": 0.0, "tension_excess_time": NAN}}
+    nolimit = {"ENV": {"box_excess_time": NAN}, "MPC": {"box_excess_time": NAN}}
+    rows = [
+        *_pair(0.05, 0.09, **left),  # case a: ENV's delivered force left the box
+        *[{**r, "case": "b"} for r in _pair(0.05, 0.09, **kept)],
+        *[{**r, "case": "c"} for r in _pair(0.05, 0.09, **nolimit)],  # no limit: kept
+    ]
+    res = evaluate_claim(_claim(against=["MPC"]), rows)
+    assert [(c.case, c.outcome) for c in res.comparisons] == [
+        ("a", EXCLUDED),
+        ("b", HOLDS),
+        ("c", HOLDS),
+    ]
+    assert res.comparisons[0].note == "left the limit: ENV (box 0.12 s)"
+    assert res.verdict == "holds where measured"
+    row = summary_row(res)
+    assert row["count"] == "2 of 2 (1 excluded)"
+    assert row["limits"] == (
+        "delivered force outside the limit: ENV in a (box 0.12 s); "
+        "1 comparison excluded (limits_kept: required)"
+    )
+    # limits_kept: ignore counts it, and still names it
+    res = evaluate_claim(_claim(against=["MPC"], limits_kept="ignore"), rows)
+    assert [c.outcome for c in res.comparisons] == [HOLDS, HOLDS, HOLDS]
+    assert summary_row(res)["limits"].endswith("counted all the same (limits_kept: ignore)")
+
+
+# ---------------------------------------------------------------------------- bad claims
+def _study(claim: dict) -> dict:
+    return {
+        "name": "t",
+        "scenario": {
+            "rig": "one_cable",
+            "reference": {"kind": "constant", "position": [1.0]},
+            "controller": {"name": "pd", "label": "ENV"},
+            "duration": 0.1,
+        },
+        "claims": [{"name": "x", "metric": "max_err_z", "subject": "ENV", "value": 1.0, **claim}],
+    }
+
+
+@pytest.mark.parametrize(
+    "claim, key, words",
+    [
+        ({"margn": 1e-4}, "claims[0].margn", "did you mean 'margin'?"),
+        ({"margin": -1e-4}, "claims[0].margin", "must be >= 0"),
+        ({"margin": {"rel": -0.1}}, "claims[0].margin.rel", "greater than or equal to 0"),
+        ({"margin": {"abs": 1e-4, "rell": 0.1}}, "claims[0].margin.rell", "did you mean 'rel'?"),
+        ({"metric": "max_error_z"}, "claims[0].metric", "did you mean 'max_err_z'?"),
+        ({"limits_kept": "yes please"}, "claims[0].limits_kept", "'required' or 'ignore'"),
+        ({"margin": 1e-4, "tolerance": 1e-5}, "claims[0]", "not both"),
+    ],
+)
+def test_a_bad_claim_names_the_file_and_the_key(tmp_path, claim, key, words):
+    from study.schemas.study import load_study
+    from study.schemas.yamlio import ConfigError
+
+    with pytest.raises(ConfigError) as err:
+        load_study(_study(claim))
+    assert err.value.key == key and words in err.value.message, str(err.value)
+    # read back from a results folder (the report, the verdict): the same, naming the file
+    (tmp_path / "summary.csv").write_text("id,label,max_err_z\nr,ENV,1.0\n")
+    (tmp_path / "config.resolved.yaml").write_text(yaml.safe_dump(_study(claim)))
+    with pytest.raises(ConfigError) as err:
+        verdict_lines(tmp_path)
+    assert str(err.value).startswith(f"{tmp_path / 'config.resolved.yaml'}: {key}: ")

@@ -194,7 +194,7 @@ class ClaimSpec(Strict):
     )
     value: float | None = Field(None, description="printed number to match, metric's unit")
     better: Literal["lower", "higher"] = Field("lower", description="which value wins")
-    margin: Annotated[float, Field(ge=0)] | MarginSpec | None = Field(
+    margin: MarginSpec | None = Field(
         None,
         description="differences within it are ties: a number >= 0 (absolute, metric's unit) "
         "or {abs, rel}; default max(the metric's resolution, 1 % of the larger value)",
@@ -225,6 +225,17 @@ class ClaimSpec(Strict):
     @classmethod
     def _single(cls, v):
         return _as_list(v)
+
+    @field_validator("margin", mode="before")
+    @classmethod
+    def _number_is_absolute(cls, v):
+        # A plain number is the absolute margin alone: {abs: x, rel: 0}. One schema type for
+        # both forms keeps an error's key the one the user wrote (no union member in it).
+        if isinstance(v, int | float) and not isinstance(v, bool):
+            if not v >= 0:  # NaN too
+                raise ValueError(f"a margin must be >= 0 (in the metric's unit), got {v!r}")
+            return {"abs": v, "rel": 0.0}
+        return v
 
     @field_validator("metric")
     @classmethod
@@ -277,8 +288,6 @@ class ClaimSpec(Strict):
         m = self.margin
         if m is None and (self.tolerance is not None or self.rel_tolerance is not None):
             return self.tolerance or 0.0, self.rel_tolerance or 0.0  # the older keys
-        if isinstance(m, float | int):
-            return float(m), 0.0
         floor = resolution_of(self.metric).resolution
         if m is None:
             return floor, DEFAULT_REL_MARGIN
