@@ -115,3 +115,7 @@ out_empty: {category: command line, file: set_targets.yaml, args: [--out, ''], k
 bool_seeds.yaml: {category: boolean as number, key: 'sweep.seeds[1]', word: boolean}
 bool_band.yaml: {category: boolean as number, key: metrics.band, word: boolean}
 pid_gain_wrong_length.yaml: {category: controller, key: 'controllers[0].params', word: "'ki' has 2 values"}
+claim_unknown_key.yaml: {category: claims, key: 'claims[0].margn', word: margin}
+claim_margin_negative.yaml: {category: claims, key: 'claims[0].margin', word: '>= 0'}
+claim_unknown_metric.yaml: {category: claims, key: 'claims[0].metric', word: max_err_z}
+claim_margin_and_tolerance.yaml: {category: claims, key: 'claims[0]', word: not both}
