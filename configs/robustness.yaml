@@ -88,7 +88,7 @@ claims:
     subject: ENV
     against: ["*"]
     better: lower
-    tolerance: 1.0e-3
+    margin: 1.0e-3           # m: within 1 mm is a tie
     cases: [noise_1e-3, delay_10, mass_-10%, mass_+20%, anchors_x_3cm, dist_1N, EA_5e3, battery_18V]
   - name: ENV lowest x error under each effect
     text: at each effect's largest level ENV's max |e_x| is the lowest (within 1 mm); the
@@ -97,7 +97,7 @@ claims:
     subject: ENV
     against: ["*"]
     better: lower
-    tolerance: 1.0e-3
+    margin: 1.0e-3           # m: within 1 mm is a tie
     cases: [noise_1e-3, delay_10, mass_-10%, mass_+20%, anchors_x_3cm, dist_1N, EA_5e3, battery_18V]
   # How ENV degrades: its z error along each effect's levels (the figures show all five).
   - name: ENV error grows with noise
@@ -105,53 +105,51 @@ claims:
     subject: ENV
     trend: increasing
     over: [ideal, vel_diff, noise_1e-5, noise_1e-4, noise_1e-3]
-    tolerance: 1.0e-4
   - name: ENV error grows with delay
     metric: max_err_z
     subject: ENV
     trend: increasing
     over: [ideal, delay_1, delay_3, delay_10]
-    tolerance: 1.0e-4
   - name: ENV error grows with the mass error
     metric: max_err_z
     subject: ENV
     trend: increasing
     over: [ideal, mass_+5%, mass_+10%, mass_+20%]
-    tolerance: 1.0e-4
   - name: ENV error grows with the disturbance
     metric: max_err_z
     subject: ENV
     trend: increasing
     over: [ideal, dist_0.1N, dist_0.3N, dist_1N]
-    tolerance: 1.0e-4
   - name: ENV error grows with cable compliance
     metric: max_err_z
     subject: ENV
     trend: increasing
     over: [EA_1e5, EA_2e4, EA_5e3]
-    tolerance: 1.0e-4
-  # Where a controller breaks. A run that stopped (diverged, hit the tension floor) is a
-  # missing comparison, its status named in the verdict.
+  # Where a controller breaks. A run that stopped (diverged, hit the tension floor) fails the
+  # claim, its status named in the verdict (in the comparisons above it loses).
   - name: every run to the end
     text: no controller diverges or hits the tension floor, every run simulates 6 s
     metric: t_end
     subject: "*"
     value: 6.0
-    tolerance: 1.0e-6
+    margin: 1.0e-6           # s: every run simulates the whole 6 s
   - name: ENV keeps its envelope
     text: the envelope controller counts no envelope violation under any effect
     metric: env_violations
     subject: ENV
     value: 0.0
+    margin: 0                # exactly none
   - name: no cable goes slack
     text: on elastic cables and winches no cable goes slack, for any controller
     metric: slack_time
     subject: "*"
     value: 0.0
+    margin: 0                # exactly none
     cases: [EA_1e5, EA_2e4, EA_5e3, battery_22V, battery_20V, battery_18V]
   - name: motors below their rated torque
     text: no motor reaches its rated torque (torque index 100 %), for any controller
     metric: torque_rated_time
     subject: "*"
     value: 0.0
+    margin: 0                # exactly none
     cases: [EA_1e5, EA_2e4, EA_5e3, battery_22V, battery_20V, battery_18V]

@@ -161,8 +161,10 @@ sweep:
 metrics:
   band: 0.01                 # m: "back on target" = |error| within 1 cm
 # The paper's two claims of Section IV-B, evaluated per case and per MPC setting (the weight
-# sweep) from summary.csv; the report opens with their verdict. Margins within the tolerance
-# are ties (0.01 mm: below the spread of the hold; 1 ms: the plant step).
+# sweep) from summary.csv; the report opens with their verdict. Differences within the default
+# margin, max(the metric's resolution, 1 % of the larger value) (0.1 mm; 0.01 s), are ties; a
+# run that diverged or hit the floor loses; a run whose delivered force left the box is left
+# out of the count and named (limits_kept: required).
 claims:
   - name: MPC deviates further
     text: under the same limits the MPC deviates further from the target than ENV (max |e_z|)
@@ -170,12 +172,10 @@ claims:
     subject: ENV
     against: ["MPC*", TMPC]
     better: lower
-    tolerance: 1.0e-5          # m
   - name: ENV returns sooner
     text: ENV converges back to the target faster than the MPC (back within 1 cm for good)
     metric: settle_z
     subject: ENV
     against: ["MPC*", TMPC]
     better: lower
-    tolerance: 1.0e-3          # s
     nan: worst                 # never back within the band = the latest

@@ -88,14 +88,12 @@ claims:
     subject: ENV
     against: [TMPC, NMPC]
     better: lower
-    tolerance: 1.0e-4         # m
   - name: returns sooner
     text: ENV converges back to the target faster than the MPCs
     metric: settle_x
     subject: ENV
     against: [TMPC, NMPC]
     better: lower
-    tolerance: 0.01           # s
     nan: worst
   - name: beats PID on yaw
     text: ENV tracks the yaw better than the computed-torque PID
@@ -103,4 +101,3 @@ claims:
     subject: ENV
     against: [PID]
     better: lower
-    tolerance: 1.0e-4         # rad

@@ -33,23 +33,24 @@ claims:
     subject: ENV
     trend: increasing
     over: [bA=0.16, paper, bA=0.64]
-    tolerance: 1.0e-5        # m: steps within 0.01 mm are ties
+    margin: 1.0e-5        # m: steps within 0.01 mm are ties
   - name: larger bB tolerates more error
     text: "Remark 3 / Fig. A1: increasing bB widens the envelope and the error it tolerates"
     metric: max_err_z
     subject: ENV
     trend: increasing
     over: [bB=0.02, paper, bB=0.08]
-    tolerance: 1.0e-5        # m
+    margin: 1.0e-5        # m
   - name: larger xi tolerates less error
     text: "Remark 3 / Fig. A1: increasing xi shrinks the envelope faster: less error tolerated"
     metric: max_err_z
     subject: ENV
     trend: decreasing
     over: [xi=0.5, paper, xi=2]
-    tolerance: 1.0e-5        # m
+    margin: 1.0e-5        # m
   - name: envelope contains the error
     text: "the envelope contains the error for every shape (no time outside it)"
     metric: env_outside_time
     subject: ENV
     value: 0.0               # s
+    margin: 0                # exactly none

@@ -43,7 +43,7 @@ claims:
     subject: ENV
     trend: decreasing
     over: [lam1=0.5, paper, lam1=8, lam1=20]
-    tolerance: 1.0e-3        # s: the plant step
+    margin: 1.0e-3        # s: the plant step
     nan: worst
   - name: larger lam2 returns sooner
     text: "Remark 3 / Fig. A2: increasing lam2 speeds up the envelope's convergence (back sooner)"
@@ -51,7 +51,7 @@ claims:
     subject: ENV
     trend: decreasing
     over: [lam2=0.5, paper, lam2=8, lam2=20]
-    tolerance: 1.0e-3        # s
+    margin: 1.0e-3        # s
     nan: worst
   - name: larger lam1 is less smooth
     text: "Remark 3: too large lambdas make the motion unsmooth (max input rate rises with lam1)"
@@ -59,16 +59,17 @@ claims:
     subject: ENV
     trend: increasing
     over: [lam1=0.5, paper, lam1=8, lam1=20]
-    tolerance: 0.1           # N/s
+    margin: 0.1           # N/s
   - name: larger lam2 is less smooth
     text: "Remark 3: too large lambdas make the motion unsmooth (max input rate rises with lam2)"
     metric: tension_rate_max
     subject: ENV
     trend: increasing
     over: [lam2=0.5, paper, lam2=8, lam2=20]
-    tolerance: 0.1           # N/s
+    margin: 0.1           # N/s
   - name: envelope contains the error
     text: "the envelope contains the error for every pair of rates (no time outside it)"
     metric: env_outside_time
     subject: ENV
     value: 0.0               # s
+    margin: 0                # exactly none

@@ -47,51 +47,52 @@ claims:
     subject: ENV
     trend: decreasing
     over: [gam=0.5, paper, gam=1]
-    tolerance: 0.1           # N/s
+    margin: 0.1           # N/s
   - name: larger d1 fluctuates more
     text: "Remark 3: too large d1 causes fluctuations of the input"
     metric: tension_rate_max
     subject: ENV
     trend: increasing
     over: [d1=3, paper, d1=100]
-    tolerance: 0.1           # N/s
+    margin: 0.1           # N/s
   - name: larger d2 fluctuates more
     text: "Remark 3: too large d2 causes fluctuations of the input"
     metric: tension_rate_max
     subject: ENV
     trend: increasing
     over: [d2=1, paper, d2=10, d2=30]
-    tolerance: 0.1           # N/s
+    margin: 0.1           # N/s
   - name: larger s1 fluctuates more
     text: "Remark 3: too large s1 causes fluctuations of the input"
     metric: tension_rate_max
     subject: ENV
     trend: increasing
     over: [s1=0.3, paper, s1=3]
-    tolerance: 0.1           # N/s
+    margin: 0.1           # N/s
   - name: larger s2 fluctuates more
     text: "Remark 3: too large s2 causes fluctuations of the input"
     metric: tension_rate_max
     subject: ENV
     trend: increasing
     over: [s2=0.3, paper, s2=3]
-    tolerance: 0.1           # N/s
+    margin: 0.1           # N/s
   - name: smaller eps fluctuates less (input)
     text: "Fig. A3: eps 0.9 -> 0.1 -> 0.01, the input's fluctuation shrinks, then disappears"
     metric: tension_rate_max
     subject: ENV
     trend: decreasing
     over: [eps=0.9, eps=0.1, paper]
-    tolerance: 0.1           # N/s
+    margin: 0.1           # N/s
   - name: smaller eps fluctuates less (trajectory)
     text: "Fig. A3: eps 0.9 -> 0.1 -> 0.01, the trajectory's (slight) fluctuation goes too"
     metric: max_err_z
     subject: ENV
     trend: decreasing
     over: [eps=0.9, eps=0.1, paper]
-    tolerance: 1.0e-5        # m
+    margin: 1.0e-5        # m
   - name: envelope contains the error
     text: "the envelope contains the error for every gain (no time outside it)"
     metric: env_outside_time
     subject: ENV
     value: 0.0               # s
+    margin: 0                # exactly none

@@ -101,28 +101,28 @@ claims:
     metric: max_err_z
     subject: ENV
     value: 3.0e-4            # m
-    tolerance: 0.5e-4        # m
+    margin: 0.5e-4        # m
     cases: [one_nolimit, one_nolimit_printed19]
   - name: 1c max force, no limit (sim)
     text: "one-cable, no limit: max cable force 5.7 N (Fig. 5, simulation)"
     metric: tension_max_1
     subject: ENV
     value: 5.7               # N
-    tolerance: 0.05          # N
+    margin: 0.05          # N
     cases: [one_nolimit]
   - name: 1c max error, no limit (exp)
     text: "one-cable, no limit: max tracking error 4.3e-3 m (Fig. 5, experiment)"
     metric: max_err_z
     subject: ENV
     value: 4.3e-3            # m
-    tolerance: 0.05e-3       # m
+    margin: 0.05e-3       # m
     cases: [one_nolimit]
   - name: 1c max force, no limit (exp)
     text: "one-cable, no limit: max cable force 6.7 N (Fig. 5, experiment)"
     metric: tension_max_1
     subject: ENV
     value: 6.7               # N
-    tolerance: 0.05          # N
+    margin: 0.05          # N
     cases: [one_nolimit]
   # --- one-cable, Fig. 6
   - name: 1c error grows with the limit
@@ -131,13 +131,13 @@ claims:
     subject: ENV
     trend: increasing
     over: [one_nolimit, one_limit1, one_limit2]
-    tolerance: 1.0e-5        # m
+    margin: 1.0e-5        # m
   - name: 1c max error, Limit 2
     text: "one-cable, Limit 2: the tracking error reaches 0.89 m (Fig. 6 text)"
     metric: max_err_z
     subject: ENV
     value: 0.89              # m
-    tolerance: 0.005         # m
+    margin: 0.005         # m
     cases: [one_limit2]
   # --- every rig: the envelope contains the error (Figs. 5, 7, 10)
   - name: envelope contains the error
@@ -145,7 +145,7 @@ claims:
     metric: env_outside_time
     subject: ENV
     value: 0.0               # s outside the envelope
-    tolerance: 0.0
+    margin: 0.0
   # --- two-cable, Figs. 7-8
   # The tensions the paper prints are levels read off its figures ("decreases from 23.4 N to
   # 22.5 N"), so ours are the mean over the run. (First stated with the max over the run: that
@@ -156,21 +156,21 @@ claims:
     metric: max_err_x
     subject: ENV
     value: 0.0               # m
-    tolerance: 1.0e-3        # m: "unaffected" read as below 1 mm
+    margin: 1.0e-3        # m: "unaffected" read as below 1 mm
     cases: [two_*, four_*]
   - name: 2c max z error, limited (exp)
     text: "two-cable, limited: max z error 0.097 m (Fig. 7, experiment)"
     metric: max_err_z
     subject: ENV
     value: 0.097             # m
-    tolerance: 0.0005        # m
+    margin: 0.0005        # m
     cases: [two_zbox]
   - name: 2c max x error, limited (exp)
     text: "two-cable, limited: max x error 0.031 m (Fig. 7, experiment)"
     metric: max_err_x
     subject: ENV
     value: 0.031             # m
-    tolerance: 0.0005        # m
+    margin: 0.0005        # m
     cases: [two_zbox]
   - name: 2c cable 1 tension falls with the limit
     text: "two-cable: limiting the output lowers cable 1's tension (mean over the run; Fig. 8)"
@@ -178,36 +178,36 @@ claims:
     subject: ENV
     trend: decreasing
     over: [two_nolimit, two_zbox]
-    tolerance: 0.01          # N
+    margin: 0.01          # N
   - name: 2c cable 2 tension falls with the limit
     text: "two-cable: limiting the output lowers cable 2's tension (mean over the run; Fig. 8)"
     metric: tension_mean_2
     subject: ENV
     trend: decreasing
     over: [two_nolimit, two_zbox]
-    tolerance: 0.01          # N
+    margin: 0.01          # N
   - {name: 2c cable 1 no limit (exp), text: "two-cable, no limit: cable 1 at 23.4 N (Fig. 8, experiment; ours: mean)",
-     metric: tension_mean_1, subject: ENV, value: 23.4, tolerance: 0.05, cases: [two_nolimit]}
+     metric: tension_mean_1, subject: ENV, value: 23.4, margin: 0.05, cases: [two_nolimit]}
   - {name: 2c cable 1 limited (exp), text: "two-cable, limited: cable 1 at 22.5 N (Fig. 8, experiment; ours: mean)",
-     metric: tension_mean_1, subject: ENV, value: 22.5, tolerance: 0.05, cases: [two_zbox]}
+     metric: tension_mean_1, subject: ENV, value: 22.5, margin: 0.05, cases: [two_zbox]}
   - {name: 2c cable 2 no limit (exp), text: "two-cable, no limit: cable 2 at 23.4 N (Fig. 8, experiment; ours: mean)",
-     metric: tension_mean_2, subject: ENV, value: 23.4, tolerance: 0.05, cases: [two_nolimit]}
+     metric: tension_mean_2, subject: ENV, value: 23.4, margin: 0.05, cases: [two_nolimit]}
   - {name: 2c cable 2 limited (exp), text: "two-cable, limited: cable 2 at 22.9 N (Fig. 8, experiment; ours: mean)",
-     metric: tension_mean_2, subject: ENV, value: 22.9, tolerance: 0.05, cases: [two_zbox]}
+     metric: tension_mean_2, subject: ENV, value: 22.9, margin: 0.05, cases: [two_zbox]}
   # --- four-cable, Figs. 10-11
   - name: 4c max z error, limited (exp)
     text: "four-cable, limited: max z error 0.145 m (Fig. 10, experiment)"
     metric: max_err_z
     subject: ENV
     value: 0.145             # m
-    tolerance: 0.0005        # m
+    margin: 0.0005        # m
     cases: [four_zbox_*]
   - name: 4c max x error, limited (exp)
     text: "four-cable, limited: max x error 0.073 m (Fig. 10, experiment)"
     metric: max_err_x
     subject: ENV
     value: 0.073             # m
-    tolerance: 0.0005        # m
+    margin: 0.0005        # m
     cases: [four_zbox_*]
   - name: 4c cable 1 tension falls with the limit
     text: "four-cable: limiting the output lowers cable 1's tension (mean over the run; Fig. 11)"
@@ -215,19 +215,19 @@ claims:
     subject: ENV
     trend: decreasing
     over: [four_nolimit, four_zbox_feasible]
-    tolerance: 0.01          # N
+    margin: 0.01          # N
   - name: 4c cable 2 tension falls with the limit
     text: "four-cable: limiting the output lowers cable 2's tension (mean over the run; Fig. 11)"
     metric: tension_mean_2
     subject: ENV
     trend: decreasing
     over: [four_nolimit, four_zbox_feasible]
-    tolerance: 0.01          # N
+    margin: 0.01          # N
   - {name: 4c cable 1 no limit (exp), text: "four-cable, no limit: cable 1 at 35.2 N (Fig. 11, experiment; ours: mean)",
-     metric: tension_mean_1, subject: ENV, value: 35.2, tolerance: 0.05, cases: [four_nolimit]}
+     metric: tension_mean_1, subject: ENV, value: 35.2, margin: 0.05, cases: [four_nolimit]}
   - {name: 4c cable 1 limited (exp), text: "four-cable, limited: cable 1 at 31.8 N (Fig. 11, experiment; ours: mean)",
-     metric: tension_mean_1, subject: ENV, value: 31.8, tolerance: 0.05, cases: [four_zbox_*]}
+     metric: tension_mean_1, subject: ENV, value: 31.8, margin: 0.05, cases: [four_zbox_*]}
   - {name: 4c cable 2 no limit (exp), text: "four-cable, no limit: cable 2 at 42.7 N (Fig. 11, experiment; ours: mean)",
-     metric: tension_mean_2, subject: ENV, value: 42.7, tolerance: 0.05, cases: [four_nolimit]}
+     metric: tension_mean_2, subject: ENV, value: 42.7, margin: 0.05, cases: [four_nolimit]}
   - {name: 4c cable 2 limited (exp), text: "four-cable, limited: cable 2 at 38.7 N (Fig. 11, experiment; ours: mean)",
-     metric: tension_mean_2, subject: ENV, value: 38.7, tolerance: 0.05, cases: [four_zbox_*]}
+     metric: tension_mean_2, subject: ENV, value: 38.7, margin: 0.05, cases: [four_zbox_*]}

@@ -58,11 +58,9 @@ claims:
     metric: max_err_z
     subject: ENV
     against: ["MPC*"]
-    tolerance: 1.0e-5        # m
   - name: ENV returns sooner
     text: ENV is back within 1 cm for good before the MPC
     metric: settle_z
     subject: ENV
     against: ["MPC*"]
-    tolerance: 1.0e-3        # s
     nan: worst
