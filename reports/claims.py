@@ -817,9 +817,13 @@ def _count_text(res: ClaimResult) -> str:
     """``"3 of 7 (2 ties within the margin, 1 missing, 2 excluded)"``: what is not applicable
     or excluded is not in n."""
     count = f"{res.count(HOLDS)} of {res.counted}"
+    # a tie of two failed runs is no equivalence of values: said apart
+    of_failures = sum(c.outcome == TIE and len(c.failed) > 1 for c in res.comparisons)
     extra = []
-    if res.count(TIE):
-        extra.append(_plural(res.count(TIE), "tie") + " within the margin")
+    if res.count(TIE) > of_failures:
+        extra.append(_plural(res.count(TIE) - of_failures, "tie") + " within the margin")
+    if of_failures:
+        extra.append(_plural(of_failures, "tie") + " of failures")
     for outcome in (MISSING, NO_VALUE, EXCLUDED, NOT_APPLICABLE):
         if res.count(outcome):
             extra.append(f"{res.count(outcome)} {outcome}")

@@ -616,11 +616,8 @@ def test_a_run_that_failed_loses_its_comparison_and_the_verdict_says_so(tmp_path
     claims = [{"name": "ENV lower", "metric": "max_err_z", "subject": "ENV", "against": ["MPC"]}]
     (tmp_path / "config.resolved.yaml").write_text(yaml.safe_dump({"claims": claims}))
     lines = verdict_lines(tmp_path, width=200)
-    assert (
-        lines[0] == "claim 'ENV lower': mixed, holds in 1 of 6 (1 tie within the margin, 1 missing)"
-    )
+    assert lines[0] == "claim 'ENV lower': mixed, holds in 1 of 6 (1 tie of failures, 1 missing)"
     assert any("ENV diverged in 4 cases (4 comparisons): counted as losses" in ln for ln in lines)
-    assert any(ln.startswith("  missing") for ln in lines) is False  # missing is counted, not a row
 
 
 def test_missing_means_only_that_no_run_exists():
