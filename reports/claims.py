@@ -525,6 +525,8 @@ def _compare_runs(
         else:
             margin, outcome = (-math.inf, FAILS) if sf else (math.inf, HOLDS)
             note = f"{_failure_note(*failed[0][:2])}: counted as a loss"
+        # a failed run's excess is a symptom of its failure: only the other's is named
+        left = tuple((lab, t) for lab, t in left if lab not in {f[0] for f in failed})
         return Comparison(
             case, setting, sl, ol, math.nan, math.nan, margin, outcome, note,
             failed=failed, left_limit=left,
@@ -777,25 +779,35 @@ def _plural(n: int, word: str, many: str = "") -> str:
 
 def failure_text(res: ClaimResult) -> str:
     """The runs of a claim's comparisons that did not end ``ok`` and how they were counted:
-    ``"ENV diverged in 3 cases (6 comparisons): counted as losses"``; "" if none failed."""
-    by: dict[tuple[str, str], dict[str, int]] = {}
+    ``"ENV diverged in a, b, c (6 comparisons), hit the floor in d (2); MPC diverged in b
+    (1): counted as losses; both sides failed in 1 case: ties of failures"``; "" if none."""
+    by: dict[str, dict[str, dict[str, int]]] = {}  # label -> status -> case -> comparisons
     both: set[str] = set()
     for c in res.comparisons:
         if len(c.failed) > 1 and c.outcome == TIE:
             both.add(c.case)
         for lab, st, case in c.failed:
-            cases = by.setdefault((lab, st), {})
+            cases = by.setdefault(lab, {}).setdefault(st, {})
             cases[case] = cases.get(case, 0) + 1
-    how = "read as the worst value" if res.claim.kind == "trend" else "counted as losses"
+    if not by:
+        return ""
+    first = True
     parts = []
-    for (lab, st), cases in by.items():
-        n = sum(cases.values())
-        where = ", ".join(c for c in cases if c) if len(cases) <= 3 else ""
-        place = f"in {where}" if where else f"in {_plural(len(cases), 'case')}"
-        parts.append(f"{_failure_note(lab, st)} {place} ({_plural(n, 'comparison')}): {how}")
+    for lab, statuses in by.items():
+        items = []
+        for st, cases in statuses.items():
+            n = sum(cases.values())
+            named = ", ".join(c for c in cases if c) if len(cases) <= 3 else ""
+            place = f"in {named}" if named else f"in {_plural(len(cases), 'case')}"
+            count = _plural(n, "comparison") if first else str(n)  # the unit said once
+            items.append(f"{STATUS_WORDS.get(st, st)} {place} ({count})")
+            first = False
+        parts.append(f"{lab} {', '.join(items)}")
+    how = "read as the worst value" if res.claim.kind == "trend" else "counted as losses"
+    text = f"{'; '.join(parts)}: {how}"
     if both and res.claim.kind != "trend":
-        parts.append(f"both sides failed in {_plural(len(both), 'case')}: ties of failures")
-    return "; ".join(parts)
+        text += f"; both sides failed in {_plural(len(both), 'case')}: ties of failures"
+    return text
 
 
 def limits_text(res: ClaimResult, max_items: int = 6) -> str:

@@ -606,9 +606,10 @@ def test_a_run_that_failed_loses_its_comparison_and_the_verdict_says_so(tmp_path
     assert got["f"][0] == MISSING  # no run of MPC: only that is missing
     assert res.verdict == "mixed"
     text = failure_text(res)
-    assert "ENV diverged in 4 cases (4 comparisons): counted as losses" in text
-    assert "MPC hit the floor in d (1 comparison): counted as losses" in text
-    assert "both sides failed in 1 case: ties of failures" in text
+    assert text == (
+        "ENV diverged in 4 cases (4 comparisons); MPC hit the floor in d (1), ended in a "
+        "solver failure in e (1): counted as losses; both sides failed in 1 case: ties of failures"
+    )
     with open(tmp_path / "summary.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, list(FAIL_ROWS[0]))
         w.writeheader()
@@ -617,7 +618,7 @@ def test_a_run_that_failed_loses_its_comparison_and_the_verdict_says_so(tmp_path
     (tmp_path / "config.resolved.yaml").write_text(yaml.safe_dump({"claims": claims}))
     lines = verdict_lines(tmp_path, width=200)
     assert lines[0] == "claim 'ENV lower': mixed, holds in 1 of 6 (1 tie of failures, 1 missing)"
-    assert any("ENV diverged in 4 cases (4 comparisons): counted as losses" in ln for ln in lines)
+    assert any(ln.startswith("  ENV diverged in 4 cases (4 comparisons); MPC") for ln in lines)
 
 
 def test_missing_means_only_that_no_run_exists():
@@ -651,6 +652,11 @@ def test_a_run_that_left_its_limit_is_excluded_from_a_limit_claim_and_named():
         "delivered force outside the limit: ENV in a (box 0.12 s); "
         "1 comparison excluded (limits_kept: required)"
     )
+    # a run that failed loses whatever its excess (a symptom of the failure, not named)
+    failed = [{**r, "case": "d"} for r in _pair(0.05, 0.09, ENV={"box_excess_time": 0.3})]
+    failed[0]["status"] = "diverged"
+    res_d = evaluate_claim(_claim(against=["MPC"]), failed)
+    assert [c.outcome for c in res_d.comparisons] == [FAILS] and not summary_row(res_d)["limits"]
     # limits_kept: ignore counts it, and still names it
     res = evaluate_claim(_claim(against=["MPC"], limits_kept="ignore"), rows)
     assert [c.outcome for c in res.comparisons] == [HOLDS, HOLDS, HOLDS]

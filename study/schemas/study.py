@@ -182,7 +182,7 @@ class ClaimSpec(Strict):
     error, 0.01 s for a time) and ``rel`` is 1 %; ``margin: x`` is the absolute margin ``x``
     alone; ``margin: {abs: .., rel: ..}`` sets either part (the other keeps its default).
     The older ``tolerance`` / ``rel_tolerance`` still read, as ``abs`` / ``rel`` with 0 for
-    the one not given (so an old study's verdict does not change).
+    the one not given (so an old study's margins do not change).
     """
 
     name: str = Field(min_length=1, description="short name of the claim")
