@@ -825,6 +825,48 @@ def limits_text(res: ClaimResult, max_items: int = 6) -> str:
     return f"delivered force outside the limit: {', '.join(shown[:max_items])}{more}; {rule}"
 
 
+def failure_brief(res: ClaimResult) -> str:
+    """:func:`failure_text` short, for a table cell: ``"failed runs lose: ENV in 4 cases,
+    MPC in 1; both failed in 1 case (a tie)"``."""
+    cases: dict[str, set[str]] = {}
+    both = {c.case for c in res.comparisons if len(c.failed) > 1 and c.outcome == TIE}
+    for c in res.comparisons:
+        for lab, _, case in c.failed:
+            cases.setdefault(lab, set()).add(case)
+    if not cases:
+        return ""
+    how = "read as the worst" if res.claim.kind == "trend" else "lose"
+    items = [
+        f"{lab} in {_plural(len(cs), 'case') if i == 0 else len(cs)}"
+        for i, (lab, cs) in enumerate(cases.items())
+    ]
+    text = f"failed runs {how}: {', '.join(items)}"
+    if both and res.claim.kind != "trend":
+        text += f"; both failed in {_plural(len(both), 'case')} (a tie)"
+    return text
+
+
+def limits_brief(res: ClaimResult) -> str:
+    """:func:`limits_text` short, for a table cell: ``"outside the limit: ENV 3 runs, MPC 1;
+    5 comparisons excluded"``."""
+    runs: dict[str, set] = {}
+    for c in res.comparisons:
+        for lab, t in c.left_limit:
+            runs.setdefault(lab, set()).add((c.case, t))
+    if not runs:
+        return ""
+    items = [
+        f"{lab} {_plural(len(r), 'run') if i == 0 else len(r)}"
+        for i, (lab, r) in enumerate(runs.items())
+    ]
+    rule = (
+        f"{_plural(res.count(EXCLUDED), 'comparison')} excluded"
+        if res.claim.limits_kept == "required"
+        else "counted (limits_kept: ignore)"
+    )
+    return f"delivered force outside the limit: {', '.join(items)}; {rule}"
+
+
 def _count_text(res: ClaimResult) -> str:
     """``"3 of 7 (2 ties within the margin, 1 missing, 2 excluded)"``: what is not applicable
     or excluded is not in n."""
@@ -889,7 +931,9 @@ def summary_row(res: ClaimResult) -> dict[str, str]:
         "excluded": where(EXCLUDED),
         "not_applicable": group_where([x for x in res.comparisons if x.outcome == NOT_APPLICABLE]),
         "failures": failure_text(res),
+        "failures_brief": failure_brief(res),
         "limits": limits_text(res),
+        "limits_brief": limits_brief(res),
         "margin": margin_text(c),
         "margins": "; ".join(_margins_text(res)),
         "verdict": res.verdict,

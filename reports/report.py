@@ -1548,7 +1548,7 @@ def verdict_table(claims) -> tuple[list[str], list[list[str]]]:
         for key in ("missing", "no_value", "excluded"):
             if s[key]:
                 where_fail += f". {key.replace('_', ' ').capitalize()}: {s[key]}"
-        for key in ("failures", "limits"):  # failed runs and runs that left their limit
+        for key in ("failures_brief", "limits_brief"):  # the runs: cdr-study run's verdict
             if s[key]:
                 where_fail += f". {s[key][0].upper()}{s[key][1:]}"
         if s["not_applicable"]:  # by the study's definition: no run of its own there
