@@ -610,6 +610,8 @@ def test_a_run_that_failed_loses_its_comparison_and_the_verdict_says_so(tmp_path
         "ENV diverged in 4 cases (4 comparisons); MPC hit the floor in d (1), ended in a "
         "solver failure in e (1): counted as losses; both sides failed in 1 case: ties of failures"
     )
+    brief = "failed runs lose: ENV in 4 cases, MPC in 2; both failed in 1 case (a tie)"
+    assert summary_row(res)["failures_brief"] == brief  # the report's verdict table
     with open(tmp_path / "summary.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, list(FAIL_ROWS[0]))
         w.writeheader()
@@ -651,6 +653,9 @@ def test_a_run_that_left_its_limit_is_excluded_from_a_limit_claim_and_named():
     assert row["limits"] == (
         "delivered force outside the limit: ENV in a (box 0.12 s); "
         "1 comparison excluded (limits_kept: required)"
+    )
+    assert row["limits_brief"] == (
+        "delivered force outside the limit: ENV 1 run; 1 comparison excluded"
     )
     # a run that failed loses whatever its excess (a symptom of the failure, not named)
     failed = [{**r, "case": "d"} for r in _pair(0.05, 0.09, ENV={"box_excess_time": 0.3})]
