@@ -32,7 +32,7 @@ the same case. Its *margin* is signed so that a positive margin means the claim 
 
 **Margin of practical equivalence.** A difference up to ``ClaimSpec.tie_margin(a, b) =
 max(abs, rel * max(|a|, |b|))`` is a *tie* ("tie within the margin"; for a printed number, a
-match). By default ``abs`` is the metric's resolution (:mod:`study.runs.resolution`: 0.1 mm for
+match). By default ``abs`` is the metric's resolution (:mod:`study.core.resolution`: 0.1 mm for
 a position error, 0.01 s for a time) and ``rel`` 1 %; ``margin: x`` is the absolute margin x
 alone, ``margin: {abs: .., rel: ..}`` either part. The older ``tolerance`` and ``rel_tolerance``
 read as ``{abs: tolerance, rel: rel_tolerance}`` (0 for the one not given), as before.
@@ -668,8 +668,8 @@ def claims_of(results_dir: Path | str) -> list[ClaimResult]:
 # ---------------------------------------------------------------------------- wording
 def metric_unit(metric: str) -> str:
     """The unit of a summary column (``max_err_z`` m, ``settle_z`` s; "" for a count or a
-    column not listed), from :mod:`study.runs.resolution`."""
-    from study.runs.resolution import resolution_of
+    column not listed), from :mod:`study.core.resolution`."""
+    from study.core.resolution import resolution_of
 
     return resolution_of(metric).unit
 

@@ -528,7 +528,7 @@ def test_a_difference_inside_the_margin_is_a_tie():
 
 
 def test_the_default_margin_is_the_resolution_or_one_percent_of_the_larger_value():
-    from study.runs.resolution import resolution_of
+    from study.core.resolution import resolution_of
 
     c = _claim()  # max_err_z: resolution 0.1 mm
     assert c.margin_parts() == (1e-4, 0.01)
@@ -569,8 +569,8 @@ def test_every_metric_a_run_writes_has_a_unit_and_a_resolution():
     from controllers.pd import ComputedTorquePD
     from plants import BoxLimit, Constant, Limits, two_cable
     from study import simulate
+    from study.core.resolution import is_metric
     from study.runs.metrics import run_metrics
-    from study.runs.resolution import is_metric
 
     box = Limits(box=BoxLimit([-math.inf, 28.9], [math.inf, 29.42]))
     rec = simulate(two_cable(), box, ComputedTorquePD(), Constant([0.0, 0.7]), 0.02)

@@ -2,7 +2,7 @@
 
 :func:`run_metrics` returns a flat ``{name: float}`` mapping (one ``summary.csv`` column each).
 Each name's unit and *resolution* (the smallest difference of it that counts, the floor of a
-claim's margin of practical equivalence) are stated once, in :mod:`study.runs.resolution`.
+claim's margin of practical equivalence) are stated once, in :mod:`study.core.resolution`.
 ``<d>`` is a DOF name (``x``, ``z``), ``<j>`` a cable number counted from 1:
 
 ===================  ======  ================================================================

@@ -178,7 +178,7 @@ class ClaimSpec(Strict):
 
     The *margin* of practical equivalence: a difference of two values up to
     ``max(abs, rel * max(|a|, |b|))`` is a tie (for a printed number: a match). By default
-    ``abs`` is the metric's resolution (:mod:`study.runs.resolution`: 0.1 mm for a position
+    ``abs`` is the metric's resolution (:mod:`study.core.resolution`: 0.1 mm for a position
     error, 0.01 s for a time) and ``rel`` is 1 %; ``margin: x`` is the absolute margin ``x``
     alone; ``margin: {abs: .., rel: ..}`` sets either part (the other keeps its default).
     The older ``tolerance`` / ``rel_tolerance`` still read, as ``abs`` / ``rel`` with 0 for
@@ -241,7 +241,7 @@ class ClaimSpec(Strict):
     @classmethod
     def _known_metric(cls, v):
         # A misspelt metric would only show as "no value" in every comparison of the verdict.
-        from ..runs.resolution import RESOLUTIONS, is_metric
+        from ..core.resolution import RESOLUTIONS, is_metric
 
         if is_metric(v):
             return v
@@ -251,7 +251,7 @@ class ClaimSpec(Strict):
         raise ValueError(
             f"not a summary.csv metric: {v!r}"
             + (f"; {hint}" if hint else "")
-            + " (the metrics: study/runs/resolution.py, docs/metrics.md)"
+            + " (the metrics: study/core/resolution.py, docs/metrics.md)"
         )
 
     @model_validator(mode="after")
@@ -283,7 +283,7 @@ class ClaimSpec(Strict):
 
     def margin_parts(self) -> tuple[float, float]:
         """``(abs, rel)`` of the margin, defaults filled in (see the class docstring)."""
-        from ..runs.resolution import resolution_of
+        from ..core.resolution import resolution_of
 
         m = self.margin
         if m is None and (self.tolerance is not None or self.rel_tolerance is not None):

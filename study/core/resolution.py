@@ -4,7 +4,9 @@ The *resolution* of a metric is the smallest difference of it the study reads as
 two runs are the same for any purpose a controls paper has (a tenth of a millimetre of tracking
 error, a hundredth of a second of return time). A claim's practical-equivalence margin is at
 least this (:mod:`reports.claims`, ``margin:`` in a study file); ``reports.claims.metric_unit``
-reads the unit from here.
+reads the unit from here. It lives in :mod:`study.core` (beside the recovery bands,
+:mod:`study.core.bands`) because the study schema, below :mod:`study.runs`, checks a claim's
+metric against it at load.
 
 Patterns are ``fnmatch`` globs over the names :mod:`study.runs.metrics` writes (its docstring
 has their meaning), first match wins. ``<d>`` is a DOF, ``<j>`` a cable or motor:
