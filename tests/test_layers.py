@@ -8,6 +8,9 @@ running simulations); this test reads every module's imports, without importing 
 from __future__ import annotations
 
 import ast
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -82,3 +85,40 @@ def test_only_the_cli_ties_study_to_reports():
             continue
         wrong = [imp for _, imp in _imports(path) if imp == "reports" or imp.startswith("reports.")]
         assert not wrong, f"{path.relative_to(ROOT)} imports {wrong}"
+
+
+_IMPORT_ALONE = r"""
+import importlib, os, sys
+names = sys.argv[1:]
+failed = []
+for name in names:
+    pid = os.fork()
+    if pid == 0:  # a child that has imported nothing of the package: this module first
+        try:
+            importlib.import_module(name)
+        except BaseException as exc:
+            print(f"{name}: {type(exc).__name__}: {exc}", flush=True)
+            os._exit(1)
+        os._exit(0)
+    _, status = os.waitpid(pid, 0)
+    if status:
+        failed.append(name)
+sys.exit(1 if failed else 0)
+"""
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
+def test_every_module_imports_first_on_its_own():
+    # Lazy package names change which module loads first; two modules that import each other
+    # (the scenario and effects schemas) must still load whichever is asked for first.
+    names = sorted(
+        ".".join(p.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
+        for pkg in ("plants", "controllers", "study", "reports")
+        for p in (ROOT / pkg).rglob("*.py")
+        if p.name != "__main__.py"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", _IMPORT_ALONE, *names],
+        cwd=ROOT, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stdout + out.stderr
