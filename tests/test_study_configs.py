@@ -44,8 +44,13 @@ def test_config_loads_and_builds(path: Path):
 
 
 def test_section4b_covers_the_comparison():
-    """The main study keeps its rigs, its printed and feasible boxes and its controller rows."""
+    """The main study keeps its rigs, boxes, torque cases and one row per controller family.
+
+    47 runs: 7 cases x 7 rows (ENV 1 ms, ENV 10 ms, MPC (preview), MPC (no preview), tension
+    MPC, PID, LQR), less the tension MPC's two wrench-hold duplicates (one id, run once).
+    """
     study = load_study(CONFIGS / "section4b.yaml")
+    assert len(study.runs) == 47
     cases = {r.case for r in study.runs}
     assert cases == {
         "two_printed",
@@ -53,11 +58,29 @@ def test_section4b_covers_the_comparison():
         "four_printed",
         "four_feasible",
         "four_feasible_wh",
+        "two_torque",
+        "four_torque",
     }
     labels = {r.label for r in study.runs}
-    assert {"ENV", "MPC", "MPC-np", "MPC-hover", "MPC-5ms", "TMPC", "PID", "LQR"} <= labels
+    assert labels == {
+        "ENV 1 ms",
+        "ENV 10 ms",
+        "MPC (preview)",
+        "MPC (no preview)",
+        "tension MPC",
+        "PID",
+        "LQR",
+    }
+    # Each MPC family runs once per case (at its frozen weight): no weight sweep here.
+    per = {}
+    for r in study.runs:
+        per[(r.label, r.case)] = per.get((r.label, r.case), 0) + 1
+    assert set(per.values()) == {1}
+    env = [r for r in study.runs if r.label == "ENV 1 ms"]
     uppers = {
-        r.case: r.scenario["limits"]["box"]["upper"][1] for r in study.runs if r.label == "ENV"
+        r.case: r.scenario["limits"]["box"]["upper"][1]
+        for r in env
+        if r.scenario["limits"]["box"] is not None
     }
     assert uppers == {
         "two_printed": 29.42,
@@ -67,31 +90,59 @@ def test_section4b_covers_the_comparison():
         "four_feasible_wh": 29.60,
     }
     for r in study.runs:
-        assert r.scenario["limits"]["box"]["upper"][0] is None  # x is never limited
-    weights = sorted(
-        r.scenario["controller"]["params"]["q_pos"]
+        box = r.scenario["limits"]["box"]
+        if box is not None:
+            assert box["upper"][0] is None  # x is never limited by the box
+    # The torque cases: the paper's indices, no box, the bench effects, the same drum as the
+    # winch's.
+    torque = {r.case: r.scenario for r in env if r.case.endswith("_torque")}
+    assert torque["two_torque"]["limits"]["tension"]["torque_index"] == [36.0, 36.0]
+    assert torque["four_torque"]["limits"]["tension"]["torque_index"][:2] == [36.0, 48.0]
+    for sc in torque.values():
+        assert sc["limits"]["box"] is None
+        ten, eff = sc["limits"]["tension"], sc["effects"]
+        assert ten["rated_torque"] == 1.01
+        assert eff["drive"]["winch"]["drum_radius"] == ten["drum_radius"]
+        assert eff["sensor"]["position_std"] > 0
+    # The frozen weights (configs/section4b/tuning.yaml): one per family, rig and limit kind,
+    # the same under both holds; q_vel = q_pos / 100.
+    weights = {
+        (r.label, r.case): r.scenario["controller"]["params"]["q_pos"]
         for r in study.runs
-        if r.label == "MPC" and r.case == "two_printed"
-    )
-    assert weights == [1e2, 1e3, 1e4, 1e5, 1e6]
+        if "MPC" in r.label
+    }
+    for (label, case), q in weights.items():
+        twin = weights.get((label, case.removesuffix("_wh")))
+        assert twin == q
+    assert weights[("MPC (preview)", "two_printed")] == 1e2
+    assert weights[("MPC (no preview)", "two_printed")] == 1e4
+    assert weights[("MPC (no preview)", "four_torque")] == 1e6
+    for r in study.runs:
+        if "MPC" in r.label:
+            prm = r.scenario["controller"]["params"]
+            assert prm["q_vel"] == pytest.approx(prm["q_pos"] / 100)
     # The hold is explicit: the *_wh cases hold the generalised force, the others the tensions.
     for r in study.runs:
         assert r.scenario["hold"] == ("wrench" if r.case.endswith("_wh") else "tension")
-    # The linear MPCs use the exact default QP solve (condensed, active set).
+    # The linear MPCs use the exact default QP solve (condensed, active set); preview as named.
     for r in study.runs:
         if r.scenario["controller"]["name"] == "mpc_linear":
             prm = r.scenario["controller"]["params"]
             assert (prm["formulation"], prm["solver"]) == ("condensed", "active_set")
-    # The envelope controller keeps the paper's planar parameters.
-    env = next(r for r in study.runs if r.label == "ENV").scenario["controller"]["params"]
-    assert env["d1"] == 500.0 and env["lam1_plus"] == 20.0 and env["bB"] == [0.04, 0.06]
+            assert prm["preview"] is (r.label == "MPC (preview)")
+    # The envelope controller keeps the paper's planar parameters, at 1 ms and at 10 ms.
+    for r in study.runs:
+        if r.label.startswith("ENV"):
+            prm = r.scenario["controller"]["params"]
+            assert prm["d1"] == 500.0 and prm["lam1_plus"] == 20.0 and prm["bB"] == [0.04, 0.06]
+            assert prm.get("period") == (0.01 if r.label == "ENV 10 ms" else None)
 
 
 def test_hold_cases_pair_with_the_default_hold():
     """Each wrench-hold run has a tension-hold twin that differs only in ``hold``.
 
-    TMPC commands tensions, to which the hold does not apply: its wrench-hold runs are the
-    tension-hold ones (one id, run once), so it has no run in the *_wh cases.
+    The tension MPC commands tensions, to which the hold does not apply: its wrench-hold runs
+    are the tension-hold ones (one id, run once), so it has no run in the *_wh cases.
     """
     study = load_study(CONFIGS / "section4b.yaml")
     by_scenario = {
@@ -100,19 +151,21 @@ def test_hold_cases_pair_with_the_default_hold():
         if r.scenario["hold"] == "tension"
     }
     wh = [r for r in study.runs if r.case.endswith("_wh")]
-    assert wh and all(r.label != "TMPC" for r in wh)
+    assert wh and all(r.label != "tension MPC" for r in wh)
     for r in wh:
         twin = by_scenario[json.dumps({**r.scenario, "hold": None}, sort_keys=True)]
         assert twin.case == r.case.removesuffix("_wh")
-    assert {r.case for r in study.runs if r.label == "TMPC"} == {
+    assert {r.case for r in study.runs if r.label == "tension MPC"} == {
         "two_printed",
         "four_printed",
         "four_feasible",
+        "two_torque",
+        "four_torque",
     }
 
 
 def test_rate_study_matches_the_main_study():
-    """configs/section4b/rate_2ms.yaml repeats the main study's scenario and rig cases."""
+    """configs/section4b/rate_2ms.yaml repeats the main study's scenario and box cases."""
     main = yaml.safe_load((CONFIGS / "section4b.yaml").read_text())
     rate = yaml.safe_load((CONFIGS / "section4b" / "rate_2ms.yaml").read_text())
     assert rate["scenario"] == main["scenario"]
@@ -131,9 +184,13 @@ def test_rate_study_matches_the_main_study():
             for c in cases
         ]
 
-    assert rate["sweep"]["cases"] == own(main["sweep"]["cases"])
-    # Shared rows (ENV, ENV-2ms) resolve to the same runs but for the study's name.
+    rate_cases = {c["label"] for c in rate["sweep"]["cases"]}
+    torque = {"two_torque", "four_torque"}  # the bench cases: the rate study has none
+    assert rate_cases == {c["label"] for c in main["sweep"]["cases"]} - torque
+    main_cases = [c for c in main["sweep"]["cases"] if c["label"] in rate_cases]
+    assert rate["sweep"]["cases"] == own(main_cases)
+    # The shared row (ENV 1 ms) resolves to the same runs but for the study's name.
     runs = {(r.label, r.case): r.scenario for r in load_study(CONFIGS / "section4b.yaml").runs}
     for r in load_study(CONFIGS / "section4b" / "rate_2ms.yaml").runs:
-        if r.label in ("ENV", "ENV-2ms"):
+        if r.label == "ENV 1 ms":
             assert {**r.scenario, "name": ""} == {**runs[(r.label, r.case)], "name": ""}

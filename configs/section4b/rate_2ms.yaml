@@ -1,8 +1,9 @@
-# Section IV-B at one control rate for both sides: the envelope controller at 2 ms (ENV-2ms;
+# Section IV-B at one control rate for both sides: the envelope controller at 2 ms ("ENV 2 ms";
 # its author found 2 ms fine and 5-10 ms divergent with d1 = 500) against the linear MPC at
 # 2 ms with the main study's 0.3 s horizon (N = 150), with and without preview; ENV at 1 ms as
-# in the main study. Same scenario and rig cases as configs/section4b.yaml, hold: tension and
-# hold: wrench (a test checks that they stay identical, but for the main study's TMPC key);
+# in the main study ("ENV 1 ms"). Same scenario and box cases as configs/section4b.yaml,
+# hold: tension and hold: wrench (a test checks that they stay identical, but for the main
+# study's keys scoped to its own MPC rows: their frozen weights and the tension MPC's hold);
 # the default weights q_pos 1e4, q_vel 100, r 0.01.
 #   cdr-study run configs/section4b/rate_2ms.yaml --jobs 2     # -> results/section4b_rate_2ms/
 # 5 cases x 4 controllers = 20 runs; the 2 ms MPC solves its condensed 300-variable QP exactly
@@ -24,8 +25,8 @@ scenario:
   duration: 9.0              # s
   dt: 0.001                  # s, plant step (RK4); tensions held between control steps
 controllers:
-  - {name: envelope, label: ENV, params: {preset: two_cable}}
-  - {name: envelope, label: ENV-2ms, params: {preset: two_cable, period: 0.002}}
+  - {name: envelope, label: ENV 1 ms, params: {preset: two_cable}}
+  - {name: envelope, label: ENV 2 ms, params: {preset: two_cable, period: 0.002}}
   - name: mpc_linear
     label: MPC-2ms
     params: &mpc2 {period: 0.002, horizon: 150, r: 0.01, formulation: condensed, solver: active_set}
