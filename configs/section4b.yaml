@@ -95,15 +95,26 @@
 # feasible with a margin of 1-2 %, so the limit binds whenever the lift asks for more:
 #   two_torque   two-cable, 36 % / 36 % (0.3636 N m): hover at (0, 0.88) needs 27.72 N per
 #                cable; a 13 mm drum caps at 0.3636 / 0.013 = 27.97 N (+0.9 %; hover feasible
-#                up to 13.1 mm). Feed-forward over the cap for 25 % of the lift; measured in the
-#                runs: the limit active 56-58 % of the lift for the MPCs (docs/study.md).
+#                up to 13.1 mm). Feed-forward over the cap for 25 % of the lift (the loader's
+#                "leaves the wrench-feasible workspace over t = 1.075 .. 1.175 s" warning says
+#                so: intended). Measured (limit_active, 1.0..1.5 s): 58 % MPC (preview), 66 %
+#                MPC (no preview), 56 % tension MPC, 68 % ENV 1 ms, 44 % PID, 58 % LQR.
 #   four_torque  four-cable, 36 % on A1, 48 % on A2 (the upper cables; the paper names no index
 #                for A3, A4: the driver's peak, 300 %, i.e. no effective cap): hover at
 #                (0, 0.7) needs, with A3, A4 at their 1 N minimum, A1 = A2 = 22.40 N; a 16 mm
 #                drum caps A1 at 0.3636 / 0.016 = 22.73 N (+1.5 %; feasible up to 16.2 mm) and
-#                A2 at 30.30 N. Feed-forward over the caps for 37 % of the lift. The unequal caps
+#                A2 at 30.30 N. Feed-forward over the caps for 37 % of the lift (warning over
+#                1.05 .. 1.20 s). Measured (a command changed by the caps, 1.0..1.5 s): 88 % MPC
+#                (preview), 94 % MPC (no preview), 82 % ENV 1 ms, 65 % PID, 87 % LQR; the
+#                tension MPC plans within the caps (0 % changed) with A1 on its cap for 100 %
+#                of the lift. The unequal caps
 #                push the platform sideways when A1 saturates (the x coupling of the paper's
 #                experiments). 5 s: every controller that returns is back by ~2.3 s.
+# The caps bind the COMMANDED tensions; the driver's own torque limit stays at its 300 % peak
+# (effects.drive.winch takes one torque limit for all motors, so it cannot carry 36 % / 48 %).
+# What the cables carried therefore leaves the caps in transients (tension_excess_* columns:
+# two-cable <= 0.6 N for <= 0.1 s; four-cable A1 up to 1.8 N for 1.5-2.9 s and A3/A4 below
+# their 1 N minimum, i.e. slack, for up to 0.8 s; torque_index_max of A2 58-72 %, not 48 %).
 #
 # Metrics: summary.csv (study/metrics.py). settle_z is the return time used by docs/study.md:
 # when |e_z| is back within the 1 cm band for good (controller-independent). limit_time_z and
