@@ -1,5 +1,6 @@
-"""The record file (format 4): every array back bit for bit, the rules and blocks it uses, its
-zip, damaged and hostile files, and the formats before it (1 to 3)."""
+"""The record file (format 5): every array back bit for bit and a member by its own name, of
+the documented shape, that ``np.load`` reads; its zip, damaged and hostile files; and the
+formats before it (4: rules and blocks, 1 to 3)."""
 
 from __future__ import annotations
 
@@ -12,13 +13,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from controllers.base import Command, Controller, Signal
 from controllers.envelope import EnvelopeController
 from controllers.pd import ComputedTorquePD
-from plants import BoxLimit, Constant, Limits, Quintic, four_cable, one_cable, two_cable
+from plants import BoxLimit, Constant, Limits, Quintic, Rig, four_cable, one_cable, two_cable
 from plants.rigid_presets import HOME, make_rigid_rig
 from study.core import recordio
-from study.core.record import FORMAT, Record, RecordError, json_default
-from study.core.recordio import decode, encode, pack, unpack
+from study.core.record import CTRL_FIELDS, FORMAT, PLANT_FIELDS, Record, RecordError, json_default
+from study.core.recordio import decode, encode, join, pack, split, unpack
 from study.loop import simulate
 from study.runs.tasks import run_scenario
 from study.schemas.scenario import validate_scenario
@@ -38,10 +40,11 @@ def _same(a: Record, b: Record) -> None:
     assert (a.status, a.message, a.meta) == (b.status, b.message, b.meta)
 
 
-def _envelope(period=None, duration=0.8) -> Record:
+def _envelope(period=None, duration=0.8, compiled=True) -> Record:
     ctrl = EnvelopeController(params={"preset": "one_cable", "period": period})
     limits = Limits(box=BoxLimit([-np.inf], [5.2]))
-    return simulate(one_cable(), limits, ctrl, Quintic([0.5], [1.4], 0.1, 0.5), duration)
+    ref = Quintic([0.5], [1.4], 0.1, 0.5)
+    return simulate(one_cable(), limits, ctrl, ref, duration, compiled=compiled)
 
 
 def _noisy_two_cable() -> Record:
@@ -102,6 +105,17 @@ def _layout(path) -> dict:
         return json.loads(recordio.text_of(data["_layout"]))
 
 
+def _write_format4(rec: Record, path: Path) -> Path:
+    """A format-4 file, as the format-4 writer laid it out (``recordio.format4_pieces``)."""
+    members, layout = encode(rec.arrays)
+    layout["status"], layout["message"] = rec.status, rec.message
+    meta = json.dumps(rec.meta, separators=(",", ":"), default=json_default)
+    with open(path, "wb") as fh:
+        for p in recordio.format4_pieces(members, layout, meta):
+            fh.write(p)
+    return path
+
+
 def _rules(path) -> dict:
     return _layout(path)["rules"]
 
@@ -114,8 +128,9 @@ def test_every_plant_kind_comes_back_bit_for_bit(tmp_path, records, kind):
     back = Record.load(path)
     _same(rec, back)
     assert Record.read_meta(path) == rec.meta
-    # written compressed, and as format 3 by the old writer: the same arrays again
+    # written compressed, and as formats 4 and 3 by the old writers: the same arrays again
     _same(rec, Record.load(rec.save(tmp_path / "c.npz", compress=True)))
+    _same(rec, Record.load(_write_format4(rec, tmp_path / "v4.npz")))
     _same(rec, Record.load(_write_format3(rec, tmp_path / "v3.npz")))
     # the loaded arrays share no values: writing into one leaves every other as it was
     before = {k: a.copy() for k, a in back.arrays.items()}
@@ -127,10 +142,178 @@ def test_every_plant_kind_comes_back_bit_for_bit(tmp_path, records, kind):
         a.reshape(-1).view(np.uint8)[:] ^= 0xFF
 
 
-@pytest.mark.parametrize("period", [None, 0.004])
-def test_an_envelope_record_uses_its_rules(tmp_path, period):
-    rec = _envelope(period)
+# ---------------------------------------------------------------------------- format 5
+def _equal(a: np.ndarray, b: np.ndarray) -> bool:
+    """Equal values (NaN equal to NaN for numbers)."""
+    return np.array_equal(a, b, equal_nan=a.dtype.kind in "fc" and b.dtype.kind in "fc")
+
+
+@pytest.mark.parametrize("kind", list(KINDS))
+def test_every_array_is_a_member_by_its_own_name(tmp_path, records, kind):
+    # np.load alone reads each array: itself, or (a constant) its one row, which broadcasts.
+    rec = records[kind]
     path = rec.save(tmp_path / "r.npz")
+    with zipfile.ZipFile(path) as zf:
+        infos = zf.infolist()
+    assert {i.compress_type for i in infos} == {zipfile.ZIP_STORED}
+    names = [i.filename for i in infos]
+    assert names == ["_format.npy", "_layout.npy", *(f"{k}.npy" for k in rec.arrays), "_meta.npy"]
+    rules = _rules(path)
+    with np.load(path, allow_pickle=False) as data:
+        assert int(data["_format"]) == FORMAT == 5
+        for k, a in rec.arrays.items():
+            got = data[k]
+            if "const" in rules.get(k, {}):
+                assert got.shape == (1, *a.shape[1:]) and a.shape[0] > 1, k
+            else:
+                assert got.shape == a.shape, k
+            assert _equal(np.broadcast_to(got, a.shape), a), k
+            if a.dtype.kind != "U":
+                assert got.dtype == a.dtype, k
+    assert {next(iter(r)) for r in rules.values()} <= {"const", "text"}
+
+
+def test_statuses_are_stored_as_text_of_their_width(tmp_path):
+    rec = _noisy_two_cable()
+    path = rec.save(tmp_path / "r.npz")
+    _same(rec, Record.load(path))
+    assert _rules(path)["ctrl_status"] == {"text": "<U24"}
+    with np.load(path) as data:
+        assert data["ctrl_status"].dtype.str == "<U8"  # "fallback": 8 letters, not 24
+        assert data["ctrl_status"].tolist() == rec.ctrl_status.tolist()
+
+
+def test_split_keeps_a_row_only_for_a_constant_bit_for_bit():
+    # Rows equal as numbers but not as bits are no constant; one row is no constant either;
+    # text narrows to its widest value and widens back to the same bytes.
+    K = 6
+    z = np.zeros((K, 2))
+    z[3, 1] = -0.0
+    nan = np.full((K, 1), np.nan)
+    nan[2] = np.frombuffer(np.uint64(0x7FF8000000000001).tobytes(), np.float64)
+    text = np.array(["ok", "a\x00b", "", "fallback", "ok", "ok"], dtype="<U24")
+    arrays = {
+        "t": np.arange(K) * 0.5,
+        "z": z,
+        "nan": nan,
+        "const": np.full((K, 2), 7.25),
+        "one_row": np.ones((1, 3)),
+        "flags": np.ones(K, bool),
+        "text": text,
+        "ok": np.full(K, "ok", "<U24"),
+        "big_endian": np.full((K, 1), 2.5, ">f8"),
+        "scalar": np.array(3.0),
+    }
+    members, layout = split(arrays)
+    assert layout["rules"] == {
+        "const": {"const": K},
+        "flags": {"const": K},
+        "text": {"text": "<U24"},
+        "ok": {"const": K, "text": "<U24"},
+        "big_endian": {"const": K},
+    }
+    assert members["ok"].dtype.str == "<U2" and members["ok"].shape == (1,)
+    assert members["text"].dtype.str == "<U8" and members["big_endian"].dtype.str == ">f8"
+    back = join(members, layout)
+    assert list(back) == list(arrays)
+    for k, a in arrays.items():
+        assert back[k].dtype == a.dtype and back[k].shape == a.shape, k
+        assert back[k].tobytes() == a.tobytes(), k
+
+
+@pytest.mark.parametrize("name", ["_meta", "", "dé", "a\nb", 3])
+def test_a_name_no_member_may_have_is_refused(tmp_path, name):
+    rec = Record({"t": np.zeros(2), name: np.zeros(2)})
+    with pytest.raises(ValueError, match="array name"):
+        rec.save(tmp_path / "r.npz")
+    assert not (tmp_path / "r.npz").exists()
+
+
+class _CoastUp(Controller):
+    """Zero tension: the platform coasts up onto the cable's anchor (``tests/test_reliability``'s
+    probe), recording its measured height and a zero, both held over each plant step."""
+
+    name = "coast_up"
+    output = "tension"
+    signals = (
+        Signal("height", "dof", "m", "the measured position", plant_rate=True),
+        Signal("nothing", "dof", "m", "zero", plant_rate=True),
+    )
+
+    def reset(self, ctx):
+        self.m = ctx.rig.n_cables
+
+    def step(self, obs):
+        signals = {"height": np.array(obs.p, float), "nothing": np.zeros(len(obs.p))}
+        return Command(np.zeros(self.m), kind="tension", signals=signals)
+
+
+def _diverged_mid_period() -> Record:
+    # dt = 1/16 s, a control step every 3 plant steps: the cable reaches zero length at t = 1 s,
+    # after 16 plant steps, one step into the sixth control period.
+    rig = Rig("probe", [[1.0]], 1.0, gravity=0.0, dof_names=("z",), frame_upper=[2.0])
+    x0 = np.array([0.5, 0.5])
+    return simulate(rig, None, _CoastUp(), Constant([0.5]), 2.0, dt=1 / 16, x0=x0, period=3 / 16)
+
+
+#: Runs that end inside a control period: (record, K plant steps, control ratio), K counted
+#: from the run's set-up, not from the record.
+OFF_PERIOD = {
+    "envelope_100_steps_by_3_compiled": lambda: (_envelope(0.003, 0.1), 100, 3),
+    "envelope_100_steps_by_3_python": lambda: (_envelope(0.003, 0.1, compiled=False), 100, 3),
+    "envelope_250_steps_by_4": lambda: (_envelope(0.004, 0.25), 250, 4),
+    "diverged_after_16_steps_by_3": lambda: (_diverged_mid_period(), 16, 3),
+}
+
+
+def _documented_shapes(rec: Record, K: int, J: int) -> dict[str, tuple[int, ...]]:
+    """Each array's shape as ``study.core.record``'s table gives it: K rows for the plant-rate
+    arrays (the plant fields, and a signal declared ``plant_rate`` under its own name), J for
+    the control-rate ones (the control fields, ``sig_<name>``)."""
+    n, m = rec.x.shape[1], rec.tension.shape[1]
+    cables = {"tension", "tension_lower", "tension_upper"}
+    shapes: dict[str, tuple[int, ...]] = {"t": (K,), "unreachable": (K,)}
+    shapes |= {k: (K, m if k in cables else n) for k in PLANT_FIELDS if k not in shapes}
+    shapes |= {k: (J,) for k in CTRL_FIELDS}
+    for name in rec.meta.get("signals", {}):
+        shapes[f"sig_{name}"] = (J, n)  # the signals of these runs: one value per DOF
+        if name in rec.arrays:
+            shapes[name] = (K, n)
+    return shapes
+
+
+@pytest.mark.parametrize("case", list(OFF_PERIOD))
+def test_runs_off_the_period_keep_every_documented_shape_and_bit(tmp_path, case):
+    rec, K, ratio = OFF_PERIOD[case]()
+    J = -(-K // ratio)
+    assert K % ratio and len(rec.t_ctrl) == J  # the run ends inside a control period
+    if case.startswith("diverged"):
+        assert rec.status == "diverged" and "zero length" in rec.message
+    shapes = _documented_shapes(rec, K, J)
+    assert sorted(shapes) == sorted(rec.arrays)
+    plant_rate = [k for k in shapes if shapes[k][0] == K and k in rec.meta.get("signals", {})]
+    assert len(plant_rate) == 2  # the held copies of control-rate signals are among them
+    for k, want in shapes.items():
+        assert rec.arrays[k].shape == want, (k, rec.arrays[k].shape, want)
+    path = rec.save(tmp_path / "r.npz")
+    with np.load(path) as data:  # numpy alone: the documented shape, or a constant's row
+        for k, want in shapes.items():
+            got = data[k]
+            assert got.shape in (want, (1, *want[1:])), (k, got.shape, want)
+            assert _equal(np.broadcast_to(got, want), rec.arrays[k]), k
+    v4 = _write_format4(rec, tmp_path / "v4.npz")  # and the format-4 reader's rules
+    for back in (Record.load(path), Record.load(v4)):
+        assert list(back.arrays) == list(rec.arrays)
+        for k, want in shapes.items():
+            a, b = rec.arrays[k], back.arrays[k]
+            assert b.shape == want, (k, b.shape, want)
+            assert _equal(a, b) and b.dtype == a.dtype and b.tobytes() == a.tobytes(), k
+
+
+@pytest.mark.parametrize("period", [None, 0.004])
+def test_a_format_4_envelope_record_uses_its_rules(tmp_path, period):
+    rec = _envelope(period)
+    path = _write_format4(rec, tmp_path / "r.npz")
     _same(rec, Record.load(path))
     rules = _rules(path)
     kinds = {next(iter(r)) for r in rules.values()}
@@ -146,9 +329,9 @@ def test_an_envelope_record_uses_its_rules(tmp_path, period):
     assert path.stat().st_size < 0.5 * sum(a.nbytes for a in rec.arrays.values())
 
 
-def test_statuses_are_stored_as_codes(tmp_path):
+def test_format_4_statuses_are_stored_as_codes(tmp_path):
     rec = _noisy_two_cable()
-    path = rec.save(tmp_path / "r.npz")
+    path = _write_format4(rec, tmp_path / "r.npz")
     _same(rec, Record.load(path))
     layout = _layout(path)
     assert layout["rules"]["ctrl_status"] == {"labels": ["fallback", "ok"], "dtype": "<U24"}
@@ -226,33 +409,31 @@ def test_blocks_hold_each_dtype_once_and_give_every_array_back():
     assert stored["scalar"] == [dtypes.index("<f8"), 3000 + 6000, []]
 
 
-def test_a_file_of_odd_arrays_is_a_plain_npz_np_load_reads(tmp_path):
-    arrays = _odd_arrays()
-    members, layout = encode(arrays)
-    layout.update(status="ok", message="")
-    path = tmp_path / "odd.npz"
+def _write_pieces(pieces, path: Path) -> Path:
     with open(path, "wb") as fh:
-        for p in recordio.record_pieces(members, layout, "{}"):
+        for p in pieces:
             fh.write(p)
+    return path
+
+
+def test_a_file_of_odd_arrays_is_a_plain_npz_np_load_reads(tmp_path):
+    # Format 5: each array np.save's member under its name, whatever its layout or dtype.
+    arrays = _odd_arrays()
+    members, layout = split(arrays)
+    assert layout["rules"] == {}  # none is constant or text wider than its values
+    layout.update(status="ok", message="")
+    path = _write_pieces(recordio.record_pieces(members, layout, "{}"), tmp_path / "odd.npz")
     with zipfile.ZipFile(path) as zf:
         assert zf.testzip() is None
         names = [i.filename for i in zf.infolist()]
         assert {i.compress_type for i in zf.infolist()} == {zipfile.ZIP_STORED}
-    n = len(layout["blocks"])
-    assert names == ["_format.npy", "_layout.npy"] + [f"_block{i}.npy" for i in range(n)] + [
-        "_meta.npy"
-    ]
+    assert names == ["_format.npy", "_layout.npy", *(f"{k}.npy" for k in arrays), "_meta.npy"]
     with np.load(path, allow_pickle=False) as data:
-        assert int(data["_format"]) == FORMAT == 4
-        assert json.loads(recordio.text_of(data["_layout"]))["stored"] == layout["stored"]
-        for i, want in enumerate(layout["blocks"]):
-            block = data[f"_block{i}"]
-            assert block.dtype.str == want and block.ndim == 1
-        # an array read with numpy alone, as recordio's docstring says
-        for name in ("ints", "wide", "f32_2d"):
-            b, o, shape = json.loads(data["_layout"][()])["stored"][name]
-            got = data[f"_block{b}"][o : o + np.prod(shape)].reshape(shape)
-            assert got.tobytes() == arrays[name].tobytes() and got.shape == arrays[name].shape
+        assert int(data["_format"]) == FORMAT == 5
+        for k, a in arrays.items():
+            got = data[k]
+            assert got.dtype == a.dtype and got.shape == a.shape, k
+            assert got.tobytes() == a.tobytes(), k
     with open(path, "rb") as fh, zipfile.ZipFile(fh) as zf:
         back, _, meta = recordio.read_record(fh, zf)
     assert meta == "{}"
@@ -261,16 +442,43 @@ def test_a_file_of_odd_arrays_is_a_plain_npz_np_load_reads(tmp_path):
         assert back[k].tobytes() == a.tobytes(), k
 
 
-def test_a_sweep_record_is_a_handful_of_stored_members(tmp_path):
+def test_a_format_4_file_of_odd_arrays_is_read_from_its_blocks(tmp_path):
+    arrays = _odd_arrays()
+    members, layout = encode(arrays)
+    layout.update(status="ok", message="")
+    path = _write_pieces(recordio.format4_pieces(members, layout, "{}"), tmp_path / "odd.npz")
+    with zipfile.ZipFile(path) as zf:
+        assert zf.testzip() is None
+        names = [i.filename for i in zf.infolist()]
+    n = len(layout["blocks"])
+    assert names == ["_format.npy", "_layout.npy"] + [f"_block{i}.npy" for i in range(n)] + [
+        "_meta.npy"
+    ]
+    with np.load(path, allow_pickle=False) as data:
+        assert int(data["_format"]) == 4
+        assert json.loads(recordio.text_of(data["_layout"]))["stored"] == layout["stored"]
+        for i, want in enumerate(layout["blocks"]):
+            block = data[f"_block{i}"]
+            assert block.dtype.str == want and block.ndim == 1
+    with open(path, "rb") as fh, zipfile.ZipFile(fh) as zf:
+        back, _, meta = recordio.read_record4(fh, zf)
+    assert meta == "{}"
+    for k, a in arrays.items():
+        assert back[k].dtype == a.dtype and back[k].shape == a.shape, k
+        assert back[k].tobytes() == a.tobytes(), k
+
+
+def test_a_sweep_record_is_its_arrays_stored(tmp_path):
     rec = _envelope(duration=1.5)
     path = rec.save(tmp_path / "r.npz")
     with zipfile.ZipFile(path) as zf:
         assert zf.testzip() is None
         infos = zf.infolist()
-    assert len(infos) == 6 and all(i.compress_type == zipfile.ZIP_STORED for i in infos)
+    assert len(infos) == 3 + len(rec.arrays)
+    assert all(i.compress_type == zipfile.ZIP_STORED for i in infos)
     layout = _layout(path)
-    assert layout["blocks"] == ["<f8", "|b1", "<U24"]
     assert (layout["status"], layout["message"]) == (rec.status, rec.message)
+    assert layout["order"] == list(rec.arrays)
     small = rec.save(tmp_path / "c.npz", compress=True)
     with zipfile.ZipFile(small) as zf:
         assert {i.compress_type for i in zf.infolist()} == {zipfile.ZIP_DEFLATED}
@@ -284,7 +492,7 @@ def test_the_zip_layout_is_zipfiles_byte_for_byte(compress, monkeypatch):
     # zip_pieces lays a record's zip out itself; zipfile, which writes the records too large
     # for that layout, is the independent writer it must agree with.
     rec = _envelope()
-    members, layout = encode(rec.arrays)
+    members, layout = split(rec.arrays)
     layout.update(status="ok", message="")
     meta = json.dumps(rec.meta, default=json_default)
     direct = b"".join(
@@ -324,6 +532,10 @@ def test_a_write_the_system_cuts_short_is_written_whole(tmp_path, monkeypatch):
 # ---------------------------------------------------------------------------- bad files
 def _saved(tmp_path) -> Path:
     return _envelope(duration=0.2).save(tmp_path / "r.npz")
+
+
+def _saved4(tmp_path) -> Path:
+    return _write_format4(_envelope(duration=0.2), tmp_path / "r4.npz")
 
 
 def _rewrite(path: Path, out: Path, **replace) -> Path:
@@ -368,7 +580,47 @@ def _at(name: str, shift: int, rows: int = 200):
     return lambda layout: [0, layout["stored"][name][1] + shift, [rows, 1]]
 
 
+def _order(change):
+    """A change to a layout's order (a function of the order)."""
+
+    def apply(layout: dict) -> dict:
+        layout["order"] = change(layout["order"])
+        return layout
+
+    return apply
+
+
 HOSTILE = {
+    "const_of_many_rows": (_put(rules__x={"const": 200}), "has shape (200, 1), not one row"),
+    "unknown_rule": (_put(rules__t={"arange": 0.001, "rows": 200}), "unknown: ['arange', 'rows']"),
+    "too_many_rows": (_put(rules__tension_lower={"const": 10**11}), "rows (at most"),
+    "text_not_unicode": (_put(rules__ctrl_status={"const": 200, "text": "<f8"}), "not unicode"),
+    "text_too_narrow": (
+        _put(rules__ctrl_status={"const": 200, "text": "<U1"}),
+        "holds <U2, not text narrower than <U1",
+    ),
+    "text_of_numbers": (_put(rules__x={"text": "<U24"}), "'x' holds <f8"),
+    "rule_of_no_array": (_put(rules__ghost={"const": 3}), "'ghost' names no array"),
+    "order_twice": (_order(lambda o: [*o, "x"]), "names an array twice"),
+    "order_leaves_out": (_order(lambda o: [k for k in o if k != "x"]), "member x.npy is no array"),
+    "order_extra": (_order(lambda o: [*o, "ghost"]), "it has no member ghost.npy"),
+    "order_not_list": (_put(order=5), "not a list of names"),
+    "rules_not_a_mapping": (_put(rules=5), "not a mapping"),
+    "status_not_text": (_put(status=3), "no status and message"),
+}
+
+
+@pytest.mark.parametrize("case", list(HOSTILE))
+def test_a_hostile_layout_is_one_line_naming_the_file(tmp_path, case):
+    change, why = HOSTILE[case]
+    path = _saved(tmp_path)
+    layout = _layout(path)
+    assert layout["rules"]["ctrl_status"] == {"const": 200, "text": "<U24"}  # what cases change
+    text = json.dumps(change(layout))
+    _bad(_rewrite(path, tmp_path / "bad.npz", _layout=np.array(text)), why)
+
+
+HOSTILE4 = {
     "offset_one_late": (_put(stored__xdot=_at("xdot", 1)), "placed at 201 to 401 of block 0"),
     "offset_one_early": (_put(stored__xdot=_at("xdot", -1)), "the arrays before it end at 200"),
     "overlap": (_put(stored__xd=_at("xdot", 0)), "the arrays before it end at 400"),
@@ -392,24 +644,35 @@ HOSTILE = {
 }
 
 
-@pytest.mark.parametrize("case", list(HOSTILE))
-def test_a_hostile_layout_is_one_line_naming_the_file(tmp_path, case):
-    change, why = HOSTILE[case]
-    path = _saved(tmp_path)
+@pytest.mark.parametrize("case", list(HOSTILE4))
+def test_a_hostile_format_4_layout_is_one_line_naming_the_file(tmp_path, case):
+    change, why = HOSTILE4[case]
+    path = _saved4(tmp_path)
     layout = _layout(path)
     assert layout["stored"]["xdot"] == [0, 200, [200, 1]]  # what the cases move
     text = json.dumps(change(layout))
     _bad(_rewrite(path, tmp_path / "bad.npz", _layout=np.array(text)), why)
 
 
-def test_layout_that_is_not_json_or_not_a_mapping(tmp_path):
-    path = _saved(tmp_path)
+@pytest.mark.parametrize("save", [_saved, _saved4])
+def test_layout_that_is_not_json_or_not_a_mapping(tmp_path, save):
+    path = save(tmp_path)
     _bad(_rewrite(path, tmp_path / "a.npz", _layout=np.array("[1, 2")), "not valid JSON")
     _bad(_rewrite(path, tmp_path / "b.npz", _layout=np.array("[1, 2]")), "not a mapping")
 
 
-def test_blocks_of_the_wrong_shape_or_kind_are_refused(tmp_path):
+def test_members_of_the_wrong_shape_or_kind_are_refused(tmp_path):
     path = _saved(tmp_path)
+    with np.load(path) as data:
+        x, lower = data["x"], data["tension_lower"]
+    _bad(_rewrite(path, tmp_path / "a.npz", x=x[:-1]), "array x has shape (199, 1), t has 200")
+    _bad(_rewrite(path, tmp_path / "b.npz", tension_lower=np.repeat(lower, 2, 0)), "not one row")
+    objects = np.array([{"a": 1}], dtype=object)
+    _bad(_rewrite(path, tmp_path / "c.npz", xdot=objects), "Python objects")
+
+
+def test_blocks_of_the_wrong_shape_or_kind_are_refused(tmp_path):
+    path = _saved4(tmp_path)
     with np.load(path) as data:
         block = data["_block0"]
     _bad(_rewrite(path, tmp_path / "a.npz", _block0=block.reshape(-1, 1)), "not one axis")
@@ -420,11 +683,12 @@ def test_blocks_of_the_wrong_shape_or_kind_are_refused(tmp_path):
     _bad(_rewrite(path, tmp_path / "d.npz", _block1=objects), "Python objects")
 
 
-def test_damaged_and_newer_files_are_one_line(tmp_path):
-    path = _saved(tmp_path)
+@pytest.mark.parametrize("save, member", [(_saved, "x.npy"), (_saved4, "_block0.npy")])
+def test_damaged_and_newer_files_are_one_line(tmp_path, save, member):
+    path = save(tmp_path)
     data = bytearray(path.read_bytes())
     with zipfile.ZipFile(path) as zf:
-        info = zf.getinfo("_block0.npy")
+        info = zf.getinfo(member)
         start = info.header_offset + 30 + len(info.filename) + 200
     data[start] ^= 0x01  # one bit of one value flipped on the disk
     flipped = tmp_path / "flipped.npz"
@@ -433,16 +697,16 @@ def test_damaged_and_newer_files_are_one_line(tmp_path):
     cut = tmp_path / "cut.npz"
     cut.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
     _bad(cut, "truncated or not an .npz")
-    newer = _rewrite(path, tmp_path / "newer.npz", _format=np.array(5))
-    _bad(newer, "record format 5 by a newer cdr-study; this one reads formats 1 to 4")
-    _bad(_rewrite(path, tmp_path / "f.npz", _format=np.array([4, 4])), "its _format is int64 of")
+    newer = _rewrite(path, tmp_path / "newer.npz", _format=np.array(6))
+    _bad(newer, "record format 6 by a newer cdr-study; this one reads formats 1 to 5")
+    _bad(_rewrite(path, tmp_path / "f.npz", _format=np.array([5, 5])), "its _format is int64 of")
     no_meta = tmp_path / "no_meta.npz"
     with zipfile.ZipFile(path) as zin, zipfile.ZipFile(no_meta, "w") as zout:
         for i in zin.infolist():
             if i.filename != "_meta.npy":
                 zout.writestr(i, zin.read(i))
     _bad(no_meta, "it has no member _meta.npy")
-    # a block that is read is checked, and read_meta reads none of them
+    # a member that is read is checked, and read_meta reads no array
     assert Record.read_meta(flipped) == Record.load(path).meta
 
 
@@ -461,6 +725,25 @@ def _write_format3(rec: Record, path: Path) -> Path:
         _format=np.array(3),
     )
     return path
+
+
+@pytest.mark.parametrize("name", ["envelope_one_cable", "pd_two_cable_noise"])
+def test_format_4_files_of_the_old_writer_load(name):
+    # tests/data/*.v4.npz were written by the format-4 code (tests/data/make_format4.py),
+    # beside the same records' arrays as plain members (*.v4.arrays.npz): the truth.
+    rec = Record.load(DATA / f"{name}.v4.npz")
+    with np.load(DATA / f"{name}.v4.arrays.npz") as plain:
+        truth = {k: plain[k] for k in plain.files}
+    assert list(rec.arrays) == [k for k in truth if not k.startswith("_")]
+    for k, a in rec.arrays.items():
+        assert (a.dtype, a.shape) == (truth[k].dtype, truth[k].shape), k
+        assert a.tobytes() == truth[k].tobytes(), k
+    assert rec.status == str(truth["_status"]) and rec.meta == json.loads(str(truth["_meta"]))
+    assert Record.read_meta(DATA / f"{name}.v4.npz") == rec.meta
+    with np.load(DATA / f"{name}.v4.npz") as data:
+        assert int(data["_format"]) == 4 and "_block0" in data.files  # the blocks were used
+        rules = json.loads(recordio.text_of(data["_layout"]))["rules"]
+    assert {next(iter(r)) for r in rules.values()} >= {"const", "arange", "every"}
 
 
 @pytest.mark.parametrize("name", ["envelope_one_cable", "pd_two_cable_noise"])
@@ -590,7 +873,7 @@ def test_labels_are_narrow_text():
 
 def test_a_record_of_old_code_saved_now_reads_its_step_time(tmp_path):
     # Records built in memory by old code call the wall time of each step solve_time; saved
-    # in format 4 they load as every record does, with step_time (rec.solve_time still reads).
+    # in format 5 they load as every record does, with step_time (rec.solve_time still reads).
     rec = _envelope(duration=0.1)
     arrays = {("solve_time" if k == "step_time" else k): v for k, v in rec.arrays.items()}
     back = Record.load(Record(arrays, rec.status, rec.message, rec.meta).save(tmp_path / "a.npz"))

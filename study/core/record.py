@@ -70,7 +70,16 @@ from typing import Any
 import numpy as np
 
 from . import recordio
-from .recordio import LayoutError, decode, encode, read_npy, read_record, record_pieces, text_of
+from .recordio import (
+    LayoutError,
+    decode,
+    read_npy,
+    read_record,
+    read_record4,
+    record_pieces,
+    split,
+    text_of,
+)
 
 __all__ = ["Record", "RecordError", "PLANT_FIELDS", "CTRL_FIELDS", "STATUSES", "FORMAT"]
 
@@ -167,7 +176,7 @@ class Record:
                 path.parent.mkdir(parents=True, exist_ok=True)
             except OSError as exc:
                 raise OSError(exc.errno, exc.strerror, str(path.parent)) from None
-        members, layout = encode(self.arrays)
+        members, layout = split(self.arrays)
         layout["status"], layout["message"] = str(self.status), str(self.message)
         try:
             pieces = record_pieces(members, layout, _META_JSON.encode(self.meta), compress=compress)
@@ -204,9 +213,10 @@ class Record:
                         f"written in record format {fmt} by a newer cdr-study; this one "
                         f"reads formats 1 to {FORMAT}"
                     )
-                if fmt == 4:
+                if fmt >= 4:
+                    read = read_record if fmt == 5 else read_record4
                     try:
-                        arrays, layout, meta_text = read_record(fh, zf)
+                        arrays, layout, meta_text = read(fh, zf)
                     except LayoutError as exc:
                         raise bad(f"its _layout does not fit its arrays: {exc}") from None
                     status, message = layout.get("status"), layout.get("message")
@@ -221,7 +231,7 @@ class Record:
             raise bad("no such file") from None
         except OSError as exc:
             raise bad(exc.strerror or "cannot read it") from None
-        except KeyError as exc:  # a format-4 member (recordio.read_npy)
+        except KeyError as exc:  # a format-4 or -5 member (recordio.read_npy)
             raise bad(f"it has no member {exc.args[0]}") from None
         except ValueError as exc:
             if "allow_pickle" in str(exc) or "Python objects" in str(exc):

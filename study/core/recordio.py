@@ -83,14 +83,19 @@ from typing import Any, BinaryIO
 import numpy as np
 
 __all__ = [
+    "split",
+    "join",
+    "member_name",
+    "record_pieces",
+    "read_record",
     "encode",
     "decode",
     "pack",
     "unpack",
-    "record_pieces",
+    "format4_pieces",
+    "read_record4",
     "zip_pieces",
     "read_npy",
-    "read_record",
     "text_of",
     "npy_header",
     "rows_equal",
@@ -103,7 +108,7 @@ __all__ = [
 ]
 
 #: The record format :func:`record_pieces` writes.
-FORMAT = 4
+FORMAT = 5
 #: The most rows a rule may ask for (a study's longest run, ``schemas.scenario.MAX_STEPS``):
 #: a hostile layout must not make the reader allocate without bound.
 MAX_ROWS = 10_000_000
@@ -424,6 +429,154 @@ def layout_text(layout: dict) -> str:
 _LAYOUT_JSON = json.JSONEncoder(separators=(",", ":"), allow_nan=False, check_circular=False)
 
 
+# ---------------------------------------------------------------------------- format 5
+def split(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """The members of a format-5 file: each array under its own name, as the record
+    documents it.
+
+    Parameters
+    ----------
+    arrays : dict of str to ndarray
+        The record's arrays (``Record.arrays``).
+
+    Returns
+    -------
+    members : dict of str to ndarray
+        Each array as it is stored: the array itself; its first row, shape ``(1, ...)``, when
+        it has two rows or more and every row is the first bit for bit (a constant over the
+        run: the row broadcasts against the other arrays); unicode text in the width of its
+        widest value (no trailing NUL is lost: numpy has none).
+    layout : dict
+        ``{"order": names, "rules": {name: rule}}``: ``{"const": rows}`` for a constant
+        stored as its row, ``{"text": dtype}`` for narrowed text (both for constant text).
+
+    Raises
+    ------
+    ValueError
+        An array of Python objects, or a name no member may have (:func:`member_name`).
+    """
+    members: dict[str, np.ndarray] = {}
+    rules: dict[str, dict] = {}
+    for name, a in arrays.items():
+        member_name(name)
+        if type(a) is not np.ndarray:
+            a = np.asarray(a)
+        if a.dtype.hasobject:
+            raise ValueError(f"array {name!r} holds Python objects; records never pickle")
+        rule: dict[str, Any] = {}
+        if a.ndim and a.shape[0] > 1 and _constant(a):
+            rule["const"] = a.shape[0]
+            a = a[:1]
+        if a.dtype.kind == "U":
+            narrow = _narrow(a)
+            if narrow is not a:
+                rule["text"] = a.dtype.str
+                a = narrow
+        members[name] = a
+        if rule:
+            rules[name] = rule
+    return members, {"order": list(arrays), "rules": rules}
+
+
+def member_name(name: Any) -> str:
+    """The zip member of the array ``name``: ``name + ".npy"`` (``np.load``'s key ``name``).
+
+    Raises
+    ------
+    ValueError
+        A name that is not text, is empty, is not printable ASCII, or starts with ``_`` (the
+        file's own members: ``_format``, ``_layout``, ``_meta``).
+    """
+    if not isinstance(name, str) or not name or not name.isascii() or not name.isprintable():
+        raise ValueError(f"array name {name!r} is not printable ASCII text (a zip member's name)")
+    if name[0] == "_":
+        raise ValueError(f"array name {name!r} starts with '_', kept for the file's own members")
+    return name + ".npy"
+
+
+def _constant(a: np.ndarray) -> bool:
+    """Whether every row of ``a`` (two rows or more) is its first, bit for bit."""
+    n = a.shape[0]
+    m = n // 2
+    # First, middle and last rows first: most arrays that change already differ there.
+    # (Slices: a 1-D array's a[0].tobytes() goes through a scalar, twice as slow.)
+    first = a[:1].tobytes()
+    if first != a[m : m + 1].tobytes() or first != a[n - 1 :].tobytes():
+        return False
+    return rows_equal(a)
+
+
+def _narrow(a: np.ndarray) -> np.ndarray:
+    """Unicode text ``a`` in the width of its widest value (``a`` itself when that is its
+    width): the characters past it are NUL in every value."""
+    chars = a.dtype.itemsize // 4
+    if a.size == 0 or chars <= 1:
+        return a
+    codes = np.ascontiguousarray(a).view(np.uint32).reshape(-1, chars)
+    used = np.flatnonzero(codes.any(axis=0))
+    width = int(used[-1]) + 1 if len(used) else 1
+    if width == chars:
+        return a
+    return a.astype(f"{a.dtype.str[0]}U{width}")
+
+
+def join(members: dict[str, np.ndarray], layout: Any) -> dict[str, np.ndarray]:
+    """The record's arrays from a format-5 file's members and rules (:func:`split`'s
+    inverse): each array in the layout's order, a constant's row repeated, text widened.
+
+    Raises
+    ------
+    LayoutError
+        A layout without a list of names and a mapping of rules; a rule that is not
+        ``const`` or ``text``, names no array, or does not fit its member.
+    """
+    if not isinstance(layout, dict) or not isinstance(layout.get("rules"), dict):
+        raise LayoutError("_layout is not a mapping with 'order' and 'rules'")
+    order, rules = _order(layout), layout["rules"]
+    stray = [k for k in rules if k not in members]
+    if stray:
+        raise LayoutError(f"the rule of {stray[0]!r} names no array of the file")
+    out: dict[str, np.ndarray] = {}
+    for name in order:
+        a = members[name]
+        rule = rules.get(name)
+        out[name] = a if rule is None else _unsplit(name, rule, a)
+    return out
+
+
+def _order(layout: dict) -> list[str]:
+    """The layout's ``order``: a list of distinct names."""
+    order = layout.get("order")
+    if not isinstance(order, list) or not all(isinstance(k, str) for k in order):
+        raise LayoutError("_layout's order is not a list of names")
+    if len(set(order)) != len(order):
+        raise LayoutError("_layout's order names an array twice")
+    return order
+
+
+def _unsplit(name: str, rule: Any, a: np.ndarray) -> np.ndarray:
+    """The array ``name`` from its member ``a`` and its format-5 rule."""
+    if not isinstance(rule, dict) or not rule or not set(rule) <= {"const", "text"}:
+        keys = sorted(rule) if isinstance(rule, dict) else rule
+        raise LayoutError(f"the rule of {name!r} is unknown: {keys}")
+    if "text" in rule:
+        want = _dtype(rule["text"]) if isinstance(rule["text"], str) else None
+        if want is None or want.kind != "U" or want.itemsize > 4 * MAX_LABEL:
+            raise LayoutError(f"the text of {name!r} is not unicode of at most {MAX_LABEL} letters")
+        if a.dtype.kind != "U" or a.dtype.itemsize > want.itemsize:
+            raise LayoutError(f"{name!r} holds {a.dtype.str}, not text narrower than {want.str}")
+        a = a.astype(want)
+    if "const" in rule:
+        if a.ndim == 0 or a.shape[0] != 1:
+            raise LayoutError(
+                f"{name!r} is constant but its member has shape {a.shape}, not one row"
+            )
+        n = _rows(rule["const"])
+        _values(name, n, a[0].size)
+        a = np.repeat(a, n, axis=0)
+    return a
+
+
 # ---------------------------------------------------------------------------- blocks
 def pack(members: dict[str, np.ndarray]) -> tuple[list[tuple[np.dtype, list]], dict[str, list]]:
     """Lay the stored arrays into one flat block per dtype (format 4).
@@ -540,7 +693,30 @@ def _is_count(v: Any) -> bool:
 def record_pieces(
     members: dict[str, np.ndarray], layout: dict, meta_text: str, *, compress: bool = False
 ) -> list:
-    """The bytes of a format-4 record file, as a list of buffers to write one after the other.
+    """The bytes of a format-5 record file, as a list of buffers to write one after the other.
+
+    Parameters
+    ----------
+    members, layout
+        :func:`split`'s results; ``layout`` also carries the run's ``status`` and ``message``.
+    meta_text : str
+        The metadata as JSON text.
+    compress : bool
+        Deflate every member.
+    """
+    entries = [("_format.npy", [_FORMAT_NPY])]
+    entries.append(("_layout.npy", [_npy(_text_array(layout_text(layout)))]))
+    for name, a in members.items():
+        entries.append((name + ".npy", [_header(a.dtype, a.shape), _buffer(a)]))
+    entries.append(("_meta.npy", [_npy(_text_array(meta_text))]))
+    return zip_pieces(entries, compress)
+
+
+def format4_pieces(
+    members: dict[str, np.ndarray], layout: dict, meta_text: str, *, compress: bool = False
+) -> list:
+    """The bytes of a format-4 record file (the writer before format 5, kept to write the
+    files the format-4 reader is tested on), as a list of buffers.
 
     Parameters
     ----------
@@ -555,7 +731,7 @@ def record_pieces(
     blocks, stored = pack(members)
     layout["blocks"] = [dt.str for dt, _ in blocks]
     layout["stored"] = stored
-    entries = [("_format.npy", [_FORMAT_NPY])]
+    entries = [("_format.npy", [_npy(np.array(4, dtype=np.int64))])]
     entries.append(("_layout.npy", [_npy(_text_array(layout_text(layout)))]))
     for i, (dt, parts) in enumerate(blocks):
         count = sum(p.nbytes for p in parts) // dt.itemsize
@@ -578,7 +754,7 @@ def _text_array(text: str) -> np.ndarray:
 
 
 def text_of(a: np.ndarray) -> str:
-    """The text of a 0-d text member: UTF-8 bytes (format 4) or unicode (formats 1 to 3)."""
+    """The text of a 0-d text member: UTF-8 bytes (formats 4, 5) or unicode (formats 1 to 3)."""
     if a.ndim == 0 and a.dtype.kind == "S":
         return a[()].decode("utf-8")
     if a.ndim == 0 and a.dtype.kind == "U":
@@ -770,6 +946,42 @@ def _npy_head(head: bytes) -> tuple[np.dtype, tuple[int, ...], bool, int]:
 
 
 def read_record(fh: BinaryIO, zf: zipfile.ZipFile) -> tuple[dict[str, np.ndarray], dict, str]:
+    """The arrays, layout and metadata text of the format-5 record in the zip ``zf`` on ``fh``.
+
+    Raises
+    ------
+    LayoutError
+        A layout that is not JSON, or does not fit the members (:func:`join`); a member of
+        an array the layout does not name.
+    KeyError, ValueError, zipfile.BadZipFile
+        A member missing or damaged (:func:`read_npy`).
+    """
+    layout = _read_layout(fh, zf)
+    order = _order(layout)
+    files = {f"{name}.npy" for name in order}
+    stray = sorted(k for k in zf.NameToInfo if k not in files and k not in _OWN_MEMBERS)
+    if stray:  # an array the layout leaves out would be silently dropped
+        raise LayoutError(f"its member {stray[0]} is no array of the layout's order")
+    members = {name: read_npy(fh, zf, f"{name}.npy") for name in order}
+    arrays = join(members, layout)
+    return arrays, layout, text_of(read_npy(fh, zf, "_meta.npy"))
+
+
+_OWN_MEMBERS = frozenset({"_format.npy", "_layout.npy", "_meta.npy"})
+
+
+def _read_layout(fh: BinaryIO, zf: zipfile.ZipFile) -> dict:
+    """The ``_layout`` member (formats 4 and 5), a mapping."""
+    try:
+        layout = json.loads(text_of(read_npy(fh, zf, "_layout.npy")))
+    except (ValueError, RecursionError):
+        raise LayoutError("it is not valid JSON") from None
+    if not isinstance(layout, dict):
+        raise LayoutError("it is not a mapping")
+    return layout
+
+
+def read_record4(fh: BinaryIO, zf: zipfile.ZipFile) -> tuple[dict[str, np.ndarray], dict, str]:
     """The arrays, layout and metadata text of the format-4 record in the zip ``zf`` on ``fh``.
 
     Raises
@@ -779,12 +991,7 @@ def read_record(fh: BinaryIO, zf: zipfile.ZipFile) -> tuple[dict[str, np.ndarray
     KeyError, ValueError, zipfile.BadZipFile
         A member missing or damaged (:func:`read_npy`).
     """
-    try:
-        layout = json.loads(text_of(read_npy(fh, zf, "_layout.npy")))
-    except (ValueError, RecursionError):
-        raise LayoutError("it is not valid JSON") from None
-    if not isinstance(layout, dict):
-        raise LayoutError("it is not a mapping")
+    layout = _read_layout(fh, zf)
     dtypes = layout.get("blocks")
     n = len(dtypes) if isinstance(dtypes, list) else 0
     names = set(zf.NameToInfo)
