@@ -1,9 +1,18 @@
 """The record of one run: plain, time-major numpy arrays with documented names and units.
 
 Plant-rate arrays have one row per plant step ``k`` (time ``t[k] = k dt``): the state at the
-start of the step and the input applied during it. Controller-rate arrays have one row per
-control step. Saved as one ``.npz`` (no pickle): strings are stored as unicode arrays and the
-metadata as a JSON string.
+start of the step and the input applied during it; a run has ``K`` plant steps (fewer than
+``duration / dt`` if it stopped early). Controller-rate arrays have one row per control step:
+``J = ceil(K / ratio)`` of them, ``ratio`` plant steps to a control period, the last period cut
+short when ``K`` is not a whole number of periods. Saved as one ``.npz`` (record format 5, no
+pickle) in which each array is the member of its own name, of the shape below:
+``np.load(path)["x"]`` is ``x``. An array whose rows are all the same (bit for bit; two rows
+or more) is stored as its one row, shape ``(1, ...)``: ``(1, n_cables)`` for a constant
+``tension_lower``, ``(1,)`` for ``ctrl_status`` of a run without events. That row broadcasts
+against the arrays of its rate (``data["tension"] - data["tension_lower"]`` pairs every row
+with it); ``np.broadcast_to(row, (K, *row.shape[1:]))`` is the full array, and
+:meth:`Record.load` gives it in full. Text is stored as unicode in its widest value's width,
+the metadata as JSON text (:mod:`study.core.recordio`).
 
 =================  ====================  =======  ==========================================
 name               shape                 unit     meaning
@@ -40,22 +49,22 @@ The controller's signals are its own: ``meta["signals"]`` carries the units and 
 declares (:class:`controllers.base.Signal`), and ``meta["loop"]`` which loop ran the record
 (``{"path": "compiled" | "python", "controller": "compiled" | "python", "why": ...}``).
 
-Format versions (``_format`` in the file): 4 keeps 3's rules and lays what is stored into one
-flat block per dtype, so that a record is six or so zip members whatever its number of arrays
-(``_format``, ``_layout``: the rules, where each stored array lies in its block, the status and
-message; ``_block<i>``; ``_meta``; see :mod:`study.core.recordio`), all stored uncompressed:
-a 5 s one-cable run's record saves in about 1.2 ms and loads in about 1 ms, where format 3 took
-about 4 and 7 ms (``cdr-study bench --only Record``). 3 stores each array once and
-compactly: an array constant over the run is kept as one row, an array equal to another one
-(``tension`` of a one-cable rig is ``w_applied``; ``env_lower`` is the held
+Format versions (``_format`` in the file): 5 stores each array as the member of its own name
+(``_format``, ``_layout``: the names in order, which members are a constant's row or narrowed
+text, the status and message; one ``<name>.npy`` per array; ``_meta``), all uncompressed: a
+5 s one-cable run's record (0.9 MB) saves in about 1.2 ms and loads in about 1.4 ms
+(``cdr-study bench --only Record``). 4 kept 3's rules and laid what is stored into one flat
+block per dtype (``_block<i>`` members: an array was read through the layout). 3 stored each
+array once and compactly: an array constant over the run was kept as one row, an array equal
+to another one (``tension`` of a one-cable rig is ``w_applied``; ``env_lower`` is the held
 ``sig_env_lower``), ``t`` (``k dt``), ``t_ctrl`` (every ``ratio``-th ``t``) and a held
-plant-rate copy of a control-rate signal are kept as a rule in ``_layout``, the step statuses
-as codes, one zip member per array. Every rule is checked bit for bit before it is used, and
+plant-rate copy of a control-rate signal as a rule in ``_layout``, the step statuses as codes,
+one zip member per stored array. Every rule is checked bit for bit before it is used, and
 :meth:`Record.load` expands the arrays, so a reader gets the same arrays as before. 2 renamed
 the wall time of each controller step from ``solve_time`` to ``step_time`` (``solver_time`` is
 the solver's own) and records the envelope only for controllers that declare one. Version-1
 files (no ``_format``) load with ``solve_time`` renamed; ``rec.solve_time`` still reads
-``step_time``. Formats 1 to 4 load; a newer one is refused, naming its format.
+``step_time``. Formats 1 to 5 load; a newer one is refused, naming its format.
 """
 
 from __future__ import annotations

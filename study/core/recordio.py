@@ -1,11 +1,66 @@
-"""A record's arrays as the members of an ``.npz`` file, each stored once (record format 4).
+"""A record's arrays as the members of an ``.npz`` file, each under its own name (record
+format 5), and the readers of the formats before it.
 
-A run's record holds many arrays that are not new data: the tension bounds of a constant limit
-repeat one row 5000 times, ``env_lower`` is the plant-rate copy of the controller's
-``sig_env_lower``, ``t`` is ``k dt``. :func:`encode` keeps each such array as a rule (and at
-most one row of data) and :func:`decode` rebuilds it. A rule is used only when rebuilding it
-gives the array back bit for bit (NaN payloads and signed zeros included), so no recorded
-value changes. The rules (name -> rule, in the layout):
+The file (format 5)
+-------------------
+A record is a plain ``.npz``, the layout ``np.savez`` writes: one stored (not deflated) zip
+member ``<name>.npy`` for each array, in the record's order, between three members of its
+own. ``np.load(path)["x"]`` reads the array ``x``, and nothing of this package is needed to
+read any array:
+
+=================  ==========================================================================
+member             holds
+=================  ==========================================================================
+``_format.npy``    the format, ``5`` (int64, 0-d)
+``_layout.npy``    JSON text (0-d bytes, UTF-8): ``order`` (every array's name, in the record's
+                   order), ``rules`` (name -> rule, below), ``status`` and ``message`` (the
+                   run's)
+``<name>.npy``     the array ``name``, of the shape :mod:`study.core.record` documents for it
+                   (``(K, n_dof)`` for ``x``...), with one exception: a constant (below)
+``_meta.npy``      the metadata, JSON text (0-d bytes, UTF-8); read alone by
+                   :meth:`Record.read_meta <study.core.record.Record.read_meta>`
+=================  ==========================================================================
+
+Two things are stored more compactly than the record holds them, each named by its rule in
+``_layout`` so that :meth:`Record.load <study.core.record.Record.load>` (:func:`join`) gives
+the record's arrays back bit for bit (NaN payloads and signed zeros included):
+
+=================================  ===========================================================
+rule                               the member is
+=================================  ===========================================================
+``{"const": rows}``                the array's one row, shape ``(1, ...)`` in place of
+                                   ``(rows, ...)``: every row of the array is that row, bit
+                                   for bit (a constant tension bound, ``ctrl_status`` of a run
+                                   without events). The row broadcasts against the arrays of
+                                   its rate: ``data["xd"] + data["env_lower"]`` works either
+                                   way, and ``np.broadcast_to(row, (rows, *row.shape[1:]))`` is
+                                   the full array (a view)
+``{"text": dtype}``                unicode text in the width of its widest value (``<U8`` for
+                                   ``"fallback"``), the values the same; the record's array is
+                                   ``dtype`` (e.g. ``<U24``)
+=================================  ===========================================================
+
+A constant's text has both (``{"const": 5000, "text": "<U24"}``). An array of one row or none,
+or of no axis, is stored as it is. Array names are printable ASCII and do not start with
+``_`` (:func:`member_name`; the file's own members do). :func:`join` refuses a rule it does
+not know, a rule of no array, a member the layout's order does not name, and a constant whose
+member is not one row, so a damaged or hostile layout is a :class:`LayoutError`, never an
+array of another shape.
+
+Every member is stored: deflate gains about a third on a run's trajectories and costs more
+CPU than the run itself; ``compress=True`` deflates every member (``np.load`` reads both).
+:func:`zip_pieces` lays the zip out itself (local headers, central directory: the bytes
+:mod:`zipfile` writes for the same members) as a list of buffers, the arrays' own among them,
+so that the file is written with one ``writev`` and the data is copied once, into the file;
+:mod:`zipfile` writes the rare record of 2 GiB or more (ZIP64). :func:`read_npy` reads a
+stored member straight into a new array and checks its CRC-32, as :mod:`zipfile` does. A 5 s
+one-cable envelope run (36 arrays, 5000 steps: 0.9 MB) saves in about 1.2 ms.
+
+Formats 3 and 4: arrays kept by rule
+------------------------------------
+Formats 3 and 4 kept each array that is not new data as a rule, and at most one row of data:
+:func:`encode` finds the rules (each checked bit for bit), :func:`decode` rebuilds the arrays.
+The rules (name -> rule, in ``_layout``):
 
 =========================================  =================================================
 rule                                       the array is
@@ -21,48 +76,15 @@ rule                                       the array is
 =========================================  =================================================
 
 A rule only names arrays before it in the record's order, so a file cannot make
-:func:`decode` loop.
-
-The file (format 4)
--------------------
-What is stored (the arrays without a rule, a constant's one row, the codes of text) is laid
-into one flat block per dtype (:func:`pack`): the stored arrays of that dtype, each in C order,
-one after the other. A record is then a handful of zip members, whatever its number of arrays
-(a 5 s one-cable envelope run: 36 arrays, 6 members; format 3 wrote 30):
-
-=================  ==========================================================================
-member             holds
-=================  ==========================================================================
-``_format.npy``    the format, ``4`` (int64, 0-d)
-``_layout.npy``    JSON text (0-d bytes, UTF-8): ``order`` (every array's name, in the record's
-                   order), ``rules`` (name -> rule, above), ``blocks`` (the dtype of each
-                   block, e.g. ``["<f8", "|b1"]``), ``stored`` (name -> ``[block, offset,
-                   shape]``: the array is ``block[offset:offset + prod(shape)]`` reshaped,
-                   offset in values), ``status`` and ``message`` (the run's)
-``_block<i>.npy``  block ``i``: a 1-D array of dtype ``blocks[i]``
-``_meta.npy``      the metadata, JSON text (0-d bytes, UTF-8); read alone by
-                   :meth:`Record.read_meta <study.core.record.Record.read_meta>`
-=================  ==========================================================================
-
-The stored arrays of a block follow each other in the order of ``stored``, with no gap and
-nothing after the last: :func:`unpack` checks that every offset is where the arrays before it
-end and that every value of a block belongs to an array, so a layout cut from another file or
-an offset off by one is a :class:`LayoutError`, never an array read from the wrong place. The
-loaded arrays are views of the blocks (ordinary writeable, C-ordered arrays that share no
-values with each other).
-
-The file is a plain zip that ``np.load`` opens (each member is what ``np.save`` writes for its
-array): without this package, ``x`` is ``data[f"_block{b}"][o:o + prod(shape)].reshape(shape)``
-for ``[b, o, shape] = json.loads(data["_layout"][()])["stored"]["x"]``. Every member is
-stored, not deflated: deflate gains about a third on a run's trajectories and costs more CPU
-than the run itself; ``compress=True`` deflates every member.
-:func:`zip_pieces` lays the zip out itself (local headers, central directory: the bytes
-:mod:`zipfile` writes for the same members) as a list of buffers, the arrays' own among them,
-so that the file is written with one ``writev`` and the data is copied once, into the file;
-:mod:`zipfile` writes the rare record of 2 GiB or more (ZIP64). :func:`read_npy` reads a stored
-member straight into a new array and checks its CRC-32, as :mod:`zipfile` does.
-
-Formats 1 to 3 (one member per array; 3 with the rules above in ``_layout``) are read by
+:func:`decode` loop. Format 3 stored one member per stored array (read by ``np.load``).
+Format 4 laid what is stored into one flat block per dtype (:func:`pack`), a handful of zip
+members whatever the number of arrays: ``_format`` (4), ``_layout`` (the rules, ``blocks``:
+the dtype of each block, ``stored``: name -> ``[block, offset, shape]``, the array being
+``block[offset:offset + prod(shape)]`` reshaped; ``status``, ``message``), ``_block<i>`` (a
+1-D array of dtype ``blocks[i]``) and ``_meta``. :func:`read_record4` reads it, :func:`unpack`
+checking that every offset is where the arrays before it end and that every value of a block
+belongs to an array; :func:`format4_pieces` (its writer) is kept to write the files its
+reader is tested on. Formats 1 to 3 are read by
 :meth:`Record.load <study.core.record.Record.load>` through ``np.load``.
 """
 
@@ -199,7 +221,8 @@ def _ratio(arrays: dict[str, np.ndarray]) -> int | None:
 
 
 def encode(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    """Split a record's arrays into the members to store and the rules for the rest.
+    """Split a record's arrays into the members to store and the rules for the rest (the
+    format-3 and -4 writers; format 5 is :func:`split`).
 
     Parameters
     ----------
