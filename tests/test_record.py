@@ -221,7 +221,7 @@ def test_split_keeps_a_row_only_for_a_constant_bit_for_bit():
         assert back[k].tobytes() == a.tobytes(), k
 
 
-@pytest.mark.parametrize("name", ["_meta", "", "dé", "a\nb", 3])
+@pytest.mark.parametrize("name", ["_meta", "", "a\nb", "\ud800", 3])
 def test_a_name_no_member_may_have_is_refused(tmp_path, name):
     rec = Record({"t": np.zeros(2), name: np.zeros(2)})
     with pytest.raises(ValueError, match="array name"):
@@ -509,6 +509,19 @@ def test_a_record_written_by_zipfile_loads(tmp_path, monkeypatch):
     monkeypatch.setattr(recordio, "ZIP64_ABOVE", 0)
     rec = _noisy_two_cable()
     _same(rec, Record.load(rec.save(tmp_path / "r.npz")))
+
+
+def test_a_name_beyond_ascii_is_a_utf8_member(tmp_path, monkeypatch):
+    # As zipfile writes it (flag bit 11), so np.load reads it by its name too.
+    rec = _envelope(duration=0.05)
+    rec.arrays["sig_Δx"] = np.arange(len(rec.t_ctrl), dtype=float)
+    path = rec.save(tmp_path / "r.npz")
+    _same(rec, Record.load(path))
+    with np.load(path) as data:
+        assert data["sig_Δx"].tobytes() == rec.arrays["sig_Δx"].tobytes()
+    direct = path.read_bytes()
+    monkeypatch.setattr(recordio, "ZIP64_ABOVE", 0)  # the same record through zipfile
+    assert rec.save(tmp_path / "z.npz").read_bytes() == direct
 
 
 def test_a_write_the_system_cuts_short_is_written_whole(tmp_path, monkeypatch):

@@ -41,8 +41,9 @@ rule                               the member is
 =================================  ===========================================================
 
 A constant's text has both (``{"const": 5000, "text": "<U24"}``). An array of one row or none,
-or of no axis, is stored as it is. Array names are printable ASCII and do not start with
-``_`` (:func:`member_name`; the file's own members do). :func:`join` refuses a rule it does
+or of no axis, is stored as it is. Array names are printable text (stored as UTF-8 when not ASCII,
+as :mod:`zipfile` does) and do not start with ``_`` (:func:`member_name`; the file's own
+members do). :func:`join` refuses a rule it does
 not know, a rule of no array, a member the layout's order does not name, and a constant whose
 member is not one row, so a damaged or hostile layout is a :class:`LayoutError`, never an
 array of another shape.
@@ -502,19 +503,28 @@ def split(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[st
 
 
 def member_name(name: Any) -> str:
-    """The zip member of the array ``name``: ``name + ".npy"`` (``np.load``'s key ``name``).
+    """The zip member of the array ``name``: ``name + ".npy"`` (``np.load``'s key ``name``;
+    stored as UTF-8 if it is not ASCII).
 
     Raises
     ------
     ValueError
-        A name that is not text, is empty, is not printable ASCII, or starts with ``_`` (the
-        file's own members: ``_format``, ``_layout``, ``_meta``).
+        A name that is not text, is empty, is not printable (a line break, a NUL) or cannot be
+        UTF-8, or starts with ``_`` (the file's own members: ``_format``, ``_layout``, ``_meta``).
     """
-    if not isinstance(name, str) or not name or not name.isascii() or not name.isprintable():
-        raise ValueError(f"array name {name!r} is not printable ASCII text (a zip member's name)")
+    if not isinstance(name, str) or not name or not name.isprintable() or _surrogates(name):
+        raise ValueError(f"array name {name!r} is not printable text (a zip member's name)")
     if name[0] == "_":
         raise ValueError(f"array name {name!r} starts with '_', kept for the file's own members")
     return name + ".npy"
+
+
+def _surrogates(name: str) -> bool:
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        return True
+    return False
 
 
 def _constant(a: np.ndarray) -> bool:
@@ -796,7 +806,7 @@ _MODE = 0o644 << 16  # external attributes: a regular file, rw-r--r-- (as zipfil
 
 
 def zip_pieces(entries: Sequence[tuple[str, Sequence]], compress: bool = False) -> list:
-    """A zip of ``entries`` (ASCII name, the member's bytes as a list of buffers) as a list of
+    """A zip of ``entries`` (name, the member's bytes as a list of buffers) as a list of
     buffers: headers, then the member's own buffers (not copied), ..., the central directory.
 
     The bytes are those :mod:`zipfile` writes for the same members (time stamp 1980-01-01,
@@ -811,7 +821,7 @@ def zip_pieces(entries: Sequence[tuple[str, Sequence]], compress: bool = False) 
     offset = 0
     method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
     for name, parts in entries:
-        fname = name.encode("ascii")
+        fname, flags = _name_bytes(name)
         crc = size = 0
         for p in parts:
             crc = zlib.crc32(p, crc)
@@ -819,12 +829,12 @@ def zip_pieces(entries: Sequence[tuple[str, Sequence]], compress: bool = False) 
         body = _deflate(parts) if compress else parts
         csize = sum(_nbytes(p) for p in body) if compress else size
         head = _LOCAL.pack(
-            b"PK\x03\x04", _VERSION, 0, 0, method, 0, _DOSDATE, crc, csize, size, len(fname), 0
+            b"PK\x03\x04", _VERSION, 0, flags, method, 0, _DOSDATE, crc, csize, size, len(fname), 0
         )
         out += (head, fname, *body)
         central.append(
             _CENTRAL.pack(
-                *(b"PK\x01\x02", _VERSION, _SYSTEM, _VERSION, 0, 0, method, 0, _DOSDATE),
+                *(b"PK\x01\x02", _VERSION, _SYSTEM, _VERSION, 0, flags, method, 0, _DOSDATE),
                 *(crc, csize, size, len(fname), 0, 0, 0, 0, _MODE, offset),
             )
             + fname
@@ -834,6 +844,14 @@ def zip_pieces(entries: Sequence[tuple[str, Sequence]], compress: bool = False) 
     n = len(entries)
     out += (cdir, _END.pack(b"PK\x05\x06", 0, 0, n, n, len(cdir), offset, 0))
     return out
+
+
+def _name_bytes(name: str) -> tuple[bytes, int]:
+    """A member's name as the zip stores it, and its flag bits: ASCII as it is, other text as
+    UTF-8 with the flag that says so (bit 11), as :mod:`zipfile` writes them."""
+    if name.isascii():
+        return name.encode("ascii"), 0
+    return name.encode("utf-8"), 0x800
 
 
 def _nbytes(p) -> int:
