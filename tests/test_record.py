@@ -203,8 +203,11 @@ def test_split_keeps_a_row_only_for_a_constant_bit_for_bit():
         "ok": np.full(K, "ok", "<U24"),
         "big_endian": np.full((K, 1), 2.5, ">f8"),
         "scalar": np.array(3.0),
+        "z_again": z.copy(),  # the bytes of z: written from z's object (one checksum)
+        "nan_other": nan[[0, 1, 3, 2, 4, 5]],  # nan's rows, two swapped: its own member
     }
     members, layout = split(arrays)
+    assert members["z_again"] is members["z"] and members["nan_other"] is not members["nan"]
     assert layout["rules"] == {
         "const": {"const": K},
         "flags": {"const": K},

@@ -469,7 +469,8 @@ def split(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[st
         Each array as it is stored: the array itself; its first row, shape ``(1, ...)``, when
         it has two rows or more and every row is the first bit for bit (a constant over the
         run: the row broadcasts against the other arrays); unicode text in the width of its
-        widest value (no trailing NUL is lost: numpy has none).
+        widest value (no trailing NUL is lost: numpy has none). An array with the bytes, dtype
+        and shape of an earlier member is that member's object (checksummed once).
     layout : dict
         ``{"order": names, "rules": {name: rule}}``: ``{"const": rows}`` for a constant
         stored as its row, ``{"text": dtype}`` for narrowed text (both for constant text).
@@ -481,6 +482,7 @@ def split(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[st
     """
     members: dict[str, np.ndarray] = {}
     rules: dict[str, dict] = {}
+    seen: dict[tuple, np.ndarray] = {}  # (dtype, shape, sample rows) -> a member, for twins
     for name, a in arrays.items():
         member_name(name)
         if type(a) is not np.ndarray:
@@ -488,9 +490,13 @@ def split(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[st
         if a.dtype.hasobject:
             raise ValueError(f"array {name!r} holds Python objects; records never pickle")
         rule: dict[str, Any] = {}
-        if a.ndim and a.shape[0] > 1 and _constant(a):
-            rule["const"] = a.shape[0]
-            a = a[:1]
+        if a.ndim and a.shape[0] > 1:
+            key = _sample(a)
+            if key[2] == key[3] == key[4] and rows_equal(a):
+                rule["const"] = a.shape[0]
+                a = a[:1]
+            else:
+                a = _twin(a, key, seen)
         if a.dtype.kind == "U":
             narrow = _narrow(a)
             if narrow is not a:
@@ -527,16 +533,25 @@ def _surrogates(name: str) -> bool:
     return False
 
 
-def _constant(a: np.ndarray) -> bool:
-    """Whether every row of ``a`` (two rows or more) is its first, bit for bit."""
+def _sample(a: np.ndarray) -> tuple:
+    """``(dtype, shape, first, middle, last row's bytes)`` of ``a`` (two rows or more): a cheap
+    look at whether it is constant or the twin of another array (most arrays that change
+    already differ there). Slices: a 1-D array's ``a[0].tobytes()`` goes through a scalar,
+    twice as slow."""
     n = a.shape[0]
     m = n // 2
-    # First, middle and last rows first: most arrays that change already differ there.
-    # (Slices: a 1-D array's a[0].tobytes() goes through a scalar, twice as slow.)
-    first = a[:1].tobytes()
-    if first != a[m : m + 1].tobytes() or first != a[n - 1 :].tobytes():
-        return False
-    return rows_equal(a)
+    return a.dtype.str, a.shape, a[:1].tobytes(), a[m : m + 1].tobytes(), a[n - 1 :].tobytes()
+
+
+def _twin(a: np.ndarray, key: tuple, seen: dict) -> np.ndarray:
+    """An earlier member with ``a``'s bytes, dtype and shape (``tension`` of a one-cable rig is
+    ``w_applied``), else ``a``: written from the same object, the twin's data is checksummed
+    once (:func:`zip_pieces`) and still written under each name."""
+    other = seen.get(key)
+    if other is not None and _same_bits(other, a):
+        return other
+    seen.setdefault(key, a)
+    return a
 
 
 def _narrow(a: np.ndarray) -> np.ndarray:
@@ -739,8 +754,12 @@ def record_pieces(
     """
     entries = [("_format.npy", [_FORMAT_NPY])]
     entries.append(("_layout.npy", [_npy(_text_array(layout_text(layout)))]))
+    views: dict[int, memoryview] = {}  # one view of a member written under several names
     for name, a in members.items():
-        entries.append((name + ".npy", [_header(a.dtype, a.shape), _buffer(a)]))
+        view = views.get(id(a))
+        if view is None:
+            view = views[id(a)] = _buffer(a)
+        entries.append((name + ".npy", [_header(a.dtype, a.shape), view]))
     entries.append(("_meta.npy", [_npy(_text_array(meta_text))]))
     return zip_pieces(entries, compress)
 
@@ -820,11 +839,17 @@ def zip_pieces(entries: Sequence[tuple[str, Sequence]], compress: bool = False) 
     central: list[bytes] = []
     offset = 0
     method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
+    known: dict[tuple[int, int], int] = {}  # (part, CRC before it) -> CRC after it
     for name, parts in entries:
         fname, flags = _name_bytes(name)
         crc = size = 0
         for p in parts:
-            crc = zlib.crc32(p, crc)
+            # A part given again after the same bytes (a twin member's data after its header)
+            # is not checksummed again; every part lives until the end, so ids are not reused.
+            after = known.get((id(p), crc))
+            if after is None:
+                after = known[(id(p), crc)] = zlib.crc32(p, crc)
+            crc = after
             size += _nbytes(p)
         body = _deflate(parts) if compress else parts
         csize = sum(_nbytes(p) for p in body) if compress else size
