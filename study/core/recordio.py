@@ -508,6 +508,7 @@ def split(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[st
     return members, {"order": list(arrays), "rules": rules}
 
 
+@functools.lru_cache(maxsize=4096)  # a sweep's records repeat a few dozen names
 def member_name(name: Any) -> str:
     """The zip member of the array ``name``: ``name + ".npy"`` (``np.load``'s key ``name``;
     stored as UTF-8 if it is not ASCII).
@@ -871,6 +872,7 @@ def zip_pieces(entries: Sequence[tuple[str, Sequence]], compress: bool = False) 
     return out
 
 
+@functools.lru_cache(maxsize=4096)
 def _name_bytes(name: str) -> tuple[bytes, int]:
     """A member's name as the zip stores it, and its flag bits: ASCII as it is, other text as
     UTF-8 with the flag that says so (bit 11), as :mod:`zipfile` writes them."""
@@ -880,7 +882,7 @@ def _name_bytes(name: str) -> tuple[bytes, int]:
 
 
 def _nbytes(p) -> int:
-    return p.nbytes if isinstance(p, memoryview) else len(p)
+    return p.nbytes if type(p) is memoryview else len(p)
 
 
 def _deflate(parts: Sequence) -> list[bytes]:
