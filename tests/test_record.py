@@ -218,6 +218,8 @@ def test_split_keeps_a_row_only_for_a_constant_bit_for_bit():
     assert members["ok"].dtype.str == "<U2" and members["ok"].shape == (1,)
     assert members["text"].dtype.str == "<U8" and members["big_endian"].dtype.str == ">f8"
     back = join(members, layout)
+    with pytest.raises(recordio.LayoutError, match="'t' is in the layout's order but not"):
+        join({k: v for k, v in members.items() if k != "t"}, layout)
     assert list(back) == list(arrays)
     for k, a in arrays.items():
         assert back[k].dtype == a.dtype and back[k].shape == a.shape, k

@@ -587,7 +587,9 @@ def join(members: dict[str, np.ndarray], layout: Any) -> dict[str, np.ndarray]:
         raise LayoutError(f"the rule of {stray[0]!r} names no array of the file")
     out: dict[str, np.ndarray] = {}
     for name in order:
-        a = members[name]
+        a = members.get(name)
+        if a is None:
+            raise LayoutError(f"{name!r} is in the layout's order but not stored")
         rule = rules.get(name)
         out[name] = a if rule is None else _unsplit(name, rule, a)
     return out
