@@ -3,7 +3,7 @@ format 5), and the readers of the formats before it.
 
 The file (format 5)
 -------------------
-A record is a plain ``.npz``, the layout ``np.savez`` writes: one stored (not deflated) zip
+A record is a plain ``.npz``, the layout of ``np.savez``: one stored (not deflated) zip
 member ``<name>.npy`` for each array, in the record's order, between three members of its
 own. ``np.load(path)["x"]`` reads the array ``x``, and nothing of this package is needed to
 read any array:
@@ -40,11 +40,12 @@ rule                               the member is
                                    ``dtype`` (e.g. ``<U24``)
 =================================  ===========================================================
 
-A constant's text has both (``{"const": 5000, "text": "<U24"}``). An array of one row or none,
-or of no axis, is stored as it is. Array names are printable text (stored as UTF-8 when not ASCII,
-as :mod:`zipfile` does) and do not start with ``_`` (:func:`member_name`; the file's own
-members do). :func:`join` refuses a rule it does
-not know, a rule of no array, a member the layout's order does not name, and a constant whose
+A constant's text has both (``{"const": 5000, "text": "<U24"}``). An array of one row or
+none, or of no axis, is stored as it is; an array equal to another one (``tension`` of a
+one-cable rig is ``w_applied``) is stored again under its own name. Array names are printable
+text (stored as UTF-8 when not ASCII, as :mod:`zipfile` does) and do not start with ``_``
+(:func:`member_name`; the file's own members do). :func:`join` refuses a rule it does not
+know, a rule of no array, a member the layout's order does not name, and a constant whose
 member is not one row, so a damaged or hostile layout is a :class:`LayoutError`, never an
 array of another shape.
 
