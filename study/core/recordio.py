@@ -1,11 +1,68 @@
-"""A record's arrays as the members of an ``.npz`` file, each stored once (record format 4).
+"""A record's arrays as the members of an ``.npz`` file, each under its own name (record
+format 5), and the readers of the formats before it.
 
-A run's record holds many arrays that are not new data: the tension bounds of a constant limit
-repeat one row 5000 times, ``env_lower`` is the plant-rate copy of the controller's
-``sig_env_lower``, ``t`` is ``k dt``. :func:`encode` keeps each such array as a rule (and at
-most one row of data) and :func:`decode` rebuilds it. A rule is used only when rebuilding it
-gives the array back bit for bit (NaN payloads and signed zeros included), so no recorded
-value changes. The rules (name -> rule, in the layout):
+The file (format 5)
+-------------------
+A record is a plain ``.npz``, the layout of ``np.savez``: one stored (not deflated) zip
+member ``<name>.npy`` for each array, in the record's order, between three members of its
+own. ``np.load(path)["x"]`` reads the array ``x``, and nothing of this package is needed to
+read any array:
+
+=================  ==========================================================================
+member             holds
+=================  ==========================================================================
+``_format.npy``    the format, ``5`` (int64, 0-d)
+``_layout.npy``    JSON text (0-d bytes, UTF-8): ``order`` (every array's name, in the record's
+                   order), ``rules`` (name -> rule, below), ``status`` and ``message`` (the
+                   run's)
+``<name>.npy``     the array ``name``, of the shape :mod:`study.core.record` documents for it
+                   (``(K, n_dof)`` for ``x``...), with one exception: a constant (below)
+``_meta.npy``      the metadata, JSON text (0-d bytes, UTF-8); read alone by
+                   :meth:`Record.read_meta <study.core.record.Record.read_meta>`
+=================  ==========================================================================
+
+Two things are stored more compactly than the record holds them, each named by its rule in
+``_layout`` so that :meth:`Record.load <study.core.record.Record.load>` (:func:`join`) gives
+the record's arrays back bit for bit (NaN payloads and signed zeros included):
+
+=================================  ===========================================================
+rule                               the member is
+=================================  ===========================================================
+``{"const": rows}``                the array's one row, shape ``(1, ...)`` in place of
+                                   ``(rows, ...)``: every row of the array is that row, bit
+                                   for bit (a constant tension bound, ``ctrl_status`` of a run
+                                   without events). The row broadcasts against the arrays of
+                                   its rate: ``data["xd"] + data["env_lower"]`` works either
+                                   way, and ``np.broadcast_to(row, (rows, *row.shape[1:]))`` is
+                                   the full array (a view)
+``{"text": dtype}``                unicode text in the width of its widest value (``<U8`` for
+                                   ``"fallback"``), the values the same; the record's array is
+                                   ``dtype`` (e.g. ``<U24``)
+=================================  ===========================================================
+
+A constant's text has both (``{"const": 5000, "text": "<U24"}``). An array of one row or
+none, or of no axis, is stored as it is; an array equal to another one (``tension`` of a
+one-cable rig is ``w_applied``) is stored again under its own name. Array names are printable
+text (stored as UTF-8 when not ASCII, as :mod:`zipfile` does) and do not start with ``_``
+(:func:`member_name`; the file's own members do). :func:`join` refuses a rule it does not
+know, a rule of no array, a member the layout's order does not name, and a constant whose
+member is not one row, so a damaged or hostile layout is a :class:`LayoutError`, never an
+array of another shape.
+
+Every member is stored: deflate gains about a third on a run's trajectories and costs more
+CPU than the run itself; ``compress=True`` deflates every member (``np.load`` reads both).
+:func:`zip_pieces` lays the zip out itself (local headers, central directory: the bytes
+:mod:`zipfile` writes for the same members) as a list of buffers, the arrays' own among them,
+so that the file is written with one ``writev`` and the data is copied once, into the file;
+:mod:`zipfile` writes the rare record of 2 GiB or more (ZIP64). :func:`read_npy` reads a
+stored member straight into a new array and checks its CRC-32, as :mod:`zipfile` does. A 5 s
+one-cable envelope run (36 arrays, 5000 steps: 0.9 MB) saves in about 1.2 ms.
+
+Formats 3 and 4: arrays kept by rule
+------------------------------------
+Formats 3 and 4 kept each array that is not new data as a rule, and at most one row of data:
+:func:`encode` finds the rules (each checked bit for bit), :func:`decode` rebuilds the arrays.
+The rules (name -> rule, in ``_layout``):
 
 =========================================  =================================================
 rule                                       the array is
@@ -21,48 +78,15 @@ rule                                       the array is
 =========================================  =================================================
 
 A rule only names arrays before it in the record's order, so a file cannot make
-:func:`decode` loop.
-
-The file (format 4)
--------------------
-What is stored (the arrays without a rule, a constant's one row, the codes of text) is laid
-into one flat block per dtype (:func:`pack`): the stored arrays of that dtype, each in C order,
-one after the other. A record is then a handful of zip members, whatever its number of arrays
-(a 5 s one-cable envelope run: 36 arrays, 6 members; format 3 wrote 30):
-
-=================  ==========================================================================
-member             holds
-=================  ==========================================================================
-``_format.npy``    the format, ``4`` (int64, 0-d)
-``_layout.npy``    JSON text (0-d bytes, UTF-8): ``order`` (every array's name, in the record's
-                   order), ``rules`` (name -> rule, above), ``blocks`` (the dtype of each
-                   block, e.g. ``["<f8", "|b1"]``), ``stored`` (name -> ``[block, offset,
-                   shape]``: the array is ``block[offset:offset + prod(shape)]`` reshaped,
-                   offset in values), ``status`` and ``message`` (the run's)
-``_block<i>.npy``  block ``i``: a 1-D array of dtype ``blocks[i]``
-``_meta.npy``      the metadata, JSON text (0-d bytes, UTF-8); read alone by
-                   :meth:`Record.read_meta <study.core.record.Record.read_meta>`
-=================  ==========================================================================
-
-The stored arrays of a block follow each other in the order of ``stored``, with no gap and
-nothing after the last: :func:`unpack` checks that every offset is where the arrays before it
-end and that every value of a block belongs to an array, so a layout cut from another file or
-an offset off by one is a :class:`LayoutError`, never an array read from the wrong place. The
-loaded arrays are views of the blocks (ordinary writeable, C-ordered arrays that share no
-values with each other).
-
-The file is a plain zip that ``np.load`` opens (each member is what ``np.save`` writes for its
-array): without this package, ``x`` is ``data[f"_block{b}"][o:o + prod(shape)].reshape(shape)``
-for ``[b, o, shape] = json.loads(data["_layout"][()])["stored"]["x"]``. Every member is
-stored, not deflated: deflate gains about a third on a run's trajectories and costs more CPU
-than the run itself; ``compress=True`` deflates every member.
-:func:`zip_pieces` lays the zip out itself (local headers, central directory: the bytes
-:mod:`zipfile` writes for the same members) as a list of buffers, the arrays' own among them,
-so that the file is written with one ``writev`` and the data is copied once, into the file;
-:mod:`zipfile` writes the rare record of 2 GiB or more (ZIP64). :func:`read_npy` reads a stored
-member straight into a new array and checks its CRC-32, as :mod:`zipfile` does.
-
-Formats 1 to 3 (one member per array; 3 with the rules above in ``_layout``) are read by
+:func:`decode` loop. Format 3 stored one member per stored array (read by ``np.load``).
+Format 4 laid what is stored into one flat block per dtype (:func:`pack`), a handful of zip
+members whatever the number of arrays: ``_format`` (4), ``_layout`` (the rules, ``blocks``:
+the dtype of each block, ``stored``: name -> ``[block, offset, shape]``, the array being
+``block[offset:offset + prod(shape)]`` reshaped; ``status``, ``message``), ``_block<i>`` (a
+1-D array of dtype ``blocks[i]``) and ``_meta``. :func:`read_record4` reads it, :func:`unpack`
+checking that every offset is where the arrays before it end and that every value of a block
+belongs to an array; :func:`format4_pieces` (its writer) is kept to write the files its
+reader is tested on. Formats 1 to 3 are read by
 :meth:`Record.load <study.core.record.Record.load>` through ``np.load``.
 """
 
@@ -83,14 +107,19 @@ from typing import Any, BinaryIO
 import numpy as np
 
 __all__ = [
+    "split",
+    "join",
+    "member_name",
+    "record_pieces",
+    "read_record",
     "encode",
     "decode",
     "pack",
     "unpack",
-    "record_pieces",
+    "format4_pieces",
+    "read_record4",
     "zip_pieces",
     "read_npy",
-    "read_record",
     "text_of",
     "npy_header",
     "rows_equal",
@@ -103,7 +132,7 @@ __all__ = [
 ]
 
 #: The record format :func:`record_pieces` writes.
-FORMAT = 4
+FORMAT = 5
 #: The most rows a rule may ask for (a study's longest run, ``schemas.scenario.MAX_STEPS``):
 #: a hostile layout must not make the reader allocate without bound.
 MAX_ROWS = 10_000_000
@@ -194,7 +223,8 @@ def _ratio(arrays: dict[str, np.ndarray]) -> int | None:
 
 
 def encode(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    """Split a record's arrays into the members to store and the rules for the rest.
+    """Split a record's arrays into the members to store and the rules for the rest (the
+    format-3 and -4 writers; format 5 is :func:`split`).
 
     Parameters
     ----------
@@ -424,6 +454,181 @@ def layout_text(layout: dict) -> str:
 _LAYOUT_JSON = json.JSONEncoder(separators=(",", ":"), allow_nan=False, check_circular=False)
 
 
+# ---------------------------------------------------------------------------- format 5
+def split(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """The members of a format-5 file: each array under its own name, as the record
+    documents it.
+
+    Parameters
+    ----------
+    arrays : dict of str to ndarray
+        The record's arrays (``Record.arrays``).
+
+    Returns
+    -------
+    members : dict of str to ndarray
+        Each array as it is stored: the array itself; its first row, shape ``(1, ...)``, when
+        it has two rows or more and every row is the first bit for bit (a constant over the
+        run: the row broadcasts against the other arrays); unicode text in the width of its
+        widest value (no trailing NUL is lost: numpy has none). An array with the bytes, dtype
+        and shape of an earlier member is that member's object (checksummed once).
+    layout : dict
+        ``{"order": names, "rules": {name: rule}}``: ``{"const": rows}`` for a constant
+        stored as its row, ``{"text": dtype}`` for narrowed text (both for constant text).
+
+    Raises
+    ------
+    ValueError
+        An array of Python objects, or a name no member may have (:func:`member_name`).
+    """
+    members: dict[str, np.ndarray] = {}
+    rules: dict[str, dict] = {}
+    seen: dict[tuple, np.ndarray] = {}  # (dtype, shape, sample rows) -> a member, for twins
+    for name, a in arrays.items():
+        member_name(name)
+        if type(a) is not np.ndarray:
+            a = np.asarray(a)
+        if a.dtype.hasobject:
+            raise ValueError(f"array {name!r} holds Python objects; records never pickle")
+        rule: dict[str, Any] = {}
+        if a.ndim and a.shape[0] > 1:
+            key = _sample(a)
+            if key[2] == key[3] == key[4] and rows_equal(a):
+                rule["const"] = a.shape[0]
+                a = a[:1]
+            else:
+                a = _twin(a, key, seen)
+        if a.dtype.kind == "U":
+            narrow = _narrow(a)
+            if narrow is not a:
+                rule["text"] = a.dtype.str
+                a = narrow
+        members[name] = a
+        if rule:
+            rules[name] = rule
+    return members, {"order": list(arrays), "rules": rules}
+
+
+@functools.lru_cache(maxsize=4096)  # a sweep's records repeat a few dozen names
+def member_name(name: Any) -> str:
+    """The zip member of the array ``name``: ``name + ".npy"`` (``np.load``'s key ``name``;
+    stored as UTF-8 if it is not ASCII).
+
+    Raises
+    ------
+    ValueError
+        A name that is not text, is empty, is not printable (a line break, a NUL) or cannot be
+        UTF-8, or starts with ``_`` (the file's own members: ``_format``, ``_layout``, ``_meta``).
+    """
+    if not isinstance(name, str) or not name or not name.isprintable() or _surrogates(name):
+        raise ValueError(f"array name {name!r} is not printable text (a zip member's name)")
+    if name[0] == "_":
+        raise ValueError(f"array name {name!r} starts with '_', kept for the file's own members")
+    return name + ".npy"
+
+
+def _surrogates(name: str) -> bool:
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        return True
+    return False
+
+
+def _sample(a: np.ndarray) -> tuple:
+    """``(dtype, shape, first, middle, last row's bytes)`` of ``a`` (two rows or more): a cheap
+    look at whether it is constant or the twin of another array (most arrays that change
+    already differ there). Slices: a 1-D array's ``a[0].tobytes()`` goes through a scalar,
+    twice as slow."""
+    n = a.shape[0]
+    m = n // 2
+    return a.dtype.str, a.shape, a[:1].tobytes(), a[m : m + 1].tobytes(), a[n - 1 :].tobytes()
+
+
+def _twin(a: np.ndarray, key: tuple, seen: dict) -> np.ndarray:
+    """An earlier member with ``a``'s bytes, dtype and shape (``tension`` of a one-cable rig is
+    ``w_applied``), else ``a``: written from the same object, the twin's data is checksummed
+    once (:func:`zip_pieces`) and still written under each name."""
+    other = seen.get(key)
+    if other is not None and _same_bits(other, a):
+        return other
+    seen.setdefault(key, a)
+    return a
+
+
+def _narrow(a: np.ndarray) -> np.ndarray:
+    """Unicode text ``a`` in the width of its widest value (``a`` itself when that is its
+    width): the characters past it are NUL in every value."""
+    chars = a.dtype.itemsize // 4
+    if a.size == 0 or chars <= 1:
+        return a
+    codes = np.ascontiguousarray(a).view(np.uint32).reshape(-1, chars)
+    used = np.flatnonzero(codes.any(axis=0))
+    width = int(used[-1]) + 1 if len(used) else 1
+    if width == chars:
+        return a
+    return a.astype(f"{a.dtype.str[0]}U{width}")
+
+
+def join(members: dict[str, np.ndarray], layout: Any) -> dict[str, np.ndarray]:
+    """The record's arrays from a format-5 file's members and rules (:func:`split`'s
+    inverse): each array in the layout's order, a constant's row repeated, text widened.
+
+    Raises
+    ------
+    LayoutError
+        A layout without a list of names and a mapping of rules; a rule that is not
+        ``const`` or ``text``, names no array, or does not fit its member.
+    """
+    if not isinstance(layout, dict) or not isinstance(layout.get("rules"), dict):
+        raise LayoutError("_layout is not a mapping with 'order' and 'rules'")
+    order, rules = _order(layout), layout["rules"]
+    stray = [k for k in rules if k not in members]
+    if stray:
+        raise LayoutError(f"the rule of {stray[0]!r} names no array of the file")
+    out: dict[str, np.ndarray] = {}
+    for name in order:
+        a = members.get(name)
+        if a is None:
+            raise LayoutError(f"{name!r} is in the layout's order but not stored")
+        rule = rules.get(name)
+        out[name] = a if rule is None else _unsplit(name, rule, a)
+    return out
+
+
+def _order(layout: dict) -> list[str]:
+    """The layout's ``order``: a list of distinct names."""
+    order = layout.get("order")
+    if not isinstance(order, list) or not all(isinstance(k, str) for k in order):
+        raise LayoutError("_layout's order is not a list of names")
+    if len(set(order)) != len(order):
+        raise LayoutError("_layout's order names an array twice")
+    return order
+
+
+def _unsplit(name: str, rule: Any, a: np.ndarray) -> np.ndarray:
+    """The array ``name`` from its member ``a`` and its format-5 rule."""
+    if not isinstance(rule, dict) or not rule or not set(rule) <= {"const", "text"}:
+        keys = sorted(rule) if isinstance(rule, dict) else rule
+        raise LayoutError(f"the rule of {name!r} is unknown: {keys}")
+    if "text" in rule:
+        want = _dtype(rule["text"]) if isinstance(rule["text"], str) else None
+        if want is None or want.kind != "U" or want.itemsize > 4 * MAX_LABEL:
+            raise LayoutError(f"the text of {name!r} is not unicode of at most {MAX_LABEL} letters")
+        if a.dtype.kind != "U" or a.dtype.itemsize > want.itemsize:
+            raise LayoutError(f"{name!r} holds {a.dtype.str}, not text narrower than {want.str}")
+        a = a.astype(want)
+    if "const" in rule:
+        if a.ndim == 0 or a.shape[0] != 1:
+            raise LayoutError(
+                f"{name!r} is constant but its member has shape {a.shape}, not one row"
+            )
+        n = _rows(rule["const"])
+        _values(name, n, a[0].size)
+        a = np.repeat(a, n, axis=0)
+    return a
+
+
 # ---------------------------------------------------------------------------- blocks
 def pack(members: dict[str, np.ndarray]) -> tuple[list[tuple[np.dtype, list]], dict[str, list]]:
     """Lay the stored arrays into one flat block per dtype (format 4).
@@ -540,7 +745,34 @@ def _is_count(v: Any) -> bool:
 def record_pieces(
     members: dict[str, np.ndarray], layout: dict, meta_text: str, *, compress: bool = False
 ) -> list:
-    """The bytes of a format-4 record file, as a list of buffers to write one after the other.
+    """The bytes of a format-5 record file, as a list of buffers to write one after the other.
+
+    Parameters
+    ----------
+    members, layout
+        :func:`split`'s results; ``layout`` also carries the run's ``status`` and ``message``.
+    meta_text : str
+        The metadata as JSON text.
+    compress : bool
+        Deflate every member.
+    """
+    entries = [("_format.npy", [_FORMAT_NPY])]
+    entries.append(("_layout.npy", [_npy(_text_array(layout_text(layout)))]))
+    views: dict[int, memoryview] = {}  # one view of a member written under several names
+    for name, a in members.items():
+        view = views.get(id(a))
+        if view is None:
+            view = views[id(a)] = _buffer(a)
+        entries.append((name + ".npy", [_header(a.dtype, a.shape), view]))
+    entries.append(("_meta.npy", [_npy(_text_array(meta_text))]))
+    return zip_pieces(entries, compress)
+
+
+def format4_pieces(
+    members: dict[str, np.ndarray], layout: dict, meta_text: str, *, compress: bool = False
+) -> list:
+    """The bytes of a format-4 record file (the writer before format 5, kept to write the
+    files the format-4 reader is tested on), as a list of buffers.
 
     Parameters
     ----------
@@ -555,7 +787,7 @@ def record_pieces(
     blocks, stored = pack(members)
     layout["blocks"] = [dt.str for dt, _ in blocks]
     layout["stored"] = stored
-    entries = [("_format.npy", [_FORMAT_NPY])]
+    entries = [("_format.npy", [_npy(np.array(4, dtype=np.int64))])]
     entries.append(("_layout.npy", [_npy(_text_array(layout_text(layout)))]))
     for i, (dt, parts) in enumerate(blocks):
         count = sum(p.nbytes for p in parts) // dt.itemsize
@@ -578,7 +810,7 @@ def _text_array(text: str) -> np.ndarray:
 
 
 def text_of(a: np.ndarray) -> str:
-    """The text of a 0-d text member: UTF-8 bytes (format 4) or unicode (formats 1 to 3)."""
+    """The text of a 0-d text member: UTF-8 bytes (formats 4, 5) or unicode (formats 1 to 3)."""
     if a.ndim == 0 and a.dtype.kind == "S":
         return a[()].decode("utf-8")
     if a.ndim == 0 and a.dtype.kind == "U":
@@ -597,7 +829,7 @@ _MODE = 0o644 << 16  # external attributes: a regular file, rw-r--r-- (as zipfil
 
 
 def zip_pieces(entries: Sequence[tuple[str, Sequence]], compress: bool = False) -> list:
-    """A zip of ``entries`` (ASCII name, the member's bytes as a list of buffers) as a list of
+    """A zip of ``entries`` (name, the member's bytes as a list of buffers) as a list of
     buffers: headers, then the member's own buffers (not copied), ..., the central directory.
 
     The bytes are those :mod:`zipfile` writes for the same members (time stamp 1980-01-01,
@@ -611,21 +843,27 @@ def zip_pieces(entries: Sequence[tuple[str, Sequence]], compress: bool = False) 
     central: list[bytes] = []
     offset = 0
     method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
+    known: dict[tuple[int, int], int] = {}  # (part, CRC before it) -> CRC after it
     for name, parts in entries:
-        fname = name.encode("ascii")
+        fname, flags = _name_bytes(name)
         crc = size = 0
         for p in parts:
-            crc = zlib.crc32(p, crc)
+            # A part given again after the same bytes (a twin member's data after its header)
+            # is not checksummed again; every part lives until the end, so ids are not reused.
+            after = known.get((id(p), crc))
+            if after is None:
+                after = known[(id(p), crc)] = zlib.crc32(p, crc)
+            crc = after
             size += _nbytes(p)
         body = _deflate(parts) if compress else parts
         csize = sum(_nbytes(p) for p in body) if compress else size
         head = _LOCAL.pack(
-            b"PK\x03\x04", _VERSION, 0, 0, method, 0, _DOSDATE, crc, csize, size, len(fname), 0
+            b"PK\x03\x04", _VERSION, 0, flags, method, 0, _DOSDATE, crc, csize, size, len(fname), 0
         )
         out += (head, fname, *body)
         central.append(
             _CENTRAL.pack(
-                *(b"PK\x01\x02", _VERSION, _SYSTEM, _VERSION, 0, 0, method, 0, _DOSDATE),
+                *(b"PK\x01\x02", _VERSION, _SYSTEM, _VERSION, 0, flags, method, 0, _DOSDATE),
                 *(crc, csize, size, len(fname), 0, 0, 0, 0, _MODE, offset),
             )
             + fname
@@ -637,8 +875,17 @@ def zip_pieces(entries: Sequence[tuple[str, Sequence]], compress: bool = False) 
     return out
 
 
+@functools.lru_cache(maxsize=4096)
+def _name_bytes(name: str) -> tuple[bytes, int]:
+    """A member's name as the zip stores it, and its flag bits: ASCII as it is, other text as
+    UTF-8 with the flag that says so (bit 11), as :mod:`zipfile` writes them."""
+    if name.isascii():
+        return name.encode("ascii"), 0
+    return name.encode("utf-8"), 0x800
+
+
 def _nbytes(p) -> int:
-    return p.nbytes if isinstance(p, memoryview) else len(p)
+    return p.nbytes if type(p) is memoryview else len(p)
 
 
 def _deflate(parts: Sequence) -> list[bytes]:
@@ -770,6 +1017,42 @@ def _npy_head(head: bytes) -> tuple[np.dtype, tuple[int, ...], bool, int]:
 
 
 def read_record(fh: BinaryIO, zf: zipfile.ZipFile) -> tuple[dict[str, np.ndarray], dict, str]:
+    """The arrays, layout and metadata text of the format-5 record in the zip ``zf`` on ``fh``.
+
+    Raises
+    ------
+    LayoutError
+        A layout that is not JSON, or does not fit the members (:func:`join`); a member of
+        an array the layout does not name.
+    KeyError, ValueError, zipfile.BadZipFile
+        A member missing or damaged (:func:`read_npy`).
+    """
+    layout = _read_layout(fh, zf)
+    order = _order(layout)
+    files = {f"{name}.npy" for name in order}
+    stray = sorted(k for k in zf.NameToInfo if k not in files and k not in _OWN_MEMBERS)
+    if stray:  # an array the layout leaves out would be silently dropped
+        raise LayoutError(f"its member {stray[0]} is no array of the layout's order")
+    members = {name: read_npy(fh, zf, f"{name}.npy") for name in order}
+    arrays = join(members, layout)
+    return arrays, layout, text_of(read_npy(fh, zf, "_meta.npy"))
+
+
+_OWN_MEMBERS = frozenset({"_format.npy", "_layout.npy", "_meta.npy"})
+
+
+def _read_layout(fh: BinaryIO, zf: zipfile.ZipFile) -> dict:
+    """The ``_layout`` member (formats 4 and 5), a mapping."""
+    try:
+        layout = json.loads(text_of(read_npy(fh, zf, "_layout.npy")))
+    except (ValueError, RecursionError):
+        raise LayoutError("it is not valid JSON") from None
+    if not isinstance(layout, dict):
+        raise LayoutError("it is not a mapping")
+    return layout
+
+
+def read_record4(fh: BinaryIO, zf: zipfile.ZipFile) -> tuple[dict[str, np.ndarray], dict, str]:
     """The arrays, layout and metadata text of the format-4 record in the zip ``zf`` on ``fh``.
 
     Raises
@@ -779,12 +1062,7 @@ def read_record(fh: BinaryIO, zf: zipfile.ZipFile) -> tuple[dict[str, np.ndarray
     KeyError, ValueError, zipfile.BadZipFile
         A member missing or damaged (:func:`read_npy`).
     """
-    try:
-        layout = json.loads(text_of(read_npy(fh, zf, "_layout.npy")))
-    except (ValueError, RecursionError):
-        raise LayoutError("it is not valid JSON") from None
-    if not isinstance(layout, dict):
-        raise LayoutError("it is not a mapping")
+    layout = _read_layout(fh, zf)
     dtypes = layout.get("blocks")
     n = len(dtypes) if isinstance(dtypes, list) else 0
     names = set(zf.NameToInfo)
