@@ -125,3 +125,56 @@ def test_scenario_period_overrides_the_controllers_own(tmp_path, scenario_period
     assert rec.t_ctrl.shape == (steps,)
     np.testing.assert_allclose(rec.t_ctrl, period * np.arange(steps), atol=1e-12)
     assert np.isfinite(rec.step_time).sum() == steps  # the controller was called that often
+
+
+#: The two-cable rig lifted fast under winches whose motors have their own limits (the paper's
+#: bench: one motor's driver set lower than the other's), both compiled and numpy drives.
+PER_MOTOR = """
+scenario:
+  rig: two_cable
+  reference: {kind: stack, parts: [{kind: constant, position: 0.0},
+                                    {kind: quintic, start: 0.78, end: 0.88, t0: 0.05, t1: 0.25}]}
+  duration: 0.4
+  dt: 0.001
+controllers:
+  - {name: pd, label: PD, params: {kp: 2000.0, kd: 100.0}}
+sweep:
+  cases:
+    - label: per_motor
+      set:
+        effects:
+          drive:
+            winch: {drum_radius: 0.013, inertia: 5.0e-5, torque_index: [36, 48], viscous: 1.0e-4,
+                    coulomb: 0.005}
+            cable: {EA: 2.0e+4, damping: 20.0}
+            compiled: COMPILED
+"""
+
+
+@pytest.mark.parametrize("compiled", [True, False], ids=["kernel", "numpy"])
+def test_each_motor_keeps_its_own_torque_limit(tmp_path, compiled):
+    text = "name: per_motor\n" + textwrap.dedent(PER_MOTOR).replace(
+        "COMPILED", str(compiled).lower()
+    )
+    spec = _load_run(tmp_path, text)
+    winch = build_effects(spec.effects, spec.rig.build(), spec.seed).drive.winch
+    limit = np.array([0.36, 0.48]) * 1.01  # N m: index / 100 x the rated 1.01 N m
+    np.testing.assert_allclose(winch.torque_limit(0.1, 2), limit, rtol=1e-12)
+    rec = run_scenario(spec, checked=True)
+    torque = np.abs(rec.arrays["motor_torque"])
+    finite = np.isfinite(torque).all(axis=1)
+    assert np.all(torque[finite] <= limit + 1e-12)
+    # the fast lift drives both motors onto their own limits (not the other's)
+    np.testing.assert_allclose(torque[finite].max(axis=0), limit, rtol=1e-9)
+
+
+def test_a_per_motor_limit_of_the_wrong_length_names_its_key(tmp_path):
+    from study.schemas.yamlio import ConfigError
+
+    text = "name: per_motor\n" + textwrap.dedent(PER_MOTOR).replace("COMPILED", "true")
+    with pytest.raises(
+        ConfigError,
+        match=r"study.yaml:\d+: sweep.cases\[0\].set.effects: drive: "
+        r"winch: torque_index: expected a number or 2 numbers \(one per cable\)",
+    ):
+        _load_run(tmp_path, text.replace("[36, 48]", "[36, 48, 50]"))

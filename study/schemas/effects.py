@@ -194,10 +194,10 @@ DisturbanceSpec = Annotated[
 ]
 
 
-def _n_vec(v, n: int, key: str) -> np.ndarray:
+def _n_vec(v, n: int, key: str, per: str = "DOF") -> np.ndarray:
     arr = np.asarray(v, dtype=float).reshape(-1)
     if arr.size not in (1, n):
-        raise ValueError(f"{key}: expected a number or {n} numbers (one per DOF), got {arr.size}")
+        raise ValueError(f"{key}: expected a number or {n} numbers (one per {per}), got {arr.size}")
     return np.broadcast_to(arr, (n,)).copy()
 
 
@@ -232,13 +232,19 @@ class WinchSpec(Strict):
     """A winch per cable (the paper's Fig. 3): drum, motor, friction, driver, PI tracker.
 
     Exactly one of ``torque_max`` (N m) and ``torque_index`` (percent of ``rated_torque``)
-    sets the driver's hard torque limit; ``battery`` scales it by ``V(t) / nominal``.
+    sets the driver's hard torque limit, one number for every motor or one per cable (the
+    paper's four-cable bench runs A1 at 36 % and A2 at 48 %); ``battery`` scales it by
+    ``V(t) / nominal``.
     """
 
     drum_radius: PosFloat = Field(description="m")
     inertia: PosFloat = Field(description="kg m^2, motor and drum at the drum shaft")
-    torque_max: PosFloat | None = Field(None, description="N m")
-    torque_index: PosFloat | None = Field(None, description="% of rated_torque")
+    torque_max: PosFloat | list[PosFloat] | None = Field(
+        None, description="N m, one for every motor or one per cable"
+    )
+    torque_index: PosFloat | list[PosFloat] | None = Field(
+        None, description="% of rated_torque, one for every motor or one per cable"
+    )
     rated_torque: PosFloat = Field(1.01, description="N m")
     battery: BatterySpec | None = None
     viscous: NonNeg = Field(0.0, description="N m s/rad")
@@ -254,14 +260,19 @@ class WinchSpec(Strict):
             raise ValueError("give exactly one of 'torque_max' (N m) or 'torque_index' (%)")
         return self
 
-    def build(self) -> Winch:
-        tau = self.torque_max
-        if tau is None:
-            tau = self.torque_index / 100.0 * self.rated_torque
-        limit: float | Schedule = tau
+    def build(self, n_cables: int) -> Winch:
+        """The winches of a rig with ``n_cables`` cables (a per-cable limit must have that many)."""
+        if self.torque_max is not None:
+            tau = _n_vec(self.torque_max, n_cables, "drive: winch: torque_max", "cable")
+        else:
+            index = _n_vec(self.torque_index, n_cables, "drive: winch: torque_index", "cable")
+            tau = index / 100.0 * self.rated_torque
+        # One motor limit for all stays a number (the records and the kernels of before).
+        limit: float | np.ndarray | Schedule = float(tau[0]) if np.all(tau == tau[0]) else tau
         if self.battery is not None:
-            scale = np.asarray(self.battery.voltage) / self.battery.nominal
-            limit = Schedule(np.asarray(self.battery.times), scale * tau)
+            scale = np.asarray(self.battery.voltage) / self.battery.nominal  # V(t) / V_nom
+            values = scale * limit if np.ndim(limit) == 0 else scale[:, None] * tau[None, :]
+            limit = Schedule(np.asarray(self.battery.times), values)
         kw = self.model_dump(exclude={"torque_max", "torque_index", "battery"})
         return Winch(torque_max=limit, **kw)
 
@@ -281,9 +292,9 @@ class DriveSpec(Strict):
     substep: PosFloat | None = Field(None, description="s (default: from the fastest mode)")
     compiled: bool = Field(True, description="numba kernel (false: the numpy reference)")
 
-    def build(self) -> WinchDrive:
+    def build(self, n_cables: int) -> WinchDrive:
         cable = ElasticCable(**self.cable.model_dump())
-        return WinchDrive(self.winch.build(), cable, self.substep, self.compiled)
+        return WinchDrive(self.winch.build(n_cables), cable, self.substep, self.compiled)
 
 
 # ---------------------------------------------------------------------------- effects
@@ -363,7 +374,7 @@ def build_effects(spec: EffectsSpec | None, rig: Rig, seed: int, noise=(0.0, 0.0
     if forces:
         out.kwargs["disturbance"] = forces[0] if len(forces) == 1 else ForceSum(forces)
     if spec.drive is not None:
-        out.drive = spec.drive.build()
+        out.drive = spec.drive.build(rig.n_cables)
         out.plant = DrivenRig.wrap(rig, out.drive)
         out.kwargs["model"] = model  # a plain rig: never the driven plant
     elif model is not rig:
