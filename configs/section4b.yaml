@@ -110,11 +110,10 @@
 #                of the lift. The unequal caps
 #                push the platform sideways when A1 saturates (the x coupling of the paper's
 #                experiments). 5 s: every controller that returns is back by ~2.3 s.
-# The caps bind the COMMANDED tensions; the driver's own torque limit stays at its 300 % peak
-# (effects.drive.winch takes one torque limit for all motors, so it cannot carry 36 % / 48 %).
-# What the cables carried therefore leaves the caps in transients (tension_excess_* columns:
-# two-cable <= 0.6 N for <= 0.1 s; four-cable A1 up to 1.8 N for 1.5-2.9 s and A3/A4 below
-# their 1 N minimum, i.e. slack, for up to 0.8 s; torque_index_max of A2 58-72 %, not 48 %).
+# The same indices limit each motor's driver (effects.drive.winch.torque_index, one per motor):
+# the computer's caps bind the commanded tensions, the drivers the torque the motors give, as
+# on the paper's bench. What the cables carried can still leave the caps in transients (the
+# drum's inertia and the cable's stretch; tension_excess_* columns).
 #
 # Metrics: summary.csv (study/metrics.py). settle_z is the return time used by docs/study.md:
 # when |e_z| is back within the 1 cm band for good (controller-independent). limit_time_z and
@@ -238,7 +237,7 @@ sweep:
           drive:                 # a winch per cable, PI force tracker (paper Fig. 3)
             winch: &winch
               rated_torque: 1.01 # paper: N m
-              torque_index: 300  # the driver's peak; the paper's index is the tension cap above
+              torque_index: [36, 36]  # the paper's indices, % of rated: the motors' own limit
               drum_radius: 0.013 # as limits.tension (chosen above)
               inertia: 5.0e-5
               viscous: 1.0e-4
@@ -268,7 +267,7 @@ sweep:
         effects:
           <<: *bench
           drive:
-            winch: {<<: *winch, drum_radius: 0.016}
+            winch: {<<: *winch, drum_radius: 0.016, torque_index: [36, 48, 300, 300]}
             cable: {EA: 2.0e+4, damping: 20.0}
         # frozen weights, four-cable torque (tuning.yaml, four_torque_tune)
         "MPC (preview):controller.params.q_pos": 1.0e+5

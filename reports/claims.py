@@ -51,7 +51,8 @@ never came back) or not a column, it has *no value*. Neither is ever dropped sil
 
 **Limits kept.** A comparison claim counts only runs whose delivered force and tensions kept
 their limits (``box_excess_time`` and ``tension_excess_time`` 0, or NaN: no such limit;
-:mod:`study.runs.excess`): a comparison with a run that left its limit is *excluded* (not
+:mod:`study.runs.excess`; for a run with winches, whose limit is each motor's torque and its
+driver's to keep, only the box): a comparison with a run that left its limit is *excluded* (not
 counted) and the verdict names the run and how long it was outside. ``limits_kept: ignore``
 counts them all the same (still named). The failure rule comes first: a run that failed
 loses, whether or not it kept its limit.
@@ -387,9 +388,19 @@ def _value(row: Mapping, claim: ClaimSpec) -> tuple[float, str]:
 
 def _left_limit(row: Mapping) -> str:
     """How long a run's delivered force or tensions were outside their limit, e.g.
-    ``"box 0.12 s"`` ("" if they kept it, or the run has no limit: a NaN column)."""
+    ``"box 0.12 s"`` ("" if they kept it, or the run has no limit: a NaN column).
+
+    A run with a drive (winches: it has ``slack_time``) is limited where the paper's bench is,
+    at each motor's torque, which its driver enforces; its cables' tension passes the
+    computer's cap in transients (the drum's inertia, the cable's stretch, a slack cable under
+    its minimum) as a real bench's do, so there the tensions' excess is reported in
+    ``summary.csv`` but does not count as leaving the limit."""
+    driven = row.get("slack_time") not in (None, "")
     parts = []
-    for col, what in (("box_excess_time", "box"), ("tension_excess_time", "tensions")):
+    checks = [("box_excess_time", "box")] + (
+        [] if driven else [("tension_excess_time", "tensions")]
+    )
+    for col, what in checks:
         v = _num(row.get(col))
         if math.isfinite(v) and v > 0:
             parts.append(f"{what} {v:.3g} s")

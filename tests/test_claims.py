@@ -662,6 +662,15 @@ def test_a_run_that_left_its_limit_is_excluded_from_a_limit_claim_and_named():
     failed[0]["status"] = "diverged"
     res_d = evaluate_claim(_claim(against=["MPC"]), failed)
     assert [c.outcome for c in res_d.comparisons] == [FAILS] and not summary_row(res_d)["limits"]
+    # a run on winches: its limit is the motors' torque (its driver's to keep), so a cable
+    # tension past the computer's cap is a bench's transient, not a left limit; a run without
+    # winches whose tensions passed their bounds left its limit
+    cable = {"box_excess_time": NAN, "tension_excess_time": 0.4}
+    driven = [{**r, "case": "e"} for r in _pair(0.05, 0.09, ENV={**cable, "slack_time": 0.0})]
+    plain = [{**r, "case": "f"} for r in _pair(0.05, 0.09, ENV=cable)]
+    res_w = evaluate_claim(_claim(against=["MPC"]), driven + plain)
+    assert [(c.case, c.outcome) for c in res_w.comparisons] == [("e", HOLDS), ("f", EXCLUDED)]
+    assert res_w.comparisons[1].note == "left the limit: ENV (tensions 0.4 s)"
     # limits_kept: ignore counts it, and still names it
     res = evaluate_claim(_claim(against=["MPC"], limits_kept="ignore"), rows)
     assert [c.outcome for c in res.comparisons] == [HOLDS, HOLDS, HOLDS]
