@@ -158,7 +158,18 @@ def _cmd_run(args) -> int:
         pdf = make_report(results.out)
     if not args.quiet:
         _print_ending(results, pdf, resolved)
-    return 0 if not results.failed else 1
+    return _run_exit_code(results.rows)
+
+
+def _run_exit_code(rows) -> int:
+    """0 when every run finished, 1 when some run ended in a fault (the statuses a rerun runs
+    again: an exception of the controller or the simulator, a timeout). A run that diverged, hit
+    the floor or whose solver failed is an outcome of the study, kept and counted by its claims,
+    not a failure of the command: a study that asks whether a controller diverges at 10 ms must
+    not fail when it does."""
+    from .runs.runner import RETRIED_STATUSES
+
+    return 1 if any(r["status"] in RETRIED_STATUSES for r in rows) else 0
 
 
 def _saved_count(saved_runs) -> tuple[int, int] | None:
@@ -407,7 +418,9 @@ def build_parser() -> argparse.ArgumentParser:
         "skipping runs already in the output folder, then make its report. Shows a progress "
         "bar (on a terminal), one line per run that did not end ok, and ends with the runs "
         "by status and the paths of summary.csv and the report. Exit code 0 when every run "
-        "is ok, 1 when some run failed (see summary.csv), 2 for a bad study.",
+        "finished (ok, or an outcome such as diverged or hit_floor), 1 when some run ended in "
+        "a fault (controller_error, error, timeout: see summary.csv; a rerun runs them "
+        "again), 2 for a bad study.",
     )
     p.add_argument("study", help="study YAML")
     p.add_argument("--out", help="results folder; default results/<study name>/")

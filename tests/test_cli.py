@@ -444,3 +444,37 @@ def test_chattering_runs_are_named_at_the_end_of_a_run():
     assert line.index("LQR / c / seed=0 (90 weights/s)") < line.index("ENV / c / seed=1 (20")
     assert "PD" not in line and "X /" not in line
     assert chatter_line(rows[2:], ["seed"]) == ""
+
+
+class Launch(Controller):
+    """Pulls up with ten times the weight: the platform leaves the frame (``diverged``)."""
+
+    name = "launch"
+
+    def reset(self, ctx):
+        self._w = 10.0 * ctx.rig.mass * -ctx.rig.g_vec
+
+    def step(self, obs):
+        return Command(self._w)
+
+
+def test_run_exits_0_on_outcomes_and_1_on_faults(tmp_path, capsys):
+    # A diverged run is an outcome the study asks about (ENV at 10 ms diverges in section4b);
+    # a controller that raises is a fault of the command's inputs: exit 1, and rerun later.
+    base = {
+        "scenario": {
+            "rig": "one_cable",
+            "reference": {"kind": "constant", "position": [1.0]},
+            "duration": 0.5,
+        },
+    }
+    for name, ctrl, code in (("outcome", "Launch", 0), ("fault", "RaiseAt5", 1)):
+        pair = [{"name": "pd", "label": "PD"}, {"name": f"{__name__}:{ctrl}", "label": "X"}]
+        doc = {"name": name, **base, "controllers": pair}
+        path = tmp_path / f"{name}.yaml"
+        path.write_text(yaml.safe_dump(doc, sort_keys=False))
+        argv = ["run", str(path), "--out", str(tmp_path / name), "--no-report", "--jobs", "1"]
+        assert main(argv) == code, name
+        statuses = (tmp_path / name / "summary.csv").read_text()
+        assert ("diverged" if ctrl == "Launch" else "controller_error") in statuses
+    capsys.readouterr()
