@@ -56,10 +56,10 @@ def test_dompc_peer_keeps_controller_compiled_callable():
     peer = DoMPCLinear(tuned=True, compile_nlp=False, horizon=10)
     assert callable(peer.compiled) and peer.compiled() is None
     assert peer.nlp_compiled is False
-    try:
-        rig, limits, ref = _scenario("two_cable")
-        rec = simulate(rig, limits, peer, ref, 0.05, 1e-3)
-    except ImportError:
-        pytest.skip("do-mpc is an optional bench dependency")
+    # The run needs do-mpc itself (the bench extra); a missing import would end the run in
+    # controller_error, not raise here.
+    pytest.importorskip("do_mpc", reason="do-mpc is an optional bench dependency")
+    rig, limits, ref = _scenario("two_cable")
+    rec = simulate(rig, limits, peer, ref, 0.05, 1e-3)
     assert rec.status == "ok", rec.message
     assert callable(peer.compiled) and peer.compiled() is None
