@@ -116,7 +116,7 @@ def grid_axis(rows: Sequence[Mapping], key: str, dof_names: Sequence[str] | None
         ("the position gain kp"); ``unit``.
     """
     from .labels import human_label, unit_of
-    from .report import _x_values
+    from .sweepjobs import _x_values
 
     seen: dict[str, Any] = {}
     for r in rows:

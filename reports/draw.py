@@ -1,0 +1,198 @@
+"""Drawing the report's figures: the registry of figure kinds (:data:`FIGURES`, filled by
+:func:`figure_kind`), :func:`figure_of` (a job's figure, not written) and the writers that save
+each figure atomically, on a worker pool when there are many.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # no display: the report only ever writes files
+
+import numpy as np  # noqa: E402
+
+from study.core.bands import BAND_ANGLE  # noqa: E402
+from study.core.record import Record  # noqa: E402
+
+from .document import atomic_write  # noqa: E402
+from .jobs import FigJob  # noqa: E402
+from .style import Palette  # noqa: E402
+
+#: Figures drawn on a worker pool when there are at least this many (and jobs > 1).
+POOL_MIN = 6
+
+
+#: Resolution of the PNG figures (dots per inch): 700 px across an IEEE column.
+PNG_DPI = 200
+
+
+def _draw_all(
+    jobs: list[FigJob], folder: Path, colors: dict, n_jobs, say, formats=("svg",)
+) -> list:
+    """Draw every job into ``folder/<name>.svg`` (and the other ``formats``); returns
+    [(number, why)] of those that failed (a figure that cannot be drawn is noted, it does not
+    take the report down)."""
+    n_jobs = n_jobs if n_jobs is not None else min(2, os.cpu_count() or 1)
+    extra = tuple(f for f in formats if f != "svg")
+    tasks = [(j.kind, j.payload, str(folder / f"{j.name}.svg"), colors, extra) for j in jobs]
+    # Figures of the same runs (a panel's comparison, tensions and control input all start
+    # with its reference run) are drawn together, so each record is read once.
+    bundles: dict[str, list[int]] = {}
+    for k, j in enumerate(jobs):
+        runs = j.payload.get("runs")
+        key = next(iter(runs.values())) if isinstance(runs, dict) and runs else j.name
+        bundles.setdefault(key, []).append(k)
+    failed = []
+    done = 0
+
+    def report(k, result):
+        nonlocal done
+        err, jobs[k].width = result
+        done += 1
+        if err:
+            failed.append((jobs[k].number, err))
+        if done % 5 == 0 or done == len(jobs):
+            say(f"figures {done}/{len(jobs)}")
+
+    if n_jobs > 1 and len(jobs) >= POOL_MIN and hasattr(os, "fork"):
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        # The biggest bundles (record figures) first; the summary figures fill the gaps.
+        order = sorted(bundles.values(), key=len, reverse=True)
+        with ProcessPoolExecutor(n_jobs, mp_context=mp.get_context("fork")) as pool:
+            futs = [pool.submit(_draw_bundle, [tasks[k] for k in ks]) for ks in order]
+            for ks, fut in zip(order, futs, strict=True):
+                for k, result in zip(ks, fut.result(), strict=True):
+                    report(k, result)
+    else:
+        for ks in bundles.values():
+            for k, result in zip(ks, _draw_bundle([tasks[k] for k in ks]), strict=True):
+                report(k, result)
+    return sorted(failed)
+
+
+def _draw_bundle(tasks: Sequence[tuple]) -> list[tuple[str, float]]:
+    """:func:`_draw` each task, sharing the records they read."""
+    cache: dict[str, Record] = {}
+    return [_draw(*t, cache=cache) for t in tasks]
+
+
+def figure_of(kind: str, payload: dict, colors: Sequence[str] = (), cache: dict | None = None):
+    """The figure of one job (not written): what :func:`_draw` saves, and what the tests check
+    against the figure rules.
+
+    Parameters
+    ----------
+    kind : str
+        A :class:`FigJob` kind ("glance", "sweep", "trend", "headroom", "heatmap", "compare",
+        "tensions", "control_input", "rig", "solve_times").
+    payload : dict
+        The job's plain data.
+    colors : sequence of str
+        The report's controller labels (:class:`reports.style.Palette`: every figure agrees).
+    cache : dict, optional
+        Records already read, by path (filled as records are read); figures never modify them.
+
+    Raises
+    ------
+    ValueError
+        For an unknown kind.
+    """
+    from . import figures as F
+    from . import glance as G
+
+    palette = Palette(colors)
+    if kind == "glance":
+        return G.plot_glance(
+            payload["runs"], payload["metrics"], payload["reference"], palette=palette
+        )
+    if kind == "sweep":
+        return F.plot_sweep_metrics(
+            payload["rows"],
+            "x",
+            payload["metrics"],
+            palette=palette,
+            xlabel=payload["xlabel"],
+            logx=payload["logx"],
+            references=payload["references"],
+            scales=payload["scales"],
+        )
+    if kind == "trend":
+        return G.plot_trend(payload["claims"])
+    if kind == "heatmap":
+        from .grid import plot_grid_heatmap
+
+        return plot_grid_heatmap(payload)
+    if kind == "robustness":
+        from .robustness import Family, plot_robustness
+
+        fams = [Family(**f) for f in payload["families"]]
+        return plot_robustness(payload["rows"], payload["metric"], fams, palette=palette)
+    if kind == "headroom":
+        return G.plot_headroom_map(
+            payload["headroom"],
+            payload["designs"],
+            [np.asarray(m) for m in payload["margins"]],
+            payload["titles"],
+            payload["units"],
+            payload["reference"],
+        )
+    cache = {} if cache is None else cache
+
+    def load(path: str) -> Record:
+        if path not in cache:
+            cache[path] = Record.load(path)
+        return cache[path]
+
+    if kind == "rigs":
+        groups = {
+            name: {lab: load(p) for lab, p in runs.items()}
+            for name, runs in payload["groups"].items()
+        }
+        return F.plot_rigs(groups, palette=palette)
+    recs = {lab: load(p) for lab, p in payload["runs"].items()}
+    if kind == "compare":
+        bands = payload["band"], payload.get("band_angle", BAND_ANGLE)
+        marks = {lab: F.recovery_instants(r, *bands) for lab, r in recs.items()}
+        return F.plot_comparison(recs, marks=marks, palette=palette)
+    if kind == "tensions":
+        return F.plot_tensions(recs, palette=palette)
+    if kind == "torque_index":
+        return F.plot_torque_index(recs, palette=palette)
+    if kind == "control_input":
+        return F.plot_control_input(recs, palette=palette)
+    if kind == "rig":
+        ((_lab, rec),) = recs.items()
+        return F.plot_rig(rec, palette=palette)
+    if kind == "solve_times":
+        return F.plot_solve_times(recs, palette=palette)
+    raise ValueError(f"unknown figure kind {kind!r}")
+
+
+def _draw(
+    kind: str,
+    payload: dict,
+    path: str,
+    colors: Sequence[str],
+    extra: Sequence[str] = (),
+    cache: dict | None = None,
+) -> tuple[str, float]:
+    """Draw one figure and write it (atomically) as SVG, and in each of the ``extra`` formats
+    beside it (``png``, ``pdf``); returns ("" or why it failed, the figure's width in inches:
+    the document prints it at that width)."""
+    import io
+
+    try:
+        fig = figure_of(kind, payload, colors, cache)
+        for fmt in ("svg", *extra):
+            buf = io.BytesIO()
+            fig.savefig(buf, format=fmt, **({"dpi": PNG_DPI} if fmt == "png" else {}))
+            atomic_write(Path(path).with_suffix(f".{fmt}"), buf.getvalue())
+        return "", float(fig.get_figwidth())
+    except Exception as exc:  # one bad record or figure must not take the report down
+        return f"{type(exc).__name__}: {exc}", 0.0

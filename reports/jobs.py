@@ -1,0 +1,155 @@
+"""What a figure of the report is before it is drawn (:class:`FigJob`), the report's limits on
+figures (panels, controllers per figure), and the row accessors every planner shares.
+
+A job is plain data (labels, record paths, summary rows) so that it can go to a worker process;
+:mod:`reports.draw` turns its ``kind`` into a figure.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+from . import claims as C
+from .applies import applies_to
+
+#: Panels (rig x case x grid point) drawn at most; the rest are listed as left out.
+MAX_PANELS = 8
+
+
+#: Panels per rig and case at least, for the grid points shown to be picked by a rule
+#: (:func:`panel_picks`: the lowest, the highest, the centre ...); with less room, the first.
+MIN_PICKS = 3
+
+
+#: Controllers per comparison figure at most (the reference and the next ones).
+MAX_LABELS = 6
+
+
+#: Controllers per paper-style comparison figure (the reference and the first three compared).
+COMPARE_LABELS = 4
+
+
+#: Controllers per tension figure (the reference and the next two: the paper's Figs. 14-15).
+TENSION_LABELS = 3
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^a-z0-9]+", "_", text.lower()).strip("_")[:40] or "x"
+
+
+def _reference_label(labels: Mapping[str, Mapping]) -> str:
+    # The envelope controller is the one the study compares against; else the first label.
+    for lab, row in labels.items():
+        if str(row.get("controller") or row.get("controller_name") or "").lower() == "envelope":
+            return lab
+    for lab in labels:
+        if lab.lower().startswith("env"):
+            return lab
+    return next(iter(labels))
+
+
+@dataclass
+class FigJob:
+    """One figure to draw: ``kind`` names a drawing function of :func:`_draw`; ``payload``
+    is plain data (labels, record paths, summary rows), so a job can go to a worker process."""
+
+    name: str
+    caption: str
+    section: str  # "glance", "paper", "appendix"
+    kind: str
+    payload: dict = field(default_factory=dict)
+    number: int = 0
+    width: float = 0.0  # in, once drawn
+    #: Sentences the document prints before the figure (what it shows, with numbers).
+    lead: list[str] = field(default_factory=list)
+    #: What the figure shows, for the sentence that introduces ``lead``.
+    lead_what: str = ""
+
+
+def _lab(r: Mapping, roles) -> str:
+    k = roles["label"]
+    return str(r.get(k) or "run") if k else "run"
+
+
+def _rid(r: Mapping) -> str:
+    return str(r.get("id") or r.get("run_id") or "")
+
+
+def _f(v) -> float:
+    return float(v) if _is_num(v) else math.nan
+
+
+#: Panels per trend figure at most (the rest on the next one).
+MAX_TREND_PANELS = 9
+
+
+_METRIC_WORDS = {
+    "max_err": "max |e_{}|",
+    "rms_err": "rms e_{}",
+    "settle": "back within the band, {}",
+    "iae": "IAE {}",
+}
+
+
+def metric_label(col: str) -> tuple[str, float]:
+    """A summary column as an axis label with its display unit, and the scale to it:
+    ``max_err_z`` -> ("max |e_z| (mm)", 1000.0)."""
+    unit = C.metric_unit(col)
+    scale, shown = (1e3, "mm") if unit == "m" else (1.0, unit)
+    words = col.replace("_", " ")
+    for head, fmt in _METRIC_WORDS.items():
+        if col.startswith(head + "_"):
+            words = fmt.format(col[len(head) + 1 :])
+    if col == "tension_rate_max":
+        words = "max tension rate"
+    elif col == "env_outside_time":
+        words = "time outside the envelope"
+    elif col.startswith("tension_max_"):
+        words = f"max tension, cable {col[12:]}"
+    elif col.startswith("tension_mean_"):
+        words = f"mean tension, cable {col[13:]}"
+    return (f"{words} ({shown})" if shown else words), scale
+
+
+def _panel_title(pname: str) -> str:
+    """A panel's name for captions (:func:`_title`)."""
+    return _title(pname)
+
+
+def _title(pname: str) -> str:
+    """A panel's name for captions: ``four_cable/four_printed`` -> ``four_printed
+    (four-cable rig)``; ``two_cable upper=[null, 29.42]`` -> ``two-cable rig,
+    upper=[null, 29.42]``."""
+    head, _, grid = pname.partition(" ")
+    rig, _, case = head.partition("/")
+    rig = f"{rig.replace('_', '-')} rig"
+    text = f"{case} ({rig})" if case else rig
+    return f"{text}, {grid}" if grid else text
+
+
+def _weight(rig: str) -> float:
+    """The weight m g (N) of a preset rig (the box's headroom is measured from it)."""
+    try:
+        from plants.presets import make_rig
+
+        r = make_rig(rig)
+        return float(r.mass * r.gravity)
+    except Exception:  # a custom rig: headroom from 0
+        return 0.0
+
+
+def _is_num(v) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _na_note(rows, col: str) -> str:
+    """A caption's note naming the controllers a metric does not apply to ("" if none)."""
+    need = applies_to(col)
+    if need is None:
+        return ""
+    has = {str(r.get("label")) for r in rows if not math.isnan(_f(r.get(col)))}
+    na = [lab for lab in dict.fromkeys(str(r.get("label")) for r in rows) if lab not in has]
+    return f" n/a (no line) for {', '.join(na)}: the metric needs {need}." if na else ""

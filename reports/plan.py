@@ -1,0 +1,317 @@
+"""The report's figure plan: per panel the glance, paper-style and per-run figures, and the
+trend claims' figures, as :class:`reports.jobs.FigJob` (nothing is drawn here).
+
+The figures over the summary rows alone (sweeps, headroom, heat maps, robustness) are planned
+in :mod:`reports.sweepjobs`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+from study.core.bands import BAND_ANGLE, band_words
+
+from . import claims as C
+from .jobs import (
+    COMPARE_LABELS,
+    MAX_TREND_PANELS,
+    TENSION_LABELS,
+    FigJob,
+    _is_num,
+    _panel_title,
+    _reference_label,
+    _rid,
+    _slug,
+    metric_label,
+)
+from .panels import _has_angles
+from .studyfacts import (
+    LIMIT_KINDS,
+    binding_words,
+)
+from .sweepjobs import _headroom_jobs, _sweep_jobs
+
+
+def _has_envelope(row: Mapping) -> bool:
+    """Whether a run kept an envelope (its envelope metric applies: a number, not empty)."""
+    return _is_num(row.get("env_outside_time"))
+
+
+def _binds_clause(limits: Sequence[str]) -> str:
+    """ " and the intervals <a limit of the study's kinds binds>" ("" for a study without)."""
+    words = binding_words(limits)
+    return f" and the intervals {words}" if words else ""
+
+
+def _featured(labels: list[str], ref: str, wanted: Sequence[str]) -> list[str]:
+    """The reference, then the labels the claims compare it with (in summary order), then the
+    rest: the order in which the paper-style figures take controllers."""
+    import fnmatch
+
+    hit = [lab for lab in labels if lab != ref and any(fnmatch.fnmatchcase(lab, p) for p in wanted)]
+    return [ref, *hit, *[lab for lab in labels if lab != ref and lab not in hit]]
+
+
+def _plan(
+    results_dir,
+    rows,
+    roles,
+    panels,
+    palette,
+    band,
+    err_col,
+    settle_col,
+    claims=(),
+    band_angle=BAND_ANGLE,
+    *,
+    picks: Mapping[str, Sequence[str]] | None = None,
+    limits: Sequence[str] = LIMIT_KINDS,
+) -> list[FigJob]:
+    """The figures of the report, in order; ``limits`` are the limit kinds the study sets
+    (:func:`reports.studyfacts.limit_kinds`): the captions name only those."""
+    jobs: list[FigJob] = []
+    metrics = _glance_metrics(err_col, settle_col)
+    runs_dir = results_dir / "runs"
+    picks = picks or {}
+
+    def _title(pname: str) -> str:  # the panel's name, and the rule that picked it if one did
+        why = picks.get(pname)
+        return _panel_title(pname) + (f" (picked as {' and '.join(why)})" if why else "")
+
+    def path(r):
+        return str(runs_dir / f"{_rid(r)}.npz")
+
+    refs = {}
+    for pname, labels in panels.items():
+        ref = _reference_label(labels)
+        refs[pname] = ref
+        order = [ref] + [lab for lab in labels if lab != ref]
+        words = band_words(band, band_angle, _has_angles(path(r) for r in labels.values()))
+        # Only the metrics some controller has a value of get a panel (plot_glance drops the
+        # others); the caption says why one is missing.
+        shown = [m for m in metrics if any(_is_num(r.get(m[0])) for r in labels.values())]
+        gone = [m for m in metrics if m not in shown]
+        shown = shown or metrics[:1]
+        if metrics:
+            jobs.append(
+                FigJob(
+                    f"glance_{_slug(pname)}",
+                    f"{_title(pname)}: every controller's {shown[0][1].split(' (')[0]}"
+                    + (f" and {shown[1][1].split(' (')[0]}" if len(shown) > 1 else "")
+                    + f", against {ref} (dashed line; the differences to it are printed, blue "
+                    f"where {ref} is better)."
+                    + (
+                        f" Return time: from when |e| stays within the {words} band; open "
+                        "marker: never back."
+                        if len(shown) > 1
+                        else ""
+                    )
+                    + (
+                        f" No controller is back within the {words} band for good in this "
+                        "case (no return-time panel)."
+                        if gone and gone[0][0] == settle_col
+                        else ""
+                    )
+                    + _unfinished(labels, roles),
+                    "glance",
+                    "glance",
+                    {
+                        "runs": [(lab, dict(labels[lab])) for lab in order],
+                        "metrics": metrics,
+                        "reference": ref,
+                    },
+                )
+            )
+    trends = _trend_jobs(claims)
+    heads = _headroom_jobs(rows, roles, panels, refs, err_col, settle_col)
+    if heads:  # the map answers first; the per-point dot charts go to the appendix
+        for j in jobs:
+            j.section = "appendix"
+    jobs = trends + heads + jobs
+    jobs += _sweep_jobs(rows, roles, panels, refs, metrics)
+    wanted = [p for c in claims for p in c.claim.against]
+    for pname, labels in panels.items():
+        ref = refs[pname]
+        group = _featured(list(labels), ref, wanted)[:COMPARE_LABELS]
+        runs = {lab: path(labels[lab]) for lab in group}
+        rest = len(labels) - len(group)
+        words = band_words(band, band_angle, _has_angles(runs.values()))
+        shown = f" The other {rest} controllers are in the at-a-glance figure." if rest else ""
+        jobs.append(
+            FigJob(
+                f"compare_{_slug(pname)}",
+                f"{_title(pname)}: trajectories against the target"
+                + (f", with the envelope band of {ref}" if _has_envelope(labels[ref]) else "")
+                + f" (left), and tracking errors with the instants each is back within the "
+                f"{words} band" + _binds_clause(limits) + f" (right), "
+                f"{', '.join(group)}.{shown}" + _unfinished({g: labels[g] for g in group}, roles),
+                "paper",
+                "compare",
+                {"runs": runs, "band": band, "band_angle": band_angle},
+            )
+        )
+        tgroup = group[:TENSION_LABELS]
+        jobs.append(
+            FigJob(
+                f"tensions_{_slug(pname)}",
+                f"{_title(pname)}: cable tensions of {', '.join(tgroup)}.",
+                "paper",
+                "tensions",
+                {"runs": {lab: path(labels[lab]) for lab in tgroup}},
+            )
+        )
+    rigs: dict[str, tuple[str, str, str]] = {}  # rig -> (panel, reference label, record)
+    for pname, labels in panels.items():
+        group = _featured(list(labels), refs[pname], wanted)[:COMPARE_LABELS]
+        jobs.append(
+            FigJob(
+                f"control_input_{_slug(pname)}",
+                f"{_title(pname)}: generalised force delivered (and commanded, where it differs)"
+                + (" against the box" if "box" in limits else "")
+                + f", {', '.join(group)}.",
+                "appendix",
+                "control_input",
+                {"runs": {lab: path(labels[lab]) for lab in group}},
+            )
+        )
+        rig = str(next(iter(labels.values())).get(roles["rig"])) if roles["rig"] else ""
+        if rig not in rigs:
+            rigs[rig] = (pname, refs[pname], path(labels[refs[pname]]))
+    if len(rigs) == 1:
+        ((rig, (pname, lab, rec)),) = rigs.items()
+        jobs.append(
+            FigJob(
+                f"rig_{_slug(pname)}",
+                f"{_title(pname)}: the {rig.replace('_', '-')} rig and {lab}'s path.",
+                "appendix",
+                "rig",
+                {"runs": {lab: rec}},
+            )
+        )
+    elif rigs:  # one figure, a panel per rig (each drawn in its own case's first panel)
+        jobs.append(
+            FigJob(
+                "rigs",
+                "The rigs, each with the reference controller's path in its first case: "
+                + "; ".join(
+                    f"({chr(97 + i)}) {_title(p)}, {lab}"
+                    for i, (p, lab, _) in enumerate(rigs.values())
+                )
+                + ".",
+                "appendix",
+                "rigs",
+                {
+                    "groups": {
+                        f"{rig.replace('_', '-')} rig": {lab: rec}
+                        for rig, (_, lab, rec) in rigs.items()
+                    }
+                },
+            )
+        )
+    first_panel = next(iter(panels.values()), {})
+    if first_panel:
+        jobs.append(
+            FigJob(
+                "solve_times",
+                "Controller step time (wall time of each control step), distribution per "
+                f"controller, in {_title(next(iter(panels)))}. A controller that ran as the "
+                "compiled law is not timed step by step: its dashed line is the kernel's wall "
+                "time per control step.",
+                "appendix",
+                "solve_times",
+                {"runs": {lab: path(r) for lab, r in first_panel.items()}},
+            )
+        )
+    return jobs
+
+
+def _trend_jobs(claims) -> list[FigJob]:
+    """The trend claims as figures: per claim and setting one panel, the metric along the
+    claim's cases, each step coloured by its outcome."""
+    panels = []
+    for res in claims:
+        c = res.claim
+        if c.kind != "trend":
+            continue
+        steps = [f"{a} \u2192 {b}" for a, b in zip(c.over[:-1], c.over[1:], strict=True)]
+        ylabel, scale = metric_label(c.metric)
+        groups: dict[tuple[str, str], dict[str, C.Comparison]] = {}
+        for x in res.comparisons:
+            groups.setdefault((x.case, x.setting), {})[x.other] = x
+        for (where, setting), by_step in groups.items():
+            vals = [math.nan] * len(c.over)
+            outs = []
+            for i, st in enumerate(steps):
+                x = by_step.get(st)
+                outs.append(x.outcome if x else C.MISSING)
+                if x is None:
+                    continue
+                for j, v in ((i, x.subject_value), (i + 1, x.other_value)):
+                    if not math.isnan(v):
+                        vals[j] = v * scale if math.isfinite(v) else math.inf
+            if all(math.isnan(v) for v in vals):
+                continue
+            panels.append(
+                {
+                    "title": c.name,
+                    "setting": ", ".join(t for t in (where, setting) if t),
+                    # the widest margin of practical equivalence of the panel's steps
+                    "tolerance": max(
+                        (x.within for x in by_step.values() if math.isfinite(x.within)),
+                        default=0.0,
+                    )
+                    * scale,
+                    "ylabel": ylabel,
+                    "cases": list(c.over),
+                    "values": vals,
+                    "outcomes": outs,
+                }
+            )
+    jobs = []
+    for k in range(0, len(panels), MAX_TREND_PANELS):
+        part = f"_{k // MAX_TREND_PANELS + 1}" if len(panels) > MAX_TREND_PANELS else ""
+        jobs.append(
+            FigJob(
+                f"trends{part}",
+                "The study's trend claims: per claim (and setting) the metric along the claim's "
+                "cases, in order; a blue step goes the claimed way, a vermillion one against "
+                "it, a grey one is a tie (within the claim's margin) or has no value. Open "
+                "marker: never back within the band.",
+                "glance",
+                "trend",
+                {"claims": panels[k : k + MAX_TREND_PANELS]},
+            )
+        )
+    return jobs
+
+
+def _glance_metrics(err_col, settle_col) -> list:
+    out = []
+    if err_col:
+        d = err_col[8:]
+        out.append((err_col, f"max |e_{d}| (mm)", 1e3, "mm"))
+    if settle_col:
+        d = settle_col[7:]
+        out.append((settle_col, f"return time, {d} (s)", 1.0, "s"))
+    return out
+
+
+def _unfinished(labels: Mapping[str, Mapping], roles) -> str:
+    """A caption's note on the runs of a panel that did not finish (their values are what
+    they measured until they stopped), or ""."""
+    st = roles["status"]
+    if not st:
+        return ""
+    bad: dict[str, list[str]] = {}
+    for lab, r in labels.items():
+        s = str(r.get(st) or "ok")
+        if s != "ok":
+            bad.setdefault(s, []).append(lab)
+    if not bad:
+        return ""
+    return (
+        " Did not finish: "
+        + "; ".join(f"{', '.join(labs)} ({s})" for s, labs in bad.items())
+        + ", drawn with what they measured until they stopped."
+    )

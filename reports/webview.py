@@ -1,0 +1,80 @@
+"""The report's web view, ``index.md``: the same sections, tables and figures as report.pdf, in
+Markdown.
+"""
+
+from __future__ import annotations
+
+from .pages import _Context, _meta_lines, paper_rows
+from .setup import case_table, controller_table, sweep_lines, verdict_table
+from .studyfacts import (
+    is_paper_study,
+)
+from .tableshape import check_rows
+
+
+def _md_table(headers, rows) -> str:
+    check_rows(headers, rows, "index.md table")
+    esc = lambda s: str(s).replace("|", r"\|").replace("\n", " ")  # noqa: E731
+    out = ["| " + " | ".join(map(esc, headers)) + " |", "|" + "---|" * len(headers)]
+    out += ["| " + " | ".join(esc(c) for c in r) + " |" for r in rows]
+    return "\n".join(out) + "\n"
+
+
+def _index(ctx: _Context, gifs) -> str:
+    """The web view: the same sections, tables and figures as report.pdf."""
+    out = [f"# Study {ctx.name}", "", str(ctx.config.get("description") or ""), ""]
+    out += [f"*{m}*  " for m in _meta_lines(ctx)] + ["", "[report.pdf](report.pdf)", ""]
+    out += ["## Verdict", ""]
+    if ctx.claims:
+        out += [_md_table(*verdict_table(ctx.claims))]
+    else:
+        out += [f"- {s}" for s in ctx.sentences[:8]] + [""]
+    out += [f"- {n}" for n in ctx.notes]
+    out += [
+        "## Setup",
+        "",
+        _md_table(*case_table(ctx.config)),
+        _md_table(*controller_table(ctx.config)),
+    ]
+    out += [f"- {s}" for s in sweep_lines(ctx.config)] + [""]
+    n = 0
+    for sec, title in (
+        ("glance", "Results at a glance"),
+        (
+            "paper",
+            "Paper-style figures" if is_paper_study(ctx.config) else "Trajectories and tensions",
+        ),
+        ("appendix", "Appendix: per-run figures"),
+    ):
+        out += [f"## {title}", ""]
+        if sec == "glance" and ctx.glance_note:
+            out += [ctx.glance_note, ""]
+        for j in ctx.figs:
+            if j.section != sec or j.number in ctx.failed:
+                continue
+            n += 1
+            also = ", ".join(
+                f"[{fmt.upper()}](figures/{j.name}.{fmt})" for fmt in ctx.formats if fmt != "svg"
+            )
+            if j.lead:
+                out += [f"Figure {n} shows {j.lead_what}:", ""]
+                out += [f"- {x}" for x in j.lead] + [""]
+            out += [
+                f"![Figure {n}](figures/{j.name}.svg)",
+                "",
+                f"**Figure {n}.** {j.caption}" + (f" ({also})" if also else ""),
+                "",
+            ]
+    h, rows, notes = paper_rows(ctx)
+    if rows:
+        out += ["## Beside the paper's printed numbers", "", _md_table(h, rows)]
+        out += [f"*{x}*" for x in notes] + [""]
+    out += ["## Tables", ""]
+    for slug, tab in ctx.tables:
+        out.append(
+            f"- {tab.title}: [Markdown](tables/{slug}.md), [CSV](tables/{slug}.csv), "
+            f"[LaTeX](tables/{slug}.tex)"
+        )
+    if gifs:
+        out += ["", "## Animations", ""] + [f"![{p.stem}]({p.name})" for p in gifs]
+    return "\n".join(out) + "\n"
