@@ -1,6 +1,6 @@
-"""Drawing the report's figures: the registry of figure kinds (:data:`FIGURES`, filled by
-:func:`figure_kind`), :func:`figure_of` (a job's figure, not written) and the writers that save
-each figure atomically, on a worker pool when there are many.
+"""Drawing the report's figures: :func:`figure_of` (a job's figure, not written, by its kind
+in the registry :data:`reports.figkinds.FIGURES`) and the writers that save each figure
+atomically, on a worker pool when there are many.
 """
 
 from __future__ import annotations
@@ -13,12 +13,11 @@ import matplotlib
 
 matplotlib.use("Agg")  # no display: the report only ever writes files
 
-import numpy as np  # noqa: E402
 
-from study.core.bands import BAND_ANGLE  # noqa: E402
 from study.core.record import Record  # noqa: E402
 
 from .document import atomic_write  # noqa: E402
+from .figkinds import FIGURES  # noqa: E402
 from .jobs import FigJob  # noqa: E402
 from .style import Palette  # noqa: E402
 
@@ -89,8 +88,9 @@ def figure_of(kind: str, payload: dict, colors: Sequence[str] = (), cache: dict 
     Parameters
     ----------
     kind : str
-        A :class:`FigJob` kind ("glance", "sweep", "trend", "headroom", "heatmap", "compare",
-        "tensions", "control_input", "rig", "solve_times").
+        A :class:`FigJob` kind, a key of :data:`reports.figkinds.FIGURES` ("glance", "sweep",
+        "trend", "headroom", "heatmap", "robustness", "rigs", "compare", "tensions",
+        "torque_index", "control_input", "rig", "solve_times").
     payload : dict
         The job's plain data.
     colors : sequence of str
@@ -103,45 +103,10 @@ def figure_of(kind: str, payload: dict, colors: Sequence[str] = (), cache: dict 
     ValueError
         For an unknown kind.
     """
-    from . import figures as F
-    from . import glance as G
-
-    palette = Palette(colors)
-    if kind == "glance":
-        return G.plot_glance(
-            payload["runs"], payload["metrics"], payload["reference"], palette=palette
-        )
-    if kind == "sweep":
-        return F.plot_sweep_metrics(
-            payload["rows"],
-            "x",
-            payload["metrics"],
-            palette=palette,
-            xlabel=payload["xlabel"],
-            logx=payload["logx"],
-            references=payload["references"],
-            scales=payload["scales"],
-        )
-    if kind == "trend":
-        return G.plot_trend(payload["claims"])
-    if kind == "heatmap":
-        from .grid import plot_grid_heatmap
-
-        return plot_grid_heatmap(payload)
-    if kind == "robustness":
-        from .robustness import Family, plot_robustness
-
-        fams = [Family(**f) for f in payload["families"]]
-        return plot_robustness(payload["rows"], payload["metric"], fams, palette=palette)
-    if kind == "headroom":
-        return G.plot_headroom_map(
-            payload["headroom"],
-            payload["designs"],
-            [np.asarray(m) for m in payload["margins"]],
-            payload["titles"],
-            payload["units"],
-            payload["reference"],
-        )
+    try:
+        draw = FIGURES[kind]
+    except KeyError:
+        raise ValueError(f"unknown figure kind {kind!r}") from None
     cache = {} if cache is None else cache
 
     def load(path: str) -> Record:
@@ -149,29 +114,7 @@ def figure_of(kind: str, payload: dict, colors: Sequence[str] = (), cache: dict 
             cache[path] = Record.load(path)
         return cache[path]
 
-    if kind == "rigs":
-        groups = {
-            name: {lab: load(p) for lab, p in runs.items()}
-            for name, runs in payload["groups"].items()
-        }
-        return F.plot_rigs(groups, palette=palette)
-    recs = {lab: load(p) for lab, p in payload["runs"].items()}
-    if kind == "compare":
-        bands = payload["band"], payload.get("band_angle", BAND_ANGLE)
-        marks = {lab: F.recovery_instants(r, *bands) for lab, r in recs.items()}
-        return F.plot_comparison(recs, marks=marks, palette=palette)
-    if kind == "tensions":
-        return F.plot_tensions(recs, palette=palette)
-    if kind == "torque_index":
-        return F.plot_torque_index(recs, palette=palette)
-    if kind == "control_input":
-        return F.plot_control_input(recs, palette=palette)
-    if kind == "rig":
-        ((_lab, rec),) = recs.items()
-        return F.plot_rig(rec, palette=palette)
-    if kind == "solve_times":
-        return F.plot_solve_times(recs, palette=palette)
-    raise ValueError(f"unknown figure kind {kind!r}")
+    return draw(payload, Palette(colors), load)
 
 
 def _draw(

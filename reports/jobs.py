@@ -53,8 +53,9 @@ def _reference_label(labels: Mapping[str, Mapping]) -> str:
 
 @dataclass
 class FigJob:
-    """One figure to draw: ``kind`` names a drawing function of :func:`_draw`; ``payload``
-    is plain data (labels, record paths, summary rows), so a job can go to a worker process."""
+    """One figure to draw: ``kind`` names a drawing function of
+    :data:`reports.figkinds.FIGURES`; ``payload`` is plain data (labels, record paths, summary
+    rows), so a job can go to a worker process."""
 
     name: str
     caption: str

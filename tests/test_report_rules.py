@@ -280,3 +280,10 @@ def test_a_planar_view_refuses_a_rig_of_other_dimension():
 
     with pytest.raises(ValueError, match="6 DOF"):
         F._planar(None, np.zeros((3, 6)))
+
+
+def test_every_figure_a_shipped_config_plans_is_registered(built):
+    from reports.figkinds import FIGURES
+
+    _, _, jobs = built
+    assert {j.kind for j in jobs} <= set(FIGURES)
