@@ -23,7 +23,7 @@ from matplotlib.colors import TwoSlopeNorm
 from matplotlib.figure import Figure
 from matplotlib.ticker import ScalarFormatter
 
-from .claims import _num
+from .claimrows import _num
 from .style import DOUBLE, Palette, style
 
 __all__ = ["plot_glance", "plot_headroom_map", "plot_trend", "GlanceMetric"]

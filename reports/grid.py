@@ -33,7 +33,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
 from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
 
-from .claims import _num, fmt_value  # _num: a summary cell as a number (NaN for text)
+from .claimrows import _num, fmt_value  # _num: a summary cell as a number (NaN for text)
 from .style import DOUBLE, SINGLE, style
 
 __all__ = [

@@ -31,7 +31,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from .claims import _lockstep, case_setting_columns, run_setting, setting_columns
+from .claimrows import _lockstep, case_setting_columns, run_setting, setting_columns
 from .labels import human_label, metric_label
 from .style import DOUBLE, Palette, style
 
