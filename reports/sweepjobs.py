@@ -98,7 +98,7 @@ def _grid_jobs(config, rows, roles, err_col, results_dir) -> list[FigJob]:
 
 def _heatmap_caption(rig: str, payload: Mapping, name_rig: bool) -> str:
     """What the heat map shows, its scales, and the runs drawn as failed (by status)."""
-    from . import grid as G
+    from .heatmap import LOG_COLOR_SPAN
 
     ax_x, ax_y, met = payload["x"], payload["y"], payload["metric"]
 
@@ -118,7 +118,7 @@ def _heatmap_caption(rig: str, payload: Mapping, name_rig: bool) -> str:
                 elif st != "ok":
                     failed[st] = failed.get(st, 0) + n
     rng = payload.get("range")
-    log = bool(rng and rng[0] > 0 and rng[1] / rng[0] >= G.LOG_COLOR_SPAN)
+    log = bool(rng and rng[0] > 0 and rng[1] / rng[0] >= LOG_COLOR_SPAN)
     text = (
         ("" if not name_rig else f"{rig.replace('_', '-')} rig: ")
         + f"{met['label']} over {axis(ax_x, 'across')} and {axis(ax_y, 'up')}, a panel "

@@ -15,6 +15,14 @@ ROOT = Path(__file__).resolve().parents[1]
 MAX_LINES = 600
 
 
+@pytest.mark.parametrize(
+    "path", sorted((ROOT / "reports").glob("*.py")), ids=lambda p: p.name
+)  # fmt: skip
+def test_no_reports_module_passes_the_line_limit(path):
+    n = len(path.read_text().splitlines())
+    assert n <= MAX_LINES, f"{path.name} has {n} lines (at most {MAX_LINES}): split it by job"
+
+
 def _planned_kinds() -> set[str]:
     """The ``kind`` of every ``FigJob(...)`` the reports package writes (4th argument or
     ``kind=``), as literals."""
