@@ -15,17 +15,18 @@ __all__ = ["NA", "applies_to", "cell_text"]
 #: What a cell says where its metric does not apply.
 NA = "n/a"
 
-#: Column prefix -> what a run needs for the metric to apply.
-_NEEDS = {
-    "env_": "an envelope (the envelope controller's bounds)",
-    "slack_": "a drive (winches and elastic cables)",
-    "torque_": "a drive (winches and elastic cables)",
-}
+#: The kinds of need (``MetricSpec.applies``) whose metric a report shows as n/a where a run
+#: lacks it; a box or tension excess without the limit stays ``-`` for now.
+_NA_NEEDS = ("envelope", "drive")
 
 
 def applies_to(col: str) -> str | None:
-    """What a run needs for ``col`` to apply, or None for a metric of every run."""
-    return next((need for pre, need in _NEEDS.items() if col.startswith(pre)), None)
+    """What a run needs for ``col`` to apply (the metrics registry's words,
+    :data:`study.core.metric_registry.APPLIES`), or None for a metric of every run."""
+    from study.core.metric_registry import APPLIES, metric_spec
+
+    spec = metric_spec(col)
+    return APPLIES[spec.applies] if spec is not None and spec.applies in _NA_NEEDS else None
 
 
 def cell_text(col: str, value: float, status: str = "ok", fmt: str = "{:.4g}") -> str:

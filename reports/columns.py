@@ -14,39 +14,52 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-# (kind, pattern on the column name, default unit, header text). First match wins, so the
-# specific patterns come before the loose ones.
-METRIC_KINDS: tuple[tuple[str, str, str, str], ...] = (
+# (kind, the registry's metric of that kind, pattern on the column name). First match wins, so
+# the specific patterns come before the loose ones. The kind's unit and header are the metric's
+# in :mod:`study.core.metric_registry`.
+_KINDS: tuple[tuple[str, str, str], ...] = (
     (
         "solve_median",
+        "solve_median",
         r"(solve|step|ctrl|compute).*(median|p50|med)|(median|p50).*(solve|step)",
-        "s",
-        "median step",
     ),
-    ("solve_p95", r"(solve|step|ctrl|compute).*(p95|95)|p95.*(solve|step)", "s", "p95 step"),
+    ("solve_p95", "solve_p95", r"(solve|step|ctrl|compute).*(p95|95)|p95.*(solve|step)"),
     (
         "envelope_violations",
+        "env_violations",
         r"env(elope)?_?(viol(ations?)?|exits?|breach(es)?)",
-        "",
-        "env. violations",
     ),
-    ("envelope_outside", r"env(elope)?_?outside", "s", "outside env."),
+    ("envelope_outside", "env_outside_time", r"env(elope)?_?outside"),
     (
         "time_at_limit",
+        "limit_time_<d>",
         r"(time|frac|fraction|share)_?(at|on|in)_?(the_)?limit|limit_?(time|frac)"
         r"|t_?at_?limit|saturat",
-        "s",
-        "at limit",
     ),
-    ("recovery", r"recover(y|ed)?(_?time)?", "s", "recovery"),
-    ("settle", r"settle", "s", "settled at"),
-    ("rms_error", r"rms", "m", "RMS e"),
-    ("max_error", r"(max|peak).*err(or)?|err(or)?.*(max|peak)", "m", "max |e|"),
-    ("max_tension", r"(max|peak)_?(tension|force|cable)|(tension|force)_?(max|peak)", "N", "max F"),
+    ("recovery", "recovery_<d>", r"recover(y|ed)?(_?time)?"),
+    ("settle", "settle_<d>", r"settle"),
+    ("rms_error", "rms_err_<d>", r"rms"),
+    ("max_error", "max_err_<d>", r"(max|peak).*err(or)?|err(or)?.*(max|peak)"),
+    (
+        "max_tension",
+        "tension_max_<j>",
+        r"(max|peak)_?(tension|force|cable)|(tension|force)_?(max|peak)",
+    ),
     # The run's command chattering, in weights per second (study/runs/chatter.py); the per-DOF
     # chatter_<d> (N/s) and chatter_reversals_<d> stay in summary.csv.
-    ("chatter", r"^chatter$", "1/s", "chatter per m g"),
+    ("chatter", "chatter", r"^chatter$"),
 )
+
+
+def _metric_kinds() -> tuple[tuple[str, str, str, str], ...]:
+    from study.core.metric_registry import METRICS
+
+    spec = {s.pattern: s for s in METRICS}
+    return tuple((k, pat, spec[m].unit, spec[m].header) for k, m, pat in _KINDS)
+
+
+#: (kind, pattern on the column name, default unit, header text), first match wins.
+METRIC_KINDS: tuple[tuple[str, str, str, str], ...] = _metric_kinds()
 
 
 _ORDER = [k for k, *_ in METRIC_KINDS]

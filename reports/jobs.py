@@ -87,31 +87,22 @@ def _f(v) -> float:
 MAX_TREND_PANELS = 9
 
 
-_METRIC_WORDS = {
-    "max_err": "max |e_{}|",
-    "rms_err": "rms e_{}",
-    "settle": "back within the band, {}",
-    "iae": "IAE {}",
-}
+def display_unit(col: str) -> tuple[str, float]:
+    """The unit a report shows a summary column in, and the scale from the summary's: a
+    position in mm (``("mm", 1000.0)``), every other metric in its registry unit."""
+    unit = C.metric_unit(col)
+    return ("mm", 1e3) if unit == "m" else (unit, 1.0)
 
 
 def metric_label(col: str) -> tuple[str, float]:
     """A summary column as an axis label with its display unit, and the scale to it:
-    ``max_err_z`` -> ("max |e_z| (mm)", 1000.0)."""
-    unit = C.metric_unit(col)
-    scale, shown = (1e3, "mm") if unit == "m" else (1.0, unit)
-    words = col.replace("_", " ")
-    for head, fmt in _METRIC_WORDS.items():
-        if col.startswith(head + "_"):
-            words = fmt.format(col[len(head) + 1 :])
-    if col == "tension_rate_max":
-        words = "max tension rate"
-    elif col == "env_outside_time":
-        words = "time outside the envelope"
-    elif col.startswith("tension_max_"):
-        words = f"max tension, cable {col[12:]}"
-    elif col.startswith("tension_mean_"):
-        words = f"mean tension, cable {col[13:]}"
+    ``max_err_z`` -> ("max |e_z| (mm)", 1000.0). The words are the metrics registry's axis
+    words (:mod:`study.core.metric_registry`), else the column's name."""
+    from study.core.metric_registry import component_of, metric_spec
+
+    shown, scale = display_unit(col)
+    spec = metric_spec(col)
+    words = spec.axis.format(c=component_of(col)) if spec and spec.axis else col.replace("_", " ")
     return (f"{words} ({shown})" if shown else words), scale
 
 

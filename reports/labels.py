@@ -295,62 +295,26 @@ def unit_of(key_path: str, *, controller: str | None = None) -> str:
 
 
 # ---------------------------------------------------------------------------- metrics
-#: Summary columns of :mod:`study.runs.metrics` -> (words, unit); ``{c}`` is the DOF or cable.
-_METRICS = (
-    # a rigid platform's Euler angles first (their errors are in radians)
-    (r"max_err_(phi|theta|psi)", "max |e_{c}|", "rad"),
-    (r"rms_err_(phi|theta|psi)", "RMS e_{c}", "rad"),
-    (r"iae_(phi|theta|psi)", "IAE of e_{c}", "rad s"),
-    (r"max_err_(\w+)", "max |e_{c}|", "m"),
-    (r"rms_err_(\w+)", "RMS e_{c}", "m"),
-    (r"iae_(\w+)", "IAE of e_{c}", "m s"),
-    (r"limit_time_(\w+)", "time at the limit, {c}", "s"),
-    (r"limit_time", "time at a limit", "s"),
-    (r"recovery_(\w+)", "recovery time, {c}", "s"),
-    (r"settle_(\w+)", "back in band for good, {c}", "s"),
-    (r"tension_max_(\w+)", "max tension, cable {c}", "N"),
-    (r"tension_mean_(\w+)", "mean tension, cable {c}", "N"),
-    (r"tension_rate_max", "max tension rate", "N/s"),
-    (r"chatter_reversals_(\w+)", "command reversals, {c}", ""),
-    (r"chatter_(phi|theta|psi)", "command variation rate, {c}", "N m/s"),
-    (r"chatter_(\w+)", "command variation rate, {c}", "N/s"),
-    (r"chatter", "command chattering, weights per second", "1/s"),
-    (r"chattering", "command chattering (flag)", ""),
-    (r"effort", "control effort", "N^2 s"),
-    (r"solve_median", "median step time", "s"),
-    (r"solve_p95", "95th-percentile step time", "s"),
-    (r"solve_max", "longest step time", "s"),
-    (r"wall_time", "wall time", "s"),
-    (r"env_violations(?:_(\w+))?", "envelope violations", ""),
-    (r"slack_time_(\w+)", "slack time, cable {c}", "s"),
-    (r"slack_time", "time with a cable slack", "s"),
-    (r"slack_count_(\w+)", "slack episodes, cable {c}", ""),
-    (r"slack_count", "slack episodes", ""),
-    (r"torque_index_max_(\w+)", "max torque index, motor {c}", "%"),
-    (r"torque_index_max", "max motor torque index", "%"),
-    (r"torque_rated_time", "time at the rated torque", "s"),
-    (r"t_end", "time simulated", "s"),
-)
-
-
 def metric_label(name: str, *, unit: str | None = None) -> str:
     """A human label for a summary column (``max_err_z`` -> ``Max |e_z| (m)``).
 
     Parameters
     ----------
     name : str
-        A column of ``summary.csv`` (:mod:`study.runs.metrics`); an unknown name is returned with
+        A column of ``summary.csv``: its words and unit are the metrics registry's
+        (:mod:`study.core.metric_registry`); a name it has no words for is returned with
         underscores as spaces.
     unit : str, optional
         The unit the values are shown in, when a figure rescales them (``"mm"``).
     """
-    for pat, words, u in _METRICS:
-        m = re.fullmatch(pat, name)
-        if m:
-            comp = m.group(1) if m.groups() and m.group(1) else ""
-            text = words.format(c=comp)
-            text = text[:1].upper() + text[1:]
-            u = unit if unit is not None else u
-            return f"{text} ({_pretty_unit(u)})" if u else text
+    from study.core.metric_registry import component_of, metric_spec
+    from study.core.metric_registry import unit_of as metric_unit
+
+    spec = metric_spec(name)
+    if spec is not None and spec.label:
+        text = spec.label.format(c=component_of(name))
+        text = text[:1].upper() + text[1:]
+        u = unit if unit is not None else metric_unit(name)
+        return f"{text} ({_pretty_unit(u)})" if u else text
     text = name.replace("_", " ")
     return f"{text} ({unit})" if unit else text

@@ -13,7 +13,7 @@ import yaml
 from . import claims as C
 from .applies import cell_text
 from .document import Document
-from .jobs import FigJob, _f, _is_num, _lab, _slug, _title
+from .jobs import FigJob, _f, _is_num, _lab, _slug, _title, display_unit
 from .panels import _panel_key
 from .setup import CASE_WIDTHS, case_table, controller_table, sweep_lines, verdict_table
 from .studyfacts import (
@@ -87,17 +87,15 @@ def panel_results_table(ctx: _Context, pname: str, prows: list) -> tuple[list, l
         if want in names and any(_is_num(r.get(want)) for r in prows):
             cols.append(want)
     cols = cols[:7]
-    unit = {"m": ("mm", 1e3), "s": ("s", 1.0), "": ("", 1.0), "N": ("N", 1.0), "m s": ("m s", 1.0)}
     heads = []
     for c in cols:
-        u = C.metric_unit(c)
         if c == "tension_rate_max":
             heads.append("max tension rate (N/s)")
             continue
         if c == "solve_median":
             heads.append("median step (ms)")
             continue
-        du = unit.get(u, (u, 1.0))[0]
+        du = display_unit(c)[0]
         heads.append(f"{c.replace('_', ' ')} ({du})" if du else c.replace("_", " "))
     headers = ["controller", "setting", "status", *heads]
     out = []
@@ -109,10 +107,7 @@ def panel_results_table(ctx: _Context, pname: str, prows: list) -> tuple[list, l
         ]
         for c in cols:
             v = _f(r.get(c))
-            if c == "solve_median":
-                v *= 1e3
-            elif C.metric_unit(c) == "m":
-                v *= 1e3
+            v *= 1e3 if c == "solve_median" else display_unit(c)[1]
             cells.append(cell_text(c, v, cells[2]))
         out.append(cells)
     return headers, out

@@ -23,6 +23,7 @@ from .jobs import (
     _reference_label,
     _rid,
     _slug,
+    display_unit,
     metric_label,
 )
 from .panels import _has_angles
@@ -289,8 +290,8 @@ def _trend_jobs(claims) -> list[FigJob]:
 def _glance_metrics(err_col, settle_col) -> list:
     out = []
     if err_col:
-        d = err_col[8:]
-        out.append((err_col, f"max |e_{d}| (mm)", 1e3, "mm"))
+        label, scale = metric_label(err_col)
+        out.append((err_col, label, scale, display_unit(err_col)[0]))
     if settle_col:
         d = settle_col[7:]
         out.append((settle_col, f"return time, {d} (s)", 1.0, "s"))

@@ -1,55 +1,56 @@
 """Per-run metrics of a :class:`~study.core.record.Record`, and the demand check of a reference.
 
 :func:`run_metrics` returns a flat ``{name: float}`` mapping (one ``summary.csv`` column each).
-Each name's unit and *resolution* (the smallest difference of it that counts, the floor of a
-claim's margin of practical equivalence) are stated once, in :mod:`study.core.resolution`.
+Each name's unit, words and *resolution* (the smallest difference of it that counts, the floor
+of a claim's margin of practical equivalence) are stated once, in the metrics registry
+:mod:`study.core.metric_registry`; this table says what each one means.
 ``<d>`` is a DOF name (``x``, ``z``), ``<j>`` a cable number counted from 1:
 
-===================  ======  ================================================================
-name                 unit    meaning
-===================  ======  ================================================================
-max_err_<d>          m       max |x - xd|
-rms_err_<d>          m       root mean square of x - xd over the plant steps
-iae_<d>              m s     integral of |x - xd| dt (rectangle rule on the plant grid)
-limit_time_<d>       s       time with the limit binding on DOF d (``limit_active[:, d]``)
-limit_time           s       time with the limit binding on any DOF
-recovery_<d>         s       worst time, over the instants the limit stops binding (on any
-                             DOF), until |x_d - xd_d| is first within the DOF's band again
-                             (``band``, m, for a position; ``band_angle``, rad, for an angle of
-                             a rigid platform, :mod:`study.core.bands`) (a release
-                             followed by a new binding before that return is superseded by the
-                             next release); 0 if it already is; NaN if the limit never binds, or
-                             binds until the end, or the error does not return before the end
-settle_<d>           s       when |x_d - xd_d| is back within its band for good: the end of the
-                             last plant step it is outside (0 if never outside; NaN if it is
-                             outside at the end). Needs no notion of "the limit binds", so it
-                             compares any two controllers on the same reference
-unreachable_time     s       time the actuator could not realise the (boxed) command
-env_violations       -       control steps whose ``sig_violation`` signal is non-zero (the
-                             controller's own count; empty, not 0, for a controller that
-                             keeps no envelope and so emits none); and per DOF,
-                             ``env_violations_<d>``, when the signal has one entry per DOF
-env_outside_time     s       time the error was outside a finite recorded envelope
-                             ``[env_lower, env_upper]`` (empty without an envelope: the
-                             metric does not apply, the report shows n/a)
-tension_max_<j>      N       max tension of cable j
-tension_mean_<j>     N       mean tension of cable j
-tension_rate_max     N/s     max |dF/dt| over all cables (first differences on the plant grid)
-effort               N^2 s   integral of ||w_applied||^2 dt
-effort_dyn           N^2 s   integral of ||w_applied + m g||^2 dt: the effort beyond holding
-                             the weight (``m g`` is the gravity force, so ``-m g`` is hover;
-                             ``g`` the rig's gravity vector per DOF, :func:`gravity_vector`:
-                             on the vertical translation z, never a rigid platform's yaw)
-solve_median/p95/max s       of the wall time of each ``controller.step``
-fallbacks            -       control steps where the controller applied a fallback (its
-                             ``sig_fallback`` signal non-zero: a failed or iteration-limited
-                             solve); 0 if it emits none
-ctrl_not_ok          -       control steps whose controller status was not ``ok``
-chatter_<d>          N/s     total variation per second of the command w_cmd over the control
-                             steps (N m/s for an angle); with ``chatter_reversals_<d>``,
-                             ``chatter`` and the flag ``chattering``: :mod:`study.runs.chatter`
-t_end                s       time simulated (the run may stop early)
-===================  ======  ================================================================
+===================  ================================================================
+name                 meaning
+===================  ================================================================
+max_err_<d>          max |x - xd|
+rms_err_<d>          root mean square of x - xd over the plant steps
+iae_<d>              integral of |x - xd| dt (rectangle rule on the plant grid)
+limit_time_<d>       time with the limit binding on DOF d (``limit_active[:, d]``)
+limit_time           time with the limit binding on any DOF
+recovery_<d>         worst time, over the instants the limit stops binding (on any
+                     DOF), until |x_d - xd_d| is first within the DOF's band again
+                     (``band``, m, for a position; ``band_angle``, rad, for an angle of
+                     a rigid platform, :mod:`study.core.bands`) (a release
+                     followed by a new binding before that return is superseded by the
+                     next release); 0 if it already is; NaN if the limit never binds, or
+                     binds until the end, or the error does not return before the end
+settle_<d>           when |x_d - xd_d| is back within its band for good: the end of the
+                     last plant step it is outside (0 if never outside; NaN if it is
+                     outside at the end). Needs no notion of "the limit binds", so it
+                     compares any two controllers on the same reference
+unreachable_time     time the actuator could not realise the (boxed) command
+env_violations       control steps whose ``sig_violation`` signal is non-zero (the
+                     controller's own count; empty, not 0, for a controller that
+                     keeps no envelope and so emits none); and per DOF,
+                     ``env_violations_<d>``, when the signal has one entry per DOF
+env_outside_time     time the error was outside a finite recorded envelope
+                     ``[env_lower, env_upper]`` (empty without an envelope: the
+                     metric does not apply, the report shows n/a)
+tension_max_<j>      max tension of cable j
+tension_mean_<j>     mean tension of cable j
+tension_rate_max     max |dF/dt| over all cables (first differences on the plant grid)
+effort               integral of ||w_applied||^2 dt
+effort_dyn           integral of ||w_applied + m g||^2 dt: the effort beyond holding
+                     the weight (``m g`` is the gravity force, so ``-m g`` is hover;
+                     ``g`` the rig's gravity vector per DOF, :func:`gravity_vector`:
+                     on the vertical translation z, never a rigid platform's yaw)
+solve_median/p95/max of the wall time of each ``controller.step``
+fallbacks            control steps where the controller applied a fallback (its
+                     ``sig_fallback`` signal non-zero: a failed or iteration-limited
+                     solve); 0 if it emits none
+ctrl_not_ok          control steps whose controller status was not ``ok``
+chatter_<d>          total variation per second of the command w_cmd over the control
+                     steps (N m/s for an angle); with ``chatter_reversals_<d>``,
+                     ``chatter`` and the flag ``chattering``: :mod:`study.runs.chatter`
+t_end                time simulated (the run may stop early)
+===================  ================================================================
 
 What the plant received outside the limits (the delivered force ``w_applied`` outside its box,
 per DOF, and each cable's tension outside its bounds; NaN where there is no limit to exceed):
@@ -62,18 +63,18 @@ carries ``slack`` and ``torque_index`` (K, n_cables)) add the columns below; run
 do not have them (an empty ``summary.csv`` cell, as ``env_violations_<d>`` for a controller
 without per-DOF violations), so a claim on them is *missing* there, never a fake zero:
 
-===================  ======  ================================================================
-slack_time_<j>       s       plant steps in which cable j was slack at any substep, times dt
-slack_count_<j>      -       times cable j went slack (onsets on the plant grid; a run that
-                             starts slack counts one)
-slack_time           s       time with any cable slack
-slack_count          -       sum of ``slack_count_<j>``
-torque_index_max_<j> %       max |torque index| of motor j (100 = the rated torque, 1.01 N m
-                             in the paper; the index is the mean over each plant step)
-torque_index_max     %       max over the motors
-torque_rated_time    s       time with any motor at or beyond its rated torque
-                             (|index| >= 100 %, the rated line of the paper's Figs. 6, 9, 12)
-===================  ======  ================================================================
+===================  ================================================================
+slack_time_<j>       plant steps in which cable j was slack at any substep, times dt
+slack_count_<j>      times cable j went slack (onsets on the plant grid; a run that
+                     starts slack counts one)
+slack_time           time with any cable slack
+slack_count          sum of ``slack_count_<j>``
+torque_index_max_<j> max |torque index| of motor j (100 = the rated torque, 1.01 N m
+                     in the paper; the index is the mean over each plant step)
+torque_index_max     max over the motors
+torque_rated_time    time with any motor at or beyond its rated torque
+                     (|index| >= 100 %, the rated line of the paper's Figs. 6, 9, 12)
+===================  ================================================================
 
 The slack metrics are on the plant grid (a step counts whole when the cable was slack at any
 substep); the drive's substep totals are in ``meta["effects"]["slack"]``.

@@ -241,17 +241,16 @@ class ClaimSpec(Strict):
     @classmethod
     def _known_metric(cls, v):
         # A misspelt metric would only show as "no value" in every comparison of the verdict.
-        from ..core.resolution import RESOLUTIONS, is_metric
+        from ..core.metric_registry import metric_names
+        from ..core.resolution import is_metric
 
         if is_metric(v):
             return v
-        tail = v.rsplit("_", 1)[-1]
-        names = [p[:-1] + tail if p.endswith("_*") else p.rstrip("*") for p, _ in RESOLUTIONS]
-        hint = did_you_mean(v, names)
+        hint = did_you_mean(v, metric_names(v.rsplit("_", 1)[-1]))
         raise ValueError(
             f"not a summary.csv metric: {v!r}"
             + (f"; {hint}" if hint else "")
-            + " (the metrics: study/core/resolution.py, docs/metrics.md)"
+            + " (the metrics: study/core/metric_registry.py, docs/metrics.md)"
         )
 
     @model_validator(mode="after")
