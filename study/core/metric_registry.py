@@ -144,95 +144,62 @@ def _spec(pattern, unit, resolution, label="", function=_RUN, **kw) -> MetricSpe
     return MetricSpec(pattern, unit, resolution, label, function, **kw)
 
 
+_ENV = {"applies": "envelope"}
+_ENV_COUNT = {"label": "envelope violations", "header": "env. violations", **_ENV}
+_DRV = {"function": _DRIVE, "applies": "drive"}
+_BOX = {"function": _EXCESS, "applies": "box"}
+_TENSION = {"function": _EXCESS, "applies": "tension"}
+
 #: Every metric, first match wins (the module table in order).
+# fmt: off
 METRICS: tuple[MetricSpec, ...] = (
     _spec("max_err_<d>", _M, 1e-4, "max |e_{c}|", header="max |e|", axis="max |e_{c}|"),
     _spec("rms_err_<d>", _M, 1e-4, "RMS e_{c}", header="RMS e", axis="rms e_{c}"),
     _spec("iae_<d>", "m s", 1e-4, "IAE of e_{c}", axis="IAE {c}"),
     _spec("recovery_<d>", _S, 0.01, "recovery time, {c}", header="recovery"),
-    _spec(
-        "settle_<d>",
-        _S,
-        0.01,
-        "back in band for good, {c}",
-        header="settled at",
-        axis="back within the band, {c}",
-    ),  # fmt: skip
+    _spec("settle_<d>", _S, 0.01, "back in band for good, {c}", header="settled at",
+          axis="back within the band, {c}"),
     _spec("limit_time_<d>", _S, 0.01, "time at the limit, {c}", header="at limit"),
     _spec("limit_time", _S, 0.01, "time at a limit"),
     _spec("unreachable_time", _S, 0.01),
-    _spec(
-        "env_outside_time",
-        _S,
-        0.01,
-        applies="envelope",
-        header="outside env.",
-        axis="time outside the envelope",
-    ),  # fmt: skip
-    _spec("box_excess_time_<d>", _S, 0.01, function=_EXCESS, applies="box"),
-    _spec("box_excess_time", _S, 0.01, function=_EXCESS, applies="box"),
-    _spec("tension_excess_time_<j>", _S, 0.01, function=_EXCESS, applies="tension"),
-    _spec("tension_excess_time", _S, 0.01, function=_EXCESS, applies="tension"),
-    _spec("slack_time_<j>", _S, 0.01, "slack time, cable {c}", _DRIVE, applies="drive"),
-    _spec("slack_time", _S, 0.01, "time with a cable slack", _DRIVE, applies="drive"),
-    _spec("torque_rated_time", _S, 0.01, "time at the rated torque", _DRIVE, applies="drive"),
+    _spec("env_outside_time", _S, 0.01, header="outside env.",
+          axis="time outside the envelope", **_ENV),
+    _spec("box_excess_time_<d>", _S, 0.01, **_BOX),
+    _spec("box_excess_time", _S, 0.01, **_BOX),
+    _spec("tension_excess_time_<j>", _S, 0.01, **_TENSION),
+    _spec("tension_excess_time", _S, 0.01, **_TENSION),
+    _spec("slack_time_<j>", _S, 0.01, "slack time, cable {c}", **_DRV),
+    _spec("slack_time", _S, 0.01, "time with a cable slack", **_DRV),
+    _spec("torque_rated_time", _S, 0.01, "time at the rated torque", **_DRV),
     _spec("t_end", _S, 0.01, "time simulated"),
     _spec("solve_median", _S, 1e-5, "median step time", header="median step"),
     _spec("solve_p95", _S, 1e-5, "95th-percentile step time", header="p95 step"),
     _spec("solve_max", _S, 1e-5, "longest step time"),
     _spec("wall_time", _S, 0.01, "wall time"),
-    _spec(
-        "tension_max_<j>",
-        _N,
-        0.01,
-        "max tension, cable {c}",
-        header="max F",
-        axis="max tension, cable {c}",
-    ),  # fmt: skip
-    _spec(
-        "tension_mean_<j>", _N, 0.01, "mean tension, cable {c}", axis="mean tension, cable {c}"
-    ),  # fmt: skip
-    _spec("box_excess_max_<d>", _N, 0.01, function=_EXCESS, applies="box"),
-    _spec("tension_excess_max_<j>", _N, 0.01, function=_EXCESS, applies="tension"),
+    _spec("tension_max_<j>", _N, 0.01, "max tension, cable {c}", header="max F",
+          axis="max tension, cable {c}"),
+    _spec("tension_mean_<j>", _N, 0.01, "mean tension, cable {c}",
+          axis="mean tension, cable {c}"),
+    _spec("box_excess_max_<d>", _N, 0.01, **_BOX),
+    _spec("tension_excess_max_<j>", _N, 0.01, **_TENSION),
     _spec("tension_rate_max", "N/s", 0.1, "max tension rate", axis="max tension rate"),
     _spec("chatter_reversals_<d>", "", 0.01, "command reversals, {c}", _CHATTER),
     _spec("chatter_<d>", "N/s", 0.1, "command variation rate, {c}", _CHATTER),
-    _spec(
-        "chatter",
-        "1/s",
-        0.01,
-        "command chattering, weights per second",
-        _CHATTER,
-        header="chatter per m g",
-    ),  # fmt: skip
+    _spec("chatter", "1/s", 0.01, "command chattering, weights per second", _CHATTER,
+          header="chatter per m g"),
     _spec("chattering", "", 0.0, "command chattering (flag)", _CHATTER),
     _spec("effort", "N^2 s", 0.1, "control effort"),
     _spec("effort_dyn", "N^2 s", 0.1),
-    _spec(
-        "torque_index_max_<j>", "%", 0.1, "max torque index, motor {c}", _DRIVE, applies="drive"
-    ),  # fmt: skip
-    _spec("torque_index_max", "%", 0.1, "max motor torque index", _DRIVE, applies="drive"),
-    _spec(
-        "env_violations_<d>",
-        "",
-        0.0,
-        "envelope violations",
-        applies="envelope",
-        header="env. violations",
-    ),  # fmt: skip
-    _spec(
-        "env_violations",
-        "",
-        0.0,
-        "envelope violations",
-        applies="envelope",
-        header="env. violations",
-    ),  # fmt: skip
+    _spec("torque_index_max_<j>", "%", 0.1, "max torque index, motor {c}", **_DRV),
+    _spec("torque_index_max", "%", 0.1, "max motor torque index", **_DRV),
+    _spec("env_violations_<d>", "", 0.0, **_ENV_COUNT),
+    _spec("env_violations", "", 0.0, **_ENV_COUNT),
     _spec("fallbacks", "", 0.0),
     _spec("ctrl_not_ok", "", 0.0),
-    _spec("slack_count_<j>", "", 0.0, "slack episodes, cable {c}", _DRIVE, applies="drive"),
-    _spec("slack_count", "", 0.0, "slack episodes", _DRIVE, applies="drive"),
+    _spec("slack_count_<j>", "", 0.0, "slack episodes, cable {c}", **_DRV),
+    _spec("slack_count", "", 0.0, "slack episodes", **_DRV),
 )
+# fmt: on
 
 
 @cache
