@@ -8,13 +8,9 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-import yaml
-
-from . import claims as C
-from .applies import cell_text
+from .appendix import appendix
 from .document import Document
-from .jobs import FigJob, _f, _is_num, _lab, _slug, _title, display_unit
-from .panels import _panel_key
+from .jobs import FigJob
 from .setup import CASE_WIDTHS, case_table, controller_table, sweep_lines, verdict_table
 from .studyfacts import (
     is_paper_study,
@@ -66,53 +62,6 @@ def _meta_lines(ctx: _Context) -> list[str]:
     return lines
 
 
-def panel_results_table(ctx: _Context, pname: str, prows: list) -> tuple[list, list]:
-    """The results of one panel, <= 10 columns: controller, setting, status, then metrics."""
-    roles = ctx.roles
-    settings = C.case_setting_columns(prows, C.setting_columns(ctx.rows))
-    names = set(prows[0])
-    cols = []
-    for want in (
-        "max_err_x",
-        "max_err_y",
-        "max_err_z",
-        "rms_err_z",
-        "settle_z",
-        "limit_time_z",
-        "recovery_z",
-        "env_outside_time",
-        "tension_rate_max",
-        "solve_median",
-    ):
-        if want in names and any(_is_num(r.get(want)) for r in prows):
-            cols.append(want)
-    cols = cols[:7]
-    heads = []
-    for c in cols:
-        if c == "tension_rate_max":
-            heads.append("max tension rate (N/s)")
-            continue
-        if c == "solve_median":
-            heads.append("median step (ms)")
-            continue
-        du = display_unit(c)[0]
-        heads.append(f"{c.replace('_', ' ')} ({du})" if du else c.replace("_", " "))
-    headers = ["controller", "setting", "status", *heads]
-    out = []
-    for r in prows:
-        cells = [
-            _lab(r, roles),
-            C.run_setting(r, settings) or "-",
-            str(r.get(roles["status"]) or "ok") if roles["status"] else "ok",
-        ]
-        for c in cols:
-            v = _f(r.get(c))
-            v *= 1e3 if c == "solve_median" else display_unit(c)[1]
-            cells.append(cell_text(c, v, cells[2]))
-        out.append(cells)
-    return headers, out
-
-
 def paper_rows(ctx: _Context) -> tuple[list[str], list[list[str]], list[str]]:
     tab = next(t for s, t in ctx.tables if s == "paper")
     ours = tab.headers.index("ours")
@@ -123,56 +72,84 @@ def paper_rows(ctx: _Context) -> tuple[list[str], list[list[str]], list[str]]:
     return tab.headers, [[tab.cell(v) for v in r] for r in tab.rows], tab.notes
 
 
-def _document(ctx: _Context) -> tuple[Document, list[dict]]:
-    cfg = ctx.config
-    doc = Document(
-        title=f"Study {ctx.name}", subtitle=str(cfg.get("description") or ""), meta=_meta_lines(ctx)
-    )
-    contents: list[dict] = []
-    figs = {
-        s: [j for j in ctx.figs if j.section == s and j.number not in ctx.failed]
-        for s in ("glance", "paper", "appendix")
-    }
+class _Pages:
+    """The document being written and its table of contents (``contents.json``), with the
+    figures of each section that were drawn."""
 
-    def add_fig(j: FigJob):
+    def __init__(self, ctx: _Context):
+        self.ctx = ctx
+        self.doc = Document(
+            title=f"Study {ctx.name}",
+            subtitle=str(ctx.config.get("description") or ""),
+            meta=_meta_lines(ctx),
+        )
+        self.contents: list[dict] = []
+        self.figs = {
+            s: [j for j in ctx.figs if j.section == s and j.number not in ctx.failed]
+            for s in ("glance", "paper", "appendix")
+        }
+
+    def section(self, title: str, label: str, name: str, listed: str | None = None) -> None:
+        """A heading, and its entry in the contents (``listed``: the entry's title there)."""
+        self.doc.heading(title, label=label)
+        self.contents.append({"kind": "section", "name": name, "title": listed or title})
+
+    def figure(self, j: FigJob) -> None:
+        doc = self.doc
         if j.lead:  # what the figure shows, in numbers, before it
             doc.para(doc.ref(f"fig-{j.name}"), f" shows {j.lead_what}:", raw=[True, False])
             doc.bullets(j.lead)
         width = f"{min(j.width, 6.7):.2f}in" if j.width else "100%"
         doc.figure(f"figures/{j.name}.svg", j.caption, f"fig-{j.name}", width=width)
-        contents.append(
+        self.contents.append(
             {
                 "kind": "figure",
                 "name": j.name,
                 "title": j.caption,
                 "file": f"figures/{j.name}.svg",
-                "files": [f"figures/{j.name}.{fmt}" for fmt in ctx.formats],
+                "files": [f"figures/{j.name}.{fmt}" for fmt in self.ctx.formats],
             }
         )
 
-    def add_table(headers, rows, caption, name, **kw):
-        doc.table(headers, rows, caption, name, **kw)
-        contents.append({"kind": "table", "name": name, "title": caption})
+    def table(self, headers, rows, caption, name, **kw) -> None:
+        self.doc.table(headers, rows, caption, name, **kw)
+        self.contents.append({"kind": "table", "name": name, "title": caption})
 
-    # 1. Verdict
-    doc.heading("Verdict", label="sec-verdict")
-    contents.append({"kind": "section", "name": "verdict", "title": "Verdict"})
+
+def _document(ctx: _Context) -> tuple[Document, list[dict]]:
+    """The report's document and its contents, section by section."""
+    pages = _Pages(ctx)
+    for write in (_verdict, _setup, _glance, _paper, _numbers, appendix):
+        write(pages)
+    return pages.doc, pages.contents
+
+
+#: What the verdict's first paragraph says of how claims are counted.
+_VERDICT_RULES = (
+    "The claims this study states, evaluated per case and per setting from "
+    "summary.csv; margins are signed so that a positive margin favours the claim, "
+    "and margins within the claim's margin of practical equivalence count as ties. A "
+    "run that failed (diverged, hit the floor, a fault) loses its comparisons; a "
+    "comparison is missing when a run it needs is absent; it is not applicable, and "
+    "not counted, "
+    "when the study gives the controller no run of its own in that case (its run "
+    "there is another case's: the case changes nothing it sees). The figures of "
+)
+
+
+def _verdict(pages: _Pages) -> None:
+    """1. The verdict of the claims (or, without claims, the study in brief)."""
+    ctx, doc = pages.ctx, pages.doc
+    pages.section("Verdict", "sec-verdict", "verdict")
     if ctx.claims:
         h, rows = verdict_table(ctx.claims)
         doc.para(
-            "The claims this study states, evaluated per case and per setting from "
-            "summary.csv; margins are signed so that a positive margin favours the claim, "
-            "and margins within the claim's margin of practical equivalence count as ties. A "
-            "run that failed (diverged, hit the floor, a fault) loses its comparisons; a "
-            "comparison is missing when a run it needs is absent; it is not applicable, and "
-            "not counted, "
-            "when the study gives the controller no run of its own in that case (its run "
-            "there is another case's: the case changes nothing it sees). The figures of ",
+            _VERDICT_RULES,
             doc.ref("sec-glance"),
             " show the numbers behind it.",
             raw=[False, True, False],
         )
-        add_table(
+        pages.table(
             h,
             rows,
             "Verdict of the study's claims.",
@@ -188,9 +165,12 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
         doc.bullets(ctx.sentences[:8])
     if ctx.notes:
         doc.bullets(ctx.notes)
-    # 2. Setup
-    doc.heading("Setup", label="sec-setup")
-    contents.append({"kind": "section", "name": "setup", "title": "Setup"})
+
+
+def _setup(pages: _Pages) -> None:
+    """2. The setup: the cases, the controllers and what is swept on top of the cases."""
+    cfg, doc = pages.ctx.config, pages.doc
+    pages.section("Setup", "sec-setup", "setup")
     h, rows = case_table(cfg)
     doc.para(
         "Every run is the scenario with one controller and one case; the cases differ as in ",
@@ -205,7 +185,7 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
         ),
         raw=[False, True, False, True, False],
     )
-    add_table(
+    pages.table(
         h,
         rows,
         "Cases (the long values are named by the case label from here on).",
@@ -214,7 +194,7 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
         size="7pt",
     )
     h, rows = controller_table(cfg)
-    add_table(
+    pages.table(
         h,
         rows,
         "Controllers and the parameters the study sets (the rest are defaults).",
@@ -226,12 +206,15 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
     if sl:
         doc.para("Swept on top of the cases:")
         doc.bullets(sl)
-    # 3. Results
-    doc.heading("Results at a glance", label="sec-glance")
-    contents.append({"kind": "section", "name": "glance", "title": "Results at a glance"})
-    if figs["glance"]:
-        heat = any(j.kind == "heatmap" for j in figs["glance"])
-        doc.para(
+
+
+def _glance(pages: _Pages) -> None:
+    """3. The results at a glance: the summary figures."""
+    ctx, figs = pages.ctx, pages.figs["glance"]
+    pages.section("Results at a glance", "sec-glance", "glance")
+    if figs:
+        heat = any(j.kind == "heatmap" for j in figs)
+        pages.doc.para(
             (
                 "First the main metric over the whole grid of the sweep, a heat map; then "
                 if heat
@@ -243,64 +226,38 @@ def _document(ctx: _Context) -> tuple[Document, list[dict]]:
             "controller printed beside each dot; then each swept setting against the "
             "reference." + (f" {ctx.glance_note}" if ctx.glance_note else "")
         )
-    for j in figs["glance"]:
-        add_fig(j)
-    paper = is_paper_study(cfg)
+    for j in figs:
+        pages.figure(j)
+
+
+def _paper(pages: _Pages) -> None:
+    """The paper-style figures (trajectories and tensions, outside the paper's study)."""
+    paper = is_paper_study(pages.ctx.config)
     title = "Paper-style figures" if paper else "Trajectories and tensions"
-    doc.heading(title, label="sec-paper")
-    contents.append({"kind": "section", "name": "paper", "title": title})
-    doc.para(
+    pages.section(title, "sec-paper", "paper")
+    pages.doc.para(
         ("The analogues of the paper's Figs. 13-15: per" if paper else "Per")
         + " case the trajectories and errors of the reference controller and the first "
         "others, and their cable tensions."
     )
-    for j in figs["paper"]:
-        add_fig(j)
-    # 4. Paper numbers
-    h, rows, notes = paper_rows(ctx)
-    if rows:
-        doc.heading("Beside the paper's printed numbers", label="sec-numbers")
-        contents.append(
-            {"kind": "section", "name": "numbers", "title": "Beside the paper's numbers"}
-        )
-        add_table(
-            h,
-            rows,
-            "Our results beside the paper's printed numbers.",
-            "tab-paper",
-            size="7pt",
-            notes=notes,
-        )
-    # Appendix
-    doc.appendix()
-    doc.heading("Per-run figures", label="sec-app-figures")
-    contents.append({"kind": "section", "name": "appendix-figures", "title": "Per-run figures"})
-    for j in figs["appendix"]:
-        add_fig(j)
-    doc.heading("Results per case", label="sec-app-tables")
-    contents.append({"kind": "section", "name": "appendix-tables", "title": "Results per case"})
-    doc.para(
-        "Every run of each case (errors in mm, times in s). The full tables, all columns, "
-        "are tables/tracking.csv and tables/effort.csv beside this report."
+    for j in pages.figs["paper"]:
+        pages.figure(j)
+
+
+def _numbers(pages: _Pages) -> None:
+    """4. Our results beside the paper's printed numbers, when any sit beside them."""
+    h, rows, notes = paper_rows(pages.ctx)
+    if not rows:
+        return
+    pages.section(
+        "Beside the paper's printed numbers", "sec-numbers", "numbers",
+        listed="Beside the paper's numbers",
+    )  # fmt: skip
+    pages.table(
+        h,
+        rows,
+        "Our results beside the paper's printed numbers.",
+        "tab-paper",
+        size="7pt",
+        notes=notes,
     )
-    by_panel: dict[str, list] = {}
-    for r in ctx.rows:
-        by_panel.setdefault(_panel_key(r, ctx.roles), []).append(r)
-    for pname, prows in by_panel.items():
-        h, rows = panel_results_table(ctx, pname, prows)
-        add_table(h, rows, f"Results, {_title(pname)}.", f"tab-results-{_slug(pname)}", size="7pt")
-    doc.heading("Resolved configuration", label="sec-app-config")
-    contents.append({"kind": "section", "name": "config", "title": "Resolved configuration"})
-    doc.raw_block(
-        yaml.dump(cfg, Dumper=_NoAliases, sort_keys=False, default_flow_style=None, width=100)
-        if cfg
-        else "(no config.resolved.yaml in the results folder)"
-    )
-    return doc, contents
-
-
-class _NoAliases(yaml.SafeDumper):
-    """YAML without anchors and aliases (``*id001``): each value written where it applies."""
-
-    def ignore_aliases(self, data) -> bool:
-        return True

@@ -55,12 +55,13 @@ from study.core.resultsio import ResultsError, read_manifest, read_resolved_conf
 
 from . import claims as C  # noqa: E402
 from . import tables as T  # noqa: E402, F401  (re-exported)
+from .appendix import panel_results_table  # noqa: E402, F401
 from .document import atomic_write, compile_pdf  # noqa: E402
 from .draw import _draw, _draw_all, figure_of  # noqa: E402, F401  (re-exported)
 from .errors import ReportError  # noqa: E402
 from .jobs import COMPARE_LABELS, MAX_PANELS, FigJob, _lab, _rid, _slug, metric_label  # noqa: E402, F401
 from .outputs import write_outputs  # noqa: E402
-from .pages import _Context, _document, panel_results_table  # noqa: E402, F401
+from .pages import _Context, _document  # noqa: E402
 from .panels import (  # noqa: E402, F401  (re-exported: the tests read them here)
     _all_panels,
     _glance_columns,
