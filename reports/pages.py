@@ -1,0 +1,263 @@
+"""The report's document: its sections in order (verdict, setup, results at a glance,
+paper-style figures, the paper's numbers, the appendix) for ``report.pdf``
+(:class:`reports.document.Document`), from a :class:`_Context` of everything the report knows.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from .appendix import appendix
+from .document import Document
+from .jobs import FigJob
+from .setup import CASE_WIDTHS, case_table, controller_table, sweep_lines, verdict_table
+from .studyfacts import (
+    is_paper_study,
+)
+
+
+@dataclass
+class _Context:
+    name: str
+    config: dict
+    manifest: dict
+    rows: list
+    roles: dict
+    claims: list
+    figs: list[FigJob]
+    tables: list
+    notes: list[str]
+    sentences: list[str]
+    band: float
+    err_col: str | None
+    settle_col: str | None
+    failed: set
+    formats: tuple = ("svg",)
+    #: Which grid points the per-point figures show, and why (a grid with too many points).
+    glance_note: str = ""
+
+
+def _meta_lines(ctx: _Context) -> list[str]:
+    m = ctx.manifest
+    stamp = m.get("ended") or m.get("finished") or ""
+    lines = [
+        f"Study {ctx.name}: {len(ctx.rows)} runs"
+        + (f", results of {stamp}" if stamp else "")
+        + f"; report made {time.strftime('%Y-%m-%d %H:%M')}"
+    ]
+    git = m.get("git") or {}
+    if git.get("commit"):
+        lines.append(
+            f"code: commit {str(git['commit'])[:12]}"
+            + (" (with uncommitted changes)" if git.get("dirty") else "")
+        )
+    counts: dict[str, int] = {}
+    sk = ctx.roles["status"]
+    for r in ctx.rows:
+        counts[str(r.get(sk) or "ok") if sk else "ok"] = (
+            counts.get(str(r.get(sk) or "ok") if sk else "ok", 0) + 1
+        )
+    lines.append("runs: " + ", ".join(f"{n} {s}" for s, n in sorted(counts.items())))
+    return lines
+
+
+def paper_rows(ctx: _Context) -> tuple[list[str], list[list[str]], list[str]]:
+    tab = next(t for s, t in ctx.tables if s == "paper")
+    ours = tab.headers.index("ours")
+    if not any(r[ours] is not None for r in tab.rows):
+        # Nothing of ours sits beside a printed number (another study than the paper's
+        # scenarios): a table of "not comparable" lines would only be noise; leave it out.
+        return tab.headers, [], tab.notes
+    return tab.headers, [[tab.cell(v) for v in r] for r in tab.rows], tab.notes
+
+
+class _Pages:
+    """The document being written and its table of contents (``contents.json``), with the
+    figures of each section that were drawn."""
+
+    def __init__(self, ctx: _Context):
+        self.ctx = ctx
+        self.doc = Document(
+            title=f"Study {ctx.name}",
+            subtitle=str(ctx.config.get("description") or ""),
+            meta=_meta_lines(ctx),
+        )
+        self.contents: list[dict] = []
+        self.figs = {
+            s: [j for j in ctx.figs if j.section == s and j.number not in ctx.failed]
+            for s in ("glance", "paper", "appendix")
+        }
+
+    def section(self, title: str, label: str, name: str, listed: str | None = None) -> None:
+        """A heading, and its entry in the contents (``listed``: the entry's title there)."""
+        self.doc.heading(title, label=label)
+        self.contents.append({"kind": "section", "name": name, "title": listed or title})
+
+    def figure(self, j: FigJob) -> None:
+        doc = self.doc
+        if j.lead:  # what the figure shows, in numbers, before it
+            doc.para(doc.ref(f"fig-{j.name}"), f" shows {j.lead_what}:", raw=[True, False])
+            doc.bullets(j.lead)
+        width = f"{min(j.width, 6.7):.2f}in" if j.width else "100%"
+        doc.figure(f"figures/{j.name}.svg", j.caption, f"fig-{j.name}", width=width)
+        self.contents.append(
+            {
+                "kind": "figure",
+                "name": j.name,
+                "title": j.caption,
+                "file": f"figures/{j.name}.svg",
+                "files": [f"figures/{j.name}.{fmt}" for fmt in self.ctx.formats],
+            }
+        )
+
+    def table(self, headers, rows, caption, name, **kw) -> None:
+        self.doc.table(headers, rows, caption, name, **kw)
+        self.contents.append({"kind": "table", "name": name, "title": caption})
+
+
+def _document(ctx: _Context) -> tuple[Document, list[dict]]:
+    """The report's document and its contents, section by section."""
+    pages = _Pages(ctx)
+    for write in (_verdict, _setup, _glance, _paper, _numbers, appendix):
+        write(pages)
+    return pages.doc, pages.contents
+
+
+#: What the verdict's first paragraph says of how claims are counted.
+_VERDICT_RULES = (
+    "The claims this study states, evaluated per case and per setting from "
+    "summary.csv; margins are signed so that a positive margin favours the claim, "
+    "and margins within the claim's margin of practical equivalence count as ties. A "
+    "run that failed (diverged, hit the floor, a fault) loses its comparisons; a "
+    "comparison is missing when a run it needs is absent; it is not applicable, and "
+    "not counted, "
+    "when the study gives the controller no run of its own in that case (its run "
+    "there is another case's: the case changes nothing it sees). The figures of "
+)
+
+
+def _verdict(pages: _Pages) -> None:
+    """1. The verdict of the claims (or, without claims, the study in brief)."""
+    ctx, doc = pages.ctx, pages.doc
+    pages.section("Verdict", "sec-verdict", "verdict")
+    if ctx.claims:
+        h, rows = verdict_table(ctx.claims)
+        doc.para(
+            _VERDICT_RULES,
+            doc.ref("sec-glance"),
+            " show the numbers behind it.",
+            raw=[False, True, False],
+        )
+        pages.table(
+            h,
+            rows,
+            "Verdict of the study's claims.",
+            "tab-verdict",
+            widths=["1.3fr", "0.7fr", "2fr", "2fr", "1.1fr"],
+            size="7.5pt",
+        )
+    else:
+        doc.para(
+            "This study states no claims (a claims: section in the study file lists "
+            "the comparisons the report should evaluate first). In brief:"
+        )
+        doc.bullets(ctx.sentences[:8])
+    if ctx.notes:
+        doc.bullets(ctx.notes)
+
+
+def _setup(pages: _Pages) -> None:
+    """2. The setup: the cases, the controllers and what is swept on top of the cases."""
+    cfg, doc = pages.ctx.config, pages.doc
+    pages.section("Setup", "sec-setup", "setup")
+    h, rows = case_table(cfg)
+    doc.para(
+        "Every run is the scenario with one controller and one case; the cases differ as in ",
+        doc.ref("tab-cases"),
+        ", the controllers as in ",
+        doc.ref("tab-controllers"),
+        "."
+        + (
+            " Headroom: the box's upper bound on the last DOF minus the weight m g."
+            if "headroom (N)" in h
+            else ""
+        ),
+        raw=[False, True, False, True, False],
+    )
+    pages.table(
+        h,
+        rows,
+        "Cases (the long values are named by the case label from here on).",
+        "tab-cases",
+        widths=CASE_WIDTHS,
+        size="7pt",
+    )
+    h, rows = controller_table(cfg)
+    pages.table(
+        h,
+        rows,
+        "Controllers and the parameters the study sets (the rest are defaults).",
+        "tab-controllers",
+        widths={"parameters set by the study": "4fr"},
+        size="7.5pt",
+    )
+    sl = sweep_lines(cfg)
+    if sl:
+        doc.para("Swept on top of the cases:")
+        doc.bullets(sl)
+
+
+def _glance(pages: _Pages) -> None:
+    """3. The results at a glance: the summary figures."""
+    ctx, figs = pages.ctx, pages.figs["glance"]
+    pages.section("Results at a glance", "sec-glance", "glance")
+    if figs:
+        heat = any(j.kind == "heatmap" for j in figs)
+        pages.doc.para(
+            (
+                "First the main metric over the whole grid of the sweep, a heat map; then "
+                if heat
+                else ""
+            )  # fmt: skip
+            + ("one figure per grid point shown" if heat else "One figure per case")
+            + ": each controller's worst error and the time after which "
+            "it stays back within the band, with the differences to the reference "
+            "controller printed beside each dot; then each swept setting against the "
+            "reference." + (f" {ctx.glance_note}" if ctx.glance_note else "")
+        )
+    for j in figs:
+        pages.figure(j)
+
+
+def _paper(pages: _Pages) -> None:
+    """The paper-style figures (trajectories and tensions, outside the paper's study)."""
+    paper = is_paper_study(pages.ctx.config)
+    title = "Paper-style figures" if paper else "Trajectories and tensions"
+    pages.section(title, "sec-paper", "paper")
+    pages.doc.para(
+        ("The analogues of the paper's Figs. 13-15: per" if paper else "Per")
+        + " case the trajectories and errors of the reference controller and the first "
+        "others, and their cable tensions."
+    )
+    for j in pages.figs["paper"]:
+        pages.figure(j)
+
+
+def _numbers(pages: _Pages) -> None:
+    """4. Our results beside the paper's printed numbers, when any sit beside them."""
+    h, rows, notes = paper_rows(pages.ctx)
+    if not rows:
+        return
+    pages.section(
+        "Beside the paper's printed numbers", "sec-numbers", "numbers",
+        listed="Beside the paper's numbers",
+    )  # fmt: skip
+    pages.table(
+        h,
+        rows,
+        "Our results beside the paper's printed numbers.",
+        "tab-paper",
+        size="7pt",
+        notes=notes,
+    )
