@@ -745,40 +745,30 @@ def _write_format3(rec: Record, path: Path) -> Path:
     return path
 
 
+#: The old-format fixtures of tests/data, written by that format's code
+#: (tests/data/make_fixtures.py), each beside its arrays as plain members: the truth.
+OLD_FIXTURES = {4: "{name}.v4.arrays.npz", 3: "{name}.arrays.npz"}
+
+
+@pytest.mark.parametrize("fmt", sorted(OLD_FIXTURES))
 @pytest.mark.parametrize("name", ["envelope_one_cable", "pd_two_cable_noise"])
-def test_format_4_files_of_the_old_writer_load(name):
-    # tests/data/*.v4.npz were written by the format-4 code (tests/data/make_format4.py),
-    # beside the same records' arrays as plain members (*.v4.arrays.npz): the truth.
-    rec = Record.load(DATA / f"{name}.v4.npz")
-    with np.load(DATA / f"{name}.v4.arrays.npz") as plain:
+def test_old_format_files_of_the_old_writers_load(name, fmt):
+    path = DATA / f"{name}.v{fmt}.npz"
+    rec = Record.load(path)
+    with np.load(DATA / OLD_FIXTURES[fmt].format(name=name)) as plain:
         truth = {k: plain[k] for k in plain.files}
     assert list(rec.arrays) == [k for k in truth if not k.startswith("_")]
     for k, a in rec.arrays.items():
         assert (a.dtype, a.shape) == (truth[k].dtype, truth[k].shape), k
         assert a.tobytes() == truth[k].tobytes(), k
     assert rec.status == str(truth["_status"]) and rec.meta == json.loads(str(truth["_meta"]))
-    assert Record.read_meta(DATA / f"{name}.v4.npz") == rec.meta
-    with np.load(DATA / f"{name}.v4.npz") as data:
-        assert int(data["_format"]) == 4 and "_block0" in data.files  # the blocks were used
-        rules = json.loads(recordio.text_of(data["_layout"]))["rules"]
-    assert {next(iter(r)) for r in rules.values()} >= {"const", "arange", "every"}
-
-
-@pytest.mark.parametrize("name", ["envelope_one_cable", "pd_two_cable_noise"])
-def test_format_3_files_of_the_old_writer_load(name):
-    # tests/data/*.v3.npz were written by the format-3 code (tests/data/make_format3.py),
-    # beside the same records' arrays as plain members (*.arrays.npz): the truth.
-    rec = Record.load(DATA / f"{name}.v3.npz")
-    with np.load(DATA / f"{name}.arrays.npz") as plain:
-        truth = {k: plain[k] for k in plain.files}
-    assert list(rec.arrays) == [k for k in truth if not k.startswith("_")]
-    for k, a in rec.arrays.items():
-        assert (a.dtype, a.shape) == (truth[k].dtype, truth[k].shape), k
-        assert a.tobytes() == truth[k].tobytes(), k
-    assert rec.status == str(truth["_status"]) and rec.meta == json.loads(str(truth["_meta"]))
-    assert Record.read_meta(DATA / f"{name}.v3.npz") == rec.meta
-    with np.load(DATA / f"{name}.v3.npz") as data:
-        assert int(data["_format"]) == 3 and "_layout" in data.files  # the rules were used
+    assert Record.read_meta(path) == rec.meta
+    with np.load(path) as data:
+        assert int(data["_format"]) == fmt and "_layout" in data.files  # the rules were used
+        if fmt == 4:
+            assert "_block0" in data.files  # the blocks were used
+            rules = json.loads(recordio.text_of(data["_layout"]))["rules"]
+            assert {next(iter(r)) for r in rules.values()} >= {"const", "arange", "every"}
 
 
 def test_format_2_files_still_load(tmp_path):

@@ -1,8 +1,9 @@
-"""Write the format-4 records of tests/data with the format-4 code (commit c30a9fe), each beside
-its arrays as a plain ``np.savez_compressed`` file (the truth the format-4 file must load as).
+"""Write the old-format records of tests/data with the code of that format, each beside its
+arrays as a plain ``np.savez_compressed`` file (the truth the old file must load as).
 
-The runs are those of ``make_format3.py`` (a held, every-th and labelled record). Run from a
-checkout of that commit: ``PYTHONPATH=. python tests/data/make_format4.py OUT``.
+Run from a checkout of the format's last commit (format 3: 0ee8ced; format 4: c30a9fe):
+``PYTHONPATH=. python tests/data/make_fixtures.py OUT``. It writes
+``<name>.v<FORMAT>.npz`` and its arrays for two runs: a held, every-th and labelled record.
 """
 
 import json
@@ -17,7 +18,7 @@ from plants import BoxLimit, Constant, Limits, Quintic, one_cable, two_cable
 from study.core.record import FORMAT, Record, json_default
 from study.loop import simulate
 
-assert FORMAT == 4, "run with the format-4 code"
+assert FORMAT in (3, 4), "run with the code of the format the fixtures keep"
 out = Path(sys.argv[1])
 out.mkdir(parents=True, exist_ok=True)
 env = simulate(
@@ -38,17 +39,20 @@ two = simulate(
     period=0.002,
 )
 two.arrays["ctrl_status"][::7] = "fallback"  # statuses as labels
+# Format 3's truth files were named <name>.arrays.npz, format 4's <name>.v4.arrays.npz.
+arrays_name = "{name}.arrays.npz" if FORMAT == 3 else "{name}.v4.arrays.npz"
 for name, rec in (("envelope_one_cable", env), ("pd_two_cable_noise", two)):
-    rec.save(out / f"{name}.v4.npz")
+    path = out / f"{name}.v{FORMAT}.npz"
+    rec.save(path)
     np.savez_compressed(
-        out / f"{name}.v4.arrays.npz",
+        out / arrays_name.format(name=name),
         **rec.arrays,
         _status=np.array(rec.status),
         _message=np.array(rec.message),
         _meta=np.array(json.dumps(rec.meta, default=json_default)),
     )
-    back = Record.load(out / f"{name}.v4.npz")
+    back = Record.load(path)
     for k in rec.arrays:
         assert back.arrays[k].tobytes() == rec.arrays[k].tobytes(), k
-    with np.load(out / f"{name}.v4.npz") as data:
-        print(name, json.loads(data["_layout"][()])["rules"])
+    with np.load(path) as data:
+        print(name, json.loads(str(data["_layout"][()]))["rules"])
