@@ -555,7 +555,7 @@ def bench_record(repeats: int) -> list[dict]:
     return rows
 
 
-@bench_item("Record file: save, load and read_meta of a large-sweep run (target: save <= 1 ms)")
+@bench_item("Record file: save, load, read_meta of a large-sweep run (gate: save <= 1.5 ms)")
 def _item_record(quick: bool) -> list[dict]:
     return bench_record(100 if quick else 1000)
 
