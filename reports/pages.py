@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 from .appendix import appendix
 from .document import Document
+from .factors import factor_section
 from .jobs import FigJob
 from .setup import CASE_WIDTHS, case_table, controller_table, sweep_lines, verdict_table
 from .studyfacts import (
@@ -206,6 +207,8 @@ def _setup(pages: _Pages) -> None:
     if sl:
         doc.para("Swept on top of the cases:")
         doc.bullets(sl)
+    # The factor table (issue 24 item 2): after the verdict, once the cases are defined.
+    factor_section(pages)
 
 
 def _glance(pages: _Pages) -> None:
