@@ -65,8 +65,8 @@ class FactorRow:
     changes: dict[str, list[float]] = field(default_factory=dict)
     #: metric -> per pair, whether ``|b - a|`` is within the claim's margin
     within: dict[str, list[bool]] = field(default_factory=dict)
-    #: metric -> the labels of level b's and level a's runs that failed
-    failed: dict[str, list[str]] = field(default_factory=dict)
+    #: metric -> (label, case) of the runs that failed
+    failed: dict[str, list[tuple[str, str]]] = field(default_factory=dict)
 
 
 # ---------------------------------------------------------------------------- the pairs
@@ -204,7 +204,7 @@ def factor_rows(
             fr.changes.setdefault(claim.metric, []).append(d)
             ok = math.isfinite(d) and abs(d) <= claim.tie_margin(va, vb)
             fr.within.setdefault(claim.metric, []).append(ok)
-            bad = [f"{lab} ({c})" for (c, lab), r in ((p.a, ra), (p.b, rb)) if not _ok(r)]
+            bad = [(lab, c) for (c, lab), r in ((p.a, ra), (p.b, rb)) if not _ok(r)]
             fr.failed.setdefault(claim.metric, []).extend(bad)
     order = {f: i for i, f in enumerate(FACTORS)}
     return sorted(out.values(), key=lambda r: order.get(r.factor, len(order)))
@@ -215,6 +215,8 @@ def _case_levels(factor: str) -> str:
 
 
 def _signed(v: float, unit: str) -> str:
+    if v == 0:
+        return "0 mm" if unit == "m" else f"0 {unit}".strip()
     if math.isinf(v):
         return "+never" if v > 0 else "-never"
     if unit == "m":
@@ -240,7 +242,11 @@ def change_text(fr: FactorRow, metric: str) -> str:
     failed = fr.failed.get(metric, [])
     if failed:
         n = sum(1 for d in ds if math.isnan(d))
-        parts.append(f"{n} failed: " + ", ".join(dict.fromkeys(failed)))
+        by: dict[str, list[str]] = {}
+        for lab, case in failed:
+            by.setdefault(lab, []).append(case)
+        who = "; ".join(f"{lab} in {', '.join(dict.fromkeys(cs))}" for lab, cs in by.items())
+        parts.append(f"{n} pair{'s' if n != 1 else ''} failed ({who})")
     return "; ".join(parts) or "–"
 
 

@@ -101,7 +101,7 @@ def test_table_text_and_shape():
     assert preview[4] == "+3 mm (+2 mm to +4 mm); 0 of 3 within the margin"
     assert "1 never back" in preview[5]
     rate = next(r for r in body if r[0] == "rate")
-    assert "2 failed: ENV 10 ms (A), ENV 10 ms (B)" in rate[4]
+    assert "2 pairs failed (ENV 10 ms in A, B)" in rate[4]
     assert any("Tuning" in n and "left out" in n for n in notes)
 
 
