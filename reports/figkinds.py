@@ -57,7 +57,13 @@ def _records(payload: dict, load: Loader) -> dict[str, Record]:
 def _glance(payload: dict, palette: Palette, load: Loader):
     from . import glance as G
 
-    return G.plot_glance(payload["runs"], payload["metrics"], payload["reference"], palette=palette)
+    return G.plot_glance(
+        payload["runs"],
+        payload["metrics"],
+        payload["reference"],
+        palette=palette,
+        margins=payload.get("margins"),
+    )
 
 
 @figure_kind("sweep")

@@ -32,6 +32,18 @@ __all__ = ["plot_glance", "plot_headroom_map", "plot_trend", "GlanceMetric"]
 GlanceMetric = tuple[str, str, float, str]
 
 _WIN, _LOSE = "#0072B2", "#D55E00"  # reference better / worse (Okabe-Ito blue, vermillion)
+#: A difference within the claim's margin: "equal within the margin".
+TIE_GREY = "#777777"
+
+
+def _margin_parts(col: str, margins: Mapping[str, Sequence[float]] | None) -> tuple[float, float]:
+    """(abs, rel) of a column's margin, summary units; default the resolution and 1 %."""
+    if margins and col in margins:
+        a, r = margins[col]
+        return float(a), float(r)
+    from study.core.resolution import resolution_of
+
+    return resolution_of(col).resolution, 0.01
 
 
 def _plain(ax, axis: str = "x") -> None:
@@ -58,8 +70,13 @@ def plot_glance(
     *,
     palette: Palette | None = None,
     title: str | None = None,
+    margins: Mapping[str, Sequence[float]] | None = None,
 ) -> Figure:
     """A dot chart per metric: one row per controller, the reference highlighted.
+
+    A difference to the reference within the margin of practical equivalence reads "equal
+    within the margin" (grey), never "better"; the axis spans at least 2 margins beyond the
+    data, so that such a difference is never zoomed into a result.
 
     Parameters
     ----------
@@ -70,6 +87,10 @@ def plot_glance(
         within the band) is drawn as an open marker at the right edge, labelled "never".
     reference : str
         The label every difference is taken against (drawn first, in bold).
+    margins : mapping column -> (abs, rel), optional
+        The margin of a column's differences, in the summary's unit, as a claim on it has
+        (``ClaimSpec.margin_parts``): ``max(abs, rel * max(|a|, |b|))``. Default (a column
+        not listed): the metric's resolution (:mod:`study.core.resolution`) and 1 %.
     """
     palette = palette or Palette()
     labels = [lab for lab, _ in runs]
@@ -88,9 +109,16 @@ def plot_glance(
             ref_v = next(
                 (v for (lab, _), v in zip(runs, vals, strict=True) if lab == reference), math.nan
             )
+            m_abs, m_rel = _margin_parts(col, margins)
             finite = vals[np.isfinite(vals)]
             lo, hi = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
+            big = float(np.abs(finite).max()) if finite.size else 0.0
+            floor = max(m_abs * scale, m_rel * big)  # the largest margin of this panel
             span = hi - lo if hi > lo else max(abs(hi), 1.0) * 0.05
+            # Never zoom a difference within the margin into a result: at least one margin
+            # beyond the data on each side (2 margins over the axis around the data).
+            lo, hi = lo - floor, hi + floor
+            span = max(span, hi - lo)
             # Room on the right for the difference labels and the "never" markers.
             x0, x1 = lo - 0.08 * span, hi + 0.55 * span
             never_x = hi + 0.12 * span
@@ -108,9 +136,9 @@ def plot_glance(
                 if is_ref or not math.isfinite(ref_v):
                     continue
                 d = v - ref_v
-                # Below 0.1 µm (or 0.1 ms) a difference is rounding, not a result.
-                if abs(d) < 1e-4 or abs(d) <= 1e-9 * abs(ref_v):
-                    txt, col_t = "same", "#555555"
+                within = max(m_abs * scale, m_rel * max(abs(v), abs(ref_v)))
+                if abs(d) <= within:  # inside the margin of practical equivalence: a tie
+                    txt, col_t = "equal within the margin", TIE_GREY
                 else:
                     txt, col_t = _diff_text(d, unit), (_WIN if d > 0 else _LOSE)
                 ax.text(

@@ -101,7 +101,8 @@ def _plan(
                     f"{_title(pname)}: every controller's {shown[0][1].split(' (')[0]}"
                     + (f" and {shown[1][1].split(' (')[0]}" if len(shown) > 1 else "")
                     + f", against {ref} (dashed line; the differences to it are printed, blue "
-                    f"where {ref} is better)."
+                    f"where {ref} is better, grey where the difference is within the claim's "
+                    "margin: equal within the margin)."
                     + (
                         f" Return time: from when |e| stays within the {words} band; open "
                         "marker: never back."
@@ -121,6 +122,7 @@ def _plan(
                         "runs": [(lab, dict(labels[lab])) for lab in order],
                         "metrics": metrics,
                         "reference": ref,
+                        "margins": _claim_margins(claims),
                     },
                 )
             )
@@ -316,3 +318,14 @@ def _unfinished(labels: Mapping[str, Mapping], roles) -> str:
         + "; ".join(f"{', '.join(labs)} ({s})" for s, labs in bad.items())
         + ", drawn with what they measured until they stopped."
     )
+
+
+def _claim_margins(claims) -> dict[str, tuple[float, float]]:
+    """metric -> (abs, rel) of the first claim on it: the margin the glance figures grey
+    ("equal within the margin") and keep their axes wider than (reports.glance)."""
+    out: dict[str, tuple[float, float]] = {}
+    for res in claims:
+        c = res.claim
+        if c.metric and c.metric not in out:
+            out[c.metric] = tuple(c.margin_parts())
+    return out
