@@ -150,6 +150,8 @@ def plot_glance(
                     color=col_t,
                 )
             ax.set_xlim(x0, x1)
+            if hi - lo - 2 * floor < 0.25 * (x1 - x0):  # widened by the margin: declared
+                ax._min_span = {"x": x1 - x0}
             ax.set_xlabel(xlabel)
             _plain(ax)
             ax.grid(axis="y", color="#EEEEEE", lw=0.5)
