@@ -59,7 +59,7 @@ def panel_results_table(ctx: _Context, pname: str, prows: list) -> tuple[list, l
         for c in cols:
             v = _f(r.get(c))
             v *= 1e3 if c == "solve_median" else display_unit(c)[1]
-            cells.append(cell_text(c, v, cells[2]))
+            cells.append(cell_text(c, v, cells[2], row=r))
         out.append(cells)
     return headers, out
 

@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from . import claims as C
-from .applies import applies_to
+from .applies import applies_to, does_not_apply
 
 #: Panels (rig x case x grid point) drawn at most; the rest are listed as left out.
 MAX_PANELS = 8
@@ -142,6 +142,6 @@ def _na_note(rows, col: str) -> str:
     need = applies_to(col)
     if need is None:
         return ""
-    has = {str(r.get("label")) for r in rows if not math.isnan(_f(r.get(col)))}
+    has = {str(r.get("label")) for r in rows if not does_not_apply(col, r)}
     na = [lab for lab in dict.fromkeys(str(r.get("label")) for r in rows) if lab not in has]
     return f" n/a (no line) for {', '.join(na)}: the metric needs {need}." if na else ""

@@ -78,7 +78,7 @@ def test_limit_time_and_recovery_against_an_exponential():
     "case, expected",
     [
         ("never binds", np.nan),
-        ("binds to the end", np.nan),
+        ("binds to the end", 0.0),  # back by the end of the run, which releases it
         ("never recovers", np.nan),
         ("already inside", 0.0),
     ],
@@ -96,6 +96,52 @@ def test_recovery_edge_cases(case, expected):
         e[:] = 0.001
     got = run_metrics(record(e, active=active))["recovery_z"]
     assert (np.isnan(got) and np.isnan(expected)) or got == expected
+
+
+def test_recovery_is_the_return_for_good_after_the_last_release():
+    """By hand, on a 1 ms grid of 1 s: the limit binds on [0.1, 0.2) and [0.5, 0.6) s."""
+    t = np.arange(1000) * DT
+    active = ((t >= 0.1) & (t < 0.2)) | ((t >= 0.5) & (t < 0.6))
+    # Out of the 10 mm band until 0.7 s (back 0.1 s after the last release at 0.6 s), and
+    # briefly back in between: the return for good counts, not the first return.
+    e = np.where(t < 0.7, 0.05, 0.0)
+    e[(t >= 0.3) & (t < 0.4)] = 0.0
+    m = run_metrics(record(e, active=active), band=0.01)
+    assert m["settle_z"] == pytest.approx(0.7, abs=1e-9)
+    assert m["recovery_z"] == pytest.approx(0.1, abs=1e-9)
+    # Back for good at 0.45 s, before the last release (0.6 s): recovered, 0 (not "never").
+    e2 = np.where(t < 0.45, 0.05, 0.0)
+    m2 = run_metrics(record(e2, active=active), band=0.01)
+    assert m2["settle_z"] == pytest.approx(0.45, abs=1e-9) and m2["recovery_z"] == 0.0
+    # Out again after the release and back at 0.9 s: 0.3 s.
+    e3 = e2.copy()
+    e3[(t >= 0.65) & (t < 0.9)] = 0.02
+    assert run_metrics(record(e3, active=active), band=0.01)["recovery_z"] == pytest.approx(0.3)
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_recovery_is_finite_whenever_the_limit_bound_and_the_error_is_back(seed):
+    """Hand-made records of random bindings and errors: ``recovery`` is NaN exactly when the
+    error is not back (``settle`` NaN) or the limit never binds, never else; and it is the
+    part of ``settle`` after the last release."""
+    rng = np.random.default_rng(seed)
+    K = int(rng.integers(20, 600))
+    t = np.arange(K) * DT
+    active = np.repeat(rng.random(K // 10 + 1) < rng.uniform(0.0, 0.5), 10)[:K]
+    e = np.repeat(rng.normal(0, 0.02, K // 7 + 1), 7)[:K]
+    if rng.random() < 0.5:
+        e[int(rng.integers(0, K)) :] = 0.0  # back for good somewhere
+    m = run_metrics(record(e, active=active), band=0.01)
+    settle, rec = m["settle_z"], m["recovery_z"]
+    if not active.any():
+        assert np.isnan(rec), seed
+    elif np.isnan(settle):
+        assert np.isnan(rec), seed
+    else:
+        assert np.isfinite(rec), (seed, settle)
+        last = int(np.flatnonzero(active)[-1]) + 1
+        release = t[last] if last < K else K * DT
+        assert rec == pytest.approx(max(0.0, settle - release), abs=1e-12), seed
 
 
 def test_tension_effort_envelope_and_solve_time():

@@ -16,22 +16,28 @@ from study.runs import metrics as M
 
 
 def _recovery_loop(err, active, band, dt):
-    """The recovery metric step by step (the definition in study.runs.metrics' table)."""
-    releases = np.flatnonzero(active[:-1] & ~active[1:]) + 1
-    if releases.size == 0 or active[-1]:
+    """The recovery metric step by step (the definition in study.runs.metrics' table): walk
+    the steps, remembering the last release of the limit and the last step outside the band;
+    the return for good is the end of that step, the recovery what of it lies after the
+    release."""
+    K = len(err)
+    bound, release, last_out = False, None, None
+    for k in range(K):
+        if active[k]:
+            bound = True
+            release = None  # binding again: the release still to come
+        elif bound and release is None:
+            release = k * dt  # the first free step after a binding
+        if abs(err[k]) > band:
+            last_out = k
+    if not bound:
         return float("nan")
-    onsets = np.flatnonzero(~active[:-1] & active[1:]) + 1
-    inside = np.abs(err) <= band
-    worst = 0.0
-    for r in releases:
-        hit = np.flatnonzero(inside[r:])
-        if hit.size == 0:
-            return float("nan")
-        h = r + hit[0]
-        if np.any((onsets > r) & (onsets <= h)):
-            continue
-        worst = max(worst, hit[0] * dt)
-    return float(worst)
+    if release is None:  # binds to the end: released when the run ends
+        release = K * dt
+    if last_out == K - 1:
+        return float("nan")  # outside at the end: not back
+    settle = 0.0 if last_out is None else last_out * dt + dt  # the end of that step
+    return float(settle - release) if settle > release else 0.0
 
 
 def _same(a: float, b: float) -> bool:
@@ -59,6 +65,8 @@ def test_recovery_edge_cases():
         (np.array([0, 0, 1, 1, 0.0]), np.array([1, 0, 0, 1, 0], bool)),  # rebinds first
         (np.array([1, 1, 0, 0, 0.0]), np.array([1, 0, 0, 0, 0], bool)),  # returns after 1
         (np.zeros(4), np.array([1, 1, 1, 1], bool)),  # binds to the end
+        (np.array([0, 1, 1, 1, 0.0]), np.array([1, 0, 0, 0, 0], bool)),  # back after 3 steps
+        (np.array([1, 0, 0, 0, 0.0]), np.array([0, 0, 1, 0, 0], bool)),  # back before release
     ]
     for err, active in cases:
         assert _same(M._recovery(err, active, 0.5, dt), _recovery_loop(err, active, 0.5, dt))

@@ -74,6 +74,7 @@ APPLIES = {
     "drive": "a drive (winches and elastic cables)",
     "box": "a force box",
     "tension": "tension limits",
+    "limit": "a limit that binds (limit time > 0)",
 }
 
 # A position's unit read about an angle DOF: the number stays (a 1 m lever arm).
@@ -156,7 +157,8 @@ METRICS: tuple[MetricSpec, ...] = (
     _spec("max_err_<d>", _M, 1e-4, "max |e_{c}|", header="max |e|", axis="max |e_{c}|"),
     _spec("rms_err_<d>", _M, 1e-4, "RMS e_{c}", header="RMS e", axis="rms e_{c}"),
     _spec("iae_<d>", "m s", 1e-4, "IAE of e_{c}", axis="IAE {c}"),
-    _spec("recovery_<d>", _S, 0.01, "recovery time, {c}", header="recovery"),
+    _spec("recovery_<d>", _S, 0.01, "last release of the limit to back in band for good, {c}",
+          header="recovery", applies="limit"),
     _spec("settle_<d>", _S, 0.01, "back in band for good, {c}", header="settled at",
           axis="back within the band, {c}"),
     _spec("limit_time_<d>", _S, 0.01, "time at the limit, {c}", header="at limit"),

@@ -14,13 +14,15 @@ rms_err_<d>          root mean square of x - xd over the plant steps
 iae_<d>              integral of |x - xd| dt (rectangle rule on the plant grid)
 limit_time_<d>       time with the limit binding on DOF d (``limit_active[:, d]``)
 limit_time           time with the limit binding on any DOF
-recovery_<d>         worst time, over the instants the limit stops binding (on any
-                     DOF), until |x_d - xd_d| is first within the DOF's band again
-                     (``band``, m, for a position; ``band_angle``, rad, for an angle of
-                     a rigid platform, :mod:`study.core.bands`) (a release
-                     followed by a new binding before that return is superseded by the
-                     next release); 0 if it already is; NaN if the limit never binds, or
-                     binds until the end, or the error does not return before the end
+recovery_<d>         the time from the last release of the limit (on any DOF: the first
+                     free step after its last binding step, or the end of the run if it
+                     binds to the end) to the return for good, ``settle_<d>``:
+                     ``max(0, settle_<d> - t_last_release)``; 0 if the error is back (or
+                     never left the band) by then; NaN if it is not back at the end
+                     (``settle_<d>`` NaN), and NaN if the limit never binds (the metric
+                     does not apply: the report shows n/a, :mod:`reports.applies`). It is
+                     finite whenever the limit bound and the error is back: never "never"
+                     for a controller that returned
 settle_<d>           when |x_d - xd_d| is back within its band for good: the end of the
                      last plant step it is outside (0 if never outside; NaN if it is
                      outside at the end). Needs no notion of "the limit binds", so it
@@ -131,23 +133,23 @@ def intervals(mask: np.ndarray, t: np.ndarray, dt: float) -> list[tuple[float, f
     return [(float(t[s]), float(t[e - 1] + dt)) for s, e in zip(starts, ends, strict=True)]
 
 
-def _recovery(err: np.ndarray, active: np.ndarray, band: float, dt: float) -> float:
-    """Worst time from a release of the limit to |err| <= band; see the module table."""
-    releases = np.flatnonzero(active[:-1] & ~active[1:]) + 1  # first free step after binding
-    if releases.size == 0 or active[-1]:
+def _recovery(
+    err: np.ndarray, active: np.ndarray, band: float, dt: float, t: np.ndarray | None = None
+) -> float:
+    """Time from the last release of the limit to the return for good; see the module table.
+
+    ``t`` is the plant grid (default ``k dt``); the release is timed on it as ``settle`` is."""
+    if not active.any():
         return float("nan")
-    onsets = np.flatnonzero(~active[:-1] & active[1:]) + 1
-    hits = np.flatnonzero(np.abs(err) <= band)
-    # Each release's first step back within the band (the steps within it after the last
-    # release are the fewest: if it has none, neither the error returns after it).
-    at = np.searchsorted(hits, releases)
-    if at[-1] == hits.size:
+    t = np.arange(err.size) * dt if t is None else t
+    settle = _settle(np.abs(err), band, t, dt)
+    if np.isnan(settle):
         return float("nan")
-    back = hits[at]
-    # A release whose return comes after the limit bound again is superseded by the next one.
-    rebound = np.searchsorted(onsets, back, "right") > np.searchsorted(onsets, releases, "right")
-    waits = (back - releases)[~rebound]
-    return float(max(0.0, (waits * dt).max())) if waits.size else 0.0
+    # The last release: the first free step after the last binding step (the end of the run,
+    # t_end = t[-1] + dt, if the limit binds to the end).
+    k = int(np.flatnonzero(active)[-1]) + 1
+    release = float(t[k]) if k < t.size else float(t[-1] + dt)
+    return float(max(0.0, settle - release))
 
 
 def _settle(abs_err: np.ndarray, band: float, t: np.ndarray, dt: float) -> float:
@@ -249,7 +251,7 @@ def run_metrics(
     out["limit_time"] = float(any_active.sum() * dt)
     bands = dof_bands(rec.meta, len(names), band, band_angle)  # m or rad, per DOF
     for i, d in enumerate(names):
-        out[f"recovery_{d}"] = _recovery(e[:, i], any_active, bands[i], dt) if K else np.nan
+        out[f"recovery_{d}"] = _recovery(e[:, i], any_active, bands[i], dt, rec.t) if K else np.nan
     for i, d in enumerate(names):
         out[f"settle_{d}"] = _settle(abs_e[:, i], bands[i], rec.t, dt) if K else np.nan
     out["unreachable_time"] = float(np.asarray(rec.unreachable, bool).sum() * dt)
