@@ -1,5 +1,5 @@
 """What every record figure shares: reading a record's series and labels, the limit intervals
-and recovery instants, the axes helpers (spans, panel labels, ticks, limit shading, the
+and return (settle) instants, the axes helpers (spans, panel labels, ticks, limit shading, the
 envelope band) and the one legend outside the axes (:class:`_Key`).
 
 The figure rules these keep are in :mod:`reports.figures`' docstring.
@@ -150,50 +150,81 @@ def limit_intervals(
     return [(a, b - a) for a, b in out]
 
 
-def recovery_instants(
-    rec: Record, band: float = BAND, band_angle: float = BAND_ANGLE
-) -> np.ndarray:
-    """When each DOF counts as recovered, s: the instant that gives its recovery time.
+def settle_instants(rec: Record, band: float = BAND, band_angle: float = BAND_ANGLE) -> np.ndarray:
+    """When each DOF is back within its band for good, s: the metric ``settle_<d>`` of
+    :mod:`study.runs.metrics`, the one return time of every controller (the end of the last
+    plant step with ``|x_d - xd_d| > band_d``; ``band_d``: ``band``, m, for a position,
+    ``band_angle``, rad, for an angle of a rigid platform, :func:`study.core.bands.dof_bands`).
 
-    Mirrors the recovery metric of ``study.runs.metrics`` (``recovery_<d>``): over every instant
-    the limit stops binding (on any DOF), the time until ``|x_d - xd_d| <= band_d`` first holds
-    again (``band_d``: ``band``, m, for a position, ``band_angle``, rad, for an angle of a
-    rigid platform, :func:`study.core.bands.dof_bands`), a release after which the limit binds
-    again before the error is back skipped (the next release counts); the worst release sets
-    the mark, at ``release + recovery time``.
+    The recovery time ``recovery_<d>`` ends at the same instant (it is the part of it after
+    the last release of the limit), so the figures mark this one instant for every controller,
+    whether or not its limit binds.
 
     Returns
     -------
     (n_dof,) array, s
-        NaN where the metric is NaN (the limit never binds, binds until the end, or the error
-        does not come back within the band), and where it is zero: a DOF whose error was
-        inside the band at every release had nothing to recover from, so it gets no mark.
+        0 where the error never left the band (nothing to mark: the legend says "in band
+        throughout"), NaN where it is outside at the end (not back: the legend says so).
     """
-    active = np.asarray(rec.limit_active, bool).any(axis=1)
     n = rec.x.shape[1]
     out = np.full(n, np.nan)
-    if active.size < 2 or active[-1]:
+    if rec.t.size == 0:
         return out
-    releases = np.flatnonzero(active[:-1] & ~active[1:]) + 1
-    if releases.size == 0:
-        return out
-    onsets = np.flatnonzero(~active[:-1] & active[1:]) + 1
-    inside = np.abs(rec.error) <= dof_bands(rec.meta, n, band, band_angle)[None, :]
-    t = rec.t
+    dt = float((rec.meta or {}).get("dt") or (rec.t[1] - rec.t[0] if rec.t.size > 1 else 0.0))
+    outside = np.abs(rec.error) > dof_bands(rec.meta, n, band, band_angle)[None, :]
     for d in range(n):
-        worst, mark = 0.0, np.nan  # strictly longer than zero: only a DOF that left the band
-        for r in releases:
-            hit = np.flatnonzero(inside[r:, d])
-            if hit.size == 0:
-                mark = np.nan
-                break
-            back = r + hit[0]
-            if np.any((onsets > r) & (onsets <= back)):
-                continue  # bound again before the error was back: the next release counts
-            if t[back] - t[r] > worst:
-                worst, mark = t[back] - t[r], t[back]
-        out[d] = mark
+        k = np.flatnonzero(outside[:, d])
+        if k.size == 0:
+            out[d] = 0.0
+        elif k[-1] < rec.t.size - 1:
+            out[d] = float(rec.t[k[-1]] + dt)
     return out
+
+
+#: The former name: the figures' return marks are the settle instants (see above).
+recovery_instants = settle_instants
+
+
+#: A curve within this of an earlier one (in the panel's unit: m or rad, mm or mrad on the
+#: error panels) counts as lying on it: the resolution of ``max_err_<d>`` in the metrics
+#: registry, 0.1 mm (0.1 mrad).
+COINCIDE = 1e-4
+
+#: How the k-th curve that lies on an earlier one is drawn (k = 1, 2, ...; the last repeats):
+#: dashed, then dotted, then dash-dotted, over the earlier one, so both colours show.
+_OVERLAY_STYLES = ((0, (4.0, 4.0)), (0, (1.2, 2.4)), (0, (5.0, 2.0, 1.2, 2.0)))
+
+
+class _Overlay:
+    """The curves drawn on one panel, and how the next one is drawn if it lies on one of them
+    within ``tol`` over its whole time range (rule: the first drawn stays solid, each later
+    coinciding curve gets the next dash pattern of :data:`_OVERLAY_STYLES`)."""
+
+    def __init__(self, tol: float) -> None:
+        self.tol = tol
+        self.curves: list[tuple[np.ndarray, np.ndarray]] = []
+        self.repeats = 0
+
+    def style(self, t: np.ndarray, y: np.ndarray) -> dict:
+        t, y = np.asarray(t, float), np.asarray(y, float)
+        on = any(_coincide(t, y, t0, y0, self.tol) for t0, y0 in self.curves)
+        self.curves.append((t, y))
+        if not on:
+            return {}
+        self.repeats += 1
+        ls = _OVERLAY_STYLES[min(self.repeats, len(_OVERLAY_STYLES)) - 1]
+        return {"linestyle": ls, "linewidth": 1.3}
+
+
+def _coincide(t, y, t0, y0, tol: float) -> bool:
+    ok = np.isfinite(y)
+    if t.size == 0 or t0.size < 2 or not ok.any():
+        return False
+    y0i = np.interp(t[ok], t0, y0, left=np.nan, right=np.nan)
+    both = np.isfinite(y0i)
+    if both.sum() < 0.9 * ok.sum():
+        return False
+    return bool(np.max(np.abs(y[ok][both] - y0i[both])) <= tol)
 
 
 def _panel_labels(axes: Sequence[Axes]) -> None:
@@ -311,15 +342,17 @@ def _band_owner(recs: Mapping[str, Record], envelope_of: str | None) -> str | No
 
 
 def _draw_band(ax, rec: Record, d: int, sl: slice, color, *, relative: bool = False, scale=1.0):
-    """The envelope band of DOF ``d`` (absolute positions, or the error band if ``relative``)."""
+    """The envelope band of DOF ``d`` (absolute positions, or the error band if ``relative``);
+    returns its drawn lower and upper edges (None where there is no band)."""
     if not _has_band(rec, d):
-        return
+        return None
     lo = rec.env_lower[sl, d] if relative else rec.absolute("env_lower")[sl, d]
     hi = rec.env_upper[sl, d] if relative else rec.absolute("env_upper")[sl, d]
     band = ax.fill_between(
         rec.t[sl], scale * lo, scale * hi, color=color, alpha=BAND_ALPHA, linewidth=0, zorder=1
     )
     band.set_gid("envelope")
+    return scale * lo, scale * hi
 
 
 def _proxy_line(**kw):
@@ -334,6 +367,10 @@ def _proxy_patch(**kw):
     return Patch(**kw)
 
 
+#: The legend's words for a return mark (each controller's ``settle_<d>``, in its colour).
+RETURN_KEY = "back in band for good"
+
+
 class _Key:
     """What a figure's one legend explains: each controller's colour, then the line styles and
     shadings it used (in neutral grey, since they apply to every controller)."""
@@ -341,9 +378,52 @@ class _Key:
     def __init__(self) -> None:
         self.labels: dict[str, object] = {}
         self.styles: dict[str, object] = {}
+        #: Return marks: label -> DOF names not back at the end / in the band throughout.
+        self.not_back: dict[str, list[str]] = {}
+        self.in_band: dict[str, list[str]] = {}
+        self.dofs: set[str] = set()
 
-    def controller(self, label: str, color: str) -> None:
-        self.labels.setdefault(label, _proxy_line(color=color, linewidth=1.2))
+    def controller(self, label: str, color: str, **line) -> None:
+        self.labels.setdefault(label, _proxy_line(color=color, linewidth=1.2, **line))
+
+    def overlaid(self, label: str, color: str, line: dict) -> None:
+        """``label``'s curve lay on an earlier one: its legend line is drawn as its curve."""
+        self.labels[label] = _proxy_line(color=color, **line)
+        self.style(
+            "dashed: on an earlier curve",
+            _proxy_line(color="#555555", linestyle=(0, (4.0, 4.0)), linewidth=1.0),
+        )
+
+    def returned(self, label: str, dof: str, instant: float) -> None:
+        """Note a controller's return on DOF ``dof`` (its settle instant, s, NaN not back)."""
+        self.dofs.add(dof)
+        if np.isnan(instant):
+            self.not_back.setdefault(label, []).append(dof)
+        elif instant <= 0.0:
+            self.in_band.setdefault(label, []).append(dof)
+        else:
+            self.style(RETURN_KEY, _proxy_line(color="#555555", linestyle="-.", linewidth=0.8))
+
+    def _who(self, which: dict[str, list[str]]) -> str:
+        """The controllers of ``which``, per DOF where the figure has several ("all" where
+        every controller of the legend is one): ``z: all`` or ``ENV, PD``."""
+        per: dict[str, list[str]] = {}
+        for lab, ds in which.items():
+            for dof in ds:
+                per.setdefault(dof, []).append(lab)
+        labs = lambda ls: "all" if set(ls) >= set(self.labels) > set() else ", ".join(ls)  # noqa: E731
+        if len(self.dofs) <= 1:
+            return labs(next(iter(per.values())))
+        return "; ".join(f"{dof}: {labs(ls)}" for dof, ls in per.items())
+
+    def _notes(self) -> dict[str, object]:
+        out = {}
+        blank = _proxy_line(linestyle="none")
+        if self.not_back:
+            out[f"not back in band ({self._who(self.not_back)})"] = blank
+        if self.in_band:
+            out[f"in band throughout ({self._who(self.in_band)})"] = blank
+        return out
 
     def style(self, name: str, handle) -> None:
         self.styles.setdefault(name, handle)
@@ -351,8 +431,9 @@ class _Key:
     def target(self) -> None:
         self.style("target", _proxy_line(**TARGET_STYLE))
 
-    def band(self, owner: str, color: str) -> None:
+    def band(self, owner: str, color: str, cut: bool = False) -> None:
         name = "envelope band" if owner.lower() == "envelope" else f"{owner} envelope"
+        name += " (cut at 3x max |e|)" if cut else ""
         self.style(name, _proxy_patch(color=color, alpha=BAND_ALPHA, linewidth=0))
 
     def shading(self, several: bool) -> None:
@@ -365,8 +446,9 @@ class _Key:
             self.style("limit binds", _proxy_patch(color=SHADE_COLOR, alpha=0.5, linewidth=0))
 
     def draw(self, fig: Figure, loc: str = "outside upper center") -> None:
-        handles = list(self.labels.values()) + list(self.styles.values())
-        names = list(self.labels) + list(self.styles)
+        notes = self._notes()
+        handles = [*self.labels.values(), *self.styles.values(), *notes.values()]
+        names = [*self.labels, *self.styles, *notes]
         if not handles:
             return
         # As few rows as fit the width (7 pt serif: ~0.062 in a character, ~0.35 in for the

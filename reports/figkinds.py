@@ -129,7 +129,7 @@ def _compare(payload: dict, palette: Palette, load: Loader):
 
     recs = _records(payload, load)
     bands = payload["band"], payload.get("band_angle", BAND_ANGLE)
-    marks = {lab: F.recovery_instants(r, *bands) for lab, r in recs.items()}
+    marks = {lab: F.settle_instants(r, *bands) for lab, r in recs.items()}
     return F.plot_comparison(recs, marks=marks, palette=palette)
 
 

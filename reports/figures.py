@@ -5,7 +5,8 @@ draws, and returns the figure. Nothing here writes a file (that is :mod:`reports
 mapping ``label -> Record``; a record's label is its controller label (see :func:`record_label`).
 Artists that tests and readers look for carry a ``gid``: ``"target"``, ``"envelope"`` (band),
 ``"limit-active"`` (shaded intervals), ``"limit"`` (tension, box or torque limit lines),
-``"recovery"`` (recovery-time marks), ``"commanded"`` (commanded force), ``"clip-marker"`` and
+``"recovery"`` (return marks: each controller's settle instant), ``"commanded"`` (commanded
+force), ``"clip-marker"`` and
 ``"clip-value"`` (an off-scale command's marker and value), ``"zero"``, ``"reference"`` (a
 controller not in a sweep), ``"path"``, ``"anchor"``, ``"cable"``, ``"frame"``.
 
@@ -33,6 +34,7 @@ from .figbase import (
     record_label,
     recovery_instants,
     series_groups,
+    settle_instants,
 )
 from .rigfigs import _planar, animate_run, plot_rig, plot_rigs  # noqa: F401  (_planar: tests)
 from .style import MAX_SERIES
@@ -52,6 +54,7 @@ __all__ = [
     "dof_names",
     "limit_intervals",
     "recovery_instants",
+    "settle_instants",
     "has_torque_index",
     "torque_index",
     "plot_trajectory",

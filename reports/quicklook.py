@@ -2,7 +2,7 @@
 
 One figure (double-column width) with four groups of panels, drawn by the figure functions of
 :mod:`reports.figures`: the trajectory against the target, the tracking error with the
-envelope band (where the controller has one) and the recovery instants, the generalised force
+envelope band (where the controller has one) and the return (settle) instants, the generalised force
 against the box (commanded and delivered), and the cable tensions against their limits. To the
 screen, or to a file (``.png``, ``.pdf``, ``.svg``).
 """
@@ -64,7 +64,7 @@ def quicklook(
     ----------
     record : Record
     band : float, m
-        Recovery band for the recovery marks on the error panels of a position DOF (the
+        Band for the return marks (settle) on the error panels of a position DOF (the
         study's ``metrics.band``).
     band_angle : float, rad
         The same for an angle DOF of a rigid platform (``metrics.band_angle``).
@@ -90,7 +90,7 @@ def quicklook(
             fig.set_size_inches(DOUBLE, height)
             fig.set_layout_engine("constrained")
         (traj, err), (force, ten) = fig.subfigures(2, 2)
-        marks = {label: F.recovery_instants(record, band, band_angle)}
+        marks = {label: F.settle_instants(record, band, band_angle)}
         one = {label: record}
         F.plot_trajectory(one, fig=traj, title="trajectory")
         F.plot_error(one, marks=marks, envelope=True, fig=err, title="tracking error")

@@ -15,6 +15,7 @@ from study.core.record import Record
 from .figbase import (
     _STRIP,
     _STRIP_GAP,
+    COINCIDE,
     Records,
     _as_mapping,
     _band_owner,
@@ -29,6 +30,7 @@ from .figbase import (
     _Key,
     _limit_line,
     _new_figure,
+    _Overlay,
     _proxy_line,
     _require_series,
     _shade_all,
@@ -58,7 +60,8 @@ def plot_trajectory(
     """Trajectory against the target per DOF (Figs. 5, 7, 10, 13).
 
     Draws, per DOF axes: the target ``xd`` (dashed black), each record's position ``x`` in its
-    controller's colour, ONE envelope band ``xd + env_lower .. xd + env_upper`` (of
+    controller's colour (dashed over an earlier one it lies on within :data:`COINCIDE`, as
+    :func:`plot_error` draws it), ONE envelope band ``xd + env_lower .. xd + env_upper`` (of
     ``envelope_of``, default the first record that has one), and the intervals where that
     DOF's limit binds (``limit_active``): shaded lightly for one record, one coloured strip
     per record under the data for several.
@@ -111,18 +114,28 @@ def plot_error(
     envelope_of: str | None = None,
     relative_to: str | None = None,
 ) -> Figure:
-    """Tracking error ``x - xd`` against time per DOF, in mm, with recovery times marked.
+    """Tracking error ``x - xd`` against time per DOF, in mm, with each controller's return
+    for good marked.
+
+    Curves that coincide: a controller's curve that lies within :data:`COINCIDE` (0.1 mm, the
+    resolution of ``max_err_<d>``) of a curve drawn before it on the same panel, over its whole
+    time range, is drawn dashed over it (a third dotted, a fourth dash-dotted), and its legend
+    line so, so that four curves plotted are four curves seen.
 
     Parameters
     ----------
     marks : mapping label -> float or (n_dof,) array, s, optional
-        The instant each controller counts as recovered (drawn as a vertical line in its
-        colour), one for every DOF or one per DOF (see :func:`recovery_instants`); NaN or
-        missing labels are not drawn.
+        Each controller's return for good, its ``settle_<d>`` (:func:`settle_instants`), one
+        for every DOF or one per DOF: a dash-dotted vertical line in its colour, "back in band
+        for good" in the legend; NaN (not back at the end) draws no line and the legend says
+        "not back in band: <label>"; 0 (never out of the band) neither, "in band throughout".
+        A label missing from ``marks`` gets nothing.
     envelope : bool
         Also draw one envelope band ``env_lower .. env_upper`` (mm) around zero error: of
-        ``envelope_of``, default the first record that has one. The y axis is fitted to the
-        errors, so a wide envelope at the start does not flatten them.
+        ``envelope_of``, default the first record that has one. The y axis holds the errors
+        and the band where it is within 3x the largest |error| (beyond, the band is cut at the
+        panel's edge and its legend entry says so), so a wide envelope at the start does not
+        flatten the errors and a narrow one is never clipped.
     relative_to : str, optional
         Draw each controller's error minus this controller's (interpolated onto its time
         grid), mm: six curves 1-2 mm apart on an 88 mm error become readable. The reference
@@ -158,11 +171,12 @@ def _draw_error(
     owner: str | None = None,
     relative_to: str | None = None,
 ) -> None:
-    errs = []
+    errs, edges = [], []
     ref = recs[relative_to] if relative_to is not None else None
     # Errors are drawn times 1e3: mm, or mrad for an angle.
     milli = "mrad" if dof_unit(next(iter(recs.values())), d) == "rad" else "mm"
-    name = _tex(name)
+    tex = _tex(name)
+    over = _Overlay(1e3 * COINCIDE)
     for label, rec in recs.items():
         c = palette(label)
         sl = decimate(rec.t.size)
@@ -170,22 +184,16 @@ def _draw_error(
         if ref is not None:
             e = e - 1e3 * np.interp(rec.t[sl], ref.t, ref.error[:, d])
         errs.append(e)
-        if label != relative_to:
-            ax.plot(rec.t[sl], e, color=c, label=label, zorder=2)
         key.controller(label, c)
-        tr = marks.get(label)
-        if tr is not None and np.ndim(tr) > 0:  # one instant per DOF
-            tr = np.asarray(tr, float)[d] if d < np.size(tr) else None
-        if tr is not None and np.isfinite(tr):
-            line = ax.axvline(tr, color=c, linestyle="-.", linewidth=0.8, zorder=2.2)
-            line.set_gid("recovery")
-            key.style(
-                "recovered (back in band)",
-                _proxy_line(color="#555555", linestyle="-.", linewidth=0.8),
-            )
+        if label != relative_to:
+            line = over.style(rec.t[sl], e)
+            ax.plot(rec.t[sl], e, color=c, label=label, zorder=2, **line)
+            if line:
+                key.overlaid(label, c, line)
+        if label in marks:
+            _mark_return(ax, marks[label], d, name, label, c, key)
         if label == owner and _has_band(rec, d):
-            _draw_band(ax, rec, d, sl, c, relative=True, scale=1e3)
-            key.band(label, c)
+            edges.append((label, c, _draw_band(ax, rec, d, sl, c, relative=True, scale=1e3)))
     zero = ax.axhline(
         0.0,
         color=palette(relative_to) if ref is not None else "black",
@@ -194,14 +202,39 @@ def _draw_error(
     )
     zero.set_gid("zero")
     if ref is not None:
-        ax.set_ylabel(f"$e_{{{name}}} - e_{{{name}}}$({relative_to}) ({milli})")
+        ax.set_ylabel(f"$e_{{{tex}}} - e_{{{tex}}}$({relative_to}) ({milli})")
     else:
-        ax.set_ylabel(f"$e_{{{name}}}$ ({milli})")
-    # The errors set the range (an envelope 0.3 m wide at t = 0 would flatten them); 1 mm at
-    # least, so that a DOF tracked to micrometres reads as flat, not as noise.
-    _fit(ax, errs, min_span=1.0)
+        ax.set_ylabel(f"$e_{{{tex}}}$ ({milli})")
+    # The y range holds the errors and the envelope band where it is finite and within 3x the
+    # largest |error|: a band 300 mm wide at t = 0 would flatten a 10 mm error, so beyond 3x
+    # it is cut at the panel's edge (the legend says so), and within it nothing is clipped.
+    # 1 mm at least, so that a DOF tracked to micrometres reads as flat, not as noise.
+    big = max((float(np.nanmax(np.abs(x))) for x in errs if np.isfinite(x).any()), default=0.0)
+    room = max(3.0 * big, 0.5)
+    held = list(errs)
+    for label, c, lohi in edges:
+        band = np.concatenate([np.ravel(b) for b in lohi])
+        band = band[np.isfinite(band)]
+        held.append(np.clip(band, -room, room))
+        key.band(label, c, cut=bool(np.any(np.abs(band) > room)))
+    _fit(ax, held, min_span=1.0)
     _shade_all(ax, recs, d, palette, key)
     ax.set_xlim(0.0, _end_time(recs))
+
+
+def _mark_return(ax: Axes, mark, d: int, name: str, label: str, color, key: _Key) -> None:
+    """``label``'s return for good on DOF ``d`` (its settle instant; a number for every DOF or
+    one per DOF): a dash-dotted vertical line in its colour where it is after the start; NaN
+    (not back at the end) and 0 (in the band throughout) are named in the legend instead."""
+    if np.ndim(mark) > 0:
+        if d >= np.size(mark):
+            return
+        mark = np.asarray(mark, float)[d]
+    tr = float(mark) if mark is not None else np.nan
+    key.returned(label, name, tr)
+    if np.isfinite(tr) and tr > 0.0:
+        line = ax.axvline(tr, color=color, linestyle="-.", linewidth=0.8, zorder=2.2)
+        line.set_gid("recovery")
 
 
 def plot_comparison(
@@ -215,7 +248,9 @@ def plot_comparison(
 ) -> Figure:
     """Controllers on the same axes, one rig (Fig. 13): left column the trajectories against
     the target (with ONE envelope band, of ``envelope_of`` or the first record that has one),
-    right column the tracking errors with the recovery times marked; one row per DOF.
+    right column the tracking errors with each controller's return for good (``marks``, as
+    :func:`plot_error`'s) marked; one row per DOF. Curves that coincide are drawn as
+    :func:`plot_error` draws them.
     Double-column width; at most :data:`MAX_SERIES` records (see :func:`series_groups`)."""
     recs = _as_mapping(records)
     _require_series(recs, "plot_comparison")
@@ -247,14 +282,18 @@ def _draw_paths(
     (tl,) = ax.plot(first.t[sl], first.xd[sl, d], label="target", **TARGET_STYLE, zorder=3)
     tl.set_gid("target")
     key.target()
+    over = _Overlay(COINCIDE)
     for label, rec in recs.items():
         c = palette(label)
         sl = decimate(rec.t.size)
         if label == owner and _has_band(rec, d):
             _draw_band(ax, rec, d, sl, c)
             key.band(label, c)
-        ax.plot(rec.t[sl], rec.x[sl, d], color=c, label=label, zorder=2)
+        line = over.style(rec.t[sl], rec.x[sl, d])
+        ax.plot(rec.t[sl], rec.x[sl, d], color=c, label=label, zorder=2, **line)
         key.controller(label, c)
+        if line:
+            key.overlaid(label, c, line)
 
 
 def _fit_to_paths(ax: Axes, paths: list[np.ndarray]) -> None:

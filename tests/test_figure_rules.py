@@ -337,3 +337,106 @@ def test_rigs_side_by_side(two, one):
     fig = F.plot_rigs({"two-cable": two, "one-cable": one})
     _ok(fig)
     assert len(fig.axes) == 2 and fig.get_size_inches()[0] == pytest.approx(7.16)
+
+
+def _returns(fig):
+    """(label -> colours of the return marks, legend texts) of an error figure."""
+    marks = [ln for ax in fig.axes for ln in ax.get_lines() if ln.get_gid() == "recovery"]
+    texts = [t.get_text() for lg in fig.legends for t in lg.get_texts()]
+    return [m.get_color() for m in marks], texts
+
+
+def _record_err(err, label):
+    """A two-DOF record (x still, z with error ``err``) of the test_reports kind."""
+    from study.core.record import Record
+
+    K = err.size
+    t = np.arange(K) * 0.01
+    xd = np.zeros((K, 2))
+    x = xd.copy()
+    x[:, 1] = err
+    arrays = {
+        "t": t,
+        "x": x,
+        "xd": xd,
+        "limit_active": np.zeros((K, 2), bool),
+        "unreachable": np.zeros(K, bool),
+        "w_applied": np.zeros((K, 2)),
+        "w_cmd": np.zeros((K, 2)),
+        "tension": np.ones((K, 2)),
+        "solve_time": np.full(K, 1e-5),
+    }
+    meta = {"dt": 0.01, "label": label, "rig": {"dof_names": ["x", "z"]}}
+    return Record(arrays, "ok", "", meta)
+
+
+def test_every_controller_back_in_band_gets_a_mark_in_its_colour():
+    """Each controller whose settle time is finite and after the start gets one mark per DOF
+    in its own colour, legend "back in band for good"; one not back gets none and is named as
+    "not back" in the legend; one in the band throughout gets none and is named so."""
+    t = np.arange(300) * 0.01
+    recs = {
+        "ENV": _record_err(np.where(t < 0.8, 0.05, 0.0), "ENV"),
+        "MPC": _record_err(np.where(t < 1.5, 0.04, 0.0), "MPC"),
+        "MPC-np": _record_err(np.where(t < 2.2, 0.03, 0.001), "MPC-np"),
+        "PD": _record_err(np.full(t.size, 0.05), "PD"),  # never back
+        "PID": _record_err(np.full(t.size, 0.001), "PID"),  # in band throughout
+    }
+    palette = Palette()
+    marks = {lab: F.settle_instants(r, 0.01) for lab, r in recs.items()}
+    from study.runs.metrics import run_metrics
+
+    for lab, r in recs.items():  # the marks are the metric
+        assert marks[lab][1] == pytest.approx(run_metrics(r, 0.01)["settle_z"], nan_ok=True)
+    for fig in (
+        F.plot_error(recs, marks=marks, palette=palette),
+        F.plot_comparison(recs, marks=marks, palette=palette),
+    ):
+        colours, texts = _returns(fig)
+        want = [palette(lab) for lab in ("ENV", "MPC", "MPC-np")]
+        assert sorted(colours) == sorted(want), (colours, want)
+        lines = {
+            ln.get_color(): ln
+            for ax in fig.axes
+            for ln in ax.get_lines()
+            if ln.get_gid() == "recovery"
+        }
+        for lab in ("ENV", "MPC", "MPC-np"):
+            assert lines[palette(lab)].get_xdata()[0] == pytest.approx(marks[lab][1])
+        assert "back in band for good" in texts
+        assert any(s.startswith("not back in band") and "PD" in s for s in texts), texts
+        assert any(s.startswith("in band throughout") and "PID" in s for s in texts), texts
+        _ok(fig)
+
+
+def test_coinciding_curves_are_drawn_dashed_and_the_band_is_not_clipped():
+    """Four error curves, two pairs equal within 0.1 mm: the second of each pair is drawn
+    dashed (four plotted, four seen); the envelope band, 3x the error, lies inside the
+    y-range; one 100x the error is cut at 3x and the legend says so."""
+    t = np.arange(300) * 0.01
+    a, b = np.where(t < 1.0, 0.05, 0.0), 0.03 * np.exp(-t)
+    recs = {
+        "A": _record_err(a, "A"),
+        "B": _record_err(a + 5e-5, "B"),
+        "C": _record_err(b, "C"),
+        "D": _record_err(b, "D"),
+    }
+    env = recs["A"]
+    for k, v in (("env_lower", -0.15), ("env_upper", 0.15)):
+        env.arrays[k] = np.full((t.size, 2), v)
+    fig = F.plot_error(recs, envelope=True, envelope_of="A")
+    ax_z = fig.axes[1]
+    styles = {
+        ln.get_label(): ln.get_linestyle() for ln in ax_z.get_lines() if ln.get_label() in recs
+    }
+    assert styles["A"] == "-" and styles["C"] == "-", styles
+    assert styles["B"] != "-" and styles["D"] != "-", styles
+    lo, hi = ax_z.get_ylim()
+    assert lo <= -150.0 and hi >= 150.0  # the band (mm) inside the panel
+    for k, v in (("env_lower", -5.0), ("env_upper", 5.0)):
+        env.arrays[k] = np.full((t.size, 2), v)
+    fig = F.plot_error(recs, envelope=True, envelope_of="A")
+    lo, hi = fig.axes[1].get_ylim()
+    assert 150.0 <= hi < 200.0 and -200.0 < lo <= -150.0  # cut at 3 x 50 mm
+    texts = [t.get_text() for lg in fig.legends for t in lg.get_texts()]
+    assert any("cut at 3x" in s for s in texts), texts

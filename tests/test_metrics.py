@@ -478,11 +478,12 @@ def test_angle_dofs_recover_within_the_radian_band():
     # inside their own bands from the start: nothing to recover, settled at 0
     for d in ("x", "y", "theta", "psi"):
         assert m[f"recovery_{d}"] == 0.0 and m[f"settle_{d}"] == 0.0, d
-    # the marks in the plots mirror the metric: release + recovery time; none where it is 0
+    # the marks in the plots are the return for good (settle), where recovery ends; 0 where
+    # the error never left the band (no line: "in band throughout")
     marks = recovery_instants(rec, 0.01, 0.02)
-    assert marks[3] == pytest.approx(0.6, abs=1.5 * DT)
-    assert marks[2] == pytest.approx(0.3 + 1 / 3, abs=1.5 * DT)
-    assert np.isnan(marks[[0, 1, 4, 5]]).all()
+    assert marks[3] == pytest.approx(0.6, abs=1.5 * DT) == m["settle_phi"]
+    assert marks[2] == pytest.approx(0.3 + 1 / 3, abs=1.5 * DT) == m["settle_z"]
+    assert (marks[[0, 1, 4, 5]] == 0.0).all()
     # the angle band is the angles' only: a wider one moves phi's return, not z's
     wide = run_metrics(rec, band=0.01, band_angle=0.03)
     assert wide["recovery_phi"] == pytest.approx(0.2, abs=1.5 * DT)

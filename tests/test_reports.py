@@ -191,21 +191,21 @@ def test_error_figure_marks_recovery_per_dof():
     np.testing.assert_allclose(_labelled_lines(ax_z)["envelope"].get_ydata(), 1e3 * rec.error[:, 1])
 
 
-def test_recovery_instants_brute_force_and_metrics():
+def test_settle_instants_brute_force_and_metrics():
     rec = synthetic(err=0.05, active=(1.0, 1.5))
     band = 0.01
-    inst = F.recovery_instants(rec, band)
-    assert math.isnan(inst[0])  # x error is zero: it never left the band, nothing to mark
-    # Brute force on z: first sample at/after the release (1.5 s) with |e| <= band.
+    inst = F.settle_instants(rec, band)
+    assert inst[0] == 0.0  # x error is zero: it never left the band, nothing to mark
+    # Brute force on z: the end of the last sample with |e| > band.
     t, e = rec.t, np.abs(rec.error[:, 1])
-    k = next(k for k in range(len(t)) if t[k] >= 1.5 - 1e-12 and e[k] <= band)
-    assert inst[1] == pytest.approx(t[k])
+    k = max(k for k in range(len(t)) if e[k] > band)
+    assert inst[1] == pytest.approx(t[k] + (t[1] - t[0]))
     metrics = pytest.importorskip("study.runs.metrics")
     m = metrics.run_metrics(rec, band)
-    assert m["recovery_z"] == pytest.approx(inst[1] - 1.5, abs=1e-9)
-    assert m["recovery_x"] == 0.0  # the metric's zero is the figure's "no mark"
-    # Never released: no recovery.
-    assert np.isnan(F.recovery_instants(synthetic(active=(1.0, 99.0)), band)).all()
+    assert m["settle_z"] == pytest.approx(inst[1], abs=1e-9)
+    assert m["recovery_z"] == pytest.approx(inst[1] - 1.5, abs=1e-9)  # after the release
+    assert m["recovery_x"] == 0.0 and m["settle_x"] == 0.0  # the figure's "in band throughout"
+    assert F.recovery_instants is F.settle_instants  # one return time for all
 
 
 def test_comparison_same_axes():
