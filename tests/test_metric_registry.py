@@ -75,3 +75,15 @@ def test_the_report_reads_its_words_and_units_here():
     assert dict((k, (u, h)) for k, _, u, h in METRIC_KINDS)["max_error"] == ("m", "max |e|")
     assert applies_to("env_outside_time") == APPLIES["envelope"]
     assert applies_to("slack_time_1") == APPLIES["drive"] and applies_to("max_err_z") is None
+
+
+def test_an_empty_recovery_is_na_without_a_binding_limit_and_never_with_one():
+    from reports.applies import NA, cell_text, does_not_apply
+
+    nan = float("nan")
+    free = {"recovery_z": nan, "limit_time": 0.0, "settle_z": 0.0}
+    stuck = {"recovery_z": nan, "limit_time": 0.4, "settle_z": nan}
+    assert cell_text("recovery_z", nan, row=free) == NA and does_not_apply("recovery_z", free)
+    assert cell_text("recovery_z", nan, row=stuck) == "never"
+    assert not does_not_apply("recovery_z", stuck)
+    assert cell_text("recovery_z", 0.0, row=stuck) == "0"
