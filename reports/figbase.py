@@ -195,6 +195,18 @@ COINCIDE = 1e-4
 _OVERLAY_STYLES = ((0, (4.0, 4.0)), (0, (1.2, 2.4)), (0, (5.0, 2.0, 1.2, 2.0)))
 
 
+def _overlay_tol(arrays, floor: float) -> float:
+    """How close two curves of a panel must be to count as one: ``floor`` (the metric's
+    resolution), or 1 % of the panel's data span where that is more (what a reader cannot
+    tell apart at the drawn scale: 0.3 mm on a 110 mm error)."""
+    vals = [np.asarray(a, float)[np.isfinite(a)] for a in arrays]
+    vals = [v for v in vals if v.size]
+    if not vals:
+        return floor
+    span = max(float(v.max()) for v in vals) - min(float(v.min()) for v in vals)
+    return max(floor, 0.01 * span)
+
+
 class _Overlay:
     """The curves drawn on one panel, and how the next one is drawn if it lies on one of them
     within ``tol`` over its whole time range (rule: the first drawn stays solid, each later

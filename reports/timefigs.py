@@ -31,6 +31,7 @@ from .figbase import (
     _limit_line,
     _new_figure,
     _Overlay,
+    _overlay_tol,
     _proxy_line,
     _require_series,
     _shade_all,
@@ -118,7 +119,8 @@ def plot_error(
     for good marked.
 
     Curves that coincide: a controller's curve that lies within :data:`COINCIDE` (0.1 mm, the
-    resolution of ``max_err_<d>``) of a curve drawn before it on the same panel, over its whole
+    resolution of ``max_err_<d>``, or 1 % of the panel's data span where that is more: what
+    the eye cannot tell apart) of a curve drawn before it on the same panel, over its whole
     time range, is drawn dashed over it (a third dotted, a fourth dash-dotted), and its legend
     line so, so that four curves plotted are four curves seen.
 
@@ -176,7 +178,9 @@ def _draw_error(
     # Errors are drawn times 1e3: mm, or mrad for an angle.
     milli = "mrad" if dof_unit(next(iter(recs.values())), d) == "rad" else "mm"
     tex = _tex(name)
-    over = _Overlay(1e3 * COINCIDE)
+    # A difference panel shows small numbers: there only the resolution counts as "the same".
+    spans = [1e3 * r.error[:, d] for r in recs.values()] if ref is None else []
+    over = _Overlay(_overlay_tol(spans, 1e3 * COINCIDE))
     for label, rec in recs.items():
         c = palette(label)
         sl = decimate(rec.t.size)
@@ -282,7 +286,7 @@ def _draw_paths(
     (tl,) = ax.plot(first.t[sl], first.xd[sl, d], label="target", **TARGET_STYLE, zorder=3)
     tl.set_gid("target")
     key.target()
-    over = _Overlay(COINCIDE)
+    over = _Overlay(_overlay_tol([r.x[:, d] for r in recs.values()], COINCIDE))
     for label, rec in recs.items():
         c = palette(label)
         sl = decimate(rec.t.size)
