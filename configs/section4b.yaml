@@ -125,8 +125,9 @@
 # four-cable rig a cable on its cap does not limit the wrench (the others take it up), so
 # there only a changed command counts (the tension MPC, planning within the caps, shows 0).
 #
-# Size: 7 cases x 7 rows (ENV 1 ms, ENV 10 ms, MPC (preview), MPC (no preview), tension MPC,
-# PID, LQR) = 49, less the tension MPC's two wrench-hold duplicates = 47 runs
+# Size: 11 cases (7 + the 4 headroom cases) x 7 rows (ENV 1 ms, ENV 10 ms, MPC (preview),
+# MPC (no preview), tension MPC, PID, LQR) = 77, less the tension MPC's two wrench-hold
+# duplicates (two_printed_wh, four_feasible_wh) = 75 runs
 # (docs/study.md has the wall time).
 name: section4b
 description: >-
@@ -276,6 +277,22 @@ sweep:
         "MPC (no preview):controller.params.q_vel": 1.0e+4
         "tension MPC:controller.params.q_pos": 1.0e+4
         "tension MPC:controller.params.q_vel": 1.0e+2
+    # The headroom map (configs/section4b/headroom.yaml) in the main study: the two-cable rig
+    # under wrench hold with the box's upper bound raised above the weight (29.42 N) by 0.1,
+    # 0.45 (just above the lift's peak need, 0.42 N), 1 and 4 N; with two_printed_wh (0.02 N)
+    # five headrooms for page 1's figure. Same weights as the printed box (frozen there).
+    - label: two_head_0.1
+      set: &two_head
+        <<: *two_box
+        hold: wrench
+        "tension MPC:hold": tension
+        limits.box: {lower: [null, 28.9], upper: [null, 29.5]}
+    - label: two_head_0.45
+      set: {<<: *two_head, limits.box: {lower: [null, 28.9], upper: [null, 29.85]}}
+    - label: two_head_1
+      set: {<<: *two_head, limits.box: {lower: [null, 28.9], upper: [null, 30.4]}}
+    - label: two_head_4
+      set: {<<: *two_head, limits.box: {lower: [null, 28.9], upper: [null, 33.4]}}
 metrics:
   band: 0.01                 # m: "back on target" = |error| within 1 cm
 # The paper's two claims of Section IV-B, evaluated per case and MPC family (each at its frozen

@@ -167,3 +167,10 @@ def _solve_times(payload: dict, palette: Palette, load: Loader):
     from . import figures as F
 
     return F.plot_solve_times(_records(payload, load), palette=palette)
+
+
+@figure_kind("answer")
+def _answer(payload: dict, palette: Palette, load: Loader):
+    from .answerfig import plot_answer
+
+    return plot_answer(payload)

@@ -6,8 +6,9 @@ paper-style figures, the paper's numbers, the appendix) for ``report.pdf``
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+from .answer import case_verdict_table
 from .appendix import appendix
 from .document import Document
 from .jobs import FigJob
@@ -36,6 +37,10 @@ class _Context:
     formats: tuple = ("svg",)
     #: Which grid points the per-point figures show, and why (a grid with too many points).
     glance_note: str = ""
+    #: Page 1's answer, one sentence per limit kind (:func:`reports.answer.answer_sentences`).
+    answer: list[str] = field(default_factory=list)
+    #: Case label -> its plain words (:func:`reports.answer.case_facts`).
+    facts: dict = field(default_factory=dict)
 
 
 def _meta_lines(ctx: _Context) -> list[str]:
@@ -86,7 +91,7 @@ class _Pages:
         self.contents: list[dict] = []
         self.figs = {
             s: [j for j in ctx.figs if j.section == s and j.number not in ctx.failed]
-            for s in ("glance", "paper", "appendix")
+            for s in ("answer", "glance", "paper", "appendix")
         }
 
     def section(self, title: str, label: str, name: str, listed: str | None = None) -> None:
@@ -119,7 +124,7 @@ class _Pages:
 def _document(ctx: _Context) -> tuple[Document, list[dict]]:
     """The report's document and its contents, section by section."""
     pages = _Pages(ctx)
-    for write in (_verdict, _setup, _glance, _paper, _numbers, appendix):
+    for write in (_verdict, _setup, _glance, _paper, _numbers, appendix, _verdict_detail):
         write(pages)
     return pages.doc, pages.contents
 
@@ -138,31 +143,59 @@ _VERDICT_RULES = (
 
 
 def _verdict(pages: _Pages) -> None:
-    """1. The verdict of the claims (or, without claims, the study in brief)."""
+    """1. Page 1: the answer in a sentence per limit kind, its figure, and the verdict per
+    case in plain words (the per-comparison detail is in the appendix,
+    :func:`_verdict_detail`); without claims, the study in brief."""
     ctx, doc = pages.ctx, pages.doc
     pages.section("Verdict", "sec-verdict", "verdict")
-    if ctx.claims:
-        h, rows = verdict_table(ctx.claims)
-        doc.para(
-            _VERDICT_RULES,
-            doc.ref("sec-glance"),
-            " show the numbers behind it.",
-            raw=[False, True, False],
-        )
-        pages.table(
-            h,
-            rows,
-            "Verdict of the study's claims.",
-            "tab-verdict",
-            widths=["1.3fr", "0.7fr", "2fr", "2fr", "1.1fr"],
-            size="7.5pt",
-        )
-    else:
+    if not ctx.claims:
         doc.para(
             "This study states no claims (a claims: section in the study file lists "
             "the comparisons the report should evaluate first). In brief:"
         )
         doc.bullets(ctx.sentences[:8])
+        if ctx.notes:
+            doc.bullets(ctx.notes)
+        return
+    for sentence in ctx.answer:
+        doc.para(sentence)
+    for j in pages.figs["answer"]:
+        pages.figure(j)
+    h, rows = case_verdict_table(ctx.claims, ctx.facts)
+    if rows:
+        pages.table(
+            h,
+            rows,
+            "Verdict per case: the subject minus the best MPC of the case (which one in "
+            "brackets); a tie is a difference within the claim's margin. Every comparison "
+            "is in the appendix (Verdict per comparison).",
+            "tab-verdict",
+            widths=["2.2fr"] + ["1.5fr"] * (len(h) - 1),
+            size="7pt",
+        )
+
+
+def _verdict_detail(pages: _Pages) -> None:
+    """The verdict per comparison (every MPC family and setting), in the appendix."""
+    ctx, doc = pages.ctx, pages.doc
+    if not ctx.claims:
+        return
+    pages.section("Verdict per comparison", "sec-verdict-detail", "verdict-detail")
+    h, rows = verdict_table(ctx.claims)
+    doc.para(
+        _VERDICT_RULES,
+        doc.ref("sec-glance"),
+        " show the numbers behind it.",
+        raw=[False, True, False],
+    )
+    pages.table(
+        h,
+        rows,
+        "Verdict of the study's claims, every comparison.",
+        "tab-verdict-detail",
+        widths=["1.3fr", "0.7fr", "2fr", "2fr", "1.1fr"],
+        size="7.5pt",
+    )
     if ctx.notes:
         doc.bullets(ctx.notes)
 

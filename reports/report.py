@@ -55,6 +55,8 @@ from study.core.resultsio import ResultsError, read_manifest, read_resolved_conf
 
 from . import claims as C  # noqa: E402
 from . import tables as T  # noqa: E402, F401  (re-exported)
+from .answer import answer_sentences, case_answers, case_facts  # noqa: E402
+from .answerfig import answer_payload  # noqa: E402
 from .appendix import panel_results_table  # noqa: E402, F401
 from .document import atomic_write, compile_pdf  # noqa: E402
 from .draw import _draw, _draw_all, figure_of  # noqa: E402, F401  (re-exported)
@@ -228,8 +230,15 @@ def make_report(
         picks=picks,
         limits=limit_kinds(config),
     )
+    facts = case_facts(config)
+    answer = answer_sentences(
+        claims, facts, [k for k in ("box", "torque") if k in limit_kinds(config)]
+    )
+    answer_jobs = _answer_jobs(claims, facts)
     grid_jobs = _grid_jobs(config, rows, roles, err_col, results_dir)
-    jobs_list = _robustness_jobs(config, rows, panels, results_dir) + grid_jobs + jobs_list
+    jobs_list = (
+        answer_jobs + _robustness_jobs(config, rows, panels, results_dir) + grid_jobs + jobs_list
+    )
     for k, j in enumerate(jobs_list, 1):
         j.number = k
     say(f"{len(rows)} runs, {len(panels)} panel(s), {len(jobs_list)} figures")
@@ -270,6 +279,8 @@ def make_report(
         {n for n, _ in failed},
         formats,
         glance_note,
+        answer,
+        facts,
     )
     doc, contents = _document(ctx)
     say("typesetting")
@@ -286,6 +297,40 @@ def make_report(
 
 
 # ---------------------------------------------------------------------------- what to draw
+def _answer_jobs(claims, facts) -> list[FigJob]:
+    """Page 1's figure (:mod:`reports.answerfig`), when a comparison claim has a case with a
+    limit: the subject minus the best MPC per case against the headroom."""
+    answers = case_answers(claims)
+    payload = answer_payload(answers, facts)
+    if not payload["points"]:
+        return []
+    subj = payload["subject"]
+    kinds = [
+        k for k in ("box", "torque", "tension") if any(p["kind"] == k for p in payload["points"])
+    ]
+    return [
+        FigJob(
+            "answer",
+            f"{subj} minus the best MPC of each case (the MPC family with the best value "
+            "there), on each claim's metric, against the headroom above the weight ("
+            + "; ".join(
+                {
+                    "box": "box: the box's upper bound minus m g",
+                    "torque": "motor torque: the vertical force the caps allow at the target, "
+                    "minus m g",
+                    "tension": "tension caps: the vertical force they allow at the target, "
+                    "minus m g",
+                }[k]
+                for k in kinds
+            )
+            + "). Below zero "
+            f"{subj} is better. Hollow: a tie, inside the claim's margin (grey bar). "
+            "Colour and marker: rig; line: hold.",
+            "answer",
+            "answer",
+            payload,
+        )
+    ]
 
 
 # ---------------------------------------------------------------------------- drawing

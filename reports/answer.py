@@ -1,0 +1,398 @@
+"""Page 1's answer: per case, the subject (ENV) against the *best* MPC on each claim's metric,
+the cases in plain words, and one sentence per limit kind generated from the study's results.
+
+The best MPC of a case is, per claim, the compared controller family (the claim's ``against``)
+with the best value of the claim's metric there (the lowest for ``better: lower``); the
+difference is the subject's value minus it, and its outcome is that comparison's (a tie within
+the claim's margin of practical equivalence, a win, a loss; a failed run loses). The cases are
+named from their settings (rig, limit kind and its level, hold), never by their config label:
+``"two-cable, box 0.02 N above the weight, force held"``.
+
+Plain data out; :mod:`reports.pages` prints it, :mod:`reports.figkinds` (``"answer"``) draws it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+from .claimtypes import EXCLUDED, FAILS, HOLDS, MISSING, NO_VALUE, NOT_APPLICABLE, TIE
+from .studyfacts import _scenario_kinds, case_scenarios
+
+__all__ = [
+    "CaseFacts",
+    "CaseAnswer",
+    "case_facts",
+    "case_answers",
+    "answer_sentences",
+    "case_verdict_table",
+]
+
+#: The limit kinds page 1 answers for, and how a sentence names them.
+KIND_WORDS = {
+    "box": "box limit on the force",
+    "torque": "motor-torque limit",
+    "tension": "tension cap",
+}
+
+
+@dataclass(frozen=True)
+class CaseFacts:
+    """A case in plain words: rig (``"two_cable"``), limit kind (``"box"``, ``"torque"``,
+    ``"tension"`` or ``""``), hold (``"force"`` or ``"tensions"``), headroom (N above the
+    weight: the box's upper bound minus m g, or for a tension / torque cap the vertical force
+    the caps allow at the target above m g; NaN if unknown) and the label built from them."""
+
+    case: str
+    rig: str
+    kind: str
+    hold: str
+    headroom: float
+    label: str
+    #: The label in a sentence's list: ``"two-cable +0.02 N, force held"``.
+    short: str = ""
+
+
+@dataclass(frozen=True)
+class CaseAnswer:
+    """One case and claim: the subject's value, the best compared family's, their difference
+    (subject - best, in the summary's unit) and the outcome of that comparison."""
+
+    case: str
+    metric: str
+    subject: str
+    best: str
+    subject_value: float
+    best_value: float
+    diff: float
+    outcome: str
+    within: float
+    failed: bool = False
+
+
+def _rig_words(rig: str) -> str:
+    return rig.replace("_", "-")
+
+
+def _final_position(ref) -> list[float] | None:
+    """Where a reference spec ends (per DOF), for the kinds whose end is plain."""
+    if not isinstance(ref, Mapping):
+        return None
+    kind = ref.get("kind")
+    if kind in ("stack", "sum"):
+        parts = [_final_position(p) for p in ref.get("parts") or []]
+        if not parts or any(p is None for p in parts):
+            return None
+        if kind == "stack":
+            return [v for p in parts for v in p]
+        return [sum(v) for v in zip(*parts, strict=True)]
+    if kind == "constant":
+        pos = ref.get("position")
+        return [float(v) for v in pos] if isinstance(pos, list) else [float(pos)]
+    if kind == "quintic":
+        return [float(ref.get("end"))]
+    if kind == "sinusoid":
+        return [float(ref.get("offset") or 0.0)]
+    return None
+
+
+def _caps(tl: Mapping, n: int) -> list[float] | None:
+    def vec(v):
+        return [float(x) for x in v] if isinstance(v, list) else [float(v)] * n
+
+    if tl.get("upper") is not None:
+        return vec(tl["upper"])
+    r = tl.get("drum_radius")
+    if not r:
+        return None
+    if tl.get("torque_max") is not None:
+        return [t / r for t in vec(tl["torque_max"])]
+    if tl.get("torque_index") is not None:
+        rated = float(tl.get("rated_torque") or 1.01)
+        return [i / 100.0 * rated / r for i in vec(tl["torque_index"])]
+    return None
+
+
+def cap_headroom(rig_name: str, tl: Mapping, ref) -> float:
+    """The vertical force (N) the tension caps allow above the weight at the reference's end,
+    the other DOF's force held at 0 (a linear programme over the tensions); NaN if unknown."""
+    try:
+        import numpy as np
+        from scipy.optimize import linprog
+
+        from plants.presets import make_rig
+
+        rig = make_rig(rig_name)
+        pos = _final_position(ref)
+        caps = _caps(tl, rig.n_cables)
+        if pos is None or caps is None or len(pos) != rig.n_dof or rig.n_dof != 2:
+            return math.nan
+        W = rig.wrench_matrix(np.asarray(pos, float))
+        low = tl.get("lower", 0.0) or 0.0
+        lo = [float(v) for v in low] if isinstance(low, list) else [float(low)] * rig.n_cables
+        lo = [max(v, float(np.max(rig.tension_min))) for v in lo]
+        res = linprog(
+            -W[-1],
+            A_eq=W[:-1],
+            b_eq=np.zeros(rig.n_dof - 1),
+            bounds=list(zip(lo, caps, strict=True)),
+        )
+        return float(-res.fun - rig.mass * rig.gravity) if res.success else math.nan
+    except Exception:  # noqa: BLE001 - a rig or limit this cannot read: no headroom
+        return math.nan
+
+
+def _box_headroom(rig_name: str, box) -> float:
+    from .jobs import _weight
+
+    up = box.get("upper") if isinstance(box, Mapping) else None
+    if not isinstance(up, list) or not up or up[-1] is None:
+        return math.nan
+    try:
+        return round(float(up[-1]) - _weight(rig_name), 4)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _label(rig: str, kind: str, hold: str, headroom: float, tl: Mapping | None) -> str:
+    parts = [_rig_words(rig)]
+    if kind == "box":
+        if math.isnan(headroom):
+            parts.append("box")
+        else:
+            side = "above" if headroom >= 0 else "below"
+            parts.append(f"box {abs(headroom):.3g} N {side} the weight")
+        parts.append(f"{hold} held")
+    elif kind == "torque":
+        idx = (tl or {}).get("torque_index")
+        if isinstance(idx, list):
+            parts.append("motor torque " + "/".join(f"{v:g}" for v in idx) + " % of rated")
+        else:
+            parts.append("motor torque")
+    elif kind == "tension":
+        parts.append("tension caps")
+    return ", ".join(parts)
+
+
+def case_facts(config: Mapping) -> dict[str, CaseFacts]:
+    """Each case of the study (its resolved config) in plain words, by case label."""
+    out = {}
+    for case, s in case_scenarios(config):
+        rig = s.get("rig")
+        rig = str(rig.get("preset", "custom")) if isinstance(rig, Mapping) else str(rig)
+        kinds = _scenario_kinds(s)
+        kind = next((k for k in ("torque", "tension", "box") if k in kinds), "")
+        hold = "force" if s.get("hold") == "wrench" else "tensions"
+        limits = s.get("limits") or {}
+        tl = limits.get("tension") if isinstance(limits.get("tension"), Mapping) else None
+        if kind == "box":
+            head = _box_headroom(rig, limits.get("box"))
+        elif tl is not None:
+            head = cap_headroom(rig, tl, s.get("reference"))
+        else:
+            head = math.nan
+        label = _label(rig, kind, hold, head, tl)
+        short = (
+            f"{_rig_words(rig)} {head:+.3g} N, {hold} held"
+            if kind == "box" and math.isfinite(head)
+            else label
+        )
+        out[case] = CaseFacts(case, rig, kind, hold, head, label, short)
+    return out
+
+
+#: Outcomes with no two values to compare: a case's best MPC is chosen among the others.
+_UNUSABLE = (NOT_APPLICABLE, MISSING, EXCLUDED, NO_VALUE)
+
+
+def case_answers(claims: Sequence) -> list[CaseAnswer]:
+    """Per claim (comparison claims only) and case, the subject against the best compared
+    family there (see the module docstring), in the claims' and cases' order."""
+    out = []
+    for res in claims:
+        spec = res.claim
+        if spec.kind != "compare":
+            continue
+        by_case: dict[str, list] = {}
+        for c in res.comparisons:
+            if c.outcome not in _UNUSABLE:
+                by_case.setdefault(c.case, []).append(c)
+        sign = 1.0 if spec.better == "lower" else -1.0
+        for case, comps in by_case.items():
+            best = min(comps, key=lambda c: (sign * c.other_value, -c.margin))
+            diff = best.subject_value - best.other_value
+            if best.subject_value == best.other_value:
+                diff = 0.0  # both never back (inf): equal
+            out.append(
+                CaseAnswer(
+                    case,
+                    spec.metric,
+                    best.subject,
+                    best.other,
+                    best.subject_value,
+                    best.other_value,
+                    diff,
+                    best.outcome,
+                    best.within,
+                    bool(best.failed),
+                )
+            )
+    return out
+
+
+def _unit(metric: str) -> tuple[str, float]:
+    from .jobs import display_unit
+
+    return display_unit(metric)
+
+
+#: How a sentence says the subject did better / worse on a metric (by its name's start).
+_WORDS = {
+    "max_err": ("deviates less", "deviates more", "max |e|"),
+    "rms_err": ("tracks closer", "tracks further off", "RMS error"),
+    "settle": ("is back sooner", "is back later", "return time"),
+}
+
+
+def _words(metric: str) -> tuple[str, str, str]:
+    for k, w in _WORDS.items():
+        if metric.startswith(k):
+            return w
+    return (f"has the better {metric}", f"has the worse {metric}", metric)
+
+
+def _fmt(v: float, unit: str) -> str:
+    return f"{v:.2g}" if unit == "s" else f"{v:.3g}"
+
+
+def _amount(vals: list[float], unit: str, scale: float) -> str:
+    """``"by 0.5 mm"``, ``"by 0.5-12 mm"`` ("" for none)."""
+    vals = sorted(abs(v) * scale for v in vals if math.isfinite(v))
+    if not vals:
+        return ""
+    u = f" {unit}" if unit else ""
+    lo, hi = _fmt(vals[0], unit), _fmt(vals[-1], unit)
+    return f"by {hi}{u}" if lo == hi else f"by {lo}-{hi}{u}"
+
+
+def _where(cases: list[str], facts: Mapping[str, CaseFacts], n_kind: int) -> tuple[str, str]:
+    """(``"in all 5 cases"`` or ``"in 2 of 5"``, the cases named when not all)."""
+    if len(cases) == n_kind:
+        return {1: "in its one case", 2: "in both cases"}.get(n_kind, f"in all {n_kind} cases"), ""
+    return f"in {len(cases)} of {n_kind}", "; ".join(
+        (facts[c].short or facts[c].label) if c in facts else c for c in cases
+    )
+
+
+def _metric_clause(answers: list[CaseAnswer], facts, n_kind: int) -> str:
+    metric = answers[0].metric
+    better, worse, name = _words(metric)
+    unit, scale = _unit(metric)
+    parts = []
+    for outcome, verb in ((HOLDS, better), (FAILS, worse), (TIE, "ties")):
+        group = [a for a in answers if a.outcome == outcome]
+        if not group:
+            continue
+        where, names = _where([a.case for a in group], facts, n_kind)
+        if outcome == TIE:
+            lim = max((a.within for a in group if math.isfinite(a.within)), default=math.nan)
+            amt = (
+                f"within the margin of {_fmt(lim * scale, unit)}{' ' + unit if unit else ''}"
+                if math.isfinite(lim)
+                else "within the margin"
+            )
+        else:
+            amt = _amount([a.diff for a in group], unit, scale)
+            who = "the MPC" if outcome == HOLDS else answers[0].subject
+            never = sum(not math.isfinite(a.diff) for a in group)
+            if never:
+                amt = ", ".join(x for x in (amt, f"in {never} {who} never back or failed") if x)
+        inner = "; ".join(x for x in (names, amt) if x)
+        parts.append(f"{verb} {where}" + (f" ({inner})" if inner else ""))
+    if not parts:
+        return f"on {name} no case compared"
+    return (
+        f"on {name} it " + ", ".join(parts[:-1]) + (" and " if len(parts) > 1 else "") + parts[-1]
+    )
+
+
+def answer_sentences(
+    claims: Sequence, facts: Mapping[str, CaseFacts], kinds: Sequence[str] = ("box", "torque")
+) -> list[str]:
+    """One sentence per limit kind of ``kinds`` the study's cases have: on each comparison
+    claim's metric, where the subject beats the best compared family, by how much, where it
+    loses and where the two tie within the claim's margin."""
+    answers = case_answers(claims)
+    if not answers:
+        return []
+    subject = answers[0].subject
+    others = {lab for res in claims for lab in res.claim.against or []}
+    best = "the best MPC" if others and all("MPC" in o for o in others) else "the best other"
+    out = []
+    for kind in kinds:
+        cases = [c for c, f in facts.items() if f.kind == kind]
+        mine = [a for a in answers if a.case in cases]
+        if not mine:
+            continue
+        seen = {a.case for a in mine}
+        rigs = sorted({facts[c].rig for c in seen}, key=lambda r: (len(r), r))
+        clauses = [
+            _metric_clause([a for a in mine if a.metric == m], facts, len(seen))
+            for m in dict.fromkeys(a.metric for a in mine)
+        ]
+        n = len(seen)
+        out.append(
+            f"Under the {KIND_WORDS.get(kind, kind)} ({n} case{'s' * (n != 1)}, "
+            f"{' and '.join(_rig_words(r) for r in rigs)} rig{'s' * (len(rigs) != 1)}), "
+            f"{subject} against {best} of each case: " + "; ".join(clauses) + "."
+        )
+    return out
+
+
+def _cell(a: CaseAnswer) -> str:
+    unit, scale = _unit(a.metric)
+    u = f" {unit}" if unit else ""
+    if math.isfinite(a.diff):
+        d = f"{a.diff * scale:+.3g}{u}"
+    else:
+        d = f"{a.subject if a.diff > 0 else a.best} never back"
+    word = {HOLDS: "better", FAILS: "worse", TIE: "tie"}.get(a.outcome, a.outcome)
+    if a.outcome == TIE and math.isfinite(a.within):
+        word = f"tie (margin {_fmt(a.within * scale, unit)}{u})"
+    elif a.outcome in (HOLDS, FAILS):
+        word = f"{a.subject} {word}"
+    return f"{d}, {word}; vs {a.best}"
+
+
+def case_verdict_table(claims: Sequence, facts: Mapping[str, CaseFacts]):
+    """Page 1's verdict: a row per case (plain words), a column per comparison claim: the
+    subject minus the best compared family, the outcome and which family that is."""
+    answers = case_answers(claims)
+    metrics = list(dict.fromkeys(a.metric for a in answers))
+    if not answers:
+        return [], []
+    from .jobs import metric_label
+
+    subject = answers[0].subject
+    headers = ["case"] + [
+        f"{metric_label(m)[0].split(' (')[0]}: {subject} − best MPC" for m in metrics
+    ]
+    by = {(a.case, a.metric): a for a in answers}
+    cases = [c for c in facts if any((c, m) in by for m in metrics)]
+    cases += [c for c in dict.fromkeys(a.case for a in answers) if c not in cases]
+    order = {k: i for i, k in enumerate(("box", "torque", "tension", ""))}
+    cases.sort(
+        key=lambda c: (
+            order.get(facts[c].kind, 9) if c in facts else 9,
+            facts[c].rig if c in facts else "",
+            facts[c].hold if c in facts else "",
+            facts[c].headroom if c in facts and math.isfinite(facts[c].headroom) else 0.0,
+        )
+    )
+    rows = [
+        [facts[c].label if c in facts else c]
+        + [_cell(by[(c, m)]) if (c, m) in by else "-" for m in metrics]
+        for c in cases
+    ]
+    return headers, rows

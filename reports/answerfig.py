@@ -1,0 +1,133 @@
+"""Page 1's figure: the subject (ENV) minus the best MPC of each case, on each claim's metric,
+against the headroom above the weight, per rig, hold and limit kind (:mod:`reports.answer`).
+
+A row of panels per limit kind, a column per metric. A point inside the claim's margin of
+practical equivalence is a tie: drawn hollow, with its margin as a grey bar, so that a
+difference inside it does not read as a result. A difference that is infinite (one side never
+back within the band) sits on the panel's edge as a triangle, labelled.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .answer import KIND_WORDS
+
+#: Marker per rig, line style per hold.
+_MARKERS = {"two_cable": "o", "four_cable": "s"}
+_STYLES = {"force": "-", "tensions": "--"}
+_COLORS = {"two_cable": "#1f77b4", "four_cable": "#d62728"}
+
+
+def answer_payload(answers, facts) -> dict:
+    """The figure's plain data from :func:`reports.answer.case_answers` and ``case_facts``."""
+    from .jobs import display_unit, metric_label
+
+    pts, metrics = [], {}
+    for a in answers:
+        f = facts.get(a.case)
+        if f is None or not f.kind:
+            continue
+        unit, scale = display_unit(a.metric)
+        metrics.setdefault(a.metric, metric_label(a.metric)[0])
+        pts.append(
+            {
+                "metric": a.metric,
+                "kind": f.kind,
+                "rig": f.rig,
+                "hold": f.hold,
+                "headroom": f.headroom,
+                "label": f.short or f.label,
+                "diff": a.diff * scale if math.isfinite(a.diff) else (math.copysign(1e9, a.diff)),
+                "within": a.within * scale if math.isfinite(a.within) else 0.0,
+                "outcome": a.outcome,
+                "best": a.best,
+            }
+        )
+    subject = answers[0].subject if answers else "ENV"
+    return {"points": pts, "metrics": metrics, "subject": subject}
+
+
+def plot_answer(payload: dict):
+    import matplotlib.pyplot as plt
+
+    pts = payload["points"]
+    metrics = payload["metrics"]
+    kinds = [k for k in KIND_WORDS if any(p["kind"] == k for p in pts)]
+    ncol, nrow = max(1, len(metrics)), max(1, len(kinds))
+    fig, axes = plt.subplots(
+        nrow, ncol, figsize=(3.3 * ncol, 2.1 * nrow + 0.5), squeeze=False, sharex="row"
+    )
+    subj = payload["subject"]
+    for i, kind in enumerate(kinds):
+        for j, (metric, mlabel) in enumerate(metrics.items()):
+            ax = axes[i][j]
+            mine = [p for p in pts if p["kind"] == kind and p["metric"] == metric]
+            finite = [abs(p["diff"]) for p in mine if abs(p["diff"]) < 1e8]
+            top = max(finite + [p["within"] for p in mine] + [1e-6]) * 1.25
+            groups: dict[tuple, list] = {}
+            for p in mine:
+                groups.setdefault((p["rig"], p["hold"]), []).append(p)
+            for (rig, hold), g in groups.items():
+                g = sorted(g, key=lambda p: p["headroom"])
+                x = np.array([p["headroom"] for p in g], float)
+                y = np.array([np.clip(p["diff"], -top, top) for p in g], float)
+                c = _COLORS.get(rig, "#555555")
+                m = _MARKERS.get(rig, "^")
+                ax.plot(x, y, _STYLES.get(hold, ":"), color=c, lw=1.0, alpha=0.7)
+                for p, xi, yi in zip(g, x, y, strict=True):
+                    tie = p["outcome"] == "tie"
+                    if p["within"]:
+                        ax.plot([xi, xi], [-p["within"], p["within"]], color="0.6", lw=4,
+                                alpha=0.5, solid_capstyle="butt")  # fmt: skip
+                    inf = abs(p["diff"]) >= 1e8
+                    ax.plot(
+                        xi, yi, ("^" if yi > 0 else "v") if inf else m, ms=6, color=c,
+                        mfc="white" if tie else c, mew=1.2,
+                    )  # fmt: skip
+                    if inf:
+                        who = subj if p["diff"] > 0 else p["best"]
+                        off = (4, -8 if yi > 0 else 4)
+                        ax.annotate(f"{who} never back", (xi, yi), fontsize=6, xytext=off,
+                                    textcoords="offset points")  # fmt: skip
+            ax.axhline(0, color="k", lw=0.6)
+            ax.set_ylim(-top, top)
+            ax.set_xscale("symlog", linthresh=0.1)
+            ax.grid(alpha=0.3, which="both")
+            ax.tick_params(labelsize=7)
+            ax.set_title(f"{KIND_WORDS.get(kind, kind)}: {mlabel.split(' (')[0]}", fontsize=8)
+            unit = mlabel[mlabel.rfind("(") + 1 : -1] if "(" in mlabel else ""
+            ax.set_ylabel(f"{subj} − best MPC ({unit})", fontsize=7)
+            if i == nrow - 1 or True:
+                ax.set_xlabel(
+                    "headroom above the weight (N)"
+                    + (" the caps allow at the target" if kind != "box" else ", box upper − m g"),
+                    fontsize=7,
+                )
+            ax.text(0.01, 0.97, f"{subj} worse ↑", transform=ax.transAxes, fontsize=6,
+                    va="top", color="0.35")  # fmt: skip
+            ax.text(0.01, 0.03, f"{subj} better ↓", transform=ax.transAxes, fontsize=6,
+                    va="bottom", color="0.35")  # fmt: skip
+    from matplotlib.lines import Line2D
+
+    handles = [
+        Line2D(
+            [],
+            [],
+            color=_COLORS.get(r, "#555"),
+            marker=_MARKERS.get(r, "^"),
+            ls=_STYLES.get(h, ":"),
+            label=f"{r.replace('_', '-')}, {h} held",
+        )  # fmt: skip
+        for r, h in dict.fromkeys((p["rig"], p["hold"]) for p in pts if p["kind"] == "box")
+    ]
+    handles += [
+        Line2D([], [], color="0.3", marker="o", mfc="white", ls="", label="tie (within margin)"),
+        Line2D([], [], color="0.6", lw=4, alpha=0.5, label="± margin"),
+    ]
+    fig.legend(handles=handles, loc="lower center", ncol=min(4, len(handles)), fontsize=6.5,
+               frameon=False)  # fmt: skip
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
+    return fig
