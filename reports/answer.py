@@ -277,12 +277,25 @@ def _amount(vals: list[float], unit: str, scale: float) -> str:
 
 
 def _where(cases: list[str], facts: Mapping[str, CaseFacts], n_kind: int) -> tuple[str, str]:
-    """(``"in all 5 cases"`` or ``"in 2 of 5"``, the cases named when not all)."""
+    """(``"in all 5 cases"`` or ``"in 2 of 5"``, the cases named when not all: per rig, the
+    headrooms, e.g. ``"two-cable at +0.02 N (force held), +0.1 N"``)."""
     if len(cases) == n_kind:
         return {1: "in its one case", 2: "in both cases"}.get(n_kind, f"in all {n_kind} cases"), ""
-    return f"in {len(cases)} of {n_kind}", "; ".join(
-        (facts[c].short or facts[c].label) if c in facts else c for c in cases
+    by_rig: dict[str, list[str]] = {}
+    for c in cases:
+        f = facts.get(c)
+        if f is None:
+            by_rig.setdefault("", []).append(c)
+        elif f.kind == "box" and math.isfinite(f.headroom):
+            both = {g.hold for g in facts.values() if g.rig == f.rig and g.headroom == f.headroom}
+            hold = f" ({f.hold} held)" if len(both) > 1 else ""
+            by_rig.setdefault(_rig_words(f.rig), []).append(f"{f.headroom:+.3g} N{hold}")
+        else:
+            by_rig.setdefault("", []).append(f.label)
+    names = "; ".join(
+        (f"{rig} at " + ", ".join(v)) if rig else "; ".join(v) for rig, v in by_rig.items()
     )
+    return f"in {len(cases)} of {n_kind}", names
 
 
 def _metric_clause(answers: list[CaseAnswer], facts, n_kind: int) -> str:

@@ -58,7 +58,7 @@ def plot_answer(payload: dict):
     kinds = [k for k in KIND_WORDS if any(p["kind"] == k for p in pts)]
     ncol, nrow = max(1, len(metrics)), max(1, len(kinds))
     fig, axes = plt.subplots(
-        nrow, ncol, figsize=(3.3 * ncol, 2.1 * nrow + 0.5), squeeze=False, sharex="row"
+        nrow, ncol, figsize=(3.3 * ncol, 1.6 * nrow + 0.45), squeeze=False, sharex="row"
     )
     subj = payload["subject"]
     for i, kind in enumerate(kinds):
@@ -89,9 +89,9 @@ def plot_answer(payload: dict):
                     )  # fmt: skip
                     if inf:
                         who = subj if p["diff"] > 0 else p["best"]
-                        off = (4, -8 if yi > 0 else 4)
+                        off = (-4, -10 if yi > 0 else 4)
                         ax.annotate(f"{who} never back", (xi, yi), fontsize=6, xytext=off,
-                                    textcoords="offset points")  # fmt: skip
+                                    ha="right", textcoords="offset points")  # fmt: skip
             ax.axhline(0, color="k", lw=0.6)
             ax.set_ylim(-top, top)
             ax.set_xscale("symlog", linthresh=0.1)
@@ -102,8 +102,8 @@ def plot_answer(payload: dict):
             ax.set_ylabel(f"{subj} − best MPC ({unit})", fontsize=7)
             if i == nrow - 1 or True:
                 ax.set_xlabel(
-                    "headroom above the weight (N)"
-                    + (" the caps allow at the target" if kind != "box" else ", box upper − m g"),
+                    "headroom (N): "
+                    + ("caps' vertical force − m g" if kind != "box" else "box upper − m g"),
                     fontsize=7,
                 )
             ax.text(0.01, 0.97, f"{subj} worse ↑", transform=ax.transAxes, fontsize=6,

@@ -144,6 +144,10 @@ class Document:
             f"#block({{ show raw: set text(size: {size}); raw({lit_block(s)}, block: true) }})\n\n"
         )
 
+    def outline(self) -> None:
+        """The table of contents here, on a page of its own start (else after the title)."""
+        self.parts.append("#pagebreak(weak: true)\n#outline(depth: 2)\n\n")
+
     def pagebreak(self) -> None:
         self.parts.append("#pagebreak()\n")
 
@@ -159,8 +163,9 @@ class Document:
             "#show figure: set block(breakable: false)\n"
             f"{KEEP_WITH_NEXT}\n"
             f'#align(center)[#text(size: 17pt, weight: "bold", {lit(self.title)})\n\n{sub}{meta}]\n'
-            "#outline(depth: 2)\n\n"
         )
+        if not any(p.startswith("#pagebreak(weak: true)\n#outline(") for p in self.parts):
+            head += "#outline(depth: 2)\n\n"
         return head + "".join(self.parts)
 
 

@@ -104,7 +104,8 @@ class _Pages:
         if j.lead:  # what the figure shows, in numbers, before it
             doc.para(doc.ref(f"fig-{j.name}"), f" shows {j.lead_what}:", raw=[True, False])
             doc.bullets(j.lead)
-        width = f"{min(j.width, 6.7):.2f}in" if j.width else "100%"
+        cap = 5.0 if j.section == "answer" else 6.7  # page 1 holds the verdict table too
+        width = f"{min(j.width, cap):.2f}in" if j.width else "100%"
         doc.figure(f"figures/{j.name}.svg", j.caption, f"fig-{j.name}", width=width)
         self.contents.append(
             {
@@ -124,7 +125,8 @@ class _Pages:
 def _document(ctx: _Context) -> tuple[Document, list[dict]]:
     """The report's document and its contents, section by section."""
     pages = _Pages(ctx)
-    for write in (_verdict, _setup, _glance, _paper, _numbers, appendix, _verdict_detail):
+    order = (_verdict, _contents, _setup, _glance, _paper, _numbers, appendix, _verdict_detail)
+    for write in order:
         write(pages)
     return pages.doc, pages.contents
 
@@ -166,13 +168,18 @@ def _verdict(pages: _Pages) -> None:
         pages.table(
             h,
             rows,
-            "Verdict per case: the subject minus the best MPC of the case (which one in "
-            "brackets); a tie is a difference within the claim's margin. Every comparison "
+            "Verdict per case: the subject minus the best MPC of the case (which one after "
+            "'vs'); a tie is a difference within the claim's margin. Every comparison "
             "is in the appendix (Verdict per comparison).",
             "tab-verdict",
             widths=["2.2fr"] + ["1.5fr"] * (len(h) - 1),
             size="7pt",
         )
+
+
+def _contents(pages: _Pages) -> None:
+    """The table of contents after page 1 (the answer comes first)."""
+    pages.doc.outline()
 
 
 def _verdict_detail(pages: _Pages) -> None:

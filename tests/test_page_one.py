@@ -1,0 +1,101 @@
+"""Page 1 (issue 24 item 7): the answer's sentences from synthetic rows, and the typst source
+of page 1 holds a figure and no config labels."""
+
+from __future__ import annotations
+
+from reports import claims as C
+from reports.answer import CaseFacts, answer_sentences, case_verdict_table
+
+CLAIMS = [
+    {
+        "name": "MPC deviates further",
+        "metric": "max_err_z",
+        "subject": "ENV",
+        "against": ["MPC (preview)", "MPC (no preview)"],
+        "better": "lower",
+    }
+]
+
+
+def _rows(case: str, env: float, pre: float, nopre: float) -> list[dict]:
+    return [
+        {"id": f"{case}-{lab}", "label": lab, "case": case, "status": "ok", "max_err_z": v}
+        for lab, v in (("ENV", env), ("MPC (preview)", pre), ("MPC (no preview)", nopre))
+    ]
+
+
+FACTS = {
+    "tie_case": CaseFacts("tie_case", "two_cable", "box", "force", 0.02, "two-cable, box"),
+    "loss_case": CaseFacts("loss_case", "two_cable", "box", "force", 1.0, "two-cable, box 1"),
+    "torque_case": CaseFacts("torque_case", "four_cable", "torque", "tensions", 0.4, "tq"),
+}
+
+
+def _answer(rows):
+    res = C.evaluate_claims(C.parse_claims(CLAIMS), rows, {})
+    return res, answer_sentences(res, FACTS)
+
+
+def test_tie_reads_as_tie_and_loss_by_mm():
+    # tie_case: 0.08843 vs best 0.08840 m (0.03 mm, inside the 0.1 mm / 1 % margin);
+    # loss_case: ENV 0.050 against the best MPC 0.045 m (the worse MPC 0.060 is not "best").
+    rows = _rows("tie_case", 0.08843, 0.08840, 0.0890) + _rows("loss_case", 0.050, 0.060, 0.045)
+    res, sents = _answer(rows)
+    (box,) = sents
+    assert "ties in 1 of 2" in box and "deviates more in 1 of 2" in box
+    assert "by 5 mm" in box  # against the best MPC (no preview), not 10 mm against preview
+    assert "tie_case" not in box and "loss_case" not in box  # plain words, no case labels
+    h, table = case_verdict_table(res, FACTS)
+    cells = {r[0]: r[1] for r in table}
+    assert "tie" in cells["two-cable, box"] and "worse" in cells["two-cable, box 1"]
+    assert "MPC (no preview)" in cells["two-cable, box 1"]
+
+
+def test_win_and_one_sentence_per_kind():
+    rows = _rows("loss_case", 0.020, 0.030, 0.032) + _rows("torque_case", 0.010, 0.012, 0.02)
+    _, sents = _answer(rows)
+    assert len(sents) == 2
+    box, torque = sents
+    assert "box limit" in box and "deviates less in its one case (by 10 mm)" in box
+    assert "motor-torque" in torque and "by 2 mm" in torque
+
+
+def test_page_one_holds_a_figure_and_no_config_labels(tmp_path):
+    import pytest
+
+    studyconfig = pytest.importorskip("study.schemas.study")
+    runner = pytest.importorskip("study.runs.runner")
+    from reports.report import make_report
+
+    doc = {
+        "name": "tiny_page_one",
+        "scenario": {
+            "rig": "one_cable",
+            "limits": {"box": {"lower": [None], "upper": [5.2]}},
+            "reference": {"kind": "quintic", "start": 0.5, "end": 0.6, "t0": 0.1, "t1": 0.5},
+            "duration": 0.8,
+            "dt": 0.001,
+        },
+        "controllers": [
+            {"name": "pd", "label": "ENV", "params": {"kp": 900.0, "kd": 60.0}},
+            {"name": "pd", "label": "MPC (soft)", "params": {"kp": 100.0, "kd": 20.0}},
+        ],
+        "sweep": {
+            "cases": [
+                {"label": "case_alpha_cfg", "set": {"limits.box.upper": [5.2]}},
+                {"label": "case_beta_cfg", "set": {"limits.box.upper": [6.0]}},
+            ]
+        },
+        "claims": [
+            {"name": "deviates less", "metric": "max_err_z", "subject": "ENV",
+             "against": ["MPC*"], "better": "lower"}
+        ],
+    }  # fmt: skip
+    out = tmp_path / "tiny"
+    runner.run_study(studyconfig.load_study(doc), out, jobs=1, progress=False)
+    make_report(out, jobs=1)
+    src = (out / "report" / "report.typ").read_text()
+    page1 = src.split("#pagebreak(weak: true)\n#outline(")[0]
+    assert "#figure(image(" in page1 and "figures/answer.svg" in page1
+    assert "case_alpha_cfg" not in page1 and "case_beta_cfg" not in page1
+    assert "Under the box limit" in page1
