@@ -46,11 +46,13 @@ def test_config_loads_and_builds(path: Path):
 def test_section4b_covers_the_comparison():
     """The main study keeps its rigs, boxes, torque cases and one row per controller family.
 
-    47 runs: 7 cases x 7 rows (ENV 1 ms, ENV 10 ms, MPC (preview), MPC (no preview), tension
-    MPC, PID, LQR), less the tension MPC's two wrench-hold duplicates (one id, run once).
+    75 runs: 11 cases (7, and the 4 headroom cases page 1's figure draws against headroom:
+    two_head_*, issue 24 item 7) x 7 rows (ENV 1 ms, ENV 10 ms, MPC (preview), MPC (no
+    preview), tension MPC, PID, LQR), less the tension MPC's two wrench-hold duplicates (one
+    id, run once).
     """
     study = load_study(CONFIGS / "section4b.yaml")
-    assert len(study.runs) == 47
+    assert len(study.runs) == 75
     cases = {r.case for r in study.runs}
     assert cases == {
         "two_printed",
@@ -60,6 +62,10 @@ def test_section4b_covers_the_comparison():
         "four_feasible_wh",
         "two_torque",
         "four_torque",
+        "two_head_0.1",
+        "two_head_0.45",
+        "two_head_1",
+        "two_head_4",
     }
     labels = {r.label for r in study.runs}
     assert labels == {
@@ -88,6 +94,10 @@ def test_section4b_covers_the_comparison():
         "four_printed": 29.34,
         "four_feasible": 29.60,
         "four_feasible_wh": 29.60,
+        "two_head_0.1": 29.5,
+        "two_head_0.45": 29.85,
+        "two_head_1": 30.4,
+        "two_head_4": 33.4,
     }
     for r in study.runs:
         box = r.scenario["limits"]["box"]
@@ -121,9 +131,12 @@ def test_section4b_covers_the_comparison():
         if "MPC" in r.label:
             prm = r.scenario["controller"]["params"]
             assert prm["q_vel"] == pytest.approx(prm["q_pos"] / 100)
-    # The hold is explicit: the *_wh cases hold the generalised force, the others the tensions.
+    # The hold is explicit: the *_wh cases (and the headroom cases, as headroom.yaml) hold the
+    # generalised force, the others the tensions.
     for r in study.runs:
-        assert r.scenario["hold"] == ("wrench" if r.case.endswith("_wh") else "tension")
+        # (the tension MPC keeps the tension hold: it commands tensions)
+        wh = r.case.endswith("_wh") or (r.case.startswith("two_head_") and "tension" not in r.label)
+        assert r.scenario["hold"] == ("wrench" if wh else "tension")
     # The linear MPCs use the exact default QP solve (condensed, active set); preview as named.
     for r in study.runs:
         if r.scenario["controller"]["name"] == "mpc_linear":
@@ -161,6 +174,12 @@ def test_hold_cases_pair_with_the_default_hold():
         "four_feasible",
         "two_torque",
         "four_torque",
+        # the headroom cases have no tension-hold twin (their boxes are their own), so the
+        # tension MPC's (tension-hold) runs there are new runs
+        "two_head_0.1",
+        "two_head_0.45",
+        "two_head_1",
+        "two_head_4",
     }
 
 
@@ -186,7 +205,9 @@ def test_rate_study_matches_the_main_study():
 
     rate_cases = {c["label"] for c in rate["sweep"]["cases"]}
     torque = {"two_torque", "four_torque"}  # the bench cases: the rate study has none
-    assert rate_cases == {c["label"] for c in main["sweep"]["cases"]} - torque
+    # nor the headroom cases (page 1's headroom axis, configs/section4b/headroom.yaml's levels)
+    head = {c["label"] for c in main["sweep"]["cases"] if c["label"].startswith("two_head_")}
+    assert rate_cases == {c["label"] for c in main["sweep"]["cases"]} - torque - head
     main_cases = [c for c in main["sweep"]["cases"] if c["label"] in rate_cases]
     assert rate["sweep"]["cases"] == own(main_cases)
     # The shared row (ENV 1 ms) resolves to the same runs but for the study's name.
