@@ -104,7 +104,7 @@ class _Pages:
         if j.lead:  # what the figure shows, in numbers, before it
             doc.para(doc.ref(f"fig-{j.name}"), f" shows {j.lead_what}:", raw=[True, False])
             doc.bullets(j.lead)
-        cap = 5.0 if j.section == "answer" else 6.7  # page 1 holds the verdict table too
+        cap = 4.3 if j.section == "answer" else 6.7  # page 1 holds the verdict table too
         width = f"{min(j.width, cap):.2f}in" if j.width else "100%"
         doc.figure(f"figures/{j.name}.svg", j.caption, f"fig-{j.name}", width=width)
         self.contents.append(
