@@ -764,7 +764,9 @@ def test_report_pdf_outline_captions_and_verdict_read_back(tmp_path):
     assert any(t.startswith("A ") for t in outline)
     text = "\n".join(p.extract_text() for p in reader.pages)
     flat = re.sub(r"\s+", " ", text)
-    assert "Table 1: Verdict of the study's claims." in flat
+    # Page 1 has the verdict per case (Table 1); every comparison is in the appendix.
+    assert "Table 1: Verdict per case" in flat
+    assert "Verdict of the study's claims, every comparison." in flat
     assert "Figure 1:" in flat and "Figure 2:" in flat
     assert "the stiff PD deviates less than [soft] #1" in flat
     rows = read_summary(out / "summary.csv")
