@@ -164,6 +164,9 @@ def _verdict(pages: _Pages) -> None:
     for j in pages.figs["answer"]:
         pages.figure(j)
     h, rows = case_verdict_table(ctx.claims, ctx.facts)
+    if not rows:  # no comparison claim (printed values, trends): their verdict table here
+        _verdict_claims(pages, "Verdict of the study's claims.")
+        return
     if rows:
         pages.table(
             h,
@@ -183,11 +186,18 @@ def _contents(pages: _Pages) -> None:
 
 
 def _verdict_detail(pages: _Pages) -> None:
-    """The verdict per comparison (every MPC family and setting), in the appendix."""
-    ctx, doc = pages.ctx, pages.doc
-    if not ctx.claims:
+    """The verdict per comparison (every MPC family and setting), in the appendix, when
+    page 1 gave the verdict per case."""
+    ctx = pages.ctx
+    if not ctx.claims or not case_verdict_table(ctx.claims, ctx.facts)[1]:
         return
     pages.section("Verdict per comparison", "sec-verdict-detail", "verdict-detail")
+    _verdict_claims(pages, "Verdict of the study's claims, every comparison.")
+
+
+def _verdict_claims(pages: _Pages, caption: str) -> None:
+    """The verdict table of every claim (count, where it holds and fails, margins)."""
+    ctx, doc = pages.ctx, pages.doc
     h, rows = verdict_table(ctx.claims)
     doc.para(
         _VERDICT_RULES,
@@ -198,7 +208,7 @@ def _verdict_detail(pages: _Pages) -> None:
     pages.table(
         h,
         rows,
-        "Verdict of the study's claims, every comparison.",
+        caption,
         "tab-verdict-detail",
         widths=["1.3fr", "0.7fr", "2fr", "2fr", "1.1fr"],
         size="7.5pt",
