@@ -6,8 +6,9 @@ paper-style figures, the paper's numbers, the appendix) for ``report.pdf``
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+from .answer import case_verdict_table
 from .appendix import appendix
 from .document import Document
 from .factors import factor_section
@@ -37,6 +38,10 @@ class _Context:
     formats: tuple = ("svg",)
     #: Which grid points the per-point figures show, and why (a grid with too many points).
     glance_note: str = ""
+    #: Page 1's answer, one sentence per limit kind (:func:`reports.answer.answer_sentences`).
+    answer: list[str] = field(default_factory=list)
+    #: Case label -> its plain words (:func:`reports.answer.case_facts`).
+    facts: dict = field(default_factory=dict)
 
 
 def _meta_lines(ctx: _Context) -> list[str]:
@@ -87,7 +92,7 @@ class _Pages:
         self.contents: list[dict] = []
         self.figs = {
             s: [j for j in ctx.figs if j.section == s and j.number not in ctx.failed]
-            for s in ("glance", "paper", "appendix")
+            for s in ("answer", "glance", "paper", "appendix")
         }
 
     def section(self, title: str, label: str, name: str, listed: str | None = None) -> None:
@@ -100,7 +105,8 @@ class _Pages:
         if j.lead:  # what the figure shows, in numbers, before it
             doc.para(doc.ref(f"fig-{j.name}"), f" shows {j.lead_what}:", raw=[True, False])
             doc.bullets(j.lead)
-        width = f"{min(j.width, 6.7):.2f}in" if j.width else "100%"
+        cap = 4.3 if j.section == "answer" else 6.7  # page 1 holds the verdict table too
+        width = f"{min(j.width, cap):.2f}in" if j.width else "100%"
         doc.figure(f"figures/{j.name}.svg", j.caption, f"fig-{j.name}", width=width)
         self.contents.append(
             {
@@ -120,7 +126,8 @@ class _Pages:
 def _document(ctx: _Context) -> tuple[Document, list[dict]]:
     """The report's document and its contents, section by section."""
     pages = _Pages(ctx)
-    for write in (_verdict, _setup, _glance, _paper, _numbers, appendix):
+    order = (_verdict, _contents, _setup, _glance, _paper, _numbers, appendix, _verdict_detail)
+    for write in order:
         write(pages)
     return pages.doc, pages.contents
 
@@ -139,31 +146,74 @@ _VERDICT_RULES = (
 
 
 def _verdict(pages: _Pages) -> None:
-    """1. The verdict of the claims (or, without claims, the study in brief)."""
+    """1. Page 1: the answer in a sentence per limit kind, its figure, and the verdict per
+    case in plain words (the per-comparison detail is in the appendix,
+    :func:`_verdict_detail`); without claims, the study in brief."""
     ctx, doc = pages.ctx, pages.doc
     pages.section("Verdict", "sec-verdict", "verdict")
-    if ctx.claims:
-        h, rows = verdict_table(ctx.claims)
-        doc.para(
-            _VERDICT_RULES,
-            doc.ref("sec-glance"),
-            " show the numbers behind it.",
-            raw=[False, True, False],
-        )
-        pages.table(
-            h,
-            rows,
-            "Verdict of the study's claims.",
-            "tab-verdict",
-            widths=["1.3fr", "0.7fr", "2fr", "2fr", "1.1fr"],
-            size="7.5pt",
-        )
-    else:
+    if not ctx.claims:
         doc.para(
             "This study states no claims (a claims: section in the study file lists "
             "the comparisons the report should evaluate first). In brief:"
         )
         doc.bullets(ctx.sentences[:8])
+        if ctx.notes:
+            doc.bullets(ctx.notes)
+        return
+    for sentence in ctx.answer:
+        doc.para(sentence)
+    for j in pages.figs["answer"]:
+        pages.figure(j)
+    h, rows = case_verdict_table(ctx.claims, ctx.facts)
+    if not rows:  # no comparison claim (printed values, trends): their verdict table here
+        _verdict_claims(pages, "Verdict of the study's claims.")
+        return
+    if rows:
+        pages.table(
+            h,
+            rows,
+            "Verdict per case: the subject minus the best MPC of the case (which one after "
+            "'vs'); a tie is a difference within the claim's margin. Every comparison "
+            "is in the appendix (Verdict per comparison).",
+            "tab-verdict",
+            widths=["2.2fr"] + ["1.5fr"] * (len(h) - 1),
+            size="7pt",
+        )
+
+
+def _contents(pages: _Pages) -> None:
+    """The table of contents after page 1 (the answer comes first)."""
+    pages.doc.outline()
+
+
+def _verdict_detail(pages: _Pages) -> None:
+    """The verdict per comparison (every MPC family and setting), in the appendix, when
+    page 1 gave the verdict per case."""
+    ctx = pages.ctx
+    if not ctx.claims or not case_verdict_table(ctx.claims, ctx.facts)[1]:
+        return
+    pages.section("Verdict per comparison", "sec-verdict-detail", "verdict-detail")
+    _verdict_claims(pages, "Verdict of the study's claims, every comparison.")
+
+
+def _verdict_claims(pages: _Pages, caption: str) -> None:
+    """The verdict table of every claim (count, where it holds and fails, margins)."""
+    ctx, doc = pages.ctx, pages.doc
+    h, rows = verdict_table(ctx.claims)
+    doc.para(
+        _VERDICT_RULES,
+        doc.ref("sec-glance"),
+        " show the numbers behind it.",
+        raw=[False, True, False],
+    )
+    pages.table(
+        h,
+        rows,
+        caption,
+        "tab-verdict-detail",
+        widths=["1.3fr", "0.7fr", "2fr", "2fr", "1.1fr"],
+        size="7.5pt",
+    )
     if ctx.notes:
         doc.bullets(ctx.notes)
 
