@@ -65,8 +65,9 @@ def test_section4b_counts_one_comparison_per_case_and_family():
     ]
     assert len(resolved.study.claims) == 2
     _check_one_per_case_and_family(resolved)
-    # 7 cases x 3 families - 2 = 19 per claim
-    assert all(r.applicable == 19 for r in _counts(resolved))
+    # 11 cases (7 of the paper's settings and 4 headroom levels) x 3 families - 2 = 31 per claim
+    assert len(resolved.study.sweep.cases) == 11
+    assert all(r.applicable == 31 for r in _counts(resolved))
 
 
 def test_a_family_with_two_weights_in_a_case_is_caught():
