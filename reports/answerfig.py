@@ -15,10 +15,12 @@ import numpy as np
 
 from .answer import KIND_WORDS
 
-#: Marker per rig, line style per hold.
+#: Marker per rig, line style per hold; colours from the colour-blind-safe palette every
+#: figure uses (Okabe-Ito blue and vermillion for the rigs, its greys for ties and margins).
 _MARKERS = {"two_cable": "o", "four_cable": "s"}
 _STYLES = {"force": "-", "tensions": "--"}
-_COLORS = {"two_cable": "#1f77b4", "four_cable": "#d62728"}
+_COLORS = {"two_cable": "#0072B2", "four_cable": "#D55E00"}
+_OTHER, _MARGIN, _TIE = "#888888", "#BBBBBB", "#000000"
 
 
 def answer_payload(answers, facts) -> dict:
@@ -50,15 +52,30 @@ def answer_payload(answers, facts) -> dict:
     return {"points": pts, "metrics": metrics, "subject": subject}
 
 
+def _short(kind: str, metric: str, label: str) -> str:
+    """A panel title that fits half a column: the limit kind and the metric in a few words."""
+    where = {"box": "box limit", "torque": "motor torque", "tension": "tension cap"}.get(kind, kind)
+    if metric.startswith("max_err_"):
+        what = f"max |e_{metric.removeprefix('max_err_')}|"
+    elif metric.startswith("settle_"):
+        what = "return time"
+    else:
+        what = label.split(" (")[0]
+    return f"{where}: {what}"
+
+
 def plot_answer(payload: dict):
     import matplotlib.pyplot as plt
+
+    from .figbase import _panel_labels
+    from .style import DOUBLE
 
     pts = payload["points"]
     metrics = payload["metrics"]
     kinds = [k for k in KIND_WORDS if any(p["kind"] == k for p in pts)]
     ncol, nrow = max(1, len(metrics)), max(1, len(kinds))
     fig, axes = plt.subplots(
-        nrow, ncol, figsize=(3.3 * ncol, 1.6 * nrow + 0.45), squeeze=False, sharex="row"
+        nrow, ncol, figsize=(DOUBLE, 1.9 * nrow + 0.5), squeeze=False, sharex="row"
     )
     subj = payload["subject"]
     for i, kind in enumerate(kinds):
@@ -74,14 +91,14 @@ def plot_answer(payload: dict):
                 g = sorted(g, key=lambda p: p["headroom"])
                 x = np.array([p["headroom"] for p in g], float)
                 y = np.array([np.clip(p["diff"], -top, top) for p in g], float)
-                c = _COLORS.get(rig, "#555555")
+                c = _COLORS.get(rig, _OTHER)
                 m = _MARKERS.get(rig, "^")
                 ax.plot(x, y, _STYLES.get(hold, ":"), color=c, lw=1.0, alpha=0.7)
                 for p, xi, yi in zip(g, x, y, strict=True):
                     tie = p["outcome"] == "tie"
                     if p["within"]:
-                        ax.plot([xi, xi], [-p["within"], p["within"]], color="0.6", lw=4,
-                                alpha=0.5, solid_capstyle="butt")  # fmt: skip
+                        ax.plot([xi, xi], [-p["within"], p["within"]], color=_MARGIN, lw=4,
+                                solid_capstyle="butt")  # fmt: skip
                     inf = abs(p["diff"]) >= 1e8
                     ax.plot(
                         xi, yi, ("^" if yi > 0 else "v") if inf else m, ms=6, color=c,
@@ -92,12 +109,13 @@ def plot_answer(payload: dict):
                         off = (-4, -10 if yi > 0 else 4)
                         ax.annotate(f"{who} never back", (xi, yi), fontsize=6, xytext=off,
                                     ha="right", textcoords="offset points")  # fmt: skip
-            ax.axhline(0, color="k", lw=0.6)
+            ax.axhline(0, color=_TIE, lw=0.6)
             ax.set_ylim(-top, top)
             ax.set_xscale("symlog", linthresh=0.1)
             ax.grid(alpha=0.3, which="both")
             ax.tick_params(labelsize=7)
-            ax.set_title(f"{KIND_WORDS.get(kind, kind)}: {mlabel.split(' (')[0]}", fontsize=8)
+            # a left title, so that the panel letter (_panel_labels) leads it, not overlaps it
+            ax.set_title(f"{_short(kind, metric, mlabel)}", fontsize=8, loc="left")
             unit = mlabel[mlabel.rfind("(") + 1 : -1] if "(" in mlabel else ""
             ax.set_ylabel(f"{subj} − best MPC ({unit})", fontsize=7)
             if i == nrow - 1 or True:
@@ -116,7 +134,7 @@ def plot_answer(payload: dict):
         Line2D(
             [],
             [],
-            color=_COLORS.get(r, "#555"),
+            color=_COLORS.get(r, _OTHER),
             marker=_MARKERS.get(r, "^"),
             ls=_STYLES.get(h, ":"),
             label=f"{r.replace('_', '-')}, {h} held",
@@ -124,9 +142,10 @@ def plot_answer(payload: dict):
         for r, h in dict.fromkeys((p["rig"], p["hold"]) for p in pts if p["kind"] == "box")
     ]
     handles += [
-        Line2D([], [], color="0.3", marker="o", mfc="white", ls="", label="tie (within margin)"),
-        Line2D([], [], color="0.6", lw=4, alpha=0.5, label="± margin"),
+        Line2D([], [], color=_TIE, marker="o", mfc="white", ls="", label="tie (within margin)"),
+        Line2D([], [], color=_MARGIN, lw=4, label="± margin"),
     ]
+    _panel_labels(list(np.ravel(axes)))
     fig.legend(handles=handles, loc="lower center", ncol=min(4, len(handles)), fontsize=6.5,
                frameon=False)  # fmt: skip
     fig.tight_layout(rect=(0, 0.08, 1, 1))
