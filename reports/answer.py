@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from .claimtypes import EXCLUDED, FAILS, HOLDS, MISSING, NO_VALUE, NOT_APPLICABLE, TIE
 from .studyfacts import _scenario_kinds, case_scenarios
@@ -176,9 +176,15 @@ def _label(rig: str, kind: str, hold: str, headroom: float, tl: Mapping | None) 
 
 
 def case_facts(config: Mapping) -> dict[str, CaseFacts]:
-    """Each case of the study (its resolved config) in plain words, by case label."""
-    out = {}
+    """Each case of the study (its resolved config) in plain words, by case label.
+
+    Cases that the rig, limit and hold do not tell apart (a robustness study's noise, delay,
+    mismatch cases) get their effects in words too, as the setup's case table gives them."""
+    from .setup import _effects_text
+
+    out, effects = {}, {}
     for case, s in case_scenarios(config):
+        effects[case] = s.get("effects")
         rig = s.get("rig")
         rig = str(rig.get("preset", "custom")) if isinstance(rig, Mapping) else str(rig)
         kinds = _scenario_kinds(s)
@@ -199,6 +205,13 @@ def case_facts(config: Mapping) -> dict[str, CaseFacts]:
             else label
         )
         out[case] = CaseFacts(case, rig, kind, hold, head, label, short)
+    seen: dict[str, int] = {}
+    for f in out.values():
+        seen[f.label] = seen.get(f.label, 0) + 1
+    for case, f in out.items():
+        if seen[f.label] > 1:
+            words = _effects_text(effects[case])
+            out[case] = replace(f, label=f"{f.label}, {words}", short=f"{f.short}, {words}")
     return out
 
 

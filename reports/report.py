@@ -39,6 +39,7 @@ first run (in summary order) of each controller label speaks for it; a controlle
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 import time
@@ -297,12 +298,23 @@ def make_report(
 
 
 # ---------------------------------------------------------------------------- what to draw
+def _headroom_varies(points) -> bool:
+    """Some rig, hold and limit kind is compared at two headrooms or more."""
+    heads: dict[tuple, set] = {}
+    for p in points:
+        if math.isfinite(p["headroom"]):
+            heads.setdefault((p["kind"], p["rig"], p["hold"]), set()).add(round(p["headroom"], 9))
+    return any(len(h) > 1 for h in heads.values())
+
+
 def _answer_jobs(claims, facts) -> list[FigJob]:
     """Page 1's figure (:mod:`reports.answerfig`), when a comparison claim has a case with a
     limit: the subject minus the best MPC per case against the headroom."""
     answers = case_answers(claims)
     payload = answer_payload(answers, facts)
-    if not payload["points"]:
+    if not _headroom_varies(payload["points"]):
+        # A study whose cases share one headroom (a robustness study: effects, not limits,
+        # vary) has no axis for this figure: page 1 keeps its sentences and verdict table.
         return []
     subj = payload["subject"]
     kinds = [
