@@ -17,7 +17,16 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
-from .claimtypes import EXCLUDED, FAILS, HOLDS, MISSING, NO_VALUE, NOT_APPLICABLE, TIE
+from .claimtypes import (
+    EXCLUDED,
+    FAILS,
+    HOLDS,
+    MISSING,
+    NO_VALUE,
+    NOT_APPLICABLE,
+    STATUS_WORDS,
+    TIE,
+)
 from .studyfacts import _scenario_kinds, case_scenarios
 
 __all__ = [
@@ -27,6 +36,7 @@ __all__ = [
     "case_answers",
     "answer_sentences",
     "case_verdict_table",
+    "case_order",
 ]
 
 #: The limit kinds page 1 answers for, and how a sentence names them.
@@ -52,12 +62,17 @@ class CaseFacts:
     label: str
     #: The label in a sentence's list: ``"two-cable +0.02 N, force held"``.
     short: str = ""
+    #: The case's effects in words, where the rig, limit and hold do not tell it from
+    #: another case (a robustness study's noise, delay, mismatch cases); else "".
+    effects: str = ""
 
 
 @dataclass(frozen=True)
 class CaseAnswer:
     """One case and claim: the subject's value, the best compared family's, their difference
-    (subject - best, in the summary's unit) and the outcome of that comparison."""
+    (subject - best, in the summary's unit; +-inf where one side failed or is never back, the
+    sign of the side that is worse) and the outcome of that comparison. ``failed``: the runs
+    of that comparison that did not end ``ok``, as ``(label, status)``."""
 
     case: str
     metric: str
@@ -68,7 +83,7 @@ class CaseAnswer:
     diff: float
     outcome: str
     within: float
-    failed: bool = False
+    failed: tuple[tuple[str, str], ...] = ()
 
 
 def _rig_words(rig: str) -> str:
@@ -211,12 +226,21 @@ def case_facts(config: Mapping) -> dict[str, CaseFacts]:
     for case, f in out.items():
         if seen[f.label] > 1:
             words = _effects_text(effects[case])
-            out[case] = replace(f, label=f"{f.label}, {words}", short=f"{f.short}, {words}")
+            out[case] = replace(
+                f, label=f"{f.label}, {words}", short=f"{f.short}, {words}", effects=words
+            )
     return out
 
 
 #: Outcomes with no two values to compare: a case's best MPC is chosen among the others.
 _UNUSABLE = (NOT_APPLICABLE, MISSING, EXCLUDED, NO_VALUE)
+
+
+def _rank(c, sign: float) -> tuple[float, float]:
+    """How good the compared run of ``c`` is (smaller: better): a failed or valueless one
+    is the worst."""
+    gone = any(f[0] == c.other for f in c.failed) or math.isnan(c.other_value)
+    return (math.inf if gone else sign * c.other_value, -c.margin)
 
 
 def case_answers(claims: Sequence) -> list[CaseAnswer]:
@@ -233,10 +257,16 @@ def case_answers(claims: Sequence) -> list[CaseAnswer]:
                 by_case.setdefault(c.case, []).append(c)
         sign = 1.0 if spec.better == "lower" else -1.0
         for case, comps in by_case.items():
-            best = min(comps, key=lambda c: (sign * c.other_value, -c.margin))
-            diff = best.subject_value - best.other_value
-            if best.subject_value == best.other_value:
-                diff = 0.0  # both never back (inf): equal
+            best = min(comps, key=lambda c: _rank(c, sign))
+            failed = tuple((f[0], f[1]) for f in best.failed)
+            mine = any(f[0] == best.subject for f in failed)
+            theirs = any(f[0] == best.other for f in failed)
+            if mine or theirs:  # a failed run is worse than any value (both: equal)
+                diff = 0.0 if mine and theirs else (sign if mine else -sign) * math.inf
+            elif best.subject_value == best.other_value:
+                diff = 0.0  # equal, both never back (inf) included
+            else:
+                diff = best.subject_value - best.other_value
             out.append(
                 CaseAnswer(
                     case,
@@ -248,7 +278,7 @@ def case_answers(claims: Sequence) -> list[CaseAnswer]:
                     diff,
                     best.outcome,
                     best.within,
-                    bool(best.failed),
+                    failed,
                 )
             )
     return out
@@ -262,17 +292,35 @@ def _unit(metric: str) -> tuple[str, float]:
 
 #: How a sentence says the subject did better / worse on a metric (by its name's start).
 _WORDS = {
-    "max_err": ("deviates less", "deviates more", "max |e|"),
-    "rms_err": ("tracks closer", "tracks further off", "RMS error"),
-    "settle": ("is back sooner", "is back later", "return time"),
+    "max_err": ("deviates less", "deviates more"),
+    "rms_err": ("tracks closer", "tracks further off"),
+    "settle": ("is back sooner", "is back later"),
 }
 
 
 def _words(metric: str) -> tuple[str, str, str]:
+    """(better, worse, the metric's name with its DOF: ``"max |e_z|"``, ``"return time of
+    z"``)."""
+    from .jobs import metric_label
+
+    name = metric_label(metric)[0].split(" (")[0]
+    if metric.startswith("settle_"):
+        name = f"return time of {metric.removeprefix('settle_')}"
     for k, w in _WORDS.items():
         if metric.startswith(k):
-            return w
-    return (f"has the better {metric}", f"has the worse {metric}", metric)
+            return (*w, name)
+    return (f"has the better {name}", f"has the worse {name}", name)
+
+
+def _failure(a: CaseAnswer) -> str:
+    """How the failed runs of an answer's comparison ended: ``"ENV diverged"`` ("" if none)."""
+    return ", ".join(f"{lab} {STATUS_WORDS.get(st, st)}" for lab, st in a.failed)
+
+
+def _best_words(claims: Sequence) -> str:
+    """``"best MPC"`` when every compared family is an MPC, else ``"best other"``."""
+    others = {lab for res in claims for lab in res.claim.against or []}
+    return "best MPC" if others and all("MPC" in o for o in others) else "best other"
 
 
 def _fmt(v: float, unit: str) -> str:
@@ -291,7 +339,9 @@ def _amount(vals: list[float], unit: str, scale: float) -> str:
 
 def _where(cases: list[str], facts: Mapping[str, CaseFacts], n_kind: int) -> tuple[str, str]:
     """(``"in all 5 cases"`` or ``"in 2 of 5"``, the cases named when not all: per rig, the
-    headrooms, e.g. ``"two-cable at +0.02 N (force held), +0.1 N"``)."""
+    headrooms, e.g. ``"two-cable at +0.02 N (force held), +0.1 N"``; cases that share rig,
+    headroom and hold by their effects, e.g. ``"two-cable at +0.02 N with sensor (delay
+    10)"``)."""
     if len(cases) == n_kind:
         return {1: "in its one case", 2: "in both cases"}.get(n_kind, f"in all {n_kind} cases"), ""
     by_rig: dict[str, list[str]] = {}
@@ -302,11 +352,16 @@ def _where(cases: list[str], facts: Mapping[str, CaseFacts], n_kind: int) -> tup
         elif f.kind == "box" and math.isfinite(f.headroom):
             both = {g.hold for g in facts.values() if g.rig == f.rig and g.headroom == f.headroom}
             hold = f" ({f.hold} held)" if len(both) > 1 else ""
-            by_rig.setdefault(_rig_words(f.rig), []).append(f"{f.headroom:+.3g} N{hold}")
+            if f.effects:  # the headroom does not tell this case from another: its effects do
+                key = f"{_rig_words(f.rig)} at {f.headroom:+.3g} N{hold} with"
+                by_rig.setdefault(key, []).append(f.effects)
+            else:
+                key = f"{_rig_words(f.rig)} at"
+                by_rig.setdefault(key, []).append(f"{f.headroom:+.3g} N{hold}")
         else:
             by_rig.setdefault("", []).append(f.label)
     names = "; ".join(
-        (f"{rig} at " + ", ".join(v)) if rig else "; ".join(v) for rig, v in by_rig.items()
+        (f"{rig} " + ", ".join(v)) if rig else "; ".join(v) for rig, v in by_rig.items()
     )
     return f"in {len(cases)} of {n_kind}", names
 
@@ -328,12 +383,26 @@ def _metric_clause(answers: list[CaseAnswer], facts, n_kind: int) -> str:
                 if math.isfinite(lim)
                 else "within the margin"
             )
+            both = sum(bool(a.failed) for a in group)  # a tie of failures: both failed
+            if both == len(group):
+                amt = "both runs failed"
+            elif both:
+                amt += f"; in {both} both runs failed"
         else:
             amt = _amount([a.diff for a in group], unit, scale)
-            who = "the MPC" if outcome == HOLDS else answers[0].subject
-            never = sum(not math.isfinite(a.diff) for a in group)
+            who = "the other" if outcome == HOLDS else answers[0].subject
+            gone = [a for a in group if a.failed]
+            never = sum(not math.isfinite(a.diff) for a in group) - len(gone)
+            ends = {}
+            for a in gone:
+                for lab, st in a.failed:
+                    ends[f"{lab} {STATUS_WORDS.get(st, st)}"] = ends.get(
+                        f"{lab} {STATUS_WORDS.get(st, st)}", 0
+                    ) + 1  # fmt: skip
+            extra = [f"{w} in {k}" for w, k in ends.items()]
             if never:
-                amt = ", ".join(x for x in (amt, f"in {never} {who} never back or failed") if x)
+                extra.append(f"{who} never back in {never}")
+            amt = ", ".join(x for x in (amt, *extra) if x)
         inner = "; ".join(x for x in (names, amt) if x)
         parts.append(f"{verb} {where}" + (f" ({inner})" if inner else ""))
     if not parts:
@@ -353,8 +422,7 @@ def answer_sentences(
     if not answers:
         return []
     subject = answers[0].subject
-    others = {lab for res in claims for lab in res.claim.against or []}
-    best = "the best MPC" if others and all("MPC" in o for o in others) else "the best other"
+    best = f"the {_best_words(claims)}"
     out = []
     for kind in kinds:
         cases = [c for c, f in facts.items() if f.kind == kind]
@@ -379,16 +447,40 @@ def answer_sentences(
 def _cell(a: CaseAnswer) -> str:
     unit, scale = _unit(a.metric)
     u = f" {unit}" if unit else ""
+    if a.failed:  # who failed decides it (both: a tie of failures)
+        word = "worse" if a.outcome == FAILS else "better"
+        word = "tie" if a.diff == 0 else f"{a.subject} {word}"
+        return f"{_failure(a)}: {word}; vs {a.best}"
     if math.isfinite(a.diff):
         d = f"{a.diff * scale:+.3g}{u}"
+    elif a.diff == 0:
+        d = "both never back"
     else:
-        d = f"{a.subject if a.diff > 0 else a.best} never back"
+        never = a.subject if math.isinf(a.subject_value) else a.best
+        d = f"{never} never back"
     word = {HOLDS: "better", FAILS: "worse", TIE: "tie"}.get(a.outcome, a.outcome)
     if a.outcome == TIE and math.isfinite(a.within):
         word = f"tie (margin {_fmt(a.within * scale, unit)}{u})"
     elif a.outcome in (HOLDS, FAILS):
         word = f"{a.subject} {word}"
     return f"{d}, {word}; vs {a.best}"
+
+
+def case_order(answers: Sequence[CaseAnswer], facts: Mapping[str, CaseFacts]) -> list[str]:
+    """The answers' cases in page 1's order: by limit kind (box, torque, tension, none), rig,
+    hold and headroom; the study's order within."""
+    cases = [c for c in facts if any(a.case == c for a in answers)]
+    cases += [c for c in dict.fromkeys(a.case for a in answers) if c not in cases]
+    order = {k: i for i, k in enumerate(("box", "torque", "tension", ""))}
+    return sorted(
+        cases,
+        key=lambda c: (
+            order.get(facts[c].kind, 9) if c in facts else 9,
+            facts[c].rig if c in facts else "",
+            facts[c].hold if c in facts else "",
+            facts[c].headroom if c in facts and math.isfinite(facts[c].headroom) else 0.0,
+        ),
+    )
 
 
 def case_verdict_table(claims: Sequence, facts: Mapping[str, CaseFacts]):
@@ -402,20 +494,10 @@ def case_verdict_table(claims: Sequence, facts: Mapping[str, CaseFacts]):
 
     subject = answers[0].subject
     headers = ["case"] + [
-        f"{metric_label(m)[0].split(' (')[0]}: {subject} − best MPC" for m in metrics
+        f"{metric_label(m)[0].split(' (')[0]}: {subject} − {_best_words(claims)}" for m in metrics
     ]
     by = {(a.case, a.metric): a for a in answers}
-    cases = [c for c in facts if any((c, m) in by for m in metrics)]
-    cases += [c for c in dict.fromkeys(a.case for a in answers) if c not in cases]
-    order = {k: i for i, k in enumerate(("box", "torque", "tension", ""))}
-    cases.sort(
-        key=lambda c: (
-            order.get(facts[c].kind, 9) if c in facts else 9,
-            facts[c].rig if c in facts else "",
-            facts[c].hold if c in facts else "",
-            facts[c].headroom if c in facts and math.isfinite(facts[c].headroom) else 0.0,
-        )
-    )
+    cases = case_order(answers, facts)
     rows = [
         [facts[c].label if c in facts else c]
         + [_cell(by[(c, m)]) if (c, m) in by else "-" for m in metrics]

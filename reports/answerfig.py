@@ -1,15 +1,22 @@
-"""Page 1's figure: the subject (ENV) minus the best MPC of each case, on each claim's metric,
-against the headroom above the weight, per rig, hold and limit kind (:mod:`reports.answer`).
+"""Page 1's figure: the subject (ENV) minus the best MPC of each case, on each claim's metric
+(:mod:`reports.answer`), in one of two forms:
 
-A row of panels per limit kind, a column per metric. A point inside the claim's margin of
-practical equivalence is a tie: drawn hollow, with its margin as a grey bar, so that a
-difference inside it does not read as a result. A difference that is infinite (one side never
-back within the band) sits on the panel's edge as a triangle, labelled.
+- against the headroom above the weight, per rig, hold and limit kind (:func:`plot_answer`),
+  where some rig, hold and limit kind is compared at two headrooms or more: a row of panels
+  per limit kind, a column per metric;
+- per case (:func:`plot_answer_cases`), where the headroom does not vary (a robustness study:
+  effects, not limits, differ): a row per case, a column per metric.
+
+A point inside the claim's margin of practical equivalence is a tie: drawn hollow, with its
+margin as a grey bar, so that a difference inside it does not read as a result. A difference
+that is infinite (one side never back within the band, or a failed run) sits on the panel's
+edge as a triangle, labelled with who.
 """
 
 from __future__ import annotations
 
 import math
+import textwrap
 
 import numpy as np
 
@@ -24,32 +31,72 @@ _OTHER, _MARGIN, _TIE = "#888888", "#BBBBBB", "#000000"
 
 
 def answer_payload(answers, facts) -> dict:
-    """The figure's plain data from :func:`reports.answer.case_answers` and ``case_facts``."""
+    """The figure's plain data from :func:`reports.answer.case_answers` and ``case_facts``:
+    ``points`` (one per case and metric, the difference in the display unit, +-1e9 for an
+    infinite one), ``metrics`` (metric -> label), ``subject``, ``cases`` (case -> its label in
+    the per-case form, in the answers' order)."""
+    from .answer import _failure, case_order
     from .jobs import display_unit, metric_label
 
     pts, metrics = [], {}
+    cases = _case_names(case_order(answers, facts), facts)
     for a in answers:
         f = facts.get(a.case)
-        if f is None or not f.kind:
-            continue
         unit, scale = display_unit(a.metric)
         metrics.setdefault(a.metric, metric_label(a.metric)[0])
         pts.append(
             {
+                "case": a.case,
                 "metric": a.metric,
-                "kind": f.kind,
-                "rig": f.rig,
-                "hold": f.hold,
-                "headroom": f.headroom,
-                "label": f.short or f.label,
+                "kind": f.kind if f is not None else "",
+                "rig": f.rig if f is not None else "",
+                "hold": f.hold if f is not None else "",
+                "headroom": f.headroom if f is not None else math.nan,
+                "label": (f.short or f.label) if f is not None else a.case,
                 "diff": a.diff * scale if math.isfinite(a.diff) else (math.copysign(1e9, a.diff)),
                 "within": a.within * scale if math.isfinite(a.within) else 0.0,
                 "outcome": a.outcome,
                 "best": a.best,
+                "why": _failure(a),
             }
         )
     subject = answers[0].subject if answers else "ENV"
-    return {"points": pts, "metrics": metrics, "subject": subject}
+    return {"points": pts, "metrics": metrics, "subject": subject, "cases": cases}
+
+
+def _case_names(cases: list[str], facts) -> dict[str, str]:
+    """Each case's name in the per-case figure: only what tells the cases apart (the rig
+    where the rigs differ, the limit where the limits differ, the hold, the effects)."""
+    fs = [facts.get(c) for c in cases]
+    known = [f for f in fs if f is not None]
+
+    def varies(key) -> bool:
+        return len({key(f) for f in known}) > 1
+
+    out = {}
+    for c, f in zip(cases, fs, strict=True):
+        if f is None:
+            out[c] = c
+            continue
+        parts = []
+        if varies(lambda g: g.rig):
+            parts.append(f.rig.replace("_", "-"))
+        if varies(lambda g: (g.kind, g.headroom)):
+            limit = f.label.split(", ")[1:2] if f.kind else ["no limit"]
+            parts += limit
+        if varies(lambda g: g.hold):
+            parts.append(f"{f.hold} held")
+        if f.effects:
+            parts.append(f.effects)
+        out[c] = ", ".join(parts) or f.short or f.label
+    return out
+
+
+def _edge_text(p: dict, subj: str) -> str:
+    """What an infinite difference means: who failed, or who is never back."""
+    if p.get("why"):
+        return p["why"]
+    return f"{subj if p['diff'] > 0 else p['best']} never back"
 
 
 def _short(kind: str, metric: str, label: str) -> str:
@@ -58,10 +105,10 @@ def _short(kind: str, metric: str, label: str) -> str:
     if metric.startswith("max_err_"):
         what = f"max |e_{metric.removeprefix('max_err_')}|"
     elif metric.startswith("settle_"):
-        what = "return time"
+        what = f"return time, {metric.removeprefix('settle_')}"
     else:
         what = label.split(" (")[0]
-    return f"{where}: {what}"
+    return f"{where}: {what}" if where else what
 
 
 def plot_answer(payload: dict):
@@ -105,9 +152,8 @@ def plot_answer(payload: dict):
                         mfc="white" if tie else c, mew=1.2,
                     )  # fmt: skip
                     if inf:
-                        who = subj if p["diff"] > 0 else p["best"]
                         off = (-4, -10 if yi > 0 else 4)
-                        ax.annotate(f"{who} never back", (xi, yi), fontsize=6, xytext=off,
+                        ax.annotate(_edge_text(p, subj), (xi, yi), fontsize=6, xytext=off,
                                     ha="right", textcoords="offset points")  # fmt: skip
             ax.axhline(0, color=_TIE, lw=0.6)
             ax.set_ylim(-top, top)
@@ -149,4 +195,83 @@ def plot_answer(payload: dict):
     fig.legend(handles=handles, loc="lower center", ncol=min(4, len(handles)), fontsize=6.5,
                frameon=False)  # fmt: skip
     fig.tight_layout(rect=(0, 0.08, 1, 1))
+    return fig
+
+
+def plot_answer_cases(payload: dict):
+    """The per-case form: a row per case (its effects or setting in words), a column per
+    metric; the difference subject - best other on x, ties hollow on their grey margin."""
+    import matplotlib.pyplot as plt
+
+    from .figbase import _panel_labels
+    from .style import DOUBLE
+
+    pts, metrics, subj = payload["points"], payload["metrics"], payload["subject"]
+    cases = list(payload["cases"])
+    labels = [textwrap.fill(payload["cases"][c], 34) for c in cases]
+    lines = sum(lab.count("\n") + 1 for lab in labels)
+    ncol = max(1, len(metrics))
+    fig, axes = plt.subplots(
+        1, ncol, figsize=(DOUBLE, 0.95 + 0.17 * lines + 0.08 * len(cases)), squeeze=False,
+        sharey=True,
+    )  # fmt: skip
+    for j, (metric, mlabel) in enumerate(metrics.items()):
+        ax = axes[0][j]
+        mine = {p["case"]: p for p in pts if p["metric"] == metric}
+        finite = [abs(p["diff"]) for p in mine.values() if abs(p["diff"]) < 1e8]
+        top = max(finite + [p["within"] for p in mine.values()] + [1e-6]) * 1.3
+        for i, case in enumerate(cases):
+            p = mine.get(case)
+            if p is None:
+                continue
+            c = _COLORS.get(p["rig"], _OTHER)
+            if p["within"]:
+                ax.plot([-p["within"], p["within"]], [i, i], color=_MARGIN, lw=4,
+                        solid_capstyle="butt")  # fmt: skip
+            inf = abs(p["diff"]) >= 1e8
+            x = float(np.clip(p["diff"], -top, top))
+            tie = p["outcome"] == "tie"
+            marker = (">" if x > 0 else "<") if inf else _MARKERS.get(p["rig"], "^")
+            ax.plot(x, i, marker, ms=6, color=c, mfc="white" if tie else c, mew=1.2)
+            if inf:  # the words inside the panel, toward its centre
+                ax.annotate(_edge_text(p, subj), (x, i), fontsize=6, va="center",
+                            xytext=(-7 if x > 0 else 7, 0), textcoords="offset points",
+                            ha="right" if x > 0 else "left")  # fmt: skip
+            elif p.get("why"):  # a tie of failures
+                ax.annotate(f"both failed ({p['why']})", (x, i), fontsize=6, va="center",
+                            xytext=(7, 0), textcoords="offset points")  # fmt: skip
+        ax.axvline(0, color=_TIE, lw=0.6)
+        ax.set_xlim(-top, top)
+        ax.set_ylim(len(cases) - 0.5, -0.5)  # the first case on top
+        ax._min_span = {"y": float(len(cases))}  # a row per case, however few (figure rules)
+        ax.set_yticks(range(len(cases)), labels, fontsize=6.5)
+        if j == 0:
+            ax.set_ylabel("case", fontsize=7)
+        ax.grid(alpha=0.3, axis="x")
+        ax.tick_params(labelsize=7)
+        ax.set_title(_short("", metric, mlabel), fontsize=8, loc="left")
+        unit = mlabel[mlabel.rfind("(") + 1 : -1] if "(" in mlabel else ""
+        ax.set_xlabel(f"{subj} − best other ({unit})\n← {subj} better  |  {subj} worse →",
+                      fontsize=7)  # fmt: skip
+    from matplotlib.lines import Line2D
+
+    handles = [
+        Line2D(
+            [],
+            [],
+            color=_COLORS.get(r, _OTHER),
+            marker=_MARKERS.get(r, "^"),
+            ls="",
+            label=r.replace("_", "-") or "rig",
+        )  # fmt: skip
+        for r in dict.fromkeys(p["rig"] for p in pts)
+    ]
+    handles += [
+        Line2D([], [], color=_TIE, marker="o", mfc="white", ls="", label="tie (within margin)"),
+        Line2D([], [], color=_MARGIN, lw=4, label="± margin"),
+    ]
+    _panel_labels(list(np.ravel(axes)))
+    fig.legend(handles=handles, loc="lower center", ncol=min(4, len(handles)), fontsize=6.5,
+               frameon=False)  # fmt: skip
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     return fig

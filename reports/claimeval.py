@@ -234,8 +234,11 @@ def _compare_runs(
             note = f"{_failure_note(*failed[0][:2])}: counted as a loss"
         # a failed run's excess is a symptom of its failure: only the other's is named
         left = tuple((lab, t) for lab, t in left if lab not in {f[0] for f in failed})
+        # the run that ended ok keeps its value (page 1 names the best of the others by it)
+        sv = math.nan if sf else _value(s, claim)[0]
+        ov = math.nan if of else _value(o, claim)[0]
         return Comparison(
-            case, setting, sl, ol, math.nan, math.nan, margin, outcome, note,
+            case, setting, sl, ol, sv, ov, margin, outcome, note,
             failed=failed, left_limit=left,
         )  # fmt: skip
     sv, snote = _value(s, claim)

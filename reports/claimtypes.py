@@ -69,8 +69,9 @@ class Comparison:
         The subject's label, and the compared label (``"paper"`` for a printed number; for a
         trend the step, ``"a → b"``, between two cases of ``over``).
     subject_value, other_value : float
-        The metric, in the summary's unit (NaN when missing; inf for ``nan: worst`` and for a
-        failed run in a trend); for a trend, the subject's value in case a and in case b.
+        The metric, in the summary's unit (NaN when missing and for a failed run of a
+        comparison, whose other run keeps its value; inf for ``nan: worst`` and for a failed
+        run in a trend); for a trend, the subject's value in case a and in case b.
     margin : float
         Signed so that positive = the claim holds here, in the metric's unit (+-inf when one
         side failed).

@@ -50,7 +50,7 @@ def _draw_all(
 
     def report(k, result):
         nonlocal done
-        err, jobs[k].width = result
+        err, jobs[k].width, jobs[k].height = result
         done += 1
         if err:
             failed.append((jobs[k].number, err))
@@ -75,7 +75,7 @@ def _draw_all(
     return sorted(failed)
 
 
-def _draw_bundle(tasks: Sequence[tuple]) -> list[tuple[str, float]]:
+def _draw_bundle(tasks: Sequence[tuple]) -> list[tuple[str, float, float]]:
     """:func:`_draw` each task, sharing the records they read."""
     cache: dict[str, Record] = {}
     return [_draw(*t, cache=cache) for t in tasks]
@@ -124,10 +124,10 @@ def _draw(
     colors: Sequence[str],
     extra: Sequence[str] = (),
     cache: dict | None = None,
-) -> tuple[str, float]:
+) -> tuple[str, float, float]:
     """Draw one figure and write it (atomically) as SVG, and in each of the ``extra`` formats
-    beside it (``png``, ``pdf``); returns ("" or why it failed, the figure's width in inches:
-    the document prints it at that width)."""
+    beside it (``png``, ``pdf``); returns ("" or why it failed, the figure's width and height
+    in inches: the document prints it at that width, page 1 at most at a height)."""
     import io
 
     try:
@@ -136,6 +136,6 @@ def _draw(
             buf = io.BytesIO()
             fig.savefig(buf, format=fmt, **({"dpi": PNG_DPI} if fmt == "png" else {}))
             atomic_write(Path(path).with_suffix(f".{fmt}"), buf.getvalue())
-        return "", float(fig.get_figwidth())
+        return "", float(fig.get_figwidth()), float(fig.get_figheight())
     except Exception as exc:  # one bad record or figure must not take the report down
-        return f"{type(exc).__name__}: {exc}", 0.0
+        return f"{type(exc).__name__}: {exc}", 0.0, 0.0

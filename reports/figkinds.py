@@ -177,6 +177,6 @@ def _solve_times(payload: dict, palette: Palette, load: Loader):
 
 @figure_kind("answer")
 def _answer(payload: dict, palette: Palette, load: Loader):
-    from .answerfig import plot_answer
+    from .answerfig import plot_answer, plot_answer_cases
 
-    return plot_answer(payload)
+    return (plot_answer_cases if payload.get("axis") == "case" else plot_answer)(payload)

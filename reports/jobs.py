@@ -64,6 +64,7 @@ class FigJob:
     payload: dict = field(default_factory=dict)
     number: int = 0
     width: float = 0.0  # in, once drawn
+    height: float = 0.0  # in, once drawn
     #: Sentences the document prints before the figure (what it shows, with numbers).
     lead: list[str] = field(default_factory=list)
     #: What the figure shows, for the sentence that introduces ``lead``.

@@ -8,7 +8,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-from .answer import case_verdict_table
+from .answer import _best_words, case_verdict_table
 from .appendix import appendix
 from .document import Document
 from .factors import factor_section
@@ -42,6 +42,10 @@ class _Context:
     answer: list[str] = field(default_factory=list)
     #: Case label -> its plain words (:func:`reports.answer.case_facts`).
     facts: dict = field(default_factory=dict)
+
+
+#: The tallest page 1's figure is printed (in): the verdict table follows it on the page.
+PAGE_ONE_HEIGHT = 3.0
 
 
 def _meta_lines(ctx: _Context) -> list[str]:
@@ -105,7 +109,9 @@ class _Pages:
         if j.lead:  # what the figure shows, in numbers, before it
             doc.para(doc.ref(f"fig-{j.name}"), f" shows {j.lead_what}:", raw=[True, False])
             doc.bullets(j.lead)
-        cap = 4.3 if j.section == "answer" else 6.7  # page 1 holds the verdict table too
+        cap = 6.7  # the text width
+        if j.section == "answer" and j.height:  # page 1 holds the verdict table too
+            cap = min(cap, PAGE_ONE_HEIGHT * j.width / j.height)
         width = f"{min(j.width, cap):.2f}in" if j.width else "100%"
         doc.figure(f"figures/{j.name}.svg", j.caption, f"fig-{j.name}", width=width)
         self.contents.append(
@@ -159,6 +165,8 @@ def _verdict(pages: _Pages) -> None:
         doc.bullets(ctx.sentences[:8])
         if ctx.notes:
             doc.bullets(ctx.notes)
+        for j in pages.figs["answer"]:  # the first at-a-glance figure
+            pages.figure(j)
         return
     for sentence in ctx.answer:
         doc.para(sentence)
@@ -172,9 +180,9 @@ def _verdict(pages: _Pages) -> None:
         pages.table(
             h,
             rows,
-            "Verdict per case: the subject minus the best MPC of the case (which one after "
-            "'vs'); a tie is a difference within the claim's margin. Every comparison "
-            "is in the appendix (Verdict per comparison).",
+            f"Verdict per case: the subject minus the {_best_words(ctx.claims)} of the case "
+            "(which one after 'vs'); a tie is a difference within the claim's margin; a run "
+            "that failed loses. Every comparison is in the appendix (Verdict per comparison).",
             "tab-verdict",
             widths=["2.2fr"] + ["1.5fr"] * (len(h) - 1),
             size="7pt",
@@ -277,10 +285,26 @@ def _glance(pages: _Pages) -> None:
             + ": each controller's worst error and the time after which "
             "it stays back within the band, with the differences to the reference "
             "controller printed beside each dot; then each swept setting against the "
-            "reference." + (f" {ctx.glance_note}" if ctx.glance_note else "")
+            "reference."
+            + (" The first of them is on page 1." if _moved(pages) else "")
+            + (f" {ctx.glance_note}" if ctx.glance_note else "")
+        )
+    elif _moved(pages):
+        pages.doc.para(
+            "The at-a-glance figure, each controller's worst error and the time after which "
+            "it stays back within the band, is on page 1 (",
+            pages.doc.ref(f"fig-{pages.figs['answer'][0].name}"),
+            ").",
+            raw=[False, True, False],
         )
     for j in figs:
         pages.figure(j)
+
+
+def _moved(pages: _Pages) -> bool:
+    """Page 1 holds an at-a-glance figure (no answer figure: :func:`reports.report.
+    _page_one_figure`)."""
+    return any(j.kind == "glance" for j in pages.figs["answer"])
 
 
 def _paper(pages: _Pages) -> None:

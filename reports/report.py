@@ -56,7 +56,7 @@ from study.core.resultsio import ResultsError, read_manifest, read_resolved_conf
 
 from . import claims as C  # noqa: E402
 from . import tables as T  # noqa: E402, F401  (re-exported)
-from .answer import answer_sentences, case_answers, case_facts  # noqa: E402
+from .answer import _best_words, answer_sentences, case_answers, case_facts  # noqa: E402
 from .answerfig import answer_payload  # noqa: E402
 from .appendix import panel_results_table  # noqa: E402, F401
 from .document import atomic_write, compile_pdf  # noqa: E402
@@ -240,6 +240,7 @@ def make_report(
     jobs_list = (
         answer_jobs + _robustness_jobs(config, rows, panels, results_dir) + grid_jobs + jobs_list
     )
+    _page_one_figure(jobs_list)
     for k, j in enumerate(jobs_list, 1):
         j.number = k
     say(f"{len(rows)} runs, {len(panels)} panel(s), {len(jobs_list)} figures")
@@ -308,22 +309,37 @@ def _headroom_varies(points) -> bool:
 
 
 def _answer_jobs(claims, facts) -> list[FigJob]:
-    """Page 1's figure (:mod:`reports.answerfig`), when a comparison claim has a case with a
-    limit: the subject minus the best MPC per case against the headroom."""
+    """Page 1's figure (:mod:`reports.answerfig`), when a comparison claim compares the
+    subject with others: the subject minus the best other per case, against the headroom where
+    some rig, hold and limit kind has two headrooms or more, else per case."""
     answers = case_answers(claims)
     payload = answer_payload(answers, facts)
-    if not _headroom_varies(payload["points"]):
-        # A study whose cases share one headroom (a robustness study: effects, not limits,
-        # vary) has no axis for this figure: page 1 keeps its sentences and verdict table.
+    if not payload["points"]:
         return []
     subj = payload["subject"]
+    best = "the best MPC" if _best_words(claims) == "best MPC" else "the best other controller"
+    if not _headroom_varies([p for p in payload["points"] if p["kind"]]):
+        # the cases share their headroom (a robustness study: effects, not limits, vary)
+        return [
+            FigJob(
+                "answer",
+                f"{subj} minus {best} of each case (the one with the best value there), on "
+                f"each claim's metric, per case. Left of zero {subj} is better. Hollow: a tie, "
+                "inside the claim's margin (grey bar); a triangle on the edge: a failed run "
+                "or one never back within the band (named). Colour and marker: rig.",
+                "answer",
+                "answer",
+                {**payload, "axis": "case"},
+            )
+        ]
+    payload = {**payload, "points": [p for p in payload["points"] if p["kind"]]}
     kinds = [
         k for k in ("box", "torque", "tension") if any(p["kind"] == k for p in payload["points"])
     ]
     return [
         FigJob(
             "answer",
-            f"{subj} minus the best MPC of each case (the MPC family with the best value "
+            f"{subj} minus {best} of each case (the one with the best value "
             "there), on each claim's metric, against the headroom above the weight ("
             + "; ".join(
                 {
@@ -340,9 +356,19 @@ def _answer_jobs(claims, facts) -> list[FigJob]:
             "Colour and marker: rig; line: hold.",
             "answer",
             "answer",
-            payload,
+            {**payload, "axis": "headroom"},
         )
     ]
+
+
+def _page_one_figure(jobs: list[FigJob]) -> None:
+    """Page 1 holds a figure: where there is no answer figure (no comparison claim), the
+    first at-a-glance figure moves there."""
+    if any(j.section == "answer" for j in jobs):
+        return
+    first = next((j for j in jobs if j.section == "glance"), None)
+    if first is not None:
+        first.section = "answer"
 
 
 # ---------------------------------------------------------------------------- drawing

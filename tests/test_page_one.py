@@ -99,3 +99,107 @@ def test_page_one_holds_a_figure_and_no_config_labels(tmp_path):
     assert "#figure(image(" in page1 and "figures/answer.svg" in page1
     assert "case_alpha_cfg" not in page1 and "case_beta_cfg" not in page1
     assert "Under the box limit" in page1
+
+
+def _failed_rows(case: str) -> list[dict]:
+    """ENV diverged (its metric NaN, as the runner writes it); the MPCs ended ok."""
+    rows = _rows(case, float("nan"), 0.030, 0.020)
+    rows[0]["status"] = "diverged"
+    return rows
+
+
+def test_a_failed_run_is_named_by_its_status_not_never_back():
+    res, sents = _answer(_failed_rows("loss_case") + _rows("tie_case", 0.0884, 0.0884, 0.09))
+    (box,) = sents
+    assert "ENV diverged in 1" in box and "never back" not in box
+    _, table = case_verdict_table(res, FACTS)
+    cell = {r[0]: r[1] for r in table}["two-cable, box 1"]
+    # the best other is the one with the best value among those that ended ok
+    assert cell == "ENV diverged: ENV worse; vs MPC (no preview)", cell
+
+
+def test_a_tie_of_failures_says_both_failed():
+    rows = _failed_rows("loss_case")
+    for r in rows[1:]:
+        r["status"] = "hit_floor"
+    res, (box,) = _answer(rows)
+    assert "both runs failed" in box
+    _, table = case_verdict_table(res, FACTS)
+    assert table[0][1].startswith("ENV diverged, MPC") and ": tie;" in table[0][1]
+
+
+def _effect_facts():
+    from dataclasses import replace
+
+    base = CaseFacts("n", "two_cable", "box", "tensions", 0.02, "two-cable, box", "two-cable")
+    return {
+        "noise": replace(base, case="noise", effects="sensor (position_std 0.001)"),
+        "delay": replace(base, case="delay", effects="sensor (delay 3)"),
+        "tq": CaseFacts("tq", "two_cable", "torque", "tensions", 0.4, "two-cable, motor torque"),
+    }
+
+
+def test_cases_of_one_headroom_are_named_by_their_effects():
+    facts = _effect_facts()
+    rows = _rows("noise", 0.05, 0.03, 0.04) + _rows("delay", 0.03, 0.04, 0.05)
+    rows += _rows("tq", 0.01, 0.02, 0.02)
+    res = C.evaluate_claims(C.parse_claims(CLAIMS), rows, {})
+    box = answer_sentences(res, facts)[0]
+    assert "sensor (position_std 0.001)" in box and "sensor (delay 3)" in box, box
+    assert "+0.02 N, +0.02 N" not in box
+
+
+def test_page_one_figure_per_case_when_the_headroom_does_not_vary():
+    """One headroom for every box case: the figure has a row per case, named by what tells
+    the cases apart, in page 1's order, and passes the figure rules."""
+    from figrules import check_figure
+
+    from reports.answer import case_answers
+    from reports.answerfig import answer_payload, plot_answer_cases
+
+    facts = _effect_facts()
+    rows = _rows("noise", 0.05, 0.03, 0.04) + _failed_rows("delay") + _rows("tq", 0.01, 0.02, 0.3)
+    res = C.evaluate_claims(C.parse_claims(CLAIMS), rows, {})
+    payload = answer_payload(case_answers(res), facts)
+    assert list(payload["cases"]) == ["noise", "delay", "tq"]  # box first, then torque
+    names = payload["cases"]
+    assert "sensor (position_std 0.001)" in names["noise"] and "two-cable" not in names["noise"]
+    assert "motor torque" in names["tq"]
+    fig = plot_answer_cases({**payload, "axis": "case"})
+    assert check_figure(fig) == []
+    ax = fig.axes[0]
+    ticks = [t.get_text().replace("\n", " ") for t in ax.get_yticklabels()]
+    assert ticks[0].startswith("box") and "torque" in ticks[-1]
+    assert ax.get_ylim()[0] > ax.get_ylim()[1]  # the first case on top
+    texts = [t.get_text() for t in ax.texts]
+    assert "ENV diverged" in texts  # the failed case's triangle is named
+
+
+def test_page_one_holds_the_glance_figure_without_claims(tmp_path):
+    import pytest
+
+    studyconfig = pytest.importorskip("study.schemas.study")
+    runner = pytest.importorskip("study.runs.runner")
+    from reports.report import make_report
+
+    doc = {
+        "name": "tiny_no_claims",
+        "scenario": {
+            "rig": "one_cable",
+            "limits": {"box": {"lower": [None], "upper": [5.2]}},
+            "reference": {"kind": "quintic", "start": 0.5, "end": 0.6, "t0": 0.1, "t1": 0.5},
+            "duration": 0.6,
+            "dt": 0.001,
+        },
+        "controllers": [
+            {"name": "pd", "label": "PD fast", "params": {"kp": 900.0, "kd": 60.0}},
+            {"name": "pd", "label": "PD slow", "params": {"kp": 100.0, "kd": 20.0}},
+        ],
+    }
+    out = tmp_path / "tiny"
+    runner.run_study(studyconfig.load_study(doc), out, jobs=1, progress=False)
+    make_report(out, jobs=1)
+    src = (out / "report" / "report.typ").read_text()
+    page1, rest = src.split("#pagebreak(weak: true)\n#outline(")
+    assert "#figure(image(" in page1 and "figures/glance_" in page1
+    assert "is on page 1" in rest  # the glance section says where its figure went

@@ -48,8 +48,6 @@ DURATION = 0.3
 RUNS = 3
 #: How a text names a limit kind (as tests/test_report_rules.py reads them).
 LIMIT_WORDS = {"box": r"\bbox\b", "torque": r"torque limit"}
-#: Studies whose page 1 holds no figure today: issue 24 item 7 (page 1) is being built.
-PAGE1_PENDING = "issue 24 item 7: page 1 (title, answer, one figure) is not built yet"
 
 #: Figure-rule problems every study's short report has today (issue 24 item 8, figures): some
 #: are of the short runs (differences of 1e-6 m drawn with long tick labels, a return-time axis
@@ -248,8 +246,8 @@ def test_page_one_holds_a_figure(built):
     from pypdf import PdfReader
 
     page1 = PdfReader(built.out / "report.pdf").pages[0].extract_text()
-    if not re.search(r"Figure\s*\d+:", page1):  # a figure's caption ("Figure 3: ...")
-        pytest.xfail(f"{built.name}: no figure on page 1 of report.pdf; {PAGE1_PENDING}")
+    # a figure's caption ("Figure 1: ...")
+    assert re.search(r"Figure\s*\d+:", page1), f"{built.name}: no figure on page 1 of report.pdf"
 
 
 # ---------------------------------------------------------------------------- captions

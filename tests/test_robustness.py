@@ -163,7 +163,7 @@ def test_the_report_plans_robustness_figures_only_for_a_study_sweeping_effects(t
     cases = [c for c in _cases() if c["label"] == "ideal" or "delay" in c["label"]]
     jobs = _robustness_jobs({"sweep": {"cases": cases}}, rows, {}, tmp_path)
     assert [j.name for j in jobs] == ["robustness_max_err_z"]  # the one metric the rows have
-    err, width = _draw(jobs[0].kind, jobs[0].payload, str(tmp_path / "r.svg"), {})
+    err, width, _ = _draw(jobs[0].kind, jobs[0].payload, str(tmp_path / "r.svg"), {})
     assert err == "" and width == pytest.approx(7.16) and (tmp_path / "r.svg").is_file()
     plain = [{"label": "ideal", "set": {}}, {"label": "q", "set": {"controller": {"r": 1.0}}}]
     assert _robustness_jobs({"sweep": {"cases": plain}}, rows, {}, tmp_path) == []
