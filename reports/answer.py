@@ -39,6 +39,10 @@ __all__ = [
     "case_order",
 ]
 
+#: A sentence names the cases of an outcome when there are at most this many (more: the
+#: figure and the verdict table on page 1 name them).
+MAX_NAMED = 4
+
 #: The limit kinds page 1 answers for, and how a sentence names them.
 KIND_WORDS = {
     "box": "box limit on the force",
@@ -376,6 +380,8 @@ def _metric_clause(answers: list[CaseAnswer], facts, n_kind: int) -> str:
         if not group:
             continue
         where, names = _where([a.case for a in group], facts, n_kind)
+        if len(group) > MAX_NAMED:  # the figure and the table below name them
+            names = ""
         if outcome == TIE:
             lim = max((a.within for a in group if math.isfinite(a.within)), default=math.nan)
             amt = (
@@ -449,7 +455,7 @@ def _cell(a: CaseAnswer) -> str:
     u = f" {unit}" if unit else ""
     if a.failed:  # who failed decides it (both: a tie of failures)
         word = "worse" if a.outcome == FAILS else "better"
-        word = "tie" if a.diff == 0 else f"{a.subject} {word}"
+        word = "tie" if a.diff == 0 else word
         return f"{_failure(a)}: {word}; vs {a.best}"
     if math.isfinite(a.diff):
         d = f"{a.diff * scale:+.3g}{u}"
@@ -460,10 +466,8 @@ def _cell(a: CaseAnswer) -> str:
         d = f"{never} never back"
     word = {HOLDS: "better", FAILS: "worse", TIE: "tie"}.get(a.outcome, a.outcome)
     if a.outcome == TIE and math.isfinite(a.within):
-        word = f"tie (margin {_fmt(a.within * scale, unit)}{u})"
-    elif a.outcome in (HOLDS, FAILS):
-        word = f"{a.subject} {word}"
-    return f"{d}, {word}; vs {a.best}"
+        word = f"tie (±{_fmt(a.within * scale, unit)}{u})"
+    return f"{d}, {word}; vs {a.best}"  # whose "better": the column's subject
 
 
 def case_order(answers: Sequence[CaseAnswer], facts: Mapping[str, CaseFacts]) -> list[str]:

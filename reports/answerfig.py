@@ -19,6 +19,7 @@ import math
 import textwrap
 
 import numpy as np
+from matplotlib.ticker import MaxNLocator
 
 from .answer import KIND_WORDS
 
@@ -111,6 +112,22 @@ def _short(kind: str, metric: str, label: str) -> str:
     return f"{where}: {what}" if where else what
 
 
+def _headroom_axis(ax, heads: list[float]) -> None:
+    """The headroom axis: symmetric-log where the headrooms span more than a decade (0.02 N
+    beside 4 N), else linear, padded so that the points at its ends are whole."""
+    h = np.asarray(heads, float)
+    h = h[np.isfinite(h)]
+    lo, hi = (float(h.min()), float(h.max())) if h.size else (0.0, 1.0)
+    big, small = max(abs(lo), abs(hi)), min((abs(v) for v in h if v), default=0.0)
+    if small and big / small > 10 or (lo < 0 < hi and big > 1):
+        ax.set_xscale("symlog", linthresh=0.1)
+        return
+    pad = max(0.15 * (hi - lo), 0.25 * big, 0.05)
+    ax.set_xlim(lo - pad, hi + pad)
+    ax.xaxis.set_major_locator(MaxNLocator(5))
+    ax._min_span = {**getattr(ax, "_min_span", {}), "x": hi - lo + 2 * pad}
+
+
 def plot_answer(payload: dict):
     import matplotlib.pyplot as plt
 
@@ -121,14 +138,13 @@ def plot_answer(payload: dict):
     metrics = payload["metrics"]
     kinds = [k for k in KIND_WORDS if any(p["kind"] == k for p in pts)]
     ncol, nrow = max(1, len(metrics)), max(1, len(kinds))
-    fig, axes = plt.subplots(
-        nrow, ncol, figsize=(DOUBLE, 1.9 * nrow + 0.5), squeeze=False, sharex="row"
-    )
+    fig, axes = plt.subplots(nrow, ncol, figsize=(DOUBLE, 1.6 * nrow + 0.55), squeeze=False)
     subj = payload["subject"]
     for i, kind in enumerate(kinds):
         for j, (metric, mlabel) in enumerate(metrics.items()):
             ax = axes[i][j]
             mine = [p for p in pts if p["kind"] == kind and p["metric"] == metric]
+            heads = [p["headroom"] for p in pts if p["kind"] == kind] or [0.0]
             finite = [abs(p["diff"]) for p in mine if abs(p["diff"]) < 1e8]
             top = max(finite + [p["within"] for p in mine] + [1e-6]) * 1.25
             groups: dict[tuple, list] = {}
@@ -151,13 +167,15 @@ def plot_answer(payload: dict):
                         xi, yi, ("^" if yi > 0 else "v") if inf else m, ms=6, color=c,
                         mfc="white" if tie else c, mew=1.2,
                     )  # fmt: skip
-                    if inf:
-                        off = (-4, -10 if yi > 0 else 4)
+                    if inf:  # named below (above) the triangle, toward the panel's middle
+                        left = xi <= np.median(heads)
+                        off = (6 if left else -6, -10 if yi > 0 else 4)
                         ax.annotate(_edge_text(p, subj), (xi, yi), fontsize=6, xytext=off,
-                                    ha="right", textcoords="offset points")  # fmt: skip
+                                    ha="left" if left else "right",
+                                    textcoords="offset points")  # fmt: skip
             ax.axhline(0, color=_TIE, lw=0.6)
             ax.set_ylim(-top, top)
-            ax.set_xscale("symlog", linthresh=0.1)
+            _headroom_axis(ax, heads)
             ax.grid(alpha=0.3, which="both")
             ax.tick_params(labelsize=7)
             # a left title, so that the panel letter (_panel_labels) leads it, not overlaps it
@@ -170,10 +188,10 @@ def plot_answer(payload: dict):
                     + ("caps' vertical force − m g" if kind != "box" else "box upper − m g"),
                     fontsize=7,
                 )
-            ax.text(0.01, 0.97, f"{subj} worse ↑", transform=ax.transAxes, fontsize=6,
-                    va="top", color="0.35")  # fmt: skip
-            ax.text(0.01, 0.03, f"{subj} better ↓", transform=ax.transAxes, fontsize=6,
-                    va="bottom", color="0.35")  # fmt: skip
+            ax.text(0.99, 0.97, f"{subj} worse ↑", transform=ax.transAxes, fontsize=6,
+                    va="top", ha="right", color="0.35")  # fmt: skip
+            ax.text(0.99, 0.03, f"{subj} better ↓", transform=ax.transAxes, fontsize=6,
+                    va="bottom", ha="right", color="0.35")  # fmt: skip
     from matplotlib.lines import Line2D
 
     handles = [

@@ -110,7 +110,8 @@ class Document:
         size: str = "8pt",
         notes: Sequence[str] = (),
     ) -> None:
-        """A numbered table (caption above), header row bold, thin rules (booktabs style).
+        """A numbered table (caption above), header row bold, thin rules (booktabs style); a
+        table longer than the rest of its page goes on over the next, its header repeated.
 
         ``widths`` is best a mapping header -> width (:func:`reports.tableshape.column_widths`:
         the widths follow the header); every row must have the header's column count
@@ -129,7 +130,8 @@ class Document:
             f"  set text(size: {size})\n"
             f"  set par(justify: false)\n"  # narrow cells: ragged, not stretched word gaps
             f"  table(columns: {cols}, align: {al}, stroke: none, inset: (x: 3pt, y: 2pt),\n"
-            f"    table.hline(stroke: 0.6pt), {head}, table.hline(stroke: 0.4pt){body},\n"
+            f"    table.header(table.hline(stroke: 0.6pt), {head}, table.hline(stroke: 0.4pt))"
+            f"{body},\n"
             f"    table.hline(stroke: 0.6pt))\n"
             f"}}) <{label_id(name)}>\n{note}\n"
         )
@@ -161,6 +163,9 @@ class Document:
             '#set heading(numbering: "1.1")\n'
             "#show figure.where(kind: table): set figure.caption(position: top)\n"
             "#show figure: set block(breakable: false)\n"
+            # a long table goes on over the page, its header repeated, rather than leaving
+            # the rest of the page blank
+            "#show figure.where(kind: table): set block(breakable: true)\n"
             f"{KEEP_WITH_NEXT}\n"
             f'#align(center)[#text(size: 17pt, weight: "bold", {lit(self.title)})\n\n{sub}{meta}]\n'
         )

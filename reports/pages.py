@@ -45,7 +45,7 @@ class _Context:
 
 
 #: The tallest page 1's figure is printed (in): the verdict table follows it on the page.
-PAGE_ONE_HEIGHT = 3.0
+PAGE_ONE_HEIGHT = 3.2
 
 
 def _meta_lines(ctx: _Context) -> list[str]:
@@ -184,7 +184,7 @@ def _verdict(pages: _Pages) -> None:
             "(which one after 'vs'); a tie is a difference within the claim's margin; a run "
             "that failed loses. Every comparison is in the appendix (Verdict per comparison).",
             "tab-verdict",
-            widths=["2.2fr"] + ["1.5fr"] * (len(h) - 1),
+            widths=["1.7fr"] + ["1.6fr"] * (len(h) - 1),
             size="7pt",
         )
 

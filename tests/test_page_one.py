@@ -115,7 +115,7 @@ def test_a_failed_run_is_named_by_its_status_not_never_back():
     _, table = case_verdict_table(res, FACTS)
     cell = {r[0]: r[1] for r in table}["two-cable, box 1"]
     # the best other is the one with the best value among those that ended ok
-    assert cell == "ENV diverged: ENV worse; vs MPC (no preview)", cell
+    assert cell == "ENV diverged: worse; vs MPC (no preview)", cell
 
 
 def test_a_tie_of_failures_says_both_failed():

@@ -193,6 +193,10 @@ def typst_tables(src: str) -> list[tuple[str, int, int, list[int]]]:
                 depth -= 1
             i += 1
         items = _split_args(src[start : i - 1])
+        for k, it in enumerate(items):  # the header row repeated over pages: its cells
+            if it.startswith("table.header("):
+                items[k : k + 1] = _split_args(it[len("table.header(") : -1])
+                break
         cols = items[0].removeprefix("columns:").strip()
         n_cols = int(cols) if cols.isdigit() else len(_split_args(cols.strip("()")))
         rules = [k for k, it in enumerate(items) if it.startswith("table.hline")]
