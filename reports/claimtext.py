@@ -76,7 +76,7 @@ def group_where(
     if comps and all(c.other == "paper" for c in comps):
         if universe is not None and len(comps) == len(universe) and len(comps) > 3:
             return f"all {len(comps)}"
-        return _where_value(comps, max_items)
+        return _where_value(comps, max_items, universe)
     by_case: dict[str, dict[str, list[str]]] = {}
     for c in comps:
         by_case.setdefault(c.case, {}).setdefault(c.other, [])
@@ -112,24 +112,41 @@ def group_where(
     return "; ".join(parts)
 
 
-def _where_value(comps: Sequence[Comparison], max_items: int) -> str:
-    """Printed-value comparisons named by case and setting: ``two: upper=[5.2], [100]``."""
-    by_case: dict[str, list[str]] = {}
+def _where_value(
+    comps: Sequence[Comparison], max_items: int, universe: Sequence[Comparison] | None = None
+) -> str:
+    """Printed-value comparisons named by case and setting: ``two: upper=[5.2], [100]``; for a
+    claim on several controllers (``subject: "*"``), with the controllers of each case:
+    ``EA_5e3: ENV; battery_18V: all 13``."""
+    subjects = {c.subject for c in (universe or comps)}
+    by_case: dict[str, list[Comparison]] = {}
     for c in comps:
-        by_case.setdefault(c.case, [])
-        if c.setting:
-            by_case[c.case].append(c.setting)
+        by_case.setdefault(c.case, []).append(c)
     items = []
-    for case, settings in by_case.items():
+    for case, cs in by_case.items():
+        settings = [c.setting for c in cs if c.setting]
         if settings:
             key = settings[0].split("=", 1)[0]
             vals = [s.split("=", 1)[-1] if s.startswith(key + "=") else s for s in settings]
-            sett = f"{key}={', '.join(vals)}" if len(vals) < 5 else f"{len(vals)} settings"
-            items.append(f"{case} ({sett})" if case else sett)
+            sett = f"{key}={', '.join(dict.fromkeys(vals))}" if len(vals) < 5 else (
+                f"{len(vals)} settings"
+            )  # fmt: skip
+            item = f"{case} ({sett})" if case else sett
         else:
-            items.append(case or "the study")
+            item = case or "the study"
+        if len(subjects) > 1:  # which controllers
+            labs = list(dict.fromkeys(c.subject for c in cs))
+            here = {u.subject for u in universe or () if u.case == case}
+            who = (
+                f"all {len(labs)}"
+                if len(labs) > 3 and here == set(labs)
+                else ", ".join(labs[:4]) + (f" +{len(labs) - 4} more" if len(labs) > 4 else "")
+            )
+            item = f"{item}: {who}"
+        items.append(item)
     more = f", +{len(items) - max_items} more" if len(items) > max_items else ""
-    return ", ".join(items[:max_items]) + more
+    sep = "; " if len(subjects) > 1 else ", "
+    return sep.join(items[:max_items]) + more
 
 
 def _plural(n: int, word: str, many: str = "") -> str:
@@ -250,7 +267,9 @@ def _margins_text(res: ClaimResult) -> list[str]:
     if c.kind == "value":
         devs = [x.margin for x in res.comparisons if math.isfinite(x.margin)]
         if devs:
-            margins.append(f"ours - printed: {_range((min(devs), max(devs)), unit)}")
+            # the value is the paper's printed number or a target the study states
+            stated = f"{c.value:g} {unit}".strip()
+            margins.append(f"ours - {stated}: {_range((min(devs), max(devs)), unit)}")
     elif c.kind == "trend":
         if res.margins(HOLDS):
             margins.append(f"{c.trend} by {_range(res.margins(HOLDS), unit)} per step")

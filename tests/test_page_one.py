@@ -203,3 +203,21 @@ def test_page_one_holds_the_glance_figure_without_claims(tmp_path):
     page1, rest = src.split("#pagebreak(weak: true)\n#outline(")
     assert "#figure(image(" in page1 and "figures/glance_" in page1
     assert "is on page 1" in rest  # the glance section says where its figure went
+
+
+def test_a_value_claim_on_every_controller_names_who_fails_where():
+    from reports.claimtext import summary_row
+
+    claim = {"name": "to the end", "metric": "t_end", "subject": "*", "value": 6.0,
+             "margin": 1e-6}  # fmt: skip
+    rows = [
+        {"id": f"{case}-{lab}", "label": lab, "case": case, "status": "ok", "t_end": 6.0}
+        for case in ("calm", "soft")
+        for lab in ("ENV", "MPC (preview)", "MPC (no preview)", "PID")
+    ]
+    rows[4]["t_end"], rows[4]["status"] = 2.5, "diverged"  # ENV in "soft"
+    (res,) = C.evaluate_claims(C.parse_claims([claim]), rows, {})
+    row = summary_row(res)
+    assert row["fails"] == "soft: ENV", row["fails"]
+    assert row["holds"] == "calm: all 4; soft: MPC (preview), MPC (no preview), PID", row["holds"]
+    assert row["margins"].startswith("ours - 6 s: ")

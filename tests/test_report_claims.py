@@ -91,7 +91,7 @@ def test_report_shows_printed_value_and_trend_claims(tmp_path):
     assert counts[:3] == ["1 of 1", "0 of 1", trend], counts
     # the printed value's deviation in mm, and the failing one named by its case
     dev_mm = (stiff - 1.0) * 1e3
-    assert f"ours - printed: {dev_mm:.3g} mm" in verdict
+    assert f"ours - 1 m: {dev_mm:.3g} mm" in verdict
     assert "stiff" in verdict.split("the stiff PD's max error is 1 m", 1)[1][:80]
     assert "soft \u2192 stiff" in verdict
     # every figure in each format asked for, as real files of that kind
