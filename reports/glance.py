@@ -24,7 +24,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import ScalarFormatter
 
 from .claimrows import _num
-from .style import DOUBLE, Palette, style
+from .style import DOUBLE, Palette, style, text_length
 
 __all__ = ["plot_glance", "plot_headroom_map", "plot_trend", "GlanceMetric"]
 
@@ -101,7 +101,10 @@ def plot_glance(
         m for m in metrics if any(math.isfinite(_num(r.get(m[0]))) for _, r in runs)
     ] or list(metrics[:1])
     with style():
-        fig = Figure(figsize=(DOUBLE, 0.55 + 0.17 * n), layout="constrained")
+        # The rows' height holds the y label along it (one row alone is shorter than
+        # "controller" set vertically: the label would run off the figure).
+        rows_h = max(0.17 * n, text_length("controller", "axes.labelsize"))
+        fig = Figure(figsize=(DOUBLE, 0.55 + rows_h), layout="constrained")
         axes = fig.subplots(1, len(metrics), sharey=True, squeeze=False)[0]
         y = np.arange(n)[::-1]
         for k, (ax, (col, xlabel, scale, unit)) in enumerate(zip(axes, metrics, strict=True)):
@@ -150,8 +153,10 @@ def plot_glance(
                     color=col_t,
                 )
             ax.set_xlim(x0, x1)
+            # The y axis is categorical: its span is the rows (one row fills none of it).
+            ax._min_span = {"y": n + 0.4}
             if hi - lo - 2 * floor < 0.25 * (x1 - x0):  # widened by the margin: declared
-                ax._min_span = {"x": x1 - x0}
+                ax._min_span["x"] = x1 - x0
             ax.set_xlabel(xlabel)
             _plain(ax)
             ax.grid(axis="y", color="#EEEEEE", lw=0.5)
@@ -162,7 +167,7 @@ def plot_glance(
         for t in axes[0].get_yticklabels():
             if t.get_text() == reference:
                 t.set_fontweight("bold")
-        axes[0].set_ylim(-0.7, n - 0.3)
+        axes[0].set_ylim(-0.7, n - 0.3)  # n + 0.4 rows: the declared y span
         if title:
             fig.suptitle(title, fontsize=8)
     return fig

@@ -25,6 +25,7 @@ __all__ = [
     "home_color",
     "style",
     "figsize",
+    "text_length",
     "decimate",
     "TARGET_STYLE",
     "LIMIT_STYLE",
@@ -204,6 +205,19 @@ def figsize(
     row_h = (SINGLE if w > SINGLE else w) * aspect
     # A lone short row (one DOF, one motor) still needs room for the legend above it.
     return float(w), float(max(row_h * rows + 0.15, 1.9))
+
+
+def text_length(text: str, size: str | float = "font.size") -> float:
+    """The length (in) of ``text`` set in the paper style at ``size`` (points, or an rcParams
+    key such as ``"axes.labelsize"``): what a figure must leave room for, e.g. a y label
+    along a short axes."""
+    from matplotlib.font_manager import FontProperties
+    from matplotlib.textpath import TextPath
+
+    with style():
+        pt = float(mpl.rcParams[size]) if isinstance(size, str) else float(size)
+        path = TextPath((0, 0), text, size=pt, prop=FontProperties())
+    return float(path.get_extents().width) / 72.0
 
 
 def decimate(n: int, max_points: int = 2000) -> slice:
