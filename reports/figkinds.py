@@ -101,7 +101,9 @@ def _robustness(payload: dict, palette: Palette, load: Loader):
     from .robustness import Family, plot_robustness
 
     fams = [Family(**f) for f in payload["families"]]
-    return plot_robustness(payload["rows"], payload["metric"], fams, palette=palette)
+    return plot_robustness(
+        payload["rows"], payload["metric"], fams, palette=palette, margins=payload.get("margins")
+    )
 
 
 @figure_kind("headroom")

@@ -26,7 +26,7 @@ from matplotlib.ticker import ScalarFormatter
 from .claimrows import _num
 from .style import DOUBLE, Palette, style, text_length
 
-__all__ = ["plot_glance", "plot_headroom_map", "plot_trend", "GlanceMetric"]
+__all__ = ["plot_glance", "plot_headroom_map", "plot_trend", "GlanceMetric", "margin_floor"]
 
 #: (column, axis label, scale to display unit, unit)
 GlanceMetric = tuple[str, str, float, str]
@@ -44,6 +44,24 @@ def _margin_parts(col: str, margins: Mapping[str, Sequence[float]] | None) -> tu
     from study.core.resolution import resolution_of
 
     return resolution_of(col).resolution, 0.01
+
+
+def margin_floor(
+    col: str,
+    values: Sequence[float] | np.ndarray,
+    margins: Mapping[str, Sequence[float]] | None = None,
+    scale: float = 1.0,
+) -> float:
+    """The largest margin of practical equivalence among a column's ``values`` (display units:
+    the summary's times ``scale``): ``max(abs * scale, rel * max |v|)``, the claim's margin of
+    the column where ``margins`` has it, else the metric's resolution and 1 %
+    (:func:`_margin_parts`). Two values closer than this are "equal within the margin"; an
+    axis of them spans at least 2 of it, so that such a difference never reads as a result."""
+    m_abs, m_rel = _margin_parts(col, margins)
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    big = float(np.abs(v).max()) if v.size else 0.0
+    return max(m_abs * scale, m_rel * big)
 
 
 def _plain(ax, axis: str = "x") -> None:
@@ -112,11 +130,9 @@ def plot_glance(
             ref_v = next(
                 (v for (lab, _), v in zip(runs, vals, strict=True) if lab == reference), math.nan
             )
-            m_abs, m_rel = _margin_parts(col, margins)
             finite = vals[np.isfinite(vals)]
             lo, hi = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
-            big = float(np.abs(finite).max()) if finite.size else 0.0
-            floor = max(m_abs * scale, m_rel * big)  # the largest margin of this panel
+            floor = margin_floor(col, finite, margins, scale)  # the largest margin here
             span = hi - lo if hi > lo else max(abs(hi), 1.0) * 0.05
             # Never zoom a difference within the margin into a result: at least one margin
             # beyond the data on each side (2 margins over the axis around the data).
@@ -139,7 +155,7 @@ def plot_glance(
                 if is_ref or not math.isfinite(ref_v):
                     continue
                 d = v - ref_v
-                within = max(m_abs * scale, m_rel * max(abs(v), abs(ref_v)))
+                within = margin_floor(col, (v, ref_v), margins, scale)
                 if abs(d) <= within:  # inside the margin of practical equivalence: a tie
                     txt, col_t = "equal within the margin", TIE_GREY
                 else:

@@ -15,7 +15,12 @@ levels along x (evenly spaced, in the study's order: the levels of one effect sp
 one line per controller (its palette colour), one line style per setting (the rig of a
 two-rig sweep). A run that did not end ``ok`` (diverged, hit the tension floor, timed out)
 is drawn as a cross at what it measured before it stopped, and no line runs through it: the
-figure shows where each controller breaks as well as how it degrades before that.
+figure shows where each controller breaks as well as how it degrades before that. Lengths are
+drawn in mm; each panel's y axis spans at least 2 margins of practical equivalence (the
+claim's, else the metric's resolution and 1 %: :func:`reports.glance.margin_floor`), so that
+values equal within the margin are drawn flat, never zoomed into a trend. Where a panel is too
+narrow for its levels' labels (many decades), every k-th level is labelled (every level keeps
+its tick), and an x label wider than its panel goes on two lines.
 
 Plain data in: summary rows (``dict`` per run, as :class:`study.runs.runner.Results` or
 ``reports.report`` read them) and the study's cases (its ``sweep.cases``).
@@ -32,6 +37,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from .claimrows import _lockstep, case_setting_columns, run_setting, setting_columns
+from .glance import margin_floor
+from .jobs import display_unit
 from .labels import human_label, metric_label
 from .style import DOUBLE, Palette, style
 
@@ -180,6 +187,7 @@ def plot_robustness(
     *,
     palette: Palette | None = None,
     ncols: int = 4,
+    margins: Mapping[str, Sequence[float]] | None = None,
 ) -> Figure:
     """One metric of a robustness study against each effect's level, per controller.
 
@@ -194,6 +202,11 @@ def plot_robustness(
         From :func:`effect_families`; a family with no value of the metric is left out.
     ncols : int
         Panels per row, at IEEE double-column width; panels labelled (a), (b), ...
+    margins : mapping column -> (abs, rel), optional
+        The claims' margins of practical equivalence (as :func:`reports.glance.plot_glance`
+        takes them); default the metric's resolution and 1 %. Each panel's y axis spans at
+        least 2 margins: values within one are drawn flat ("equal within the margin").
+        Lengths are drawn in mm (:func:`reports.jobs.display_unit`).
 
     Raises
     ------
@@ -234,6 +247,7 @@ def plot_robustness(
     nc = min(ncols, n)
     nr = math.ceil(n / nc)
     dash = {s: _DASHES[i % len(_DASHES)] for i, s in enumerate(settings)}
+    unit, scale = display_unit(metric)
     broke = False
     with style():
         fig = Figure(figsize=(DOUBLE, 0.55 + 1.45 * nr), layout="constrained")
@@ -252,7 +266,7 @@ def plot_robustness(
                         continue
                     c = palette(lab)
                     x = np.array([p[0] for p in pts], float)
-                    y = np.array([p[1] for p in pts], float)
+                    y = scale * np.array([p[1] for p in pts], float)
                     ok = np.array([p[2] for p in pts], bool)
                     yl = np.where(ok, y, np.nan)  # no line through a run that stopped
                     ax.plot(x, yl, dash[s], color=c, lw=1.1, marker="o", ms=2.5, zorder=2)
@@ -261,18 +275,16 @@ def plot_robustness(
                         ax.plot(x[~ok], y[~ok], "x", color=c, ms=5, mew=1.2, zorder=3)
                     vals.append(y)
             allv = np.concatenate(vals)
-            lo, hi = float(allv.min()), float(allv.max())
-            flat = not hi > lo
-            span = max(abs(hi) * 0.1, 0.1) if flat else hi - lo
-            ax.set_ylim(lo - (0.5 if flat else 0.1) * span, hi + (0.5 if flat else 0.1) * span)
+            ax.set_ylim(*_y_range(allv, margin_floor(metric, allv, margins, scale)))
             ax.set_xticks(range(len(fam.levels)), list(fam.levels), rotation=0)
             ax.set_xlim(-0.3, len(fam.levels) - 0.7)
-            # The x axis is the family's levels, all of them, whichever have a value; a flat
-            # metric (no slack at any level) is a flat line in a span of its own.
-            ax._min_span = {"x": len(fam.levels) - 0.4, "y": span if flat else 0.0}
+            # The x axis is the family's levels, all of them, whichever have a value; the y
+            # axis at least 2 margins (a spread within the margin is drawn flat, never zoomed).
+            lo, hi = ax.get_ylim()
+            ax._min_span = {"x": len(fam.levels) - 0.4, "y": hi - lo}
             ax.tick_params(labelsize=6)
             ax.set_xlabel(fam.xlabel, fontsize=6.5)
-            ax.set_ylabel(metric_label(metric), fontsize=6.5)
+            ax.set_ylabel(metric_label(metric, unit=unit), fontsize=6.5)
             ax.ticklabel_format(axis="y", useOffset=False, style="plain")
             ax.set_title(f"({chr(97 + k)})", loc="left", fontsize=6.5)
         # Only the controllers drawn: a metric that does not apply to a controller (an
@@ -295,7 +307,66 @@ def plot_robustness(
             fontsize=6.5,
             frameon=False,
         )
+        _fit_x_texts(fig, [ax for ax in axes.flat if ax.figure is fig])
     return fig
+
+
+#: Least room between two x tick labels side by side, in (tests/figrules.py's MIN_GAP, and a
+#: little more: the final layout may narrow a panel a bit).
+_TICK_GAP = 0.05
+
+
+def _label_every(widths: Sequence[float], step: float, gap: float) -> int:
+    """The least k such that labels of ``widths`` (px) on ticks ``step`` px apart, every k-th
+    of them kept from the first, stand at least ``gap`` px apart (all of them: 1)."""
+    n = len(widths)
+    for k in range(1, n):
+        if all(k * step - (widths[i] + widths[i + k]) / 2 >= gap for i in range(0, n - k, k)):
+            return k
+    return max(n, 1)
+
+
+def _fit_x_texts(fig: Figure, axes) -> None:
+    """Make each panel's x texts fit its width once laid out: label every k-th level only
+    (the first, "off", always; every level keeps its tick) when the levels' labels would run
+    into each other (many decades in a narrow panel), and set an x label wider than its panel
+    on two lines."""
+    fig.draw_without_rendering()  # the constrained layout: each panel's width
+    for ax in axes:
+        width = ax.bbox.width
+        labels = [t for t in ax.get_xticklabels() if t.get_text()]
+        locs = list(ax.get_xticks())
+        if len(labels) > 1:
+            step = width / (ax.get_xlim()[1] - ax.get_xlim()[0])  # px per level
+            w = [t.get_window_extent().width for t in labels]
+            k = _label_every(w, step, _TICK_GAP * fig.dpi)
+            if k > 1:
+                texts = [t.get_text() for t in labels]
+                ax.set_xticks(locs, [x if i % k == 0 else "" for i, x in enumerate(texts)])
+        xl = ax.xaxis.label
+        if xl.get_window_extent().width > 0.95 * width and " " in xl.get_text():
+            words = xl.get_text().split(" ")
+            cut = min(range(1, len(words)), key=lambda i: abs(len(" ".join(words[:i])) -
+                      len(" ".join(words[i:]))))  # fmt: skip
+            xl.set_text(" ".join(words[:cut]) + "\n" + " ".join(words[cut:]))
+
+
+def _y_range(values: np.ndarray, margin: float) -> tuple[float, float]:
+    """A panel's y limits: the data padded by 10 %, at least 2 ``margin`` wide (the glance
+    figures' rule, :func:`reports.glance.margin_floor`: values closer than the margin are
+    equal within it and drawn flat). A non-negative metric's axis stays at 0 or above but for
+    a sliver. A flat metric with no margin (a count: any whole difference counts) gets a span
+    of its own."""
+    lo, hi = float(values.min()), float(values.max())
+    pad = 0.1 * (hi - lo)
+    y0, y1 = lo - pad, hi + pad
+    least = 2 * margin if margin > 0 else (0.0 if hi > lo else max(abs(hi) * 0.1, 0.1))
+    if y1 - y0 < least:
+        y0 = 0.5 * (lo + hi - least)
+        if lo >= 0:
+            y0 = max(y0, -0.05 * least)
+        y1 = y0 + least
+    return y0, y1
 
 
 def _short(setting: str) -> str:

@@ -24,6 +24,7 @@ from .jobs import (
     _slug,
     _title,
     _weight,
+    display_unit,
     metric_label,
 )
 from .panels import _dof_names, _panel_key, sweep_axes
@@ -162,9 +163,10 @@ def _robustness_jobs(config, rows, panels, results_dir) -> list[FigJob]:
         if len({v for v in vals if not math.isnan(v)}) < 2:
             continue  # the same for every run: the tables say it
         jobs.append(FigJob(
-            f"robustness_{m}", f"{RB.metric_label(m)} against each effect's level (off: the "
-            "ideal rig), one line per controller; a cross is a run that stopped (diverged, "
-            "hit the tension floor) at what it measured until then." + _na_note(rows, m),
+            f"robustness_{m}", f"{RB.metric_label(m, unit=display_unit(m)[0])} against each "
+            "effect's level (off: the ideal rig), one line per controller; a cross is a run "
+            "that stopped (diverged, hit the tension floor) at what it measured until then."
+            + _na_note(rows, m),
             "glance", "robustness",
             {"rows": [dict(r) for r in rows], "metric": m, "families": fams},
         ))  # fmt: skip

@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import pytest  # noqa: E402
 from figrules import check_figure  # noqa: E402
 
 from reports import glance as G  # noqa: E402
@@ -29,3 +30,112 @@ def test_a_one_controller_glance_passes_the_figure_rules():
 def test_a_one_metric_one_controller_glance_passes_the_figure_rules():
     fig = G.plot_glance([("PD", {"max_err_z": 0.0174})], METRICS[:1], "PD")
     assert not check_figure(fig)
+
+
+# ---------------------------------------------------------------------------- robustness
+def _families():
+    from reports.robustness import effect_families
+
+    stds = (1e-6, 2e-6, 5e-6, 1e-5, 2e-5, 5e-5, 1e-4, 1e-3)
+    cases = [{"label": "ideal", "set": {}}]
+    cases += [{"label": f"n{v}", "set": {"effects": {"sensor": {"position_std": v}}}} for v in stds]
+    cases += [{"label": f"d{v}", "set": {"effects": {"sensor": {"delay": v}}}} for v in (1, 3, 10)]
+    cases += [
+        {"label": f"m{v}", "set": {"effects": {"model": {"mass_fraction": v}}}} for v in (0.1, 0.2)
+    ]
+    cases += [
+        {"label": f"a{v}", "set": {"effects": {"model": {"anchor_offset": [v, 0.0]}}}}
+        for v in (0.01, 0.03)
+    ]
+    return cases, effect_families(cases)
+
+
+def _robust_rows(cases, value):
+    """Two controllers over every case: ``value(case index, controller index)`` in metres."""
+    return [
+        {"label": lab, "case": c["label"], "status": "ok", "max_err_z": value(i, k)}
+        for i, c in enumerate(cases)
+        for k, lab in enumerate(("ENV", "MPC"))
+    ]
+
+
+def test_robustness_values_within_the_margin_are_not_zoomed_into():
+    """Errors of ~0.5 um that differ by 0.1 um (a short run): the axis keeps 2 margins (the
+    resolution, 0.1 mm), the ticks stay short, the span is declared."""
+    from reports.robustness import plot_robustness
+
+    cases, fams = _families()
+    _not_zoomed(plot_robustness(_robust_rows(cases, _tiny), "max_err_z", fams))
+
+
+def _tiny(i, k):
+    return 5e-7 + 1e-7 * k
+
+
+def _not_zoomed(fig):
+    assert not check_figure(fig)
+    for ax in fig.axes:
+        lo, hi = ax.get_ylim()
+        assert hi - lo >= 2 * 0.1 and ax._min_span["y"] == hi - lo  # mm
+        assert lo >= -0.05 * (hi - lo)  # an error is never drawn below 0 (but for a sliver)
+
+
+def test_robustness_axis_keeps_the_claims_relative_margin():
+    from reports.robustness import plot_robustness
+
+    cases, fams = _families()
+    rows = _robust_rows(cases, lambda i, k: 0.455 + 1e-6 * i + 2e-6 * k)
+    fig = plot_robustness(rows, "max_err_z", fams, margins={"max_err_z": (0.0, 0.02)})
+    assert not check_figure(fig)
+    for ax in fig.axes:
+        lo, hi = ax.get_ylim()
+        assert hi - lo >= 2 * 0.02 * 455  # 2 margins of 2 % of 455 mm
+
+
+def test_robustness_margin_rule_planted_out_is_caught(monkeypatch):
+    """Plant the old rule (no margin) back: the short run's axis zooms into 1e-7 m."""
+    from reports import robustness as RB
+
+    monkeypatch.setattr(RB, "margin_floor", lambda *a, **k: 0.0)
+    cases, fams = _families()
+    with pytest.raises(AssertionError):
+        _not_zoomed(RB.plot_robustness(_robust_rows(cases, _tiny), "max_err_z", fams))
+
+
+def test_robustness_many_decades_in_a_narrow_panel_are_thinned():
+    """Nine levels in a quarter of the page: every other level is labelled, none overlap,
+    and an x label wider than its panel goes on two lines."""
+    from reports.robustness import plot_robustness
+
+    cases, fams = _families()
+    fig = plot_robustness(_robust_rows(cases, lambda i, k: 0.01 * (1 + k) + 1e-3 * i), "max_err_z",
+                          fams)  # fmt: skip
+    assert not check_figure(fig)
+    noise = fig.axes[0]
+    shown = [t.get_text() for t in noise.get_xticklabels()]
+    assert len(noise.get_xticks()) == 9 and shown[0] == "off" and 2 <= sum(map(bool, shown)) < 9
+    assert all(t.get_window_extent().x1 <= fig.bbox.x1 for ax in fig.axes for t in [ax.xaxis.label])
+
+
+def test_robustness_thinning_planted_out_is_caught(monkeypatch):
+    from reports import robustness as RB
+
+    monkeypatch.setattr(RB, "_fit_x_texts", lambda fig, axes: None)
+    cases, fams = _families()
+    fig = RB.plot_robustness(
+        _robust_rows(cases, lambda i, k: 0.01 * (1 + k) + 1e-3 * i), "max_err_z", fams
+    )
+    assert any("overlaps x tick" in p for p in check_figure(fig))
+
+
+def test_robustness_x_label_wider_than_its_panel_goes_on_two_lines():
+    """The last panel of a row, its label wider than the panel: without the second line it
+    runs off the figure's right edge."""
+    from reports.robustness import Family, plot_robustness
+
+    cases, fams = _families()
+    last = fams[-1]
+    fams[-1] = Family("effects.model.anchor_offset_of_every_winch_outlet", last.cases, last.levels)
+    fig = plot_robustness(_robust_rows(cases, lambda i, k: 0.01 * (1 + k)), "max_err_z", fams)
+    assert not check_figure(fig)
+    assert fig.axes[3].get_xlabel().count("\n") == 1

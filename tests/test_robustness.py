@@ -133,7 +133,8 @@ def test_robustness_figure_draws_each_controller_and_rig_and_marks_a_stopped_run
     assert [t.get_text() for t in ax.get_xticklabels()] == ["off", "1", "3", "10"]
     lines = [ln for ln in ax.get_lines() if ln.get_linestyle() in ("-", "--")]
     assert len(lines) == 4  # 2 controllers x 2 rigs
-    ys = sorted(tuple(np.round(ln.get_ydata(), 9)) for ln in lines)
+    # lengths drawn in mm
+    ys = sorted(tuple(np.round(ln.get_ydata() / 1e3, 9)) for ln in lines)
     want = {
         (round(b + s * i, 9) if not (s == 0.05 and b == 0.2 and i == 3) else np.nan)
         for b in (0.1, 0.2)
@@ -143,7 +144,8 @@ def test_robustness_figure_draws_each_controller_and_rig_and_marks_a_stopped_run
     assert {v for y in ys for v in y if np.isfinite(v)} == {v for v in want if np.isfinite(v)}
     # the stopped run: a cross at what it measured, and no line through it
     (cross,) = [ln for ln in ax.get_lines() if ln.get_marker() == "x"]
-    np.testing.assert_allclose(cross.get_xydata(), [[3, 0.2 + 0.05 * 3]])
+    np.testing.assert_allclose(cross.get_xydata(), [[3, 1e3 * (0.2 + 0.05 * 3)]])
+    assert ax.get_ylabel() == "Max |e_z| (mm)"
     assert sum(np.isnan(ln.get_ydata()).sum() for ln in lines) == 1
     legend = [t.get_text() for t in fig.legends[0].get_texts()]
     assert legend == ["A", "B", "r1", "r2", "run stopped"]
