@@ -178,8 +178,12 @@ def plot_rig(
         ax.set_title(title if title is not None else _rig_title(meta_rig), loc="left", pad=2)
         if not legend:
             pass
-        elif own:  # beside the frame: inside, the legend would sit on a cable or the path
-            ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0, fontsize=6)
+        elif own:  # under the frame: inside, the legend would sit on a cable or the path
+            # (a figure legend: the constrained layout makes room for it, where beside the
+            # frame, of equal scale, it squeezed the frame or pushed the y label off the page)
+            handles, texts = ax.get_legend_handles_labels()
+            fig.legend(handles, texts, loc="outside lower center", ncols=min(len(texts), 3),
+                       fontsize=6)  # fmt: skip
         else:  # a panel of someone else's figure: keep to the axes
             ax.legend(loc="lower center", fontsize=6)
     return fig
