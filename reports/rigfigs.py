@@ -230,6 +230,12 @@ def plot_rigs(
         if title:
             fig.suptitle(title)
         key.draw(fig, loc="outside lower center")
+        if any(getattr(ax, "name", "") == "3d" for ax in drawn):
+            from .spatial import _fit_3d
+
+            for ax in drawn:
+                if ax.name == "3d":
+                    _fit_3d(fig, ax)  # once laid out with every panel and the key
     return fig
 
 

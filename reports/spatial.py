@@ -5,7 +5,8 @@ figure (or the animation); nothing here writes a file except :func:`save_animati
 tests and readers look for carry a ``gid``: ``"frame"``, ``"anchor"``, ``"cable"``,
 ``"platform"``, ``"attachment"``, ``"path"``, ``"target"``, ``"feasible"``.
 
-Angles are plotted in rad (the package's unit), positions in m.
+Angles are plotted in rad (the package's unit), positions in m. A 3-D figure is one IEEE
+column wide (3.5 in), its texts fitted inside it once drawn (:func:`_fit_3d`).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from matplotlib import animation
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from .style import TARGET_STYLE, decimate, figsize, style
+from .style import RC, SINGLE, TARGET_STYLE, decimate, figsize, style
 
 __all__ = [
     "draw_rig",
@@ -33,6 +34,11 @@ _CABLE = "#0072B2"
 _BODY = "#E69F00"
 _PATH = "#009E73"
 _UNITS = ("m", "m", "m", "rad", "rad", "rad")
+#: Room (pt) between a 3-D axis' tick labels and its label.
+_LABELPAD = 4
+#: The 3-D box's zoom (mplot3d ``set_box_aspect``) before :func:`_fit_3d` fits it, and the
+#: least room (px) left between its texts and the figure's edge.
+_ZOOM, _EDGE = 1.0, 2.0
 
 
 def _box_edges(lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
@@ -65,14 +71,61 @@ def _set_equal(ax, lo: np.ndarray, hi: np.ndarray) -> None:
     ax.set_zlim(lo[2], hi[2])
     # true proportions, but never flatter than 1:4 (a 15 m x 11 m x 5 m hall stays readable)
     span = hi - lo
-    ax.set_box_aspect(np.maximum(span, 0.25 * span.max()), zoom=0.95)
+    ax._box_span = np.maximum(span, 0.25 * span.max())
+    ax.set_box_aspect(ax._box_span, zoom=_ZOOM)
+
+
+def _fit_3d(fig: Figure, ax) -> None:
+    """Fit a 3-D axes' texts inside its figure (their extent is known only once drawn): a
+    title wider than the figure on two lines, then, until its tick labels, axis labels, title
+    and legend are all inside, each edge of the axes moved in by what sticks out past it (a
+    figure without a layout engine), or the box zoomed down (a panel of a constrained layout,
+    which places the axes itself and does not see a 3-D axes' z label)."""
+    t = ax.title
+    fig.draw_without_rendering()
+    if t.get_window_extent().width > fig.bbox.width - 2 * _EDGE and " " in t.get_text():
+        words = t.get_text().split(" ")
+        half = [abs(2 * len(" ".join(words[:i])) - len(t.get_text())) for i in range(len(words))]
+        cut = int(np.argmin(half[1:])) + 1
+        t.set_text(" ".join(words[:cut]) + "\n" + " ".join(words[cut:]))
+    zoom, laid_out = _ZOOM, fig.get_layout_engine() is not None
+    for _ in range(8):
+        fig.draw_without_rendering()
+        tb, f = ax.get_tightbbox(), fig.bbox
+        out = np.array(
+            [f.x0 + _EDGE - tb.x0, f.y0 + _EDGE - tb.y0, tb.x1 - f.x1 + _EDGE, tb.y1 - f.y1 + _EDGE]
+        ).clip(0)
+        if not out.any():
+            return
+        if laid_out:  # the box about its centre: what sticks out on one side, off both
+            zoom *= min(
+                1 - 2 * max(out[0], out[2]) / tb.width, 1 - 2 * max(out[1], out[3]) / tb.height
+            )
+            ax.set_box_aspect(ax._box_span, zoom=max(zoom, 0.3))
+            continue
+        p = ax.get_position()
+        x0, y0 = p.x0 + out[0] / f.width, p.y0 + out[1] / f.height
+        x1, y1 = p.x1 - out[2] / f.width, p.y1 - out[3] / f.height
+        ax.set_position([x0, y0, x1 - x0, y1 - y0])
 
 
 def _figure_3d() -> tuple[Figure, object]:
-    fig = Figure(figsize=(figsize("double")[0] * 0.62, figsize("double")[0] * 0.42))
+    """A 3-D figure one IEEE column wide (a rig's drawing reads at 3.5 in)."""
+    fig = Figure(figsize=(SINGLE, 0.8 * SINGLE))
     ax = fig.add_subplot(projection="3d")
-    fig.subplots_adjust(left=0.0, right=0.93, bottom=0.0, top=0.93)
+    fig.subplots_adjust(left=0.0, right=0.92, bottom=0.02, top=0.93)
     return fig, ax
+
+
+def _axes_3d_text(ax) -> None:
+    """Axis texts of a 3-D drawing: 4 ticks an axis at 6 pt close to the box, the labels
+    (m) clear of the tick labels."""
+    from matplotlib.ticker import MaxNLocator
+
+    ax.tick_params(labelsize=6, pad=0, labelfontfamily=RC["font.family"])  # drawn later
+    for axis in ("x", "y", "z"):
+        getattr(ax, f"{axis}axis").set_major_locator(MaxNLocator(4))
+        getattr(ax, f"set_{axis}label")(f"{axis} (m)", fontsize=6.5, labelpad=_LABELPAD)
 
 
 _GREEK = ("phi", "theta", "psi", "alpha", "beta", "zeta")
@@ -151,9 +204,7 @@ def draw_rig(
         P = np.asarray(path)[:, :3]
         ax.plot(*P.T, color=_PATH, lw=1.0, gid="path")
     _set_equal(ax, lo, hi)
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_zlabel("z (m)")
+    _axes_3d_text(ax)
     ax.view_init(elev=22, azim=-60)
     return art
 
@@ -166,6 +217,7 @@ def rig_figure(
         fig, ax = _figure_3d()
         draw_rig(ax, rig, pose, path)
         ax.set_title(title or f"{rig.name}: {rig.n_cables} cables")
+        _fit_3d(fig, ax)
     return fig
 
 
@@ -187,7 +239,8 @@ def animate_rig(rig, t: np.ndarray, poses: np.ndarray, fps: float = 15.0, title:
         fig, ax = _figure_3d()
         art = draw_rig(ax, rig, poses[0])
         (trail,) = ax.plot([], [], [], color=_PATH, lw=1.0, gid="path")
-        label = ax.set_title("")
+        label = ax.set_title(f"{title or rig.name}  t = {t[0]:.2f} s")
+        _fit_3d(fig, ax)
 
     def frame(k):
         out = art.update(poses[k])
@@ -268,9 +321,7 @@ def workspace_figure(rig, grid, title: str | None = None) -> Figure:
                    gid="infeasible", label="not feasible")  # fmt: skip
         ax.legend(loc="upper left", fontsize=6)
         _set_equal(ax, lo, hi)
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.set_zlabel("z (m)")
+        _axes_3d_text(ax)
         ax.view_init(elev=22, azim=-60)
         ang = (
             ""
@@ -280,6 +331,7 @@ def workspace_figure(rig, grid, title: str | None = None) -> Figure:
         ax.set_title(
             title or f"{rig.name}: wrench-feasible {100 * grid.fraction:.0f}% of grid{ang}"
         )
+        _fit_3d(fig, ax)
     return fig
 
 
@@ -335,10 +387,4 @@ def draw_record_rigs(ax, records, palette, title: str = "") -> None:
     for label, rec in records.items():
         p = np.asarray(rec.x)[decimate(len(rec.x)), :3]
         ax.plot(*p.T, color=palette(label), lw=1.0, gid="path", label=label)
-    from matplotlib.ticker import MaxNLocator
-
-    ax.tick_params(labelsize=5.5, pad=0)
-    for axis in ("x", "y", "z"):
-        getattr(ax, f"{axis}axis").set_major_locator(MaxNLocator(4))
-        getattr(ax, f"set_{axis}label")(f"{axis} (m)", fontsize=6, labelpad=3)
     ax.set_title(title, loc="left", pad=2)

@@ -26,6 +26,12 @@ rule                    what is measured
 ``palette``             every series colour from the colour-blind-safe palette
 ======================  ======================================================================
 
+A 3-D axes (mplot3d) is read in 3-D: ``limits`` compares the data along each of x, y and z
+(lines' ``get_data_3d``, scatter offsets, polygon faces) with that axis' 3-D limits (its
+artists' 2-D data are projections, which those limits do not measure), and the z axis' tick
+labels and label are texts like the others (``overlap``, ``inside``, ``offset``). The rules
+on drawn positions (``legend`` covering data) read the projected points, as drawn.
+
 Other helpers' figures (the at-a-glance chart, the headroom map) are checked the same way:
 ``assert not check_figure(fig)``. ``skip`` turns a rule off where it does not apply (say so at
 the call site).
@@ -119,7 +125,7 @@ def _texts(fig: Figure) -> list[tuple[str, Text]]:
     for ax in fig.axes:
         if not ax.get_visible():
             continue
-        for name, axis in (("x tick", ax.xaxis), ("y tick", ax.yaxis)):
+        for name, axis in zip(("x tick", "y tick", "z tick"), _axes_of(ax), strict=False):
             lo, hi = sorted(axis.get_view_interval())
             for tick in axis.get_major_ticks() + axis.get_minor_ticks():
                 if not (lo - 1e-9 * abs(hi - lo) <= tick.get_loc() <= hi + 1e-9 * abs(hi - lo)):
@@ -183,8 +189,50 @@ def _points(ax: Axes, lines: Iterable[Line2D], max_points: int = 400) -> np.ndar
     return np.vstack(pts) if pts else np.empty((0, 2))
 
 
+def _is_3d(ax: Axes) -> bool:
+    """Whether ``ax`` is an mplot3d axes (its artists' 2-D data are projections)."""
+    return getattr(ax, "name", "") == "3d"
+
+
+def _axes_of(ax: Axes) -> tuple:
+    """The axes' axis objects: x, y (and z on a 3-D axes)."""
+    return (ax.xaxis, ax.yaxis, ax.zaxis) if _is_3d(ax) else (ax.xaxis, ax.yaxis)
+
+
+def _limits(ax: Axes, which: int) -> list[float]:
+    """The view limits of axis ``which`` (0 x, 1 y, 2 z), ascending."""
+    get = (ax.get_xlim, ax.get_ylim, getattr(ax, "get_zlim", None))[which]
+    return sorted(get())
+
+
+def _data_extent_3d(ax: Axes, which: int) -> tuple[float, float] | None:
+    """Range of a 3-D axes' data along x (0), y (1) or z (2) in data units: lines'
+    ``get_data_3d``, scatter offsets, polygon faces (their 2-D data are projections, which
+    the 3-D limits do not measure)."""
+    vals: list[np.ndarray] = []
+    for ln in ax.get_lines():
+        if ln.get_visible() and ln.get_gid() not in ("recovery", "clip-marker"):
+            if hasattr(ln, "get_data_3d"):
+                vals.append(np.asarray(ln.get_data_3d()[which], float))
+    for coll in ax.collections:
+        if not coll.get_visible():
+            continue
+        if getattr(coll, "_offsets3d", None) is not None:
+            vals.append(np.asarray(coll._offsets3d[which], float))
+        elif getattr(coll, "_faces", None) is not None:
+            vals.append(np.asarray(coll._faces, float)[..., which])
+    v = np.concatenate([np.ravel(a) for a in vals]) if vals else np.empty(0)
+    v = v[np.isfinite(v)]
+    lo, hi = _limits(ax, which)
+    v = v[(v >= lo - 1e-12 * abs(hi)) & (v <= hi + 1e-12 * abs(hi))]
+    return (float(v.min()), float(v.max())) if v.size else None
+
+
 def _data_extent(ax: Axes, which: int) -> tuple[float, float] | None:
-    """Range of the data along x (0) or y (1) in data units, from lines, collections, patches."""
+    """Range of the data along x (0) or y (1) in data units, from lines, collections, patches
+    (or z (2): a 3-D axes' data are read in 3-D, :func:`_data_extent_3d`)."""
+    if _is_3d(ax):
+        return _data_extent_3d(ax, which)
     vals: list[np.ndarray] = []
     for ln in ax.get_lines():
         if not ln.get_visible() or ln.get_gid() in ("recovery", "clip-marker"):
@@ -443,23 +491,23 @@ def _is_number(text: str) -> bool:
 
 def _check_limits(ax: Axes, where: str) -> list[str]:
     out = []
-    for which, axis in ((0, ax.xaxis), (1, ax.yaxis)):
+    for which, axis in enumerate(_axes_of(ax)):
         if axis.get_scale() != "linear":
             continue
-        lim = sorted(ax.get_xlim() if which == 0 else ax.get_ylim())
+        lim = _limits(ax, which)
         span = lim[1] - lim[0]
         ext = _data_extent(ax, which)
         if ext is None or span <= 0:
             continue
         fill = (ext[1] - ext[0]) / span
-        min_span = getattr(ax, "_min_span", {}).get("xy"[which])
+        min_span = getattr(ax, "_min_span", {}).get("xyz"[which])
         if fill < 0.25 and not (min_span and span <= 1.6 * min_span):
             out.append(
-                f"{where}: the data fill {fill:.0%} of the {'xy'[which]} range "
+                f"{where}: the data fill {fill:.0%} of the {'xyz'[which]} range "
                 f"{lim[0]:.4g}..{lim[1]:.4g}"
             )
         if min_span and span < 0.99 * min_span:
-            out.append(f"{where}: {'xy'[which]} span {span:.3g} below its minimum {min_span:.3g}")
+            out.append(f"{where}: {'xyz'[which]} span {span:.3g} below its minimum {min_span:.3g}")
         for lab in axis.get_ticklabels():
             text = lab.get_text().replace("\u2212", "-")
             if lab.get_visible() and _is_number(text) and len(text.strip("$")) > 7:
