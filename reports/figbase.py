@@ -25,6 +25,7 @@ from .style import (
     TARGET_STYLE,
     Palette,
     figsize,
+    text_length,
 )
 
 Records = Record | Sequence[Record] | Mapping[str, Record]
@@ -424,7 +425,9 @@ class _Key:
             for dof in ds:
                 per.setdefault(dof, []).append(lab)
         labs = lambda ls: "all" if set(ls) >= set(self.labels) > set() else ", ".join(ls)  # noqa: E731
-        if len(self.dofs) <= 1:
+        if len(self.dofs) <= 1 or (
+            set(per) == self.dofs and len({tuple(ls) for ls in per.values()}) == 1
+        ):  # one DOF, or the same controllers on every DOF: said once
             return labs(next(iter(per.values())))
         return "; ".join(f"{dof}: {labs(ls)}" for dof, ls in per.items())
 
@@ -463,11 +466,13 @@ class _Key:
         names = [*self.labels, *self.styles, *notes]
         if not handles:
             return
-        # As few rows as fit the width (7 pt serif: ~0.062 in a character, ~0.35 in for the
-        # handle and the spacing of an entry; an entry of two lines is as wide as its longer).
+        # As few rows as fit the width (each entry its text's length, measured, and ~0.35 in
+        # for the handle and the spacing; an entry of two lines is as wide as its longer).
         # Matplotlib splits the entries into columns as np.array_split does, each column as
         # wide as its longest entry: one long entry widens its whole column.
-        entry = np.array([0.062 * max(map(len, n.split("\n"))) + 0.35 for n in names])
+        entry = np.array(
+            [max(text_length(t, "legend.fontsize") for t in n.split("\n")) + 0.35 for n in names]
+        )
         room = _width_in(fig) - 0.3
         rows = max(1, int(np.ceil(entry.sum() / room)))
         while rows < len(names):
