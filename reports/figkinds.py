@@ -117,6 +117,7 @@ def _headroom(payload: dict, palette: Palette, load: Loader):
         payload["titles"],
         payload["units"],
         payload["reference"],
+        within=[np.asarray(w, float) for w in payload["within"]] if "within" in payload else None,
     )
 
 

@@ -19,7 +19,7 @@ import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from matplotlib.colors import TwoSlopeNorm
+from matplotlib.colors import ListedColormap, TwoSlopeNorm
 from matplotlib.figure import Figure
 from matplotlib.ticker import ScalarFormatter
 
@@ -32,8 +32,8 @@ __all__ = ["plot_glance", "plot_headroom_map", "plot_trend", "GlanceMetric", "ma
 GlanceMetric = tuple[str, str, float, str]
 
 _WIN, _LOSE = "#0072B2", "#D55E00"  # reference better / worse (Okabe-Ito blue, vermillion)
-#: A difference within the claim's margin: "equal within the margin".
-TIE_GREY = "#777777"
+#: A difference within the claim's margin: "equal within the margin" (its text; a map's cell).
+TIE_GREY, TIE_CELL = "#777777", "#DDDDDD"
 
 
 def _margin_parts(col: str, margins: Mapping[str, Sequence[float]] | None) -> tuple[float, float]:
@@ -196,8 +196,13 @@ def plot_headroom_map(
     titles: Sequence[str],
     units: Sequence[str],
     reference: str,
+    within: Sequence[np.ndarray] | None = None,
 ) -> Figure:
     """Who wins, the reference or each design, over the box headroom: one map per metric.
+
+    A cell whose difference is within the claim's margin of practical equivalence is a tie:
+    drawn grey and written "equal" (as :func:`plot_glance` writes "equal within the margin"),
+    never a shade of a win.
 
     Parameters
     ----------
@@ -205,31 +210,42 @@ def plot_headroom_map(
     designs : (D,) labels (rows)
     margins : per metric a (D, H) array, signed so that > 0 = the reference wins, in the
         display unit (mm, s); NaN = no data (e.g. neither came back).
+    within : per metric a (D, H) array, optional
+        Each cell's margin of practical equivalence, display unit (:func:`margin_floor` of
+        the two values); default none (no cell is a tie).
     """
     with style():
         fig = Figure(figsize=(DOUBLE, 0.9 + 0.22 * len(designs)), layout="constrained")
         axes = fig.subplots(1, len(margins), squeeze=False, sharey=True)[0]
         for k, (ax, m, title, unit) in enumerate(zip(axes, margins, titles, units, strict=True)):
             m = np.asarray(m, float)
-            vmax = np.nanmax(np.abs(m)) if np.isfinite(m).any() else 1.0
+            w = np.zeros_like(m) if within is None else np.asarray(within[k], float)
+            tie = np.isfinite(m) & (np.abs(m) <= np.nan_to_num(w, nan=-1.0))
+            shown = np.where(tie, np.nan, m)  # the colour scale is of the results only
+            vmax = np.nanmax(np.abs(shown)) if np.isfinite(shown).any() else 1.0
             vmax = vmax if vmax > 0 else 1.0
             im = ax.imshow(
-                m,
+                shown,
                 cmap="RdBu_r",
                 norm=TwoSlopeNorm(0.0, -vmax, vmax),
                 aspect="auto",
                 interpolation="nearest",
             )
+            if tie.any():
+                grey = ListedColormap([TIE_CELL])
+                ax.imshow(np.where(tie, 0.0, np.nan), cmap=grey, aspect="auto",
+                          interpolation="nearest")  # fmt: skip
             for (i, j), v in np.ndenumerate(m):
                 txt = "-" if not np.isfinite(v) else ("0" if abs(v) < 0.01 else f"{v:+.2g}")
+                dark = np.isfinite(v) and not tie[i, j] and abs(v) > 0.6 * vmax
                 ax.text(
                     j,
                     i,
-                    txt,
+                    "equal" if tie[i, j] else txt,
                     ha="center",
                     va="center",
                     fontsize=5.5,
-                    color="white" if np.isfinite(v) and abs(v) > 0.6 * vmax else "black",
+                    color="white" if dark else "black",
                 )
             ax.set_xticks(range(len(headroom)), [f"{h:g}" for h in headroom], fontsize=6)
             ax.set_yticks(range(len(designs)), designs, fontsize=6)

@@ -127,7 +127,7 @@ def _plan(
                 )
             )
     trends = _trend_jobs(claims)
-    heads = _headroom_jobs(rows, roles, panels, refs, err_col, settle_col)
+    heads = _headroom_jobs(rows, roles, panels, refs, err_col, settle_col, _claim_margins(claims))
     if heads:  # the map answers first; the per-point dot charts go to the appendix
         for j in jobs:
             j.section = "appendix"

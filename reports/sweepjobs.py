@@ -290,9 +290,13 @@ def _parsed(v):
     return v
 
 
-def _headroom_jobs(rows, roles, panels, refs, err_col, settle_col) -> list[FigJob]:
+def _headroom_jobs(rows, roles, panels, refs, err_col, settle_col, claim_margins=None):
     """The headroom map, when panels differ by the box's upper bound (a grid over it): per
-    design (label) and headroom, the reference's margin on error and on return time."""
+    design (label) and headroom, the reference's margin on error and on return time, and each
+    cell's margin of practical equivalence (``claim_margins``: column -> (abs, rel), the
+    claims'; else the metric's resolution and 1 %, :func:`reports.glance.margin_floor`)."""
+    from .glance import margin_floor
+
     box_keys = [p for p in roles["panel_params"] if p.startswith("limits.box")]
     if not box_keys or not err_col:
         return []
@@ -321,23 +325,29 @@ def _headroom_jobs(rows, roles, panels, refs, err_col, settle_col) -> list[FigJo
         mets = [(err_col, "max |e| (ref. lower = better)", 1e3, "mm")]
         if settle_col:
             mets.append((settle_col, "return time (ref. sooner = better)", 1.0, "s"))
-        margins = []
+        margins, within = [], []
         for col, _, scale, _ in mets:
             m = np.full((len(designs), len(order)), np.nan)
+            w = np.full_like(m, np.nan)
             for j, i in enumerate(order):
                 labels = plist[i][1]
                 rv = _f(labels.get(ref, {}).get(col)) if ref in labels else math.nan
                 for di, d in enumerate(designs):
                     if d in labels:
-                        m[di, j] = (_f(labels[d].get(col)) - rv) * scale
+                        dv = _f(labels[d].get(col))
+                        m[di, j] = (dv - rv) * scale
+                        pair = (dv * scale, rv * scale)
+                        w[di, j] = margin_floor(col, pair, claim_margins, scale)
             margins.append(m.tolist())
+            within.append(w.tolist())
         jobs.append(
             FigJob(
                 f"headroom_{_slug(rig)}",
                 f"Headroom map, {rig.replace('_', '-')} rig: {ref}'s margin over each design "
                 f"(positive, red: {ref} better; blue: the design better) on (a) max error and "
                 f"(b) return time, against the box's upward headroom above the weight "
-                f"({weight:.2f} N). A dash: no value (e.g. neither came back).",
+                f"({weight:.2f} N). Grey cells (equal): the difference is within the claim's "
+                "margin, equal within the margin. A dash: no value (e.g. neither came back).",
                 "glance",
                 "headroom",
                 {
@@ -347,6 +357,7 @@ def _headroom_jobs(rows, roles, panels, refs, err_col, settle_col) -> list[FigJo
                     "titles": [m[1] for m in mets],
                     "units": [m[3] for m in mets],
                     "reference": ref,
+                    "within": within,
                 },
             )
         )

@@ -139,3 +139,53 @@ def test_robustness_x_label_wider_than_its_panel_goes_on_two_lines():
     fig = plot_robustness(_robust_rows(cases, lambda i, k: 0.01 * (1 + k)), "max_err_z", fams)
     assert not check_figure(fig)
     assert fig.axes[3].get_xlabel().count("\n") == 1
+
+
+# ---------------------------------------------------------------------------- headroom map
+def _cell_rgb(fig, ax, i, j):
+    """The drawn colour (RGB, 0..255) at the centre of cell (row i, column j), the cell's
+    text aside (sampled a quarter of a cell off its centre)."""
+    import numpy as np
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    if not isinstance(fig.canvas, FigureCanvasAgg):
+        FigureCanvasAgg(fig)
+    fig.canvas.draw()
+    img = np.asarray(fig.canvas.buffer_rgba())
+    x, y = ax.transData.transform((j - 0.3, i - 0.3))
+    return tuple(int(c) for c in img[int(round(img.shape[0] - y)), int(round(x)), :3])
+
+
+def _headroom(within):
+    import numpy as np
+
+    # reference better by 2 mm; a tie of 0.05 mm inside a 0.1 mm margin; the design better
+    err = np.array([[2.0, 0.05, -1.5]])
+    ret = np.array([[0.3, -0.2, 0.004]])  # s; the last inside 0.01 s
+    w = [np.full((1, 3), 0.1), np.full((1, 3), 0.01)] if within else None
+    return G.plot_headroom_map(
+        [0.02, 0.2, 2.0], ["MPC"], [err, ret], ["max |e|", "return time"], ["mm", "s"], "ENV",
+        within=w,
+    )  # fmt: skip
+
+
+def test_headroom_map_draws_a_tie_grey_and_says_equal():
+    fig = _headroom(within=True)
+    assert not check_figure(fig)
+    err_ax, ret_ax = (ax for ax in fig.axes if ax.get_label() != "<colorbar>")
+    grey = tuple(int(G.TIE_CELL[k : k + 2], 16) for k in (1, 3, 5))
+    assert _cell_rgb(fig, err_ax, 0, 1) == grey  # 0.05 mm within 0.1 mm
+    assert _cell_rgb(fig, ret_ax, 0, 2) == grey  # 4 ms within 10 ms
+    for ax, j in ((err_ax, 0), (err_ax, 2), (ret_ax, 0), (ret_ax, 1)):
+        r, g, b = _cell_rgb(fig, ax, 0, j)
+        assert max(r, g, b) - min(r, g, b) > 40, (r, g, b)  # a win or a loss: red or blue
+    texts = [t.get_text() for t in err_ax.texts]
+    assert texts == ["+2", "equal", "-1.5"]
+
+
+def test_headroom_map_without_margins_has_no_tie():
+    fig = _headroom(within=False)
+    err_ax = fig.axes[0]
+    r, g, b = _cell_rgb(fig, err_ax, 0, 1)
+    assert (r, g, b) != tuple(int(G.TIE_CELL[k : k + 2], 16) for k in (1, 3, 5))
+    assert "equal" not in [t.get_text() for t in err_ax.texts]

@@ -224,3 +224,16 @@ def test_the_compiled_law_is_said_to_be_untimed_in_the_figure_and_the_tables(pla
         if Record.load(out / "runs" / f"{r['id']}.npz").meta["loop"]["controller"] == "compiled"
     }
     assert want and R._untimed_runs(out, rows, classify_columns(rows)) == want
+
+
+def test_the_headroom_map_carries_each_cells_margin(plans):
+    """Each cell of the headroom map has its margin of practical equivalence (no claim here:
+    the metric's resolution, 0.1 mm and 0.01 s, or 1 % of the larger value): the map draws
+    a difference within it grey, "equal" (reports.glance.plot_headroom_map)."""
+    (job,) = [j for jobs, _ in plans for j in jobs if j.kind == "headroom"]
+    p = job.payload
+    assert len(p["within"]) == len(p["margins"]) == 2
+    for m, w, floor in zip(p["margins"], p["within"], (0.1, 0.01), strict=True):
+        m, w = np.asarray(m, float), np.asarray(w, float)
+        assert m.shape == w.shape and np.isfinite(w[np.isfinite(m)]).all()
+        assert (w[np.isfinite(m)] >= floor - 1e-12).all()
