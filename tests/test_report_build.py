@@ -9,7 +9,9 @@ folder and reported (:func:`reports.make_report`). On the outputs:
 - every table's rows have its header's column count: the typeset tables (``report.typ``), the
   written tables (``tables/*.md``, ``*.csv``) and the web view's (``index.md``);
 - every figure passes the figure rules (``tests/figrules.py``), checked on the figure the
-  report saved, and none failed to draw;
+  report saved, and none failed to draw: a figure-rule problem fails the test, whether the
+  figure is of a short run (differences of 1e-7 m, one controller of a panel, a robustness
+  study's first case alone) or not;
 - page 1 of ``report.pdf`` holds a figure;
 - no caption or sentence names a limit kind the study lacks, nor the paper's figures in a
   study that is not on the paper's rigs.
@@ -50,13 +52,6 @@ RUNS = 3
 LIMIT_WORDS = {"box": r"\bbox\b", "torque": r"torque limit"}
 #: Studies whose page 1 holds no figure today: issue 24 item 7 (page 1) is being built.
 PAGE1_PENDING = "issue 24 item 7: page 1 (title, answer, one figure) is not built yet"
-
-#: Figure-rule problems every study's short report has today (issue 24 item 8, figures): some
-#: are of the short runs (differences of 1e-6 m drawn with long tick labels, a return-time axis
-#: with no return time in 0.3 s), some are not (a one-controller glance's y label cut off, the
-#: spatial rig figure 4.44 in wide, the robustness figure's x label cut off and its ticks
-#: overlapping). Reported, not passed: the test xfails naming each problem.
-FIGURES_PENDING = "issue 24 item 8: figure-rule problems in the report's figures"
 
 pytestmark = pytest.mark.report_build
 
@@ -238,10 +233,7 @@ def test_every_figure_passes_the_figure_rules(built):
     assert written and len(built.figures) == len(written), (len(built.figures), written)
     assert "could not be drawn" not in built.text("report.typ")
     bad = {k: v for k, v in built.figures.items() if v}
-    if bad:  # found in every study today: see the module docstring
-        pytest.xfail(
-            f"{built.name}: {FIGURES_PENDING}: " + "; ".join(f"{k}: {v}" for k, v in bad.items())
-        )
+    assert not bad, f"{built.name}: " + "; ".join(f"{k}: {v}" for k, v in bad.items())
 
 
 def test_page_one_holds_a_figure(built):
