@@ -275,13 +275,14 @@ def plot_robustness(
                         ax.plot(x[~ok], y[~ok], "x", color=c, ms=5, mew=1.2, zorder=3)
                     vals.append(y)
             allv = np.concatenate(vals)
-            ax.set_ylim(*_y_range(allv, margin_floor(metric, allv, margins, scale)))
+            y0, y1, widened = _y_range(allv, margin_floor(metric, allv, margins, scale))
+            ax.set_ylim(y0, y1)
             ax.set_xticks(range(len(fam.levels)), list(fam.levels), rotation=0)
             ax.set_xlim(-0.3, len(fam.levels) - 0.7)
             # The x axis is the family's levels, all of them, whichever have a value; the y
-            # axis at least 2 margins (a spread within the margin is drawn flat, never zoomed).
-            lo, hi = ax.get_ylim()
-            ax._min_span = {"x": len(fam.levels) - 0.4, "y": hi - lo}
+            # axis at least 2 margins (a spread within the margin is drawn flat, never zoomed),
+            # declared where it is that minimum.
+            ax._min_span = {"x": len(fam.levels) - 0.4, **({"y": y1 - y0} if widened else {})}
             ax.tick_params(labelsize=6)
             ax.set_xlabel(fam.xlabel, fontsize=6.5)
             ax.set_ylabel(metric_label(metric, unit=unit), fontsize=6.5)
@@ -307,7 +308,7 @@ def plot_robustness(
             fontsize=6.5,
             frameon=False,
         )
-        _fit_x_texts(fig, [ax for ax in axes.flat if ax.figure is fig])
+        _fit_x_texts(fig, [ax for ax in axes.flat if ax in fig.axes])
     return fig
 
 
@@ -351,22 +352,22 @@ def _fit_x_texts(fig: Figure, axes) -> None:
             xl.set_text(" ".join(words[:cut]) + "\n" + " ".join(words[cut:]))
 
 
-def _y_range(values: np.ndarray, margin: float) -> tuple[float, float]:
+def _y_range(values: np.ndarray, margin: float) -> tuple[float, float, bool]:
     """A panel's y limits: the data padded by 10 %, at least 2 ``margin`` wide (the glance
     figures' rule, :func:`reports.glance.margin_floor`: values closer than the margin are
     equal within it and drawn flat). A non-negative metric's axis stays at 0 or above but for
     a sliver. A flat metric with no margin (a count: any whole difference counts) gets a span
-    of its own."""
+    of its own. Returns (low, high, whether widened to that least span)."""
     lo, hi = float(values.min()), float(values.max())
     pad = 0.1 * (hi - lo)
     y0, y1 = lo - pad, hi + pad
     least = 2 * margin if margin > 0 else (0.0 if hi > lo else max(abs(hi) * 0.1, 0.1))
-    if y1 - y0 < least:
-        y0 = 0.5 * (lo + hi - least)
-        if lo >= 0:
-            y0 = max(y0, -0.05 * least)
-        y1 = y0 + least
-    return y0, y1
+    if y1 - y0 >= least:
+        return y0, y1, False
+    y0 = 0.5 * (lo + hi - least)
+    if lo >= 0:
+        y0 = max(y0, -0.05 * least)
+    return y0, y0 + least, True
 
 
 def _short(setting: str) -> str:

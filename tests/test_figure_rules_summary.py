@@ -92,6 +92,16 @@ def test_robustness_axis_keeps_the_claims_relative_margin():
         assert hi - lo >= 2 * 0.02 * 455  # 2 margins of 2 % of 455 mm
 
 
+def test_robustness_axis_wider_than_the_margin_declares_no_minimum():
+    """Data spread over many margins: the axis is the data's, the fill rule applies."""
+    from reports.robustness import plot_robustness
+
+    cases, fams = _families()
+    fig = plot_robustness(_robust_rows(cases, lambda i, k: 0.01 * (1 + k)), "max_err_z", fams)
+    assert not check_figure(fig)
+    assert all("y" not in ax._min_span for ax in fig.axes)
+
+
 def test_robustness_margin_rule_planted_out_is_caught(monkeypatch):
     """Plant the old rule (no margin) back: the short run's axis zooms into 1e-7 m."""
     from reports import robustness as RB
