@@ -101,7 +101,9 @@ def _robustness(payload: dict, palette: Palette, load: Loader):
     from .robustness import Family, plot_robustness
 
     fams = [Family(**f) for f in payload["families"]]
-    return plot_robustness(payload["rows"], payload["metric"], fams, palette=palette)
+    return plot_robustness(
+        payload["rows"], payload["metric"], fams, palette=palette, margins=payload.get("margins")
+    )
 
 
 @figure_kind("headroom")
@@ -115,6 +117,7 @@ def _headroom(payload: dict, palette: Palette, load: Loader):
         payload["titles"],
         payload["units"],
         payload["reference"],
+        within=[np.asarray(w, float) for w in payload["within"]] if "within" in payload else None,
     )
 
 

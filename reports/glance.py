@@ -19,21 +19,21 @@ import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from matplotlib.colors import TwoSlopeNorm
+from matplotlib.colors import ListedColormap, TwoSlopeNorm
 from matplotlib.figure import Figure
 from matplotlib.ticker import ScalarFormatter
 
 from .claimrows import _num
-from .style import DOUBLE, Palette, style
+from .style import DOUBLE, Palette, style, text_length
 
-__all__ = ["plot_glance", "plot_headroom_map", "plot_trend", "GlanceMetric"]
+__all__ = ["plot_glance", "plot_headroom_map", "plot_trend", "GlanceMetric", "margin_floor"]
 
 #: (column, axis label, scale to display unit, unit)
 GlanceMetric = tuple[str, str, float, str]
 
 _WIN, _LOSE = "#0072B2", "#D55E00"  # reference better / worse (Okabe-Ito blue, vermillion)
-#: A difference within the claim's margin: "equal within the margin".
-TIE_GREY = "#777777"
+#: A difference within the claim's margin: "equal within the margin" (its text; a map's cell).
+TIE_GREY, TIE_CELL = "#777777", "#DDDDDD"
 
 
 def _margin_parts(col: str, margins: Mapping[str, Sequence[float]] | None) -> tuple[float, float]:
@@ -44,6 +44,24 @@ def _margin_parts(col: str, margins: Mapping[str, Sequence[float]] | None) -> tu
     from study.core.resolution import resolution_of
 
     return resolution_of(col).resolution, 0.01
+
+
+def margin_floor(
+    col: str,
+    values: Sequence[float] | np.ndarray,
+    margins: Mapping[str, Sequence[float]] | None = None,
+    scale: float = 1.0,
+) -> float:
+    """The largest margin of practical equivalence among a column's ``values`` (display units:
+    the summary's times ``scale``): ``max(abs * scale, rel * max |v|)``, the claim's margin of
+    the column where ``margins`` has it, else the metric's resolution and 1 %
+    (:func:`_margin_parts`). Two values closer than this are "equal within the margin"; an
+    axis of them spans at least 2 of it, so that such a difference never reads as a result."""
+    m_abs, m_rel = _margin_parts(col, margins)
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    big = float(np.abs(v).max()) if v.size else 0.0
+    return max(m_abs * scale, m_rel * big)
 
 
 def _plain(ax, axis: str = "x") -> None:
@@ -101,7 +119,10 @@ def plot_glance(
         m for m in metrics if any(math.isfinite(_num(r.get(m[0]))) for _, r in runs)
     ] or list(metrics[:1])
     with style():
-        fig = Figure(figsize=(DOUBLE, 0.55 + 0.17 * n), layout="constrained")
+        # The rows' height holds the y label along it (one row alone is shorter than
+        # "controller" set vertically: the label would run off the figure).
+        rows_h = max(0.17 * n, text_length("controller", "axes.labelsize"))
+        fig = Figure(figsize=(DOUBLE, 0.55 + rows_h), layout="constrained")
         axes = fig.subplots(1, len(metrics), sharey=True, squeeze=False)[0]
         y = np.arange(n)[::-1]
         for k, (ax, (col, xlabel, scale, unit)) in enumerate(zip(axes, metrics, strict=True)):
@@ -109,11 +130,9 @@ def plot_glance(
             ref_v = next(
                 (v for (lab, _), v in zip(runs, vals, strict=True) if lab == reference), math.nan
             )
-            m_abs, m_rel = _margin_parts(col, margins)
             finite = vals[np.isfinite(vals)]
             lo, hi = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
-            big = float(np.abs(finite).max()) if finite.size else 0.0
-            floor = max(m_abs * scale, m_rel * big)  # the largest margin of this panel
+            floor = margin_floor(col, finite, margins, scale)  # the largest margin here
             span = hi - lo if hi > lo else max(abs(hi), 1.0) * 0.05
             # Never zoom a difference within the margin into a result: at least one margin
             # beyond the data on each side (2 margins over the axis around the data).
@@ -136,7 +155,7 @@ def plot_glance(
                 if is_ref or not math.isfinite(ref_v):
                     continue
                 d = v - ref_v
-                within = max(m_abs * scale, m_rel * max(abs(v), abs(ref_v)))
+                within = margin_floor(col, (v, ref_v), margins, scale)
                 if abs(d) <= within:  # inside the margin of practical equivalence: a tie
                     txt, col_t = "equal within the margin", TIE_GREY
                 else:
@@ -150,8 +169,10 @@ def plot_glance(
                     color=col_t,
                 )
             ax.set_xlim(x0, x1)
+            # The y axis is categorical: its span is the rows (one row fills none of it).
+            ax._min_span = {"y": n + 0.4}
             if hi - lo - 2 * floor < 0.25 * (x1 - x0):  # widened by the margin: declared
-                ax._min_span = {"x": x1 - x0}
+                ax._min_span["x"] = x1 - x0
             ax.set_xlabel(xlabel)
             _plain(ax)
             ax.grid(axis="y", color="#EEEEEE", lw=0.5)
@@ -162,7 +183,7 @@ def plot_glance(
         for t in axes[0].get_yticklabels():
             if t.get_text() == reference:
                 t.set_fontweight("bold")
-        axes[0].set_ylim(-0.7, n - 0.3)
+        axes[0].set_ylim(-0.7, n - 0.3)  # n + 0.4 rows: the declared y span
         if title:
             fig.suptitle(title, fontsize=8)
     return fig
@@ -175,8 +196,13 @@ def plot_headroom_map(
     titles: Sequence[str],
     units: Sequence[str],
     reference: str,
+    within: Sequence[np.ndarray] | None = None,
 ) -> Figure:
     """Who wins, the reference or each design, over the box headroom: one map per metric.
+
+    A cell whose difference is within the claim's margin of practical equivalence is a tie:
+    drawn grey and written "equal" (as :func:`plot_glance` writes "equal within the margin"),
+    never a shade of a win.
 
     Parameters
     ----------
@@ -184,31 +210,42 @@ def plot_headroom_map(
     designs : (D,) labels (rows)
     margins : per metric a (D, H) array, signed so that > 0 = the reference wins, in the
         display unit (mm, s); NaN = no data (e.g. neither came back).
+    within : per metric a (D, H) array, optional
+        Each cell's margin of practical equivalence, display unit (:func:`margin_floor` of
+        the two values); default none (no cell is a tie).
     """
     with style():
         fig = Figure(figsize=(DOUBLE, 0.9 + 0.22 * len(designs)), layout="constrained")
         axes = fig.subplots(1, len(margins), squeeze=False, sharey=True)[0]
         for k, (ax, m, title, unit) in enumerate(zip(axes, margins, titles, units, strict=True)):
             m = np.asarray(m, float)
-            vmax = np.nanmax(np.abs(m)) if np.isfinite(m).any() else 1.0
+            w = np.zeros_like(m) if within is None else np.asarray(within[k], float)
+            tie = np.isfinite(m) & (np.abs(m) <= np.nan_to_num(w, nan=-1.0))
+            shown = np.where(tie, np.nan, m)  # the colour scale is of the results only
+            vmax = np.nanmax(np.abs(shown)) if np.isfinite(shown).any() else 1.0
             vmax = vmax if vmax > 0 else 1.0
             im = ax.imshow(
-                m,
+                shown,
                 cmap="RdBu_r",
                 norm=TwoSlopeNorm(0.0, -vmax, vmax),
                 aspect="auto",
                 interpolation="nearest",
             )
+            if tie.any():
+                grey = ListedColormap([TIE_CELL])
+                ax.imshow(np.where(tie, 0.0, np.nan), cmap=grey, aspect="auto",
+                          interpolation="nearest")  # fmt: skip
             for (i, j), v in np.ndenumerate(m):
                 txt = "-" if not np.isfinite(v) else ("0" if abs(v) < 0.01 else f"{v:+.2g}")
+                dark = np.isfinite(v) and not tie[i, j] and abs(v) > 0.6 * vmax
                 ax.text(
                     j,
                     i,
-                    txt,
+                    "equal" if tie[i, j] else txt,
                     ha="center",
                     va="center",
                     fontsize=5.5,
-                    color="white" if np.isfinite(v) and abs(v) > 0.6 * vmax else "black",
+                    color="white" if dark else "black",
                 )
             ax.set_xticks(range(len(headroom)), [f"{h:g}" for h in headroom], fontsize=6)
             ax.set_yticks(range(len(designs)), designs, fontsize=6)
