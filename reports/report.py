@@ -238,7 +238,10 @@ def make_report(
     answer_jobs = _answer_jobs(claims, facts)
     grid_jobs = _grid_jobs(config, rows, roles, err_col, results_dir)
     jobs_list = (
-        answer_jobs + _robustness_jobs(config, rows, panels, results_dir) + grid_jobs + jobs_list
+        answer_jobs
+        + _robustness_jobs(config, rows, panels, results_dir, claims)
+        + grid_jobs
+        + jobs_list
     )
     _page_one_figure(jobs_list)
     for k, j in enumerate(jobs_list, 1):

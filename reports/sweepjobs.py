@@ -147,11 +147,13 @@ def _heatmap_caption(rig: str, payload: Mapping, name_rig: bool) -> str:
     return text
 
 
-def _robustness_jobs(config, rows, panels, results_dir) -> list[FigJob]:
+def _robustness_jobs(config, rows, panels, results_dir, claims=()) -> list[FigJob]:
     """A study sweeping ``effects.*`` (reports/robustness.py): each metric against each
-    effect's level per controller, at a glance; the motor torque index (the paper's Figs. 6,
-    9, 12) of the panels whose plant has a drive."""
+    effect's level per controller, at a glance (each axis at least 2 of the claims' margins on
+    its metric wide); the motor torque index (the paper's Figs. 6, 9, 12) of the panels whose
+    plant has a drive."""
     from . import robustness as RB
+    from .plan import _claim_margins
 
     cases = (config.get("sweep") or {}).get("cases")
     if not RB.sweeps_effects(cases):
@@ -168,7 +170,8 @@ def _robustness_jobs(config, rows, panels, results_dir) -> list[FigJob]:
             "that stopped (diverged, hit the tension floor) at what it measured until then."
             + _na_note(rows, m),
             "glance", "robustness",
-            {"rows": [dict(r) for r in rows], "metric": m, "families": fams},
+            {"rows": [dict(r) for r in rows], "metric": m, "families": fams,
+             "margins": _claim_margins(claims)},
         ))  # fmt: skip
     drive: dict[str, dict[str, str]] = {}  # per case and rig (not the panels: capped)
     for r in rows:
