@@ -44,6 +44,11 @@ SECTIONS: list[tuple[str, type[BaseModel], str]] = [
         C.ControllerSpec,
         "`params` are validated by the controller's own schema (below).",
     ),
+    (
+        "controllers[i]",
+        S.StudyControllerSpec,
+        "A study's controller: the keys of `controller`, and the cases it runs in.",
+    ),
     ("noise", C.NoiseSpec, ""),
     ("effects", E.EffectsSpec, "Realism effects (`docs/effects.md`); each is off when absent."),
     ("effects.sensor", E.SensorSpec, "A laser tracker; `velocity` picks the estimator."),

@@ -12,7 +12,7 @@ A study file (YAML, ``yaml.safe_load`` only) looks like::
       duration: 2.0
     controllers:                     # each run is the scenario with one of these as controller
       - {name: pd, label: PD-soft, params: {kp: 100}}
-      - {name: pd, label: PD-stiff, params: {kp: 900}}
+      - {name: pd, label: PD-stiff, params: {kp: 900}, cases: [printed]}   # only there
     sweep:
       grid: {limits.box.upper: [[null, 29.42], [null, 29.6]]}   # cartesian product
       zip: {rig.mass: [3.0, 3.1], duration: [2.0, 2.5]}         # lock-step lists, equal length
@@ -26,7 +26,8 @@ quoted inside a YAML flow mapping (``{"limits.box.upper[1]": [...]}``), the ``.1
 not. A key prefixed by a controller label, ``"PD-stiff:controller.params.kp"``, applies to
 that controller's runs only; the other controllers' runs ignore it, and since identical
 resolved runs get one id they run once.
-Runs are the product controllers x cases x grid x zip x seeds, in that order. ``scenario`` may
+Runs are the product controllers x cases x grid x zip x seeds, in that order, less the cases a
+controller's ``cases`` (labels or globs of ``sweep.cases``) leaves it out of. ``scenario`` may
 hold a single ``controller`` instead of the ``controllers`` list.
 
 ``--set key.path=value`` (:func:`apply_overrides`) edits the study document after ``extends``;
@@ -50,6 +51,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import fnmatch
 import gc
 import hashlib
 import itertools
@@ -131,6 +133,25 @@ class SweepSpec(Strict):
         if dup:
             raise ValueError(f"case labels must be unique, repeated: {sorted(dup)}")
         return v
+
+
+class StudyControllerSpec(ControllerSpec):
+    """One of a study's ``controllers``: a controller, and the cases it runs in."""
+
+    cases: list[str] = Field(
+        default_factory=list,
+        description="sweep.cases labels (or globs) it runs in; [] = every case (a controller "
+        "that is a level of one factor, run where that factor is studied)",
+    )
+
+    @field_validator("cases", mode="before")
+    @classmethod
+    def _single(cls, v):
+        return _as_list(v)
+
+    def runs_in(self, case: str) -> bool:
+        """Whether the controller runs in the case labelled ``case``."""
+        return not self.cases or any(fnmatch.fnmatchcase(case, p) for p in self.cases)
 
 
 class MetricsSpec(Strict):
@@ -314,7 +335,7 @@ class Study(Strict):
     )
     description: str = ""
     scenario: dict[str, Any] = Field(description="the keys of a scenario file")
-    controllers: list[ControllerSpec] | None = Field(None, min_length=1)
+    controllers: list[StudyControllerSpec] | None = Field(None, min_length=1)
     sweep: SweepSpec = SweepSpec()
     metrics: MetricsSpec = MetricsSpec()
     claims: list[ClaimSpec] = Field(
@@ -343,6 +364,22 @@ class Study(Strict):
                     + (f"; {hint}" if hint else "")
                     + f" (the cases are {', '.join(labels)})"
                 )
+        return self
+
+    @model_validator(mode="after")
+    def _controllers_name_cases(self):
+        # A misspelt case would silently leave the controller out of it.
+        labels = [c.label for c in self.sweep.cases]
+        for i, spec in enumerate(self.controllers or []):
+            for pat in spec.cases:
+                if not any(fnmatch.fnmatchcase(c, pat) for c in labels):
+                    hint = did_you_mean(pat, labels)
+                    raise ValueError(
+                        f"controllers[{i}].cases ({spec.label or spec.name}): no case {pat!r} "
+                        "in sweep.cases"
+                        + (f"; {hint}" if hint else "")
+                        + (f" (the cases are {', '.join(labels)})" if labels else "")
+                    )
         return self
 
 
@@ -910,7 +947,7 @@ def _gc_paused():
 def _expand(
     study: Study,
     base: dict,
-    specs: list[ControllerSpec],
+    specs: Sequence[ControllerSpec],
     labels: list[str],
     ctrl_paths: list[KeyPath],
     points: list,
@@ -938,6 +975,8 @@ def _expand(
     for spec, label, cpath in zip(specs, labels, ctrl_paths, strict=True):
         base_bools = _has_bool(base) or _has_bool(spec.params)
         for case, point, where in points:
+            if isinstance(spec, StudyControllerSpec) and not spec.runs_in(case):
+                continue  # not one of the cases it runs in (controllers[i].cases)
             for seed in seeds or [None]:
                 if errors or probe:
                     # the first run of each controller, and of each case
