@@ -51,6 +51,16 @@
 # (two-cable box, no preview: 1e4..1e6 lie within 0.06 mm, 54.31-54.39; the box cases favour a
 # low weight because an aggressive MPC builds up speed it cannot brake.)
 #
+# Tuning as a factor (the factor table, reports/factors.py). Per MPC family, the same
+# controller detuned one step of the tuning grid either way, "<family> x10" and "<family> /10"
+# (q_pos and q_vel x10 or /10, r unchanged: everything but the weights equal), on one case per
+# rig and limit kind (two_printed, four_feasible, two_torque, four_torque; the controllers'
+# "cases:"). No claim names them, so the verdict still counts one comparison per case and
+# family (at the frozen weight); the report draws them in no per-case figure: they are in the
+# factor table ("tuning": frozen -> x10, frozen -> /10) and the results tables. A x10 or /10
+# outside the tuning grid (1e7, 1e1) is detuned all the same: the question is how much the
+# claims' metrics move a decade away from the frozen weight, on the study's own cases.
+#
 # The hold: what the actuator holds between control steps (cases "*_wh"). The default,
 # hold: tension, holds the tensions computed at the control step while W(p) turns with the
 # platform, so a 10 ms command on the z bound delivers up to 0.017 N LESS than the bound before
@@ -127,8 +137,8 @@
 #
 # Size: 11 cases (7 + the 4 headroom cases) x 7 rows (ENV 1 ms, ENV 10 ms, MPC (preview),
 # MPC (no preview), tension MPC, PID, LQR) = 77, less the tension MPC's two wrench-hold
-# duplicates (two_printed_wh, four_feasible_wh) = 75 runs
-# (docs/study.md has the wall time).
+# duplicates (two_printed_wh, four_feasible_wh) = 75 runs, and the tuning factor's 6 detuned
+# MPCs in 4 cases = 24: 99 runs (docs/study.md has the wall time).
 name: section4b
 description: >-
   Section IV-B: envelope controller (paper's parameters, 1 ms and 10 ms) vs linear MPC with /
@@ -163,18 +173,40 @@ controllers:
   # anti-windup; LQR on each DOF clipped to the box).
   - {name: pid, label: PID, params: {kp: 400.0, kd: 40.0, ki: 1000.0}}
   - {name: lqr, label: LQR, params: {q_pos: 1.0e+4, q_vel: 100.0, r: 0.01}}
+  # The tuning factor: each MPC family detuned a decade either way ("Tuning as a factor"
+  # above), in one case per rig and limit kind; their weights are set in those cases.
+  - {name: mpc_linear, label: MPC (preview) x10, params: *mpc, cases: &detuned [two_printed, four_feasible, two_torque, four_torque]}
+  - {name: mpc_linear, label: MPC (preview) /10, params: *mpc, cases: *detuned}
+  - {name: mpc_linear, label: MPC (no preview) x10, params: {<<: *mpc, preview: false}, cases: *detuned}
+  - {name: mpc_linear, label: MPC (no preview) /10, params: {<<: *mpc, preview: false}, cases: *detuned}
+  - {name: mpc_tension, label: tension MPC x10, params: &tmpc {period: 0.01, horizon: 30, r: 0.01}, cases: *detuned}
+  - {name: mpc_tension, label: tension MPC /10, params: *tmpc, cases: *detuned}
 sweep:
   cases:
     - label: two_printed
-      set: &two_box
-        rig: two_cable         # the scenario's own rig, named so summary.csv's rig column has it
-        # frozen weights, two-cable box (tuning.yaml, two_box_tune)
-        "MPC (preview):controller.params.q_pos": 1.0e+2
-        "MPC (preview):controller.params.q_vel": 1.0
-        "MPC (no preview):controller.params.q_pos": 1.0e+4
-        "MPC (no preview):controller.params.q_vel": 1.0e+2
-        "tension MPC:controller.params.q_pos": 1.0e+2
-        "tension MPC:controller.params.q_vel": 1.0
+      set:
+        <<: &two_box
+          rig: two_cable       # the scenario's own rig, named so summary.csv's rig column has it
+          # frozen weights, two-cable box (tuning.yaml, two_box_tune)
+          "MPC (preview):controller.params.q_pos": 1.0e+2
+          "MPC (preview):controller.params.q_vel": 1.0
+          "MPC (no preview):controller.params.q_pos": 1.0e+4
+          "MPC (no preview):controller.params.q_vel": 1.0e+2
+          "tension MPC:controller.params.q_pos": 1.0e+2
+          "tension MPC:controller.params.q_vel": 1.0
+        # the tuning factor: the frozen weights x10 and /10 (this case only)
+        "MPC (preview) x10:controller.params.q_pos": 1.0e+3
+        "MPC (preview) x10:controller.params.q_vel": 10.0
+        "MPC (preview) /10:controller.params.q_pos": 10.0
+        "MPC (preview) /10:controller.params.q_vel": 0.1
+        "MPC (no preview) x10:controller.params.q_pos": 1.0e+5
+        "MPC (no preview) x10:controller.params.q_vel": 1.0e+3
+        "MPC (no preview) /10:controller.params.q_pos": 1.0e+3
+        "MPC (no preview) /10:controller.params.q_vel": 10.0
+        "tension MPC x10:controller.params.q_pos": 1.0e+3
+        "tension MPC x10:controller.params.q_vel": 10.0
+        "tension MPC /10:controller.params.q_pos": 10.0
+        "tension MPC /10:controller.params.q_vel": 0.1
     - label: two_printed_wh
       set:
         <<: *two_box
@@ -203,17 +235,31 @@ sweep:
         "tension MPC:controller.params.q_pos": *q4box
         "tension MPC:controller.params.q_vel": *v4box
     - label: four_feasible
-      set: &four_feasible
-        rig: four_cable
-        limits.box: {lower: [null, 28.34], upper: [null, 29.60]}   # N, NOT printed: feasible
-        reference: *four_ref
-        duration: 16.0
-        "MPC (preview):controller.params.q_pos": *q4box
-        "MPC (preview):controller.params.q_vel": *v4box
-        "MPC (no preview):controller.params.q_pos": *q4box
-        "MPC (no preview):controller.params.q_vel": *v4box
-        "tension MPC:controller.params.q_pos": *q4box
-        "tension MPC:controller.params.q_vel": *v4box
+      set:
+        <<: &four_feasible
+          rig: four_cable
+          limits.box: {lower: [null, 28.34], upper: [null, 29.60]}   # N, NOT printed: feasible
+          reference: *four_ref
+          duration: 16.0
+          "MPC (preview):controller.params.q_pos": *q4box
+          "MPC (preview):controller.params.q_vel": *v4box
+          "MPC (no preview):controller.params.q_pos": *q4box
+          "MPC (no preview):controller.params.q_vel": *v4box
+          "tension MPC:controller.params.q_pos": *q4box
+          "tension MPC:controller.params.q_vel": *v4box
+        # the tuning factor: the frozen weights (1e2 for all three) x10 and /10
+        "MPC (preview) x10:controller.params.q_pos": 1.0e+3
+        "MPC (preview) x10:controller.params.q_vel": 10.0
+        "MPC (preview) /10:controller.params.q_pos": 10.0
+        "MPC (preview) /10:controller.params.q_vel": 0.1
+        "MPC (no preview) x10:controller.params.q_pos": 1.0e+3
+        "MPC (no preview) x10:controller.params.q_vel": 10.0
+        "MPC (no preview) /10:controller.params.q_pos": 10.0
+        "MPC (no preview) /10:controller.params.q_vel": 0.1
+        "tension MPC x10:controller.params.q_pos": 1.0e+3
+        "tension MPC x10:controller.params.q_vel": 10.0
+        "tension MPC /10:controller.params.q_pos": 10.0
+        "tension MPC /10:controller.params.q_vel": 0.1
     - label: four_feasible_wh
       set:
         <<: *four_feasible
@@ -254,6 +300,19 @@ sweep:
         "MPC (no preview):controller.params.q_vel": 1.0e+3
         "tension MPC:controller.params.q_pos": 1.0e+4
         "tension MPC:controller.params.q_vel": 1.0e+2
+        # the tuning factor: the frozen weights x10 and /10
+        "MPC (preview) x10:controller.params.q_pos": 1.0e+5
+        "MPC (preview) x10:controller.params.q_vel": 1.0e+3
+        "MPC (preview) /10:controller.params.q_pos": 1.0e+3
+        "MPC (preview) /10:controller.params.q_vel": 10.0
+        "MPC (no preview) x10:controller.params.q_pos": 1.0e+6
+        "MPC (no preview) x10:controller.params.q_vel": 1.0e+4
+        "MPC (no preview) /10:controller.params.q_pos": 1.0e+4
+        "MPC (no preview) /10:controller.params.q_vel": 1.0e+2
+        "tension MPC x10:controller.params.q_pos": 1.0e+5
+        "tension MPC x10:controller.params.q_vel": 1.0e+3
+        "tension MPC /10:controller.params.q_pos": 1.0e+3
+        "tension MPC /10:controller.params.q_vel": 10.0
     - label: four_torque
       set:
         rig: four_cable
@@ -277,6 +336,19 @@ sweep:
         "MPC (no preview):controller.params.q_vel": 1.0e+4
         "tension MPC:controller.params.q_pos": 1.0e+4
         "tension MPC:controller.params.q_vel": 1.0e+2
+        # the tuning factor: the frozen weights x10 and /10
+        "MPC (preview) x10:controller.params.q_pos": 1.0e+6
+        "MPC (preview) x10:controller.params.q_vel": 1.0e+4
+        "MPC (preview) /10:controller.params.q_pos": 1.0e+4
+        "MPC (preview) /10:controller.params.q_vel": 1.0e+2
+        "MPC (no preview) x10:controller.params.q_pos": 1.0e+7
+        "MPC (no preview) x10:controller.params.q_vel": 1.0e+5
+        "MPC (no preview) /10:controller.params.q_pos": 1.0e+5
+        "MPC (no preview) /10:controller.params.q_vel": 1.0e+3
+        "tension MPC x10:controller.params.q_pos": 1.0e+5
+        "tension MPC x10:controller.params.q_vel": 1.0e+3
+        "tension MPC /10:controller.params.q_pos": 1.0e+3
+        "tension MPC /10:controller.params.q_vel": 10.0
     # The headroom map (configs/section4b/headroom.yaml) in the main study: the two-cable rig
     # under wrench hold with the box's upper bound raised above the weight (29.42 N) by 0.1,
     # 0.45 (just above the lift's peak need, 0.42 N), 1 and 4 N; with two_printed_wh (0.02 N)

@@ -11,13 +11,25 @@ The factors are read from the study file, not from label or case-name convention
   keys), the default hold (tension) against ``hold: wrench``; each controller against its own
   run in the other case, except a controller whose ``LABEL:hold`` keeps it at the other
   case's hold (the hold does not apply to it: it has no run of its own there);
+- **tuning**: in a case, two controllers of the same kind whose parameters there (the
+  controller's ``params`` with the case's ``LABEL:controller.params.*`` keys applied) differ
+  only in the cost's weights (``q``, ``r``, ``q_*``, ``r_*``: :func:`is_weight`), and in no
+  other per-controller key of the case, of which exactly one is compared by a claim: level a
+  is that one (its frozen weight), level b the other (the levels say by how much:
+  ``frozen → ×10 (q_pos, q_vel)``).
+  Section4b lists, per MPC family, the family detuned a decade either way with ``cases:``
+  (``study.schemas.study.StudyControllerSpec``), run in one case per rig and limit kind;
+  no claim names them, so the verdict still counts one comparison per case and family;
 - **limit kind**: on the same rig and hold, a case limited by the box (``limits.box``)
   against one limited by the tensions (``limits.tension``); each controller against its own
   run. These cases differ in more than the limit (reference, effects, duration: the study
   file says why), so this row compares like with like only as far as the study allows.
 
-Tuning (the frozen weight against the others) needs the tuning study's results; without a
-folder of them the factor is left out, and the table's notes say so.
+A tuning variant (level b of a tuning pair) is a level of that factor alone: it is paired in
+no other row (two detuned MPCs differ in preview *and* weights), and the report draws it in
+no per-case figure (:func:`figure_rows`; it is in this table and the results tables). A case
+key of a controller that does not run in both of two cases (its ``cases``) does not tell
+those cases apart.
 
 A change is ``b - a`` (level b's value minus level a's) in the metric's unit; a run that did
 not end ``ok`` has no value (counted as *failed*), and ``nan: worst`` reads a NaN as "never"
@@ -27,9 +39,11 @@ and how many pairs lie within the claim's margin of practical equivalence.
 
 from __future__ import annotations
 
+import fnmatch
 import math
+import re
 import statistics
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from study.schemas.study import ClaimSpec
@@ -38,7 +52,7 @@ from .claimrows import _case, _label, _num, _ok
 from .claimtext import metric_unit
 
 #: The order of the factors in the table.
-FACTORS = ("rate", "preview", "hold", "limit kind")
+FACTORS = ("rate", "preview", "tuning", "hold", "limit kind")
 
 _CONTROLLER_FACTORS = {"period": "rate", "preview": "preview"}
 
@@ -74,11 +88,20 @@ def _params(c: Mapping) -> dict:
     return dict(c.get("params") or {})
 
 
-def controller_pairs(config: Mapping) -> list[tuple[str, str, str]]:
+def _controllers(config: Mapping) -> list[Mapping]:
+    return [c for c in config.get("controllers") or [] if isinstance(c, Mapping)]
+
+
+def _name(c: Mapping) -> str:
+    return str(c.get("label") or c["name"])
+
+
+def controller_pairs(config: Mapping, exclude: Collection[str] = ()) -> list[tuple[str, str, str]]:
     """``(factor, label a, label b)`` for two controllers of one kind whose parameters
     differ in one key of :data:`_CONTROLLER_FACTORS` only: a = the faster (no ``period``,
-    or the smaller) or the one with preview."""
-    ctrls = [c for c in config.get("controllers") or [] if isinstance(c, Mapping)]
+    or the smaller) or the one with preview; none of them in ``exclude`` (the tuning
+    variants)."""
+    ctrls = [c for c in _controllers(config) if _name(c) not in exclude]
     out = []
     for i, ca in enumerate(ctrls):
         for cb in ctrls[i + 1 :]:
@@ -115,21 +138,43 @@ def _limit_kind(case_set: Mapping, scenario: Mapping) -> str:
     return kinds[0] if len(kinds) == 1 else ""
 
 
+def _case_sets(config: Mapping) -> dict[str, dict]:
+    cases = [c for c in (config.get("sweep") or {}).get("cases") or [] if isinstance(c, Mapping)]
+    return {str(c["label"]): dict(c.get("set") or {}) for c in cases}
+
+
+def runs_in(c: Mapping, case: str) -> bool:
+    """Whether the controller ``c`` (a ``controllers`` entry) runs in ``case`` (its
+    ``cases``, labels or globs; none: every case)."""
+    pats = c.get("cases") or []
+    pats = [pats] if isinstance(pats, str) else pats
+    return not pats or any(fnmatch.fnmatchcase(case, str(p)) for p in pats)
+
+
 def case_pairs(config: Mapping) -> list[tuple[str, str, str, frozenset[str]]]:
     """``(factor, case a, case b, labels the factor does not apply to)`` from the cases'
     ``set`` values: hold (default against wrench) and limit kind (box against tension, same
     rig and hold)."""
     scen = config.get("scenario") or {}
-    cases = [c for c in (config.get("sweep") or {}).get("cases") or [] if isinstance(c, Mapping)]
-    sets = {str(c["label"]): dict(c.get("set") or {}) for c in cases}
+    sets = _case_sets(config)
+    ctrls = {_name(c): c for c in _controllers(config)}
     default_hold = str(scen.get("hold") or "tension")
     out = []
     names = list(sets)
     for i, a in enumerate(names):
         for b in names[i + 1 :]:
             sa, sb = sets[a], sets[b]
-            rest_a = {k: v for k, v in sa.items() if not _is_hold_key(k)}
-            rest_b = {k: v for k, v in sb.items() if not _is_hold_key(k)}
+            # a key of a controller that is not in both cases tells no run of both apart
+            away = {lab for lab, c in ctrls.items() if not (runs_in(c, a) and runs_in(c, b))}
+
+            def rest(st: Mapping, away=away) -> dict:
+                return {
+                    k: v
+                    for k, v in st.items()
+                    if not _is_hold_key(k) and k.rpartition(":")[0] not in away
+                }
+
+            rest_a, rest_b = rest(sa), rest(sb)
             ha, hb = sa.get("hold", default_hold), sb.get("hold", default_hold)
             if rest_a == rest_b and ha != hb:
                 if ha != default_hold:  # a = the default hold
@@ -147,19 +192,128 @@ def case_pairs(config: Mapping) -> list[tuple[str, str, str, frozenset[str]]]:
     return out
 
 
-def factor_pairs(config: Mapping, rows: Sequence[Mapping]) -> list[Pair]:
+# ---------------------------------------------------------------------------- tuning
+_WEIGHT = re.compile(r"[qr](_\w+)?")
+_PARAMS = "controller.params"
+
+
+def is_weight(key: str) -> bool:
+    """Whether a controller parameter is one of its cost's weights: ``q``, ``r``, ``q_*``,
+    ``r_*`` (the MPCs' and LQR's ``q_pos``, ``q_vel``, ``r``), or a part of one
+    (``q_pos[1]``)."""
+    return bool(_WEIGHT.fullmatch(re.split(r"[.\[]", key, maxsplit=1)[0]))
+
+
+def _in_case(c: Mapping, case_set: Mapping) -> tuple[str, dict, dict]:
+    """A controller in a case: its kind, its parameters there (``params`` with the case's
+    ``controller.params.*`` keys for it applied, a part of a parameter as its own key) and
+    its other keys of the case (``LABEL:hold``)."""
+    label = _name(c)
+    name, params, other = str(c.get("name")), _params(c), {}
+    for k, v in case_set.items():
+        who, sep, path = k.rpartition(":")
+        if sep and who != label:
+            continue
+        if path == "controller.name":
+            name = str(v)
+        elif path == _PARAMS and isinstance(v, Mapping):
+            params = {**params, **v}
+        elif path.startswith(_PARAMS + "."):
+            params[path[len(_PARAMS) + 1 :]] = v
+        elif sep:
+            other[path] = v
+    return name, params, other
+
+
+def _ratio(pa: Mapping, pb: Mapping, keys: Sequence[str]) -> float | None:
+    """The one factor b's weights are a's (``q_pos`` x10 and ``q_vel`` x10: 10), or None."""
+    rs = []
+    for k in keys:
+        va, vb = pa.get(k), pb.get(k)
+        va, vb = (va, vb) if isinstance(va, list) else ([va], [vb])
+        if not isinstance(vb, list) or len(va) != len(vb):
+            return None
+        for x, y in zip(va, vb, strict=True):
+            if not all(isinstance(z, int | float) and not isinstance(z, bool) for z in (x, y)):
+                return None
+            if x == 0 or y == 0 or (x > 0) != (y > 0):
+                return None
+            rs.append(y / x)
+    if not rs or any(not math.isclose(r, rs[0], rel_tol=1e-9) for r in rs):
+        return None
+    return rs[0]
+
+
+def _claimed(claims: Sequence[ClaimSpec], label: str) -> bool:
+    pats = [p for c in claims if c.kind == "compare" for p in (c.subject, *c.against)]
+    return any(fnmatch.fnmatchcase(label, p) for p in pats)
+
+
+def tuning_pairs(
+    config: Mapping, claims: Sequence[ClaimSpec] = ()
+) -> list[tuple[str, str, str, str]]:
+    """``(case, label a, label b, levels)``: in ``case``, two controllers of one kind that
+    both run there and differ in the cost's weights only (:func:`is_weight`; their
+    parameters there, :func:`_in_case`), of which a claim compares exactly one: a, at the
+    frozen weight; b, no claim's, the detuned one. ``levels``: e.g. ``"frozen → ×10 (q_pos,
+    q_vel)"``."""
+    ctrls = _controllers(config)
+    out = []
+    for case, st in _case_sets(config).items():
+        here = [c for c in ctrls if runs_in(c, case)]
+        for i, ca in enumerate(here):
+            for cb in here[i + 1 :]:
+                (na, pa, oa), (nb, pb, ob) = _in_case(ca, st), _in_case(cb, st)
+                diff = sorted(k for k in pa.keys() | pb.keys() if pa.get(k) != pb.get(k))
+                if na != nb or oa != ob or not diff or not all(map(is_weight, diff)):
+                    continue
+                la, lb = _name(ca), _name(cb)
+                if _claimed(claims, la) == _claimed(claims, lb):
+                    continue  # no frozen level: neither, or both, compared by a claim
+                if _claimed(claims, lb):
+                    la, lb, pa, pb = lb, la, pb, pa
+                r = _ratio(pa, pb, diff)
+                by = "other weights" if r is None else (f"×{r:g}" if r > 1 else f"/{1 / r:g}")
+                out.append((case, la, lb, f"frozen → {by} ({', '.join(diff)})"))
+    return out
+
+
+def tuning_variants(config: Mapping, claims: Sequence[ClaimSpec] = ()) -> set[str]:
+    """The labels that are level b of a tuning pair (the detuned controllers)."""
+    return {lb for _, _, lb, _ in tuning_pairs(config, claims)}
+
+
+def figure_rows(
+    config: Mapping, rows: Sequence[Mapping], claims: Sequence[ClaimSpec] = ()
+) -> list[Mapping]:
+    """``rows`` without the runs of the tuning variants: what the per-case figures draw (the
+    factor table and the results tables have them)."""
+    hide = tuning_variants(config, claims)
+    return [r for r in rows if _label(r) not in hide] if hide else list(rows)
+
+
+def factor_pairs(
+    config: Mapping, rows: Sequence[Mapping], claims: Sequence[ClaimSpec] = ()
+) -> list[Pair]:
     """Every pair of runs (as (case, label)) that differ in one factor, from the study file,
-    kept where both runs are in ``rows``."""
+    kept where both runs are in ``rows``; ``claims`` tell a tuning pair's frozen level."""
     have = {(_case(r), _label(r)) for r in rows}
     cases = list(dict.fromkeys(_case(r) for r in rows))
+    tuning = tuning_pairs(config, claims)
+    variants = {lb for _, _, lb, _ in tuning}
     out: list[Pair] = []
-    for factor, la, lb in controller_pairs(config):
+    for factor, la, lb in controller_pairs(config, variants):
         out += [
             Pair(factor, f"{la} → {lb}", (c, la), (c, lb))
             for c in cases
             if (c, la) in have and (c, lb) in have
         ]
-    labels = list(dict.fromkeys(_label(r) for r in rows))
+    out += [
+        Pair("tuning", levels, (c, la), (c, lb))
+        for c, la, lb, levels in tuning
+        if (c, la) in have and (c, lb) in have
+    ]
+    labels = [lab for lab in dict.fromkeys(_label(r) for r in rows) if lab not in variants]
     for factor, ca, cb, skip in case_pairs(config):
         levels = f"{ca} → {cb}"
         out += [
@@ -188,15 +342,22 @@ def _rig(row: Mapping) -> str:
 def factor_rows(
     config: Mapping, rows: Sequence[Mapping], claims: Sequence[ClaimSpec]
 ) -> list[FactorRow]:
-    """The changes per (factor, rig), in :data:`FACTORS` order then rig order."""
+    """The changes per (factor, rig), in :data:`FACTORS` order then rig order; tuning per
+    level (x10, /10), rig and limit kind (the weights are frozen per rig and limit kind:
+    ``"two_cable (box)"``)."""
     by = {(_case(r), _label(r)): r for r in rows}
     metrics = list({c.metric: c for c in claims if c.metric}.values())
-    out: dict[tuple[str, str], FactorRow] = {}
-    for p in factor_pairs(config, rows):
+    sets, scen = _case_sets(config), config.get("scenario") or {}
+    out: dict[tuple[str, str, str], FactorRow] = {}
+    for p in factor_pairs(config, rows, claims):
         ra, rb = by[p.a], by[p.b]
         rig = _rig(ra)
-        levels = p.levels if p.factor in ("rate", "preview") else _case_levels(p.factor)
-        fr = out.setdefault((p.factor, rig), FactorRow(p.factor, levels, rig))
+        levels = p.levels if p.factor in _BY_LABELS else _case_levels(p.factor)
+        if p.factor == "tuning" and (kind := _limit_kind(sets.get(p.a[0], {}), scen)):
+            rig = f"{rig} ({kind})"
+        # one row per tuning level; rate and preview keep one row per rig
+        key = (p.factor, levels if p.factor == "tuning" else "", rig)
+        fr = out.setdefault(key, FactorRow(p.factor, levels, rig))
         fr.pairs.append(p)
         for claim in metrics:
             va, vb = _value(ra, claim), _value(rb, claim)
@@ -208,6 +369,10 @@ def factor_rows(
             fr.failed.setdefault(claim.metric, []).extend(bad)
     order = {f: i for i, f in enumerate(FACTORS)}
     return sorted(out.values(), key=lambda r: order.get(r.factor, len(order)))
+
+
+#: The factors whose pairs are two controllers in one case (the others: one controller in two).
+_BY_LABELS = ("rate", "preview", "tuning")
 
 
 def _case_levels(factor: str) -> str:
@@ -273,7 +438,8 @@ def factor_table(
     present = {fr.factor for fr in frs}
     notes = [
         "Each pair differs in the factor alone (read from the study file: controllers whose "
-        "parameters differ only in period or preview, cases whose set differs only in hold); "
+        "parameters differ only in period, preview or, in a case, the cost's weights; cases "
+        "whose set differs only in hold); "
         "a change is level b's value minus level a's; within the margin = within the "
         "claim's margin of practical equivalence."
     ]
@@ -287,14 +453,16 @@ def factor_table(
             "Hold: a controller that commands tensions (its LABEL:hold keeps the tension "
             "hold) has no run of its own under hold: wrench and is not paired."
         )
+    if "tuning" in present:
+        notes.append(
+            "Tuning: a controller the claims compare, at its frozen weight, against the same "
+            "controller with only its weights scaled (run in the cases it lists); the "
+            "detuned runs enter no claim and no per-case figure (they are in the results "
+            "tables)."
+        )
     missing = [f for f in FACTORS if f not in present]
     if missing:
         notes.append("Not varied by this study: " + ", ".join(missing) + ".")
-    notes.append(
-        "Tuning (the frozen weight against the other weights) is left out: it needs a "
-        "tuning study's results (for section4b, configs/section4b/tuning.yaml's), which "
-        "this report does not read."
-    )
     return headers, body, notes
 
 

@@ -62,6 +62,7 @@ from .appendix import panel_results_table  # noqa: E402, F401
 from .document import atomic_write, compile_pdf  # noqa: E402
 from .draw import _draw, _draw_all, figure_of  # noqa: E402, F401  (re-exported)
 from .errors import ReportError  # noqa: E402
+from .factors import figure_rows  # noqa: E402
 from .jobs import COMPARE_LABELS, MAX_PANELS, FigJob, _lab, _rid, _slug, metric_label  # noqa: E402, F401
 from .outputs import write_outputs  # noqa: E402
 from .pages import _Context, _document  # noqa: E402
@@ -207,19 +208,22 @@ def make_report(
 
     roles = classify_columns(rows)
     roles["panel_params"] = panel_params(rows, roles)
-    palette = Palette(_lab(r, roles) for r in rows)  # every figure (and report) agrees
     try:
         parsed = C.parse_claims(config.get("claims"), str(results_dir / "config.resolved.yaml"))
         claims = C.evaluate_claims(parsed, rows, C.merged_runs(manifest))
     except ValueError as exc:  # a ConfigError: it names the file and the key
         raise ReportError(str(exc)) from None
     err_col, settle_col = _glance_columns(rows, claims)
-    all_panels = _all_panels(rows, roles)
+    # The tuning factor's detuned runs are in the factor table and the tables, in no per-case
+    # figure (reports/factors.py, figure_rows); every other run is drawn as before.
+    drawn = figure_rows(config, rows, parsed)
+    palette = Palette(_lab(r, roles) for r in drawn)  # every figure (and report) agrees
+    all_panels = _all_panels(drawn, roles)
     picks = panel_picks(all_panels, roles, err_col)
-    panels, left_out = _panels(rows, roles, err_col, picks)
+    panels, left_out = _panels(drawn, roles, err_col, picks)
     jobs_list = _plan(
         results_dir,
-        rows,
+        drawn,
         roles,
         panels,
         palette,
@@ -236,9 +240,9 @@ def make_report(
         claims, facts, [k for k in ("box", "torque") if k in limit_kinds(config)]
     )
     answer_jobs = _answer_jobs(claims, facts)
-    grid_jobs = _grid_jobs(config, rows, roles, err_col, results_dir)
+    grid_jobs = _grid_jobs(config, drawn, roles, err_col, results_dir)
     jobs_list = (
-        answer_jobs + _robustness_jobs(config, rows, panels, results_dir) + grid_jobs + jobs_list
+        answer_jobs + _robustness_jobs(config, drawn, panels, results_dir) + grid_jobs + jobs_list
     )
     for k, j in enumerate(jobs_list, 1):
         j.number = k

@@ -43,17 +43,41 @@ def test_config_loads_and_builds(path: Path):
         assert reference.n_dof == rig.n_dof
 
 
+FAMILIES = ("MPC (preview)", "MPC (no preview)", "tension MPC")
+
+
 def test_section4b_covers_the_comparison():
     """The main study keeps its rigs, boxes, torque cases and one row per controller family.
 
     75 runs: 11 cases (7, and the 4 headroom cases page 1's figure draws against headroom:
     two_head_*, issue 24 item 7) x 7 rows (ENV 1 ms, ENV 10 ms, MPC (preview), MPC (no
     preview), tension MPC, PID, LQR), less the tension MPC's two wrench-hold duplicates (one
-    id, run once).
+    id, run once); and 24 for the tuning factor (issue 24 item 2): each MPC family x10 and
+    /10 in one case per rig and limit kind.
     """
     study = load_study(CONFIGS / "section4b.yaml")
-    assert len(study.runs) == 75
-    cases = {r.case for r in study.runs}
+    assert len(study.runs) == 99
+    detuned = {f"{fam} {k}" for fam in FAMILIES for k in ("x10", "/10")}
+    tuned = [r for r in study.runs if r.label in detuned]
+    assert len(tuned) == 24
+    assert {r.case for r in tuned} == {"two_printed", "four_feasible", "two_torque", "four_torque"}
+    by = {(r.label, r.case): r.scenario for r in study.runs}
+    weights = ("q_pos", "q_vel")
+    for r in tuned:
+        family, _, level = r.label.rpartition(" ")
+        frozen, detuned_here = by[(family, r.case)], r.scenario
+        f, d = frozen["controller"]["params"], detuned_here["controller"]["params"]
+        for w in weights:
+            assert d[w] == pytest.approx((10.0 if level == "x10" else 0.1) * f[w])
+        # everything else equal: the other parameters, the controller, the scenario
+        assert {k: v for k, v in d.items() if k not in weights} == {
+            k: v for k, v in f.items() if k not in weights
+        }
+        assert detuned_here["controller"]["name"] == frozen["controller"]["name"]
+        assert {**detuned_here, "controller": None} == {**frozen, "controller": None}
+    runs = [r for r in study.runs if r.label not in detuned]
+    assert len(runs) == 75
+    cases = {r.case for r in runs}
     assert cases == {
         "two_printed",
         "two_printed_wh",
@@ -67,7 +91,7 @@ def test_section4b_covers_the_comparison():
         "two_head_1",
         "two_head_4",
     }
-    labels = {r.label for r in study.runs}
+    labels = {r.label for r in runs}
     assert labels == {
         "ENV 1 ms",
         "ENV 10 ms",
@@ -79,10 +103,10 @@ def test_section4b_covers_the_comparison():
     }
     # Each MPC family runs once per case (at its frozen weight): no weight sweep here.
     per = {}
-    for r in study.runs:
+    for r in runs:
         per[(r.label, r.case)] = per.get((r.label, r.case), 0) + 1
     assert set(per.values()) == {1}
-    env = [r for r in study.runs if r.label == "ENV 1 ms"]
+    env = [r for r in runs if r.label == "ENV 1 ms"]
     uppers = {
         r.case: r.scenario["limits"]["box"]["upper"][1]
         for r in env
@@ -99,7 +123,7 @@ def test_section4b_covers_the_comparison():
         "two_head_1": 30.4,
         "two_head_4": 33.4,
     }
-    for r in study.runs:
+    for r in runs:
         box = r.scenario["limits"]["box"]
         if box is not None:
             assert box["upper"][0] is None  # x is never limited by the box
@@ -118,7 +142,7 @@ def test_section4b_covers_the_comparison():
     # the same under both holds; q_vel = q_pos / 100.
     weights = {
         (r.label, r.case): r.scenario["controller"]["params"]["q_pos"]
-        for r in study.runs
+        for r in runs
         if "MPC" in r.label
     }
     for (label, case), q in weights.items():
@@ -127,24 +151,24 @@ def test_section4b_covers_the_comparison():
     assert weights[("MPC (preview)", "two_printed")] == 1e2
     assert weights[("MPC (no preview)", "two_printed")] == 1e4
     assert weights[("MPC (no preview)", "four_torque")] == 1e6
-    for r in study.runs:
+    for r in runs:
         if "MPC" in r.label:
             prm = r.scenario["controller"]["params"]
             assert prm["q_vel"] == pytest.approx(prm["q_pos"] / 100)
     # The hold is explicit: the *_wh cases (and the headroom cases, as headroom.yaml) hold the
     # generalised force, the others the tensions.
-    for r in study.runs:
+    for r in runs:
         # (the tension MPC keeps the tension hold: it commands tensions)
         wh = r.case.endswith("_wh") or (r.case.startswith("two_head_") and "tension" not in r.label)
         assert r.scenario["hold"] == ("wrench" if wh else "tension")
     # The linear MPCs use the exact default QP solve (condensed, active set); preview as named.
-    for r in study.runs:
+    for r in runs:
         if r.scenario["controller"]["name"] == "mpc_linear":
             prm = r.scenario["controller"]["params"]
             assert (prm["formulation"], prm["solver"]) == ("condensed", "active_set")
             assert prm["preview"] is (r.label == "MPC (preview)")
     # The envelope controller keeps the paper's planar parameters, at 1 ms and at 10 ms.
-    for r in study.runs:
+    for r in runs:
         if r.label.startswith("ENV"):
             prm = r.scenario["controller"]["params"]
             assert prm["d1"] == 500.0 and prm["lam1_plus"] == 20.0 and prm["bB"] == [0.04, 0.06]
