@@ -1,15 +1,16 @@
 """The report's appendix: the per-run figures, the results of every run per panel (a table
-of at most ten columns each), and the resolved configuration.
+of at most eleven columns each), and the resolved configuration.
 """
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import yaml
 
 from . import claims as C
-from .applies import cell_text
+from .applies import NA, cell_text
 from .jobs import _f, _is_num, _lab, _slug, _title, display_unit
 from .panels import _panel_key
 
@@ -17,8 +18,61 @@ if TYPE_CHECKING:
     from .pages import _Context, _Pages
 
 
+#: The results table's column of what the plant received outside its limits.
+LEFT_LIMITS = "outside its limits: time (max excess)"
+
+
+def left_limits_text(row) -> str:
+    """A run's delivered force outside its box and tensions outside their bounds, from its
+    summary row (``study/runs/excess.py``'s columns): ``"box 0.103 s (max 3.61e+03 N)"``,
+    ``"0"`` where it kept every limit it has, ``n/a`` where it has none."""
+    parts, has = [], False
+    for kind, words in (("box", "box"), ("tension", "tensions")):
+        t = _f(row.get(f"{kind}_excess_time"))
+        if math.isnan(t):
+            continue
+        has = True
+        if t > 0:
+            prefix = f"{kind}_excess_max_"
+            mx = max(
+                (v for k, v in row.items() if k.startswith(prefix) and _is_num(v)), default=math.nan
+            )
+            parts.append(f"{words} {t:.3g} s (max {mx:.3g} N)")
+    return "; ".join(parts) if parts else ("0" if has else NA)
+
+
+def _left_words(ctx: _Context) -> str:
+    """What the results tables' :data:`LEFT_LIMITS` column reads, naming only the limits the
+    study's runs have ("" for a summary without the columns)."""
+    has = {k for k in ("box", "tension") for r in ctx.rows if _is_num(r.get(f"{k}_excess_time"))}
+    what = [
+        w
+        for k, w in (
+            ("box", "the delivered force was outside the box"),
+            ("tension", "the cables' tensions were outside their bounds"),
+        )
+        if k in has
+    ]
+    if not what:
+        return ""
+    driven = "tension" in has and any(r.get("slack_time") not in (None, "") for r in ctx.rows)
+    return (
+        f" Outside its limits: how long {' and '.join(what)}, and the largest excess (0: every "
+        "limit kept"
+        + (
+            "; on winches the tensions leave their bounds in transients, a slack cable "
+            "included, which the verdict does not count"
+            if driven
+            else ""
+        )
+        + ")."
+    )
+
+
 def panel_results_table(ctx: _Context, pname: str, prows: list) -> tuple[list, list]:
-    """The results of one panel, <= 10 columns: controller, setting, status, then metrics."""
+    """The results of one panel, <= 11 columns: controller, setting, status, then metrics,
+    and where a run of it has a limit, what the plant received outside it
+    (:func:`left_limits_text`)."""
     roles = ctx.roles
     settings = C.case_setting_columns(prows, C.setting_columns(ctx.rows))
     names = set(prows[0])
@@ -48,7 +102,10 @@ def panel_results_table(ctx: _Context, pname: str, prows: list) -> tuple[list, l
             continue
         du = display_unit(c)[0]
         heads.append(f"{c.replace('_', ' ')} ({du})" if du else c.replace("_", " "))
-    headers = ["controller", "setting", "status", *heads]
+    limited = any(
+        _is_num(r.get(k)) for r in prows for k in ("box_excess_time", "tension_excess_time")
+    )
+    headers = ["controller", "setting", "status", *heads] + [LEFT_LIMITS] * limited
     out = []
     for r in prows:
         cells = [
@@ -60,6 +117,8 @@ def panel_results_table(ctx: _Context, pname: str, prows: list) -> tuple[list, l
             v = _f(r.get(c))
             v *= 1e3 if c == "solve_median" else display_unit(c)[1]
             cells.append(cell_text(c, v, cells[2], row=r))
+        if limited:
+            cells.append(left_limits_text(r))
         out.append(cells)
     return headers, out
 
@@ -87,7 +146,7 @@ def appendix(pages: _Pages) -> None:
     pages.section("Results per case", "sec-app-tables", "appendix-tables")
     doc.para(
         "Every run of each case (errors in mm, times in s). The full tables, all columns, "
-        "are tables/tracking.csv and tables/effort.csv beside this report."
+        "are tables/tracking.csv and tables/effort.csv beside this report." + _left_words(ctx)
     )
     by_panel: dict[str, list] = {}
     for r in ctx.rows:

@@ -21,8 +21,8 @@ __all__ = ["NA", "applies_to", "cell_text", "does_not_apply"]
 NA = "n/a"
 
 #: The kinds of need (``MetricSpec.applies``) whose metric a report shows as n/a where a run
-#: lacks it; a box or tension excess without the limit stays ``-`` for now.
-_NA_NEEDS = ("envelope", "drive", "limit")
+#: lacks it (a box excess of a DOF or a run without a box: ``study.runs.excess``).
+_NA_NEEDS = ("envelope", "drive", "limit", "box", "tension")
 
 
 def _num(v) -> float:

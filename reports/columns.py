@@ -18,6 +18,12 @@ from pathlib import Path
 # the specific patterns come before the loose ones. The kind's unit and header are the metric's
 # in :mod:`study.core.metric_registry`.
 _KINDS: tuple[tuple[str, str, str], ...] = (
+    # What the plant received outside its limits (study/runs/excess.py): per DOF for the box,
+    # the whole run's time and per cable the largest excess for the tensions.
+    ("box_excess_time", "box_excess_time_<d>", r"^box_excess_time_"),
+    ("box_excess_max", "box_excess_max_<d>", r"^box_excess_max_"),
+    ("tension_excess_time", "tension_excess_time", r"^tension_excess_time$"),
+    ("tension_excess_max", "tension_excess_max_<j>", r"^tension_excess_max_"),
     (
         "solve_median",
         "solve_median",
@@ -73,7 +79,11 @@ _DISPLAY_ORDER = (
     "time_at_limit",
     "envelope_violations",
     "envelope_outside",
+    "box_excess_time",
+    "box_excess_max",
     "max_tension",
+    "tension_excess_time",
+    "tension_excess_max",
     "chatter",
     "solve_median",
     "solve_p95",

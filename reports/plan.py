@@ -158,7 +158,8 @@ def _plan(
         jobs.append(
             FigJob(
                 f"tensions_{_slug(pname)}",
-                f"{_title(pname)}: cable tensions of {', '.join(tgroup)}.",
+                f"{_title(pname)}: cable tensions of {', '.join(tgroup)}."
+                + tension_excess_words({g: labels[g] for g in tgroup}),
                 "paper",
                 "tensions",
                 {"runs": {lab: path(labels[lab]) for lab in tgroup}},
@@ -172,7 +173,8 @@ def _plan(
                 f"control_input_{_slug(pname)}",
                 f"{_title(pname)}: generalised force delivered (and commanded, where it differs)"
                 + (" against the box" if "box" in limits else "")
-                + f", {', '.join(group)}.",
+                + f", {', '.join(group)}."
+                + box_excess_words({g: labels[g] for g in group}),
                 "appendix",
                 "control_input",
                 {"runs": {lab: path(labels[lab]) for lab in group}},
@@ -227,6 +229,74 @@ def _plan(
             )
         )
     return jobs
+
+
+def _amount(v: float, unit: str) -> str:
+    return f"{v:.3g} {unit}" if abs(v) < 1e3 else f"{v:.0f} {unit}"
+
+
+def box_excess_words(runs: Mapping[str, Mapping]) -> str:
+    """The control-input caption's words on the delivered force outside the box, from the
+    runs' summary rows (``box_excess_time_<d>``, ``box_excess_max_<d>``: study/runs/excess.py,
+    the intervals the figure hatches): per run that left it, per DOF, how long and by how much
+    at most; that every run kept it; or "" where no run has a box."""
+    from study.core.metric_registry import unit_of
+
+    out, boxed = [], False
+    for lab, r in runs.items():
+        if not _is_num(r.get("box_excess_time")):
+            continue  # no box in this run
+        boxed = True
+        parts = []
+        for k, t in r.items():
+            d = k.removeprefix("box_excess_time_")
+            if d == k or not (_is_num(t) and t > 0):
+                continue
+            mx = r.get(f"box_excess_max_{d}")
+            up = f", up to {_amount(mx, unit_of(f'box_excess_max_{d}'))}" if _is_num(mx) else ""
+            parts.append(f"{d} {t:.3g} s{up}")
+        if parts:
+            st = str(r.get("status") or "ok")
+            out.append(f"{lab}{'' if st == 'ok' else f' ({st})'}: {', '.join(parts)}")
+    if out:
+        return (
+            " Delivered force outside the box (hatched, in the controller's colour): "
+            + "; ".join(out)
+            + "."
+        )
+    return " The delivered force kept the box in every run shown." if boxed else ""
+
+
+def tension_excess_words(runs: Mapping[str, Mapping]) -> str:
+    """The tension caption's words on the tensions outside their bounds, from the runs'
+    summary rows (``tension_excess_time``, ``tension_excess_max_<j>``): per run, how long and
+    the largest excess with its cable; "" where every run kept them."""
+    out, driven = [], False
+    for lab, r in runs.items():
+        t = r.get("tension_excess_time")
+        if not (_is_num(t) and t > 0):
+            continue
+        cab = {
+            k.removeprefix("tension_excess_max_"): v
+            for k, v in r.items()
+            if k.startswith("tension_excess_max_") and _is_num(v)
+        }
+        worst = f", up to {_amount(max(cab.values()), 'N')} (cable {max(cab, key=cab.get)})"
+        out.append(f"{lab} {t:.3g} s" + (worst if cab else ""))
+        driven |= r.get("slack_time") not in (None, "")
+    if not out:
+        return ""
+    return (
+        " Tensions outside their bounds: "
+        + "; ".join(out)
+        + (
+            " (on winches: transients of the drum and the elastic cable, a slack one "
+            "included; the limit kept is each motor's torque)"
+            if driven
+            else ""
+        )
+        + "."
+    )
 
 
 def _trend_jobs(claims) -> list[FigJob]:

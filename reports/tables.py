@@ -14,6 +14,7 @@ import re
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 
+from .applies import NA, does_not_apply
 from .columns import (  # noqa: F401  (re-exported: read here by the report and the tests)
     METRIC_KINDS,
     Column,
@@ -194,7 +195,13 @@ def results_tables(rows: Sequence[Mapping], untimed: Collection[str] = ()) -> li
     recovery, time at the limit, envelope violations) and effort (max tension per cable, the
     command's chattering in weights per second, median and p95 step time).
 
-    Values are the summary's own numbers (in the header's unit; step times in ms).
+    Values are the summary's own numbers (in the header's unit; step times in ms); a metric
+    that does not apply to a run reads ``n/a`` (:mod:`reports.applies`: an envelope metric
+    of a controller without one, a box excess of a run without a box). What the plant received
+    outside its limits (``study/runs/excess.py``) is in both: the delivered force outside the
+    box per DOF (time and largest excess) with the tracking, the tensions outside their bounds
+    (time, largest excess per cable) with the tensions; a DOF or cable no run bounds has no
+    column.
 
     Parameters
     ----------
@@ -214,9 +221,13 @@ def results_tables(rows: Sequence[Mapping], untimed: Collection[str] = ()) -> li
             "time_at_limit",
             "envelope_violations",
             "envelope_outside",
+            "box_excess_time",
+            "box_excess_max",
         ),
         "Cable tensions, command chattering and controller step time per rig and controller": (
             "max_tension",
+            "tension_excess_time",
+            "tension_excess_max",
             "chatter",
             "solve_median",
             "solve_p95",
@@ -225,7 +236,7 @@ def results_tables(rows: Sequence[Mapping], untimed: Collection[str] = ()) -> li
     ordered = sorted(rows, key=lambda r: _sort_key(roles, r))
     tables = []
     for title, kinds in groups.items():
-        cols = [c for c in roles["metrics"] if c.kind in kinds]
+        cols = [c for c in roles["metrics"] if c.kind in kinds and _shown(c, rows)]
         if not cols:
             continue
         headers = ["rig", "controller", *roles["params"], "status", *[c.header for c in cols]]
@@ -243,6 +254,9 @@ def results_tables(rows: Sequence[Mapping], untimed: Collection[str] = ()) -> li
                 if shared and c.kind in UNTIMED_KINDS:
                     cells.append(UNTIMED_CELL)
                     continue
+                if (v is None or math.isnan(v)) and does_not_apply(c.name, r):
+                    cells.append(NA)
+                    continue
                 cells.append(math.nan if v is None else c.display(v))
             table.rows.append(cells)
         if untimed and any(c.kind in UNTIMED_KINDS for c in cols):
@@ -253,6 +267,18 @@ def results_tables(rows: Sequence[Mapping], untimed: Collection[str] = ()) -> li
             )
         tables.append(table)
     return tables
+
+
+#: The kinds whose column is left out where no run has a value (no run has that limit).
+_IF_BOUNDED = ("box_excess_time", "box_excess_max", "tension_excess_time", "tension_excess_max")
+
+
+def _shown(col: Column, rows: Sequence[Mapping]) -> bool:
+    """Whether a column is tabled: an excess column only where some run has the limit (a
+    finite value: ``x`` of a z box has none)."""
+    if col.kind not in _IF_BOUNDED:
+        return True
+    return any(math.isfinite(v) for r in rows if (v := _num(r.get(col.name))) is not None)
 
 
 #: The step-time columns that a run without per-step timings cannot fill (its median is the

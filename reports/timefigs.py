@@ -33,11 +33,13 @@ from .figbase import (
     _Overlay,
     _overlay_tol,
     _proxy_line,
+    _proxy_patch,
     _require_series,
     _shade_all,
     _tex,
     dof_names,
     dof_unit,
+    limit_intervals,
 )
 from .style import (
     LIMIT_STYLE,
@@ -322,6 +324,12 @@ def plot_control_input(
     """Generalised force per DOF: delivered (solid) and commanded (thin, where it differs),
     with the box limits drawn where finite and the binding intervals shaded.
 
+    Where a record's delivered force is outside its box (:func:`study.runs.excess.excess`
+    beyond :data:`~study.runs.excess.EXCESS_TOL`, the definition of the summary's
+    ``box_excess_time_<d>``), that interval is hatched over the panel's height in the
+    controller's colour (``gid="limit-excess"``, under the lines), with a legend entry; the
+    report's caption gives each run's time and largest excess from its summary row.
+
     The y range holds the delivered force and the bounds; a command that leaves the box by a
     little is fitted in too. One that asks far more (a PID wound up to 40 N against a 29.42 N
     bound) is drawn to the axes' edge, where a marker in its colour points at its peak and
@@ -372,6 +380,9 @@ def plot_control_input(
             ax.set_ylabel(f"$M_{{{'xyz'[d - 3]}}}$ (N m)" if moment else f"$w_{{{name}}}$ (N)")
             _fit_command(ax, held, cmds, d, palette)
             _shade_all(ax, recs, d, palette, key)
+            for label, rec in recs.items():
+                if _mark_excess(ax, rec, d, palette(label)):
+                    key.style(EXCESS_KEY, _proxy_patch(**_EXCESS_STYLE, edgecolor="#555555"))
             if len(recs) > 1 and _binds_anywhere(recs, d):
                 for mk in ax.get_lines():
                     if getattr(mk, "_clip_side", "") == "down":
@@ -379,6 +390,41 @@ def plot_control_input(
             ax.set_xlim(0.0, _end_time(recs))
         _finish_time_figure(fig, axes, title, key)
     return fig
+
+
+#: The legend's words for the intervals where the delivered force left the box.
+EXCESS_KEY = "delivered outside the box (hatched)"
+_EXCESS_STYLE = {"facecolor": "none", "hatch": "////", "linewidth": 0.0, "alpha": 0.3}
+
+
+def excess_intervals(rec: Record, d: int) -> list[tuple[float, float]]:
+    """``(start, width)``, s, of the intervals where DOF ``d``'s delivered force is outside
+    its box: :func:`study.runs.excess.excess` beyond ``EXCESS_TOL``, as the summary's
+    ``box_excess_time_<d>`` counts it (no gap closed: each plant step outside is drawn)."""
+    from study.runs import excess as X
+
+    lo, hi = rec.arrays.get("box_lower"), rec.arrays.get("box_upper")
+    if lo is None or hi is None or rec.t.size == 0:
+        return []
+    over = X.excess(rec.w_applied[:, d : d + 1], lo[:, d : d + 1], hi[:, d : d + 1])[:, 0]
+    return limit_intervals(rec.t, over > X.EXCESS_TOL, min_gap=0.0)
+
+
+def _mark_excess(ax: Axes, rec: Record, d: int, color: str) -> bool:
+    """Hatch, full height and light, where the delivered force of DOF ``d`` left the box."""
+    ivals = excess_intervals(rec, d)
+    if not ivals:
+        return False
+    coll = ax.broken_barh(
+        ivals,
+        (0.0, 1.0),
+        transform=ax.get_xaxis_transform(),
+        edgecolor=color,
+        zorder=0.25,
+        **_EXCESS_STYLE,
+    )
+    coll.set_gid("limit-excess")
+    return True
 
 
 def _fit_command(ax: Axes, held, cmds: Mapping[str, Record], d: int, palette: Palette) -> None:

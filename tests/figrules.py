@@ -10,8 +10,10 @@ rule                    what is measured
 ``width``               figure width is an IEEE column: 3.5 in (single) or 7.16 in (double)
 ``series``              at most :data:`MAX_SERIES` data series (distinct colours) per axes
 ``bands``               at most one envelope band (``gid="envelope"``) per axes
-``shading``             limit shading (``gid="limit-active"``) under every line; full-height
-                        shading light (alpha <= 0.3); a strip never under a data point
+``shading``             limit shading (``gid="limit-active"``, and the hatching of a
+                        delivered force outside its box, ``gid="limit-excess"``) under every
+                        line; full-height shading light (alpha <= 0.3); a strip never under a
+                        data point
 ``commanded``           a commanded force (``gid="commanded"``) outside the axes has a clip
                         marker with its value (``gid="clip-value"``) on that axes
 ``panels``              several axes: each carries a panel label (a), (b), ... in order
@@ -82,6 +84,8 @@ _GUIDES = {"target", "limit", "recovery", "reference", "cable", "guide", "clip-m
 # The drawing of a rig in 3-D (reports/spatial.py): its frame, anchors and platform's
 # attachment points are the rig, not data series.
 _GUIDES |= {"frame", "anchor", "attachment"}
+# Shadings over time (where a limit binds; where the delivered force left its box): not data.
+_SHADES = ("limit-active", "limit-excess")
 _KEY_PATH = re.compile(r"\b[a-z][a-z0-9_]*\.[a-z][a-z0-9_]*\.[a-z0-9_\[\]]+")
 _PANEL = re.compile(r"^\(([a-z])\)")
 
@@ -195,7 +199,7 @@ def _data_extent(ax: Axes, which: int) -> tuple[float, float] | None:
         if xy.size:
             vals.append(xy[:, which])
     for coll in ax.collections:
-        if coll.get_gid() in ("limit-active",) or not coll.get_visible():
+        if coll.get_gid() in _SHADES or not coll.get_visible():
             continue
         if coll.get_transform() == ax.transData:
             for p in coll.get_paths():
@@ -227,7 +231,7 @@ def _has_data(ax: Axes) -> bool:
             return True
     for coll in ax.collections:
         if coll.get_visible() and (len(coll.get_paths()) or len(coll.get_offsets())):
-            if coll.get_gid() != "limit-active":
+            if coll.get_gid() not in _SHADES:
                 return True
     return bool(ax.images) or any(
         p.get_visible() and p.get_gid() not in (None, "frame") for p in ax.patches
@@ -382,7 +386,7 @@ def check_figure(fig: Figure, *, skip: Iterable[str] = ()) -> list[str]:
 
 def _check_shading(ax: Axes, where: str) -> list[str]:
     out = []
-    shades = [c for c in ax.collections if c.get_gid() == "limit-active"]
+    shades = [c for c in ax.collections if c.get_gid() in _SHADES]
     if not shades:
         return out
     lines = [ln for ln in ax.get_lines() if ln.get_visible()]
