@@ -37,7 +37,8 @@ def left_limits_text(row) -> str:
             mx = max(
                 (v for k, v in row.items() if k.startswith(prefix) and _is_num(v)), default=math.nan
             )
-            parts.append(f"{words} {t:.3g} s (max {mx:.3g} N)")
+            big = f"{mx:.0f}" if abs(mx) >= 1e3 else f"{mx:.3g}"
+            parts.append(f"{words} {t:.3g} s (max {big} N)")
     return "; ".join(parts) if parts else ("0" if has else NA)
 
 
@@ -154,7 +155,12 @@ def appendix(pages: _Pages) -> None:
     for pname, prows in by_panel.items():
         h, rows = panel_results_table(ctx, pname, prows)
         pages.table(
-            h, rows, f"Results, {_title(pname)}.", f"tab-results-{_slug(pname)}", size="7pt"
+            h,
+            rows,
+            f"Results, {_title(pname)}.",
+            f"tab-results-{_slug(pname)}",
+            size="7pt",
+            widths={"controller": "1.3fr", LEFT_LIMITS: "1.5fr"},
         )
     pages.section("Resolved configuration", "sec-app-config", "config")
     doc.raw_block(

@@ -178,6 +178,6 @@ def test_the_results_tables_carry_the_excess_columns():
 def test_the_per_case_table_says_what_left_which_limit():
     a, b, c = ROWS
     assert left_limits_text(a) == "0"
-    assert left_limits_text(b) == "box 0.103 s (max 3.61e+03 N)"
+    assert left_limits_text(b) == "box 0.103 s (max 3612 N)"
     assert left_limits_text(c) == "tensions 0.031 s (max 0.465 N)"
     assert left_limits_text({"box_excess_time": math.nan}) == "n/a"
