@@ -181,13 +181,17 @@ def case_table(config: Mapping) -> tuple[list[str], list[list[str]]]:
 
 
 def controller_table(config: Mapping) -> tuple[list[str], list[list[str]]]:
-    """One line per controller: label, registry name, the parameters the study sets."""
+    """One line per controller: label, registry name, the parameters the study sets (and the
+    cases it runs in, where its ``cases`` names some)."""
     ctrls = config.get("controllers") or [((config.get("scenario") or {}).get("controller")) or {}]
     rows = []
     for c in ctrls:
         params = c.get("params") or {}
-        ptxt = ", ".join(f"{k} {_fmt_num(v)}" for k, v in params.items())
-        rows.append([str(c.get("label") or c.get("name")), str(c.get("name")), ptxt or "defaults"])
+        ptxt = ", ".join(f"{k} {_fmt_num(v)}" for k, v in params.items()) or "defaults"
+        only = c.get("cases") or []
+        if only:
+            ptxt += "; only in " + ", ".join([only] if isinstance(only, str) else map(str, only))
+        rows.append([str(c.get("label") or c.get("name")), str(c.get("name")), ptxt])
     return ["label", "controller", "parameters set by the study"], rows
 
 

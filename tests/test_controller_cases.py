@@ -71,3 +71,12 @@ def test_cases_without_sweep_cases_is_an_error():
     bad["sweep"] = {}
     with pytest.raises(ConfigError, match=r"controllers\[1\]\.cases"):
         load_study(bad)
+
+
+def test_the_setup_table_says_where_a_controller_runs():
+    from reports.setup import controller_table
+
+    _, rows = controller_table(DOC)
+    by = {r[0]: r[2] for r in rows}
+    assert by["PD soft"] == "kp 100; only in a*"
+    assert by["PD b"].endswith("; only in b") and "only" not in by["PD"]
