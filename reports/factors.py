@@ -138,6 +138,18 @@ def _limit_kind(case_set: Mapping, scenario: Mapping) -> str:
     return kinds[0] if len(kinds) == 1 else ""
 
 
+def _kind_words(case_set: Mapping, scenario: Mapping) -> str:
+    """A case's limit kind in the report's words: ``"box"``, ``"motor torque"`` (tension caps
+    from a motor's torque index), ``"tension caps"``, or ""."""
+    kind = _limit_kind(case_set, scenario)
+    if kind != "tension":
+        return kind
+    tl = case_set.get("limits.tension")
+    if tl is None:
+        tl = (case_set.get("limits") or scenario.get("limits") or {}).get("tension")
+    return "motor torque" if isinstance(tl, Mapping) and "torque_index" in tl else "tension caps"
+
+
 def _case_sets(config: Mapping) -> dict[str, dict]:
     cases = [c for c in (config.get("sweep") or {}).get("cases") or [] if isinstance(c, Mapping)]
     return {str(c["label"]): dict(c.get("set") or {}) for c in cases}
@@ -353,8 +365,10 @@ def factor_rows(
         ra, rb = by[p.a], by[p.b]
         rig = _rig(ra)
         levels = p.levels if p.factor in _BY_LABELS else _case_levels(p.factor)
-        if p.factor == "tuning" and (kind := _limit_kind(sets.get(p.a[0], {}), scen)):
+        if p.factor == "tuning" and (kind := _kind_words(sets.get(p.a[0], {}), scen)):
             rig = f"{rig} ({kind})"
+        elif p.factor == "limit kind":
+            levels = f"box → {_kind_words(sets.get(p.b[0], {}), scen)}"
         # one row per tuning level; rate and preview keep one row per rig
         key = (p.factor, levels if p.factor == "tuning" else "", rig)
         fr = out.setdefault(key, FactorRow(p.factor, levels, rig))
@@ -420,9 +434,11 @@ def factor_table(
 ) -> tuple[list[str], list[list[str]], list[str]]:
     """Headers, rows and notes of the factor table (rows [] when the study varies no
     factor): factor | levels (a → b) | rig | pairs | one column per claim metric."""
+    from .jobs import metric_label
+
     metrics = list(dict.fromkeys(c.metric for c in claims if c.metric))
     headers = ["factor", "levels (a → b)", "rig", "pairs"] + [
-        f"change of {m} (b − a): median (range)" for m in metrics
+        f"change of {metric_label(m)[0].split(' (')[0]} (b − a): median (range)" for m in metrics
     ]
     frs = factor_rows(config, rows, claims)
     body = []
@@ -434,7 +450,8 @@ def factor_table(
             if fr.factor in ("rate", "preview")
             else f"{len(fr.pairs)} runs ({', '.join(labels)}) in " + ", ".join(where)
         )
-        body.append([fr.factor, fr.levels, fr.rig, what] + [change_text(fr, m) for m in metrics])
+        rig = fr.rig.replace("_", "-")  # "two-cable (box)"
+        body.append([fr.factor, fr.levels, rig, what] + [change_text(fr, m) for m in metrics])
     present = {fr.factor for fr in frs}
     notes = [
         "Each pair differs in the factor alone (read from the study file: controllers whose "

@@ -4,6 +4,7 @@ Markdown.
 
 from __future__ import annotations
 
+from .answer import case_verdict_table
 from .pages import _Context, _meta_lines, paper_rows
 from .setup import case_table, controller_table, sweep_lines, verdict_table
 from .studyfacts import (
@@ -24,12 +25,41 @@ def _index(ctx: _Context, gifs) -> str:
     """The web view: the same sections, tables and figures as report.pdf."""
     out = [f"# Study {ctx.name}", "", str(ctx.config.get("description") or ""), ""]
     out += [f"*{m}*  " for m in _meta_lines(ctx)] + ["", "[report.pdf](report.pdf)", ""]
-    out += ["## Verdict", ""]
+    n = 0
+
+    def figures(sec: str) -> list[str]:
+        nonlocal n
+        lines = []
+        for j in ctx.figs:
+            if j.section != sec or j.number in ctx.failed:
+                continue
+            n += 1
+            also = ", ".join(
+                f"[{fmt.upper()}](figures/{j.name}.{fmt})" for fmt in ctx.formats if fmt != "svg"
+            )
+            if j.lead:
+                lines += [f"Figure {n} shows {j.lead_what}:", ""]
+                lines += [f"- {x}" for x in j.lead] + [""]
+            lines += [
+                f"![Figure {n}](figures/{j.name}.svg)",
+                "",
+                f"**Figure {n}.** {j.caption}" + (f" ({also})" if also else ""),
+                "",
+            ]
+        return lines
+
+    out += ["## Verdict", ""]  # page 1: the answer, its figure, the verdict per case
     if ctx.claims:
-        out += [_md_table(*verdict_table(ctx.claims))]
+        out += [x for a in ctx.answer for x in (a, "")]
+        out += figures("answer")
+        h, rows = case_verdict_table(ctx.claims, ctx.facts)
+        out += [_md_table(h, rows) if rows else _md_table(*verdict_table(ctx.claims))]
+        if rows:
+            out += ["### Verdict per comparison", "", _md_table(*verdict_table(ctx.claims))]
     else:
         out += [f"- {s}" for s in ctx.sentences[:8]] + [""]
-    out += [f"- {n}" for n in ctx.notes]
+        out += figures("answer")
+    out += [f"- {note}" for note in ctx.notes]
     out += [
         "## Setup",
         "",
@@ -37,7 +67,6 @@ def _index(ctx: _Context, gifs) -> str:
         _md_table(*controller_table(ctx.config)),
     ]
     out += [f"- {s}" for s in sweep_lines(ctx.config)] + [""]
-    n = 0
     for sec, title in (
         ("glance", "Results at a glance"),
         (
@@ -49,22 +78,7 @@ def _index(ctx: _Context, gifs) -> str:
         out += [f"## {title}", ""]
         if sec == "glance" and ctx.glance_note:
             out += [ctx.glance_note, ""]
-        for j in ctx.figs:
-            if j.section != sec or j.number in ctx.failed:
-                continue
-            n += 1
-            also = ", ".join(
-                f"[{fmt.upper()}](figures/{j.name}.{fmt})" for fmt in ctx.formats if fmt != "svg"
-            )
-            if j.lead:
-                out += [f"Figure {n} shows {j.lead_what}:", ""]
-                out += [f"- {x}" for x in j.lead] + [""]
-            out += [
-                f"![Figure {n}](figures/{j.name}.svg)",
-                "",
-                f"**Figure {n}.** {j.caption}" + (f" ({also})" if also else ""),
-                "",
-            ]
+        out += figures(sec)
     h, rows, notes = paper_rows(ctx)
     if rows:
         out += ["## Beside the paper's printed numbers", "", _md_table(h, rows)]

@@ -211,7 +211,9 @@ def test_tuning_changes_by_hand():
     # a row per level, rig and limit kind: A is a box case, C a tension case
     by = {(fr.levels, fr.rig): fr for fr in frs}
     up, down = "frozen → ×10 (q_pos, q_vel)", "frozen → /10 (q_pos, q_vel)"
-    assert set(by) == {(lv, f"two_cable ({k})") for lv in (up, down) for k in ("box", "tension")}
+    assert set(by) == {
+        (lv, f"two_cable ({k})") for lv in (up, down) for k in ("box", "tension caps")
+    }
 
     def changes(levels, kind):
         fr = by[(levels, f"two_cable ({kind})")]
@@ -221,16 +223,16 @@ def test_tuning_changes_by_hand():
         (("A", "MPC (preview)"), ("A", "MPC (preview) x10")): 0.0060,
         (("A", "MPC (no preview)"), ("A", "MPC (no preview) x10")): 0.0100,
     })  # fmt: skip
-    assert changes(up, "tension") == pytest.approx({
+    assert changes(up, "tension caps") == pytest.approx({
         (("C", "MPC (preview)"), ("C", "MPC (preview) x10")): 0.0010,
         (("C", "MPC (no preview)"), ("C", "MPC (no preview) x10")): -0.0005,
     })  # fmt: skip
     assert list(changes(down, "box").values()) == pytest.approx([-0.0010])
-    assert list(changes(down, "tension").values()) == pytest.approx([0.00005])
+    assert list(changes(down, "tension caps").values()) == pytest.approx([0.00005])
     # 0.05 mm: within the 0.1 mm margin
-    assert by[(down, "two_cable (tension)")].within["max_err_z"] == [True]
+    assert by[(down, "two_cable (tension caps)")].within["max_err_z"] == [True]
     h, body, _ = factor_table(TUNED, TUNED_ROWS, FAMILY_CLAIMS)
-    row = next(r for r in body if r[0] == "tuning" and r[1] == up and r[2] == "two_cable (box)")
+    row = next(r for r in body if r[0] == "tuning" and r[1] == up and r[2] == "two-cable (box)")
     assert row[3] == "2 runs (MPC (no preview), MPC (preview)) in A"
     assert row[4] == "+8 mm (+6 mm to +10 mm); 0 of 2 within the margin"
 
@@ -303,3 +305,15 @@ def test_the_figures_leave_the_detuned_runs_out():
     shown = {r["label"] for r in figure_rows(TUNED, TUNED_ROWS, FAMILY_CLAIMS)}
     assert shown == {"ENV 1 ms", "MPC (preview)", "MPC (no preview)"}
     assert figure_rows(CONFIG, ROWS, CLAIMS) == ROWS  # no tuning factor: every run
+
+
+def test_limit_kind_in_words():
+    from reports.factors import _kind_words
+
+    scen = {"limits": {"box": {"upper": [None, 29.42]}}}
+    assert _kind_words({}, scen) == "box"
+    torque = {"limits": {"tension": {"torque_index": [36, 36], "drum_radius": 0.013}}}
+    assert _kind_words(torque, scen) == "motor torque"
+    assert _kind_words({"limits.tension": {"max": 40.0}, "limits.box": None}, scen) == (
+        "tension caps"
+    )
