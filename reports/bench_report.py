@@ -1,8 +1,9 @@
 """Benchmark item: the wall time of :func:`reports.make_report` on a finished study.
 
 Used by ``cdr-study bench`` (:mod:`study.bench.suite`). The report is timed on a copy of an existing
-results folder (``results/section4b`` by default: run ``cdr-study run configs/section4b.yaml``
-first), so the item measures the report only, never the runs.
+results folder (``results/section4b`` by default); where there is none, the study is run first
+into a temporary folder (not timed), so the item measures the report only, never the runs, and
+is measured on a fresh clone too.
 """
 
 from __future__ import annotations
@@ -18,19 +19,25 @@ __all__ = ["bench_report"]
 def bench_report(quick: bool = False, results: Path | str | None = None) -> list[dict]:
     """Report step: wall time of the section4b report (figures, tables, Typst) on 2 workers.
 
-    Returns one row per timing; raises FileNotFoundError when there are no results to report
-    (the bench lists the item as not available).
+    Returns one row per timing; raises FileNotFoundError when ``results`` is given and holds
+    no study (the bench lists the item as not available).
     """
     from . import make_report
 
     root = Path(__file__).resolve().parent.parent
     src = Path(results) if results else root / "results" / "section4b"
-    if not (src / "summary.csv").is_file():
+    if results and not (src / "summary.csv").is_file():
         raise FileNotFoundError(f"{src}/summary.csv (run the study first)")
     rows = []
     with tempfile.TemporaryDirectory(prefix="cdr-bench-report-") as tmp:
         work = Path(tmp) / src.name
-        shutil.copytree(src, work, ignore=shutil.ignore_patterns("report"))
+        if (src / "summary.csv").is_file():
+            shutil.copytree(src, work, ignore=shutil.ignore_patterns("report"))
+        else:  # no results here (a fresh clone): the study first, untimed
+            from study.runs.runner import run_study
+            from study.schemas.study import load_study
+
+            run_study(load_study(root / "configs" / "section4b.yaml"), work, jobs=2, progress=False)
         for jobs in (1,) if quick else (1, 2):
             t0 = time.perf_counter()
             pdf = make_report(work, jobs=jobs, progress=False)
