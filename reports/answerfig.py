@@ -128,10 +128,27 @@ def _headroom_axis(ax, heads: list[float]) -> None:
     ax._min_span = {**getattr(ax, "_min_span", {}), "x": hi - lo + 2 * pad}
 
 
+def _finish(fig, axes, handles: list, bottom: float):
+    """The panel letters, the legend under the panels (the rig keys ``handles``, then a tie and
+    the margin), the layout."""
+    from matplotlib.lines import Line2D
+
+    from .figbase import _panel_labels
+
+    handles = handles + [
+        Line2D([], [], color=_TIE, marker="o", mfc="white", ls="", label="tie (within margin)"),
+        Line2D([], [], color=_MARGIN, lw=4, label="± margin"),
+    ]
+    _panel_labels(list(np.ravel(axes)))
+    fig.legend(handles=handles, loc="lower center", ncol=min(4, len(handles)), fontsize=6.5,
+               frameon=False)  # fmt: skip
+    fig.tight_layout(rect=(0, bottom, 1, 1))
+    return fig
+
+
 def plot_answer(payload: dict):
     import matplotlib.pyplot as plt
 
-    from .figbase import _panel_labels
     from .style import DOUBLE
 
     pts = payload["points"]
@@ -203,17 +220,9 @@ def plot_answer(payload: dict):
             ls=_STYLES.get(h, ":"),
             label=f"{r.replace('_', '-')}, {h} held",
         )  # fmt: skip
-        for r, h in dict.fromkeys((p["rig"], p["hold"]) for p in pts if p["kind"] == "box")
+        for r, h in dict.fromkeys((p["rig"], p["hold"]) for p in pts if p["kind"])
     ]
-    handles += [
-        Line2D([], [], color=_TIE, marker="o", mfc="white", ls="", label="tie (within margin)"),
-        Line2D([], [], color=_MARGIN, lw=4, label="± margin"),
-    ]
-    _panel_labels(list(np.ravel(axes)))
-    fig.legend(handles=handles, loc="lower center", ncol=min(4, len(handles)), fontsize=6.5,
-               frameon=False)  # fmt: skip
-    fig.tight_layout(rect=(0, 0.08, 1, 1))
-    return fig
+    return _finish(fig, axes, handles, bottom=0.08)
 
 
 def plot_answer_cases(payload: dict):
@@ -221,7 +230,6 @@ def plot_answer_cases(payload: dict):
     metric; the difference subject - best other on x, ties hollow on their grey margin."""
     import matplotlib.pyplot as plt
 
-    from .figbase import _panel_labels
     from .style import DOUBLE
 
     pts, metrics, subj = payload["points"], payload["metrics"], payload["subject"]
@@ -284,12 +292,4 @@ def plot_answer_cases(payload: dict):
         )  # fmt: skip
         for r in dict.fromkeys(p["rig"] for p in pts)
     ]
-    handles += [
-        Line2D([], [], color=_TIE, marker="o", mfc="white", ls="", label="tie (within margin)"),
-        Line2D([], [], color=_MARGIN, lw=4, label="± margin"),
-    ]
-    _panel_labels(list(np.ravel(axes)))
-    fig.legend(handles=handles, loc="lower center", ncol=min(4, len(handles)), fontsize=6.5,
-               frameon=False)  # fmt: skip
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
-    return fig
+    return _finish(fig, axes, handles, bottom=0.1)

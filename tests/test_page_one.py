@@ -221,3 +221,24 @@ def test_a_value_claim_on_every_controller_names_who_fails_where():
     assert row["fails"] == "soft: ENV", row["fails"]
     assert row["holds"] == "calm: all 4; soft: MPC (preview), MPC (no preview), PID", row["holds"]
     assert row["margins"].startswith("ours - 6 s: ")
+
+
+def test_headroom_figure_keys_every_rig_whatever_its_limit():
+    """A study with torque cases only: the legend still says which marker is which rig."""
+    from dataclasses import replace
+
+    from figrules import check_figure
+
+    from reports.answer import case_answers
+    from reports.answerfig import answer_payload, plot_answer
+
+    facts = {
+        "tq_a": FACTS["torque_case"],
+        "tq_b": replace(FACTS["torque_case"], case="tq_b", headroom=0.8, label="tq b"),
+    }
+    rows = _rows("tq_a", 0.010, 0.012, 0.02) + _rows("tq_b", 0.011, 0.02, 0.03)
+    res = C.evaluate_claims(C.parse_claims(CLAIMS), rows, {})
+    fig = plot_answer({**answer_payload(case_answers(res), facts), "axis": "headroom"})
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "four-cable, tensions held" in legend, legend
+    assert check_figure(fig) == []
