@@ -61,44 +61,52 @@ def test_win_and_one_sentence_per_kind():
 
 
 def test_page_one_holds_a_figure_and_no_config_labels(tmp_path):
-    import pytest
-
-    studyconfig = pytest.importorskip("study.schemas.study")
-    runner = pytest.importorskip("study.runs.runner")
-    from reports.report import make_report
-
-    doc = {
-        "name": "tiny_page_one",
-        "scenario": {
-            "rig": "one_cable",
-            "limits": {"box": {"lower": [None], "upper": [5.2]}},
-            "reference": {"kind": "quintic", "start": 0.5, "end": 0.6, "t0": 0.1, "t1": 0.5},
-            "duration": 0.8,
-            "dt": 0.001,
-        },
-        "controllers": [
+    src = _tiny_report(
+        tmp_path,
+        "tiny_page_one",
+        0.8,
+        controllers=[
             {"name": "pd", "label": "ENV", "params": {"kp": 900.0, "kd": 60.0}},
             {"name": "pd", "label": "MPC (soft)", "params": {"kp": 100.0, "kd": 20.0}},
         ],
-        "sweep": {
+        sweep={
             "cases": [
                 {"label": "case_alpha_cfg", "set": {"limits.box.upper": [5.2]}},
                 {"label": "case_beta_cfg", "set": {"limits.box.upper": [6.0]}},
             ]
         },
-        "claims": [
+        claims=[
             {"name": "deviates less", "metric": "max_err_z", "subject": "ENV",
              "against": ["MPC*"], "better": "lower"}
         ],
-    }  # fmt: skip
-    out = tmp_path / "tiny"
-    runner.run_study(studyconfig.load_study(doc), out, jobs=1, progress=False)
-    make_report(out, jobs=1)
-    src = (out / "report" / "report.typ").read_text()
+    )  # fmt: skip
     page1 = src.split("#pagebreak(weak: true)\n#outline(")[0]
     assert "#figure(image(" in page1 and "figures/answer.svg" in page1
     assert "case_alpha_cfg" not in page1 and "case_beta_cfg" not in page1
     assert "Under the box limit" in page1
+
+
+def _tiny_report(tmp_path, name: str, duration: float, **rest) -> str:
+    """A one-cable lift under a 5.2 N box, run and reported: the report's Typst source."""
+    from reports.report import make_report
+    from study.runs.runner import run_study
+    from study.schemas.study import load_study
+
+    doc = {
+        "name": name,
+        "scenario": {
+            "rig": "one_cable",
+            "limits": {"box": {"lower": [None], "upper": [5.2]}},
+            "reference": {"kind": "quintic", "start": 0.5, "end": 0.6, "t0": 0.1, "t1": 0.5},
+            "duration": duration,
+            "dt": 0.001,
+        },
+        **rest,
+    }
+    out = tmp_path / name
+    run_study(load_study(doc), out, jobs=1, progress=False)
+    make_report(out, jobs=1)
+    return (out / "report" / "report.typ").read_text()
 
 
 def _failed_rows(case: str) -> list[dict]:
@@ -176,30 +184,15 @@ def test_page_one_figure_per_case_when_the_headroom_does_not_vary():
 
 
 def test_page_one_holds_the_glance_figure_without_claims(tmp_path):
-    import pytest
-
-    studyconfig = pytest.importorskip("study.schemas.study")
-    runner = pytest.importorskip("study.runs.runner")
-    from reports.report import make_report
-
-    doc = {
-        "name": "tiny_no_claims",
-        "scenario": {
-            "rig": "one_cable",
-            "limits": {"box": {"lower": [None], "upper": [5.2]}},
-            "reference": {"kind": "quintic", "start": 0.5, "end": 0.6, "t0": 0.1, "t1": 0.5},
-            "duration": 0.6,
-            "dt": 0.001,
-        },
-        "controllers": [
+    src = _tiny_report(
+        tmp_path,
+        "tiny_no_claims",
+        0.6,
+        controllers=[
             {"name": "pd", "label": "PD fast", "params": {"kp": 900.0, "kd": 60.0}},
             {"name": "pd", "label": "PD slow", "params": {"kp": 100.0, "kd": 20.0}},
         ],
-    }
-    out = tmp_path / "tiny"
-    runner.run_study(studyconfig.load_study(doc), out, jobs=1, progress=False)
-    make_report(out, jobs=1)
-    src = (out / "report" / "report.typ").read_text()
+    )
     page1, rest = src.split("#pagebreak(weak: true)\n#outline(")
     assert "#figure(image(" in page1 and "figures/glance_" in page1
     assert "is on page 1" in rest  # the glance section says where its figure went
