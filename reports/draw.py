@@ -111,7 +111,7 @@ def figure_of(kind: str, payload: dict, colors: Sequence[str] = (), cache: dict 
 
     def load(path: str) -> Record:
         if path not in cache:
-            cache[path] = Record.load(path)
+            cache[path] = Record.load(path, checked=True)  # its folder's run (record.foreign)
         return cache[path]
 
     return draw(payload, Palette(colors), load)

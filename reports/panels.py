@@ -176,7 +176,7 @@ def _load(results_dir: Path, panels) -> tuple[dict[str, Record], list[tuple[str,
                 continue
             path = results_dir / "runs" / f"{rid}.npz"
             try:
-                rec = Record.load(path)
+                rec = Record.load(path, checked=True)
             except (OSError, ValueError, KeyError) as exc:
                 missing.append((rid, f"{type(exc).__name__}: {exc}"))
                 continue
@@ -200,7 +200,7 @@ def _dof_names(results_dir: Path, rows) -> tuple[str, ...] | None:
     """The DOF names of the first readable record of ``rows`` (for axis labels "... on z")."""
     for r in rows[:5]:
         try:
-            meta = Record.read_meta(results_dir / "runs" / f"{_rid(r)}.npz")
+            meta = Record.read_meta(results_dir / "runs" / f"{_rid(r)}.npz", checked=True)
         except RecordError:
             continue
         names = (meta.get("rig") or {}).get("dof_names")
@@ -244,7 +244,7 @@ def _has_angles(paths) -> bool:
     :func:`study.core.bands.rotational`): the captions then name the band in radians too."""
     for p in paths:
         try:
-            meta = Record.read_meta(p)
+            meta = Record.read_meta(p, checked=True)
         except RecordError:  # a missing or unreadable record: its figure says so, not the caption
             continue
         n = len(((meta.get("rig") or {}).get("dof_names")) or ())

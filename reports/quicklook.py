@@ -17,7 +17,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from study.core.bands import BAND, BAND_ANGLE
-from study.core.record import Record
+from study.core.record import Record, foreign
+from study.core.resultsio import atomic_write, check_target
 
 from . import figures as F
 from .errors import ReportError
@@ -43,6 +44,9 @@ def load_record(path: str | Path) -> Record:
             f"{path}: not a run record ({type(exc).__name__}: {exc}); expected a .npz "
             "written by `cdr-study simulate` or `cdr-study run`"
         ) from None
+    why = foreign(path, rec.meta)  # a results folder's record must be that folder's run
+    if why is not None:
+        raise ReportError(f"{path}: not a run of its results folder: {why}")
     missing = [k for k in ("t", "x", "xd", "w_cmd", "w_applied", "tension") if k not in rec.arrays]
     if missing:
         raise ReportError(f"{path}: record lacks {', '.join(missing)}: not a run record")
@@ -144,13 +148,18 @@ def plot_record(
                 f"--out {out}: expected a file ending in {', '.join(FORMATS)}, got "
                 f"{out.suffix or 'no extension'}"
             )
+    if out is not None:
+        check_target(out)  # a link, a folder, a FIFO: refused before anything is drawn
     rec = load_record(path)
     if out is not None:
+        import io
+
         fig = quicklook(rec, band=band, band_angle=band_angle)
-        out.parent.mkdir(parents=True, exist_ok=True)
+        buf = io.BytesIO()
         with style():
-            fig.savefig(out, dpi=200)
-        return out
+            fig.savefig(buf, dpi=200, format=out.suffix.lower()[1:])
+        out.parent.mkdir(parents=True, exist_ok=True)
+        return atomic_write(out, buf.getvalue())  # never through a link (check_target)
     import matplotlib
     import matplotlib.pyplot as plt
 

@@ -51,8 +51,14 @@ import matplotlib
 matplotlib.use("Agg")  # no display: the report only ever writes files
 
 from study.core.bands import BAND, BAND_ANGLE  # noqa: E402
-from study.core.record import Record  # noqa: E402
-from study.core.resultsio import ResultsError, read_manifest, read_resolved_config  # noqa: E402
+from study.core.record import Record, RecordError  # noqa: E402
+from study.core.resultsio import (  # noqa: E402
+    ResultsError,
+    check_target,
+    read_manifest,
+    read_resolved_config,
+    refuse_symlinks,
+)
 
 from . import claims as C  # noqa: E402
 from . import tables as T  # noqa: E402, F401  (re-exported)
@@ -198,6 +204,10 @@ def make_report(
         else (lambda msg: None)
     )
     out = results_dir / "report"
+    try:  # a link inside the results folder (report/, a figure...): before anything is written
+        refuse_symlinks(results_dir)
+    except ResultsError as exc:
+        raise ReportError(str(exc)) from None
     (out / "figures").mkdir(parents=True, exist_ok=True)
     (out / "tables").mkdir(parents=True, exist_ok=True)
     config = _read_optional(read_resolved_config, results_dir / "config.resolved.yaml")
@@ -254,7 +264,8 @@ def make_report(
     failed = _draw_all(jobs_list, out / "figures", palette.colors(), jobs, say, formats)
 
     tables = _write_tables(out, rows, roles)
-    notes = [f"Figure {n} could not be drawn: {why}" for n, why in failed]
+    notes = _left_out_records(results_dir, rows)
+    notes += [f"Figure {n} could not be drawn: {why}" for n, why in failed]
     glance_note = ""
     if left_out and picks:
         glance_note = _picks_note(all_panels, panels, roles, err_col, bool(grid_jobs))
@@ -396,6 +407,26 @@ def _write_tables(out: Path, rows, roles) -> list[tuple[str, Table]]:
     return pairs
 
 
+def _left_out_records(results_dir: Path, rows) -> list[str]:
+    """A note (and a ``warning:`` line on stderr) for each record of a run of the summary that
+    is not drawn because it is no run of this folder (another run's or another study's:
+    :func:`study.core.record.foreign`) or declares more than its file holds; the figures that
+    need it say they could not be drawn. A run without a record (it failed) is no news."""
+    notes = []
+    for r in rows:
+        rid = _rid(r)
+        path = results_dir / "runs" / f"{rid}.npz"
+        if not rid or not path.is_file():
+            continue
+        try:
+            Record.read_meta(path, checked=True)
+        except RecordError as exc:
+            why = str(exc).removeprefix(f"{path}: ")
+            print(f"warning: {path}: {why}; the figures that need it are left out", file=sys.stderr)
+            notes.append(f"The record of run {rid} is not drawn: {why}.")
+    return notes
+
+
 def _untimed_runs(results_dir: Path, rows, roles) -> set[str]:
     """Ids of the runs whose steps were not timed one by one (the compiled law), as their
     records say (:func:`reports.figures.timed_per_step`). Such a run gives every step the same
@@ -413,7 +444,7 @@ def _untimed_runs(results_dir: Path, rows, roles) -> set[str]:
             continue
         rid = str(r.get(roles["id"]))
         try:
-            rec = Record.load(results_dir / "runs" / f"{rid}.npz")
+            rec = Record.load(results_dir / "runs" / f"{rid}.npz", checked=True)
         except (OSError, ValueError):
             continue
         if F.timed_per_step(rec) is False:
@@ -438,6 +469,7 @@ def _gifs(out: Path, panels, records) -> list[Path]:
         anim = F.animate_run(rec, frames=GIF_FRAMES)
         path = out / f"anim_{_slug(pname)}.gif"
         tmp = path.with_name(f".{path.name}.tmp.gif")  # atomic: a temp file, then replace
+        check_target(path), check_target(tmp)  # never through a link
         anim.save(tmp, writer=PillowWriter(fps=12), dpi=100)
         os.replace(tmp, path)
         paths.append(path)

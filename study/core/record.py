@@ -70,6 +70,8 @@ files (no ``_format``) load with ``solve_time`` renamed; ``rec.solve_time`` stil
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import json
 import os
 import zipfile
@@ -82,6 +84,8 @@ import numpy as np
 from . import recordio
 from .recordio import (
     LayoutError,
+    check_heads,
+    check_sizes,
     decode,
     read_npy,
     read_record,
@@ -91,7 +95,7 @@ from .recordio import (
     text_of,
 )
 
-__all__ = ["Record", "RecordError", "PLANT_FIELDS", "CTRL_FIELDS", "STATUSES", "FORMAT"]
+__all__ = ["Record", "RecordError", "foreign", "PLANT_FIELDS", "CTRL_FIELDS", "STATUSES", "FORMAT"]
 
 #: The record format this code writes (see the module docstring).
 FORMAT = recordio.FORMAT
@@ -196,8 +200,14 @@ class Record:
         return path
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> Record:
+    def load(cls, path: str | os.PathLike, *, checked: bool = False) -> Record:
         """Read a record written by :meth:`save` (never unpickles).
+
+        The sizes the file declares (its zip members', its arrays' shapes times dtypes) are
+        checked against the file's size before anything is read
+        (:func:`study.core.recordio.check_sizes`). With ``checked`` (what the report and
+        ``plot`` draw), a record inside a results folder must also be that folder's run
+        (:func:`foreign`): a record of another run or another study is a :class:`RecordError`.
 
         Raises
         ------
@@ -215,7 +225,10 @@ class Record:
             # Unbuffered: a stored member is read straight into its array (recordio.read_npy).
             with open(path, "rb", buffering=0) as fh, zipfile.ZipFile(fh) as zf:
                 try:
+                    check_sizes(fh, zf)  # declared sizes against the file's, before reading
                     fmt = _format_of(fh, zf)
+                    if fmt < 4:
+                        check_heads(fh, zf)  # what np.load would allocate, before it does
                 except LayoutError as exc:
                     raise bad(str(exc)) from None
                 if fmt > FORMAT:
@@ -269,12 +282,17 @@ class Record:
             for k in group:
                 if arrays[k].ndim == 0 or arrays[k].shape[0] != n:
                     raise bad(f"array {k} has shape {arrays[k].shape}, {ref} has {n} rows")
+        if checked:
+            _check_belongs(path, meta)
         return cls(arrays, status, message, meta)
 
     @staticmethod
-    def read_meta(path: str | os.PathLike) -> dict:
+    def read_meta(path: str | os.PathLike, *, checked: bool = False) -> dict:
         """Only the metadata of the record file at ``path`` (its rig, run id...), without
         reading its arrays: what a report needs to know of a run before drawing it.
+
+        ``checked``: the record must belong to its results folder (:func:`foreign`), as for
+        :meth:`load`.
 
         Raises
         ------
@@ -284,16 +302,102 @@ class Record:
         path = Path(path)
         try:
             with open(path, "rb", buffering=0) as fh, zipfile.ZipFile(fh) as zf:
+                check_sizes(fh, zf)
                 meta = json.loads(text_of(read_npy(fh, zf, "_meta.npy")))
+        except LayoutError as exc:
+            raise RecordError(f"{path}: not a usable run record: {exc}") from None
         except Exception as exc:  # missing, cut short, no _meta, not JSON
             raise RecordError(f"{path}: no readable metadata ({type(exc).__name__})") from None
         if not isinstance(meta, dict):
             raise RecordError(f"{path}: its metadata is not a mapping")
+        if checked:
+            _check_belongs(path, meta)
         return meta
 
 
 class RecordError(ValueError):
     """A record file that cannot be read, or a record target that must not be written."""
+
+
+def foreign(path: str | os.PathLike, meta: dict) -> str | None:
+    """Why the record at ``path``, of metadata ``meta``, is not its results folder's run, or
+    None (it is, or it is not in a results folder: ``simulate --out``).
+
+    A record ``<folder>/runs/<id>.npz`` of a results folder (one that holds ``manifest.json``
+    or ``config.resolved.yaml``) must be the run ``<id>`` of that folder's study: its
+    ``run_id`` is ``<id>`` (what the runner checks before it resumes a run), its scenario's
+    hash is ``<id>`` (:func:`study.schemas.study.run_id`: the record is the run the summary's
+    row names, not another run renamed), and its ``study`` is the folder's (the manifest's
+    ``study``, else the resolved study's ``name``). The one check of what ``report`` and
+    ``plot`` draw (:meth:`Record.load` with ``checked``).
+    """
+    path = Path(path)
+    folder = path.parent.parent
+    if path.parent.name != "runs" or not (
+        (folder / "manifest.json").exists() or (folder / "config.resolved.yaml").exists()
+    ):
+        return None
+    rid = path.stem
+    got = meta.get("run_id")
+    if got != rid:
+        return f"it is the record of run {got!r}, not of run {rid!r} (renamed or copied?)"
+    scenario = meta.get("scenario")
+    if isinstance(scenario, dict):
+        try:
+            made = scenario_id(scenario)
+        except (TypeError, ValueError, RecursionError):  # no run's scenario
+            made = None
+        if made != rid:
+            return f"its scenario is run {made!r}'s, not run {rid!r}'s (edited or copied?)"
+    study = _folder_study(folder)
+    if study is not None and meta.get("study") != study:
+        return (
+            f"it belongs to study {meta.get('study')!r}, not to this folder's study {study!r} "
+            "(copied from another results folder?)"
+        )
+    return None
+
+
+def scenario_id(scenario: dict) -> str:
+    """The run id of a resolved scenario: 12 hex digits of the SHA-256 of its canonical JSON
+    (what :func:`study.schemas.study.run_id` gives a run; a test keeps the two the same)."""
+    text = json.dumps(
+        scenario, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False
+    )
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def _check_belongs(path: Path, meta: dict) -> None:
+    why = foreign(path, meta)
+    if why is not None:
+        raise RecordError(f"{path}: not a run of its results folder: {why}")
+
+
+def _folder_study(folder: Path) -> str | None:
+    """The study name of a results folder: its manifest's, else its resolved study's."""
+    from .resultsio import ResultsError, read_manifest, read_resolved_config
+
+    for name, read, key in (
+        ("manifest.json", read_manifest, "study"),
+        ("config.resolved.yaml", read_resolved_config, "name"),
+    ):
+        p = folder / name
+        try:
+            st = p.stat()
+        except OSError:
+            continue
+        try:
+            value = _cached_doc(str(p), st.st_mtime_ns, st.st_size, read).get(key)
+        except ResultsError:
+            continue
+        if isinstance(value, str):
+            return value
+    return None
+
+
+@functools.lru_cache(maxsize=8)
+def _cached_doc(path: str, mtime_ns: int, size: int, read) -> dict:  # noqa: ARG001
+    return read(path)
 
 
 def json_default(obj):

@@ -120,6 +120,8 @@ __all__ = [
     "read_record4",
     "zip_pieces",
     "read_npy",
+    "check_sizes",
+    "check_heads",
     "text_of",
     "npy_header",
     "rows_equal",
@@ -144,6 +146,12 @@ MAX_LABEL = 1024
 #: Records whose members add up to this many bytes or more are written by :mod:`zipfile`
 #: (ZIP64): the zip :func:`zip_pieces` lays out has 32-bit sizes and offsets.
 ZIP64_ABOVE = 1 << 31
+#: The most bytes a record's members may declare in all, as a multiple of the file's size
+#: (plus :data:`EXPANSION_SLACK`): a deflated record of this package holds about 1.5 times its
+#: size (its constant arrays are one row already), a stored one its size; a file that declares
+#: more is refused before anything is read (a 4 MB deflated member may inflate to 4 GB).
+MAX_EXPANSION = 64
+EXPANSION_SLACK = 1 << 20
 
 
 class LayoutError(ValueError):
@@ -942,8 +950,9 @@ def read_npy(fh: BinaryIO, zf: zipfile.ZipFile, name: str) -> np.ndarray:
     except KeyError:
         raise KeyError(name) from None  # the member's name alone (zipfile's says more)
     if info.compress_type == zipfile.ZIP_STORED and not info.flag_bits & 1:
-        raw = _read_stored(fh, info)
+        raw = _read_stored(fh, info)  # at most the file's size (checked before it is read)
     else:  # deflated (compress=True, or another writer): zipfile inflates and checks the CRC
+        _check_head(info, _peek(fh, zf, info))  # its header fits its size, before inflating
         raw = np.frombuffer(bytearray(zf.read(info)), np.uint8)
     head = raw[: min(len(raw), _HEAD_MAX)].tobytes()
     dtype, shape, fortran, start = _npy_head(head[: _head_length(head)])
@@ -983,6 +992,83 @@ def _read_stored(fh: BinaryIO, info: zipfile.ZipInfo) -> np.ndarray:
     if zlib.crc32(raw) != info.CRC:
         raise zipfile.BadZipFile(f"{info.filename}: bad CRC-32 (the file is damaged)")
     return raw
+
+
+def check_sizes(fh: BinaryIO, zf: zipfile.ZipFile) -> None:
+    """Refuse a zip whose directory declares more than its file holds, before any member is
+    read: a member that ends past the file's end, a stored member whose size is not its
+    stored size, or members declaring in all more than :data:`MAX_EXPANSION` times the
+    file's size (a deflate bomb: 4 GB resident for a 4 MB file). The arrays' own sizes (a
+    ``.npy`` header's shape times its dtype) are checked against their member's size by
+    :func:`read_npy` before it inflates one, and by :func:`check_heads` before ``np.load``.
+
+    Raises
+    ------
+    LayoutError
+        Naming the member and the sizes.
+    """
+    size = os.fstat(fh.fileno()).st_size
+    total = 0
+    for info in zf.infolist():
+        end = info.header_offset + _LOCAL.size + info.compress_size
+        if info.header_offset < 0 or info.compress_size < 0 or end > size:
+            raise LayoutError(
+                f"its member {info.filename} declares {info.compress_size} bytes at offset "
+                f"{info.header_offset}, past the end of the file ({size} bytes)"
+            )
+        stored = info.compress_type == zipfile.ZIP_STORED
+        if stored and info.file_size != info.compress_size:
+            raise LayoutError(
+                f"its member {info.filename} is stored in {info.compress_size} bytes but "
+                f"declares {info.file_size}"
+            )
+        total += info.file_size
+    if total > MAX_EXPANSION * size + EXPANSION_SLACK:
+        raise LayoutError(
+            f"its members declare {total} bytes in a file of {size} bytes (more than "
+            f"{MAX_EXPANSION} times its size); refused before reading"
+        )
+
+
+def check_heads(fh: BinaryIO, zf: zipfile.ZipFile) -> None:
+    """Check every ``.npy`` member's header (shape times dtype) against its member's size,
+    reading the headers only: what ``np.load`` (formats 1 to 3) allocates is then what the
+    file declares, bounded by :func:`check_sizes`.
+
+    Raises
+    ------
+    ValueError
+        A header that is not ``.npy``, or declares another size than its member's.
+    """
+    for info in zf.infolist():
+        if info.filename.endswith(".npy"):
+            _check_head(info, _peek(fh, zf, info))
+
+
+def _peek(fh: BinaryIO, zf: zipfile.ZipFile, info: zipfile.ZipInfo) -> bytes:
+    """The first bytes of a member (its ``.npy`` header), without reading the rest."""
+    n = min(info.file_size, _HEAD_MAX)
+    if info.compress_type == zipfile.ZIP_STORED and not info.flag_bits & 1:
+        fh.seek(info.header_offset)
+        local = fh.read(_LOCAL.size)
+        if len(local) != _LOCAL.size or local[:4] != b"PK\x03\x04":
+            raise zipfile.BadZipFile(f"{info.filename}: no local header where the directory says")
+        name_len, extra_len = struct.unpack_from("<2H", local, 26)
+        fh.seek(name_len + extra_len, os.SEEK_CUR)
+        return fh.read(n)
+    with zf.open(info) as member:
+        return member.read(n)
+
+
+def _check_head(info: zipfile.ZipInfo, head: bytes) -> None:
+    """The ``.npy`` header at the start of ``head`` declares ``info``'s size, no more."""
+    dtype, shape, _, start = _npy_head(head[: _head_length(head)])
+    declared = start + math.prod(shape) * dtype.itemsize
+    if declared != info.file_size:
+        raise ValueError(
+            f"{info.filename}: its header declares {shape} of {dtype} ({declared} bytes) in a "
+            f"member of {info.file_size} bytes"
+        )
 
 
 def _head_length(head: bytes) -> int:
