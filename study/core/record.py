@@ -323,8 +323,9 @@ def foreign(path: str | os.PathLike, meta: dict) -> str | None:
     """Why the record at ``path``, of metadata ``meta``, is not its results folder's run, or
     None (it is, or it is not in a results folder: ``simulate --out``).
 
-    A record ``<folder>/runs/<id>.npz`` of a results folder (one that holds ``manifest.json``
-    or ``config.resolved.yaml``) must be the run ``<id>`` of that folder's study: its
+    A record the runner wrote (its metadata has a ``run_id``) as ``<folder>/runs/<id>.npz`` of
+    a results folder (one that holds ``manifest.json`` or ``config.resolved.yaml``) must be
+    the run ``<id>`` of that folder's study: its
     ``run_id`` is ``<id>`` (what the runner checks before it resumes a run), its scenario's
     hash is ``<id>`` (:func:`study.schemas.study.run_id`: the record is the run the summary's
     row names, not another run renamed), and its ``study`` is the folder's (the manifest's
@@ -338,6 +339,8 @@ def foreign(path: str | os.PathLike, meta: dict) -> str | None:
     ):
         return None
     rid = path.stem
+    if "run_id" not in meta:
+        return None  # made by hand or by simulate(): it claims no run, its file name says it
     got = meta.get("run_id")
     if got != rid:
         return f"it is the record of run {got!r}, not of run {rid!r} (renamed or copied?)"
