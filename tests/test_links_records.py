@@ -188,6 +188,7 @@ def test_a_linked_results_folder_or_parent_is_still_allowed(folder, tmp_path):
     for path in (tmp_path / "via" / "o", tmp_path / "o"):
         proc = cli("report", path, cwd=tmp_path)
         assert proc.returncode == 0, proc.stderr
+        assert "warning" not in proc.stderr  # every record is its folder's run
     assert (real / "o" / "report" / "report.pdf").is_file()
     rec = next((real / "o" / "runs").glob("*.npz"))
     proc = cli(
@@ -406,3 +407,13 @@ def test_an_old_format_record_with_a_huge_header_is_refused_before_np_load(folde
         with pytest.raises(RecordError, match="declares") as info:
             Record.load(old)
     assert "\n" not in str(info.value)
+
+
+def test_a_deflated_record_of_this_package_is_within_the_declared_sizes(folder):
+    out, _ = folder
+    path = out / "runs" / f"{ids(out)[0]}.npz"
+    rec = Record.load(path, checked=True)
+    rec.save(path, compress=True)  # every member deflated: read through the same checks
+    again = Record.load(path, checked=True)
+    for k, v in rec.arrays.items():
+        assert again.arrays[k].tobytes() == v.tobytes(), k
