@@ -114,3 +114,93 @@ def worker_pid(task: dict) -> dict:
     for f in Path(f"/proc/{parent}/task").glob("*/children"):
         siblings += len(f.read_text().split())
     return {"id": task["id"], "pid": os.getpid(), "ppid": parent, "siblings": siblings}
+
+
+# ---------------------------------------------------------------------------- processes
+#: Env var naming a folder where a spawning controller notes its child (``<pid>.pid``).
+SPAWN_DIR = "CDR_FAULT_SPAWN_DIR"
+
+
+def in_pool_worker() -> bool:
+    """True in a runner's worker process (not in the process that loads the study)."""
+    import multiprocessing
+
+    return multiprocessing.parent_process() is not None
+
+
+def spawn_sleeper() -> None:
+    """Start ``sleep 1000`` (as a controller's helper program would) and note its pid."""
+    import subprocess
+
+    child = subprocess.Popen(["sleep", "1000"])
+    folder = os.environ.get(SPAWN_DIR)
+    if folder:
+        text = f"{child.pid} {os.getpgid(child.pid)} {os.getpid()}\n"
+        Path(folder, f"{child.pid}.pid").write_text(text)
+
+
+class SpawnHang(Hover):
+    """In a worker: starts ``sleep 1000`` in ``reset``, then never returns from its step."""
+
+    def reset(self, ctx):
+        super().reset(ctx)
+        if in_pool_worker():
+            spawn_sleeper()
+
+    def step(self, obs):
+        if in_pool_worker():
+            while True:
+                time.sleep(0.05)
+        return self._w
+
+
+class SpawnDie(Hover):
+    """In a worker: starts ``sleep 1000``, then the worker dies (``os._exit``, as a crash)."""
+
+    def reset(self, ctx):
+        super().reset(ctx)
+        if in_pool_worker():
+            spawn_sleeper()
+            time.sleep(0.1)
+            os.kill(os.getpid(), 9)
+
+
+class FileSizeDeath(Hover):
+    """In a worker: lowers its own RLIMIT_FSIZE and writes past it with SIGXFSZ's default
+    action (Python ignores SIGXFSZ; a native library or a child may not): the worker dies."""
+
+    def reset(self, ctx):
+        super().reset(ctx)
+        if in_pool_worker():
+            import resource
+            import signal
+            import tempfile
+
+            signal.signal(signal.SIGXFSZ, signal.SIG_DFL)
+            hard = resource.getrlimit(resource.RLIMIT_FSIZE)[1]
+            resource.setrlimit(resource.RLIMIT_FSIZE, (1024, hard))
+            with tempfile.TemporaryFile() as fh:
+                fh.write(b"x" * 8192)
+                fh.flush()
+
+
+class FileSizeLimit(Hover):
+    """In a worker: lowers its own RLIMIT_FSIZE to 4 KiB (Python's SIGXFSZ stays ignored),
+    so that the worker cannot write the run's record (EFBIG) and hands it back."""
+
+    def reset(self, ctx):
+        super().reset(ctx)
+        if in_pool_worker():
+            import resource
+
+            hard = resource.getrlimit(resource.RLIMIT_FSIZE)[1]
+            resource.setrlimit(resource.RLIMIT_FSIZE, (4096, hard))
+
+
+class SpawnHover(Hover):
+    """In a worker: starts ``sleep 1000`` in ``reset`` and never stops it; hovers (``ok``)."""
+
+    def reset(self, ctx):
+        super().reset(ctx)
+        if in_pool_worker():
+            spawn_sleeper()

@@ -9,6 +9,7 @@ bounded.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import json
 import multiprocessing
@@ -98,6 +99,11 @@ def wait_until(cond, timeout: float, step: float = 0.05) -> bool:
             return True
         time.sleep(step)
     return cond()
+
+
+def kill_group(pgid: int) -> None:
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(pgid, signal.SIGKILL)
 
 
 needs_proc = pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs /proc")
@@ -201,7 +207,7 @@ def test_interrupt_saves_what_finished_and_stops_every_worker(sig, group, tmp_pa
         _, err = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
+            kill_group(proc.pid)
     assert proc.returncode == 130, err
     assert "interrupted" in err and "Traceback" not in err
     # the interrupt line counts what is saved and what a rerun will do
@@ -224,7 +230,7 @@ def test_interrupt_before_any_run_finished_leaves_a_resumable_folder(tmp_path):
         proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
+            kill_group(proc.pid)
     assert proc.returncode == 130
     assert len(Results.load(out)) == 0 and read_manifest(out / "manifest.json")["interrupted"]
     with bounded(120):  # the same study resumes in it (and the stuck run times out)
@@ -243,7 +249,7 @@ def test_kill_9_of_the_runner_leaves_no_worker(tmp_path):
         proc.wait(timeout=10)
         assert wait_until(lambda: not any(alive(p) for p in workers), 10), "workers live on"
     finally:
-        os.killpg(proc.pid, signal.SIGKILL)
+        kill_group(proc.pid)  # the runner's session (its workers have their own)
     # and the next runner takes the folder over at once (the kernel released the lock) and
     # resumes it: the three finished runs are kept, the stuck one is tried again
     with bounded(120):

@@ -207,15 +207,25 @@ _BOARD = None
 
 
 def _worker_init(runner_pid: int, board=None) -> None:
-    """Initializer of each local worker: it dies with its runner and ignores Ctrl-C.
+    """Initializer of each local worker: it dies with its runner, ignores Ctrl-C, and what it
+    starts dies with it.
 
     Ctrl-C goes to the whole foreground process group; only the runner acts on it (it saves
     what finished, then stops the workers). The kernel kills the worker when the runner dies
     (``PR_SET_PDEATHSIG`` on Linux); a watcher thread does the same elsewhere, or if the
     runner was gone before the worker got here.
+
+    Each worker is its own session and process group (``os.setsid``: its group id is its
+    pid), so that whatever a controller starts in it (a ``subprocess.Popen``) is in the
+    worker's group: the runner ends the group of a worker it kills or that dies
+    (:func:`_kill_pool`), and the worker's keeper (:func:`_start_group_keeper`) ends it when
+    the worker dies however it dies, the runner's kill -9 included.
     """
     global _BOARD
     _BOARD = board
+    if hasattr(os, "setsid"):
+        with contextlib.suppress(OSError):
+            os.setsid()  # a new session: no controlling terminal, so no SIGTTOU either
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     interrupts.in_worker()
@@ -233,14 +243,57 @@ def _worker_init(runner_pid: int, board=None) -> None:
             libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
     if os.getppid() != runner_pid:
         os._exit(1)  # the runner died before the death signal was armed
+    _start_group_keeper()
 
     def watch() -> None:
         while True:
             time.sleep(0.5)
             if os.getppid() != runner_pid:
+                _end_own_group()
                 os._exit(1)
 
     threading.Thread(target=watch, name="cdr-study-runner-watch", daemon=True).start()
+
+
+def _end_own_group() -> None:
+    """SIGKILL this process's group, when it leads one (a worker: its controller's children)."""
+    with contextlib.suppress(OSError, AttributeError):
+        if os.getpgid(0) == os.getpid():
+            os.killpg(os.getpid(), signal.SIGKILL)
+
+
+def _start_group_keeper() -> None:
+    """Fork this worker's keeper: a small process of the worker's group that waits for the
+    worker to die (``PR_SET_PDEATHSIG``: SIGTERM) and then SIGKILLs the whole group, itself
+    included, so that a controller's child process never outlives its worker.
+
+    The worker itself cannot do it when it dies by SIGKILL (the runner's timeout, the
+    kernel's death signal after the runner's kill -9, the OOM killer) or by a signal such as
+    SIGXFSZ. The keeper holds no file of the worker's (all but 0-2 closed) and blocks every
+    other signal; it costs a forked page table and a sleeping process per worker. Linux only
+    (elsewhere the runner's :func:`_kill_pool` ends the groups it knows).
+    """
+    if not sys.platform.startswith("linux") or os.getpgid(0) != os.getpid():
+        return
+    worker = os.getpid()
+    try:
+        pid = os.fork()
+    except OSError:
+        return
+    if pid:
+        return
+    try:  # the keeper: syscalls only, never back into the worker's code
+        signal.pthread_sigmask(signal.SIG_BLOCK, signal.valid_signals())
+        os.closerange(3, 1 << 16)
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+        if os.getppid() == worker:  # else the worker died before the signal was armed
+            signal.sigwait({signal.SIGTERM})
+    finally:
+        with contextlib.suppress(BaseException):
+            os.killpg(worker, signal.SIGKILL)
+        os._exit(0)
 
 
 def _warm_kernels(announce: bool = True, forked: bool = True) -> float:
@@ -334,19 +387,39 @@ def _salvage(task, since: float) -> Result | None:
     return Result(task.id, None, rec.status, rec.message, math.nan, metrics)
 
 
+#: Seconds :func:`_kill_pool` waits for a killed pool's manager thread to end.
+POOL_STOP_WAIT = 5.0
+
+
 def _kill_pool(pool: ProcessPoolExecutor) -> None:
-    """Stop a pool now: kill its workers (a run may never return), then shut it down."""
-    kill = getattr(pool, "kill_workers", None)  # Python >= 3.14
-    if kill is not None:
+    """Stop a pool now: kill its workers' process groups (a run may never return, a
+    controller may have started processes), then shut it down, waiting a bounded time.
+
+    ``shutdown(wait=True)`` after a kill can hang for ever: a worker killed while it sent a
+    large result (a record handed back) leaves half a message in the result pipe, and the
+    pool's manager thread waits in ``recv`` for the rest, since this process holds the pipe's
+    write end open too. Closing that end once the workers are dead gives it end-of-file.
+    """
+    procs = list(getattr(pool, "_processes", {}).values())
+    for proc in procs:
+        pid = getattr(proc, "pid", None)
+        if pid:  # the worker leads its group (_worker_init): its children die with it
+            with contextlib.suppress(OSError):
+                os.killpg(pid, signal.SIGKILL)
         with contextlib.suppress(Exception):
-            kill()
-    else:
-        # Before 3.14 the executor has no public way to stop a busy worker.
-        for proc in list(getattr(pool, "_processes", {}).values()):
-            with contextlib.suppress(Exception):
-                proc.kill()
+            proc.kill()  # a worker that had not made its group yet
+    for proc in procs:
+        with contextlib.suppress(Exception):
+            proc.join(POOL_STOP_WAIT)
+    writer = getattr(getattr(pool, "_result_queue", None), "_writer", None)
+    if writer is not None:
+        with contextlib.suppress(Exception):
+            writer.close()  # the manager thread's recv of a half message ends (EOFError)
     with contextlib.suppress(Exception):
-        pool.shutdown(wait=True, cancel_futures=True)
+        pool.shutdown(wait=False, cancel_futures=True)
+    manager = getattr(pool, "_executor_manager_thread", None)
+    if manager is not None:
+        manager.join(POOL_STOP_WAIT)
 
 
 # ---------------------------------------------------------------------------- executors
@@ -709,7 +782,9 @@ def _git_commit() -> dict[str, Any]:
 
 #: Statuses of a stored run that a rerun of the study runs again: faults of the code or the
 #: machine, not outcomes of the physics (``diverged``, ``hit_floor``, ... are results and stay).
-RETRIED_STATUSES = frozenset({"controller_error", "error", "timeout"})
+#: ``crashed`` (the worker died) has no record, so it is run again anyway; it is listed so
+#: that it counts as a fault (the command line's exit code 1).
+RETRIED_STATUSES = frozenset({"controller_error", "error", "timeout", "crashed"})
 
 
 def _load_existing(path: Path, rid: str) -> Record | None:
@@ -974,11 +1049,14 @@ def run_study(
                     bar.set_postfix_str(f"failed {failed}", refresh=False)
             interrupted = False
         finally:
+            # Stop the workers now (on an interrupt: mid-run), with SIGINT/SIGTERM NOT held
+            # back: waiting on workers is never done with the signals blocked (a wait that
+            # hung there would need kill -9). A second Ctrl-C during it only cuts the wait.
+            with contextlib.suppress(Exception, KeyboardInterrupt):
+                results.close()
             with _signals_deferred():  # a second Ctrl-C must not cut the summary short
                 if bar is not None:
                     bar.close()
-                with contextlib.suppress(Exception):
-                    results.close()  # stops the workers now (on an interrupt: mid-run)
                 if interrupted:
                     # A worker writes its record before the runner hears of it: a run whose
                     # record is on disk is finished, and its row is kept too.
