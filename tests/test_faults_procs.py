@@ -44,7 +44,8 @@ def spawn_dir(tmp_path, monkeypatch):
     for pid, pgid in children(folder):  # never leave a sleeper behind, whatever happened
         with contextlib.suppress(OSError):
             os.kill(pid, signal.SIGKILL)
-        kill_group(pgid)
+        if pgid != os.getpgid(0):  # never the test's own group
+            kill_group(pgid)
 
 
 def children(folder: Path) -> list[tuple[int, int]]:
@@ -203,9 +204,15 @@ def run_under_ulimit_f(tmp_path: Path, seconds: float = 60) -> tuple[int, str, f
     try:
         _, err = proc.communicate(timeout=seconds)
     except subprocess.TimeoutExpired:
-        kill_group(proc.pid)
-        proc.communicate(timeout=10)
-        pytest.fail(f"the runner hung under ulimit -f (killed after {seconds} s)")
+        proc.terminate()  # does it still answer SIGTERM?
+        try:
+            proc.communicate(timeout=5)
+            how = "it stopped on SIGTERM"
+        except subprocess.TimeoutExpired:
+            how = "SIGTERM did nothing for 5 s, killed with SIGKILL"
+            kill_group(proc.pid)
+            proc.communicate(timeout=10)
+        pytest.fail(f"the runner hung under ulimit -f for {seconds} s ({how})")
     finally:
         if proc.poll() is None:
             kill_group(proc.pid)
