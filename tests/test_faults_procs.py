@@ -197,6 +197,16 @@ def _ulimit_f_study() -> dict:
 FSIZE = 32 << 10
 
 
+@pytest.fixture(scope="module")
+def warm_cache():
+    """The loop's kernels in numba's disk cache before a runner works under the limit (a
+    cache file is larger than the limit: a cold runner would compile, ~1 min, every time)."""
+    from study.loop import warmup
+
+    warmup.warm_kernels(announce=False)
+    assert not warmup.uncached_kernels()
+
+
 def run_under_ulimit_f(tmp_path: Path, seconds: float = 60) -> tuple[int, str, float]:
     """One `ulimit -f` run of the CLI with two workers: (exit code, stderr, seconds)."""
     t0 = time.monotonic()
@@ -225,7 +235,7 @@ def _check_ulimit_f(rc: int, err: str) -> None:
     assert "Traceback" not in err and err.count("\n") == 1, err
 
 
-def test_the_cli_under_ulimit_f_names_the_file_and_exits_2(tmp_path):
+def test_the_cli_under_ulimit_f_names_the_file_and_exits_2(tmp_path, warm_cache):
     rc, err, _ = run_under_ulimit_f(tmp_path)
     _check_ulimit_f(rc, err)
 
@@ -238,10 +248,10 @@ def _repeat_ulimit_f(tmp_path: Path, times: int) -> None:
         _check_ulimit_f(rc, err)
 
 
-def test_ulimit_f_five_times_never_hangs(tmp_path):
+def test_ulimit_f_five_times_never_hangs(tmp_path, warm_cache):
     _repeat_ulimit_f(tmp_path, 5)
 
 
 @pytest.mark.stress
-def test_ulimit_f_fifty_times_never_hangs(tmp_path):
+def test_ulimit_f_fifty_times_never_hangs(tmp_path, warm_cache):
     _repeat_ulimit_f(tmp_path, 50)

@@ -42,7 +42,12 @@ loopback). Local workers write their runs' records; Dask workers return them and
 writes them, so a Dask cluster needs no shared file system.
 
 Stopping: local workers ignore Ctrl-C and die with their runner (``PR_SET_PDEATHSIG`` on Linux,
-and a thread watching the parent), so kill -9 of the runner leaves no worker behind. With the
+and a thread watching the parent), so kill -9 of the runner leaves no worker behind. Each
+worker is its own session and process group, and a keeper process in it kills the group when
+the worker dies (:func:`_start_group_keeper`): a controller's child processes end with their
+worker. The runner kills the groups of the workers it stops, never waits on them without a
+bound and never with SIGINT/SIGTERM blocked (:func:`_kill_pool`; docs/reliability.md,
+"Processes"). With the
 handlers of :mod:`study.core.interrupts` (the command line installs them) Ctrl-C and SIGTERM raise
 ``KeyboardInterrupt`` in the runner: the workers are killed, the summary holds what finished
 and the manifest says ``"interrupted": true``. A ``SystemExit`` or ``KeyboardInterrupt`` a
