@@ -347,12 +347,17 @@ def _run_chunk(fn: Callable, tasks: list, slot: int) -> list:
     The board (two shared numbers per chunk in flight: the index of the run going on and when
     it started, ``time.monotonic``, which is system-wide) tells the runner which run of a
     chunk is late or killed its worker, and that the runs before it finished.
+
+    The board has no lock: a worker killed while it held one (the run timeout's SIGKILL)
+    would leave it held, and the runner would wait for it for ever. The time is written
+    before the index, so a reader that catches the two between writes sees the earlier run
+    with the later time: never a run late too soon (see ``where`` in :func:`_run_local`).
     """
     out = []
     for i, task in enumerate(tasks):
         if _BOARD is not None:
-            with _BOARD.get_lock():
-                _BOARD[2 * slot], _BOARD[2 * slot + 1] = i, time.monotonic()
+            _BOARD[2 * slot + 1] = time.monotonic()
+            _BOARD[2 * slot] = i
         out.append(fn(task))
     return out
 
@@ -456,7 +461,8 @@ def _run_local(
     """
     pending = deque(tasks)
     jobs = max(1, min(jobs, len(tasks)))  # never more workers than tasks
-    board = multiprocessing.Array("d", [-1.0] * (2 * jobs)) if tasks else None
+    # no lock (see _run_chunk): aligned doubles, each read and written whole
+    board = multiprocessing.Array("d", [-1.0] * (2 * jobs), lock=False) if tasks else None
     pool = _new_pool(jobs, board) if tasks else None
     free = list(range(jobs))
     # future -> (chunk, its board slot, monotonic and wall time it was submitted)
@@ -465,15 +471,16 @@ def _run_local(
     def where(fut) -> tuple[int, float, bool]:
         """(index of the run going on in the chunk, since when (monotonic), started?)."""
         chunk, slot, t_sub, _ = inflight[fut]
-        with board.get_lock():
+        for _ in range(8):  # the index again after the time: the two of one run
             i, t0 = int(board[2 * slot]), board[2 * slot + 1]
+            if int(board[2 * slot]) == i:
+                break
         return (i, t0, True) if i >= 0 else (0, t_sub, False)
 
     def finished_in_flight(skip=()) -> int:
         """Runs finished in the chunks in flight (less ``skip``): the index of the run each
         is on (-1 before its first)."""
-        with board.get_lock():
-            return sum(max(0, int(board[2 * inflight[f][1]])) for f in inflight if f not in skip)
+        return sum(max(0, int(board[2 * inflight[f][1]])) for f in inflight if f not in skip)
 
     def lost(fut, finished: int) -> tuple[list[Result], list]:
         """A chunk that will not return: results read back for its first ``finished`` runs,
@@ -490,8 +497,7 @@ def _run_local(
             while pending and len(inflight) < jobs:
                 chunk = _take_chunk(pending, jobs)
                 slot = free.pop()
-                with board.get_lock():
-                    board[2 * slot], board[2 * slot + 1] = -1.0, -1.0
+                board[2 * slot], board[2 * slot + 1] = -1.0, -1.0  # no worker has the slot
                 fut = pool.submit(_run_chunk, fn, chunk, slot)
                 # (wall time less a kernel tick: file times lag the clock by up to one)
                 inflight[fut] = (chunk, slot, time.monotonic(), time.time() - 0.02)
