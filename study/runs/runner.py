@@ -410,7 +410,7 @@ def _kill_pool(pool: ProcessPoolExecutor) -> None:
     pool's manager thread waits in ``recv`` for the rest, since this process holds the pipe's
     write end open too. Closing that end once the workers are dead gives it end-of-file.
     """
-    procs = list(getattr(pool, "_processes", {}).values())
+    procs = list((getattr(pool, "_processes", None) or {}).values())
     for proc in procs:
         pid = getattr(proc, "pid", None)
         if pid:  # the worker leads its group (_worker_init): its children die with it
@@ -779,7 +779,9 @@ def _git_commit() -> dict[str, Any]:
             ["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5
         )
         dirty = subprocess.run(
-            ["git", "-C", str(root), "status", "--porcelain"],
+            # --no-optional-locks: status never writes the index (a git killed while it
+            # wrote it, by SIGXFSZ under `ulimit -f`, left index.lock behind, blocking git)
+            ["git", "--no-optional-locks", "-C", str(root), "status", "--porcelain"],
             capture_output=True,
             text=True,
             timeout=5,
