@@ -235,9 +235,30 @@ def _check_ulimit_f(rc: int, err: str) -> None:
     assert "Traceback" not in err and err.count("\n") == 1, err
 
 
+def _git_index_lock() -> Path | None:
+    root = Path(__file__).resolve().parent.parent
+    try:
+        git = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "--git-dir"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if git.returncode != 0:
+        return None
+    return (root / git.stdout.strip()).resolve() / "index.lock"
+
+
 def test_the_cli_under_ulimit_f_names_the_file_and_exits_2(tmp_path, warm_cache):
+    lock = _git_index_lock()
+    assert lock is None or not lock.exists()
     rc, err, _ = run_under_ulimit_f(tmp_path)
     _check_ulimit_f(rc, err)
+    # the runner's `git status` (the manifest's commit) ran under the limit too: it must not
+    # have written the repository's index (a git killed by SIGXFSZ left index.lock behind)
+    assert lock is None or not lock.exists(), f"{lock} left behind"
 
 
 def _repeat_ulimit_f(tmp_path: Path, times: int) -> None:
