@@ -276,3 +276,33 @@ def test_ulimit_f_five_times_never_hangs(tmp_path, warm_cache):
 @pytest.mark.stress
 def test_ulimit_f_fifty_times_never_hangs(tmp_path, warm_cache):
     _repeat_ulimit_f(tmp_path, 50)
+
+
+# ---------------------------------------------------------------------------- signals
+def test_workers_are_stopped_with_sigint_and_sigterm_deliverable(tmp_path, monkeypatch):
+    # The runner stops its workers (kills the pool) when a record cannot be saved: that
+    # wait must not run with SIGINT/SIGTERM blocked (a hang there would need kill -9).
+    import errno
+
+    from study.core.record import Record
+    from study.runs import runner
+
+    masks = []
+    kill_pool = runner._kill_pool
+
+    def watched(pool):
+        masks.append(signal.pthread_sigmask(signal.SIG_BLOCK, []))
+        kill_pool(pool)
+
+    def disk_full(self, path, **options):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+
+    resolved = load_study(doc(*(ctrl(fc.Hover, x) for x in "abcd")))
+    monkeypatch.setattr(runner, "_kill_pool", watched)
+    monkeypatch.setattr(Record, "save", disk_full)  # the workers' saves too (forked after)
+    with bounded(120), pytest.raises(Exception, match="No space left"):
+        run_study(resolved, tmp_path / "o", jobs=2, progress=False)
+    assert masks, "the pool was stopped"
+    for mask in masks:
+        assert not mask & {signal.SIGINT, signal.SIGTERM}, mask
+    assert wait_until(lambda: not descendants(os.getpid()), 10), "no worker is left"
