@@ -42,7 +42,12 @@ loopback). Local workers write their runs' records; Dask workers return them and
 writes them, so a Dask cluster needs no shared file system.
 
 Stopping: local workers ignore Ctrl-C and die with their runner (``PR_SET_PDEATHSIG`` on Linux,
-and a thread watching the parent), so kill -9 of the runner leaves no worker behind. With the
+and a thread watching the parent), so kill -9 of the runner leaves no worker behind. Each
+worker is its own session and process group, and a keeper process in it kills the group when
+the worker dies (:func:`_start_group_keeper`): a controller's child processes end with their
+worker. The runner kills the groups of the workers it stops, never waits on them without a
+bound and never with SIGINT/SIGTERM blocked (:func:`_kill_pool`; docs/reliability.md,
+"Processes"). With the
 handlers of :mod:`study.core.interrupts` (the command line installs them) Ctrl-C and SIGTERM raise
 ``KeyboardInterrupt`` in the runner: the workers are killed, the summary holds what finished
 and the manifest says ``"interrupted": true``. A ``SystemExit`` or ``KeyboardInterrupt`` a
@@ -207,15 +212,25 @@ _BOARD = None
 
 
 def _worker_init(runner_pid: int, board=None) -> None:
-    """Initializer of each local worker: it dies with its runner and ignores Ctrl-C.
+    """Initializer of each local worker: it dies with its runner, ignores Ctrl-C, and what it
+    starts dies with it.
 
     Ctrl-C goes to the whole foreground process group; only the runner acts on it (it saves
     what finished, then stops the workers). The kernel kills the worker when the runner dies
     (``PR_SET_PDEATHSIG`` on Linux); a watcher thread does the same elsewhere, or if the
     runner was gone before the worker got here.
+
+    Each worker is its own session and process group (``os.setsid``: its group id is its
+    pid), so that whatever a controller starts in it (a ``subprocess.Popen``) is in the
+    worker's group: the runner ends the group of a worker it kills or that dies
+    (:func:`_kill_pool`), and the worker's keeper (:func:`_start_group_keeper`) ends it when
+    the worker dies however it dies, the runner's kill -9 included.
     """
     global _BOARD
     _BOARD = board
+    if hasattr(os, "setsid"):
+        with contextlib.suppress(OSError):
+            os.setsid()  # a new session: no controlling terminal, so no SIGTTOU either
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     interrupts.in_worker()
@@ -233,14 +248,57 @@ def _worker_init(runner_pid: int, board=None) -> None:
             libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
     if os.getppid() != runner_pid:
         os._exit(1)  # the runner died before the death signal was armed
+    _start_group_keeper()
 
     def watch() -> None:
         while True:
             time.sleep(0.5)
             if os.getppid() != runner_pid:
+                _end_own_group()
                 os._exit(1)
 
     threading.Thread(target=watch, name="cdr-study-runner-watch", daemon=True).start()
+
+
+def _end_own_group() -> None:
+    """SIGKILL this process's group, when it leads one (a worker: its controller's children)."""
+    with contextlib.suppress(OSError, AttributeError):
+        if os.getpgid(0) == os.getpid():
+            os.killpg(os.getpid(), signal.SIGKILL)
+
+
+def _start_group_keeper() -> None:
+    """Fork this worker's keeper: a small process of the worker's group that waits for the
+    worker to die (``PR_SET_PDEATHSIG``: SIGTERM) and then SIGKILLs the whole group, itself
+    included, so that a controller's child process never outlives its worker.
+
+    The worker itself cannot do it when it dies by SIGKILL (the runner's timeout, the
+    kernel's death signal after the runner's kill -9, the OOM killer) or by a signal such as
+    SIGXFSZ. The keeper holds no file of the worker's (all but 0-2 closed) and blocks every
+    other signal; it costs a forked page table and a sleeping process per worker. Linux only
+    (elsewhere the runner's :func:`_kill_pool` ends the groups it knows).
+    """
+    if not sys.platform.startswith("linux") or os.getpgid(0) != os.getpid():
+        return
+    worker = os.getpid()
+    try:
+        pid = os.fork()
+    except OSError:
+        return
+    if pid:
+        return
+    try:  # the keeper: syscalls only, never back into the worker's code
+        signal.pthread_sigmask(signal.SIG_BLOCK, signal.valid_signals())
+        os.closerange(3, 1 << 16)
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+        if os.getppid() == worker:  # else the worker died before the signal was armed
+            signal.sigwait({signal.SIGTERM})
+    finally:
+        with contextlib.suppress(BaseException):
+            os.killpg(worker, signal.SIGKILL)
+        os._exit(0)
 
 
 def _warm_kernels(announce: bool = True, forked: bool = True) -> float:
@@ -289,12 +347,17 @@ def _run_chunk(fn: Callable, tasks: list, slot: int) -> list:
     The board (two shared numbers per chunk in flight: the index of the run going on and when
     it started, ``time.monotonic``, which is system-wide) tells the runner which run of a
     chunk is late or killed its worker, and that the runs before it finished.
+
+    The board has no lock: a worker killed while it held one (the run timeout's SIGKILL)
+    would leave it held, and the runner would wait for it for ever. The time is written
+    before the index, so a reader that catches the two between writes sees the earlier run
+    with the later time: never a run late too soon (see ``where`` in :func:`_run_local`).
     """
     out = []
     for i, task in enumerate(tasks):
         if _BOARD is not None:
-            with _BOARD.get_lock():
-                _BOARD[2 * slot], _BOARD[2 * slot + 1] = i, time.monotonic()
+            _BOARD[2 * slot + 1] = time.monotonic()
+            _BOARD[2 * slot] = i
         out.append(fn(task))
     return out
 
@@ -334,19 +397,39 @@ def _salvage(task, since: float) -> Result | None:
     return Result(task.id, None, rec.status, rec.message, math.nan, metrics)
 
 
+#: Seconds :func:`_kill_pool` waits for a killed pool's manager thread to end.
+POOL_STOP_WAIT = 5.0
+
+
 def _kill_pool(pool: ProcessPoolExecutor) -> None:
-    """Stop a pool now: kill its workers (a run may never return), then shut it down."""
-    kill = getattr(pool, "kill_workers", None)  # Python >= 3.14
-    if kill is not None:
+    """Stop a pool now: kill its workers' process groups (a run may never return, a
+    controller may have started processes), then shut it down, waiting a bounded time.
+
+    ``shutdown(wait=True)`` after a kill can hang for ever: a worker killed while it sent a
+    large result (a record handed back) leaves half a message in the result pipe, and the
+    pool's manager thread waits in ``recv`` for the rest, since this process holds the pipe's
+    write end open too. Closing that end once the workers are dead gives it end-of-file.
+    """
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    for proc in procs:
+        pid = getattr(proc, "pid", None)
+        if pid:  # the worker leads its group (_worker_init): its children die with it
+            with contextlib.suppress(OSError):
+                os.killpg(pid, signal.SIGKILL)
         with contextlib.suppress(Exception):
-            kill()
-    else:
-        # Before 3.14 the executor has no public way to stop a busy worker.
-        for proc in list(getattr(pool, "_processes", {}).values()):
-            with contextlib.suppress(Exception):
-                proc.kill()
+            proc.kill()  # a worker that had not made its group yet
+    for proc in procs:
+        with contextlib.suppress(Exception):
+            proc.join(POOL_STOP_WAIT)
+    writer = getattr(getattr(pool, "_result_queue", None), "_writer", None)
+    if writer is not None:
+        with contextlib.suppress(Exception):
+            writer.close()  # the manager thread's recv of a half message ends (EOFError)
     with contextlib.suppress(Exception):
-        pool.shutdown(wait=True, cancel_futures=True)
+        pool.shutdown(wait=False, cancel_futures=True)
+    manager = getattr(pool, "_executor_manager_thread", None)
+    if manager is not None:
+        manager.join(POOL_STOP_WAIT)
 
 
 # ---------------------------------------------------------------------------- executors
@@ -378,7 +461,8 @@ def _run_local(
     """
     pending = deque(tasks)
     jobs = max(1, min(jobs, len(tasks)))  # never more workers than tasks
-    board = multiprocessing.Array("d", [-1.0] * (2 * jobs)) if tasks else None
+    # no lock (see _run_chunk): aligned doubles, each read and written whole
+    board = multiprocessing.Array("d", [-1.0] * (2 * jobs), lock=False) if tasks else None
     pool = _new_pool(jobs, board) if tasks else None
     free = list(range(jobs))
     # future -> (chunk, its board slot, monotonic and wall time it was submitted)
@@ -387,15 +471,16 @@ def _run_local(
     def where(fut) -> tuple[int, float, bool]:
         """(index of the run going on in the chunk, since when (monotonic), started?)."""
         chunk, slot, t_sub, _ = inflight[fut]
-        with board.get_lock():
+        for _ in range(8):  # the index again after the time: the two of one run
             i, t0 = int(board[2 * slot]), board[2 * slot + 1]
+            if int(board[2 * slot]) == i:
+                break
         return (i, t0, True) if i >= 0 else (0, t_sub, False)
 
     def finished_in_flight(skip=()) -> int:
         """Runs finished in the chunks in flight (less ``skip``): the index of the run each
         is on (-1 before its first)."""
-        with board.get_lock():
-            return sum(max(0, int(board[2 * inflight[f][1]])) for f in inflight if f not in skip)
+        return sum(max(0, int(board[2 * inflight[f][1]])) for f in inflight if f not in skip)
 
     def lost(fut, finished: int) -> tuple[list[Result], list]:
         """A chunk that will not return: results read back for its first ``finished`` runs,
@@ -412,8 +497,7 @@ def _run_local(
             while pending and len(inflight) < jobs:
                 chunk = _take_chunk(pending, jobs)
                 slot = free.pop()
-                with board.get_lock():
-                    board[2 * slot], board[2 * slot + 1] = -1.0, -1.0
+                board[2 * slot], board[2 * slot + 1] = -1.0, -1.0  # no worker has the slot
                 fut = pool.submit(_run_chunk, fn, chunk, slot)
                 # (wall time less a kernel tick: file times lag the clock by up to one)
                 inflight[fut] = (chunk, slot, time.monotonic(), time.time() - 0.02)
@@ -695,7 +779,9 @@ def _git_commit() -> dict[str, Any]:
             ["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5
         )
         dirty = subprocess.run(
-            ["git", "-C", str(root), "status", "--porcelain"],
+            # --no-optional-locks: status never writes the index (a git killed while it
+            # wrote it, by SIGXFSZ under `ulimit -f`, left index.lock behind, blocking git)
+            ["git", "--no-optional-locks", "-C", str(root), "status", "--porcelain"],
             capture_output=True,
             text=True,
             timeout=5,
@@ -709,7 +795,9 @@ def _git_commit() -> dict[str, Any]:
 
 #: Statuses of a stored run that a rerun of the study runs again: faults of the code or the
 #: machine, not outcomes of the physics (``diverged``, ``hit_floor``, ... are results and stay).
-RETRIED_STATUSES = frozenset({"controller_error", "error", "timeout"})
+#: ``crashed`` (the worker died) has no record, so it is run again anyway; it is listed so
+#: that it counts as a fault (the command line's exit code 1).
+RETRIED_STATUSES = frozenset({"controller_error", "error", "timeout", "crashed"})
 
 
 def _load_existing(path: Path, rid: str) -> Record | None:
@@ -974,11 +1062,14 @@ def run_study(
                     bar.set_postfix_str(f"failed {failed}", refresh=False)
             interrupted = False
         finally:
+            # Stop the workers now (on an interrupt: mid-run), with SIGINT/SIGTERM NOT held
+            # back: waiting on workers is never done with the signals blocked (a wait that
+            # hung there would need kill -9). A second Ctrl-C during it only cuts the wait.
+            with contextlib.suppress(Exception, KeyboardInterrupt):
+                results.close()
             with _signals_deferred():  # a second Ctrl-C must not cut the summary short
                 if bar is not None:
                     bar.close()
-                with contextlib.suppress(Exception):
-                    results.close()  # stops the workers now (on an interrupt: mid-run)
                 if interrupted:
                     # A worker writes its record before the runner hears of it: a run whose
                     # record is on disk is finished, and its row is kept too.
