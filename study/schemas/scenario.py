@@ -121,6 +121,28 @@ class RigSpec(Strict):
             raise ValueError(_unknown_preset(v))
         return v
 
+    @field_validator("dof_names")
+    @classmethod
+    def _distinct_names(cls, v):
+        # A DOF name ends metric columns (max_err_<name>): a repeated name would make two
+        # DOFs' metrics one column (one of them lost), and other characters than letters
+        # and digits would make a name the metric columns cannot be read back by.
+        if v is None:
+            return v
+        for name in v:
+            if not re.fullmatch(r"[A-Za-z][A-Za-z0-9]*", name):
+                raise ValueError(
+                    f"a DOF name is a letter then letters or digits (it ends metric columns, "
+                    f"max_err_<name>), got {name!r}"
+                )
+        dup = sorted({n for n in v if v.count(n) > 1})
+        if dup:
+            raise ValueError(
+                f"DOF names must be distinct (each names its metrics), repeated: "
+                f"{', '.join(map(repr, dup))}; give each DOF its own name"
+            )
+        return v
+
     @model_validator(mode="after")
     def _complete(self):
         if self.preset is None and (self.anchors is None or self.mass is None):
@@ -1019,7 +1041,12 @@ def controller_problems(scenario: Any, file: str, lines: dict) -> ConfigError | 
 
 def load_scenario(path: str | Path) -> tuple[Scenario, dict]:
     """Load and validate a scenario file; returns the scenario and its key -> line map."""
+    from ..core.text import text_problems
+
     data, lines = load_yaml(path)
+    found = [ConfigError(str(path), k, m, lines.get(k)) for k, m in text_problems(data)]
+    if found:  # every key and string printable, as a study's (study.core.text)
+        raise combine(found)
     return validate_scenario(data, str(path), lines), lines
 
 

@@ -178,6 +178,10 @@ class MarginSpec(Strict):
     )
 
 
+#: summary.csv's columns of text (study.runs.runner.BASE_COLUMNS but the seed, a number that
+#: is not a metric either: is_metric refuses it).
+_TEXT_COLUMNS = ("id", "label", "controller", "case", "rig", "status", "message")
+
 #: The relative part of a claim's default margin: 1 % of the larger of the two values.
 DEFAULT_REL_MARGIN = 0.01
 
@@ -267,6 +271,11 @@ class ClaimSpec(Strict):
 
         if is_metric(v):
             return v
+        if v in _TEXT_COLUMNS:
+            raise ValueError(
+                f"{v!r} is a text column of summary.csv (each run's {v}), not a metric: a "
+                "claim compares numbers (the metrics: study/core/metric_registry.py)"
+            )
         hint = did_you_mean(v, metric_names(v.rsplit("_", 1)[-1]))
         raise ValueError(
             f"not a summary.csv metric: {v!r}"
@@ -674,6 +683,58 @@ def _sweep_points(sweep: SweepSpec) -> list[tuple[str, dict[str, Any], dict[str,
     return out
 
 
+def _names(what: str, pattern: str, names: Sequence[str]) -> str:
+    """``no controller 'X'; did you mean 'Y'? (the controllers are ...)``."""
+    hint = did_you_mean(pattern, names)
+    kind = "matches" if any(ch in pattern for ch in "*?[") else "names"
+    listed = f" (the {what}s are {', '.join(names)})" if names else f" (the study has no {what}s)"
+    return f"{pattern!r} {kind} no {what}" + (f"; {hint}" if hint else "") + listed
+
+
+def _check_claims(study: Study, labels: Sequence[str], origins: Origins, file: str) -> None:
+    """Every name a claim gives is one of the study's, at load: its ``subject`` and each
+    ``against`` a controller label (or a glob matching one; ``against`` another than the
+    subject), each of its ``cases`` a case of ``sweep.cases``, a trend's ``over`` each case
+    once. (Its ``metric`` is checked by :class:`ClaimSpec`, a trend's ``over`` naming cases
+    by :class:`Study`.) Otherwise the claim would only say "no data" after the study ran."""
+    cases = [c.label for c in study.sweep.cases]
+    found: list[ConfigError] = []
+
+    def bad(path: KeyPath, message: str) -> None:
+        found.append(ConfigError(file, path, message))
+
+    def matching(pattern: str, names: Sequence[str]) -> list[str]:
+        return [n for n in names if fnmatch.fnmatchcase(n, pattern)]
+
+    for i, claim in enumerate(study.claims):
+        at = ("claims", i)
+        subjects = matching(claim.subject, labels)
+        if not subjects:
+            bad((*at, "subject"), _names("controller", claim.subject, labels))
+        for j, pattern in enumerate(claim.against):
+            hits = matching(pattern, labels)
+            if not hits:
+                bad((*at, "against", j), _names("controller", pattern, labels))
+            elif subjects and set(hits) <= set(subjects):
+                bad(
+                    (*at, "against", j),
+                    f"{pattern!r} is the claim's subject {claim.subject!r}: a controller "
+                    "compared with itself; name another controller",
+                )
+        for j, pattern in enumerate(claim.cases):
+            if not matching(pattern, cases):
+                bad((*at, "cases", j), _names("case", pattern, cases))
+        for j, case in enumerate(claim.over):
+            if case in claim.over[:j]:
+                bad(
+                    (*at, "over", j),
+                    f"case {case!r} is listed twice; a trend's 'over' gives each case once, "
+                    "in the order of the parameter",
+                )
+    if found:
+        raise _relocate(combine(found, source=file), origins, file)
+
+
 def _check_sweep(study: Study, n_controllers: int, origins: Origins, file: str) -> None:
     """Before anything is expanded: a key is swept once, and the sweep is not too large."""
     sw = study.sweep
@@ -808,6 +869,7 @@ def load_study(
         file = str(source)
         doc, origins = _load_document(Path(source))
     doc = apply_overrides(doc, overrides, origins)
+    _check_text(doc, origins, file)
     try:
         study = Study.model_validate(doc)
     except ValidationError as exc:
@@ -818,6 +880,16 @@ def load_study(
         raise _relocate(ConfigError(file, *found), origins, file)
     runs, keys, merged = _resolve_runs(study, origins, file)
     return ResolvedStudy(study, doc, runs, keys, file, merged)
+
+
+def _check_text(doc: dict, origins: Origins, file: str) -> None:
+    """Every key and string of the study document is printable text (no control character:
+    :func:`study.core.text.char_problem`), checked once, before anything else reads it."""
+    from ..core.text import text_problems
+
+    found = [ConfigError(file, path, msg) for path, msg in text_problems(doc)]
+    if found:
+        raise _relocate(combine(found, source=file), origins, file)
 
 
 #: Top-level keys of a study that the runs do not depend on: a problem in one of them is set
@@ -896,6 +968,7 @@ def _resolve_runs(
                 origins,
                 file,
             )
+    _check_claims(study, labels, origins, file)
     _check_sweep(study, len(specs), origins, file)
     try:
         points = _sweep_points(study.sweep)
