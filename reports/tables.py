@@ -14,6 +14,8 @@ import re
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 
+from study.core.text import csv_cell, markdown
+
 from .applies import NA, does_not_apply
 from .columns import (  # noqa: F401  (re-exported: read here by the report and the tests)
     METRIC_KINDS,
@@ -96,16 +98,16 @@ class Table:
     def to_markdown(self) -> str:
         """GitHub-flavoured Markdown, with the title as a heading and the notes below."""
         self.check()
-        esc = lambda s: s.replace("|", r"\|")  # noqa: E731
+        esc = markdown  # every cell literal text (user labels among them), on one line
         lines = [
-            f"### {self.title}",
+            f"### {esc(self.title)}",
             "",
             "| " + " | ".join(map(esc, self.headers)) + " |",
             "|" + "|".join("---" for _ in self.headers) + "|",
         ]
         lines += ["| " + " | ".join(esc(self.cell(v)) for v in r) + " |" for r in self.rows]
         if self.notes:
-            lines += [""] + [f"*{n}*" for n in self.notes]
+            lines += [""] + [f"*{esc(n)}*" for n in self.notes]
         return "\n".join(lines) + "\n"
 
     def to_csv(self) -> str:
@@ -115,14 +117,7 @@ class Table:
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(self.headers)
         for r in self.rows:
-            w.writerow(
-                [
-                    ""
-                    if v is None or (isinstance(v, float) and math.isnan(v))
-                    else (repr(v) if isinstance(v, float) else v)
-                    for v in r
-                ]
-            )
+            w.writerow([_csv(v) for v in r])
         return buf.getvalue()
 
     def to_latex(self, label: str | None = None) -> str:
@@ -168,6 +163,16 @@ _TEX = {
     "∞": r"$\infty$",
     "|": r"$|$",
 }
+
+
+def _csv(v):
+    """A cell of a table's CSV: full-precision numbers, empty for missing, text as
+    :func:`study.core.text.csv_cell` writes it (no cell a spreadsheet reads as a formula)."""
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return ""
+    if isinstance(v, float):
+        return repr(v)
+    return csv_cell(v) if isinstance(v, str) else v
 
 
 def _tex(s: str) -> str:

@@ -638,7 +638,10 @@ def _one_line(text: str) -> str:
 def _fail(args, message: str, code: int = EXIT_USAGE) -> int:
     if args.debug:
         traceback.print_exc()
-    print(f"error: {message}", file=sys.stderr)
+    from .core.text import terminal
+
+    # (a message may quote a file's or a controller's text: no raw escape reaches the terminal)
+    print(f"error: {terminal(message)}", file=sys.stderr)
     return code
 
 

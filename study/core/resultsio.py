@@ -25,6 +25,8 @@ from typing import Any
 
 import yaml
 
+from .text import csv_uncell
+
 __all__ = [
     "ResultsError",
     "read_manifest",
@@ -143,7 +145,9 @@ def read_summary_table(
                 f"{path}: line {i} of the summary has {len(row)} cells for "
                 f"{len(columns)} columns (truncated or edited by hand?)"
             )
-    return columns, rows
+    # Text cells that a spreadsheet would read as formulas were written with a leading "'"
+    # (study.core.text.csv_cell): read back as the text they were.
+    return columns, [[csv_uncell(c) for c in row] for row in rows]
 
 
 # ---------------------------------------------------------------------------- writing

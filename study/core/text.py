@@ -128,19 +128,19 @@ def csv_uncell(cell: str) -> str:
 
 # ---------------------------------------------------------------------------- Markdown
 #: Characters Markdown (or HTML inside it) reads as markup: escaped with a backslash, or
-#: as an HTML entity where a backslash is not enough (``<``, ``>``, ``&``).
+#: as an HTML entity where a backslash is not enough (``<``, ``>``, ``&``: HTML).
 _MD_ENTITIES = {"&": "&amp;", "<": "&lt;", ">": "&gt;"}
-_MD_SPECIAL = re.compile(r"([\\`*_{}\[\]()#+!|~])|([&<>])|(\s+)")
+_MD_SPECIAL = re.compile(r"([\\`*_\[\]|~])|([&<>])|(\s+)|^(#)")
 
 
 def markdown(text: str) -> str:
-    """User text as literal Markdown, on one line (safe in a table cell, a heading, a list):
-    markup characters backslash-escaped, ``& < >`` as entities, runs of whitespace one
-    space."""
+    """Text as literal Markdown on one line (safe in a table cell, a heading, a list item):
+    ``\\ ` * _ [ ] | ~`` and a leading ``#`` backslash-escaped, ``& < >`` as HTML entities
+    (so no tag, no link, no emphasis, no column break), runs of whitespace one space."""
 
     def one(m: re.Match) -> str:
-        if m.group(1):
-            return "\\" + m.group(1)
+        if m.group(1) or m.group(4):
+            return "\\" + m.group(0)
         if m.group(2):
             return _MD_ENTITIES[m.group(2)]
         return " "

@@ -92,6 +92,7 @@ from ..core.resultsio import (
     read_summary_table,
     refuse_symlinks,
 )
+from ..core.text import csv_cell
 from ..schemas.scenario import validate_scenario
 from ..schemas.study import ResolvedStudy, StudyRun, run_id
 from ._threads import single_threaded_blas
@@ -730,7 +731,9 @@ def _cell(v: Any) -> str:
         return str(v)
     if isinstance(v, float | np.floating):
         return repr(float(v))
-    if isinstance(v, str | int | np.integer):
+    if isinstance(v, str):
+        return csv_cell(v)  # a formula-like text is prefixed; read_summary_table undoes it
+    if isinstance(v, int | np.integer):
         return str(v)
     return json.dumps(v, separators=(",", ":"))
 
