@@ -119,3 +119,21 @@ claim_unknown_key.yaml: {category: claims, key: 'claims[0].margn', word: margin}
 claim_margin_negative.yaml: {category: claims, key: 'claims[0].margin', word: '>= 0'}
 claim_unknown_metric.yaml: {category: claims, key: 'claims[0].metric', word: max_err_z}
 claim_margin_and_tolerance.yaml: {category: claims, key: 'claims[0]', word: not both}
+# text: every key and string printable (study/core/text.py), checked once at load
+text_nul_label.yaml: {category: text, key: 'controllers[0].label', word: U+0000 (NUL)}
+text_esc_description.yaml: {category: text, key: description, word: U+001B (ESC)}
+text_line_separator_claim.yaml: {category: text, key: 'claims[0].text', word: U+2028 (line separator)}
+text_bidi_case_label.yaml: {category: text, key: 'sweep.cases[0].label', word: U+202E}
+text_del_claim_name.yaml: {category: text, key: 'claims[0].name', word: U+007F (DEL)}
+text_tab_in_label.yaml: {category: text, key: 'controllers[0].label', word: U+0009 (tab)}
+text_c1_dof_name.yaml: {category: text, key: 'scenario.rig.dof_names[0]', word: U+0085}
+text_in_a_key.yaml: {category: text, key: 'controllers[0].params.k\x1b[0mp', word: the key holds}
+# cross-references: every name a claim or a rig gives resolved at load
+dof_names_repeated.yaml: {category: cross-reference, key: scenario.rig.dof_names, word: distinct}
+claim_subject_unknown.yaml: {category: cross-reference, key: 'claims[0].subject', word: "did you mean 'ENV'?"}
+claim_against_glob_nothing.yaml: {category: cross-reference, key: 'claims[0].against[0]', word: matches no controller}
+claim_against_itself.yaml: {category: cross-reference, key: 'claims[0].against[0]', word: compared with itself}
+claim_metric_text_column.yaml: {category: cross-reference, key: 'claims[0].metric', word: text column}
+claim_metric_label.yaml: {category: cross-reference, key: 'claims[0].metric', word: text column}
+claim_case_unknown.yaml: {category: cross-reference, key: 'claims[0].cases[0]', word: "did you mean 'light'?"}
+claim_trend_repeated_case.yaml: {category: cross-reference, key: 'claims[0].over[2]', word: listed twice}

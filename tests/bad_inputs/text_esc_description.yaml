@@ -1,0 +1,10 @@
+name: bad
+description: "a study \e[2J\e[31mthat clears the screen"
+scenario:
+  rig: one_cable
+  limits: {box: {upper: [5.2]}}
+  reference: {kind: constant, position: 1.0}
+  duration: 0.05
+controllers:
+  - {name: pd, label: ENV}
+  - {name: pd, label: MPC, params: {kp: 900}}
