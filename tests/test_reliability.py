@@ -415,3 +415,75 @@ def test_run_ids_and_output_names_stay_inside_the_folder(tmp_path):
     assert all(len(i) == 12 and set(i) <= set("0123456789abcdef") for i in res.ids)
     written = [p.resolve() for p in tmp_path.rglob("*")]
     assert written and all(out.resolve() in (p, *p.parents) for p in written)
+
+
+# ---------------------------------------------------------------------------- user text in sinks
+#: Labels that mean something to a sink: mathtext, a spreadsheet formula, HTML and a table
+#: column break, a leading quote (the CSV prefix itself).
+ODD_LABELS = (r"$\frac{", '=HYPERLINK("http://x","y")', "<script>|x", "'quoted", "-minus")
+
+
+def test_csv_cells_round_trip_through_the_projects_reader(tmp_path):
+    from study.core.resultsio import read_summary_table
+    from study.core.text import csv_cell
+
+    texts = [*ODD_LABELS, "+1", "@SUM(A1)", "\tx", "plain", "", "''"]
+    path = tmp_path / "summary.csv"
+    path.write_text("id,status,label\n" + "".join(f"a,ok,{csv_cell(t)}\n" for t in texts))
+    _, rows = read_summary_table(path)
+    assert [r[2] for r in rows] == texts
+    written = path.read_text().splitlines()[1:]
+    assert not any(line.split(",", 2)[2].startswith(("=", "+", "-", "@", "\t")) for line in written)
+
+
+def test_user_text_reaches_every_sink_literally(tmp_path):
+    """Odd labels load, run, read back from summary.csv as written, draw literally in every
+    figure (no figure fails), and are literal text in index.md."""
+    from reports.report import make_report
+
+    doc = {
+        "name": "odd",
+        "description": "a *study* with <b>odd</b> labels | and `code`",
+        "scenario": {
+            "rig": "one_cable",
+            "limits": {"box": {"upper": [5.2]}},
+            "reference": {"kind": "constant", "position": 1.0},
+            "duration": 0.05,
+        },
+        "controllers": [
+            {"name": "pd", "label": lab, "params": {"kp": 100.0 + 100 * i}}
+            for i, lab in enumerate(ODD_LABELS[:3])
+        ],
+        "claims": [
+            {
+                "name": "frac $x^$",
+                "text": "the $\\frac{ one wins",
+                "metric": "max_err_z",
+                "subject": ODD_LABELS[0],
+                "against": [ODD_LABELS[1]],
+            }
+        ],
+    }
+    out = tmp_path / "o"
+    with bounded(300, 4 << 30):
+        res = study.run(doc, out=out, jobs=1)
+        assert sorted(r["label"] for r in res.rows) == sorted(ODD_LABELS[:3])
+        raw = (out / "summary.csv").read_text()
+        assert "'=HYPERLINK" in raw and "\n=" not in raw and ",=" not in raw
+        again = study.Results.load(out)  # read back through the project's reader
+        assert sorted(r["label"] for r in again.rows) == sorted(ODD_LABELS[:3])
+        make_report(out, jobs=1, formats="svg")
+    index = (out / "report" / "index.md").read_text()
+    assert "could not be drawn" not in index, index
+    svgs = list((out / "report" / "figures").glob("*.svg"))
+    assert svgs and any("frac" in p.read_text() for p in svgs)
+    assert "<script>" not in index and "&lt;script&gt;" in index
+    assert r"\|x" in index and "<b>" not in index and r"\*study\*" in index
+
+
+def test_error_messages_never_print_raw_control_characters(tmp_path, capsys):
+    # a --set key is echoed in its message: the escape is shown, never sent to the terminal
+    path = BAD / "negative_mass.yaml"
+    rc = main(["run", str(path), "--set", "na\x1b[2Jme=x", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "\x1b" not in err and "\\x1b" in err, err
