@@ -14,6 +14,8 @@ through the real command line. Faults already covered elsewhere, and not repeate
 from __future__ import annotations
 
 import ast
+import csv
+import io
 import json
 import re
 import resource
@@ -44,6 +46,7 @@ SUBPROCESS_CASES = (
     "nan_param.yaml",
     "module_does_not_import.yaml",
     "alias_bomb.yaml",
+    "text_esc_description.yaml",
     "deep_nesting.yaml",
     "jobs_huge",
     "out_empty",
@@ -428,12 +431,16 @@ def test_csv_cells_round_trip_through_the_projects_reader(tmp_path):
     from study.core.text import csv_cell
 
     texts = [*ODD_LABELS, "+1", "@SUM(A1)", "\tx", "plain", "", "''"]
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows(
+        [["id", "status", "label"], *(["a", "ok", csv_cell(t)] for t in texts)]
+    )
     path = tmp_path / "summary.csv"
-    path.write_text("id,status,label\n" + "".join(f"a,ok,{csv_cell(t)}\n" for t in texts))
+    path.write_text(buf.getvalue())
     _, rows = read_summary_table(path)
-    assert [r[2] for r in rows] == texts
-    written = path.read_text().splitlines()[1:]
-    assert not any(line.split(",", 2)[2].startswith(("=", "+", "-", "@", "\t")) for line in written)
+    assert [r[2] for r in rows] == texts  # the project's reader gives the original back
+    cells = [r[2] for r in csv.reader(io.StringIO(path.read_text()))][1:]
+    assert not any(c.startswith(("=", "+", "-", "@", "\t")) for c in cells)  # a spreadsheet's
 
 
 def test_user_text_reaches_every_sink_literally(tmp_path):

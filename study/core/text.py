@@ -14,7 +14,7 @@ sink, so each sink escapes it where it writes:
 - matplotlib (the figures): :func:`mathtext_literal` (a ``$`` is a dollar sign, not mathtext;
   :func:`reports.draw.literal_text` applies it to the user's text of every figure);
 - the terminal: :func:`terminal` (no raw escape sequence is ever printed);
-- typst: :func:`reports.document.typst_string` (user text is always a typst string).
+- typst: :func:`reports.document.lit` (user text is always a typst string literal).
 
 Stdlib only: the results readers and the command line import it before anything heavy.
 """
