@@ -489,8 +489,16 @@ def test_user_text_reaches_every_sink_literally(tmp_path):
 
 
 def test_error_messages_never_print_raw_control_characters(tmp_path, capsys):
-    # a --set key is echoed in its message: the escape is shown, never sent to the terminal
+    # A key is named escaped by the load's own check; a path the user gave (here a --out that
+    # is a file, its name holding an ESC sequence) is shown escaped by the command line.
     path = BAD / "negative_mass.yaml"
     rc = main(["run", str(path), "--set", "na\x1b[2Jme=x", "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert rc == 2 and "\x1b" not in err and "\\x1b" in err, err
+    study_file = tmp_path / "s.yaml"
+    study_file.write_text(path.read_text().replace("mass: -0.5", ""))
+    blocker = tmp_path / "out\x1b[31m"
+    blocker.write_text("a file, not a folder")
+    assert main(["run", str(study_file), "--out", str(blocker), "--no-report", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "\x1b" not in err and "out\\x1b[31m" in err, err
