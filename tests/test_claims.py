@@ -155,7 +155,7 @@ def test_study_schema_validates_claims(tmp_path):
             "controller": {"name": "pd"},
             "duration": 0.1,
         },
-        "claims": [{"name": "x", "metric": "max_err_z", "subject": "ENV", "value": 1.0}],
+        "claims": [{"name": "x", "metric": "max_err_z", "subject": "pd", "value": 1.0}],
     }
     assert load_study(doc).study.claims[0].value == 1.0
     doc["claims"][0]["against"] = ["MPC"]

@@ -130,13 +130,15 @@ def csv_uncell(cell: str) -> str:
 #: Characters Markdown (or HTML inside it) reads as markup: escaped with a backslash, or
 #: as an HTML entity where a backslash is not enough (``<``, ``>``, ``&``: HTML).
 _MD_ENTITIES = {"&": "&amp;", "<": "&lt;", ">": "&gt;"}
-_MD_SPECIAL = re.compile(r"([\\`*_\[\]|~])|([&<>])|(\s+)|^(#)")
+#: (``_`` between two letters or digits cannot start or end emphasis: ``max_err_z`` is kept)
+_MD_SPECIAL = re.compile(r"([\\`*\[\]|~]|(?<![^\W_])_|_(?![^\W_]))|([&<>])|(\s+)|^(#)")
 
 
 def markdown(text: str) -> str:
     """Text as literal Markdown on one line (safe in a table cell, a heading, a list item):
-    ``\\ ` * _ [ ] | ~`` and a leading ``#`` backslash-escaped, ``& < >`` as HTML entities
-    (so no tag, no link, no emphasis, no column break), runs of whitespace one space."""
+    ``\\ ` * [ ] | ~``, a ``_`` that could be emphasis and a leading ``#`` backslash-escaped,
+    ``& < >`` as HTML entities (so no tag, no link, no emphasis, no column break), runs of
+    whitespace one space."""
 
     def one(m: re.Match) -> str:
         if m.group(1) or m.group(4):
