@@ -98,16 +98,19 @@ class Table:
     def to_markdown(self) -> str:
         """GitHub-flavoured Markdown, with the title as a heading and the notes below."""
         self.check()
-        esc = markdown  # every cell literal text (user labels among them), on one line
+
+        def esc(text: str) -> str:  # every cell literal text (user labels among them)
+            return markdown(text, cell=True)
+
         lines = [
-            f"### {esc(self.title)}",
+            f"### {markdown(self.title)}",
             "",
             "| " + " | ".join(map(esc, self.headers)) + " |",
             "|" + "|".join("---" for _ in self.headers) + "|",
         ]
         lines += ["| " + " | ".join(esc(self.cell(v)) for v in r) + " |" for r in self.rows]
         if self.notes:
-            lines += [""] + [f"*{esc(n)}*" for n in self.notes]
+            lines += [""] + [f"*{markdown(n)}*" for n in self.notes]
         return "\n".join(lines) + "\n"
 
     def to_csv(self) -> str:

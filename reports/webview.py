@@ -18,8 +18,9 @@ from .tableshape import check_rows
 def _md_table(headers, rows) -> str:
     check_rows(headers, rows, "index.md table")
     # every cell is text (the user's labels among it): literal Markdown, on one line
-    out = ["| " + " | ".join(map(md, headers)) + " |", "|" + "---|" * len(headers)]
-    out += ["| " + " | ".join(md(c) for c in r) + " |" for r in rows]
+    out = ["| " + " | ".join(md(h, cell=True) for h in headers) + " |"]
+    out += ["|" + "---|" * len(headers)]
+    out += ["| " + " | ".join(md(c, cell=True) for c in r) + " |" for r in rows]
     return "\n".join(out) + "\n"
 
 

@@ -131,16 +131,18 @@ def csv_uncell(cell: str) -> str:
 #: as an HTML entity where a backslash is not enough (``<``, ``>``, ``&``: HTML).
 _MD_ENTITIES = {"&": "&amp;", "<": "&lt;", ">": "&gt;"}
 #: (``_`` between two letters or digits cannot start or end emphasis: ``max_err_z`` is kept)
-_MD_SPECIAL = re.compile(r"([\\`*\[\]|~]|(?<![^\W_])_|_(?![^\W_]))|([&<>])|(\s+)|^(#)")
+_MD_SPECIAL = re.compile(r"([\\`*\[\]~]|(?<![^\W_])_|_(?![^\W_]))|([&<>])|(\s+)|^(#)|(\|)")
 
 
-def markdown(text: str) -> str:
-    """Text as literal Markdown on one line (safe in a table cell, a heading, a list item):
-    ``\\ ` * [ ] | ~``, a ``_`` that could be emphasis and a leading ``#`` backslash-escaped,
-    ``& < >`` as HTML entities (so no tag, no link, no emphasis, no column break), runs of
-    whitespace one space."""
+def markdown(text: str, cell: bool = False) -> str:
+    """Text as literal Markdown on one line (safe in a heading, a list item and, with
+    ``cell``, a table cell): ``\\ ` * [ ] ~``, a ``_`` that could be emphasis, a leading
+    ``#`` and in a cell ``|`` backslash-escaped, ``& < >`` as HTML entities (so no tag, no
+    link, no emphasis, no column break), runs of whitespace one space."""
 
     def one(m: re.Match) -> str:
+        if m.group(5):
+            return "\\|" if cell else "|"
         if m.group(1) or m.group(4):
             return "\\" + m.group(0)
         if m.group(2):
