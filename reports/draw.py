@@ -5,10 +5,8 @@ atomically, on a worker pool when there are many.
 
 from __future__ import annotations
 
-import contextlib
 import os
-import re
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -17,12 +15,11 @@ matplotlib.use("Agg")  # no display: the report only ever writes files
 
 
 from study.core.record import Record  # noqa: E402
-from study.core.text import mathtext_literal  # noqa: E402
 
 from .document import atomic_write  # noqa: E402
 from .figkinds import FIGURES  # noqa: E402
 from .jobs import FigJob  # noqa: E402
-from .style import Palette  # noqa: E402
+from .style import Palette, literal_text, user_texts  # noqa: E402
 
 #: Figures drawn on a worker pool when there are at least this many (and jobs > 1).
 POOL_MIN = 6
@@ -143,43 +140,3 @@ def _draw(
         return "", float(fig.get_figwidth()), float(fig.get_figheight())
     except Exception as exc:  # one bad record or figure must not take the report down
         return f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__, 0.0, 0.0
-
-
-def user_texts(payload) -> list[str]:
-    """Every string of a figure's payload (its labels, cases, titles: the study's text)."""
-    if isinstance(payload, str):
-        return [payload]
-    if isinstance(payload, dict):
-        return [t for k, v in payload.items() for x in (k, v) for t in user_texts(x)]
-    if isinstance(payload, list | tuple):
-        return [t for v in payload for t in user_texts(v)]
-    return []
-
-
-@contextlib.contextmanager
-def literal_text(texts: Sequence[str]) -> Iterator[None]:
-    """While drawing a figure, the user's ``texts`` (controller and case labels, ...) are
-    drawn as written wherever they appear (a legend, a title, a tick label, inside one of
-    the figure's own labels): their ``$`` escaped (:func:`study.core.text.mathtext_literal`),
-    so that a label ``$\\frac{`` is never mathtext, which would fail the figure. The
-    figures' own mathtext (``$z$ (m)``) is kept. Applied where matplotlib reads every text
-    it lays out or draws (``Text._preprocess_math``), so no figure can miss it."""
-    users = sorted({t for t in texts if "$" in t}, key=len, reverse=True)
-    if not users:
-        yield
-        return
-    from matplotlib.text import Text
-
-    pattern = re.compile("|".join(map(re.escape, users)))
-    original = Text._preprocess_math
-
-    def preprocess(self, s):
-        if isinstance(s, str) and "$" in s:
-            s = pattern.sub(lambda m: mathtext_literal(m.group(0)), s)
-        return original(self, s)
-
-    Text._preprocess_math = preprocess
-    try:
-        yield
-    finally:
-        Text._preprocess_math = original

@@ -21,7 +21,7 @@ from study.core.record import Record
 
 from . import figures as F
 from .errors import ReportError
-from .style import DOUBLE, style
+from .style import DOUBLE, literal_text, style, user_texts
 
 __all__ = ["quicklook", "load_record", "plot_record", "FORMATS"]
 
@@ -146,10 +146,11 @@ def plot_record(
             )
     rec = load_record(path)
     if out is not None:
-        fig = quicklook(rec, band=band, band_angle=band_angle)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        with style():
-            fig.savefig(out, dpi=200)
+        with literal_text(user_texts(rec.meta)):  # the record's labels and names as written
+            fig = quicklook(rec, band=band, band_angle=band_angle)
+            out.parent.mkdir(parents=True, exist_ok=True)
+            with style():
+                fig.savefig(out, dpi=200)
         return out
     import matplotlib
     import matplotlib.pyplot as plt
@@ -160,7 +161,8 @@ def plot_record(
             f"no screen to show the figure on (matplotlib backend {backend!r}); "
             "write it to a file with --out fig.png"
         )
-    fig = plt.figure()
-    quicklook(rec, band=band, band_angle=band_angle, fig=fig)
-    plt.show()
+    with literal_text(user_texts(rec.meta)):
+        fig = plt.figure()
+        quicklook(rec, band=band, band_angle=band_angle, fig=fig)
+        plt.show()
     return None

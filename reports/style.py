@@ -12,12 +12,16 @@ from __future__ import annotations
 import contextlib
 import re
 import zlib
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 
 import matplotlib as mpl
 import numpy as np
 
+from study.core.text import mathtext_literal
+
 __all__ = [
+    "literal_text",
+    "user_texts",
     "SINGLE",
     "DOUBLE",
     "RC",
@@ -228,3 +232,44 @@ def decimate(n: int, max_points: int = 2000) -> slice:
     """
     step = max(1, int(np.ceil(n / max_points)))
     return slice(0, n, step)
+
+
+# ---------------------------------------------------------------------------- user text
+def user_texts(payload) -> list[str]:
+    """Every string of a figure's payload (its labels, cases, titles: the study's text)."""
+    if isinstance(payload, str):
+        return [payload]
+    if isinstance(payload, dict):
+        return [t for k, v in payload.items() for x in (k, v) for t in user_texts(x)]
+    if isinstance(payload, list | tuple):
+        return [t for v in payload for t in user_texts(v)]
+    return []
+
+
+@contextlib.contextmanager
+def literal_text(texts: Sequence[str]) -> Iterator[None]:
+    """While drawing a figure, the user's ``texts`` (controller and case labels, ...) are
+    drawn as written wherever they appear (a legend, a title, a tick label, inside one of
+    the figure's own labels): their ``$`` escaped (:func:`study.core.text.mathtext_literal`),
+    so that a label ``$\\frac{`` is never mathtext, which would fail the figure. The
+    figures' own mathtext (``$z$ (m)``) is kept. Applied where matplotlib reads every text
+    it lays out or draws (``Text._preprocess_math``), so no figure can miss it."""
+    users = sorted({t for t in texts if "$" in t}, key=len, reverse=True)
+    if not users:
+        yield
+        return
+    from matplotlib.text import Text
+
+    pattern = re.compile("|".join(map(re.escape, users)))
+    original = Text._preprocess_math
+
+    def preprocess(self, s):
+        if isinstance(s, str) and "$" in s:
+            s = pattern.sub(lambda m: mathtext_literal(m.group(0)), s)
+        return original(self, s)
+
+    Text._preprocess_math = preprocess
+    try:
+        yield
+    finally:
+        Text._preprocess_math = original

@@ -441,6 +441,20 @@ def test_csv_cells_round_trip_through_the_projects_reader(tmp_path):
     assert [r[2] for r in rows] == texts  # the project's reader gives the original back
     cells = [r[2] for r in csv.reader(io.StringIO(path.read_text()))][1:]
     assert not any(c.startswith(("=", "+", "-", "@", "\t")) for c in cells)  # a spreadsheet's
+    # a run's message (a controller's exception text) may hold anything: never a NUL in the file
+    assert csv_cell("bad\x00byte\x1b[2J") == "bad\\x00byte\\x1b[2J"
+
+
+def test_plot_draws_a_records_label_literally(tmp_path):
+    from controllers.registry import make_controller
+    from reports.quicklook import plot_record
+
+    label = r"$x^$ $\frac{"
+    rec = simulate(
+        one_cable(), None, make_controller("pd"), Constant([1.0]), 0.05, meta={"label": label}
+    )
+    rec.save(tmp_path / "r.npz")
+    assert plot_record(tmp_path / "r.npz", out=tmp_path / "r.png").stat().st_size > 0
 
 
 def test_user_text_reaches_every_sink_literally(tmp_path):

@@ -115,9 +115,19 @@ def text_problems(doc: Any, path: tuple = ()) -> Iterator[tuple[tuple, str]]:
 _FORMULA_LEAD = ("=", "+", "-", "@", "\t", "\r", "'")
 
 
+#: Control characters a CSV cell shows as escapes (a tab, line break or carriage return is
+#: kept: the cell is quoted).
+_CSV_CONTROL = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f-\x9f]")
+
+
 def csv_cell(text: str) -> str:
     """A text cell as it is written to a CSV file: prefixed with ``'`` when it starts like a
-    formula (or with ``'`` itself, so that :func:`csv_uncell` gives back the original)."""
+    formula (or with ``'`` itself, so that :func:`csv_uncell` gives back the original).
+
+    A control character (never in a study's text: refused at load; possibly in a run's
+    message, a controller's exception text) is written as its escape (``\\x00``): a
+    NUL would make the file one that no reader takes as text."""
+    text = _CSV_CONTROL.sub(lambda m: repr(m.group(0))[1:-1], text)
     return "'" + text if text.startswith(_FORMULA_LEAD) else text
 
 
