@@ -449,7 +449,7 @@ def test_plot_draws_a_records_label_literally(tmp_path):
     from controllers.registry import make_controller
     from reports.quicklook import plot_record
 
-    label = r"$x^$ $\frac{"
+    label = r"$x^$ \frac{"  # two dollars: mathtext, were it not literal
     rec = simulate(
         one_cable(), None, make_controller("pd"), Constant([1.0]), 0.05, meta={"label": label}
     )

@@ -12,7 +12,7 @@ sink, so each sink escapes it where it writes:
   (:func:`study.core.resultsio.read_summary_table`): the round trip gives the original text;
 - Markdown / HTML (``index.md``): :func:`markdown`;
 - matplotlib (the figures): :func:`mathtext_literal` (a ``$`` is a dollar sign, not mathtext;
-  :func:`reports.draw.literal_text` applies it to the user's text of every figure);
+  :func:`reports.style.literal_text` applies it to the user's text of every figure);
 - the terminal: :func:`terminal` (no raw escape sequence is ever printed);
 - typst: :func:`reports.document.lit` (user text is always a typst string literal).
 
