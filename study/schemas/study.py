@@ -691,13 +691,26 @@ def _names(what: str, pattern: str, names: Sequence[str]) -> str:
     return f"{pattern!r} {kind} no {what}" + (f"; {hint}" if hint else "") + listed
 
 
-def _check_claims(study: Study, labels: Sequence[str], origins: Origins, file: str) -> None:
+def _check_claims(
+    study: Study,
+    labels: Sequence[str],
+    specs: Sequence[ControllerSpec],
+    origins: Origins,
+    file: str,
+) -> None:
     """Every name a claim gives is one of the study's, at load: its ``subject`` and each
     ``against`` a controller label (or a glob matching one; ``against`` another than the
     subject), each of its ``cases`` a case of ``sweep.cases``, a trend's ``over`` each case
     once. (Its ``metric`` is checked by :class:`ClaimSpec`, a trend's ``over`` naming cases
     by :class:`Study`.) Otherwise the claim would only say "no data" after the study ran."""
     cases = [c.label for c in study.sweep.cases]
+    # the cases each controller runs in (controllers[i].cases; "" when the sweep has none)
+    runs_in = {
+        lab: [
+            c for c in cases or [""] if not isinstance(spec, StudyControllerSpec) or spec.runs_in(c)
+        ]
+        for lab, spec in zip(labels, specs, strict=True)
+    }
     found: list[ConfigError] = []
 
     def bad(path: KeyPath, message: str) -> None:
@@ -724,6 +737,37 @@ def _check_claims(study: Study, labels: Sequence[str], origins: Origins, file: s
         for j, pattern in enumerate(claim.cases):
             if not matching(pattern, cases):
                 bad((*at, "cases", j), _names("case", pattern, cases))
+        # where the claim looks (its cases, or a trend's) and the subject runs there
+        where = claim.over if claim.trend is not None else cases or [""]
+        if claim.cases and claim.trend is None:
+            where = [c for c in where if any(fnmatch.fnmatchcase(c, p) for p in claim.cases)]
+        ran = {c for s in subjects for c in runs_in[s]}
+        if subjects and where and not ran & set(where):
+            runs = [c for c in cases if c in ran]
+            bad(
+                (*at, "subject"),
+                f"{claim.subject!r} runs in none of the claim's cases ({', '.join(where)}); "
+                f"it runs in {', '.join(runs) or 'no case'} "
+                "(its controllers[].cases)",
+            )
+            continue
+        for j, pattern in enumerate(claim.against):
+            others = [h for h in matching(pattern, labels) if h not in subjects]
+            shared = {c for h in others for c in runs_in[h]} & ran & set(where)
+            if others and not shared:
+                bad(
+                    (*at, "against", j),
+                    f"{pattern!r} never runs in a case of the claim where {claim.subject!r} "
+                    "does (its controllers[].cases): nothing to compare",
+                )
+        if claim.trend is not None and subjects:
+            for j, case in enumerate(claim.over):
+                if case in cases and case not in ran:
+                    bad(
+                        (*at, "over", j),
+                        f"{claim.subject!r} does not run in case {case!r} (its "
+                        "controllers[].cases): the trend would have no value there",
+                    )
         for j, case in enumerate(claim.over):
             if case in claim.over[:j]:
                 bad(
@@ -968,7 +1012,7 @@ def _resolve_runs(
                 origins,
                 file,
             )
-    _check_claims(study, labels, origins, file)
+    _check_claims(study, labels, specs, origins, file)
     _check_sweep(study, len(specs), origins, file)
     try:
         points = _sweep_points(study.sweep)

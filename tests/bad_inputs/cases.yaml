@@ -137,3 +137,6 @@ claim_metric_text_column.yaml: {category: cross-reference, key: 'claims[0].metri
 claim_metric_label.yaml: {category: cross-reference, key: 'claims[0].metric', word: text column}
 claim_case_unknown.yaml: {category: cross-reference, key: 'claims[0].cases[0]', word: "did you mean 'light'?"}
 claim_trend_repeated_case.yaml: {category: cross-reference, key: 'claims[0].over[2]', word: listed twice}
+claim_subject_not_in_its_cases.yaml: {category: cross-reference, key: 'claims[0].subject', word: runs in none of the claim's cases}
+claim_against_never_beside_subject.yaml: {category: cross-reference, key: 'claims[0].against[0]', word: nothing to compare}
+claim_trend_over_a_case_not_run.yaml: {category: cross-reference, key: 'claims[0].over[0]', word: does not run in case 'light'}

@@ -1,0 +1,12 @@
+name: bad
+scenario:
+  rig: one_cable
+  limits: {box: {upper: [5.2]}}
+  reference: {kind: constant, position: 1.0}
+  duration: 0.05
+controllers:
+  - {name: pd, label: ENV, cases: [heavy]}
+sweep:
+  cases: [{label: light, set: {rig.mass: 0.3}}, {label: heavy, set: {rig.mass: 0.4}}]
+claims:
+  - {name: c, metric: max_err_z, subject: ENV, trend: increasing, over: [light, heavy]}
