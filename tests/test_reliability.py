@@ -493,6 +493,11 @@ def test_user_text_reaches_every_sink_literally(tmp_path):
         assert "'=HYPERLINK" in raw and "\n=" not in raw and ",=" not in raw
         again = study.Results.load(out)  # read back through the project's reader
         assert sorted(r["label"] for r in again.rows) == sorted(ODD_LABELS[:3])
+        rerun = study.run(doc, out=out, jobs=1)  # a rerun resumes every run, rows unchanged
+        man = json.loads((out / "manifest.json").read_text())
+        assert all(r["resumed"] for r in man["runs"].values())
+        assert (out / "summary.csv").read_text() == raw
+        assert sorted(r["label"] for r in rerun.rows) == sorted(ODD_LABELS[:3])
         make_report(out, jobs=1, formats="svg")
     index = (out / "report" / "index.md").read_text()
     assert "could not be drawn" not in index, index
