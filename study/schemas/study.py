@@ -701,8 +701,11 @@ def _check_claims(
     """Every name a claim gives is one of the study's, at load: its ``subject`` and each
     ``against`` a controller label (or a glob matching one; ``against`` another than the
     subject), each of its ``cases`` a case of ``sweep.cases``, a trend's ``over`` each case
-    once. (Its ``metric`` is checked by :class:`ClaimSpec`, a trend's ``over`` naming cases
-    by :class:`Study`.) Otherwise the claim would only say "no data" after the study ran."""
+    once; and, where the controllers run in some cases only (``controllers[].cases``), the
+    subject in one of the claim's cases at least, each ``against`` in one beside it, a
+    trend's subject in each case of ``over``. (Its ``metric`` is checked by
+    :class:`ClaimSpec`, a trend's ``over`` naming cases by :class:`Study`.) Otherwise the
+    claim would only say "no data" after the study ran."""
     cases = [c.label for c in study.sweep.cases]
     # the cases each controller runs in (controllers[i].cases; "" when the sweep has none)
     runs_in = {
@@ -737,6 +740,13 @@ def _check_claims(
         for j, pattern in enumerate(claim.cases):
             if not matching(pattern, cases):
                 bad((*at, "cases", j), _names("case", pattern, cases))
+        for j, case in enumerate(claim.over):
+            if case in claim.over[:j]:
+                bad(
+                    (*at, "over", j),
+                    f"case {case!r} is listed twice; a trend's 'over' gives each case once, "
+                    "in the order of the parameter",
+                )
         # where the claim looks (its cases, or a trend's) and the subject runs there
         where = claim.over if claim.trend is not None else cases or [""]
         if claim.cases and claim.trend is None:
@@ -768,13 +778,6 @@ def _check_claims(
                         f"{claim.subject!r} does not run in case {case!r} (its "
                         "controllers[].cases): the trend would have no value there",
                     )
-        for j, case in enumerate(claim.over):
-            if case in claim.over[:j]:
-                bad(
-                    (*at, "over", j),
-                    f"case {case!r} is listed twice; a trend's 'over' gives each case once, "
-                    "in the order of the parameter",
-                )
     if found:
         raise _relocate(combine(found, source=file), origins, file)
 
