@@ -19,7 +19,7 @@ from study.core.record import Record  # noqa: E402
 from .document import atomic_write  # noqa: E402
 from .figkinds import FIGURES  # noqa: E402
 from .jobs import FigJob  # noqa: E402
-from .style import Palette  # noqa: E402
+from .style import Palette, literal_text, user_texts  # noqa: E402
 
 #: Figures drawn on a worker pool when there are at least this many (and jobs > 1).
 POOL_MIN = 6
@@ -131,11 +131,12 @@ def _draw(
     import io
 
     try:
-        fig = figure_of(kind, payload, colors, cache)
-        for fmt in ("svg", *extra):
-            buf = io.BytesIO()
-            fig.savefig(buf, format=fmt, **({"dpi": PNG_DPI} if fmt == "png" else {}))
-            atomic_write(Path(path).with_suffix(f".{fmt}"), buf.getvalue())
+        with literal_text([*colors, *user_texts(payload)]):
+            fig = figure_of(kind, payload, colors, cache)
+            for fmt in ("svg", *extra):
+                buf = io.BytesIO()
+                fig.savefig(buf, format=fmt, **({"dpi": PNG_DPI} if fmt == "png" else {}))
+                atomic_write(Path(path).with_suffix(f".{fmt}"), buf.getvalue())
         return "", float(fig.get_figwidth()), float(fig.get_figheight())
     except Exception as exc:  # one bad record or figure must not take the report down
-        return f"{type(exc).__name__}: {exc}", 0.0, 0.0
+        return f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__, 0.0, 0.0

@@ -22,7 +22,7 @@ from study.core.resultsio import atomic_write, check_target
 
 from . import figures as F
 from .errors import ReportError
-from .style import DOUBLE, style
+from .style import DOUBLE, literal_text, style, user_texts
 
 __all__ = ["quicklook", "load_record", "plot_record", "FORMATS"]
 
@@ -154,10 +154,11 @@ def plot_record(
     if out is not None:
         import io
 
-        fig = quicklook(rec, band=band, band_angle=band_angle)
-        buf = io.BytesIO()
-        with style():
-            fig.savefig(buf, dpi=200, format=out.suffix.lower()[1:])
+        with literal_text(user_texts(rec.meta)):  # the record's labels and names as written
+            fig = quicklook(rec, band=band, band_angle=band_angle)
+            buf = io.BytesIO()
+            with style():
+                fig.savefig(buf, dpi=200, format=out.suffix.lower()[1:])
         out.parent.mkdir(parents=True, exist_ok=True)
         return atomic_write(out, buf.getvalue())  # never through a link (check_target)
     import matplotlib
@@ -169,7 +170,8 @@ def plot_record(
             f"no screen to show the figure on (matplotlib backend {backend!r}); "
             "write it to a file with --out fig.png"
         )
-    fig = plt.figure()
-    quicklook(rec, band=band, band_angle=band_angle, fig=fig)
-    plt.show()
+    with literal_text(user_texts(rec.meta)):
+        fig = plt.figure()
+        quicklook(rec, band=band, band_angle=band_angle, fig=fig)
+        plt.show()
     return None

@@ -14,6 +14,8 @@ through the real command line. Faults already covered elsewhere, and not repeate
 from __future__ import annotations
 
 import ast
+import csv
+import io
 import json
 import re
 import resource
@@ -44,6 +46,7 @@ SUBPROCESS_CASES = (
     "nan_param.yaml",
     "module_does_not_import.yaml",
     "alias_bomb.yaml",
+    "text_esc_description.yaml",
     "deep_nesting.yaml",
     "jobs_huge",
     "out_empty",
@@ -415,3 +418,106 @@ def test_run_ids_and_output_names_stay_inside_the_folder(tmp_path):
     assert all(len(i) == 12 and set(i) <= set("0123456789abcdef") for i in res.ids)
     written = [p.resolve() for p in tmp_path.rglob("*")]
     assert written and all(out.resolve() in (p, *p.parents) for p in written)
+
+
+# ---------------------------------------------------------------------------- user text in sinks
+#: Labels that mean something to a sink: mathtext, a spreadsheet formula, HTML and a table
+#: column break, a leading quote (the CSV prefix itself).
+ODD_LABELS = (r"$\frac{", '=HYPERLINK("http://x","y")', "<script>|x", "'quoted", "-minus")
+
+
+def test_csv_cells_round_trip_through_the_projects_reader(tmp_path):
+    from study.core.resultsio import read_summary_table
+    from study.core.text import csv_cell
+
+    texts = [*ODD_LABELS, "+1", "@SUM(A1)", "\tx", "plain", "", "''"]
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows(
+        [["id", "status", "label"], *(["a", "ok", csv_cell(t)] for t in texts)]
+    )
+    path = tmp_path / "summary.csv"
+    path.write_text(buf.getvalue())
+    _, rows = read_summary_table(path)
+    assert [r[2] for r in rows] == texts  # the project's reader gives the original back
+    cells = [r[2] for r in csv.reader(io.StringIO(path.read_text()))][1:]
+    assert not any(c.startswith(("=", "+", "-", "@", "\t")) for c in cells)  # a spreadsheet's
+    # a run's message (a controller's exception text) may hold anything: never a NUL in the file
+    assert csv_cell("bad\x00byte\x1b[2J") == "bad\\x00byte\\x1b[2J"
+
+
+def test_plot_draws_a_records_label_literally(tmp_path):
+    from controllers.registry import make_controller
+    from reports.quicklook import plot_record
+
+    label = r"$x^$ \frac{"  # two dollars: mathtext, were it not literal
+    rec = simulate(
+        one_cable(), None, make_controller("pd"), Constant([1.0]), 0.05, meta={"label": label}
+    )
+    rec.save(tmp_path / "r.npz")
+    assert plot_record(tmp_path / "r.npz", out=tmp_path / "r.png").stat().st_size > 0
+
+
+def test_user_text_reaches_every_sink_literally(tmp_path):
+    """Odd labels load, run, read back from summary.csv as written, draw literally in every
+    figure (no figure fails), and are literal text in index.md."""
+    from reports.report import make_report
+
+    doc = {
+        "name": "odd",
+        "description": "a *study* with <b>odd</b> labels | and `code`",
+        "scenario": {
+            "rig": "one_cable",
+            "limits": {"box": {"upper": [5.2]}},
+            "reference": {"kind": "constant", "position": 1.0},
+            "duration": 0.05,
+        },
+        "controllers": [
+            {"name": "pd", "label": lab, "params": {"kp": 100.0 + 100 * i}}
+            for i, lab in enumerate(ODD_LABELS[:3])
+        ],
+        "claims": [
+            {
+                "name": "frac $x^$",
+                "text": "the $\\frac{ one wins",
+                "metric": "max_err_z",
+                "subject": ODD_LABELS[0],
+                "against": [ODD_LABELS[1]],
+            }
+        ],
+    }
+    out = tmp_path / "o"
+    with bounded(300, 4 << 30):
+        res = study.run(doc, out=out, jobs=1)
+        assert sorted(r["label"] for r in res.rows) == sorted(ODD_LABELS[:3])
+        raw = (out / "summary.csv").read_text()
+        assert "'=HYPERLINK" in raw and "\n=" not in raw and ",=" not in raw
+        again = study.Results.load(out)  # read back through the project's reader
+        assert sorted(r["label"] for r in again.rows) == sorted(ODD_LABELS[:3])
+        rerun = study.run(doc, out=out, jobs=1)  # a rerun resumes every run, rows unchanged
+        man = json.loads((out / "manifest.json").read_text())
+        assert all(r["resumed"] for r in man["runs"].values())
+        assert (out / "summary.csv").read_text() == raw
+        assert sorted(r["label"] for r in rerun.rows) == sorted(ODD_LABELS[:3])
+        make_report(out, jobs=1, formats="svg")
+    index = (out / "report" / "index.md").read_text()
+    assert "could not be drawn" not in index, index
+    svgs = list((out / "report" / "figures").glob("*.svg"))
+    assert svgs and any("frac" in p.read_text() for p in svgs)
+    assert "<script>" not in index and "&lt;script&gt;" in index
+    assert r"\|x" in index and "<b>" not in index and r"\*study\*" in index
+
+
+def test_error_messages_never_print_raw_control_characters(tmp_path, capsys):
+    # A key is named escaped by the load's own check; a path the user gave (here a --out that
+    # is a file, its name holding an ESC sequence) is shown escaped by the command line.
+    path = BAD / "negative_mass.yaml"
+    rc = main(["run", str(path), "--set", "na\x1b[2Jme=x", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "\x1b" not in err and "\\x1b" in err, err
+    study_file = tmp_path / "s.yaml"
+    study_file.write_text(path.read_text().replace("mass: -0.5", ""))
+    blocker = tmp_path / "out\x1b[31m"
+    blocker.write_text("a file, not a folder")
+    assert main(["run", str(study_file), "--out", str(blocker), "--no-report", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "\x1b" not in err and "out\\x1b[31m" in err, err
