@@ -41,7 +41,7 @@ box_inverted.yaml: {category: bounds, key: scenario.limits.box, word: exceeds up
 box_wrong_length.yaml: {category: bounds, key: scenario.limits.box.upper, word: one per DOF}
 tension_inverted.yaml: {category: bounds, key: scenario.limits.tension, word: exceeds upper}
 tension_no_cap.yaml: {category: bounds, key: scenario.limits.tension, word: exactly one}
-anchors_coincident.yaml: {category: geometry, key: scenario.rig, word: coincide}
+anchors_coincident.yaml: {category: geometry, key: 'scenario.rig.anchors[1]', word: 'coincides with rig.anchors[0]'}
 anchors_fewer_than_dof.yaml: {category: geometry, key: scenario.rig, word: need at least 2}
 frame_inverted.yaml: {category: geometry, key: scenario.rig, word: lower < upper}
 reference_outside_frame.yaml: {category: geometry, key: scenario.reference, word: outside the frame}
@@ -119,3 +119,24 @@ claim_unknown_key.yaml: {category: claims, key: 'claims[0].margn', word: margin}
 claim_margin_negative.yaml: {category: claims, key: 'claims[0].margin', word: '>= 0'}
 claim_unknown_metric.yaml: {category: claims, key: 'claims[0].metric', word: max_err_z}
 claim_margin_and_tolerance.yaml: {category: claims, key: 'claims[0]', word: not both}
+# ---- reliability review, classes 4, 5, 7, 8 (docs/reliability.md: budgets, rig geometry,
+# the time grid, physical-sanity bounds). Budgets count every sub-step and the bytes a run
+# allocates (study/schemas/budget.py).
+budget_drive_substep.yaml: {category: budget, key: scenario.effects.drive.substep, word: sub-steps}
+budget_drive_default_substep.yaml: {category: budget, key: scenario.effects.drive, word: sub-steps}
+budget_sample_time_tiny.yaml: {category: budget, key: 'scenario.effects.disturbances[0].sample_time', word: sub-steps}
+budget_twenty_hours.yaml: {category: budget, key: scenario, word: plant steps}
+budget_memory.yaml: {category: budget, key: scenario, word: GiB}
+# Rig geometry, named at the rig's key (plants/rig.py, plants/rigid.py).
+anchors_coincident_third.yaml: {category: geometry, key: 'scenario.rig.anchors[2]', word: 'coincides with rig.anchors[0]'}
+anchors_collinear.yaml: {category: geometry, key: scenario.rig.anchors, word: rank 1}
+rigid_radial_attachments.yaml: {category: geometry, key: scenario.rig.attachments, word: rank 3}
+inertia_negative.yaml: {category: geometry, key: scenario.rig.inertia, word: positive definite}
+inertia_ill_conditioned.yaml: {category: geometry, key: scenario.rig.inertia, word: condition number}
+# The time grid: exact or refused (study/loop/timing.py).
+duration_not_whole_steps.yaml: {category: timing, key: scenario, word: nearest valid durations}
+period_one_and_a_half_dt.yaml: {category: timing, key: scenario, word: whole multiple}
+sample_time_not_multiple_of_dt.yaml: {category: timing, key: 'scenario.effects.disturbances[1].sample_time', word: whole multiple}
+# Physical-sanity bounds on the numbers of the inputs (study/schemas/scenario.py).
+mass_huge.yaml: {category: range, key: scenario.rig.mass, word: sanity bound}
+gain_huge.yaml: {category: range, key: 'controllers[0].params.kp', word: sanity bound}

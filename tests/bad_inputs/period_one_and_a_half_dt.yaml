@@ -1,0 +1,9 @@
+name: bad
+scenario:
+  rig: one_cable
+  limits: {box: {upper: [5.2]}}
+  reference: {kind: constant, position: 1.0}
+  duration: 0.05
+  period: 0.0015
+controllers:
+  - {name: pd, label: A}
