@@ -28,7 +28,60 @@ MIN_CABLE_LENGTH = 1e-6
 
 
 class RigError(ValueError):
-    """A rig description that cannot be built (bad mass, anchors, frame...)."""
+    """A rig description that cannot be built (bad mass, anchors, frame...).
+
+    ``key``: the rig key at fault, relative to the rig (``("anchors", 2)``, ``("inertia",)``),
+    so that a scenario's error names it (``rig.anchors[2]: coincides with rig.anchors[0]``);
+    ``()`` for the rig as a whole.
+    """
+
+    def __init__(self, message: str, key: tuple = ()) -> None:
+        super().__init__(message)
+        self.key = tuple(key)
+
+
+#: Largest condition number of a wrench matrix a run may start on (or pass through along its
+#: reference): beyond it the tension distribution is numerically singular (cables aligned,
+#: or on a rigid platform cables whose lines all meet at the centre of mass).
+WRENCH_COND_MAX = 1e8
+
+
+def check_wrench_rank(rig, poses: np.ndarray, what: str = "the reference") -> None:
+    """Raise :class:`RigError` (key ``anchors`` on a point mass, ``attachments`` on a rigid
+    platform) when the wrench matrix ``W(p)`` is rank deficient at a pose of ``poses``
+    ((N, n_dof); condition number above :data:`WRENCH_COND_MAX`): no tensions realise a
+    general wrench there, and the controllers' and the distribution's linear algebra fails.
+
+    A rigid platform declared ``underconstrained`` (fewer than 6 cables, rank deficient by
+    design) is not checked; nor is a pose on an anchor (the run's own check names it).
+    """
+    if getattr(rig, "underconstrained", False):
+        return
+    n = rig.n_dof
+    key = ("attachments",) if hasattr(rig, "attachments") else ("anchors",)
+    for i, p in enumerate(np.atleast_2d(np.asarray(poses, dtype=float))):
+        try:
+            W = rig.wrench_matrix(p[:n])
+        except (RigGeometryError, ValueError):
+            continue
+        if not np.isfinite(W).all():
+            continue
+        sv = np.linalg.svd(W, compute_uv=False)
+        if sv[0] > 0 and sv[-1] > sv[0] / WRENCH_COND_MAX:
+            continue
+        rank = int(np.sum(sv > sv[0] / WRENCH_COND_MAX)) if sv[0] > 0 else 0
+        at = "the start pose" if i == 0 else f"{what}'s pose {i}"
+        hint = (
+            "cables whose lines meet at the centre of mass (attachments radial?)"
+            if key == ("attachments",)
+            else "anchors collinear with the platform?"
+        )
+        raise RigError(
+            f"the wrench matrix has rank {rank} < {n} DOF at {at} "
+            f"p={np.round(p[:n], 6).tolist()} (condition number above {WRENCH_COND_MAX:g}; "
+            f"{hint}) (rig {rig.name!r})",
+            key,
+        )
 
 
 class RigGeometryError(ValueError):
@@ -94,7 +147,9 @@ class Rig:
             for j in range(i + 1, n_cables):
                 if np.linalg.norm(anchors[i] - anchors[j]) < MIN_CABLE_LENGTH:
                     raise RigError(
-                        f"rig {self.name!r}: anchors {i} and {j} coincide at {anchors[i].tolist()}"
+                        f"coincides with rig.anchors[{i}] at {anchors[i].tolist()} "
+                        f"(rig {self.name!r})",
+                        ("anchors", j),
                     )
         if n_cables < n_dof:
             # A suspended rig uses gravity as an extra "cable", but it still needs one cable per

@@ -63,6 +63,11 @@ def _kernels():
     return _KERNELS
 
 
+#: Largest condition number of a platform's inertia (largest / smallest eigenvalue): beyond
+#: it the rotational dynamics are numerically singular (a controller's M(x)^-1 fails).
+INERTIA_COND_MAX = 1e8
+
+
 @dataclass(frozen=True, eq=False)
 class RigidRig:
     """A rigid-platform CDR with ``n_cables`` cables and 6 DOF.
@@ -130,9 +135,21 @@ class RigidRig:
         if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
             raise RigError(f"{where}: inertia must be a (3, 3) matrix of kg m^2")
         if not np.allclose(inertia, inertia.T, rtol=1e-12, atol=1e-12):
-            raise RigError(f"{where}: inertia must be symmetric")
-        if np.linalg.eigvalsh(inertia).min() <= 0:
-            raise RigError(f"{where}: inertia must be positive definite")
+            raise RigError(f"{where}: inertia must be symmetric", ("inertia",))
+        eig = np.linalg.eigvalsh(inertia)
+        if eig.min() <= 0:
+            raise RigError(
+                f"must be symmetric positive definite, its eigenvalues are "
+                f"{[float(f'{e:.6g}') for e in eig]} kg m^2 ({where})",
+                ("inertia",),
+            )
+        if eig.max() > INERTIA_COND_MAX * eig.min():
+            raise RigError(
+                f"condition number {eig.max() / eig.min():.3g} is above {INERTIA_COND_MAX:g} "
+                f"(eigenvalues {[float(f'{e:.6g}') for e in eig]} kg m^2): a near-singular "
+                f"inertia ({where})",
+                ("inertia",),
+            )
         if len(self.dof_names) != 6:
             raise RigError(f"{where}: need 6 dof_names, got {len(self.dof_names)}")
         for i in range(n_cables):
@@ -140,7 +157,11 @@ class RigidRig:
                 if np.linalg.norm(anchors[i] - anchors[j]) < MIN_CABLE_LENGTH and np.allclose(
                     attach[i], attach[j]
                 ):
-                    raise RigError(f"{where}: cables {i} and {j} are the same cable")
+                    raise RigError(
+                        f"is the same cable as rig.anchors[{i}] (same anchor and attachment; "
+                        f"{where})",
+                        ("anchors", j),
+                    )
         if n_cables < 6 and not self.underconstrained:
             raise RigError(
                 f"{where}: {n_cables} cable(s) cannot control 6 DOF; need at least 6 "

@@ -35,6 +35,7 @@ from .timing import (
     check_timing,
     control_period,
     control_ratio,
+    grid_steps,
 )
 
 __all__ = ["simulate", "Run", "run_readable"]
@@ -204,7 +205,7 @@ def setup(
     period = control_period(period, controller.period, dt)
     ratio = control_ratio(period, dt)
     n = rig.n_dof
-    K = int(round(duration / dt))
+    K = grid_steps(duration, dt)
     J = (K + ratio - 1) // ratio
     t_grid = np.arange(K) * dt
     ref = reference.sample(t_grid)

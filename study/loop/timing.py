@@ -2,7 +2,8 @@
 
 * the control period of a run is the scenario's ``period``, else the controller's own, else the
   plant step ``dt`` (:func:`control_period`);
-* it must be a whole multiple of ``dt`` (:func:`whole_multiple`, :func:`control_ratio`);
+* it must be a whole multiple of ``dt`` (:func:`whole_multiple`, :func:`control_ratio`), and so
+  must the duration (:func:`grid_steps`: the time grid is exact or refused, never rounded);
 * what is held between control steps is one of :data:`HOLDS`, :data:`DEFAULT_HOLD` by default.
 """
 
@@ -17,6 +18,8 @@ __all__ = [
     "check_timing",
     "control_period",
     "control_ratio",
+    "grid_steps",
+    "grid_problem",
     "whole_multiple",
 ]
 
@@ -42,6 +45,29 @@ def check_timing(duration: float, dt: float, hold: str) -> None:
         raise SimulationError(f"dt must be > 0 s, got {dt}")
     if hold not in HOLDS:
         raise SimulationError(f"hold must be one of {HOLDS}, got {hold!r}")
+
+
+def grid_problem(duration: float, dt: float) -> str:
+    """Why ``duration`` is not a whole number of plant steps of ``dt`` s ("" when it is,
+    to :data:`_RATIO_TOL` relative): names both and the nearest valid durations."""
+    if whole_multiple(duration, dt):
+        return ""
+    r = duration / dt
+    lo, hi = max(1, int(r // 1)), max(1, int(r // 1)) + 1
+    near = " or ".join(f"{k * dt:.12g}" for k in dict.fromkeys((lo, hi)))
+    return (
+        f"duration {duration:g} s is not a whole number of plant steps of dt {dt:g} s "
+        f"(duration / dt = {r:.12g}); the nearest valid durations are {near} s"
+    )
+
+
+def grid_steps(duration: float, dt: float) -> int:
+    """Plant steps of a run, ``duration / dt``; :class:`SimulationError` unless a whole
+    number (a run never ends early or late by a rounded step count)."""
+    problem = grid_problem(duration, dt)
+    if problem:
+        raise SimulationError(problem)
+    return int(round(duration / dt))
 
 
 def control_period(period: float | None, controller_period: float | None, dt: float) -> float:

@@ -50,6 +50,7 @@ from plants import (
     make_rig,
 )
 from plants.presets import PRESETS
+from plants.rig import check_wrench_rank
 from plants.rigid import RigidRig
 from plants.rigid_presets import RIGID_PRESETS, make_rigid_rig
 
@@ -424,17 +425,24 @@ class Scenario(Strict):
 
     @model_validator(mode="after")
     def _period(self):
+        # The time grid is exact or refused (study.loop.timing): the period and the duration
+        # are whole numbers of plant steps. The steps' budget is checked in build (budget.py).
         if self.period is not None and not _whole_multiple(self.period, self.dt):
             raise ValueError(f"period {self.period} s is not a whole multiple of dt {self.dt} s")
         if self.dt > self.duration:
             raise ValueError(f"dt {self.dt} s is longer than the duration {self.duration} s")
         steps = self.duration / self.dt
         if steps > MAX_STEPS:
-            # The record is allocated up front: refuse a run that cannot fit in memory.
+            # Refused before the grid is looked at (a 1e9 s run is too long, whatever its dt).
             raise ValueError(
                 f"duration / dt = {steps:.3g} plant steps, more than {MAX_STEPS:,}; "
                 "shorten the duration or use a larger dt"
             )
+        from ..loop.timing import grid_problem
+
+        problem = grid_problem(self.duration, self.dt)
+        if problem:
+            raise ValueError(problem)
         return self
 
     def build(
@@ -460,6 +468,10 @@ class Scenario(Strict):
         """
         lines = lines or {}
         parts = BuiltParts() if parts is None else parts
+        if not checked:
+            found = beyond_sanity(self.model_dump(mode="python", exclude={"controller"}))
+            if found:
+                raise _error(file, lines, *found)
         rig_key = self.rig.model_dump_json()
         rig = parts.get(("rig", rig_key), lambda: _at(file, lines, ("rig",), self.rig.build))
         limits_key = self.limits.model_dump_json()
@@ -513,7 +525,39 @@ class Scenario(Strict):
                     f"control period {controller.period} s is not a whole multiple of "
                     f"dt {self.dt} s",
                 )
+        period = self.period or controller.period or self.dt
+        signals = tuple(getattr(controller, "signals", ()))
+        parts.once(
+            ("budget", rig_key, ref_key, effects_key, repr(self.x0), self.duration, self.dt,
+             period, len(signals)),
+            lambda: self._check_budget(rig, period, signals, file, lines),
+        )  # fmt: skip
         return rig, limits, controller, reference
+
+    def _check_budget(self, rig, period: float, signals, file: str, lines: dict) -> None:
+        """Every sub-step and the bytes the run allocates, within their budgets
+        (:mod:`study.schemas.budget`); then the disturbances' sample times on the time grid."""
+        from . import budget
+
+        width = sum(_signal_width(s, rig) for s in signals)
+        cost = _at(file, lines, (), lambda: budget.run_cost(self, rig, period, width))
+        try:
+            limit = budget.max_run_bytes()
+        except ValueError as exc:
+            raise ConfigError(budget.MEMORY_ENV, (), str(exc)) from None
+        found = budget.budget_problem(cost, MAX_STEPS, limit)
+        if found:
+            raise _error(file, lines, *found)
+        for i, d in enumerate(self.effects.disturbances if self.effects else ()):
+            st = getattr(d, "sample_time", None)
+            if st is not None and not _whole_multiple(st, self.dt):
+                raise _error(
+                    file,
+                    lines,
+                    ("effects", "disturbances", i, "sample_time"),
+                    f"sample_time {st:g} s is not a whole multiple of dt {self.dt:g} s "
+                    "(each sample must be held a whole number of plant steps)",
+                )
 
     def _note_cut_move(self, reference, file: str) -> None:
         """A note when the runs end before the reference's last move does: recovery and
@@ -545,6 +589,11 @@ class Scenario(Strict):
                 f"starts at {np.round(p0, 6).tolist()}, outside the frame of rig "
                 f"{rig.name!r} [{rig.frame_lower.tolist()}, {rig.frame_upper.tolist()}]",
             )
+        # The wrench matrix has full rank at the start pose and along the reference (sampled:
+        # at most WRENCH_SAMPLES poses).
+        t = np.linspace(0.0, self.duration, WRENCH_SAMPLES)
+        poses = np.vstack((p0[None, :], np.atleast_2d(reference.sample(t).p)))
+        _at(file, lines, ("rig",), lambda: check_wrench_rank(rig, poses))
 
     def _workspace_key(self, rig_key: str | None = None, ref_key: str | None = None) -> str:
         """What :meth:`workspace_warnings` depends on: the rig, the tension limit (a box
@@ -665,8 +714,48 @@ def hushed_warnings():
         _HUSHED[0] -= 1
 
 
-#: Most plant steps (duration / dt) a scenario may ask for: the record is allocated up front.
+#: Most steps a run may take, every sub-step counted (plant steps, a drive's RK4 sub-steps, a
+#: band-limited disturbance's samples: study/schemas/budget.py); the record is allocated up front.
 MAX_STEPS = 10_000_000
+#: Poses of the reference at which the wrench matrix's rank is checked at load (and the start).
+WRENCH_SAMPLES = 200
+#: The physical-sanity bound: no number of a scenario or a controller's parameters may exceed
+#: it in magnitude. Products and squares of such numbers stay far from overflow (1e30); a mass
+#: of 1e300 kg or a gain of 1e308 is a typo, not a rig.
+MAX_MAGNITUDE = 1e15
+
+
+def beyond_sanity(value: Any, path: KeyPath = ()) -> tuple[KeyPath, str] | None:
+    """``(key path, message)`` of the first number beyond :data:`MAX_MAGNITUDE`, else None."""
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, int | float):
+        if abs(value) > MAX_MAGNITUDE and math.isfinite(value):
+            return path, (
+                f"{value:g} is beyond the physical-sanity bound |value| <= {MAX_MAGNITUDE:g} "
+                "(study.schemas.scenario.MAX_MAGNITUDE)"
+            )
+        return None
+    if isinstance(value, dict):
+        items = value.items()
+    elif isinstance(value, list | tuple):
+        items = enumerate(value)
+    else:
+        return None
+    for k, v in items:
+        found = beyond_sanity(v, (*path, k))
+        if found:
+            return found
+    return None
+
+
+def _signal_width(sig, rig) -> int:
+    """Numbers per control step of a declared controller signal (and per plant step for a
+    plant-rate one, counted again)."""
+    size = getattr(sig, "size", 1)
+    w = rig.n_dof if size == "dof" else rig.n_cables if size == "cables" else 1
+    w = size if isinstance(size, int) else w
+    return w * (2 if getattr(sig, "plant_rate", False) else 1)
 
 
 def _whole_multiple(period: float, dt: float) -> bool:
@@ -720,7 +809,9 @@ def _at(file, lines, base: KeyPath, fn):
         return fn()
     except _Where as w:
         raise _error(file, lines, (*base, *w.path), w.message) from None
-    except (RigError, LimitError, ValueError) as exc:
+    except RigError as exc:  # a rig's own key when it names one (rig.anchors[2])
+        raise _error(file, lines, (*base, *exc.key), str(exc)) from None
+    except (LimitError, ValueError) as exc:
         raise _error(file, lines, base, str(exc)) from None
 
 
@@ -774,12 +865,16 @@ def build_controller(
             raise _error(file, lines, (*base, "params", *found[0]), found[1])
     # A controller's Params need not forbid NaN/inf; a study never takes them (they would
     # also make the run id, a hash of canonical JSON, impossible).
-    found = _non_finite(controller.params.model_dump(mode="python") if dumped is None else dumped)
+    params_dump = controller.params.model_dump(mode="python") if dumped is None else dumped
+    found = _non_finite(params_dump)
     if found:
         path, value = found
         raise _error(
             file, lines, (*base, "params", *path), f"Input should be a finite number, got {value}"
         )
+    found = beyond_sanity(params_dump)
+    if found:
+        raise _error(file, lines, (*base, "params", *found[0]), found[1])
     return controller
 
 
