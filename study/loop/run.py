@@ -9,6 +9,7 @@ for both; ``meta["loop"]`` says which loop ran and why.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 import traceback
@@ -27,6 +28,7 @@ from plants.rigid import RigidRig
 
 from ..core.interrupts import is_user_interrupt
 from ..core.record import CTRL_FIELDS, PLANT_FIELDS, Record
+from .numerics import blame_inputs, captured_warnings, warning_notes
 from .seams import Disturbance, HoldPolicy, NoisySensor, Sensor, hold_policy
 from .state import bounds_box, why_stopped
 from .timing import (
@@ -138,6 +140,52 @@ def simulate(
         ``run_status`` gives it), ``"diverged"``, ``"hit_floor"``, ``"controller_error"`` or
         ``"solver_failed"`` for one that stopped (its arrays are cut at that step).
     """
+    with captured_warnings() as caught:
+        rec = _simulate(
+            rig,
+            limits,
+            controller,
+            reference,
+            duration,
+            dt,
+            period,
+            hold,
+            x0,
+            noise,
+            seed,
+            meta,
+            model,
+            sensor,
+            disturbance,
+            compiled,
+        )
+    notes = warning_notes(caught)
+    if notes:  # kept with the run, never printed raw with numpy's source lines
+        rec.meta["notes"] = notes
+        said = "; ".join(notes[:3]) + (f"; {len(notes) - 3} more" if len(notes) > 3 else "")
+        msg = f"{rec.message} (numerics: {said})" if rec.message else f"numerics: {said}"
+        rec = dataclasses.replace(rec, message=msg)
+    return rec
+
+
+def _simulate(
+    rig,
+    limits,
+    controller,
+    reference,
+    duration,
+    dt,
+    period,
+    hold,
+    x0,
+    noise,
+    seed,
+    meta,
+    model,
+    sensor,
+    disturbance,
+    compiled,
+) -> Record:
     run = setup(
         rig,
         limits,
@@ -168,7 +216,28 @@ def simulate(
         loop = {"path": "python", "controller": "python", "why": why}
     else:
         out, loop = run_compiled(run)
-    return finish(run, *out, loop)
+    return finish(run, *first_step_verdict(run, *out), loop)
+
+
+def first_step_verdict(run: Run, k_done: int, status: str, message: str) -> tuple[int, str, str]:
+    """A state or command that is not finite at the very first step, with a number of the
+    inputs beyond the physical-sanity bound, is the inputs' fault: status ``error`` and the
+    parameter named (:mod:`study.loop.numerics`); anything else is as the loop found it."""
+    first = (status == "diverged" and k_done <= 1) or (
+        status in ("controller_error", "solver_failed") and k_done == 0
+    )
+    if not first:
+        return k_done, status, message
+    blame = blame_inputs(
+        {
+            "rig": run.rig.describe(),
+            "limits": run.limits.describe(),
+            "controller.params": run.controller.params.model_dump(mode="json"),
+        }
+    )
+    if not blame:
+        return k_done, status, message
+    return k_done, "error", f"{message.splitlines()[0]}: at the first step: {blame}"
 
 
 def setup(

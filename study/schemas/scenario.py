@@ -719,10 +719,11 @@ def hushed_warnings():
 MAX_STEPS = 10_000_000
 #: Poses of the reference at which the wrench matrix's rank is checked at load (and the start).
 WRENCH_SAMPLES = 200
-#: The physical-sanity bound: no number of a scenario or a controller's parameters may exceed
-#: it in magnitude. Products and squares of such numbers stay far from overflow (1e30); a mass
-#: of 1e300 kg or a gain of 1e308 is a typo, not a rig.
-MAX_MAGNITUDE = 1e15
+#: The physical-sanity bound (``study.loop.numerics.MAX_MAGNITUDE``, 1e15): no number of a
+#: scenario or a controller's parameters may exceed it in magnitude. Products and squares of
+#: such numbers stay far from overflow (1e30); a mass of 1e300 kg or a gain of 1e308 is a
+#: typo, not a rig.
+from ..loop.numerics import MAX_MAGNITUDE  # noqa: E402
 
 
 def beyond_sanity(value: Any, path: KeyPath = ()) -> tuple[KeyPath, str] | None:
@@ -733,7 +734,7 @@ def beyond_sanity(value: Any, path: KeyPath = ()) -> tuple[KeyPath, str] | None:
         if abs(value) > MAX_MAGNITUDE and math.isfinite(value):
             return path, (
                 f"{value:g} is beyond the physical-sanity bound |value| <= {MAX_MAGNITUDE:g} "
-                "(study.schemas.scenario.MAX_MAGNITUDE)"
+                "(study.loop.numerics.MAX_MAGNITUDE)"
             )
         return None
     if isinstance(value, dict):
