@@ -46,11 +46,12 @@ class RigError(ValueError):
 WRENCH_COND_MAX = 1e8
 
 
-def check_wrench_rank(rig, poses: np.ndarray, what: str = "the reference") -> None:
+def check_wrench_rank(rig, poses: np.ndarray, times: np.ndarray | None = None) -> None:
     """Raise :class:`RigError` (key ``anchors`` on a point mass, ``attachments`` on a rigid
     platform) when the wrench matrix ``W(p)`` is rank deficient at a pose of ``poses``
     ((N, n_dof); condition number above :data:`WRENCH_COND_MAX`): no tensions realise a
     general wrench there, and the controllers' and the distribution's linear algebra fails.
+    ``poses[0]`` is the start pose; ``times`` (N - 1,) s, the reference's times of the others.
 
     A rigid platform declared ``underconstrained`` (fewer than 6 cables, rank deficient by
     design) is not checked; nor is a pose on an anchor (the run's own check names it).
@@ -70,7 +71,11 @@ def check_wrench_rank(rig, poses: np.ndarray, what: str = "the reference") -> No
         if sv[0] > 0 and sv[-1] > sv[0] / WRENCH_COND_MAX:
             continue
         rank = int(np.sum(sv > sv[0] / WRENCH_COND_MAX)) if sv[0] > 0 else 0
-        at = "the start pose" if i == 0 else f"{what}'s pose {i}"
+        if i == 0:
+            at = "the start pose"
+        else:
+            at = f"pose {i}" if times is None else f"t={times[i - 1]:.6g} s"
+            at += " of the reference"
         hint = (
             "cables whose lines meet at the centre of mass (attachments radial?)"
             if key == ("attachments",)

@@ -209,8 +209,8 @@ def test_wrench_rank_over_the_path():
         frame_upper=[1.0, 3.0],
     )
     check_wrench_rank(rig, [[0.5, 2.0]])  # off the line: rank 2
-    with pytest.raises(RigError, match="rank 1 < 2 DOF at the reference's pose 2") as err:
-        check_wrench_rank(rig, [[0.5, 2.0], [0.2, 2.0], [0.0, 2.0]])
+    with pytest.raises(RigError, match="rank 1 < 2 DOF at t=0.5 s of the reference") as err:
+        check_wrench_rank(rig, [[0.5, 2.0], [0.2, 2.0], [0.0, 2.0]], np.array([0.0, 0.5]))
     assert err.value.key == ("anchors",)
     check_wrench_rank(two_cable(), [[0.0, 0.7]])
     rigid = make_rigid_rig("cogiro")

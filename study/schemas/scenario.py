@@ -593,7 +593,7 @@ class Scenario(Strict):
         # at most WRENCH_SAMPLES poses).
         t = np.linspace(0.0, self.duration, WRENCH_SAMPLES)
         poses = np.vstack((p0[None, :], np.atleast_2d(reference.sample(t).p)))
-        _at(file, lines, ("rig",), lambda: check_wrench_rank(rig, poses))
+        _at(file, lines, ("rig",), lambda: check_wrench_rank(rig, poses, t))
 
     def _workspace_key(self, rig_key: str | None = None, ref_key: str | None = None) -> str:
         """What :meth:`workspace_warnings` depends on: the rig, the tension limit (a box

@@ -130,6 +130,7 @@ budget_memory.yaml: {category: budget, key: scenario, word: GiB}
 # Rig geometry, named at the rig's key (plants/rig.py, plants/rigid.py).
 anchors_coincident_third.yaml: {category: geometry, key: 'scenario.rig.anchors[2]', word: 'coincides with rig.anchors[0]'}
 anchors_collinear.yaml: {category: geometry, key: scenario.rig.anchors, word: rank 1}
+anchors_collinear_on_path.yaml: {category: geometry, key: scenario.rig.anchors, word: of the reference}
 rigid_radial_attachments.yaml: {category: geometry, key: scenario.rig.attachments, word: rank 3}
 inertia_negative.yaml: {category: geometry, key: scenario.rig.inertia, word: positive definite}
 inertia_ill_conditioned.yaml: {category: geometry, key: scenario.rig.inertia, word: condition number}
