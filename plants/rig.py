@@ -60,17 +60,33 @@ def check_wrench_rank(rig, poses: np.ndarray, times: np.ndarray | None = None) -
         return
     n = rig.n_dof
     key = ("attachments",) if hasattr(rig, "attachments") else ("anchors",)
-    for i, p in enumerate(np.atleast_2d(np.asarray(poses, dtype=float))):
-        try:
-            W = rig.wrench_matrix(p[:n])
-        except (RigGeometryError, ValueError):
-            continue
-        if not np.isfinite(W).all():
-            continue
-        sv = np.linalg.svd(W, compute_uv=False)
-        if sv[0] > 0 and sv[-1] > sv[0] / WRENCH_COND_MAX:
-            continue
-        rank = int(np.sum(sv > sv[0] / WRENCH_COND_MAX)) if sv[0] > 0 else 0
+    poses = np.atleast_2d(np.asarray(poses, dtype=float))[:, :n]
+    # Each distinct pose once (a constant reference is one), in order of first appearance.
+    _, first = np.unique(poses, axis=0, return_index=True)
+    first.sort()
+    if key == ("anchors",):  # the point mass: every W at once
+        d = rig.anchors[None, :, :] - poses[first][:, None, :]
+        length = np.linalg.norm(d, axis=2)
+        keep = length.min(axis=1) >= MIN_CABLE_LENGTH
+        first, d, length = first[keep], d[keep], length[keep]
+        Ws = np.swapaxes(d / length[:, :, None], 1, 2)
+    else:
+        rows, mats = [], []
+        for i in first:
+            try:
+                mats.append(rig.wrench_matrix(poses[i]))
+                rows.append(i)
+            except (RigGeometryError, ValueError):
+                continue
+        first = np.asarray(rows, dtype=int)
+        Ws = np.asarray(mats).reshape(len(rows), n, rig.n_cables)
+    if not len(first):
+        return
+    with np.errstate(all="ignore"):
+        sv = np.linalg.svd(Ws, compute_uv=False)
+    bad = np.isfinite(sv).all(axis=1) & ~(sv[:, -1] > sv[:, 0] / WRENCH_COND_MAX)
+    for i, s_i, p in zip(first[bad], sv[bad], poses[first[bad]], strict=True):
+        rank = int(np.sum(s_i > s_i[0] / WRENCH_COND_MAX)) if s_i[0] > 0 else 0
         if i == 0:
             at = "the start pose"
         else:
