@@ -262,3 +262,18 @@ def test_a_huge_gain_is_refused_at_load_and_a_modest_one_runs():
         validate_scenario(doc).build()
     doc["controller"]["params"]["kp"] = 1e6
     validate_scenario(doc).build()
+
+
+def test_a_huge_disturbance_at_the_first_step_is_blamed_on_it():
+    from plants.disturbances import StepForce
+
+    pd = resolve("pd")
+    rec = simulate(
+        two_cable(), None, pd(), Constant([0.0, 0.7]), 0.05, disturbance=StepForce([0.0, 1e300])
+    )
+    assert rec.status == "error" and "likely disturbance.force[1] = 1e+300" in rec.message
+    # within the bound, a blow-up is the physics
+    rec = simulate(
+        two_cable(), None, pd(), Constant([0.0, 0.7]), 0.05, disturbance=StepForce([0.0, 1e14])
+    )
+    assert rec.status == "diverged"

@@ -47,6 +47,10 @@ SUBPROCESS_CASES = (
     "deep_nesting.yaml",
     "jobs_huge",
     "out_empty",
+    # budgets: refused at load, fast and small (before: a hang, or 15 GiB and a traceback)
+    "budget_sample_time_tiny.yaml",
+    "budget_drive_substep.yaml",
+    "budget_memory.yaml",
 )
 
 

@@ -228,13 +228,15 @@ def first_step_verdict(run: Run, k_done: int, status: str, message: str) -> tupl
     )
     if not first:
         return k_done, status, message
-    blame = blame_inputs(
-        {
-            "rig": run.rig.describe(),
-            "limits": run.limits.describe(),
-            "controller.params": run.controller.params.model_dump(mode="json"),
-        }
-    )
+    parts = {
+        "rig": run.rig.describe(),
+        "limits": run.limits.describe(),
+        "controller.params": run.controller.params.model_dump(mode="json"),
+    }
+    for name in ("model", "sensor", "disturbance"):  # described in the record's meta
+        if isinstance(run.meta.get(name), dict):
+            parts[name] = run.meta[name]
+    blame = blame_inputs(parts)
     if not blame:
         return k_done, status, message
     return k_done, "error", f"{message.splitlines()[0]}: at the first step: {blame}"
