@@ -94,10 +94,10 @@ def test_the_memory_budget_is_settable(tmp_path, monkeypatch):
     scen = validate_scenario(small)
     scen.build()  # about 0.4 MB: within 2 GiB
     monkeypatch.setenv(budget.MEMORY_ENV, "100kB")
-    with pytest.raises(Exception, match="more than the 9.31e-05 GiB a run may"):
+    with pytest.raises(Exception, match="more than the 97.7 KiB a run may"):
         scen.build()
     monkeypatch.setenv(budget.MEMORY_ENV, "lots")
-    with pytest.raises(Exception, match="CDR_STUDY_MAX_RUN_BYTES='lots'"):
+    with pytest.raises(Exception, match=r"CDR_STUDY_MAX_RUN_BYTES: expected a positive .*'lots'"):
         scen.build()
     monkeypatch.setenv(budget.MEMORY_ENV, "4GiB")
     assert budget.max_run_bytes() == 4 << 30

@@ -63,13 +63,17 @@ def max_run_bytes() -> int:
     unit = m.group(2).lower() if m else None
     if m is None or unit not in _UNITS or float(m.group(1)) <= 0:
         raise ValueError(
-            f"{MEMORY_ENV}={raw!r}: expected a positive size in bytes, e.g. 2147483648 or 2GiB"
+            f"{MEMORY_ENV}: expected a positive size in bytes (2147483648, 2GiB), got {raw!r}"
         )
     return int(float(m.group(1)) * _UNITS[unit])
 
 
 def _gib(n: float) -> str:
-    return f"{n / (1 << 30):.3g} GiB"
+    """A size in the largest binary unit below it: ``3.42 GiB``, ``97.7 KiB``."""
+    for unit, size in (("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{int(n)} bytes"
 
 
 @dataclass

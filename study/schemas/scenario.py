@@ -544,7 +544,7 @@ class Scenario(Strict):
         try:
             limit = budget.max_run_bytes()
         except ValueError as exc:
-            raise ConfigError(budget.MEMORY_ENV, (), str(exc)) from None
+            raise _error(file, lines, (), str(exc)) from None  # (names the variable)
         found = budget.budget_problem(cost, MAX_STEPS, limit)
         if found:
             raise _error(file, lines, *found)
