@@ -28,7 +28,81 @@ MIN_CABLE_LENGTH = 1e-6
 
 
 class RigError(ValueError):
-    """A rig description that cannot be built (bad mass, anchors, frame...)."""
+    """A rig description that cannot be built (bad mass, anchors, frame...).
+
+    ``key``: the rig key at fault, relative to the rig (``("anchors", 2)``, ``("inertia",)``),
+    so that a scenario's error names it (``rig.anchors[2]: coincides with rig.anchors[0]``);
+    ``()`` for the rig as a whole.
+    """
+
+    def __init__(self, message: str, key: tuple = ()) -> None:
+        super().__init__(message)
+        self.key = tuple(key)
+
+
+#: Largest condition number of a wrench matrix a run may start on (or pass through along its
+#: reference): beyond it the tension distribution is numerically singular (cables aligned,
+#: or on a rigid platform cables whose lines all meet at the centre of mass).
+WRENCH_COND_MAX = 1e8
+
+
+def check_wrench_rank(rig, poses: np.ndarray, times: np.ndarray | None = None) -> None:
+    """Raise :class:`RigError` (key ``anchors`` on a point mass, ``attachments`` on a rigid
+    platform) when the wrench matrix ``W(p)`` is rank deficient at a pose of ``poses``
+    ((N, n_dof); condition number above :data:`WRENCH_COND_MAX`): no tensions realise a
+    general wrench there, and the controllers' and the distribution's linear algebra fails.
+    ``poses[0]`` is the start pose; ``times`` (N - 1,) s, the reference's times of the others.
+
+    A rigid platform declared ``underconstrained`` (fewer than 6 cables, rank deficient by
+    design) is not checked; nor is a pose on an anchor (the run's own check names it).
+    """
+    if getattr(rig, "underconstrained", False):
+        return
+    n = rig.n_dof
+    key = ("attachments",) if hasattr(rig, "attachments") else ("anchors",)
+    poses = np.atleast_2d(np.asarray(poses, dtype=float))[:, :n]
+    # Each distinct pose once (a constant reference is one), in order of first appearance.
+    _, first = np.unique(poses, axis=0, return_index=True)
+    first.sort()
+    if key == ("anchors",):  # the point mass: every W at once
+        d = rig.anchors[None, :, :] - poses[first][:, None, :]
+        length = np.linalg.norm(d, axis=2)
+        keep = length.min(axis=1) >= MIN_CABLE_LENGTH
+        first, d, length = first[keep], d[keep], length[keep]
+        Ws = np.swapaxes(d / length[:, :, None], 1, 2)
+    else:
+        rows, mats = [], []
+        for i in first:
+            try:
+                mats.append(rig.wrench_matrix(poses[i]))
+                rows.append(i)
+            except (RigGeometryError, ValueError):
+                continue
+        first = np.asarray(rows, dtype=int)
+        Ws = np.asarray(mats).reshape(len(rows), n, rig.n_cables)
+    if not len(first):
+        return
+    with np.errstate(all="ignore"):
+        sv = np.linalg.svd(Ws, compute_uv=False)
+    bad = np.isfinite(sv).all(axis=1) & ~(sv[:, -1] > sv[:, 0] / WRENCH_COND_MAX)
+    for i, s_i, p in zip(first[bad], sv[bad], poses[first[bad]], strict=True):
+        rank = int(np.sum(s_i > s_i[0] / WRENCH_COND_MAX)) if s_i[0] > 0 else 0
+        if i == 0:
+            at = "the start pose"
+        else:
+            at = f"pose {i}" if times is None else f"t={times[i - 1]:.6g} s"
+            at += " of the reference"
+        hint = (
+            "cables whose lines meet at the centre of mass (attachments radial?)"
+            if key == ("attachments",)
+            else "anchors collinear with the platform?"
+        )
+        raise RigError(
+            f"the wrench matrix has rank {rank} < {n} DOF at {at} "
+            f"p={np.round(p[:n], 6).tolist()} (condition number above {WRENCH_COND_MAX:g}; "
+            f"{hint}) (rig {rig.name!r})",
+            key,
+        )
 
 
 class RigGeometryError(ValueError):
@@ -94,7 +168,9 @@ class Rig:
             for j in range(i + 1, n_cables):
                 if np.linalg.norm(anchors[i] - anchors[j]) < MIN_CABLE_LENGTH:
                     raise RigError(
-                        f"rig {self.name!r}: anchors {i} and {j} coincide at {anchors[i].tolist()}"
+                        f"coincides with rig.anchors[{i}] at {anchors[i].tolist()} "
+                        f"(rig {self.name!r})",
+                        ("anchors", j),
                     )
         if n_cables < n_dof:
             # A suspended rig uses gravity as an extra "cable", but it still needs one cable per

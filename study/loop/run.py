@@ -9,6 +9,7 @@ for both; ``meta["loop"]`` says which loop ran and why.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 import traceback
@@ -27,6 +28,7 @@ from plants.rigid import RigidRig
 
 from ..core.interrupts import is_user_interrupt
 from ..core.record import CTRL_FIELDS, PLANT_FIELDS, Record
+from .numerics import blame_inputs, captured_warnings, warning_notes
 from .seams import Disturbance, HoldPolicy, NoisySensor, Sensor, hold_policy
 from .state import bounds_box, why_stopped
 from .timing import (
@@ -35,6 +37,7 @@ from .timing import (
     check_timing,
     control_period,
     control_ratio,
+    grid_steps,
 )
 
 __all__ = ["simulate", "Run", "run_readable"]
@@ -137,6 +140,52 @@ def simulate(
         ``run_status`` gives it), ``"diverged"``, ``"hit_floor"``, ``"controller_error"`` or
         ``"solver_failed"`` for one that stopped (its arrays are cut at that step).
     """
+    with captured_warnings() as caught:
+        rec = _simulate(
+            rig,
+            limits,
+            controller,
+            reference,
+            duration,
+            dt,
+            period,
+            hold,
+            x0,
+            noise,
+            seed,
+            meta,
+            model,
+            sensor,
+            disturbance,
+            compiled,
+        )
+    notes = warning_notes(caught)
+    if notes:  # kept with the run, never printed raw with numpy's source lines
+        rec.meta["notes"] = notes
+        said = "; ".join(notes[:3]) + (f"; {len(notes) - 3} more" if len(notes) > 3 else "")
+        msg = f"{rec.message} (numerics: {said})" if rec.message else f"numerics: {said}"
+        rec = dataclasses.replace(rec, message=msg)
+    return rec
+
+
+def _simulate(
+    rig,
+    limits,
+    controller,
+    reference,
+    duration,
+    dt,
+    period,
+    hold,
+    x0,
+    noise,
+    seed,
+    meta,
+    model,
+    sensor,
+    disturbance,
+    compiled,
+) -> Record:
     run = setup(
         rig,
         limits,
@@ -167,7 +216,30 @@ def simulate(
         loop = {"path": "python", "controller": "python", "why": why}
     else:
         out, loop = run_compiled(run)
-    return finish(run, *out, loop)
+    return finish(run, *first_step_verdict(run, *out), loop)
+
+
+def first_step_verdict(run: Run, k_done: int, status: str, message: str) -> tuple[int, str, str]:
+    """A state or command that is not finite at the very first step, with a number of the
+    inputs beyond the physical-sanity bound, is the inputs' fault: status ``error`` and the
+    parameter named (:mod:`study.loop.numerics`); anything else is as the loop found it."""
+    first = (status == "diverged" and k_done <= 1) or (
+        status in ("controller_error", "solver_failed") and k_done == 0
+    )
+    if not first:
+        return k_done, status, message
+    parts = {
+        "rig": run.rig.describe(),
+        "limits": run.limits.describe(),
+        "controller.params": run.controller.params.model_dump(mode="json"),
+    }
+    for name in ("model", "sensor", "disturbance"):  # described in the record's meta
+        if isinstance(run.meta.get(name), dict):
+            parts[name] = run.meta[name]
+    blame = blame_inputs(parts)
+    if not blame:
+        return k_done, status, message
+    return k_done, "error", f"{message.splitlines()[0]}: at the first step: {blame}"
 
 
 def setup(
@@ -204,7 +276,7 @@ def setup(
     period = control_period(period, controller.period, dt)
     ratio = control_ratio(period, dt)
     n = rig.n_dof
-    K = int(round(duration / dt))
+    K = grid_steps(duration, dt)
     J = (K + ratio - 1) // ratio
     t_grid = np.arange(K) * dt
     ref = reference.sample(t_grid)
