@@ -309,6 +309,11 @@ def make_report(
     except RuntimeError as exc:
         raise ReportError(str(exc)) from None
     gifs = _gifs(out, panels, _load(results_dir, panels)[0]) if gif else []
+    # a figure that could not be drawn is a fault of the report: listed, and the command says so
+    by_number = {j.number: j for j in jobs_list}
+    contents += [
+        {"kind": "failed figure", "name": by_number[n].name, "why": why} for n, why in failed
+    ]
     atomic_write(out / "contents.json", json.dumps(contents, indent=1) + "\n")
     atomic_write(out / "index.md", _index(ctx, gifs))
     write_outputs(out, _written(ctx, gifs, pdf_path))

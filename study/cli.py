@@ -158,7 +158,8 @@ def _cmd_run(args) -> int:
         pdf = make_report(results.out)
     if not args.quiet:
         _print_ending(results, pdf, resolved)
-    return _run_exit_code(results.rows)
+    faults = _report_faults(pdf) if pdf is not None else 0
+    return max(_run_exit_code(results.rows), 1 if faults else 0)
 
 
 def _run_exit_code(rows) -> int:
@@ -264,7 +265,30 @@ def _cmd_report(args) -> int:
     )
     print(f"report:  {pdf}")
     _print_outputs(pdf)
-    return 0
+    return 1 if _report_faults(pdf) else 0
+
+
+def _report_faults(pdf: Path) -> int:
+    """Print each figure the report could not draw (``contents.json``'s failed figures) on
+    stderr; their count (the report is written without them: a fault, exit 1)."""
+    import json
+
+    try:
+        contents = json.loads((Path(pdf).parent / "contents.json").read_text())
+    except (OSError, ValueError):
+        return 0
+    failed = [c for c in contents if isinstance(c, dict) and c.get("kind") == "failed figure"]
+    by_why: dict[str, list[str]] = {}
+    for c in failed:  # one line per cause, naming its figures
+        by_why.setdefault(str(c.get("why")), []).append(str(c.get("name")))
+    for why, names in by_why.items():
+        what = (
+            f"figure {names[0]}"
+            if len(names) == 1
+            else f"{len(names)} figures ({', '.join(names)})"
+        )
+        print(f"error: {what} could not be drawn: {why}", file=sys.stderr)
+    return len(failed)
 
 
 def _print_outputs(pdf: Path) -> None:

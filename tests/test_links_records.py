@@ -214,7 +214,9 @@ def test_a_record_renamed_to_another_runs_id_is_not_drawn(folder):
     a, b = ids(out)
     shutil.copyfile(out / "runs" / f"{a}.npz", out / "runs" / f"{b}.npz")
     proc = cli("report", out, cwd=out.parent)
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 1, proc.stderr  # written, without the figures: a fault
+    # one line per cause, naming its figures (not a line per figure)
+    assert proc.stderr.count("could not be drawn") == 1 and "figures (compare_" in proc.stderr
     assert f"record of run '{a}', not of run '{b}'" in proc.stderr
     assert f"record of run '{a}', not of run '{b}'" in _drawn_notes(out)
     proc = cli("plot", out / "runs" / f"{b}.npz", "--out", out.parent / "f.png", cwd=out.parent)
@@ -229,7 +231,7 @@ def test_a_record_of_another_study_copied_in_is_not_drawn(folder, tmp_path):
     rid, theirs = ids(out)[0], ids(other)[0]
     shutil.copyfile(other / "runs" / f"{theirs}.npz", out / "runs" / f"{rid}.npz")
     proc = cli("report", out, cwd=out.parent)
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 1, proc.stderr  # written, without the figures: a fault
     words = f"record of run '{theirs}', not of run '{rid}'"
     assert words in proc.stderr and words in _drawn_notes(out)
     proc = cli("plot", out / "runs" / f"{rid}.npz", "--out", tmp_path / "f.png", cwd=tmp_path)
@@ -252,7 +254,7 @@ def test_a_record_that_names_another_study_is_not_drawn(folder):
     rid = ids(out)[0]
     _resave(out / "runs" / f"{rid}.npz", lambda m: m.update(study="another"))
     proc = cli("report", out, cwd=out.parent)
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 1, proc.stderr  # written, without the figures: a fault
     words = "belongs to study 'another', not to this folder's study 'links'"
     assert words in proc.stderr and words in _drawn_notes(out)
     proc = cli("plot", out / "runs" / f"{rid}.npz", "--out", out.parent / "f.png", cwd=out.parent)
@@ -387,7 +389,7 @@ def test_report_of_a_forged_record_notes_it_and_draws_the_rest(folder):
     out, _ = folder
     path = _forged(out, "bomb")
     proc = cli("report", out, cwd=out.parent)
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 1, proc.stderr  # written, without the figures: a fault
     assert f"{path.name}" in _drawn_notes(out) and "declare" in _drawn_notes(out)
 
 
