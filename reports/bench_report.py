@@ -1,9 +1,9 @@
 """Benchmark item: the wall time of :func:`reports.make_report` on a finished study.
 
 Used by ``cdr-study bench`` (:mod:`study.bench.suite`). The report is timed on a copy of an existing
-results folder (``results/section4b`` by default); where there is none, the study is run first
-into a temporary folder (not timed), so the item measures the report only, never the runs, and
-is measured on a fresh clone too.
+results folder (``results/section4b`` by default); where there is none, the full bench runs the
+study first into a temporary folder (not timed), so the item measures the report only, never the
+runs, and is measured on a fresh clone too.
 """
 
 from __future__ import annotations
@@ -20,14 +20,18 @@ def bench_report(quick: bool = False, results: Path | str | None = None) -> list
     """Report step: wall time of the section4b report (figures, tables, Typst) on 2 workers.
 
     Returns one row per timing; raises FileNotFoundError when ``results`` is given and holds
-    no study (the bench lists the item as not available).
+    no study, or with ``quick`` where there are no results (the bench lists the item as not
+    available).
     """
     from . import make_report
 
     root = Path(__file__).resolve().parent.parent
     src = Path(results) if results else root / "results" / "section4b"
-    if results and not (src / "summary.csv").is_file():
-        raise FileNotFoundError(f"{src}/summary.csv (run the study first)")
+    if (results or quick) and not (src / "summary.csv").is_file():
+        # --quick does not spend a minute running the study: it names what to run
+        raise FileNotFoundError(
+            f"{src}/summary.csv (run the study first, or bench without --quick)"
+        )
     rows = []
     with tempfile.TemporaryDirectory(prefix="cdr-bench-report-") as tmp:
         work = Path(tmp) / src.name
