@@ -392,6 +392,17 @@ class ControllerSpec(Strict):
     label: str | None = Field(None, description="name shown in tables and figures")
     params: dict[str, Any] = Field(default_factory=dict)
 
+    @field_validator("label")
+    @classmethod
+    def _shown(cls, v):
+        # matplotlib leaves an entry whose label starts with '_' out of every legend: the
+        # controller would vanish from the figures' keys without a word
+        if v is not None and v.startswith("_"):
+            raise ValueError(
+                f"label {v!r} starts with '_', which figures' legends hide; start it otherwise"
+            )
+        return v
+
 
 # ---------------------------------------------------------------------------- scenario
 class NoiseSpec(Strict):

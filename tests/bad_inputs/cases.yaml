@@ -126,6 +126,7 @@ text_line_separator_claim.yaml: {category: text, key: 'claims[0].text', word: U+
 text_bidi_case_label.yaml: {category: text, key: 'sweep.cases[0].label', word: U+202E}
 text_del_claim_name.yaml: {category: text, key: 'claims[0].name', word: U+007F (DEL)}
 text_tab_in_label.yaml: {category: text, key: 'controllers[0].label', word: U+0009 (tab)}
+text_label_underscore.yaml: {category: text, key: 'controllers[0].label', word: "legends hide"}
 text_c1_dof_name.yaml: {category: text, key: 'scenario.rig.dof_names[0]', word: U+0085}
 text_in_a_key.yaml: {category: text, key: 'controllers[0].params.k\x1b[0mp', word: the key holds}
 # cross-references: every name a claim or a rig gives resolved at load
