@@ -90,8 +90,17 @@ def test_only_the_cli_ties_study_to_reports():
 _IMPORT_ALONE = r"""
 import importlib, os, sys
 names = sys.argv[1:]
-failed = []
-for name in names:
+failed, running = [], {}
+width = max(1, os.cpu_count() or 1)  # children at once: each imports one module, alone
+for name in names + [None] * width:
+    if len(running) >= width or (name is None and running):
+        pid, status = os.wait()
+        if status:
+            failed.append(running.pop(pid))
+        else:
+            running.pop(pid)
+    if name is None:
+        continue
     pid = os.fork()
     if pid == 0:  # a child that has imported nothing of the package: this module first
         try:
@@ -100,9 +109,7 @@ for name in names:
             print(f"{name}: {type(exc).__name__}: {exc}", flush=True)
             os._exit(1)
         os._exit(0)
-    _, status = os.waitpid(pid, 0)
-    if status:
-        failed.append(name)
+    running[pid] = name
 sys.exit(1 if failed else 0)
 """
 
