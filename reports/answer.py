@@ -14,6 +14,7 @@ Plain data out; :mod:`reports.pages` prints it, :mod:`reports.figkinds` (``"answ
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
@@ -399,12 +400,9 @@ def _metric_clause(answers: list[CaseAnswer], facts, n_kind: int) -> str:
             who = "the other" if outcome == HOLDS else answers[0].subject
             gone = [a for a in group if a.failed]
             never = sum(not math.isfinite(a.diff) for a in group) - len(gone)
-            ends = {}
-            for a in gone:
-                for lab, st in a.failed:
-                    ends[f"{lab} {STATUS_WORDS.get(st, st)}"] = ends.get(
-                        f"{lab} {STATUS_WORDS.get(st, st)}", 0
-                    ) + 1  # fmt: skip
+            ends = Counter(
+                f"{lab} {STATUS_WORDS.get(st, st)}" for a in gone for lab, st in a.failed
+            )
             extra = [f"{w} in {k}" for w, k in ends.items()]
             if never:
                 extra.append(f"{who} never back in {never}")
@@ -457,10 +455,10 @@ def _cell(a: CaseAnswer) -> str:
         word = "worse" if a.outcome == FAILS else "better"
         word = "tie" if a.diff == 0 else word
         return f"{_failure(a)}: {word}; vs {a.best}"
-    if math.isfinite(a.diff):
-        d = f"{a.diff * scale:+.3g}{u}"
-    elif a.diff == 0:
+    if math.isinf(a.subject_value) and a.subject_value == a.best_value:
         d = "both never back"
+    elif math.isfinite(a.diff):
+        d = f"{a.diff * scale:+.3g}{u}"
     else:
         never = a.subject if math.isinf(a.subject_value) else a.best
         d = f"{never} never back"

@@ -235,3 +235,15 @@ def test_headroom_figure_keys_every_rig_whatever_its_limit():
     legend = [t.get_text() for t in fig.legends[0].get_texts()]
     assert "four-cable, tensions held" in legend, legend
     assert check_figure(fig) == []
+
+
+def test_both_never_back_reads_so():
+    claim = {"name": "sooner", "metric": "settle_z", "subject": "ENV",
+             "against": ["MPC (preview)"], "better": "lower", "nan": "worst"}  # fmt: skip
+    rows = [
+        {"id": f"c-{lab}", "label": lab, "case": "loss_case", "status": "ok", "settle_z": ""}
+        for lab in ("ENV", "MPC (preview)")
+    ]
+    res = C.evaluate_claims(C.parse_claims([claim]), rows, {})
+    _, table = case_verdict_table(res, FACTS)
+    assert table[0][1].startswith("both never back, tie"), table
