@@ -14,12 +14,20 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import functools
 import math
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
-__all__ = ["MAX_MAGNITUDE", "captured_warnings", "warning_notes", "blame_inputs"]
+__all__ = [
+    "MAX_MAGNITUDE",
+    "captured_warnings",
+    "warning_notes",
+    "notes_from_warnings",
+    "blame_inputs",
+]
 
 #: The physical-sanity bound on the numbers of a run's inputs (rig, limits, controller
 #: parameters, effects): products and squares of such numbers stay far from overflow.
@@ -47,6 +55,26 @@ def warning_notes(caught: list[warnings.WarningMessage]) -> list[str]:
             text = " ".join(str(w.message).split())
             counts[text] = counts.get(text, 0) + 1
     return [f"RuntimeWarning: {t}" + (f" (x{c})" if c > 1 else "") for t, c in counts.items()]
+
+
+def notes_from_warnings(run: Callable[..., Any]) -> Callable[..., Any]:
+    """Wrap a function that returns a run's ``Record``: the runtime warnings raised inside it
+    go into the record (``meta["notes"]``, and a short ``numerics: ...`` in its message), not
+    to the terminal."""
+
+    @functools.wraps(run)
+    def wrapped(*args, **kwargs):
+        with captured_warnings() as caught:
+            rec = run(*args, **kwargs)
+        notes = warning_notes(caught)
+        if not notes:
+            return rec
+        rec.meta["notes"] = notes
+        said = "; ".join(notes[:3]) + (f"; {len(notes) - 3} more" if len(notes) > 3 else "")
+        msg = f"{rec.message} (numerics: {said})" if rec.message else f"numerics: {said}"
+        return dataclasses.replace(rec, message=msg)
+
+    return wrapped
 
 
 def _largest(value: Any, path: str = "") -> tuple[str, float] | None:

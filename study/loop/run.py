@@ -9,7 +9,6 @@ for both; ``meta["loop"]`` says which loop ran and why.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 import traceback
@@ -28,7 +27,7 @@ from plants.rigid import RigidRig
 
 from ..core.interrupts import is_user_interrupt
 from ..core.record import CTRL_FIELDS, PLANT_FIELDS, Record
-from .numerics import blame_inputs, captured_warnings, warning_notes
+from .numerics import blame_inputs, notes_from_warnings
 from .seams import Disturbance, HoldPolicy, NoisySensor, Sensor, hold_policy
 from .state import bounds_box, why_stopped
 from .timing import (
@@ -75,6 +74,7 @@ class Run:
     signals: dict = field(default_factory=dict)
 
 
+@notes_from_warnings  # kept with the run, never printed raw with numpy's source lines
 def simulate(
     rig: Rig,
     limits: Limits | None,
@@ -140,52 +140,6 @@ def simulate(
         ``run_status`` gives it), ``"diverged"``, ``"hit_floor"``, ``"controller_error"`` or
         ``"solver_failed"`` for one that stopped (its arrays are cut at that step).
     """
-    with captured_warnings() as caught:
-        rec = _simulate(
-            rig,
-            limits,
-            controller,
-            reference,
-            duration,
-            dt,
-            period,
-            hold,
-            x0,
-            noise,
-            seed,
-            meta,
-            model,
-            sensor,
-            disturbance,
-            compiled,
-        )
-    notes = warning_notes(caught)
-    if notes:  # kept with the run, never printed raw with numpy's source lines
-        rec.meta["notes"] = notes
-        said = "; ".join(notes[:3]) + (f"; {len(notes) - 3} more" if len(notes) > 3 else "")
-        msg = f"{rec.message} (numerics: {said})" if rec.message else f"numerics: {said}"
-        rec = dataclasses.replace(rec, message=msg)
-    return rec
-
-
-def _simulate(
-    rig,
-    limits,
-    controller,
-    reference,
-    duration,
-    dt,
-    period,
-    hold,
-    x0,
-    noise,
-    seed,
-    meta,
-    model,
-    sensor,
-    disturbance,
-    compiled,
-) -> Record:
     run = setup(
         rig,
         limits,
