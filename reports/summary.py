@@ -159,10 +159,7 @@ def summarise(
         + (
             "all finished."
             if not bad
-            else f"{len(bad)} did not finish: "
-            + "; ".join(f"{r.get(lab)} on {r.get(rig_key)} ({r.get(st)})" for r in bad[:6])
-            + (" ..." if len(bad) > 6 else "")
-            + "."
+            else f"{len(bad)} did not finish: " + _grouped_failures(bad, lab, rig_key, st) + "."
         )
     )
     chatter = _chatter_sentence(rows, lab, rig_key)
@@ -226,6 +223,20 @@ def summarise(
 
 #: Up to this many chattering runs are named; more are counted.
 CHATTER_NAMED = 6
+
+
+def _grouped_failures(bad, lab, rig_key, st, most: int = 6) -> str:
+    """``"PD on one_cable (hit_floor, 4 runs); PID on one_cable (hit_floor, 4 runs)"``: the
+    runs that did not finish, one item per controller, rig and status."""
+    groups: dict[tuple, int] = {}
+    for r in bad:
+        key = (r.get(lab), r.get(rig_key), r.get(st))
+        groups[key] = groups.get(key, 0) + 1
+    items = [
+        f"{who} on {rig} ({status}" + (f", {k} runs)" if k > 1 else ")")
+        for (who, rig, status), k in groups.items()
+    ]
+    return "; ".join(items[:most]) + (" ..." if len(items) > most else "")
 
 
 def _chatter_sentence(rows: Sequence[Mapping], label_key: str | None, rig_key: str | None) -> str:

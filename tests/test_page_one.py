@@ -247,3 +247,12 @@ def test_both_never_back_reads_so():
     res = C.evaluate_claims(C.parse_claims([claim]), rows, {})
     _, table = case_verdict_table(res, FACTS)
     assert table[0][1].startswith("both never back, tie"), table
+
+
+def test_runs_that_did_not_finish_are_grouped_per_controller():
+    from reports.summary import _grouped_failures
+
+    bad = [{"label": lab, "rig": "one_cable", "status": "hit_floor"} for lab in ["PD"] * 4]
+    bad += [{"label": "PID", "rig": "one_cable", "status": "hit_floor"}]
+    text = _grouped_failures(bad, "label", "rig", "status")
+    assert text == "PD on one_cable (hit_floor, 4 runs); PID on one_cable (hit_floor)"
