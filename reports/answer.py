@@ -191,7 +191,9 @@ def _label(rig: str, kind: str, hold: str, headroom: float, tl: Mapping | None) 
         else:
             parts.append("motor torque")
     elif kind == "tension":
-        parts.append("tension caps")
+        lo, hi = (tl or {}).get("lower"), (tl or {}).get("upper")
+        plain = all(isinstance(v, int | float) and not isinstance(v, bool) for v in (lo, hi))
+        parts.append(f"tension caps {lo:g}-{hi:g} N" if plain else "tension caps")
     return ", ".join(parts)
 
 

@@ -28,7 +28,21 @@ from .answer import KIND_WORDS
 _MARKERS = {"two_cable": "o", "four_cable": "s"}
 _STYLES = {"force": "-", "tensions": "--"}
 _COLORS = {"two_cable": "#0072B2", "four_cable": "#D55E00"}
-_OTHER, _MARGIN, _TIE = "#888888", "#BBBBBB", "#000000"
+#: Other rigs (the spatial ones) in the order they come: the palette's next colours, markers.
+_MORE_COLORS = ("#009E73", "#CC79A7", "#E69F00", "#56B4E9")
+_MORE_MARKERS = ("^", "D", "v", "P")
+
+
+def _rig_style(rig: str, rigs: list[str]) -> tuple[str, str]:
+    """(colour, marker) of a rig: the paper's rigs their own, the others by their place in
+    ``rigs`` (the rigs of the figure, in order), so that no two rigs look alike."""
+    if rig in _COLORS:
+        return _COLORS[rig], _MARKERS[rig]
+    k = [r for r in rigs if r not in _COLORS].index(rig) if rig in rigs else 0
+    return _MORE_COLORS[k % len(_MORE_COLORS)], _MORE_MARKERS[k % len(_MORE_MARKERS)]
+
+
+_MARGIN, _TIE = "#BBBBBB", "#000000"
 
 
 def answer_payload(answers, facts) -> dict:
@@ -82,12 +96,12 @@ def _case_names(cases: list[str], facts) -> dict[str, str]:
         parts = []
         if varies(lambda g: g.rig):
             parts.append(f.rig.replace("_", "-"))
-        if varies(lambda g: (g.kind, g.headroom)):
+        if varies(lambda g: (g.kind, tuple(g.label.split(", ")[1:2]))):  # the limit's words
             limit = f.label.split(", ")[1:2] if f.kind else ["no limit"]
             parts += limit
         if varies(lambda g: g.hold):
             parts.append(f"{f.hold} held")
-        if f.effects:
+        if f.effects and f.effects != "none":
             parts.append(f.effects)
         out[c] = ", ".join(parts) or f.short or f.label
     return out
@@ -153,6 +167,7 @@ def plot_answer(payload: dict):
 
     pts = payload["points"]
     metrics = payload["metrics"]
+    rigs = list(dict.fromkeys(p["rig"] for p in pts))
     kinds = [k for k in KIND_WORDS if any(p["kind"] == k for p in pts)]
     ncol, nrow = max(1, len(metrics)), max(1, len(kinds))
     fig, axes = plt.subplots(nrow, ncol, figsize=(DOUBLE, 1.6 * nrow + 0.55), squeeze=False)
@@ -171,8 +186,7 @@ def plot_answer(payload: dict):
                 g = sorted(g, key=lambda p: p["headroom"])
                 x = np.array([p["headroom"] for p in g], float)
                 y = np.array([np.clip(p["diff"], -top, top) for p in g], float)
-                c = _COLORS.get(rig, _OTHER)
-                m = _MARKERS.get(rig, "^")
+                c, m = _rig_style(rig, rigs)
                 ax.plot(x, y, _STYLES.get(hold, ":"), color=c, lw=1.0, alpha=0.7)
                 for p, xi, yi in zip(g, x, y, strict=True):
                     tie = p["outcome"] == "tie"
@@ -215,8 +229,8 @@ def plot_answer(payload: dict):
         Line2D(
             [],
             [],
-            color=_COLORS.get(r, _OTHER),
-            marker=_MARKERS.get(r, "^"),
+            color=_rig_style(r, rigs)[0],
+            marker=_rig_style(r, rigs)[1],
             ls=_STYLES.get(h, ":"),
             label=f"{r.replace('_', '-')}, {h} held",
         )  # fmt: skip
@@ -233,6 +247,7 @@ def plot_answer_cases(payload: dict):
     from .style import DOUBLE
 
     pts, metrics, subj = payload["points"], payload["metrics"], payload["subject"]
+    rigs = list(dict.fromkeys(p["rig"] for p in pts))
     cases = list(payload["cases"])
     labels = [textwrap.fill(payload["cases"][c], 34) for c in cases]
     lines = sum(lab.count("\n") + 1 for lab in labels)
@@ -250,14 +265,14 @@ def plot_answer_cases(payload: dict):
             p = mine.get(case)
             if p is None:
                 continue
-            c = _COLORS.get(p["rig"], _OTHER)
+            c = _rig_style(p["rig"], rigs)[0]
             if p["within"]:
                 ax.plot([-p["within"], p["within"]], [i, i], color=_MARGIN, lw=4,
                         solid_capstyle="butt")  # fmt: skip
             inf = abs(p["diff"]) >= 1e8
             x = float(np.clip(p["diff"], -top, top))
             tie = p["outcome"] == "tie"
-            marker = (">" if x > 0 else "<") if inf else _MARKERS.get(p["rig"], "^")
+            marker = (">" if x > 0 else "<") if inf else _rig_style(p["rig"], rigs)[1]
             ax.plot(x, i, marker, ms=6, color=c, mfc="white" if tie else c, mew=1.2)
             if inf:  # the words inside the panel, toward its centre
                 ax.annotate(_edge_text(p, subj), (x, i), fontsize=6, va="center",
@@ -285,8 +300,8 @@ def plot_answer_cases(payload: dict):
         Line2D(
             [],
             [],
-            color=_COLORS.get(r, _OTHER),
-            marker=_MARKERS.get(r, "^"),
+            color=_rig_style(r, rigs)[0],
+            marker=_rig_style(r, rigs)[1],
             ls="",
             label=r.replace("_", "-") or "rig",
         )  # fmt: skip
