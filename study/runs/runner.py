@@ -103,8 +103,9 @@ from ..schemas.scenario import validate_scenario
 from ..schemas.study import ResolvedStudy, StudyRun, run_id
 from ._threads import single_threaded_blas
 from .defaults import DEFAULT_RUN_TIMEOUT, MAX_JOBS
+from .journal import JOURNAL, Journal, read_journal
 from .metrics import demand_check, run_metrics
-from .tasks import Result, Task, run_scenario
+from .tasks import Result, Task, keeps_record, run_scenario
 
 __all__ = [
     "run_study",
@@ -172,6 +173,9 @@ def execute_run(task: Task) -> Result:
         # A task's scenario was built at load (load_study): its checks are not made again.
         rec = run_scenario(task.scenario, meta=meta, checked=True)
         wall = time.perf_counter() - t0
+        if not keeps_record(task.records, rec.status):  # a Monte Carlo sweep's run: its row
+            metrics = run_metrics(rec, task.band, task.band_angle)
+            return Result(task.id, None, rec.status, rec.message, wall, metrics)
         if task.save_to is None:
             return Result(task.id, rec, rec.status, rec.message, wall)
         # Stream: the record goes to disk from here; the runner gets its row's worth.
@@ -633,12 +637,13 @@ def _run_dask(
 ) -> Iterator[Result]:
     """Run tasks on a dask.distributed cluster (imported here: dask is optional).
 
-    ``timeout`` (s) bounds the wait for each result once it is the oldest outstanding; a
-    task past it is recorded ``timeout`` and cancelled (Dask cannot stop a running task; a
-    LocalCluster's workers are closed with the cluster).
+    The runs go in batches (:func:`_dask_batches`). ``timeout`` (s) gives the study
+    ``timeout`` per run and worker: the runs not done by then are recorded ``timeout`` and
+    cancelled (Dask cannot stop a running task; a LocalCluster's workers are closed with the
+    cluster).
     """
     try:
-        from dask.distributed import Client, LocalCluster, as_completed
+        from dask.distributed import Client, LocalCluster
     except ImportError:
         raise RunnerError(
             "the dask executor needs dask.distributed: pip install 'cdr-study[dask]'"
@@ -660,39 +665,66 @@ def _run_dask(
         cluster = LocalCluster(**kw)
         client = Client(cluster)
     try:
-        futures = {
-            client.submit(_dask_entry, fn, t, key=f"run-{t.id}-{os.getpid()}-{time.time_ns()}"): t
-            for t in tasks
-        }
-        t_start = time.monotonic()
-        # Every run may take up to ``timeout`` once a worker is free: with n workers the
-        # study as a whole gets timeout * ceil(runs / n) before the rest are declared late.
-        n_workers = max(1, min(jobs, len(tasks)))
-        budget = timeout * -(-len(tasks) // n_workers) if timeout else None
-        seq = as_completed(list(futures), timeout=budget)
-        try:
-            for fut in seq:
-                try:
-                    yield fut.result()
-                except Exception as exc:  # KilledWorker and friends
-                    yield _crashed(futures[fut], f"{type(exc).__name__}: {exc}")
-        except Exception as exc:  # dask's TimeoutError: every run not done is late
-            if not timeout or "imeout" not in type(exc).__name__:
-                raise
-            for fut, task in futures.items():
-                if not fut.done():
-                    fut.cancel()
-                    yield _timed_out(task, timeout, time.monotonic() - t_start)
+        yield from _dask_batches(client, tasks, max(1, min(jobs, len(tasks))), fn, timeout)
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
 
 
-def _dask_entry(fn: Callable, task: Task) -> Result:
-    """A Dask worker's entry: no ``KeyboardInterrupt`` there is the user's (see _worker_init)."""
+#: Batches in flight per Dask worker: enough to keep each busy while results come back,
+#: few enough that the tasks not yet sent stay in this process, not in the scheduler.
+DASK_IN_FLIGHT = 3
+
+
+def _dask_batches(client, tasks: list[Task], n_workers: int, fn: Callable, timeout):
+    """The tasks' results as they come, sent in batches (:func:`_take_chunk`: about
+    :data:`CHUNK_STEPS` plant steps each) with at most :data:`DASK_IN_FLIGHT` per worker
+    outstanding, so that a million-run sweep is a few thousand Dask tasks and the scheduler
+    never holds them all. A batch that fails (``KilledWorker``) is sent again a run at a
+    time, so that only the run that fails alone is recorded ``crashed``."""
+    from dask.distributed import wait as dask_wait
+
+    pending, futures = deque(tasks), {}
+    t_start = time.monotonic()
+    # Every run may take up to ``timeout`` once a worker is free: with n workers the
+    # study as a whole gets timeout * ceil(runs / n) before the rest are declared late.
+    deadline = t_start + timeout * -(-len(tasks) // n_workers) if timeout else math.inf
+
+    def submit(batch: list[Task]) -> None:
+        key = f"runs-{batch[0].id}-{len(batch)}-{os.getpid()}-{time.time_ns()}"
+        futures[client.submit(_dask_entry, fn, batch, key=key)] = batch
+
+    while pending or futures:
+        while pending and len(futures) < DASK_IN_FLIGHT * n_workers:
+            submit(_take_chunk(pending, n_workers))
+        left = deadline - time.monotonic()
+        done, _ = dask_wait(list(futures), timeout=max(left, 0.0), return_when="FIRST_COMPLETED")
+        if not done:  # past the study's budget: every run not done is late
+            for fut, batch in futures.items():
+                fut.cancel()
+                for task in batch:
+                    yield _timed_out(task, timeout, time.monotonic() - t_start)
+            for task in pending:
+                yield _timed_out(task, timeout, time.monotonic() - t_start)
+            return
+        for fut in done:
+            batch = futures.pop(fut)
+            try:
+                yield from fut.result()
+            except Exception as exc:  # KilledWorker and friends
+                if len(batch) == 1:
+                    yield _crashed(batch[0], f"{type(exc).__name__}: {exc}")
+                else:
+                    for task in batch:
+                        submit([task])
+
+
+def _dask_entry(fn: Callable, batch: list[Task]) -> list[Result]:
+    """A Dask worker's entry, a batch of runs in turn: no ``KeyboardInterrupt`` there is the
+    user's (see _worker_init)."""
     interrupts.in_worker()
-    return fn(task)
+    return [fn(task) for task in batch]
 
 
 # ---------------------------------------------------------------------------- files
@@ -901,7 +933,9 @@ def _write_summary(path: Path, rows: list[dict]) -> None:
 
 # ---------------------------------------------------------------------------- the runner
 #: Files the runner writes at the top of a results folder.
-_OWN_FILES = ("config.resolved.yaml", "demand.json", "manifest.json", "summary.csv", ".lock")
+_OWN_FILES = (
+    "config.resolved.yaml", "demand.json", "manifest.json", "summary.csv", JOURNAL, ".lock",
+)  # fmt: skip
 
 
 @dataclass
@@ -921,6 +955,7 @@ class _Pass:
     info: dict[str, dict] = field(default_factory=dict)
     started: str = field(default_factory=_now)
     t0: float = field(default_factory=time.perf_counter)
+    journal: Journal | None = None
 
     @property
     def runs_dir(self) -> Path:
@@ -990,7 +1025,7 @@ def _open_pass(out: Path, resolved: ResolvedStudy, force: bool) -> _Pass:
 def _resume(p: _Pass, executor: str) -> tuple[list[Task], int]:
     """Keep the runs whose records are there; returns the tasks to run, longest first, and
     how many records were set aside to run again (:data:`RETRIED_STATUSES`)."""
-    metrics = p.resolved.study.metrics
+    metrics, records = p.resolved.study.metrics, p.resolved.study.records
     todo, retried = [], 0
     for run in p.resolved.runs:
         rec = _load_existing(p.runs_dir / f"{run.id}.npz", run.id)
@@ -998,6 +1033,11 @@ def _resume(p: _Pass, executor: str) -> tuple[list[Task], int]:
             # A fault of the code (a controller that raised, a run that timed out) is not
             # a result: after the user fixes it, rerunning the study must run it again.
             rec, retried = None, retried + 1
+        elif rec is None and _row_only(p, run.id, records):
+            # Its row is its result: the study keeps no record of such a run.
+            p.rows[run.id] = p.old_rows[run.id]
+            p.info[run.id] = {**p.old.get(run.id, {}), "resumed": True}
+            continue
         if rec is None:
             spec = run.spec if run.spec is not None else validate_scenario(run.scenario)
             # Local workers write their records themselves; Dask's may be elsewhere.
@@ -1005,7 +1045,7 @@ def _resume(p: _Pass, executor: str) -> tuple[list[Task], int]:
             todo.append(
                 Task(
                     run.id, spec, p.resolved.name, run.label, save_to,
-                    metrics.band, metrics.band_angle,
+                    metrics.band, metrics.band_angle, records,
                 )
             )  # fmt: skip
             continue
@@ -1016,6 +1056,16 @@ def _resume(p: _Pass, executor: str) -> tuple[list[Task], int]:
     # summary keeps the study's order whatever the completion order.
     todo.sort(key=lambda t: -t.steps)
     return todo, retried
+
+
+def _row_only(p: _Pass, run_id: str, records: str) -> bool:
+    """Whether an earlier pass's row is the run's whole result: a run that ended (not a
+    fault to retry) whose record the study does not keep (``records: none`` or ``failed``)."""
+    row = p.old_rows.get(run_id)
+    if row is None:
+        return False
+    status = str(row.get("status", ""))
+    return status not in RETRIED_STATUSES and not keeps_record(records, status)
 
 
 def _say_resumed(p: _Pass, retried: int, n_todo: int, progress: bool | None, shown) -> None:
@@ -1037,18 +1087,24 @@ def _say_resumed(p: _Pass, retried: int, n_todo: int, progress: bool | None, sho
 def _receive(p: _Pass, results: Iterator[Result], bar, count: _BarCount) -> None:
     """Save each result's record and keep its row; name each failure on the bar as it comes."""
     by_id = {r.id: r for r in p.resolved.runs}
+    records = p.resolved.study.records
     failed = sum(r["status"] != "ok" for r in p.rows.values())
     for res in results:
         run = by_id[res.id]
         rec = res.record
         metrics = res.metrics or {}
+        kept = keeps_record(records, res.status)
         if rec is not None:
-            rec.save(p.runs_dir / f"{run.id}.npz", sync=False)  # as the workers do
+            if kept:
+                rec.save(p.runs_dir / f"{run.id}.npz", sync=False)  # as the workers do
             metrics = p.metrics(rec)
         p.keep(
             run, res.status, res.message, res.wall, metrics,
             message=res.message, wall_time=res.wall, resumed=False,
         )  # fmt: skip
+        if not kept and p.journal is not None:
+            # No record holds this run: its row is journaled until the summary is written.
+            p.journal.write(run.id, p.rows[run.id], p.info[run.id])
         failed += res.status != "ok"
         if bar is not None:
             if res.status != "ok":  # named as it happens: an interrupt must not lose it
@@ -1216,6 +1272,7 @@ def run_study(
     out = _out_folder(resolved, out_dir)
     with StudyLock(out):
         p = _open_pass(out, resolved, force)
+        p.journal = Journal(out)
         todo, retried = _resume(p, executor)
         n_resumed = len(p.rows)
         settings = (executor, jobs, scheduler, timeout)
@@ -1238,6 +1295,7 @@ def run_study(
                     _read_back_finished(p)
                 _write_summary_rows(p)
                 _write_manifest(p, interrupted, compile_s, (n_resumed, retried), settings)
+                p.journal.remove()  # the summary and the manifest hold its rows now
     return Results.load(out)
 
 
@@ -1311,6 +1369,11 @@ def _claim(out: Path, resolved: ResolvedStudy, force: bool) -> tuple[dict, dict[
         except ResultsError as exc:
             problem = str(exc)
     if problem is None:
+        # A pass killed before it wrote its summary left its finished rows in the journal.
+        j_rows, j_info = read_journal(out)
+        rows.update(j_rows)
+        if j_info:
+            manifest["runs"] = {**manifest.get("runs", {}), **j_info}
         return manifest, rows
     if not force:
         raise RunnerError(f"{problem}, or --force to discard what it holds")
@@ -1329,7 +1392,7 @@ def _claim(out: Path, resolved: ResolvedStudy, force: bool) -> tuple[dict, dict[
     )
     for p in orphans:
         p.unlink(missing_ok=True)
-    for name in ("summary.csv", "manifest.json"):
+    for name in ("summary.csv", "manifest.json", JOURNAL):
         with contextlib.suppress(OSError):
             (out / name).unlink()
     return {}, {}

@@ -22,7 +22,7 @@ from ..core.record import Record
 from ..schemas.effects import build_effects
 from ..schemas.scenario import BuiltParts, Scenario, located
 
-__all__ = ["Task", "Result", "run_scenario"]
+__all__ = ["Task", "Result", "keeps_record", "run_scenario"]
 
 
 @dataclass(frozen=True)
@@ -48,6 +48,10 @@ class Task:
         The metrics' error band of a position DOF, m.
     band_angle : float
         The metrics' error band of an angle DOF (a rigid platform's), rad.
+    records : {"all", "failed", "none"}
+        The study's ``records``: whether this run's record is kept (:func:`keeps_record`).
+        A record not kept is neither written nor sent back: the worker computes its metrics
+        and returns the summary row's worth.
     """
 
     id: str
@@ -57,6 +61,7 @@ class Task:
     save_to: Path | None = None
     band: float = BAND
     band_angle: float = BAND_ANGLE
+    records: str = "all"
 
     @property
     def steps(self) -> int:
@@ -96,6 +101,12 @@ class Result:
     def failed(cls, task: Task, status: str, message: str, wall: float = float("nan")) -> Result:
         """A result without a record."""
         return cls(task.id, None, status, message, wall)
+
+
+def keeps_record(records: str, status: str) -> bool:
+    """Whether a run that ended in ``status`` keeps its record under a study's ``records``
+    (``all``; ``failed``: the runs that did not end ok; ``none``)."""
+    return records == "all" or (records == "failed" and status != "ok")
 
 
 #: The parts of checked scenarios (a study's runs) built in this process: a sweep's runs share

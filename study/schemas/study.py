@@ -19,6 +19,7 @@ A study file (YAML, ``yaml.safe_load`` only) looks like::
       cases: [{label: printed, set: {limits.box.upper: [null, 29.42]}}]
       seeds: [0, 1]                  # sets the scenario's 'seed' (measurement noise)
     metrics: {band: 0.01, band_angle: 0.02}   # recovery bands: positions m, angles rad
+    records: all                     # runs/<id>.npz of: all runs (default), failed, none
 
 Sweep keys are key paths into one run's resolved scenario (``controller.params.kp``,
 ``limits.box.upper[1]`` or ``limits.box.upper.1``, ``rig.mass``); a key with brackets must be
@@ -370,6 +371,11 @@ class Study(Strict):
     controllers: list[StudyControllerSpec] | None = Field(None, min_length=1)
     sweep: SweepSpec = SweepSpec()
     metrics: MetricsSpec = MetricsSpec()
+    records: Literal["all", "failed", "none"] = Field(
+        "all",
+        description="which runs keep their record file runs/<id>.npz: all, only those that did "
+        "not end ok, or none (a Monte Carlo sweep); summary.csv always has every run's row",
+    )
     claims: list[ClaimSpec] = Field(
         default_factory=list, description="questions the report answers first (reports.claims)"
     )

@@ -1,0 +1,80 @@
+"""The runner's journal: every finished run's summary row, appended as it arrives.
+
+A run whose record is kept (``runs/<id>.npz``) is safe on disk the moment its worker writes
+it; a run of a study that keeps no record (``records: none`` or ``failed``) has only its
+summary row, and ``summary.csv`` is written at the end of a pass. The journal
+(``journal.jsonl`` in the results folder, one JSON object a line: ``{"id", "row", "info"}``)
+holds those rows in between, so that a runner killed mid-sweep (``kill -9``, a lost machine)
+loses no finished run: the next pass reads the journal back before it decides what to run,
+and removes it once ``summary.csv`` and ``manifest.json`` hold what it held.
+
+Each line is flushed to the operating system as it is written (one write a run, no fsync: a
+crash of the runner's process loses nothing; a crash of the machine may lose the last lines,
+which then simply run again). A line cut short by a kill is skipped when read back.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import IO
+
+from ..core.record import json_default
+
+__all__ = ["JOURNAL", "Journal", "read_journal"]
+
+#: The journal's file name in a results folder.
+JOURNAL = "journal.jsonl"
+
+
+class Journal:
+    """Appends rows to ``<out>/journal.jsonl`` (a context manager; opened on first write)."""
+
+    def __init__(self, out: Path) -> None:
+        self.path = Path(out) / JOURNAL
+        self._fh: IO[str] | None = None
+
+    def write(self, run_id: str, row: dict, info: dict) -> None:
+        """Append one finished run's row and manifest entry, flushed."""
+        if self._fh is None:
+            self._fh = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 (closed in close)
+        line = json.dumps({"id": run_id, "row": row, "info": info}, default=json_default)
+        self._fh.write(line + "\n")
+        self._fh.flush()
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+    def remove(self) -> None:
+        """Close and delete the journal: the summary and manifest now hold its rows."""
+        self.close()
+        self.path.unlink(missing_ok=True)
+
+    def __enter__(self) -> Journal:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def read_journal(out: Path) -> tuple[dict[str, dict], dict[str, dict]]:
+    """The rows and manifest entries a journal in ``out`` holds, by run id (empty without
+    one). A later line for a run replaces an earlier one; a line that does not parse (cut
+    short by a kill) is skipped."""
+    rows: dict[str, dict] = {}
+    info: dict[str, dict] = {}
+    path = Path(out) / JOURNAL
+    if not path.is_file():
+        return rows, info
+    with open(path, encoding="utf-8", errors="replace") as fh:
+        for line in fh:
+            try:
+                entry = json.loads(line)
+                rid, row, entry_info = entry["id"], entry["row"], entry["info"]
+            except (ValueError, KeyError, TypeError):
+                continue
+            if isinstance(rid, str) and isinstance(row, dict) and isinstance(entry_info, dict):
+                rows[rid], info[rid] = row, entry_info
+    return rows, info
