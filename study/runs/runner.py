@@ -6,7 +6,11 @@ Results layout under the output folder::
     demand.json            the demand check of each distinct (rig, limits, reference, timing)
     manifest.json          versions, git commit, host, start/end, per-run status and wall time,
                            the runs merged into another case's (no run of their own there)
-    runs/<run id>.npz      one Record per run (written atomically by Record.save)
+    runs/<run id>.npz      one Record per run (written atomically by Record.save); with the
+                           study's ``records: failed`` only the runs that did not end ok,
+                           with ``records: none`` none (the summary has every run's row)
+    journal.jsonl          while a pass runs: the rows of finished runs that keep no record
+                           (:mod:`study.runs.journal`), so that a kill loses none of them
     summary.csv            one row per run: id, label, controller, case, rig, seed, status,
                            message, the swept keys, wall_time, every metric, demand columns
     .lock                  while a runner works in the folder (an OS-level flock)
@@ -19,13 +23,16 @@ Every file is written atomically (temporary file, fsync, rename) and never throu
 temporary files a killed writer left are removed when the next runner takes the lock.
 
 Resume: a run whose ``runs/<id>.npz`` exists, loads, and carries the same ``run_id`` in its
-metadata is not run again; its metrics are recomputed from the file. A run that raised outside
-the simulation loop (status ``error``), whose worker process died (``crashed``) or that ran
-past the run timeout (``timeout``) has no file, so a rerun tries it again (its earlier summary
-row is kept until then). A record whose status is in :data:`RETRIED_STATUSES`
-(``controller_error``: the controller raised or answered something malformed) is a fault of
-the code, not a result, and is run again too; runs whose record says ``diverged``,
-``hit_floor``, ``solver_failed`` ... are results of the physics and are kept.
+metadata is not run again; its metrics are recomputed from the file. A run the study keeps no
+record of (``records``) is not run again when an earlier pass's summary row or journal holds
+its result; ``records`` is not part of what a folder's study must match, so a sweep first run
+with ``records: none`` can be rerun with ``records: all`` to get its records. A run that raised
+outside the simulation loop (status ``error``), whose worker process died (``crashed``) or that
+ran past the run timeout (``timeout``) has no file, so a rerun tries it again (its earlier
+summary row is kept until then). A record whose status is in :data:`RETRIED_STATUSES`
+(``controller_error``: the controller raised or answered something malformed) is a fault of the
+code, not a result, and is run again too; runs whose record says ``diverged``, ``hit_floor``,
+``solver_failed`` ... are results of the physics and are kept.
 
 Executors: ``local`` (a :class:`~concurrent.futures.ProcessPoolExecutor` of at most ``jobs``
 workers, never more than there are tasks, forked after the compiled loop's kernels are loaded
@@ -698,8 +705,11 @@ def _dask_batches(client, tasks: list[Task], n_workers: int, fn: Callable, timeo
     while pending or futures:
         while pending and len(futures) < DASK_IN_FLIGHT * n_workers:
             submit(_take_chunk(pending, n_workers))
-        left = deadline - time.monotonic()
-        done, _ = dask_wait(list(futures), timeout=max(left, 0.0), return_when="FIRST_COMPLETED")
+        left = None if deadline == math.inf else max(deadline - time.monotonic(), 0.0)
+        try:
+            done, _ = dask_wait(list(futures), timeout=left, return_when="FIRST_COMPLETED")
+        except TimeoutError:  # dask's wait raises at its timeout (Python's TimeoutError)
+            done = set()
         if not done:  # past the study's budget: every run not done is late
             for fut, batch in futures.items():
                 fut.cancel()
@@ -1399,9 +1409,12 @@ def _claim(out: Path, resolved: ResolvedStudy, force: bool) -> tuple[dict, dict[
 
 
 def _runs_part(doc: Any) -> Any:
-    """The resolved document without the keys that do not change any run (``claims``)."""
+    """The resolved document without the keys that change no run: ``claims`` (questions
+    asked of the results) and ``records`` (which records are kept: a sweep run with
+    ``records: none`` resumes with ``records: all``, running again the runs it has no
+    record of)."""
     if isinstance(doc, dict):
-        return {k: v for k, v in doc.items() if k != "claims"}
+        return {k: v for k, v in doc.items() if k not in ("claims", "records")}
     return doc
 
 
@@ -1575,7 +1588,15 @@ class Results:
         ids = [r["id"] for r in self.rows if key in (r["id"], r["label"])]
         if len(ids) != 1:
             raise KeyError(f"{key!r} matches {len(ids)} runs; give a run id")
-        return Record.load(self.out / "runs" / f"{ids[0]}.npz")
+        path = self.out / "runs" / f"{ids[0]}.npz"
+        if not path.is_file():
+            row = next(r for r in self.rows if r["id"] == ids[0])
+            raise FileNotFoundError(
+                f"{path}: run {ids[0]} ({row['status']}) has no record: its study keeps "
+                "records of 'all', 'failed' or 'none' of its runs (the key 'records'), or the "
+                "run failed before it made one; its summary row holds its metrics"
+            )
+        return Record.load(path)
 
     def to_pandas(self):
         """The summary as a ``pandas.DataFrame``.

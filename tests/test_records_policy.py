@@ -1,0 +1,213 @@
+"""A study's ``records`` (all | failed | none), the journal that keeps record-less rows across a
+kill, and Dask batches."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from scenarios import one_cable_sine
+
+import study
+from controllers.base import Command, Controller
+from study.runs.journal import JOURNAL, read_journal
+from study.runs.metrics import TIMING_METRICS
+from study.schemas.yamlio import ConfigError
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+class RaiseAt5(Controller):
+    """Hovers, then raises at control step 5: a ``controller_error`` run with a record."""
+
+    name = "raise_at_5"
+
+    def reset(self, ctx):
+        self._w = ctx.rig.mass * -ctx.rig.g_vec
+
+    def step(self, obs):
+        if obs.k == 5:
+            raise RuntimeError("boom at step 5")
+        return Command(self._w)
+
+
+def _study(records: str | None = None, seeds=(0, 1), duration: float = 1.0) -> dict:
+    doc = {
+        "name": "recs",
+        "scenario": one_cable_sine(duration, 0.5),
+        "controllers": [
+            {"name": "pd", "label": "soft", "params": {"kp": 100.0, "kd": 20.0}},
+            {"name": f"{__name__}:RaiseAt5", "label": "raises"},
+        ],
+        "sweep": {"grid": {"limits.box.upper[0]": [5.05, 5.3]}, "seeds": list(seeds)},
+    }
+    if records is not None:
+        doc["records"] = records
+    return doc
+
+
+def _rows(res) -> str:
+    """The summary rows without wall-clock columns, as text (NaN equals NaN there)."""
+    drop = {"wall_time", *TIMING_METRICS}
+    rows = {r["id"]: {k: v for k, v in r.items() if k not in drop} for r in res.rows}
+    return json.dumps(rows, sort_keys=True)
+
+
+def _records(out: Path) -> set[str]:
+    return {p.stem for p in (out / "runs").glob("*.npz")}
+
+
+def test_records_none_and_failed_keep_what_they_say_and_the_same_rows(tmp_path):
+    full = study.run(_study(), out=tmp_path / "all", jobs=2, progress=False)
+    assert _records(tmp_path / "all") == set(full.ids)  # the default: every record
+    none = study.run(_study("none"), out=tmp_path / "none", jobs=2, progress=False)
+    failed = study.run(_study("failed"), out=tmp_path / "failed", jobs=2, progress=False)
+    # the summary holds every run whatever is kept, its metrics computed in the worker from
+    # the run's record as when the record is saved
+    assert _rows(none) == _rows(full) == _rows(failed)
+    assert _records(tmp_path / "none") == set()
+    bad = {r["id"] for r in full.rows if r["status"] != "ok"}
+    assert bad and _records(tmp_path / "failed") == bad
+    assert not (tmp_path / "none" / JOURNAL).exists()  # the summary holds its rows now
+    ok = next(r["id"] for r in none.rows if r["status"] == "ok")
+    with pytest.raises(FileNotFoundError, match="has no record.*records"):
+        none.record(ok)
+
+
+def test_records_none_on_dask_keeps_no_record(tmp_path):
+    pytest.importorskip("dask.distributed")
+    local = study.run(_study("none"), out=tmp_path / "local", jobs=1, progress=False)
+    dask = study.run(
+        _study("none"),
+        out=tmp_path / "dask",
+        executor="dask",
+        jobs=1,
+        cluster_kwargs={"processes": False},
+        progress=False,
+    )
+    assert _rows(dask) == _rows(local) and _records(tmp_path / "dask") == set()
+
+
+def test_a_bad_records_value_is_one_clear_error(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(_study("some")))
+    with pytest.raises(ConfigError) as err:
+        study.load_study(path)
+    text = str(err.value)
+    assert "s.yaml" in text and "records" in text and "'all'" in text and "'none'" in text
+
+
+def test_a_kill_9_loses_no_row_of_a_study_that_keeps_no_record(tmp_path):
+    doc = _study("none", seeds=list(range(12)), duration=2.0)  # 48 runs
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    full = study.run(path, out=tmp_path / "full", jobs=2, progress=False)
+    out = tmp_path / "cut"
+    cmd = [sys.executable, "-m", "study", "run", str(path), "--out", str(out), "--jobs", "1"]
+    proc = subprocess.Popen(
+        [*cmd, "--quiet", "--no-report"],
+        cwd=ROOT,
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env={**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{ROOT / 'tests'}"},
+    )
+    deadline = time.monotonic() + 120
+
+    def journaled() -> dict:
+        return read_journal(out)[0] if (out / JOURNAL).exists() else {}
+
+    while time.monotonic() < deadline and len(journaled()) < 3 and proc.poll() is None:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)  # the runner and its workers, mid-sweep
+    proc.wait()
+    done = set(journaled())
+    assert 3 <= len(done) < 48, len(done)
+    assert not (out / "summary.csv").exists()  # killed before it wrote one: the journal has it
+    res = study.run(path, out=out, jobs=2, progress=False)
+    man = json.loads((out / "manifest.json").read_text())
+    resumed = {i for i, r in man["runs"].items() if r.get("resumed")}
+    # every journaled run that is a result is kept (a controller_error is run again)
+    kept = {i for i in done if journaled_status(full, i) == "ok"}
+    assert kept <= resumed and resumed <= done
+    assert _rows(res) == _rows(full)
+    assert not (out / JOURNAL).exists() and _records(out) == set()
+
+
+def journaled_status(res, run_id: str) -> str:
+    return next(r["status"] for r in res.rows if r["id"] == run_id)
+
+
+def test_records_all_after_none_runs_again_what_has_no_record(tmp_path):
+    out = tmp_path / "o"
+    first = study.run(_study("none"), out=out, jobs=2, progress=False)
+    again = study.run(_study("failed"), out=out, jobs=2, progress=False)
+    man = json.loads((out / "manifest.json").read_text())
+    bad = {r["id"] for r in first.rows if r["status"] != "ok"}
+    # the ok runs' rows are their results under 'failed' too; the failed ones run again
+    # (a controller_error is retried anyway) and now keep their records
+    assert {i for i, r in man["runs"].items() if not r["resumed"]} == bad
+    assert _records(out) == bad and _rows(again) == _rows(first)
+    study.run(_study("all"), out=out, jobs=2, progress=False)
+    assert _records(out) == set(first.ids)
+
+
+def _flaky(task):
+    """A worker's run that fails outside the run's own guard (as a lost worker does) for one
+    task: the batch holding it fails as a whole."""
+    from study.runs.tasks import Result
+
+    if task.id == "t3":
+        raise OSError("worker lost")
+    return Result(task.id, None, "ok", "", 0.0, {})
+
+
+def test_dask_sends_batches_and_a_failed_batch_again_run_by_run():
+    distributed = pytest.importorskip("dask.distributed")
+    from types import SimpleNamespace
+
+    from study.runs.runner import _dask_batches
+
+    tasks = [SimpleNamespace(id=f"t{i}", steps=1000) for i in range(40)]
+    with distributed.LocalCluster(processes=False, n_workers=1, dashboard_address=None) as cl:
+        with distributed.Client(cl) as client:
+            sent = []
+            submit = client.submit
+            client.submit = lambda *a, **kw: sent.append(len(a[2])) or submit(*a, **kw)
+            out = {r.id: r.status for r in _dask_batches(client, tasks, 2, _flaky, None)}
+    assert sorted(out) == sorted(t.id for t in tasks)  # every run once
+    assert out["t3"] == "crashed" and set(out.values()) == {"ok", "crashed"}
+    first = sent[: len(sent) - sent.count(1)]
+    assert len(first) < len(tasks) and max(sent) > 1  # batches, not a task per run
+    assert sent.count(1) >= 1  # the failed batch, again a run at a time
+
+
+def _slow_at_t1(task):
+    from study.runs.tasks import Result
+
+    if task.id == "t1":
+        time.sleep(3.0)
+    return Result(task.id, None, "ok", "", 0.0, {})
+
+
+def test_dask_runs_past_the_studys_budget_are_timeouts_each_once():
+    distributed = pytest.importorskip("dask.distributed")
+    from types import SimpleNamespace
+
+    from study.runs.runner import _dask_batches
+
+    # runs of a whole batch's worth of steps each: one run a batch, t1 stuck past the budget
+    tasks = [SimpleNamespace(id=f"t{i}", steps=10**6) for i in range(6)]
+    with distributed.LocalCluster(processes=False, n_workers=1, dashboard_address=None) as cl:
+        with distributed.Client(cl) as client:
+            out = [(r.id, r.status) for r in _dask_batches(client, tasks, 1, _slow_at_t1, 0.1)]
+    ids = [i for i, _ in out]
+    assert sorted(ids) == sorted(t.id for t in tasks)  # every run once
+    assert dict(out)["t1"] == "timeout"
