@@ -41,7 +41,7 @@ class RaiseAt5(Controller):
 def _study(records: str | None = None, seeds=(0, 1), duration: float = 1.0) -> dict:
     doc = {
         "name": "recs",
-        "scenario": one_cable_sine(duration, 0.5),
+        "scenario": one_cable_sine(1.0, duration),
         "controllers": [
             {"name": "pd", "label": "soft", "params": {"kp": 100.0, "kd": 20.0}},
             {"name": f"{__name__}:RaiseAt5", "label": "raises"},
@@ -211,3 +211,27 @@ def test_dask_runs_past_the_studys_budget_are_timeouts_each_once():
     ids = [i for i, _ in out]
     assert sorted(ids) == sorted(t.id for t in tasks)  # every run once
     assert dict(out)["t1"] == "timeout"
+
+
+def test_each_runs_demand_comes_from_the_worker_and_survives_a_resume(tmp_path):
+    from study.runs.metrics import demand_check
+
+    out = tmp_path / "o"
+    res = study.run(_study("none"), out=out, jobs=2, progress=False)
+    resolved = study.load_study(_study("none"))
+    expect = {}
+    for run in resolved.runs:  # the demand of each run's own set-up, computed here
+        s = run.spec
+        rig = s.rig.build()
+        d = demand_check(rig, s.limits.build(rig), s.reference.build(), s.duration, s.dt)
+        expect[run.id] = (d.infeasible_time, sum(i["reason"] == "any" for i in d.intervals))
+    got = {r["id"]: (r["demand_time"], r["demand_intervals"]) for r in res.rows}
+    assert got == expect
+    assert len({v for v in expect.values()}) == 2  # the two boxes demand differently
+    groups = json.loads((out / "demand.json").read_text())["groups"]
+    assert sorted(rid for g in groups for rid in g["runs"]) == sorted(expect)
+    assert len(groups) == 2  # one per set-up (the seeds and controllers share theirs)
+    # a second pass resumes every run: the demand is the first pass's, not lost
+    again = study.run(_study("none"), out=out, jobs=2, progress=False)
+    assert {r["id"]: (r["demand_time"], r["demand_intervals"]) for r in again.rows} == expect
+    assert json.loads((out / "demand.json").read_text())["groups"] == groups

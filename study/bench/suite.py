@@ -485,6 +485,13 @@ def bench_load(n_cases: int) -> dict:
     }
 
 
+@bench_item("Monte Carlo sweep: 10,000 runs, records: none, against the kernel floor (issue 27)")
+def _item_monte_carlo(quick: bool) -> list[dict]:
+    from .montecarlo import bench_monte_carlo
+
+    return bench_monte_carlo(1_000 if quick else 10_000)
+
+
 @bench_item("Study load: load_study of the large sweep (issue 14's gate: <= 0.5 ms a run)")
 def _item_load(quick: bool) -> list[dict]:
     return [bench_load(n) for n in ((1_000,) if quick else (1_000, 10_000))]

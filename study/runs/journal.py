@@ -34,11 +34,13 @@ class Journal:
         self.path = Path(out) / JOURNAL
         self._fh: IO[str] | None = None
 
-    def write(self, run_id: str, row: dict, info: dict) -> None:
-        """Append one finished run's row and manifest entry, flushed."""
+    def write(self, run_id: str, row: dict, info: dict, demand: tuple = ("", None)) -> None:
+        """Append one finished run's row, manifest entry and ``(set-up key, demand)``
+        (:mod:`study.runs.demand`), flushed."""
         if self._fh is None:
             self._fh = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 (closed in close)
-        line = json.dumps({"id": run_id, "row": row, "info": info}, default=json_default)
+        entry = {"id": run_id, "row": row, "info": info, "demand": list(demand)}
+        line = json.dumps(entry, default=json_default)
         self._fh.write(line + "\n")
         self._fh.flush()
 
@@ -59,15 +61,16 @@ class Journal:
         self.close()
 
 
-def read_journal(out: Path) -> tuple[dict[str, dict], dict[str, dict]]:
-    """The rows and manifest entries a journal in ``out`` holds, by run id (empty without
-    one). A later line for a run replaces an earlier one; a line that does not parse (cut
-    short by a kill) is skipped."""
+def read_journal(out: Path) -> tuple[dict[str, dict], dict[str, dict], dict[str, tuple]]:
+    """The rows, manifest entries and ``(set-up key, demand)`` a journal in ``out`` holds, by
+    run id (empty without one). A later line for a run replaces an earlier one; a line that
+    does not parse (cut short by a kill) is skipped."""
     rows: dict[str, dict] = {}
     info: dict[str, dict] = {}
+    demands: dict[str, tuple] = {}
     path = Path(out) / JOURNAL
     if not path.is_file():
-        return rows, info
+        return rows, info, demands
     with open(path, encoding="utf-8", errors="replace") as fh:
         for line in fh:
             try:
@@ -77,4 +80,7 @@ def read_journal(out: Path) -> tuple[dict[str, dict], dict[str, dict]]:
                 continue
             if isinstance(rid, str) and isinstance(row, dict) and isinstance(entry_info, dict):
                 rows[rid], info[rid] = row, entry_info
-    return rows, info
+                demand = entry.get("demand")
+                if isinstance(demand, list) and len(demand) == 2 and isinstance(demand[1], dict):
+                    demands[rid] = (str(demand[0]), demand[1])
+    return rows, info, demands

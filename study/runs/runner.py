@@ -107,11 +107,12 @@ from ..core.resultsio import (
 )
 from ..core.text import csv_cell
 from ..schemas.scenario import validate_scenario
-from ..schemas.study import ResolvedStudy, StudyRun, run_id
+from ..schemas.study import ResolvedStudy, StudyRun
 from ._threads import single_threaded_blas
 from .defaults import DEFAULT_RUN_TIMEOUT, MAX_JOBS
+from .demand import DemandBook, scenario_demand
 from .journal import JOURNAL, Journal, read_journal
-from .metrics import demand_check, run_metrics
+from .metrics import run_metrics
 from .tasks import Result, Task, keeps_record, run_scenario
 
 __all__ = [
@@ -180,25 +181,37 @@ def execute_run(task: Task) -> Result:
         # A task's scenario was built at load (load_study): its checks are not made again.
         rec = run_scenario(task.scenario, meta=meta, checked=True)
         wall = time.perf_counter() - t0
-        if not keeps_record(task.records, rec.status):  # a Monte Carlo sweep's run: its row
-            metrics = run_metrics(rec, task.band, task.band_angle)
-            return Result(task.id, None, rec.status, rec.message, wall, metrics)
-        if task.save_to is None:
-            return Result(task.id, rec, rec.status, rec.message, wall)
-        # Stream: the record goes to disk from here; the runner gets its row's worth.
-        try:
-            rec.save(task.save_to, sync=False)  # see Record.save: an fsync costs more than a run
-        except (OSError, RecordError):
-            # Not the run's fault (a full disk): the runner saves it again and stops the
-            # study on the error, naming the file, as for a record it saves itself.
-            return Result(task.id, rec, rec.status, rec.message, wall)
-        metrics = run_metrics(rec, task.band, task.band_angle)
-        return Result(task.id, None, rec.status, rec.message, wall, metrics)
+        res = _result(task, rec, wall)
     except BaseException as exc:  # anything in a user's controller or in our code: a failed run
         if interrupts.is_user_interrupt(exc):
             raise
         msg = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=-4)}"
         return Result.failed(task, "error", msg, time.perf_counter() - t0)
+    return res
+
+
+def _result(task: Task, rec: Record, wall: float) -> Result:
+    """A finished run's result: its record saved here (``Task.save_to``), sent back or not
+    kept (``Task.records``), with its metrics and its demand check computed here."""
+    res = Result(task.id, None, rec.status, rec.message, wall)
+    saved = False
+    if not keeps_record(task.records, rec.status):
+        pass  # a Monte Carlo sweep's run: its row's worth only
+    elif task.save_to is None:
+        res.record = rec
+    else:  # stream: the record goes to disk from here; the runner gets its row's worth
+        try:
+            rec.save(task.save_to, sync=False)  # see Record.save: an fsync costs more than a run
+            saved = True
+        except (OSError, RecordError):
+            # Not the run's fault (a full disk): the runner saves it again and stops the
+            # study on the error, naming the file, as for a record it saves itself.
+            res.record = rec
+    if res.record is None or saved:
+        res.metrics = run_metrics(rec, task.band, task.band_angle)
+    with contextlib.suppress(Exception):  # no demand is no reason to lose the run
+        res.demand_key, res.demand = scenario_demand(task.scenario)
+    return res
 
 
 def _crashed(task: Task, why: str) -> Result:
@@ -958,7 +971,7 @@ class _Pass:
 
     resolved: ResolvedStudy
     out: Path
-    demand: dict[str, dict]
+    demand: DemandBook
     old: dict
     old_rows: dict[str, dict]
     rows: dict[str, dict] = field(default_factory=dict)
@@ -987,7 +1000,7 @@ class _Pass:
     def keep(self, run: StudyRun, status: str, message, wall: float, metrics, /, **info) -> None:
         """The run's summary row and its manifest entry (``info``: after title and status)."""
         self.rows[run.id] = _row(
-            run, self.resolved.sweep_keys, status, message, wall, metrics, self.demand[run.id]
+            run, self.resolved.sweep_keys, status, message, wall, metrics, self.demand.of(run)
         )
         self.info[run.id] = {"title": run.title, "status": status, **info}
 
@@ -1028,7 +1041,12 @@ def _open_pass(out: Path, resolved: ResolvedStudy, force: bool) -> _Pass:
         header + yaml.safe_dump(resolved.document, sort_keys=False),
     )
     (out / "runs").mkdir(parents=True, exist_ok=True)
-    demand = _demand(resolved, out / "demand.json")
+    demand = DemandBook()  # the workers compute it; an earlier pass's for the runs it ran
+    ids = {r.id for r in resolved.runs}
+    demand.read(out / "demand.json", ids)
+    for rid, (key, d) in read_journal(out)[2].items():  # a killed pass's, newer
+        if rid in ids:
+            demand.add(rid, key, d)
     return _Pass(resolved, out, demand, old_manifest.get("runs", {}), old_rows)
 
 
@@ -1104,6 +1122,7 @@ def _receive(p: _Pass, results: Iterator[Result], bar, count: _BarCount) -> None
         rec = res.record
         metrics = res.metrics or {}
         kept = keeps_record(records, res.status)
+        p.demand.add(run.id, res.demand_key, res.demand)
         if rec is not None:
             if kept:
                 rec.save(p.runs_dir / f"{run.id}.npz", sync=False)  # as the workers do
@@ -1114,7 +1133,8 @@ def _receive(p: _Pass, results: Iterator[Result], bar, count: _BarCount) -> None
         )  # fmt: skip
         if not kept and p.journal is not None:
             # No record holds this run: its row is journaled until the summary is written.
-            p.journal.write(run.id, p.rows[run.id], p.info[run.id])
+            demand = p.demand.key.get(run.id, ""), p.demand.demand.get(run.id)
+            p.journal.write(run.id, p.rows[run.id], p.info[run.id], demand)
         failed += res.status != "ok"
         if bar is not None:
             if res.status != "ok":  # named as it happens: an interrupt must not lose it
@@ -1304,6 +1324,7 @@ def run_study(
                 if interrupted:
                     _read_back_finished(p)
                 _write_summary_rows(p)
+                p.demand.write(out / "demand.json", [r.id for r in resolved.runs], _atomic_write)
                 _write_manifest(p, interrupted, compile_s, (n_resumed, retried), settings)
                 p.journal.remove()  # the summary and the manifest hold its rows now
     return Results.load(out)
@@ -1380,7 +1401,7 @@ def _claim(out: Path, resolved: ResolvedStudy, force: bool) -> tuple[dict, dict[
             problem = str(exc)
     if problem is None:
         # A pass killed before it wrote its summary left its finished rows in the journal.
-        j_rows, j_info = read_journal(out)
+        j_rows, j_info, _ = read_journal(out)
         rows.update(j_rows)
         if j_info:
             manifest["runs"] = {**manifest.get("runs", {}), **j_info}
@@ -1490,30 +1511,6 @@ def _read_json(path: Path) -> dict:
         return read_manifest(path)
     except ResultsError:
         return {}
-
-
-def _demand(resolved: ResolvedStudy, path: Path) -> dict[str, dict]:
-    """Demand check once per distinct (rig, limits, reference, duration, dt); -> per run id."""
-    groups: dict[str, dict] = {}
-    per_run: dict[str, dict] = {}
-    for run in resolved.runs:
-        s = run.scenario
-        key = run_id({k: s[k] for k in ("rig", "limits", "reference", "duration", "dt")})
-        if key not in groups:
-            scen = run.spec if run.spec is not None else validate_scenario(s)
-            rig = scen.rig.build()
-            limits = scen.limits.build(rig)
-            res = demand_check(rig, limits, scen.reference.build(), scen.duration, scen.dt)
-            groups[key] = {"rig": rig.name, "runs": [], **res.to_json()}
-        groups[key]["runs"].append(run.id)
-        per_run[run.id] = groups[key]
-    doc = {
-        "doc": "intervals where the reference's feed-forward m (xd'' - g) violates the "
-        "limits: no controller can track it there (reason 'any' is the union)",
-        "groups": list(groups.values()),
-    }
-    _atomic_write(path, json.dumps(doc, indent=1) + "\n")
-    return per_run
 
 
 # ---------------------------------------------------------------------------- results

@@ -88,6 +88,9 @@ class Result:
         Wall time of the run in the worker, s (NaN when unknown).
     metrics : dict or None
         The run's metrics when the worker saved the record itself (``Task.save_to``).
+    demand_key, demand : str, dict or None
+        The run's set-up and its demand check (:mod:`study.runs.demand`), computed in the
+        worker; None when it could not be.
     """
 
     id: str
@@ -96,6 +99,8 @@ class Result:
     message: str
     wall: float
     metrics: dict | None = None
+    demand_key: str = ""
+    demand: dict | None = None
 
     @classmethod
     def failed(cls, task: Task, status: str, message: str, wall: float = float("nan")) -> Result:
