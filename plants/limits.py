@@ -45,7 +45,9 @@ class Schedule:
         values = np.asarray(self.values, dtype=float)
         if values.ndim == 0 or values.shape[0] != times.size or times.size == 0:
             raise LimitError(f"schedule: {times.size} times for values of shape {values.shape}")
-        if np.any(np.diff(times) <= 0) or not np.all(np.isfinite(times)):
+        # (one knot, a constant bound, is most limits: no differences to take)
+        increasing = times.size == 1 or not np.any(np.diff(times) <= 0)
+        if not increasing or not np.isfinite(times).all():
             raise LimitError("schedule: times must be finite and strictly increasing")
         if np.any(np.isnan(values)):
             raise LimitError("schedule: values must not be NaN")
@@ -107,6 +109,13 @@ def _as_schedule(value, n: int | None, what: str) -> Schedule:
     return Schedule.constant(arr)
 
 
+def _knots(lo: Schedule, hi: Schedule) -> np.ndarray:
+    """The times, s, at which two piecewise-linear bounds must be compared: their knots."""
+    if lo.times.size == 1 and hi.times.size == 1 and lo.times[0] == hi.times[0]:
+        return lo.times  # two constants (most limits): no union to sort
+    return np.union1d(lo.times, hi.times)
+
+
 class _ScheduledBounds:
     """What a box and a tension limit share: the schedules ``lower`` and ``upper`` (N) that
     their dataclass fields hold, read at a time or described."""
@@ -147,7 +156,7 @@ class BoxLimit(_ScheduledBounds):
         hi = _as_schedule(upper, n_dof, "upper")
         object.__setattr__(self, "lower", lo)
         object.__setattr__(self, "upper", hi)
-        for t in np.union1d(lo.times, hi.times):
+        for t in _knots(lo, hi):
             if np.any(lo(t) > hi(t)):
                 raise LimitError(
                     f"box limit: lower {lo(t).tolist()} exceeds upper {hi(t).tolist()} at t={t} s"
@@ -193,7 +202,7 @@ class TensionLimit(_ScheduledBounds):
         object.__setattr__(self, "rated_torque", rated_torque)
         if drum_radius is not None and not drum_radius > 0:
             raise LimitError(f"tension limit: drum_radius must be > 0 m, got {drum_radius}")
-        for t in np.union1d(lo.times, hi.times):
+        for t in _knots(lo, hi):
             if np.any(lo(t) < 0):
                 raise LimitError("tension limit: cables only pull, lower bounds must be >= 0 N")
             if np.any(lo(t) > hi(t)):

@@ -761,6 +761,32 @@ from ..loop.numerics import MAX_MAGNITUDE  # noqa: E402
 
 def beyond_sanity(value: Any, path: KeyPath = ()) -> tuple[KeyPath, str] | None:
     """``(key path, message)`` of the first number beyond :data:`MAX_MAGNITUDE`, else None."""
+    if not path and _all_sane(value):
+        return None  # the common case, settled without building key paths
+    return _first_insane(value, path)
+
+
+def _all_sane(value: Any) -> bool:
+    """No number in ``value`` (nested dicts, lists, tuples) is beyond the bound (a walk with
+    a stack: every scenario of a large sweep is checked at load)."""
+    stack = [value]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, dict):
+            stack.extend(v.values())
+        elif isinstance(v, list | tuple):
+            stack.extend(v)
+        elif (
+            isinstance(v, int | float)
+            and not isinstance(v, bool)
+            and abs(v) > MAX_MAGNITUDE
+            and math.isfinite(v)
+        ):
+            return False
+    return True
+
+
+def _first_insane(value: Any, path: KeyPath = ()) -> tuple[KeyPath, str] | None:
     if isinstance(value, bool):
         return None
     if isinstance(value, int | float):
@@ -774,7 +800,7 @@ def beyond_sanity(value: Any, path: KeyPath = ()) -> tuple[KeyPath, str] | None:
     if items is None:
         return None
     for k, v in items:
-        found = beyond_sanity(v, (*path, k))
+        found = _first_insane(v, (*path, k))
         if found:
             return found
     return None
