@@ -32,13 +32,28 @@ class Reference:
     n_dof: int
 
     def sample(self, t) -> RefSample:
-        """Position, velocity, acceleration at ``t`` (s): (n_dof,) or (K, n_dof) arrays."""
+        """Position, velocity, acceleration at ``t`` (s): (n_dof,) or (K, n_dof) arrays.
+
+        The samples of a grid of times are kept for the next call on the same grid (a run
+        and its demand check sample the same reference on the same grid; a sweep's runs share
+        their reference), read-only: a caller that must change them copies them.
+        """
         t_arr = np.asarray(t, dtype=float)
+        if t_arr.ndim == 1 and t_arr.size > 1:
+            memo = self.__dict__.get("_grid_sample") if hasattr(self, "__dict__") else None
+            if memo is not None and np.array_equal(memo[0], t_arr):
+                return memo[1]
         col = t_arr.reshape(-1, 1)
         p, v, a = self._eval(col)
         if t_arr.ndim == 0:
             return RefSample(p[0], v[0], a[0])
-        return RefSample(p, v, a)
+        out = RefSample(p, v, a)
+        if t_arr.ndim == 1 and t_arr.size > 1 and hasattr(self, "__dict__"):
+            for arr in out:
+                arr.flags.writeable = False
+            # the reference's own cache (frozen dataclasses set attributes this way)
+            object.__setattr__(self, "_grid_sample", (t_arr.copy(), out))
+        return out
 
     def _eval(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise NotImplementedError

@@ -499,7 +499,9 @@ def _surely_reachable(
     with np.errstate(divide="ignore", invalid="ignore"):
         W = np.swapaxes(d / length[:, :, None], 1, 2)  # (K, n, m)
         try:
-            if n == m:
+            if n == m == 1:  # a 1x1 solve is this one division (LAPACK's, per matrix)
+                F = w / W[:, :, 0]
+            elif n == m:
                 F = np.linalg.solve(W, w[:, :, None])[:, :, 0]
             else:
                 r = w - W @ preload
