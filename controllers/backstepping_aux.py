@@ -63,11 +63,23 @@ class BacksteppingAux(Controller):
     output = "wrench"
     Params = BacksteppingAuxParams
     signals = (
-        Signal("lam1", "dof", "m", "auxiliary state lam1 (the error the saturation accounts for)"),
-        Signal("lam2", "dof", "m/s", "auxiliary state lam2"),
-        Signal("z1", "dof", "m", "compensated error e - lam1"),
-        Signal("z2", "dof", "m/s", "second error e' + c1 e - lam2"),
-        Signal("excess", "dof", "m/s^2", "delivered minus commanded acceleration, last step"),
+        Signal(
+            "lam1",
+            "dof",
+            "m",
+            "auxiliary state lam1 (the error the saturation accounts for)",
+            record="on_request",
+        ),
+        Signal("lam2", "dof", "m/s", "auxiliary state lam2", record="on_request"),
+        Signal("z1", "dof", "m", "compensated error e - lam1", record="on_request"),
+        Signal("z2", "dof", "m/s", "second error e' + c1 e - lam2", record="on_request"),
+        Signal(
+            "excess",
+            "dof",
+            "m/s^2",
+            "delivered minus commanded acceleration, last step",
+            record="on_request",
+        ),
     )
 
     def reset(self, ctx: ControlContext) -> None:

@@ -18,7 +18,7 @@ loop then runs the whole run inside the kernel.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
 
@@ -36,6 +36,7 @@ __all__ = [
     "ControllerParams",
     "Signal",
     "CompiledLaw",
+    "signals_left_out",
 ]
 
 
@@ -177,6 +178,11 @@ class Signal:
         (e.g. the envelope controller's ``env_lower``/``env_upper``, which the reports draw
         against the plant-rate error). NaN before the first control step never occurs: the
         first control step is at ``t = 0``.
+    record : {"always", "on_request"}
+        ``"always"``: in every record (what a figure, a metric or a benchmark of the package
+        reads must be). ``"on_request"``: computed as always, kept in the record only when the
+        run asks for it (``simulate(signals=...)``, the scenario key ``signals``); a record
+        without it names it in ``meta["signals_left_out"]`` (``docs/controller-api.md``).
     """
 
     name: str
@@ -184,9 +190,72 @@ class Signal:
     unit: str = "-"
     meaning: str = ""
     plant_rate: bool = False
+    record: Literal["always", "on_request"] = "always"
+
+    def __post_init__(self) -> None:
+        if self.record not in SIGNAL_RECORD:
+            raise ValueError(
+                f"signal {self.name!r}: record must be 'always' or 'on_request', "
+                f"got {self.record!r}"
+            )
 
     def describe(self) -> dict:
         return {"size": self.size, "unit": self.unit, "meaning": self.meaning}
+
+
+#: How a :class:`Signal` is recorded (:attr:`Signal.record`).
+SIGNAL_RECORD = ("always", "on_request")
+#: The requests of a run's recorded signals besides a list of names (:func:`signals_left_out`).
+SIGNAL_REQUESTS = ("default", "all")
+
+
+def signals_left_out(declared: Sequence[Signal], request: str | Sequence[str]) -> tuple[str, ...]:
+    """The declared signals a run asking for ``request`` leaves out of its record.
+
+    Parameters
+    ----------
+    declared : sequence of Signal
+        The controller's :attr:`Controller.signals`.
+    request : "default", "all" or sequence of str
+        ``"default"``: the signals declared ``record="always"``; ``"all"``: every signal; a
+        list of names: the default ones and these (each must be a declared signal's name).
+
+    Returns
+    -------
+    tuple of str
+        The names left out, in declaration order (empty for ``"all"``). A signal the controller
+        emits without declaring it is always recorded: it is in no such list.
+
+    Raises
+    ------
+    ValueError
+        ``request`` is none of these, or names a signal the controller does not declare (the
+        message lists the controller's signals).
+    """
+    on_request = [s.name for s in declared if s.record == "on_request"]
+    expected = f"expected 'default', 'all' or a list of signal names, got {request!r}"
+    if isinstance(request, str):
+        if request not in SIGNAL_REQUESTS:
+            raise ValueError(f"{expected}; {_listed(declared)}")
+        return () if request == "all" else tuple(on_request)
+    if not isinstance(request, Sequence) or not all(isinstance(n, str) for n in request):
+        raise ValueError(expected)
+    names = {s.name for s in declared}
+    unknown = [n for n in request if n not in names]
+    if unknown:
+        raise ValueError(f"unknown signal(s) {', '.join(map(repr, unknown))}; {_listed(declared)}")
+    return tuple(n for n in on_request if n not in request)
+
+
+def _listed(declared: Sequence[Signal]) -> str:
+    """The controller's signals, for an error: the default ones, then the ones on request."""
+    if not declared:
+        return "the controller declares no signals"
+    always = [s.name for s in declared if s.record == "always"] or ["none"]
+    asked = [s.name for s in declared if s.record == "on_request"] or ["none"]
+    return (
+        f"the controller's signals: {', '.join(always)} (always); {', '.join(asked)} (on request)"
+    )
 
 
 @dataclass(frozen=True)

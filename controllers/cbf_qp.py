@@ -152,13 +152,29 @@ class CBFQP(Controller):
     output = "wrench"
     Params = CBFQPParams
     signals = (
-        Signal("h", "dof", "m^2", "barrier b^2 - e^2 (NaN on a DOF without a band)"),
         Signal(
-            "slack", "dof", "N", "relaxation of the barrier row (a bound on w_i) by the command"
+            "h",
+            "dof",
+            "m^2",
+            "barrier b^2 - e^2 (NaN on a DOF without a band)",
+            record="on_request",
         ),
-        Signal("w_nom", "dof", "N", "the nominal PD's generalised force"),
+        Signal(
+            "slack",
+            "dof",
+            "N",
+            "relaxation of the barrier row (a bound on w_i) by the command",
+            record="on_request",
+        ),
+        Signal("w_nom", "dof", "N", "the nominal PD's generalised force", record="on_request"),
         Signal("fallback", "scalar", "0/1", "QP not solved: clipped nominal command applied"),
-        Signal("solved", "scalar", "0/1", "a QP was solved (0: nominal command feasible)"),
+        Signal(
+            "solved",
+            "scalar",
+            "0/1",
+            "a QP was solved (0: nominal command feasible)",
+            record="on_request",
+        ),
     )
 
     # ------------------------------------------------------------------ set-up (once)

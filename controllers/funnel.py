@@ -69,9 +69,9 @@ class FunnelController(Controller):
     output = "wrench"
     Params = FunnelParams
     signals = (
-        Signal("psi0", "dof", "m", "funnel boundary on the error"),
-        Signal("k0", "dof", "1/s", "position gain c0 / (1 - |e| / psi0)"),
-        Signal("k1", "dof", "1/s", "rate gain c1 / (1 - |e'| / psi1)"),
+        Signal("psi0", "dof", "m", "funnel boundary on the error", record="on_request"),
+        Signal("k0", "dof", "1/s", "position gain c0 / (1 - |e| / psi0)", record="on_request"),
+        Signal("k1", "dof", "1/s", "rate gain c1 / (1 - |e'| / psi1)", record="on_request"),
         Signal("violation", "dof", "0/1", "e or e' reached or left its funnel"),
     )
     statuses = ("funnel_violation",)

@@ -264,8 +264,14 @@ class TensionMPC(PresetMixin, Controller):
         Signal("iterations", "scalar", "-", "QP solver iterations, summed over rounds"),
         Signal("iter_limit", "scalar", "-", "1 when a solve stopped at its iteration/time limit"),
         Signal("fallback", "scalar", "-", "1 when the shifted previous plan was applied"),
-        Signal("cost", "scalar", "-", "the QP's predicted tracking cost J"),
-        Signal("model_defect", "scalar", "m or m/s", "linearisation error along the plan"),
+        Signal("cost", "scalar", "-", "the QP's predicted tracking cost J", record="on_request"),
+        Signal(
+            "model_defect",
+            "scalar",
+            "m or m/s",
+            "linearisation error along the plan",
+            record="on_request",
+        ),
         Signal("qp_solver_time", "scalar", "s", "the QP solver's own reported time (its clock)"),
     )
 

@@ -134,13 +134,43 @@ class PrescribedPerformance(Controller):
     output = "wrench"
     Params = PPCParams
     signals = (
-        Signal("rho", "dof", "m", "half-width of the bound on e (rho, or rho_s for ppc_sat)"),
-        Signal("xi", "dof", "-", "normalised error e / rho, inside (-delta_lo, delta_hi)"),
-        Signal("eps", "dof", "-", "transformed error ln((delta_lo + xi) / (delta_hi - xi))"),
-        Signal("rho2", "dof", "m/s", "half-width of the bound on the velocity error e2"),
-        Signal("e2", "dof", "m/s", "velocity error e' + k1 eps"),
-        Signal("eps2", "dof", "-", "transformed velocity error"),
-        Signal("excess", "dof", "m/s^2", "delivered minus commanded acceleration, last step"),
+        Signal(
+            "rho",
+            "dof",
+            "m",
+            "half-width of the bound on e (rho, or rho_s for ppc_sat)",
+            record="on_request",
+        ),
+        Signal(
+            "xi",
+            "dof",
+            "-",
+            "normalised error e / rho, inside (-delta_lo, delta_hi)",
+            record="on_request",
+        ),
+        Signal(
+            "eps",
+            "dof",
+            "-",
+            "transformed error ln((delta_lo + xi) / (delta_hi - xi))",
+            record="on_request",
+        ),
+        Signal(
+            "rho2",
+            "dof",
+            "m/s",
+            "half-width of the bound on the velocity error e2",
+            record="on_request",
+        ),
+        Signal("e2", "dof", "m/s", "velocity error e' + k1 eps", record="on_request"),
+        Signal("eps2", "dof", "-", "transformed velocity error", record="on_request"),
+        Signal(
+            "excess",
+            "dof",
+            "m/s^2",
+            "delivered minus commanded acceleration, last step",
+            record="on_request",
+        ),
         Signal("violation", "dof", "0/1", "e or e2 reached or left its bound"),
     )
     statuses = ("ppc_violation",)
@@ -225,7 +255,13 @@ class SaturationTolerantPPC(PrescribedPerformance):
     name = "ppc_sat"
     Params = SaturationTolerantParams
     signals = PrescribedPerformance.signals + (
-        Signal("gamma", "dof", "-", "relative widening of the bounds, driven by the excess"),
+        Signal(
+            "gamma",
+            "dof",
+            "-",
+            "relative widening of the bounds, driven by the excess",
+            record="on_request",
+        ),
     )
 
     def reset(self, ctx: ControlContext) -> None:

@@ -136,11 +136,23 @@ class ReferenceGovernor(Controller):
     output = "wrench"
     Params = ReferenceGovernorParams
     signals = (
-        Signal("kappa", "scalar", "-", "governor step kappa in [0, 1] (1: the reference)"),
-        Signal("v_pos", "dof", "m", "governed reference position p_g"),
-        Signal("v_vel", "dof", "m/s", "governed reference velocity v_g"),
-        Signal("v_acc", "dof", "m/s^2", "governed reference acceleration a_g"),
-        Signal("infeasible", "scalar", "0/1", "no kappa kept the prediction admissible"),
+        Signal(
+            "kappa",
+            "scalar",
+            "-",
+            "governor step kappa in [0, 1] (1: the reference)",
+            record="on_request",
+        ),
+        Signal("v_pos", "dof", "m", "governed reference position p_g", record="on_request"),
+        Signal("v_vel", "dof", "m/s", "governed reference velocity v_g", record="on_request"),
+        Signal("v_acc", "dof", "m/s^2", "governed reference acceleration a_g", record="on_request"),
+        Signal(
+            "infeasible",
+            "scalar",
+            "0/1",
+            "no kappa kept the prediction admissible",
+            record="on_request",
+        ),
     )
 
     def reset(self, ctx: ControlContext) -> None:

@@ -12,12 +12,19 @@ from __future__ import annotations
 import math
 import time
 import traceback
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.base import Command, ControlContext, Controller, Observation, Signal
+from controllers.base import (
+    Command,
+    ControlContext,
+    Controller,
+    Observation,
+    Signal,
+    signals_left_out,
+)
 from plants import Actuator, Limits, Reference, Rig
 from plants.actuator import at_limit, bounds_on_grid, on_bound
 from plants.references import RefSample
@@ -73,6 +80,7 @@ class Run:
     meta: dict
     signals: dict = field(default_factory=dict)
     plant_pack: object = None  # the plant component's model and data (either loop sets it)
+    left_out: tuple[str, ...] = ()  # declared signals the record leaves out (not requested)
 
 
 @notes_from_warnings  # kept with the run, never printed raw with numpy's source lines
@@ -94,6 +102,7 @@ def simulate(
     sensor: Sensor | None = None,
     disturbance: Disturbance | None = None,
     compiled: bool = True,
+    signals: str | Sequence[str] = "default",
 ) -> Record:
     """Run one closed-loop simulation.
 
@@ -133,6 +142,11 @@ def simulate(
     compiled : bool
         Use the compiled loop where it can take the run (the default); False forces the
         readable loop (the reference the compiled one is tested against).
+    signals : "default", "all" or sequence of str
+        The controller's declared signals the record keeps: ``"default"`` those declared
+        ``record="always"`` (every one a figure or a metric reads), ``"all"`` every one, a
+        list of names the default ones and these. The run computes them all either way; the
+        record names the ones it leaves out in ``meta["signals_left_out"]``.
 
     Returns
     -------
@@ -184,7 +198,7 @@ def first_step_verdict(run: Run, k_done: int, status: str, message: str) -> tupl
 
 def setup(
     rig, limits, controller, reference, duration, dt, *, period, hold, x0, noise, seed, meta,
-    model=None, sensor=None, disturbance=None,
+    model=None, sensor=None, disturbance=None, signals="default",
 ) -> Run | Record:  # fmt: skip
     """Check :func:`simulate`'s arguments and prepare a :class:`Run` (or the record of a
     failed reset)."""
@@ -195,6 +209,7 @@ def setup(
     period = control_period(period, controller.period, dt)
     ratio = control_ratio(period, dt)
     n = rig.n_dof
+    left_out = _left_out(controller, signals)
     K = grid_steps(duration, dt)
     J = (K + ratio - 1) // ratio
     t_grid = np.arange(K) * dt
@@ -228,9 +243,18 @@ def setup(
         rig, model, limits, controller, reference, duration, dt, period, ratio,
         hold_policy(hold), sensor, disturbance, x0, K, J, ref, Actuator(rig, limits), ctx,
         _record_arrays(t_grid, ref, ratio, J),
-        {s.name: s for s in getattr(controller, "signals", ())}, info,
+        {s.name: s for s in getattr(controller, "signals", ())}, info, left_out=left_out,
     )  # fmt: skip
     return _reset(run)
+
+
+def _left_out(controller, signals) -> tuple[str, ...]:
+    """The controller's declared signals that ``signals`` leaves out of the record."""
+    try:
+        return signals_left_out(tuple(getattr(controller, "signals", ())), signals)
+    except ValueError as exc:
+        name = getattr(controller, "name", "") or type(controller).__name__
+        raise SimulationError(f"signals of controller {name!r}: {exc}") from None
 
 
 def _checked_model(rig, model, reference):
@@ -679,17 +703,20 @@ def finish(run: Run, k_done: int, status: str, message: str, loop: dict) -> Reco
     if unpack is not None:  # what the plant recorded in its data (a drive's record)
         plant_arrays_, info["plant"] = unpack(run, run.plant_pack, k_done, arrays)
         arrays.update(plant_arrays_)
-    arrays.update({f"sig_{s}": a for s, a in signals.items()})
+    # The run computed every signal (run_status and the law's finish saw them all); the record
+    # keeps the ones asked for, and names the others.
+    arrays.update({f"sig_{s}": a for s, a in signals.items() if s not in run.left_out})
     # A sensor may keep what it handed the controller (e.g. obs_x, obs_xdot; see Sensor).
     recorded = getattr(run.sensor, "recorded", None)
     if callable(recorded):
         arrays.update({name: np.asarray(a)[:j_done] for name, a in recorded().items()})
     for name, sig in run.declared.items():
-        if sig.plant_rate and name in signals:
+        if sig.plant_rate and name in signals and name not in run.left_out:
             # held over each control period: row k is the signal of control step k // ratio
             src = signals[name]
             arrays[name] = src if ratio == 1 else np.repeat(src, ratio, axis=0)[:k_done]
     if run.declared:
         info["signals"] = {name: s.describe() for name, s in run.declared.items()}
+        info["signals_left_out"] = list(run.left_out)
     info["loop"] = loop
     return Record(arrays, status, message, info)

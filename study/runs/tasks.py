@@ -166,6 +166,7 @@ def run_scenario(
         noise=noise,
         seed=scenario.seed,
         meta=info,
+        signals=scenario.signals,
         **fx.kwargs,
     )
     return fx.finish(rec)

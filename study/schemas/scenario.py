@@ -408,13 +408,23 @@ class Scenario(Strict):
     noise: NoiseSpec = NoiseSpec()
     seed: Annotated[int, Field(ge=0)] = Field(0, description="seed of the measurement noise")
     effects: EffectsSpec | None = Field(None, description="realism effects (none by default)")
+    signals: Literal["default", "all"] | list[str] = Field(
+        "default",
+        description="the controller signals the record keeps: `default` (those a figure or a "
+        "metric reads), `all`, or a list of names (the default ones and these); "
+        "`docs/controller-api.md`",
+    )
 
     @model_serializer(mode="wrap")
     def _no_absent_effects(self, handler):
-        # Without effects a scenario dumps (and hashes into its run id) as it did before.
+        # Without effects, and with the default signals, a scenario dumps (and hashes into its
+        # run id) as it did before.
         data = handler(self)
-        if self.effects is None and isinstance(data, dict):
-            data.pop("effects", None)
+        if isinstance(data, dict):
+            if self.effects is None:
+                data.pop("effects", None)
+            if self.signals == "default":
+                data.pop("signals", None)
         return data
 
     @field_validator("name")
@@ -424,6 +434,21 @@ class Scenario(Strict):
         if not v or v.startswith(".") or any(c in v for c in "/\\\0:"):
             raise ValueError(f"expected a file name (no '/', '\\', ':' or leading '.'), got {v!r}")
         return v
+
+    @field_validator("signals", mode="before")
+    @classmethod
+    def _signals(cls, v):
+        # One message for every wrong form (pydantic's would name only one branch of the union).
+        ok = v in ("default", "all") or (
+            isinstance(v, list) and all(isinstance(n, str) and n for n in v)
+        )
+        if not ok:
+            hint = f" (one signal is written [{v}])" if isinstance(v, str) and v else ""
+            raise ValueError(
+                f"expected 'default', 'all' or a list of the controller's signal names, "
+                f"got {v!r}{hint}"
+            )
+        return "default" if v == [] else v  # no names: the default record (and its run id)
 
     @field_validator("rig", mode="before")
     @classmethod
@@ -549,6 +574,7 @@ class Scenario(Strict):
         """The controller, its period checked against ``dt``, and the run's cost budget."""
         rig_key, ref_key, effects_key = keys
         controller = build_controller(self.controller, file, lines, ("controller",), parts)
+        self._check_signals(controller, file, lines)
         if self.period is None and controller.period is not None:
             if not _whole_multiple(controller.period, self.dt):
                 raise _error(
@@ -566,6 +592,17 @@ class Scenario(Strict):
             lambda: self._check_budget(rig, period, signals, file, lines),
         )  # fmt: skip
         return controller
+
+    def _check_signals(self, controller, file: str, lines: dict) -> None:
+        """``signals`` names only signals the controller declares (the error lists them)."""
+        from controllers.base import signals_left_out
+
+        try:
+            signals_left_out(tuple(getattr(controller, "signals", ())), self.signals)
+        except ValueError as exc:
+            raise _error(
+                file, lines, ("signals",), f"controller {self.controller.name!r}: {exc}"
+            ) from None
 
     def _check_budget(self, rig, period: float, signals, file: str, lines: dict) -> None:
         """Every sub-step and the bytes the run allocates, within their budgets

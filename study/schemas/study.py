@@ -1408,7 +1408,7 @@ def _with_controller_problems(err: ConfigError, scen: dict, ctx: _RunContext) ->
 
 
 #: Scenario keys a controller's ``reset`` never sees (the set-up check is shared across them).
-_NOT_SEEN_BY_RESET = ("name", "description", "seed", "noise", "x0")
+_NOT_SEEN_BY_RESET = ("name", "description", "seed", "noise", "x0", "signals")
 #: Seconds of set-up checks at load after which only new parameter shapes are checked.
 RESET_CHECK_BUDGET = 0.5
 #: Seconds of workspace checks at load (after the first :data:`WORKSPACE_CHECK_MIN` distinct
