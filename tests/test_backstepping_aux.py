@@ -31,7 +31,7 @@ def test_the_auxiliary_step_is_the_exact_solution_with_the_excess_held(c1, c2):
 
 
 def test_without_limits_the_auxiliary_state_is_zero_and_the_law_is_pd():
-    rec = simulate(presets.two_cable(), None, BacksteppingAux(), LIFT, 1.0, x0=X0)
+    rec = simulate(presets.two_cable(), None, BacksteppingAux(), LIFT, 1.0, x0=X0, signals="all")
     A = rec.arrays
     assert not A["sig_lam1"].any() and not A["sig_lam2"].any() and not A["sig_excess"].any()
     # a = a_d - (c1 + c2) e' - (1 + c1 c2) e: the computed-torque PD of controllers/pd.py
@@ -45,7 +45,7 @@ def test_the_auxiliary_state_carries_the_saturation_and_the_compensated_error_st
     the auxiliary system absorbs it (e = z1 + lam1), the compensated error z1 keeps its nominal
     dynamics (z' = [[-c1, 1], [-1, -c2]] z from z(0) = 0: it stays ~0). Planted bug: the excess
     entering lam2 with the wrong sign makes z1 as large as e."""
-    rec = simulate(presets.two_cable(), PRINTED_BOX, BacksteppingAux(), LIFT, 3.0)
+    rec = simulate(presets.two_cable(), PRINTED_BOX, BacksteppingAux(), LIFT, 3.0, signals="all")
     A = rec.arrays
     e = (A["x"] - A["xd"])[:, 1]
     lam1, z1 = A["sig_lam1"][:, 1], A["sig_z1"][:, 1]
@@ -63,14 +63,14 @@ def test_the_auxiliary_state_carries_the_saturation_and_the_compensated_error_st
 
 
 def test_the_excess_is_what_the_actuator_did_not_deliver():
-    rec = simulate(presets.two_cable(), PRINTED_BOX, BacksteppingAux(), LIFT, 1.5)
+    rec = simulate(presets.two_cable(), PRINTED_BOX, BacksteppingAux(), LIFT, 1.5, signals="all")
     assert_excess_is_undelivered(rec)
 
 
 def test_on_the_rigid_platform_without_limits_it_is_pd_too():
     rig, home = make_rigid_rig("cogiro"), HOME["cogiro"]
     ref = Quintic(home, home + np.array([0.1, -0.06, 0.08, 0.05, -0.04, 0.1]), 0.1, 0.5)
-    rec = simulate(rig, None, BacksteppingAux(), ref, 0.6)
+    rec = simulate(rig, None, BacksteppingAux(), ref, 0.6, signals="all")
     pd = simulate(rig, None, ComputedTorquePD(kp=401.0, kd=40.0), ref, 0.6)
     assert rec.status == "ok" and not rec.arrays["sig_lam1"].any()
     np.testing.assert_allclose(rec.arrays["x"], pd.arrays["x"], rtol=0, atol=1e-10)
@@ -78,7 +78,7 @@ def test_on_the_rigid_platform_without_limits_it_is_pd_too():
 
 @pytest.mark.parametrize("rig,box,ref", BELOW_WEIGHT, ids=["one_cable", "four_cable"])
 def test_a_box_below_the_weight_is_absorbed_by_the_auxiliary_state(rig, box, ref):
-    rec = simulate(rig, Limits(box=BoxLimit(*box)), BacksteppingAux(), ref, 1.0)
+    rec = simulate(rig, Limits(box=BoxLimit(*box)), BacksteppingAux(), ref, 1.0, signals="all")
     assert rec.status == "ok", (rec.status, rec.message)
     A = rec.arrays
     assert np.all(np.isfinite(A["w_cmd"]))

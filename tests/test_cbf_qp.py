@@ -43,7 +43,7 @@ def test_barrier_stays_nonnegative_on_the_nominal_plant():
     box = Limits(box=BoxLimit([-20.0, 10.0], [20.0, 50.0]))
     for limits in (None, box):
         ctrl = CBFQP(kp=100, kd=10, band=B, alpha1=30, alpha2=30)
-        rec = simulate(rig, limits, ctrl, ref, 1.0, x0=X0)
+        rec = simulate(rig, limits, ctrl, ref, 1.0, x0=X0, signals="all")
         assert rec.status == "ok"
         h = B**2 - rec.error**2  # at the plant rate, from the plant's own state
         assert h.min() > 0.0, h.min() / B**2
@@ -177,7 +177,7 @@ def test_tension_qp_matches_scipy_on_the_redundant_rig():
 def test_reduces_to_pd_bit_for_bit_without_band_and_limits(band):
     rig = two_cable()
     ref = Quintic([0.0, 0.7], [0.1, 0.85], 0.2, 1.0)
-    a = simulate(rig, None, CBFQP(band=band), ref, 1.0, x0=X0)
+    a = simulate(rig, None, CBFQP(band=band), ref, 1.0, x0=X0, signals="all")
     b = simulate(rig, None, ComputedTorquePD(), ref, 1.0, x0=X0)
     assert a.status == b.status == "ok"
     assert np.array_equal(a.w_cmd, b.w_cmd)
@@ -194,7 +194,7 @@ def test_degrades_gracefully_with_a_box_below_the_weight(rig, decision):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         ctrl = CBFQP(decision=decision, period=0.005)  # 5 ms: a short test
-        rec = simulate(rig, Limits(box=BoxLimit(lo, hi)), ctrl, ref, 1.0)
+        rec = simulate(rig, Limits(box=BoxLimit(lo, hi)), ctrl, ref, 1.0, signals="all")
     assert rec.status == "ok", rec.message
     assert np.all(rec.w_cmd[:, -1] <= hi[-1] + 1e-6)  # the box holds even as the barrier fails
     assert rec.signals["slack"].max() > 0  # the barrier was relaxed: it conflicted
@@ -207,7 +207,7 @@ def test_a_failed_qp_is_recorded_with_its_status_and_the_clipped_nominal_applied
     ctrl = CBFQP(band=0.05, solver_options={"max_iter": 1}, period=0.005)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        rec = simulate(rig, box, ctrl, Quintic([1.0], [1.3], 0.2, 1.0), 0.5)
+        rec = simulate(rig, box, ctrl, Quintic([1.0], [1.3], 0.2, 1.0), 0.5, signals="all")
     assert rec.status == "ok"
     failed = rec.ctrl_status != "ok"
     assert failed.any() and set(rec.ctrl_status[failed]) == {"max_iter"}

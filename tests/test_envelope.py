@@ -40,7 +40,7 @@ H = 1e-3  # control period of every run here (s)
 def run_config(name: str, duration: float):
     """Run a Section IV-A scenario file, shortened to ``duration`` s (cached per session)."""
     scenario, _ = load_scenario(CONFIGS / f"{name}.yaml")
-    return run_scenario(scenario.model_copy(update={"duration": duration}))
+    return run_scenario(scenario.model_copy(update={"duration": duration, "signals": "all"}))
 
 
 # Limited runs: (config, duration s, DOF index of the limited axis). Long enough for the limit to
@@ -346,9 +346,14 @@ def _printed19_equilibrium(D: float, p: dict) -> float:
 
 def test_printed_19_without_gravity_compensation_sags():
     rig, ref = make_rig("one_cable"), Constant([1.0])
-    comp = simulate(rig, None, EnvelopeController(preset="one_cable"), ref, 8.0)
+    comp = simulate(rig, None, EnvelopeController(preset="one_cable"), ref, 8.0, signals="all")
     sag = simulate(
-        rig, None, EnvelopeController(preset="one_cable", compensate_gravity=False), ref, 8.0
+        rig,
+        None,
+        EnvelopeController(preset="one_cable", compensate_gravity=False),
+        ref,
+        8.0,
+        signals="all",
     )
     assert np.abs(comp.error).max() < 1e-9
     # At rest on the target the printed law asks for nothing: the cable is slack at t = 0.
@@ -388,7 +393,7 @@ def test_violation_in_a_run_is_counted_and_the_run_goes_on():
     rig = make_rig("one_cable")
     limits = Limits(box=BoxLimit([-np.inf], [5.2]))
     c = EnvelopeController(preset="one_cable")
-    rec = simulate(rig, limits, c, Constant([1.5]), 1.0, x0=np.array([1.0, 0.0]))
+    rec = simulate(rig, limits, c, Constant([1.5]), 1.0, x0=np.array([1.0, 0.0]), signals="all")
     # The loop turns the controller's "violation" steps into the run status; a run that goes
     # on to diverge is reported as diverged. Never a controller error.
     assert rec.status in ("envelope_violation", "diverged")

@@ -29,7 +29,7 @@ def test_the_gain_is_scale_over_the_distance_to_the_boundary():
 
 
 def test_the_error_and_its_rate_stay_inside_their_funnels_on_the_nominal_plant():
-    rec = simulate(presets.two_cable(), None, FunnelController(), LIFT, 2.0, x0=X0)
+    rec = simulate(presets.two_cable(), None, FunnelController(), LIFT, 2.0, x0=X0, signals="all")
     assert rec.status == "ok", rec.message
     pos, rate = worst(rec)
     assert np.all(pos < 1.0) and np.all(rate < 1.0), (pos, rate)
@@ -44,7 +44,7 @@ def test_the_funnel_holds_against_a_model_error_that_pd_cannot_hold():
     plant, model = presets.two_cable(mass=6.0), presets.two_cable()
     pd = simulate(plant, None, ComputedTorquePD(kp=400.0, kd=40.0), LIFT, 2.0, x0=X0, model=model)
     assert worst(pd)[0][1] > 2.0
-    rec = simulate(plant, None, FunnelController(), LIFT, 2.0, x0=X0, model=model)
+    rec = simulate(plant, None, FunnelController(), LIFT, 2.0, x0=X0, model=model, signals="all")
     assert rec.status == "ok", rec.message
     pos, rate = worst(rec)
     assert np.all(pos < 1.0) and np.all(rate < 1.0), (pos, rate)
@@ -53,7 +53,9 @@ def test_the_funnel_holds_against_a_model_error_that_pd_cannot_hold():
 
 def test_far_from_its_boundary_the_funnel_law_is_computed_torque_pd():
     wide = {"psi0": 1e9, "psi_inf": 1e9, "psi1": 1e9}
-    a = simulate(presets.two_cable(), None, FunnelController(wide), LIFT, 1.0, x0=X0).arrays
+    a = simulate(
+        presets.two_cable(), None, FunnelController(wide), LIFT, 1.0, x0=X0, signals="all"
+    ).arrays
     b = simulate(presets.two_cable(), None, ComputedTorquePD(kp=400.0, kd=40.0), LIFT, 1.0, x0=X0)
     np.testing.assert_allclose(a["x"], b.arrays["x"], rtol=0, atol=1e-9)
     np.testing.assert_allclose(a["w_cmd"], b.arrays["w_cmd"], rtol=1e-7)
@@ -61,7 +63,7 @@ def test_far_from_its_boundary_the_funnel_law_is_computed_torque_pd():
 
 @pytest.mark.parametrize("rig,box,ref", BELOW_WEIGHT, ids=["one_cable", "four_cable"])
 def test_a_box_below_the_weight_ends_in_a_recorded_violation_not_an_error(rig, box, ref):
-    rec = simulate(rig, Limits(box=BoxLimit(*box)), FunnelController(), ref, 1.0)
+    rec = simulate(rig, Limits(box=BoxLimit(*box)), FunnelController(), ref, 1.0, signals="all")
     assert rec.status == "funnel_violation", (rec.status, rec.message)
     assert np.all(np.isfinite(rec.arrays["w_cmd"])) and rec.arrays["sig_violation"].any()
 

@@ -73,7 +73,9 @@ def test_the_performance_function_starts_at_rho0_and_decays_to_rho_inf():
 
 # ---------------------------------------------------------------------------- the bound
 def test_the_error_stays_inside_its_bound_on_the_nominal_plant():
-    rec = simulate(presets.two_cable(), None, PrescribedPerformance(), LIFT, 2.0, x0=X0)
+    rec = simulate(
+        presets.two_cable(), None, PrescribedPerformance(), LIFT, 2.0, x0=X0, signals="all"
+    )
     assert rec.status == "ok", rec.message
     worst = ratio(rec)
     assert np.all(worst < 1.0), worst
@@ -91,7 +93,9 @@ def test_the_bound_holds_against_a_model_error_that_pd_cannot_hold():
     plant, model = presets.two_cable(mass=6.0), presets.two_cable()
     pd = simulate(plant, None, make_controller("pd"), LIFT, 2.0, x0=X0, model=model)
     assert ratio(pd)[1] > 2.0  # the case is demanding: PD ends 2.3 rho_inf off
-    rec = simulate(plant, None, PrescribedPerformance(), LIFT, 2.0, x0=X0, model=model)
+    rec = simulate(
+        plant, None, PrescribedPerformance(), LIFT, 2.0, x0=X0, model=model, signals="all"
+    )
     assert rec.status == "ok", rec.message
     assert np.all(ratio(rec) < 1.0), ratio(rec)
 
@@ -101,7 +105,7 @@ def test_on_the_rigid_platform_each_pose_dof_keeps_its_bound():
     move = np.array([0.10, -0.06, 0.08, 0.05, -0.04, 0.10])
     x0 = np.concatenate((home + 0.02, np.zeros(6)))  # 2 cm / 0.02 rad off, on every DOF
     ref = Quintic(home, home + move, 0.1, 0.7)
-    rec = simulate(rig, None, PrescribedPerformance(), ref, 0.8, x0=x0)
+    rec = simulate(rig, None, PrescribedPerformance(), ref, 0.8, x0=x0, signals="all")
     assert rec.status == "ok", rec.message
     worst = ratio(rec)
     assert np.all(worst < 1.0) and np.all(worst > 0.3), worst
@@ -109,22 +113,30 @@ def test_on_the_rigid_platform_each_pose_dof_keeps_its_bound():
 
 # ---------------------------------------------------------------------------- ppc_sat
 def test_ppc_sat_is_ppc_when_nothing_saturates():
-    a = simulate(presets.two_cable(), None, PrescribedPerformance(), LIFT, 1.0, x0=X0).arrays
-    b = simulate(presets.two_cable(), None, SaturationTolerantPPC(), LIFT, 1.0, x0=X0).arrays
+    a = simulate(
+        presets.two_cable(), None, PrescribedPerformance(), LIFT, 1.0, x0=X0, signals="all"
+    ).arrays
+    b = simulate(
+        presets.two_cable(), None, SaturationTolerantPPC(), LIFT, 1.0, x0=X0, signals="all"
+    ).arrays
     assert not b["sig_gamma"].any() and not b["sig_excess"].any()
     for key in ("x", "xdot", "w_cmd", "w_applied", "sig_rho", "sig_eps2"):
         np.testing.assert_array_equal(a[key], b[key], err_msg=key)
 
 
 def test_the_excess_is_what_the_actuator_did_not_deliver():
-    rec = simulate(presets.two_cable(), PRINTED_BOX, SaturationTolerantPPC(), LIFT, 1.5)
+    rec = simulate(
+        presets.two_cable(), PRINTED_BOX, SaturationTolerantPPC(), LIFT, 1.5, signals="all"
+    )
     A = rec.arrays
     assert_excess_is_undelivered(rec)
     assert np.abs(A["sig_excess"][:, 1]).max() > 1.0  # the box binds hard on z
 
 
 def test_the_bound_widens_only_while_the_input_saturates():
-    rec = simulate(presets.two_cable(), PRINTED_BOX, SaturationTolerantPPC(), LIFT, 3.0)
+    rec = simulate(
+        presets.two_cable(), PRINTED_BOX, SaturationTolerantPPC(), LIFT, 3.0, signals="all"
+    )
     gamma, excess = rec.arrays["sig_gamma"], rec.arrays["sig_excess"]
     grows = np.diff(gamma, axis=0) > 0
     assert grows.any() and gamma.max() > 1.0
@@ -140,9 +152,13 @@ def test_the_bound_widens_only_while_the_input_saturates():
 
 
 def test_under_the_printed_box_ppc_leaves_its_bound_and_ppc_sat_holds_its_widened_one():
-    ppc = simulate(presets.two_cable(), PRINTED_BOX, PrescribedPerformance(), LIFT, 3.0)
+    ppc = simulate(
+        presets.two_cable(), PRINTED_BOX, PrescribedPerformance(), LIFT, 3.0, signals="all"
+    )
     assert ppc.status == "ppc_violation"
-    sat = simulate(presets.two_cable(), PRINTED_BOX, SaturationTolerantPPC(), LIFT, 3.0)
+    sat = simulate(
+        presets.two_cable(), PRINTED_BOX, SaturationTolerantPPC(), LIFT, 3.0, signals="all"
+    )
     assert sat.status == "ok", sat.message
     assert np.abs(sat.arrays["sig_xi"]).max() < 1.0
 
@@ -151,7 +167,7 @@ def test_under_the_printed_box_ppc_leaves_its_bound_and_ppc_sat_holds_its_widene
 @pytest.mark.parametrize("cls", [PrescribedPerformance, SaturationTolerantPPC])
 @pytest.mark.parametrize("rig,box,ref", BELOW_WEIGHT, ids=["one_cable", "four_cable"])
 def test_a_box_below_the_weight_ends_in_a_recorded_violation_not_an_error(cls, rig, box, ref):
-    rec = simulate(rig, Limits(box=BoxLimit(*box)), cls(), ref, 1.0)
+    rec = simulate(rig, Limits(box=BoxLimit(*box)), cls(), ref, 1.0, signals="all")
     assert rec.status in ("ok", "ppc_violation"), (rec.status, rec.message)
     assert np.all(np.isfinite(rec.arrays["w_cmd"]))
     if rec.status == "ppc_violation":

@@ -280,7 +280,10 @@ def _documented_shapes(rec: Record, K: int, J: int) -> dict[str, tuple[int, ...]
     shapes: dict[str, tuple[int, ...]] = {"t": (K,), "unreachable": (K,)}
     shapes |= {k: (K, m if k in cables else n) for k in PLANT_FIELDS if k not in shapes}
     shapes |= {k: (J,) for k in CTRL_FIELDS}
+    left_out = set(rec.meta.get("signals_left_out", ()))  # kept only on request
     for name in rec.meta.get("signals", {}):
+        if name in left_out:
+            continue
         shapes[f"sig_{name}"] = (J, n)  # the signals of these runs: one value per DOF
         if name in rec.arrays:
             shapes[name] = (K, n)
