@@ -48,10 +48,15 @@ CASES = {
     "ppc": ({}, two_cable, BOX2, LIFT2, 0.3),
     "ppc_sat": ({}, two_cable, BOX2, LIFT2, 0.3),
     "backstepping_aux": ({}, two_cable, BOX2, LIFT2, 0.3),
-    "cbf_qp": ({"band": 0.01, "period": 0.005}, two_cable, BOX2, LIFT2, 0.3),
+    # QPs cut short by an iteration limit: fallbacks (the metric ``fallbacks`` counts them)
+    "cbf_qp": ({"band": 0.05, "solver_options": {"max_iter": 1}, "period": 0.005}, one_cable,
+               Limits(box=BoxLimit([0.0], [4.7])), Quintic([1.0], [1.3], 0.05, 0.3), 0.4),
     "reference_governor": ({}, two_cable, BOX2_TENSION, LIFT2, 0.3),
-    "mpc_tension": ({}, two_cable, BOX2_TENSION, LIFT2, 0.1),
+    "mpc_tension": ({"horizon": 10, "solver_options": {"max_iter": 3}}, two_cable, BOX2_TENSION,
+                    LIFT2, 0.1),
 }  # fmt: skip
+#: What a case exercises: the metric a signal recorded always feeds is not zero in it.
+EXERCISED = {"cbf_qp": "fallbacks", "mpc_tension": "fallbacks"}
 
 
 def _declared(name: str) -> tuple[Signal, ...]:
@@ -102,10 +107,14 @@ def test_the_default_record_draws_and_measures_as_the_full_one(both):
     """The quick look (trajectory, error with the envelope band, forces, tensions) and every
     metric of a default record are those of the record with every signal. Planted bug:
     ``env_lower`` on request (the quick look has no band, ``env_outside_time`` is NaN);
-    ``violation`` on request (``env_violations`` NaN); ``fallback`` on request."""
+    ``violation`` on request (``env_violations`` NaN); ``fallback`` on request (``fallbacks``
+    0 where the full record counts them)."""
     name, light, full, _ = both
     assert light.status == full.status, (light.status, light.message)
-    assert _same_metrics(run_metrics(light), run_metrics(full)) == []
+    metrics = run_metrics(full)
+    assert _same_metrics(run_metrics(light), metrics) == []
+    if name in EXERCISED:
+        assert metrics[EXERCISED[name]] > 0, EXERCISED[name]
     assert np.array_equal(_image(light), _image(full)), f"{name}: the quick look differs"
 
 
