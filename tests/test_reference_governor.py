@@ -46,7 +46,7 @@ def test_prediction_is_the_plants_closed_loop_with_the_reference_held():
     gov = np.array([0.01, 0.71, 0.02, -0.02, 0.1, 0.2])
     x0 = np.array([0.0, 0.7, 0.01, -0.02])
     rec = simulate(rig, None, _HeldReference(gov, kp, kd), Constant([0.0, 0.7]), N * h,
-                   period=h, hold="wrench", x0=x0)  # fmt: skip
+                   period=h, hold="wrench", x0=x0, signals="all")  # fmt: skip
     assert rec.status == "ok" and not rec.unreachable.any()
     Mx, Mg, m0 = prediction_matrices(2, rig.mass, rig.g_vec, h, kp, kd, N)
     pred = Mx @ x0 + Mg @ gov + m0
@@ -96,7 +96,9 @@ def test_governed_command_stays_in_the_box_on_the_nominal_plant(hold):
     rig = two_cable()
     pd = simulate(rig, Limits(box=BOX), ComputedTorquePD(), LIFT, 1.5)
     assert (pd.w_cmd - BOX.upper(0)).max() > 10.0  # the PD asks for far more than the box
-    rec = simulate(rig, Limits(box=BOX), ReferenceGovernor(period=0.005), LIFT, 1.5, hold=hold)
+    rec = simulate(
+        rig, Limits(box=BOX), ReferenceGovernor(period=0.005), LIFT, 1.5, hold=hold, signals="all"
+    )
     assert rec.status == "ok"
     lo, hi = BOX.lower(0), BOX.upper(0)
     assert np.all(rec.w_cmd >= lo - 1e-9) and np.all(rec.w_cmd <= hi + 1e-9)
@@ -111,7 +113,7 @@ def test_governed_command_stays_in_the_box_on_the_nominal_plant(hold):
 @pytest.mark.parametrize("limits", [None, Limits(box=BoxLimit([-1e3, -1e3], [1e3, 1e3]))])
 def test_kappa_is_one_and_the_law_is_the_pd_when_the_limits_are_wide(limits):
     rig = two_cable()
-    a = simulate(rig, limits, ReferenceGovernor(), LIFT, 1.0)
+    a = simulate(rig, limits, ReferenceGovernor(), LIFT, 1.0, signals="all")
     b = simulate(rig, limits, ComputedTorquePD(), LIFT, 1.0)
     assert np.all(a.signals["kappa"] == 1.0)
     assert np.array_equal(a.w_cmd, b.w_cmd)
@@ -124,7 +126,9 @@ def test_degrades_gracefully_with_a_box_below_the_weight(rig):
     lo = [0.0] if n == 1 else [-5.0, 0.0]
     hi = [rig.weight - 0.3] if n == 1 else [5.0, rig.weight - 0.3]
     ref = Quintic([1.0], [1.3], 0.2, 1.0) if n == 1 else Quintic([0.0, 0.7], [0.1, 0.85], 0.2, 1.0)
-    rec = simulate(rig, Limits(box=BoxLimit(lo, hi)), ReferenceGovernor(period=0.005), ref, 1.0)
+    rec = simulate(
+        rig, Limits(box=BoxLimit(lo, hi)), ReferenceGovernor(period=0.005), ref, 1.0, signals="all"
+    )
     assert rec.status == "ok", rec.message
     assert set(rec.ctrl_status) == {"infeasible"}  # no reference holds the platform up
     assert np.all(rec.signals["infeasible"] == 1) and np.all(np.isfinite(rec.w_cmd))

@@ -82,7 +82,9 @@ def test_feedforward_alone_is_the_inverse_dynamics(cogiro):
 def test_envelope_input_is_the_acceleration_through_M_inverse(cogiro):
     """The envelope controller's recorded u is the cables' share M^-1 J^T F of the pose
     acceleration: with the drift f = M^-1 (G - C x') added back it is what the plant did."""
-    rec = simulate(cogiro, None, make_controller("envelope", {}), _move("cogiro"), 0.6)
+    rec = simulate(
+        cogiro, None, make_controller("envelope", {}), _move("cogiro"), 0.6, signals="all"
+    )
     u = rec.arrays["sig_u"]
     x, xdot = rec.arrays["x"], rec.arrays["xdot"]
     k = 300  # a step inside the move (control period = plant step)
@@ -106,7 +108,7 @@ def test_envelope_compensates_the_pose_dependent_drift(cogiro):
     u = {}
     for comp in (True, False):
         ctrl = make_controller("envelope", {"compensate_gravity": comp})
-        u[comp] = simulate(cogiro, None, ctrl, ref, 2e-3, x0=x0).arrays["sig_u"][0]
+        u[comp] = simulate(cogiro, None, ctrl, ref, 2e-3, x0=x0, signals=["u"]).arrays["sig_u"][0]
     pose, rate = x0[:6], x0[6:]
     M, C = cogiro.mass_matrix(pose), cogiro.coriolis_matrix(pose, rate)
     f = np.linalg.solve(M, cogiro.gravity_force() - C @ rate)

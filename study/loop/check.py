@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
+from functools import partial
 
 from controllers.base import Controller
 from controllers.check import CheckReport
@@ -24,4 +25,5 @@ def check_controller(
 
     See :func:`controllers.check.check_controller` (the same arguments, the loop given).
     """
-    return _check(controller, rigs, duration, params, simulate=simulate)
+    # Every declared signal recorded, those on request too: the check looks at each one.
+    return _check(controller, rigs, duration, params, simulate=partial(simulate, signals="all"))
