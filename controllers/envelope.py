@@ -252,7 +252,9 @@ class EnvelopeController(Controller):
     (m), ``g1m, g1p`` (m), ``g2m, g2p`` (m/s), ``w_f``, ``ubar`` (m/s), ``z1`` (-), ``z2``
     (m/s), ``u`` (m/s^2, the desired control), ``violation`` (0/1), ``excess`` (m beyond a
     bound, 0 inside) and ``clamped`` (0/1: theta was clamped, i.e. the error was within
-    ``theta_margin`` of a bound or beyond it).
+    ``theta_margin`` of a bound or beyond it). A record keeps ``env_lower``, ``env_upper`` and
+    ``violation`` (what the figures and the metrics read); the others are computed every step
+    and recorded on request (``signals: all`` or their names; ``docs/controller-api.md``).
     """
 
     name = "envelope"

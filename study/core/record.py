@@ -32,7 +32,9 @@ step_time          (J,)                  s        wall time of each ``controller
 solver_time        (J,)                  s        the controller's timing of its solver
                                                   (NaN if none; ``Command.solver_time``)
 ctrl_status        (J,)                  -        controller status per step
-sig_<name>         (J, ...)              -        the controller's own signals
+sig_<name>         (J, ...)              -        the controller's own signals (one declared
+                                                  ``record="on_request"`` only when the run
+                                                  asked for it)
 <name>             (K, ...)              -        a signal declared ``plant_rate``, held over
                                                   each plant step (e.g. the envelope
                                                   controller's ``env_lower``/``env_upper``)
@@ -47,14 +49,20 @@ tension_cmd        (K, n_cables)         N        with a drive (``effects.drive`
 =================  ====================  =======  ==========================================
 
 The controller's signals are its own: ``meta["signals"]`` carries the units and meaning it
-declares (:class:`controllers.base.Signal`), and ``meta["loop"]`` which loop ran the record
+declares (:class:`controllers.base.Signal`); ``meta["signals_left_out"]`` the declared signals
+this record leaves out (declared ``record="on_request"`` and not asked for:
+``simulate(signals=...)``, the scenario key ``signals``; ``docs/controller-api.md``). A record
+without that key (written before it existed) holds every signal its run emitted. A 5 s
+one-cable envelope run at 1 kHz saves as 575 kB with the default signals (24 arrays, 115 bytes
+a plant step), 898 kB with every one (36 arrays, 180 bytes a plant step). ``meta["loop"]`` says
+which loop ran the record
 (``{"path": "compiled" | "python", "controller": "compiled" | "python", "why": ...}``).
 
 Format versions (``_format`` in the file): 5 stores each array as the member of its own name
 (``_format``, ``_layout``: the names in order, which members are a constant's row or narrowed
 text, the status and message; one ``<name>.npy`` per array; ``_meta``), all uncompressed: a
-5 s one-cable run's record (0.9 MB) saves in about 1.2 ms and loads in about 1.4 ms
-(``cdr-study bench --only Record``). 4 kept 3's rules and laid what is stored into one flat
+5 s one-cable run's record with every signal (0.9 MB) saves in about 1.2 ms and loads in about
+1.4 ms (``cdr-study bench --only Record``). 4 kept 3's rules and laid what is stored into one flat
 block per dtype (``_block<i>`` members: an array was read through the layout). 3 stored each
 array once and compactly: an array constant over the run was kept as one row, an array equal
 to another one (``tension`` of a one-cable rig is ``w_applied``; ``env_lower`` is the held

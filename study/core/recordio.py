@@ -56,7 +56,8 @@ CPU than the run itself; ``compress=True`` deflates every member (``np.load`` re
 so that the file is written with one ``writev`` and the data is copied once, into the file;
 :mod:`zipfile` writes the rare record of 2 GiB or more (ZIP64). :func:`read_npy` reads a
 stored member straight into a new array and checks its CRC-32, as :mod:`zipfile` does. A 5 s
-one-cable envelope run (36 arrays, 5000 steps: 0.9 MB) saves in about 1.2 ms.
+one-cable envelope run with every signal (36 arrays, 5000 steps: 0.9 MB) saves in about
+1.2 ms.
 
 Formats 3 and 4: arrays kept by rule
 ------------------------------------
