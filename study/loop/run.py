@@ -159,6 +159,13 @@ def simulate(
     run = setup(**{k: v for k, v in locals().items() if k != "compiled"})
     if isinstance(run, Record):
         return run  # the controller failed in reset
+    out, loop = _run_loop(run, compiled)
+    return finish(run, *first_step_verdict(run, *out), loop)
+
+
+def _run_loop(run: Run, compiled: bool) -> tuple[tuple[int, str, str], dict]:
+    """Run ``run`` on the compiled loop where it can take it, else on the readable one: the
+    loop's ``(k_done, status, message)`` and ``meta["loop"]``."""
     try:
         from .compiled import compiled_unsupported, run_compiled
     except ImportError as exc:  # numba is a core dependency; say so if it is missing
@@ -166,11 +173,8 @@ def simulate(
     else:
         why = "compiled=False" if not compiled else compiled_unsupported(run)
     if why:
-        out = run_readable(run)
-        loop = {"path": "python", "controller": "python", "why": why}
-    else:
-        out, loop = run_compiled(run)
-    return finish(run, *first_step_verdict(run, *out), loop)
+        return run_readable(run), {"path": "python", "controller": "python", "why": why}
+    return run_compiled(run)
 
 
 def first_step_verdict(run: Run, k_done: int, status: str, message: str) -> tuple[int, str, str]:
