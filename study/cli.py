@@ -423,7 +423,8 @@ def _add_simulate(sub) -> None:
         help="run one scenario file and save its record",
         description="Run one scenario file (rig, limits, reference, controller, duration) and "
         "save its record (.npz: time, state, reference, commanded and delivered force, "
-        "tensions, controller signals). Prints the status, the max |error| per DOF and the "
+        "tensions, controller signals: those the figures and metrics read, the others with "
+        "the scenario's 'signals: all'). Prints the status, the max |error| per DOF and the "
         "max tension. Exit code 0 when the run ends ok, 1 when it does not (diverged, "
         "controller error), 2 for a bad file.",
     )
