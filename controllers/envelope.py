@@ -252,7 +252,9 @@ class EnvelopeController(Controller):
     (m), ``g1m, g1p`` (m), ``g2m, g2p`` (m/s), ``w_f``, ``ubar`` (m/s), ``z1`` (-), ``z2``
     (m/s), ``u`` (m/s^2, the desired control), ``violation`` (0/1), ``excess`` (m beyond a
     bound, 0 inside) and ``clamped`` (0/1: theta was clamped, i.e. the error was within
-    ``theta_margin`` of a bound or beyond it).
+    ``theta_margin`` of a bound or beyond it). A record keeps ``env_lower``, ``env_upper`` and
+    ``violation`` (what the figures and the metrics read); the others are computed every step
+    and recorded on request (``signals: all`` or their names; ``docs/controller-api.md``).
     """
 
     name = "envelope"
@@ -261,19 +263,31 @@ class EnvelopeController(Controller):
     signals = (
         Signal("env_lower", "dof", "m", "lower bound -Lm on the error x - xd", plant_rate=True),
         Signal("env_upper", "dof", "m", "upper bound Lp on the error x - xd", plant_rate=True),
-        Signal("rho", "dof", "m", "inherent envelope (13)"),
-        Signal("g1m", "dof", "m", "lower variable envelope, stage 1 (14)"),
-        Signal("g2m", "dof", "m/s", "lower variable envelope, stage 2 (15)"),
-        Signal("g1p", "dof", "m", "upper variable envelope, stage 1 (14)"),
-        Signal("g2p", "dof", "m/s", "upper variable envelope, stage 2 (15)"),
-        Signal("w_f", "dof", "m/s", "filtered virtual control (A.8)"),
-        Signal("ubar", "dof", "m/s", "virtual control"),
-        Signal("z1", "dof", "-", "transformed error tan(theta)"),
-        Signal("z2", "dof", "m/s", "second error variable (A.10)"),
-        Signal("u", "dof", "m/s^2", "desired control (19)"),
+        Signal("rho", "dof", "m", "inherent envelope (13)", record="on_request"),
+        Signal("g1m", "dof", "m", "lower variable envelope, stage 1 (14)", record="on_request"),
+        Signal("g2m", "dof", "m/s", "lower variable envelope, stage 2 (15)", record="on_request"),
+        Signal("g1p", "dof", "m", "upper variable envelope, stage 1 (14)", record="on_request"),
+        Signal("g2p", "dof", "m/s", "upper variable envelope, stage 2 (15)", record="on_request"),
+        Signal("w_f", "dof", "m/s", "filtered virtual control (A.8)", record="on_request"),
+        Signal("ubar", "dof", "m/s", "virtual control", record="on_request"),
+        Signal("z1", "dof", "-", "transformed error tan(theta)", record="on_request"),
+        Signal("z2", "dof", "m/s", "second error variable (A.10)", record="on_request"),
+        Signal("u", "dof", "m/s^2", "desired control (19)", record="on_request"),
         Signal("violation", "dof", "0/1", "the error reached or left a bound"),
-        Signal("excess", "dof", "m", "distance of the error beyond a bound (0 inside)"),
-        Signal("clamped", "dof", "0/1", "theta was clamped just inside (-pi/2, pi/2)"),
+        Signal(
+            "excess",
+            "dof",
+            "m",
+            "distance of the error beyond a bound (0 inside)",
+            record="on_request",
+        ),
+        Signal(
+            "clamped",
+            "dof",
+            "0/1",
+            "theta was clamped just inside (-pi/2, pi/2)",
+            record="on_request",
+        ),
     )
     statuses = ("envelope_violation",)
 
