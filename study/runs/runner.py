@@ -663,6 +663,7 @@ def _run_dask(
     cluster).
     """
     try:
+        import dask
         from dask.distributed import Client, LocalCluster
     except ImportError:
         raise RunnerError(
@@ -682,7 +683,12 @@ def _run_dask(
         kw.update(cluster_kwargs or {})
         if not kw["processes"]:
             kw.pop("host")  # threads in this process talk over inproc://, no network at all
-        cluster = LocalCluster(**kw)
+        # A worker's event loop wakes for its tick (20 ms by default) and its system and
+        # memory monitors (0.5 s, 0.1 s) and takes the GIL from the run's thread, whose kernel
+        # holds it for milliseconds a call: measured, each run took 2-3x its time
+        # (docs/dask.md). The nannies hand this config to their workers.
+        with dask.config.set(DASK_QUIET):
+            cluster = LocalCluster(**kw)
         client = Client(cluster)
     try:
         yield from _dask_batches(client, tasks, max(1, min(jobs, len(tasks))), fn, timeout)
@@ -691,6 +697,14 @@ def _run_dask(
         if cluster is not None:
             cluster.close()
 
+
+#: The periodic callbacks of the workers of a LocalCluster the runner starts, slowed from
+#: Dask's defaults (see :func:`_run_dask`). A cluster given by ``--scheduler`` keeps its own.
+DASK_QUIET = {
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
 
 #: Batches in flight per Dask worker: enough to keep each busy while results come back,
 #: few enough that the tasks not yet sent stay in this process, not in the scheduler.
