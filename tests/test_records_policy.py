@@ -14,28 +14,14 @@ from pathlib import Path
 import pytest
 import yaml
 from scenarios import one_cable_sine
+from test_runner import RaiseAt5  # hovers, raises at control step 5
 
 import study
-from controllers.base import Command, Controller
 from study.runs.journal import JOURNAL, read_journal
 from study.runs.metrics import TIMING_METRICS
 from study.schemas.yamlio import ConfigError
 
 ROOT = Path(__file__).resolve().parent.parent
-
-
-class RaiseAt5(Controller):
-    """Hovers, then raises at control step 5: a ``controller_error`` run with a record."""
-
-    name = "raise_at_5"
-
-    def reset(self, ctx):
-        self._w = ctx.rig.mass * -ctx.rig.g_vec
-
-    def step(self, obs):
-        if obs.k == 5:
-            raise RuntimeError("boom at step 5")
-        return Command(self._w)
 
 
 def _study(records: str | None = None, seeds=(0, 1), duration: float = 1.0) -> dict:
@@ -44,7 +30,7 @@ def _study(records: str | None = None, seeds=(0, 1), duration: float = 1.0) -> d
         "scenario": one_cable_sine(1.0, duration),
         "controllers": [
             {"name": "pd", "label": "soft", "params": {"kp": 100.0, "kd": 20.0}},
-            {"name": f"{__name__}:RaiseAt5", "label": "raises"},
+            {"name": f"{RaiseAt5.__module__}:RaiseAt5", "label": "raises"},
         ],
         "sweep": {"grid": {"limits.box.upper[0]": [5.05, 5.3]}, "seeds": list(seeds)},
     }

@@ -53,25 +53,17 @@ print(json.dumps({"kernel_s": kernel[0], "runs": len(tasks)}))
 def monte_carlo_study(n_runs: int, records: str = "none") -> dict:
     """A one-cable envelope sweep of about ``n_runs`` runs, each with its own mass (0.45-0.55
     kg) and upper z box (5.6-6.5 N, above every mass's weight)."""
+    from .suite import sweep_study
+
     side = max(1, int(round(n_runs**0.5)))
-    return {
-        "name": f"monte_carlo_{side * side}",
-        "records": records,
-        "scenario": {
-            "rig": {"preset": "one_cable", "mass": 0.51},
-            "limits": {"box": {"lower": [None], "upper": [5.9]}},
-            "reference": {"kind": "quintic", "start": 0.5, "end": 1.5, "t0": 1.0, "t1": 3.05},
-            "duration": 5.0,
-            "dt": 0.001,
-        },
-        "controllers": [{"name": "envelope", "label": "ENV", "params": {"preset": "one_cable"}}],
-        "sweep": {
-            "grid": {
-                "rig.mass": np.linspace(0.45, 0.55, side).round(6).tolist(),
-                "limits.box.upper": [[u] for u in np.linspace(5.6, 6.5, side).round(6).tolist()],
-            }
-        },
-    }
+    doc = sweep_study(4)  # the large sweep's run (one-cable lift, 5 s at 1 kHz, ENV)
+    doc["scenario"]["rig"] = {"preset": "one_cable", "mass": 0.51}
+    doc["scenario"]["limits"]["box"]["upper"] = [5.9]
+    doc["scenario"]["reference"]["end"] = 1.5
+    masses = np.linspace(0.45, 0.55, side).round(6).tolist()
+    uppers = [[u] for u in np.linspace(5.6, 6.5, side).round(6).tolist()]
+    doc["sweep"] = {"grid": {"rig.mass": masses, "limits.box.upper": uppers}}
+    return {**doc, "name": f"monte_carlo_{side * side}", "records": records}
 
 
 def _floor(path: Path) -> float:
