@@ -19,10 +19,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import ControlContext, Observation
+from .base import ControlContext, Observation, Signal
 from .spatial import is_rigid, pose_terms
 
-__all__ = ["AccelerationFrame", "dead_zone"]
+__all__ = ["AccelerationFrame", "EXCESS_SIGNAL", "dead_zone"]
+
+#: The excess as these controllers record it (on request: no figure or metric reads it).
+EXCESS_SIGNAL = Signal(
+    "excess",
+    "dof",
+    "m/s^2",
+    "delivered minus commanded acceleration, last step",
+    record="on_request",
+)
 
 
 def dead_zone(x: np.ndarray, tol: float) -> np.ndarray:

@@ -27,7 +27,7 @@ import numpy as np
 from pydantic import Field
 from scipy.linalg import expm
 
-from ._excess import AccelerationFrame
+from ._excess import EXCESS_SIGNAL, AccelerationFrame
 from ._params import per_dof
 from .base import Command, ControlContext, Controller, ControllerParams, Observation, Signal
 from .ppc import NonNeg, PosVec
@@ -73,13 +73,7 @@ class BacksteppingAux(Controller):
         Signal("lam2", "dof", "m/s", "auxiliary state lam2", record="on_request"),
         Signal("z1", "dof", "m", "compensated error e - lam1", record="on_request"),
         Signal("z2", "dof", "m/s", "second error e' + c1 e - lam2", record="on_request"),
-        Signal(
-            "excess",
-            "dof",
-            "m/s^2",
-            "delivered minus commanded acceleration, last step",
-            record="on_request",
-        ),
+        EXCESS_SIGNAL,
     )
 
     def reset(self, ctx: ControlContext) -> None:

@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from pydantic import Field, model_validator
 
-from ._excess import AccelerationFrame
+from ._excess import EXCESS_SIGNAL, AccelerationFrame
 from ._params import per_dof
 from ._status import violation_status
 from .base import Command, ControlContext, Controller, ControllerParams, Observation, Signal
@@ -164,13 +164,7 @@ class PrescribedPerformance(Controller):
         ),
         Signal("e2", "dof", "m/s", "velocity error e' + k1 eps", record="on_request"),
         Signal("eps2", "dof", "-", "transformed velocity error", record="on_request"),
-        Signal(
-            "excess",
-            "dof",
-            "m/s^2",
-            "delivered minus commanded acceleration, last step",
-            record="on_request",
-        ),
+        EXCESS_SIGNAL,
         Signal("violation", "dof", "0/1", "e or e2 reached or left its bound"),
     )
     statuses = ("ppc_violation",)
