@@ -60,8 +60,6 @@ from ._qp import (
     PresetMixin,
     QPResult,
     ReferenceTable,
-    bounds_over,
-    horizon_reference,
     osqp_result,
     solve_qpsolvers,
     wrench_reference,
@@ -146,8 +144,6 @@ class LinearMPC(PresetMixin, Controller):
         else:
             QN = Q if prm.terminal == "stage" else np.zeros_like(Q)
         self._qd, self._rd, self._QN = qd, rd, QN
-        self._box_varies = ctx.limits.box is not None and ctx.limits.box.time_varying
-        self._box_cache: list = []
         self._plan = PlanMemory()
         self._warm_U: np.ndarray | None = None
         self._warm_y: np.ndarray | None = None
@@ -157,6 +153,7 @@ class LinearMPC(PresetMixin, Controller):
             self._setup_sparse(Q, R, QN)
         else:
             self._setup_condensed(R)
+        self._setup_kernel()
         self._osqp = None
         if prm.solver == "osqp":
             self._osqp = osqp.OSQP()
@@ -195,7 +192,6 @@ class LinearMPC(PresetMixin, Controller):
         self._yshift = np.concatenate(
             (ys_eq[np.r_[1 : N + 1, N]].ravel(), ys_in[np.r_[1:N, N - 1]].ravel())
         )
-        self._leq = np.concatenate((np.zeros(nx), np.tile(-self._c, N)))
         assert self._Aqp.shape[1] == nz
 
     def _setup_condensed(self, R) -> None:
@@ -222,31 +218,74 @@ class LinearMPC(PresetMixin, Controller):
         self._P = sp.csc_matrix(self._H)
         self._boxqp = BoxQP(self._H)
         self._Aqp = sp.eye(N * n, format="csc")
-        self._Phi, self._psi, self._M, self._Rbar_d = Phi, psi, M, np.tile(self._rd, N)
-        self._qd_tiled = np.tile(self._qd, N - 1)
+        self._Phi, self._psi, self._M = Phi, psi, M
         self._u0 = 0
 
+    def _setup_kernel(self) -> None:
+        """The arrays :func:`controllers.mpc_linear_kernel.qp_vectors` reads and writes each
+        step, allocated once: the reference table with its input reference, the box's
+        schedules, the model and weights, scratch, and the QP's ``q``, ``l``, ``u``."""
+        from . import mpc_linear_kernel as mk  # numba loads here, at the first run
+
+        prm, ctx, rig = self.params, self._ctx, self._ctx.rig
+        n, N, nx = self._n, self._N, self._nx
+        sparse = prm.formulation == "sparse"
+        ur_mode = ("feedforward", "hover", "zero").index(prm.input_reference)
+        if prm.preview:
+            tab = self._ref_table
+            ur = wrench_reference(prm.input_reference, rig, tab.a)
+            self._rows = np.ascontiguousarray(np.hstack((tab.p, tab.v, ur)))
+            self._mode, self._off_grid = mk.REF_TABLE, mk.REF_WINDOW
+        else:
+            self._off_grid = None
+            self._rows = np.zeros((1, 3 * n))
+            modes = (mk.REF_ACCELERATION, mk.REF_VELOCITY, mk.REF_HOLD)
+            self._mode = modes[("acceleration", "velocity", "hold").index(prm.extrapolation)]
+        self._box = tuple(_schedule_rows(ctx.limits.box, side, n) for side in ("lower", "upper"))
+        if sparse:
+            mats = (np.zeros((1, 1)), np.zeros(1), np.zeros((1, 1)))
+        else:
+            mats = (self._Phi, self._psi, self._M)  # M as numpy holds it: its @ sums alike
+        h = float(self._ref_table.h) if prm.preview else float(self._h)
+        hover = np.array(rig.hover_wrench, float)
+        g = np.array(rig.g_vec, float)
+        self._model = (self._times, h, *mats, self._c, hover, float(rig.mass), g, ur_mode)
+        self._weights = (self._qd, self._rd, np.ascontiguousarray(self._QN))
+        self._ur = np.zeros(N * n)
+        self._work = (np.zeros(nx), np.zeros((N + 1, 3 * n)), self._ur, np.zeros(N * nx))
+        self._sparse = sparse
+        nz, m = self._P.shape[0], self._Aqp.shape[0]
+        self._q, self._l, self._u = np.zeros(nz), np.zeros(m), np.zeros(m)
+        box0 = self._neq if sparse else 0  # the box's rows in l, u: (N, n) views
+        self._lo = self._l[box0:].reshape(N, n)
+        self._hi = self._u[box0:].reshape(N, n)
+        if not sparse:  # the shift maps of the warm start (the sparse ones are set up there)
+            self._zshift = np.r_[n : N * n, N * n - n : N * n]
+            self._yshift = self._zshift
+        self._warm_x = np.zeros(self._zshift.size)
+        self._warm_yb = np.zeros(self._yshift.size)
+        self._vectors, self._finish = mk.qp_vectors, mk.shift_and_clip
+
     # ------------------------------------------------------------------ per step
-    def _qp_vectors(self, x0, Rx, Ur, lo, hi):
-        """q, l, u (and the cost's constant) of the QP for this step; no matrix is touched."""
-        N = self._N
-        const = 0.5 * float(np.sum(self._rd * Ur * Ur))
-        if self.params.formulation == "sparse":
-            qx = np.zeros((N + 1, self._nx))
-            qx[1:N] = -self._qd * Rx[: N - 1]
-            qx[N] = -self._QN @ Rx[N - 1]
-            q = np.concatenate((qx.ravel(), -(self._rd * Ur).ravel()))
-            const += 0.5 * float(np.sum(self._qd * Rx[: N - 1] ** 2) + Rx[-1] @ self._QN @ Rx[-1])
-            leq = self._leq.copy()
-            leq[: self._nx] = -x0
-            return q, np.concatenate((leq, lo.ravel())), np.concatenate((leq, hi.ravel())), const
-        e0 = self._Phi @ x0 + self._psi - Rx.ravel()
-        q = self._M @ e0 - self._Rbar_d * Ur.ravel()
-        # e0' Qbar e0 without the sparse product: diagonal stages, then the dense terminal.
-        nx = self._nx
-        eN = e0[-nx:]
-        const += 0.5 * float(self._qd_tiled @ (e0[:-nx] * e0[:-nx]) + eN @ self._QN @ eN)
-        return q, lo.reshape(-1), hi.reshape(-1), const
+    def _assemble(self, obs: Observation) -> float:
+        """This step's ``q``, ``l``, ``u`` into the controller's arrays; returns the cost's
+        constant. Off the reference table's grid the window is sampled for the step."""
+        ref = obs.ref
+        args = (obs.p, obs.v, ref.p, ref.v, ref.a)
+        const = self._vectors(
+            self._mode, self._sparse, float(obs.t), args, self._rows, self._box, self._model,
+            self._weights, self._work, self._q, self._l, self._u,
+        )  # fmt: skip
+        if const != const and self._off_grid is not None:  # NaN: the table has no row for t
+            prm, ctx = self.params, self._ctx
+            s = ctx.reference.sample(obs.t + self._times)
+            ur = wrench_reference(prm.input_reference, ctx.rig, s.a)
+            rows = np.ascontiguousarray(np.hstack((s.p, s.v, ur)))
+            const = self._vectors(
+                self._off_grid, self._sparse, float(obs.t), args, rows, self._box, self._model,
+                self._weights, self._work, self._q, self._l, self._u,
+            )  # fmt: skip
+        return const
 
     def _solve(self, q, l, u) -> QPResult:
         prm = self.params
@@ -266,44 +305,33 @@ class LinearMPC(PresetMixin, Controller):
         """Build this step's QP vectors and solve it.
 
         Returns the :class:`QPResult`, the cost's constant, and the box bounds ``lo``, ``hi``
-        over the horizon ((N, n_dof) N each).
+        over the horizon ((N, n_dof) N each): views of the controller's arrays, overwritten by
+        the next step (copy them to keep them).
         """
-        prm, ctx, N = self.params, self._ctx, self._N
-        ref = horizon_reference(
-            ctx, obs, self._times, prm.preview, prm.extrapolation, self._ref_table
-        )
-        Rx = np.hstack((ref.p[1:], ref.v[1:]))  # (N, 2n): targets for x_1..x_N
-        Ur = wrench_reference(prm.input_reference, ctx.rig, ref.a[:N])
-        lo, hi = bounds_over(
-            ctx.box_bounds, obs.t + self._times[:N], self._box_varies, self._box_cache
-        )
-        self._last_ur0 = Ur[0]
-        x0 = np.concatenate((obs.p, obs.v))
-        q, l, u, const = self._qp_vectors(x0, Rx, Ur, lo, hi)
-        return self._solve(q, l, u), const, lo, hi
+        const = self._assemble(obs)
+        return self._solve(self._q, self._l, self._u), const, self._lo, self._hi
 
     def step(self, obs: Observation) -> Command:
-        N, n = self._N, self._n
+        N, n, u0 = self._N, self._n, self._u0
         res, const, lo, hi = self.solve_qp(obs)
         if res.ok:
-            U = res.x[self._u0 : self._u0 + N * n].reshape(N, n)
-            self._plan.store(U)
-            w, fallback = U[0], 0.0
-            # Warm start of the next step: the solution shifted by one stage.
-            if self.params.formulation == "sparse":
-                self._warm_U = res.x[self._zshift]
-                self._warm_y = None if res.y is None else res.y[self._yshift]
-            else:
-                self._warm_U = np.concatenate((res.x[n:], res.x[-n:]))
-                self._warm_y = None if res.y is None else np.concatenate((res.y[n:], res.y[-n:]))
+            x = res.x
+            self._plan.store(x[u0 : u0 + N * n].reshape(N, n))
+            # The warm start of the next step (the solution shifted by one stage) and the
+            # first input, clipped into the box: the solver meets the bounds to its
+            # tolerance, the command meets them exactly.
+            w = self._finish(x, self._zshift, self._warm_x, u0, lo[0], hi[0])
+            self._warm_U, fallback = self._warm_x, 0.0
+            self._warm_y = None
+            if res.y is not None:
+                self._warm_y = np.take(res.y, self._yshift, out=self._warm_yb)
         else:
             w = self._plan.next_input()
             if w is None:
-                w = self._last_ur0  # the input reference: a safe, bounded fallback
+                w = self._ur[:n]  # the input reference: a safe, bounded fallback
+            w = np.minimum(np.maximum(w, lo[0]), hi[0])
             fallback = 1.0
             self._warm_U = self._warm_y = None
-        # The solver meets the bounds to its tolerance; the command meets them exactly.
-        w = np.minimum(np.maximum(w, lo[0]), hi[0])
         return Command(
             w,
             "wrench",
@@ -316,3 +344,13 @@ class LinearMPC(PresetMixin, Controller):
                 "cost": res.obj + const,
             },
         )
+
+
+def _schedule_rows(box, side: str, n: int) -> np.ndarray:
+    """A box's ``lower`` or ``upper`` schedule as (k, 1 + n) rows ``[t, values]`` (s, N), as
+    :func:`controllers.mpc_linear_kernel.qp_vectors` reads it; no box is one row of +-inf."""
+    if box is None:
+        return np.array([[0.0] + [-np.inf if side == "lower" else np.inf] * n])
+    sched = getattr(box, side)
+    vals = np.broadcast_to(sched.values.reshape(sched.times.size, -1), (sched.times.size, n))
+    return np.ascontiguousarray(np.column_stack((sched.times, vals)))

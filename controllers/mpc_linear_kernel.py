@@ -1,0 +1,265 @@
+"""The linear MPC's per-step QP vectors as numba kernels.
+
+Each control step :class:`controllers.mpc_linear.LinearMPC` changes only the vectors of its QP
+(``min 1/2 z'Pz + q'z  s.t.  l <= A z <= u``, ``P`` and ``A`` fixed at reset):
+:func:`qp_vectors` writes the linear cost ``q``, the bounds ``l``, ``u`` and returns the cost's
+constant, from the measured state, the reference window over the horizon (a slice of the table
+sampled once per run, or extrapolated from the present sample) and the box at the horizon's
+times (the box's :class:`~plants.limits.Schedule` evaluated with its own arithmetic). The
+arrays are the controller's, allocated once at reset; nothing is allocated per step.
+:func:`shift_and_clip` does the work after the solve: the warm start (the solution shifted by
+one stage) and the command clipped into the box.
+
+The QP is the one of ``docs/model-and-controller.md`` ("MPC formulations"), in the two forms of
+:mod:`controllers.mpc_linear`:
+
+* condensed (inputs only): ``e0 = Phi x0 + psi - r`` (the free response's error over
+  ``x_1..x_N``), ``q = M e0 - Rbar u_ref`` with ``M = Gam' Qbar``; ``l``, ``u`` the box;
+* sparse (states and inputs): ``q = [0, -Q r_1, ..., -Q r_{N-1}, -Q_N r_N, -R u_ref]``; the
+  equality rows ``-x_0 = -x(t)`` and ``A x_k + B w_k - x_{k+1} = -c`` as
+  ``l = u = [-x(t), -c, ..., -c]``, then the box.
+
+The matrix products go through ``np.dot`` (BLAS, as numpy's ``@``), so the vectors are those
+numpy computes from the same matrices.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = [
+    "qp_vectors",
+    "shift_and_clip",
+    "REF_TABLE",
+    "REF_WINDOW",
+    "REF_ACCELERATION",
+    "REF_VELOCITY",
+    "REF_HOLD",
+    "UR_FEEDFORWARD",
+    "UR_HOVER",
+    "UR_ZERO",
+]
+
+#: Where the reference window comes from: rows ``j..j+N`` of the run's table (``t = j h``),
+#: rows ``0..N`` of a window sampled for this step, or the present sample extrapolated with
+#: constant acceleration, constant velocity, or held.
+REF_TABLE, REF_WINDOW, REF_ACCELERATION, REF_VELOCITY, REF_HOLD = range(5)
+#: The input reference: ``m (a_d - g)``, the hover force, or zero.
+UR_FEEDFORWARD, UR_HOVER, UR_ZERO = range(3)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _schedule_at(S: np.ndarray, t: float, i: int) -> float:
+    """Entry ``i`` of a piecewise-linear schedule at ``t`` s, as ``Schedule.__call__`` computes
+    it: ``S`` (k, 1 + n) holds the knot times in column 0 and the values after them."""
+    k = S.shape[0]
+    if k == 1 or t <= S[0, 0]:
+        return S[0, 1 + i]
+    if t >= S[k - 1, 0]:
+        return S[k - 1, 1 + i]
+    j = 0  # the last knot at or before t (searchsorted "right" - 1)
+    while S[j + 1, 0] <= t:
+        j += 1
+    lo, hi = S[j, 1 + i], S[j + 1, 1 + i]
+    if lo == hi or not (math.isfinite(lo) and math.isfinite(hi)):
+        return lo  # a step (or an infinite knot): held at the left value
+    s = (t - S[j, 0]) / (S[j + 1, 0] - S[j, 0])
+    return lo + s * (hi - lo)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _window(mode, t, h, times, rp, rv, ra, rows, win) -> bool:
+    """The reference over the horizon into ``win`` (N + 1, 3 n): ``[p, v, a]`` per stage for
+    the extrapolated modes, ``[p, v, u_ref]`` rows copied for the table and window modes.
+    False when the table has no row for ``t`` (off its grid or past its end)."""
+    n, K = rp.shape[0], win.shape[0]
+    if mode == REF_TABLE or mode == REF_WINDOW:
+        j = 0
+        if mode == REF_TABLE:  # as ReferenceTable.index
+            jf = np.rint(t / h)
+            if abs(jf * h - t) > 1e-9 * max(1.0, abs(t)) or jf < 0 or jf + K - 1 >= rows.shape[0]:
+                return False
+            j = int(jf)
+        win[:, :] = rows[j : j + K]
+        return True
+    for k in range(K):
+        tau = times[k]
+        for i in range(n):
+            if mode == REF_ACCELERATION:  # p + v tau + a tau^2 / 2, v + a tau, a
+                win[k, i] = rp[i] + rv[i] * tau + 0.5 * ra[i] * (tau * tau)
+                win[k, n + i] = rv[i] + ra[i] * tau
+                win[k, 2 * n + i] = ra[i]
+            elif mode == REF_VELOCITY:
+                win[k, i] = rp[i] + rv[i] * tau
+                win[k, n + i] = rv[i]
+                win[k, 2 * n + i] = 0.0
+            else:
+                win[k, i] = rp[i]
+                win[k, n + i] = 0.0
+                win[k, 2 * n + i] = 0.0
+    return True
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _input_reference(mode, ur_mode, win, ur_fix, mass, g, ur) -> None:
+    """``u_ref`` (N n,) stage by stage: copied from the table's rows, or from the window's
+    accelerations (``m (a - g)``, the hover force ``ur_fix``, or zero)."""
+    n = g.shape[0]
+    N = ur.shape[0] // n
+    for k in range(N):
+        for i in range(n):
+            if mode == REF_TABLE or mode == REF_WINDOW:
+                ur[k * n + i] = win[k, 2 * n + i]
+            elif ur_mode == UR_FEEDFORWARD:
+                ur[k * n + i] = mass * (win[k, 2 * n + i] - g[i])
+            elif ur_mode == UR_HOVER:
+                ur[k * n + i] = ur_fix[i]
+            else:
+                ur[k * n + i] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def qp_vectors(
+    mode: int,
+    sparse: bool,
+    t: float,
+    obs: tuple,
+    rows: np.ndarray,
+    box: np.ndarray,
+    model: tuple,
+    weights: tuple,
+    work: tuple,
+    q: np.ndarray,
+    l: np.ndarray,
+    u: np.ndarray,
+) -> float:
+    """This step's ``q``, ``l``, ``u`` (written in place) and the cost's constant.
+
+    Parameters
+    ----------
+    mode : int
+        ``REF_*``: where the reference window comes from.
+    sparse : bool
+        The sparse form (states and inputs) or the condensed one (inputs only).
+    t : float, s
+        The step's time.
+    obs : tuple of five (n,) arrays
+        The measured position (m) and velocity (m/s), the present reference sample's ``p``,
+        ``v``, ``a`` (m, m/s, m/s^2; read by the extrapolated modes only).
+    rows : (R, 3 n) array
+        ``[p, v, u_ref]`` per control step: the run's table, or this step's window.
+    box : (2,) tuple of (k, 1 + n) arrays
+        The box's lower and upper schedules (knot times, then values; N).
+    model : tuple
+        ``(times, h, Phi, psi, M, c, ur_fix, mass, g, ur_mode)``: ``times`` (N + 1,) s, the
+        stages' offsets ``k h``; the condensed form's ``Phi`` (N 2n, 2n), ``psi`` (N 2n,),
+        ``M`` (N n, N 2n); the model's offset ``c`` (2n,); the hover force (n,) N, mass kg and
+        gravity (n,) m/s^2 for the input reference ``UR_*``.
+    weights : tuple
+        ``(qd, rd, QN)``: the stage state weights (2n,), input weights (n,), terminal (2n, 2n).
+    work : tuple
+        ``(x0, win, ur, e0)``: scratch (2n,), (N + 1, 3n), (N n,) and (N 2n,).
+    q, l, u : arrays
+        The QP's vectors, written in place.
+
+    Returns
+    -------
+    float
+        The cost's constant (the cost of the plan is ``1/2 z'Pz + q'z`` plus it), or NaN when
+        ``mode`` is ``REF_TABLE`` and the table has no row for ``t`` (nothing written then).
+    """
+    times, h, Phi, psi, M, c, ur_fix, mass, g, ur_mode = model
+    qd, rd, QN = weights
+    x0, win, ur, e0 = work
+    p, v, rp, rv, ra = obs
+    n, nx = p.shape[0], x0.shape[0]
+    N = ur.shape[0] // n
+    if not _window(mode, t, h, times, rp, rv, ra, rows, win):
+        return np.nan
+    x0[:n] = p
+    x0[n:] = v
+    _input_reference(mode, ur_mode, win, ur_fix, mass, g, ur)
+    const = 0.0
+    for s in range(N * n):
+        const += rd[s % n] * ur[s] * ur[s]
+    const *= 0.5
+    off = nx * (N + 1) if sparse else 0  # where the box rows start in l, u
+    lo, hi = box
+    for k in range(N):
+        tk = t + times[k]
+        for i in range(n):
+            l[off + k * n + i] = _schedule_at(lo, tk, i)
+            u[off + k * n + i] = _schedule_at(hi, tk, i)
+    if sparse:
+        return const + _sparse_rest(x0, win, c, qd, rd, QN, ur, q, l, u)
+    return const + _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q) -> float:
+    """The condensed form's ``q`` and its share of the constant, ``1/2 e0' Qbar e0``."""
+    nx = x0.shape[0]
+    n = rd.shape[0]
+    N = ur.shape[0] // n
+    free = np.dot(Phi, x0)  # the free response over x_1..x_N (less the model's offsets)
+    for k in range(N):
+        for i in range(nx):
+            s = k * nx + i
+            e0[s] = free[s] + psi[s] - win[k + 1, i]  # win's p, v columns are x's layout
+    mq = np.dot(M, e0)
+    for s in range(N * n):
+        q[s] = mq[s] - rd[s % n] * ur[s]
+    acc = 0.0
+    for s in range((N - 1) * nx):
+        acc += qd[s % nx] * (e0[s] * e0[s])
+    eN = e0[(N - 1) * nx :]
+    acc += np.dot(eN, np.dot(QN, eN))
+    return 0.5 * acc
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _sparse_rest(x0, win, c, qd, rd, QN, ur, q, l, u) -> float:
+    """The sparse form's ``q``, equality rows and its share of the constant."""
+    nx = x0.shape[0]
+    n = rd.shape[0]
+    N = ur.shape[0] // n
+    acc = 0.0
+    for i in range(nx):
+        q[i] = 0.0  # x_0 is not weighted
+        l[i] = u[i] = -x0[i]
+    for k in range(1, N):  # x_k, k = 1..N-1: stage weight on the target r_k (window row k)
+        for i in range(nx):
+            r = win[k, i]
+            q[k * nx + i] = -(qd[i] * r)
+            acc += qd[i] * (r * r)
+            l[k * nx + i] = u[k * nx + i] = -c[i]
+    rN = np.ascontiguousarray(win[N, :nx])
+    qN = np.dot(QN, rN)
+    for i in range(nx):
+        q[N * nx + i] = -qN[i]
+        l[N * nx + i] = u[N * nx + i] = -c[i]
+    acc += np.dot(rN, qN)
+    base = nx * (N + 1)
+    for s in range(N * n):
+        q[base + s] = -(rd[s % n] * ur[s])
+    return 0.5 * acc
+
+
+@njit(cache=True, error_model="numpy")
+def shift_and_clip(
+    x: np.ndarray, shift: np.ndarray, warm: np.ndarray, u0: int, lo: np.ndarray, hi: np.ndarray
+) -> np.ndarray:
+    """After a solve: the warm start ``warm[i] = x[shift[i]]`` (the solution one stage on, the
+    last stage repeated) and the first input ``x[u0 : u0 + n]`` clipped into ``[lo, hi]``
+    (the solver meets the bounds to its tolerance, the command exactly); returns the latter
+    as a new (n,) array."""
+    for i in range(shift.shape[0]):
+        warm[i] = x[shift[i]]
+    n = lo.shape[0]
+    w = np.empty(n)
+    for i in range(n):
+        w[i] = min(max(x[u0 + i], lo[i]), hi[i])
+    return w
