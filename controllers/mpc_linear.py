@@ -254,6 +254,10 @@ class LinearMPC(PresetMixin, Controller):
         self._ur = np.zeros(N * n)
         self._work = (np.zeros(nx), np.zeros((N + 1, 3 * n)), self._ur, np.zeros(N * nx))
         self._sparse = sparse
+        # l, u change from step to step in the sparse form (x_0's rows) or with a box that
+        # varies in time; otherwise they are sent to OSQP once.
+        self._bounds_vary = sparse or (ctx.limits.box is not None and ctx.limits.box.time_varying)
+        self._bounds_sent = False
         nz, m = self._P.shape[0], self._Aqp.shape[0]
         self._q, self._l, self._u = np.zeros(nz), np.zeros(m), np.zeros(m)
         box0 = self._neq if sparse else 0  # the box's rows in l, u: (N, n) views
@@ -264,27 +268,39 @@ class LinearMPC(PresetMixin, Controller):
             self._yshift = self._zshift
         self._warm_x = np.zeros(self._zshift.size)
         self._warm_yb = np.zeros(self._yshift.size)
-        self._vectors, self._finish = mk.qp_vectors, mk.shift_and_clip
+        self._lo0, self._hi0 = self._lo[0], self._hi[0]
+        self._x0, self._ref0 = self._work[0], np.zeros((3, n))
+        self._kargs = (self._box, self._model, self._weights, self._work, self._q, self._l, self._u)
+        # Every array argument is the controller's own, allocated above: their types are
+        # fixed, so the kernels' compiled entry points can be called directly.
+        self._vectors = mk.entry_point(
+            mk.qp_vectors, mk.REF_HOLD, sparse, 0.0, self._ref0, self._rows, *self._kargs
+        )
+        self._finish = mk.entry_point(
+            mk.shift_and_clip, self._warm_x, self._zshift, self._warm_x, self._u0, self._lo0,
+            self._hi0,
+        )  # fmt: skip
+        self._window_vectors = mk.qp_vectors  # a window of the step's own: the dispatcher
 
     # ------------------------------------------------------------------ per step
     def _assemble(self, obs: Observation) -> float:
         """This step's ``q``, ``l``, ``u`` into the controller's arrays; returns the cost's
         constant. Off the reference table's grid the window is sampled for the step."""
-        ref = obs.ref
-        args = (obs.p, obs.v, ref.p, ref.v, ref.a)
-        const = self._vectors(
-            self._mode, self._sparse, float(obs.t), args, self._rows, self._box, self._model,
-            self._weights, self._work, self._q, self._l, self._u,
-        )  # fmt: skip
+        n, x0 = self._n, self._x0
+        x0[:n], x0[n:] = obs.p, obs.v
+        if self._off_grid is None:  # extrapolated from the present sample
+            ref, r0 = obs.ref, self._ref0
+            r0[0], r0[1], r0[2] = ref.p, ref.v, ref.a
+        t = float(obs.t)
+        const = self._vectors(self._mode, self._sparse, t, self._ref0, self._rows, *self._kargs)
         if const != const and self._off_grid is not None:  # NaN: the table has no row for t
             prm, ctx = self.params, self._ctx
-            s = ctx.reference.sample(obs.t + self._times)
+            s = ctx.reference.sample(t + self._times)
             ur = wrench_reference(prm.input_reference, ctx.rig, s.a)
-            rows = np.ascontiguousarray(np.hstack((s.p, s.v, ur)))
-            const = self._vectors(
-                self._off_grid, self._sparse, float(obs.t), args, rows, self._box, self._model,
-                self._weights, self._work, self._q, self._l, self._u,
-            )  # fmt: skip
+            rows = np.ascontiguousarray(np.hstack((s.p, s.v, ur)), dtype=float)
+            const = self._window_vectors(
+                self._off_grid, self._sparse, t, self._ref0, rows, *self._kargs
+            )
         return const
 
     def _solve(self, q, l, u) -> QPResult:
@@ -292,7 +308,11 @@ class LinearMPC(PresetMixin, Controller):
         if prm.solver == "osqp":
             if self._warm_U is not None:
                 self._osqp.warm_start(x=self._warm_U, y=self._warm_y)
-            self._osqp.update(q=q, l=l, u=u)
+            if self._bounds_sent and not self._bounds_vary:
+                self._osqp.update(q=q)  # l, u as the last step's: the same numbers
+            else:
+                self._osqp.update(q=q, l=l, u=u)
+                self._bounds_sent = True
             return osqp_result(self._osqp.solve(raise_error=False))
         if prm.solver == "active_set":
             t0 = time.perf_counter()
@@ -315,12 +335,12 @@ class LinearMPC(PresetMixin, Controller):
         N, n, u0 = self._N, self._n, self._u0
         res, const, lo, hi = self.solve_qp(obs)
         if res.ok:
-            x = res.x
+            x = np.ascontiguousarray(res.x, dtype=float)  # as the entry point reads it
             self._plan.store(x[u0 : u0 + N * n].reshape(N, n))
             # The warm start of the next step (the solution shifted by one stage) and the
             # first input, clipped into the box: the solver meets the bounds to its
             # tolerance, the command meets them exactly.
-            w = self._finish(x, self._zshift, self._warm_x, u0, lo[0], hi[0])
+            w = self._finish(x, self._zshift, self._warm_x, u0, self._lo0, self._hi0)
             self._warm_U, fallback = self._warm_x, 0.0
             self._warm_y = None
             if res.y is not None:

@@ -31,6 +31,7 @@ import numpy as np
 from numba import njit
 
 __all__ = [
+    "entry_point",
     "qp_vectors",
     "shift_and_clip",
     "REF_TABLE",
@@ -49,6 +50,18 @@ __all__ = [
 REF_TABLE, REF_WINDOW, REF_ACCELERATION, REF_VELOCITY, REF_HOLD = range(5)
 #: The input reference: ``m (a_d - g)``, the hover force, or zero.
 UR_FEEDFORWARD, UR_HOVER, UR_ZERO = range(3)
+
+
+def entry_point(dispatcher, *args):
+    """The compiled entry point of ``dispatcher`` for these arguments' types (compiled or
+    loaded from the cache by a first call with them): calling it skips numba's type dispatch,
+    a few microseconds a call. Only for arguments whose types never change (arrays the caller
+    allocated itself, scalars of fixed type): the entry point does not check them."""
+    from numba import typeof
+
+    dispatcher(*args)
+    cres = dispatcher.overloads.get(tuple(typeof(a) for a in args))
+    return dispatcher if cres is None else cres.entry_point
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -126,7 +139,7 @@ def qp_vectors(
     mode: int,
     sparse: bool,
     t: float,
-    obs: tuple,
+    ref0: np.ndarray,
     rows: np.ndarray,
     box: np.ndarray,
     model: tuple,
@@ -146,9 +159,9 @@ def qp_vectors(
         The sparse form (states and inputs) or the condensed one (inputs only).
     t : float, s
         The step's time.
-    obs : tuple of five (n,) arrays
-        The measured position (m) and velocity (m/s), the present reference sample's ``p``,
-        ``v``, ``a`` (m, m/s, m/s^2; read by the extrapolated modes only).
+    ref0 : (3, n) array
+        The present reference sample's ``p``, ``v``, ``a`` (m, m/s, m/s^2; read by the
+        extrapolated modes only).
     rows : (R, 3 n) array
         ``[p, v, u_ref]`` per control step: the run's table, or this step's window.
     box : (2,) tuple of (k, 1 + n) arrays
@@ -161,7 +174,8 @@ def qp_vectors(
     weights : tuple
         ``(qd, rd, QN)``: the stage state weights (2n,), input weights (n,), terminal (2n, 2n).
     work : tuple
-        ``(x0, win, ur, e0)``: scratch (2n,), (N + 1, 3n), (N n,) and (N 2n,).
+        ``(x0, win, ur, e0)``: the measured state ``[p, p']`` (2n,) (m, m/s), and scratch
+        (N + 1, 3n), (N n,) and (N 2n,).
     q, l, u : arrays
         The QP's vectors, written in place.
 
@@ -174,13 +188,10 @@ def qp_vectors(
     times, h, Phi, psi, M, c, ur_fix, mass, g, ur_mode = model
     qd, rd, QN = weights
     x0, win, ur, e0 = work
-    p, v, rp, rv, ra = obs
-    n, nx = p.shape[0], x0.shape[0]
+    n, nx = ref0.shape[1], x0.shape[0]
     N = ur.shape[0] // n
-    if not _window(mode, t, h, times, rp, rv, ra, rows, win):
+    if not _window(mode, t, h, times, ref0[0], ref0[1], ref0[2], rows, win):
         return np.nan
-    x0[:n] = p
-    x0[n:] = v
     _input_reference(mode, ur_mode, win, ur_fix, mass, g, ur)
     const = 0.0
     for s in range(N * n):

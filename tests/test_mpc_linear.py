@@ -148,8 +148,9 @@ def test_commands_never_exceed_a_time_varying_box():
         def solve_qp(self, obs):
             out = super().solve_qp(obs)
             res, _, lo, hi = out
-            if res.ok:
-                self.raw.append((res.x[self._u0 : self._u0 + self._n].copy(), lo[0], hi[0]))
+            if res.ok:  # lo, hi are the controller's arrays, rewritten every step: copies
+                first = res.x[self._u0 : self._u0 + self._n].copy()
+                self.raw.append((first, lo[0].copy(), hi[0].copy()))
             return out
 
     for formulation, solver in VARIANTS:
