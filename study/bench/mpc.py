@@ -62,6 +62,7 @@ __all__ = [
     "bench_mpc",
     "bench_linear_peers",
     "bench_tension",
+    "bench_mpc_step",
     "floors",
     "SCENARIOS",
     "DOMPC_TUNED",
@@ -581,6 +582,85 @@ def bench_other_mpcs(quick: bool = False, rig_name: str = "two_cable") -> list[d
     ):  # fmt: skip
         rec = simulate(rig, limits, make(), ref, duration)
         rows.append(_row(label, rec, rec.step_time))
+    return rows
+
+
+class _SolveClock(LinearMPC):
+    """The linear MPC with its QP solve timed alone, every step: OSQP's ``solve()`` (its Python
+    API's call: the solve, polish and result) or the active set's ``BoxQP.solve``; what the
+    step does around it (the QP's vectors, OSQP's ``warm_start`` and ``update``, the warm
+    start's shift, the command) is the step's own."""
+
+    name = "mpc_linear_solve_clock"
+
+    def reset(self, ctx):
+        super().reset(ctx)
+        self.solve_times: list[float] = []
+        target = self._osqp if self._osqp is not None else self._boxqp
+        inner, times, clock = target.solve, self.solve_times, time.perf_counter
+
+        def timed(*args, **kwargs):
+            t0 = clock()
+            out = inner(*args, **kwargs)
+            times.append(clock() - t0)
+            return out
+
+        target.solve = timed  # on this instance only
+
+
+#: The linear MPC's step-against-solve gate (issue 27): the median step in the loop within
+#: this multiple of the median QP solve alone, measured in the same run.
+STEP_GATE = 1.5
+
+
+def bench_mpc_step(quick: bool = False, case: str = "two_printed") -> list[dict]:
+    """The linear MPC's step in the loop against its QP solve alone, on Section IV-B's
+    two-cable case ``case`` of ``configs/section4b.yaml`` (its box, reference, 10 ms period,
+    N = 30, frozen weights), the section's two rows (condensed, active set) and the same QP on
+    OSQP (condensed and sparse forms).
+
+    Rows: ``controller``, ``steps``, ``step_median_us`` (``step`` in the loop, the loop's own
+    timing), ``solve_median_us`` (the solver's call alone, :class:`_SolveClock`),
+    ``outside_us`` (their difference), ``step_over_solve`` (the ratio of the medians),
+    ``gate`` and ``met`` (the section's rows: the controller the study runs), p95s.
+    """
+    from pathlib import Path
+
+    from ..schemas.study import load_study
+
+    path = Path(__file__).resolve().parents[2] / "configs" / "section4b.yaml"
+    runs = {r.label: r for r in load_study(path, ()).runs if r.case == case}
+    variants = [
+        ("MPC (preview): condensed, active set", "MPC (preview)", {}, True),
+        ("MPC (no preview): condensed, active set", "MPC (no preview)", {}, True),
+        ("MPC (preview) on OSQP, condensed", "MPC (preview)", {"solver": "osqp"}, False),
+        ("MPC (preview) on OSQP, sparse", "MPC (preview)",
+         {"formulation": "sparse", "solver": "osqp"}, False),
+    ]  # fmt: skip
+    rows = []
+    for label, row_label, over, gated in variants:
+        sc = runs[row_label].spec
+        rig, limits, ctrl, ref = sc.build(str(path), {}, None, checked=True)
+        clock = _SolveClock(ctrl.params, **over)
+        duration = min(sc.duration, 3.0) if quick else sc.duration
+        rec = simulate(rig, limits, clock, ref, duration, sc.dt, period=sc.period, hold=sc.hold)
+        step, solve = rec.step_time * 1e6, np.array(clock.solve_times) * 1e6
+        ratio = float(np.median(step) / np.median(solve))
+        rows.append(
+            {
+                "controller": label,
+                "steps": int(step.size),
+                "step_median_us": float(np.median(step)),
+                "solve_median_us": float(np.median(solve)),
+                "outside_us": float(np.median(step) - np.median(solve)),
+                "step_over_solve": ratio,
+                "gate": f"<= {STEP_GATE:g}" if gated else "",
+                "met": ("yes" if ratio <= STEP_GATE else "NO") if gated else "",
+                "step_p95_us": float(np.percentile(step, 95)),
+                "solve_p95_us": float(np.percentile(solve, 95)),
+                "status": rec.status,
+            }
+        )
     return rows
 
 

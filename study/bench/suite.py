@@ -239,6 +239,13 @@ def _item_mpc(quick: bool) -> dict[str, list[dict]]:
     return bench_mpc(quick=quick)
 
 
+@bench_item("MPC step against its QP solve (issue 27's gate: step <= 1.5x solve)")
+def _item_mpc_step(quick: bool) -> list[dict]:
+    from .mpc import bench_mpc_step
+
+    return bench_mpc_step(quick=quick)
+
+
 @bench_item("Whole study: wall time with 1 and with 2 workers")
 def _item_study(quick: bool) -> list[dict]:
     return bench_study(quick)
