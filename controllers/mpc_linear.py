@@ -104,6 +104,11 @@ OSQP_SPARSE: dict = {
 }
 
 
+#: Largest table of the reference's share of the condensed ``q`` kept per run (bytes): above
+#: it (a long run with a long horizon), ``q`` is computed from ``M e0`` every step.
+Q_TABLE_BYTES = 32 * 2**20
+
+
 class LinearMPC(PresetMixin, Controller):
     """Constrained linear MPC on the generalised force; commands ``w`` (n_dof,) N.
 
@@ -249,7 +254,12 @@ class LinearMPC(PresetMixin, Controller):
         h = float(self._ref_table.h) if prm.preview else float(self._h)
         hover = np.array(rig.hover_wrench, float)
         g = np.array(rig.g_vec, float)
-        self._model = (self._times, h, *mats, self._c, hover, float(rig.mass), g, ur_mode)
+        MPhi, qref = (np.zeros((1, 1)), np.zeros((0, 1)))
+        if prm.preview and not sparse:
+            MPhi, qref = self._q_table()
+        self._model = (
+            self._times, h, *mats, self._c, hover, float(rig.mass), g, ur_mode, MPhi, qref
+        )  # fmt: skip
         self._weights = (self._qd, self._rd, np.ascontiguousarray(self._QN))
         self._ur = np.zeros(N * n)
         self._work = (np.zeros(nx), np.zeros((N + 1, 3 * n)), self._ur, np.zeros(N * nx))
@@ -281,6 +291,22 @@ class LinearMPC(PresetMixin, Controller):
             self._hi0,
         )  # fmt: skip
         self._window_vectors = mk.qp_vectors  # a window of the step's own: the dispatcher
+
+    def _q_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """The condensed form's ``q = M Phi x0 + M (psi - r_j) - Rbar u_ref,j`` split: ``M Phi``
+        (N n, 2n) and, per row ``j`` of the reference table, the reference's share (one matrix
+        product for the whole run), so that a step costs ``M Phi x0`` and a row instead of
+        ``M e0``; none (zero rows) when that table would exceed :data:`Q_TABLE_BYTES`."""
+        n, N, nx, rows = self._n, self._N, self._nx, self._rows
+        J = rows.shape[0] - N  # the rows whose window fits in the table
+        M = self._M
+        if J <= 0 or J * N * n * 8 > Q_TABLE_BYTES:
+            return M @ self._Phi, np.zeros((0, N * n))
+        win = np.lib.stride_tricks.sliding_window_view
+        r = win(rows[1:, :nx], (N, nx))[:, 0].reshape(J, N * nx)  # x_1..x_N's targets
+        ur = win(rows[:-1, nx:], (N, n))[:, 0].reshape(J, N * n)  # u_0..u_{N-1}'s
+        qref = (self._psi - r) @ M.T - np.tile(self._rd, N) * ur
+        return np.ascontiguousarray(M @ self._Phi), np.ascontiguousarray(qref)
 
     # ------------------------------------------------------------------ per step
     def _assemble(self, obs: Observation) -> float:

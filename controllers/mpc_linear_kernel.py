@@ -84,20 +84,21 @@ def _schedule_at(S: np.ndarray, t: float, i: int) -> float:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _window(mode, t, h, times, rp, rv, ra, rows, win) -> bool:
+def _window(mode, t, h, times, rp, rv, ra, rows, win) -> int:
     """The reference over the horizon into ``win`` (N + 1, 3 n): ``[p, v, a]`` per stage for
     the extrapolated modes, ``[p, v, u_ref]`` rows copied for the table and window modes.
-    False when the table has no row for ``t`` (off its grid or past its end)."""
+    Returns the first row taken (0 but for the table), or -1 when the table has no row for
+    ``t`` (off its grid or past its end)."""
     n, K = rp.shape[0], win.shape[0]
     if mode == REF_TABLE or mode == REF_WINDOW:
         j = 0
         if mode == REF_TABLE:  # as ReferenceTable.index
             jf = np.rint(t / h)
             if abs(jf * h - t) > 1e-9 * max(1.0, abs(t)) or jf < 0 or jf + K - 1 >= rows.shape[0]:
-                return False
+                return -1
             j = int(jf)
         win[:, :] = rows[j : j + K]
-        return True
+        return j
     for k in range(K):
         tau = times[k]
         for i in range(n):
@@ -113,7 +114,7 @@ def _window(mode, t, h, times, rp, rv, ra, rows, win) -> bool:
                 win[k, i] = rp[i]
                 win[k, n + i] = 0.0
                 win[k, 2 * n + i] = 0.0
-    return True
+    return 0
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -167,10 +168,13 @@ def qp_vectors(
     box : (2,) tuple of (k, 1 + n) arrays
         The box's lower and upper schedules (knot times, then values; N).
     model : tuple
-        ``(times, h, Phi, psi, M, c, ur_fix, mass, g, ur_mode)``: ``times`` (N + 1,) s, the
-        stages' offsets ``k h``; the condensed form's ``Phi`` (N 2n, 2n), ``psi`` (N 2n,),
-        ``M`` (N n, N 2n); the model's offset ``c`` (2n,); the hover force (n,) N, mass kg and
-        gravity (n,) m/s^2 for the input reference ``UR_*``.
+        ``(times, h, Phi, psi, M, c, ur_fix, mass, g, ur_mode, MPhi, qref)``: ``times``
+        (N + 1,) s, the stages' offsets ``k h``; the condensed form's ``Phi`` (N 2n, 2n),
+        ``psi`` (N 2n,), ``M`` (N n, N 2n); the model's offset ``c`` (2n,); the hover force
+        (n,) N, mass kg and gravity (n,) m/s^2 for the input reference ``UR_*``; and, for the
+        condensed form on a table, ``M Phi`` (N n, 2n) and ``qref`` (R - N, N n), row ``j``
+        the reference's share of ``q`` for the window at table row ``j``,
+        ``M (psi - r_j) - Rbar u_ref,j`` (no rows: ``q`` from ``M e0`` every step).
     weights : tuple
         ``(qd, rd, QN)``: the stage state weights (2n,), input weights (n,), terminal (2n, 2n).
     work : tuple
@@ -185,12 +189,13 @@ def qp_vectors(
         The cost's constant (the cost of the plan is ``1/2 z'Pz + q'z`` plus it), or NaN when
         ``mode`` is ``REF_TABLE`` and the table has no row for ``t`` (nothing written then).
     """
-    times, h, Phi, psi, M, c, ur_fix, mass, g, ur_mode = model
+    times, h, Phi, psi, M, c, ur_fix, mass, g, ur_mode, MPhi, qref = model
     qd, rd, QN = weights
     x0, win, ur, e0 = work
     n, nx = ref0.shape[1], x0.shape[0]
     N = ur.shape[0] // n
-    if not _window(mode, t, h, times, ref0[0], ref0[1], ref0[2], rows, win):
+    j = _window(mode, t, h, times, ref0[0], ref0[1], ref0[2], rows, win)
+    if j < 0:
         return np.nan
     _input_reference(mode, ur_mode, win, ur_fix, mass, g, ur)
     const = 0.0
@@ -206,12 +211,18 @@ def qp_vectors(
             u[off + k * n + i] = _schedule_at(hi, tk, i)
     if sparse:
         return const + _sparse_rest(x0, win, c, qd, rd, QN, ur, q, l, u)
-    return const + _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q)
+    if mode == REF_TABLE and qref.shape[0] > 0:  # the reference's share of q, tabled
+        kx = np.dot(MPhi, x0)
+        for s in range(N * n):
+            q[s] = kx[s] + qref[j, s]
+        return const + _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q, False)
+    return const + _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q, True)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q) -> float:
-    """The condensed form's ``q`` and its share of the constant, ``1/2 e0' Qbar e0``."""
+def _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q, with_q) -> float:
+    """The condensed form's share of the constant, ``1/2 e0' Qbar e0``, and (``with_q``) its
+    ``q = M e0 - Rbar u_ref``."""
     nx = x0.shape[0]
     n = rd.shape[0]
     N = ur.shape[0] // n
@@ -220,9 +231,10 @@ def _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q) -> float:
         for i in range(nx):
             s = k * nx + i
             e0[s] = free[s] + psi[s] - win[k + 1, i]  # win's p, v columns are x's layout
-    mq = np.dot(M, e0)
-    for s in range(N * n):
-        q[s] = mq[s] - rd[s % n] * ur[s]
+    if with_q:
+        mq = np.dot(M, e0)
+        for s in range(N * n):
+            q[s] = mq[s] - rd[s % n] * ur[s]
     acc = 0.0
     for s in range((N - 1) * nx):
         acc += qd[s % nx] * (e0[s] * e0[s])

@@ -137,6 +137,19 @@ def test_vectors_give_the_qp_written_out(params):
     definition (with ``z`` the plan, or the plan and its predicted states in the sparse form),
     the sparse form's equality rows hold with ``l = u`` exactly for the predicted states, and
     the box rows are the box at ``t + k h``."""
+    _check_vectors(params)
+
+
+def test_vectors_without_the_table_of_q(monkeypatch):
+    """A run whose table of the reference's share of ``q`` would be too large computes ``q``
+    from ``M e0`` every step: the same QP."""
+    import controllers.mpc_linear as ml
+
+    monkeypatch.setattr(ml, "Q_TABLE_BYTES", 0)
+    _check_vectors(CASES[0])
+
+
+def _check_vectors(params: dict) -> None:
     rig = make_rig("two_cable")
     limits = Limits(box=BoxLimit(Schedule(KNOTS, LOWER), Schedule(KNOTS, UPPER)))
     mpc = _mpc(rig, limits, **params)
