@@ -246,7 +246,9 @@ class LinearMPC(PresetMixin, Controller):
             self._rows = np.zeros((1, 3 * n))
             modes = (mk.REF_ACCELERATION, mk.REF_VELOCITY, mk.REF_HOLD)
             self._mode = modes[("acceleration", "velocity", "hold").index(prm.extrapolation)]
-        self._box = tuple(_schedule_rows(ctx.limits.box, side, n) for side in ("lower", "upper"))
+        box = ctx.limits.box
+        varies = box is not None and box.time_varying
+        self._box = (_schedule_rows(box, "lower", n), _schedule_rows(box, "upper", n), varies)
         if sparse:
             mats = (np.zeros((1, 1)), np.zeros(1), np.zeros((1, 1)))
         else:
@@ -266,13 +268,15 @@ class LinearMPC(PresetMixin, Controller):
         self._sparse = sparse
         # l, u change from step to step in the sparse form (x_0's rows) or with a box that
         # varies in time; otherwise they are sent to OSQP once.
-        self._bounds_vary = sparse or (ctx.limits.box is not None and ctx.limits.box.time_varying)
+        self._bounds_vary = sparse or varies
         self._bounds_sent = False
         nz, m = self._P.shape[0], self._Aqp.shape[0]
         self._q, self._l, self._u = np.zeros(nz), np.zeros(m), np.zeros(m)
         box0 = self._neq if sparse else 0  # the box's rows in l, u: (N, n) views
         self._lo = self._l[box0:].reshape(N, n)
         self._hi = self._u[box0:].reshape(N, n)
+        if not varies:  # the box's rows, once: the kernel leaves them
+            self._lo[:], self._hi[:] = ctx.box_bounds(0.0)
         if not sparse:  # the shift maps of the warm start (the sparse ones are set up there)
             self._zshift = np.r_[n : N * n, N * n - n : N * n]
             self._yshift = self._zshift

@@ -165,8 +165,10 @@ def qp_vectors(
         extrapolated modes only).
     rows : (R, 3 n) array
         ``[p, v, u_ref]`` per control step: the run's table, or this step's window.
-    box : (2,) tuple of (k, 1 + n) arrays
-        The box's lower and upper schedules (knot times, then values; N).
+    box : tuple
+        ``(lower, upper, varies)``: the box's schedules, (k, 1 + n) arrays of the knot times
+        and the values after them (N), and whether it varies in time (if not, its rows of
+        ``l``, ``u`` were written at reset and are left as they are).
     model : tuple
         ``(times, h, Phi, psi, M, c, ur_fix, mass, g, ur_mode, MPhi, qref)``: ``times``
         (N + 1,) s, the stages' offsets ``k h``; the condensed form's ``Phi`` (N 2n, 2n),
@@ -203,8 +205,8 @@ def qp_vectors(
         const += rd[s % n] * ur[s] * ur[s]
     const *= 0.5
     off = nx * (N + 1) if sparse else 0  # where the box rows start in l, u
-    lo, hi = box
-    for k in range(N):
+    lo, hi, varies = box
+    for k in range(N if varies else 0):  # a box constant in time is written once, at reset
         tk = t + times[k]
         for i in range(n):
             l[off + k * n + i] = _schedule_at(lo, tk, i)
@@ -212,11 +214,21 @@ def qp_vectors(
     if sparse:
         return const + _sparse_rest(x0, win, c, qd, rd, QN, ur, q, l, u)
     if mode == REF_TABLE and qref.shape[0] > 0:  # the reference's share of q, tabled
-        kx = np.dot(MPhi, x0)
+        _matvec(MPhi, x0, q)
         for s in range(N * n):
-            q[s] = kx[s] + qref[j, s]
+            q[s] += qref[j, s]
         return const + _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q, False)
     return const + _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q, True)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _matvec(A, x, out) -> None:
+    """``out = A x`` by loops (a small product: no BLAS call, no allocation)."""
+    for i in range(A.shape[0]):
+        acc = 0.0
+        for k in range(A.shape[1]):
+            acc += A[i, k] * x[k]
+        out[i] = acc
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -226,11 +238,16 @@ def _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q, with_q) -> floa
     nx = x0.shape[0]
     n = rd.shape[0]
     N = ur.shape[0] // n
-    free = np.dot(Phi, x0)  # the free response over x_1..x_N (less the model's offsets)
+    # The free response over x_1..x_N (less the model's offsets), in e0 first. With q from
+    # M e0 both products are numpy's (BLAS), so q is what numpy computes from these arrays.
+    if with_q:
+        e0[:] = np.dot(Phi, x0)
+    else:
+        _matvec(Phi, x0, e0)
     for k in range(N):
         for i in range(nx):
             s = k * nx + i
-            e0[s] = free[s] + psi[s] - win[k + 1, i]  # win's p, v columns are x's layout
+            e0[s] = e0[s] + psi[s] - win[k + 1, i]  # win's p, v columns are x's layout
     if with_q:
         mq = np.dot(M, e0)
         for s in range(N * n):
@@ -238,8 +255,10 @@ def _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q, with_q) -> floa
     acc = 0.0
     for s in range((N - 1) * nx):
         acc += qd[s % nx] * (e0[s] * e0[s])
-    eN = e0[(N - 1) * nx :]
-    acc += np.dot(eN, np.dot(QN, eN))
+    b = (N - 1) * nx
+    for i in range(nx):  # the terminal stage's dense weight
+        for k in range(nx):
+            acc += e0[b + i] * QN[i, k] * e0[b + k]
     return 0.5 * acc
 
 
