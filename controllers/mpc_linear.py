@@ -24,10 +24,19 @@ Two formulations of the same QP, both set up once in :meth:`LinearMPC.reset`:
 Any formulation can instead be handed to a solver of ``qpsolvers`` (``solver: clarabel``...),
 which converts the matrices on every call (for cross-checks, not speed).
 
+Per step only the QP's vectors change: ``q``, ``l``, ``u`` and the cost's constant are
+assembled by one compiled kernel (:func:`controllers.mpc_linear_kernel.qp_vectors`) into arrays
+allocated at reset, from the state, the reference window (a slice of a table sampled once per
+run, or the present sample extrapolated) and the box at the horizon's times. On a reference
+table the condensed ``q``'s share of the reference, ``M (psi - r_j) - Rbar u_ref,j``, is itself
+tabled once per run (:data:`Q_TABLE_BYTES` bounds it), so a step adds ``M Phi x0``. A box
+constant in time is written into ``l``, ``u`` once, and OSQP is then sent ``q`` alone. What is
+left around the solve is the warm start's shift and the command (``docs/benchmarks.md``, "MPC
+step against its QP solve", measures the step against the solve).
+
 The default is ``condensed`` with ``active_set``: exact (a KKT solution, not a tolerance) and
-the fastest here (~0.06 ms per step at N = 30, the whole ``step``; the active set carries its
-factorisation across steps, see :class:`~controllers._qp.BoxQP`, and the preview is sliced from
-a table sampled once per run). OSQP on the *sparse* form at ``eps = 1e-6``
+the fastest here (the active set carries its factorisation across steps, see
+:class:`~controllers._qp.BoxQP`). OSQP on the *sparse* form at ``eps = 1e-6``
 misses its polish on this badly scaled problem (Q = 1e4 against R = 1e-2) and returns first
 inputs up to ~0.1 N off, which is five times the two-cable rig's 0.02 N headroom above its
 weight; its settings (:data:`OSQP_SPARSE`) are therefore tightened to ``eps = 1e-9``, which

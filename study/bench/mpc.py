@@ -37,6 +37,10 @@ sequence of solves and warm starts), each step's minimum over the replays - the 
 noise on a shared machine removed, the algorithm's own tail kept (a step with more active-set
 iterations is slower in every replay).
 
+**The step against its solve** (:func:`bench_mpc_step`, its own bench item): the linear MPC of
+``configs/section4b.yaml`` on a two-cable case, its median step in the loop against the median
+of its QP solver's call alone in the same run (issue 27's gate, ``step / solve <= 1.5``).
+
 **The tension-space MPC** (:func:`bench_tension`): per-step time, iterations, failed and
 iteration-limited steps, and the first tension's deviation from an independent exact solver
 (qpOASES, an active-set method, through CasADi) on the same, unscaled QP, every 10th step.

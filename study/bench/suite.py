@@ -46,15 +46,20 @@ __all__ = [
 
 #: The registry: title -> function(quick) returning rows (list of dicts) or titled tables.
 BENCH_ITEMS: dict[str, Callable[[bool], list[dict] | dict[str, list[dict]]]] = {}
+#: What a table measures, printed under its title (by the table's title), when given.
+BENCH_NOTES: dict[str, str] = {}
 
 
-def bench_item(title: str):
-    """Register a benchmark item under ``title`` (run in registration order)."""
+def bench_item(title: str, note: str = ""):
+    """Register a benchmark item under ``title`` (run in registration order); ``note``, if
+    given, is printed under the title: what the table measures and how to read it."""
 
     def register(fn):
         if title in BENCH_ITEMS:
             raise ValueError(f"bench item {title!r} registered twice")
         BENCH_ITEMS[title] = fn
+        if note:
+            BENCH_NOTES[title] = note
         return fn
 
     return register
@@ -239,7 +244,22 @@ def _item_mpc(quick: bool) -> dict[str, list[dict]]:
     return bench_mpc(quick=quick)
 
 
-@bench_item("MPC step against its QP solve (issue 27's gate: step <= 1.5x solve)")
+MPC_STEP_NOTE = (
+    "The linear MPC of configs/section4b.yaml on its two-cable case two_printed (the printed "
+    "z box, its reference, 10 ms, N = 30, frozen weights): the two rows the study runs "
+    "(condensed QP, exact active set) and the same QP on OSQP, condensed and sparse. "
+    "`step_median_us` is the median wall time of `step` in the simulation loop, "
+    "`solve_median_us` the median of the QP solver's call alone in the same run (the active "
+    "set's `BoxQP.solve`, or OSQP's `solve()`), `outside_us` their difference (the QP's "
+    "vectors, OSQP's `warm_start` and `update`, the warm start's shift, the command). The "
+    "gate (issue 27) is the ratio of the medians, `step_over_solve <= 1.5`, on the rows the "
+    "study runs; the OSQP rows are for comparison."
+)
+
+
+@bench_item(
+    "MPC step against its QP solve (issue 27's gate: step <= 1.5x solve)", note=MPC_STEP_NOTE
+)
 def _item_mpc_step(quick: bool) -> list[dict]:
     from .mpc import bench_mpc_step
 
@@ -351,7 +371,8 @@ def render_markdown(result: dict) -> str:
         "",
     ]
     for title, rows in result["sections"].items():
-        lines += [f"## {title}", "", table_markdown(rows), ""]
+        note = BENCH_NOTES.get(title)
+        lines += [f"## {title}", ""] + ([note, ""] if note else []) + [table_markdown(rows), ""]
     return "\n".join(lines)
 
 
