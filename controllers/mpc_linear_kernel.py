@@ -204,13 +204,7 @@ def qp_vectors(
     for s in range(N * n):
         const += rd[s % n] * ur[s] * ur[s]
     const *= 0.5
-    off = nx * (N + 1) if sparse else 0  # where the box rows start in l, u
-    lo, hi, varies = box
-    for k in range(N if varies else 0):  # a box constant in time is written once, at reset
-        tk = t + times[k]
-        for i in range(n):
-            l[off + k * n + i] = _schedule_at(lo, tk, i)
-            u[off + k * n + i] = _schedule_at(hi, tk, i)
+    _box_rows(box, t, times, nx * (N + 1) if sparse else 0, n, N, l, u)
     if sparse:
         return const + _sparse_rest(x0, win, c, qd, rd, QN, ur, q, l, u)
     if mode == REF_TABLE and qref.shape[0] > 0:  # the reference's share of q, tabled
@@ -219,6 +213,18 @@ def qp_vectors(
             q[s] += qref[j, s]
         return const + _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q, False)
     return const + _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q, True)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _box_rows(box, t, times, off, n, N, l, u) -> None:
+    """The box at ``t + k h``, k = 0..N-1, into ``l``, ``u`` from row ``off`` on; a box
+    constant in time was written once, at reset, and is left as it is."""
+    lo, hi, varies = box
+    for k in range(N if varies else 0):
+        tk = t + times[k]
+        for i in range(n):
+            l[off + k * n + i] = _schedule_at(lo, tk, i)
+            u[off + k * n + i] = _schedule_at(hi, tk, i)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
