@@ -268,6 +268,8 @@ class LinearMPC(PresetMixin, Controller):
         MPhi, qref = (np.zeros((1, 1)), np.zeros((0, 1)))
         if prm.preview and not sparse:
             MPhi, qref = self._q_table()
+        elif not sparse:
+            MPhi, qref = np.ascontiguousarray(self._M @ self._Phi), np.zeros((0, N * n))
         self._model = (
             self._times, h, *mats, self._c, hover, float(rig.mass), g, ur_mode, MPhi, qref
         )  # fmt: skip
@@ -304,6 +306,28 @@ class LinearMPC(PresetMixin, Controller):
             self._hi0,
         )  # fmt: skip
         self._window_vectors = mk.qp_vectors  # a window of the step's own: the dispatcher
+        if not (sparse or prm.preview):
+            self._affine_q()
+
+    def _affine_q(self) -> None:
+        """Extrapolated from the present sample, the condensed ``q`` is affine in it: its
+        value for a zero sample and its change per unit of each of the sample's entries,
+        taken from the kernel itself (``q`` from ``M e0``), become ``qref``'s rows; a step
+        then costs ``M Phi x0`` and that small product instead of ``M e0``."""
+        n, N, q, r0 = self._n, self._N, self._q, self._ref0
+        self._x0[:] = 0.0
+        r0[:] = 0.0
+        self._vectors(self._mode, False, 0.0, r0, self._rows, *self._kargs)
+        rows = [q.copy()]
+        for k in range(3 * n):
+            r0[:] = 0.0
+            r0[k // n, k % n] = 1.0
+            self._vectors(self._mode, False, 0.0, r0, self._rows, *self._kargs)
+            rows.append(q - rows[0])
+        r0[:] = 0.0
+        model = (*self._model[:-1], np.ascontiguousarray(rows).reshape(1 + 3 * n, N * n))
+        self._model = model
+        self._kargs = (self._box, model, self._weights, self._work, self._q, self._l, self._u)
 
     def _q_table(self) -> tuple[np.ndarray, np.ndarray]:
         """The condensed form's ``q = M Phi x0 + M (psi - r_j) - Rbar u_ref,j`` split: ``M Phi``

@@ -174,9 +174,11 @@ def qp_vectors(
         (N + 1,) s, the stages' offsets ``k h``; the condensed form's ``Phi`` (N 2n, 2n),
         ``psi`` (N 2n,), ``M`` (N n, N 2n); the model's offset ``c`` (2n,); the hover force
         (n,) N, mass kg and gravity (n,) m/s^2 for the input reference ``UR_*``; and, for the
-        condensed form on a table, ``M Phi`` (N n, 2n) and ``qref`` (R - N, N n), row ``j``
+        condensed form, ``M Phi`` (N n, 2n) and ``qref``: on a table (R - N, N n), row ``j``
         the reference's share of ``q`` for the window at table row ``j``,
-        ``M (psi - r_j) - Rbar u_ref,j`` (no rows: ``q`` from ``M e0`` every step).
+        ``M (psi - r_j) - Rbar u_ref,j``; extrapolated (1 + 3n, N n), that share's value for
+        a zero sample, then its change per unit of each entry of ``ref0`` (it is affine in
+        it); no rows: ``q`` from ``M e0`` every step.
     weights : tuple
         ``(qd, rd, QN)``: the stage state weights (2n,), input weights (n,), terminal (2n, 2n).
     work : tuple
@@ -207,10 +209,17 @@ def qp_vectors(
     _box_rows(box, t, times, nx * (N + 1) if sparse else 0, n, N, l, u)
     if sparse:
         return const + _sparse_rest(x0, win, c, qd, rd, QN, ur, q, l, u)
-    if mode == REF_TABLE and qref.shape[0] > 0:  # the reference's share of q, tabled
+    if qref.shape[0] > 0 and mode != REF_WINDOW:  # q's reference share, tabled or affine
         _matvec(MPhi, x0, q)
-        for s in range(N * n):
-            q[s] += qref[j, s]
+        if mode == REF_TABLE:
+            for s in range(N * n):
+                q[s] += qref[j, s]
+        else:  # extrapolated: affine in the present sample
+            for s in range(N * n):
+                acc = qref[0, s]
+                for k in range(3 * n):
+                    acc += ref0[k // n, k % n] * qref[1 + k, s]
+                q[s] += acc
         return const + _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q, False)
     return const + _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q, True)
 
