@@ -29,7 +29,8 @@ assembled by one compiled kernel (:func:`controllers.mpc_linear_kernel.qp_vector
 allocated at reset, from the state, the reference window (a slice of a table sampled once per
 run, or the present sample extrapolated) and the box at the horizon's times. On a reference
 table the condensed ``q``'s share of the reference, ``M (psi - r_j) - Rbar u_ref,j``, is itself
-tabled once per run (:data:`Q_TABLE_BYTES` bounds it), so a step adds ``M Phi x0``. A box
+tabled once per run (:data:`Q_TABLE_BYTES` bounds it), so a step adds ``M Phi x0``; without
+preview that share is affine in the present sample, its slopes taken once at reset. A box
 constant in time is written into ``l``, ``u`` once, and OSQP is then sent ``q`` alone. What is
 left around the solve is the warm start's shift and the command (``docs/benchmarks.md``, "MPC
 step against its QP solve", measures the step against the solve).

@@ -209,19 +209,27 @@ def qp_vectors(
     _box_rows(box, t, times, nx * (N + 1) if sparse else 0, n, N, l, u)
     if sparse:
         return const + _sparse_rest(x0, win, c, qd, rd, QN, ur, q, l, u)
-    if qref.shape[0] > 0 and mode != REF_WINDOW:  # q's reference share, tabled or affine
-        _matvec(MPhi, x0, q)
-        if mode == REF_TABLE:
-            for s in range(N * n):
-                q[s] += qref[j, s]
-        else:  # extrapolated: affine in the present sample
-            for s in range(N * n):
-                acc = qref[0, s]
-                for k in range(3 * n):
-                    acc += ref0[k // n, k % n] * qref[1 + k, s]
-                q[s] += acc
-        return const + _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q, False)
-    return const + _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q, True)
+    tabled = qref.shape[0] > 0 and mode != REF_WINDOW  # q's reference share tabled/affine
+    if tabled:
+        _tabled_q(mode, j, x0, ref0, MPhi, qref, q)
+    return const + _condensed_rest(x0, win, Phi, psi, M, qd, rd, QN, ur, e0, q, not tabled)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _tabled_q(mode, j, x0, ref0, MPhi, qref, q) -> None:
+    """The condensed ``q = M Phi x0 +`` the reference's share: row ``j`` of the table, or,
+    extrapolated, affine in the present sample ``ref0``."""
+    n = ref0.shape[1]
+    _matvec(MPhi, x0, q)
+    if mode == REF_TABLE:
+        for s in range(q.shape[0]):
+            q[s] += qref[j, s]
+        return
+    for s in range(q.shape[0]):
+        acc = qref[0, s]
+        for k in range(3 * n):
+            acc += ref0[k // n, k % n] * qref[1 + k, s]
+        q[s] += acc
 
 
 @njit(cache=True, error_model="numpy", inline="always")
