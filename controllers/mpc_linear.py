@@ -24,10 +24,20 @@ Two formulations of the same QP, both set up once in :meth:`LinearMPC.reset`:
 Any formulation can instead be handed to a solver of ``qpsolvers`` (``solver: clarabel``...),
 which converts the matrices on every call (for cross-checks, not speed).
 
+Per step only the QP's vectors change: ``q``, ``l``, ``u`` and the cost's constant are
+assembled by one compiled kernel (:func:`controllers.mpc_linear_kernel.qp_vectors`) into arrays
+allocated at reset, from the state, the reference window (a slice of a table sampled once per
+run, or the present sample extrapolated) and the box at the horizon's times. On a reference
+table the condensed ``q``'s share of the reference, ``M (psi - r_j) - Rbar u_ref,j``, is itself
+tabled once per run (:data:`Q_TABLE_BYTES` bounds it), so a step adds ``M Phi x0``; without
+preview that share is affine in the present sample, its slopes taken once at reset. A box
+constant in time is written into ``l``, ``u`` once, and OSQP is then sent ``q`` alone. What is
+left around the solve is the warm start's shift and the command (``docs/benchmarks.md``, "MPC
+step against its QP solve", measures the step against the solve).
+
 The default is ``condensed`` with ``active_set``: exact (a KKT solution, not a tolerance) and
-the fastest here (~0.06 ms per step at N = 30, the whole ``step``; the active set carries its
-factorisation across steps, see :class:`~controllers._qp.BoxQP`, and the preview is sliced from
-a table sampled once per run). OSQP on the *sparse* form at ``eps = 1e-6``
+the fastest here (the active set carries its factorisation across steps, see
+:class:`~controllers._qp.BoxQP`). OSQP on the *sparse* form at ``eps = 1e-6``
 misses its polish on this badly scaled problem (Q = 1e4 against R = 1e-2) and returns first
 inputs up to ~0.1 N off, which is five times the two-cable rig's 0.02 N headroom above its
 weight; its settings (:data:`OSQP_SPARSE`) are therefore tightened to ``eps = 1e-9``, which
@@ -60,8 +70,6 @@ from ._qp import (
     PresetMixin,
     QPResult,
     ReferenceTable,
-    bounds_over,
-    horizon_reference,
     osqp_result,
     solve_qpsolvers,
     wrench_reference,
@@ -106,6 +114,11 @@ OSQP_SPARSE: dict = {
 }
 
 
+#: Largest table of the reference's share of the condensed ``q`` kept per run (bytes): above
+#: it (a long run with a long horizon), ``q`` is computed from ``M e0`` every step.
+Q_TABLE_BYTES = 32 * 2**20
+
+
 class LinearMPC(PresetMixin, Controller):
     """Constrained linear MPC on the generalised force; commands ``w`` (n_dof,) N.
 
@@ -146,8 +159,6 @@ class LinearMPC(PresetMixin, Controller):
         else:
             QN = Q if prm.terminal == "stage" else np.zeros_like(Q)
         self._qd, self._rd, self._QN = qd, rd, QN
-        self._box_varies = ctx.limits.box is not None and ctx.limits.box.time_varying
-        self._box_cache: list = []
         self._plan = PlanMemory()
         self._warm_U: np.ndarray | None = None
         self._warm_y: np.ndarray | None = None
@@ -157,6 +168,7 @@ class LinearMPC(PresetMixin, Controller):
             self._setup_sparse(Q, R, QN)
         else:
             self._setup_condensed(R)
+        self._setup_kernel()
         self._osqp = None
         if prm.solver == "osqp":
             self._osqp = osqp.OSQP()
@@ -195,7 +207,6 @@ class LinearMPC(PresetMixin, Controller):
         self._yshift = np.concatenate(
             (ys_eq[np.r_[1 : N + 1, N]].ravel(), ys_in[np.r_[1:N, N - 1]].ravel())
         )
-        self._leq = np.concatenate((np.zeros(nx), np.tile(-self._c, N)))
         assert self._Aqp.shape[1] == nz
 
     def _setup_condensed(self, R) -> None:
@@ -222,38 +233,150 @@ class LinearMPC(PresetMixin, Controller):
         self._P = sp.csc_matrix(self._H)
         self._boxqp = BoxQP(self._H)
         self._Aqp = sp.eye(N * n, format="csc")
-        self._Phi, self._psi, self._M, self._Rbar_d = Phi, psi, M, np.tile(self._rd, N)
-        self._qd_tiled = np.tile(self._qd, N - 1)
+        self._Phi, self._psi, self._M = Phi, psi, M
         self._u0 = 0
 
+    def _setup_kernel(self) -> None:
+        """The arrays :func:`controllers.mpc_linear_kernel.qp_vectors` reads and writes each
+        step, allocated once: the reference table with its input reference, the box's
+        schedules, the model and weights, scratch, and the QP's ``q``, ``l``, ``u``."""
+        from . import mpc_linear_kernel as mk  # numba loads here, at the first run
+
+        prm, ctx, rig = self.params, self._ctx, self._ctx.rig
+        n, N, nx = self._n, self._N, self._nx
+        sparse = prm.formulation == "sparse"
+        ur_mode = ("feedforward", "hover", "zero").index(prm.input_reference)
+        if prm.preview:
+            tab = self._ref_table
+            ur = wrench_reference(prm.input_reference, rig, tab.a)
+            self._rows = np.ascontiguousarray(np.hstack((tab.p, tab.v, ur)))
+            self._mode, self._off_grid = mk.REF_TABLE, mk.REF_WINDOW
+        else:
+            self._off_grid = None
+            self._rows = np.zeros((1, 3 * n))
+            modes = (mk.REF_ACCELERATION, mk.REF_VELOCITY, mk.REF_HOLD)
+            self._mode = modes[("acceleration", "velocity", "hold").index(prm.extrapolation)]
+        box = ctx.limits.box
+        varies = box is not None and box.time_varying
+        self._box = (_schedule_rows(box, "lower", n), _schedule_rows(box, "upper", n), varies)
+        if sparse:
+            mats = (np.zeros((1, 1)), np.zeros(1), np.zeros((1, 1)))
+        else:
+            mats = (self._Phi, self._psi, self._M)  # M as numpy holds it: its @ sums alike
+        h = float(self._ref_table.h) if prm.preview else float(self._h)
+        hover = np.array(rig.hover_wrench, float)
+        g = np.array(rig.g_vec, float)
+        MPhi, qref = (np.zeros((1, 1)), np.zeros((0, 1)))
+        if prm.preview and not sparse:
+            MPhi, qref = self._q_table()
+        elif not sparse:
+            MPhi, qref = np.ascontiguousarray(self._M @ self._Phi), np.zeros((0, N * n))
+        self._model = (
+            self._times, h, *mats, self._c, hover, float(rig.mass), g, ur_mode, MPhi, qref
+        )  # fmt: skip
+        self._weights = (self._qd, self._rd, np.ascontiguousarray(self._QN))
+        self._ur = np.zeros(N * n)
+        self._work = (np.zeros(nx), np.zeros((N + 1, 3 * n)), self._ur, np.zeros(N * nx))
+        self._sparse = sparse
+        # l, u change from step to step in the sparse form (x_0's rows) or with a box that
+        # varies in time; otherwise they are sent to OSQP once.
+        self._bounds_vary = sparse or varies
+        self._bounds_sent = False
+        nz, m = self._P.shape[0], self._Aqp.shape[0]
+        self._q, self._l, self._u = np.zeros(nz), np.zeros(m), np.zeros(m)
+        box0 = self._neq if sparse else 0  # the box's rows in l, u: (N, n) views
+        self._lo = self._l[box0:].reshape(N, n)
+        self._hi = self._u[box0:].reshape(N, n)
+        if not varies:  # the box's rows, once: the kernel leaves them
+            self._lo[:], self._hi[:] = ctx.box_bounds(0.0)
+        if not sparse:  # the shift maps of the warm start (the sparse ones are set up there)
+            self._zshift = np.r_[n : N * n, N * n - n : N * n]
+            self._yshift = self._zshift
+        self._warm_x = np.zeros(self._zshift.size)
+        self._warm_yb = np.zeros(self._yshift.size)
+        self._lo0, self._hi0 = self._lo[0], self._hi[0]
+        self._x0, self._ref0 = self._work[0], np.zeros((3, n))
+        self._kargs = (self._box, self._model, self._weights, self._work, self._q, self._l, self._u)
+        # Every array argument is the controller's own, allocated above: their types are
+        # fixed, so the kernels' compiled entry points can be called directly.
+        self._vectors = mk.entry_point(
+            mk.qp_vectors, mk.REF_HOLD, sparse, 0.0, self._ref0, self._rows, *self._kargs
+        )
+        self._finish = mk.entry_point(
+            mk.shift_and_clip, self._warm_x, self._zshift, self._warm_x, self._u0, self._lo0,
+            self._hi0,
+        )  # fmt: skip
+        self._window_vectors = mk.qp_vectors  # a window of the step's own: the dispatcher
+        if not (sparse or prm.preview):
+            self._affine_q()
+
+    def _affine_q(self) -> None:
+        """Extrapolated from the present sample, the condensed ``q`` is affine in it: its
+        value for a zero sample and its change per unit of each of the sample's entries,
+        taken from the kernel itself (``q`` from ``M e0``), become ``qref``'s rows; a step
+        then costs ``M Phi x0`` and that small product instead of ``M e0``."""
+        n, N, q, r0 = self._n, self._N, self._q, self._ref0
+        self._x0[:] = 0.0
+        r0[:] = 0.0
+        self._vectors(self._mode, False, 0.0, r0, self._rows, *self._kargs)
+        rows = [q.copy()]
+        for k in range(3 * n):
+            r0[:] = 0.0
+            r0[k // n, k % n] = 1.0
+            self._vectors(self._mode, False, 0.0, r0, self._rows, *self._kargs)
+            rows.append(q - rows[0])
+        r0[:] = 0.0
+        model = (*self._model[:-1], np.ascontiguousarray(rows).reshape(1 + 3 * n, N * n))
+        self._model = model
+        self._kargs = (self._box, model, self._weights, self._work, self._q, self._l, self._u)
+
+    def _q_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """The condensed form's ``q = M Phi x0 + M (psi - r_j) - Rbar u_ref,j`` split: ``M Phi``
+        (N n, 2n) and, per row ``j`` of the reference table, the reference's share (one matrix
+        product for the whole run), so that a step costs ``M Phi x0`` and a row instead of
+        ``M e0``; none (zero rows) when that table would exceed :data:`Q_TABLE_BYTES`."""
+        n, N, nx, rows = self._n, self._N, self._nx, self._rows
+        J = rows.shape[0] - N  # the rows whose window fits in the table
+        M = self._M
+        if J <= 0 or J * N * n * 8 > Q_TABLE_BYTES:
+            return M @ self._Phi, np.zeros((0, N * n))
+        win = np.lib.stride_tricks.sliding_window_view
+        r = win(rows[1:, :nx], (N, nx))[:, 0].reshape(J, N * nx)  # x_1..x_N's targets
+        ur = win(rows[:-1, nx:], (N, n))[:, 0].reshape(J, N * n)  # u_0..u_{N-1}'s
+        qref = (self._psi - r) @ M.T - np.tile(self._rd, N) * ur
+        return np.ascontiguousarray(M @ self._Phi), np.ascontiguousarray(qref)
+
     # ------------------------------------------------------------------ per step
-    def _qp_vectors(self, x0, Rx, Ur, lo, hi):
-        """q, l, u (and the cost's constant) of the QP for this step; no matrix is touched."""
-        N = self._N
-        const = 0.5 * float(np.sum(self._rd * Ur * Ur))
-        if self.params.formulation == "sparse":
-            qx = np.zeros((N + 1, self._nx))
-            qx[1:N] = -self._qd * Rx[: N - 1]
-            qx[N] = -self._QN @ Rx[N - 1]
-            q = np.concatenate((qx.ravel(), -(self._rd * Ur).ravel()))
-            const += 0.5 * float(np.sum(self._qd * Rx[: N - 1] ** 2) + Rx[-1] @ self._QN @ Rx[-1])
-            leq = self._leq.copy()
-            leq[: self._nx] = -x0
-            return q, np.concatenate((leq, lo.ravel())), np.concatenate((leq, hi.ravel())), const
-        e0 = self._Phi @ x0 + self._psi - Rx.ravel()
-        q = self._M @ e0 - self._Rbar_d * Ur.ravel()
-        # e0' Qbar e0 without the sparse product: diagonal stages, then the dense terminal.
-        nx = self._nx
-        eN = e0[-nx:]
-        const += 0.5 * float(self._qd_tiled @ (e0[:-nx] * e0[:-nx]) + eN @ self._QN @ eN)
-        return q, lo.reshape(-1), hi.reshape(-1), const
+    def _assemble(self, obs: Observation) -> float:
+        """This step's ``q``, ``l``, ``u`` into the controller's arrays; returns the cost's
+        constant. Off the reference table's grid the window is sampled for the step."""
+        n, x0 = self._n, self._x0
+        x0[:n], x0[n:] = obs.p, obs.v
+        if self._off_grid is None:  # extrapolated from the present sample
+            ref, r0 = obs.ref, self._ref0
+            r0[0], r0[1], r0[2] = ref.p, ref.v, ref.a
+        t = float(obs.t)
+        const = self._vectors(self._mode, self._sparse, t, self._ref0, self._rows, *self._kargs)
+        if const != const and self._off_grid is not None:  # NaN: the table has no row for t
+            prm, ctx = self.params, self._ctx
+            s = ctx.reference.sample(t + self._times)
+            ur = wrench_reference(prm.input_reference, ctx.rig, s.a)
+            rows = np.ascontiguousarray(np.hstack((s.p, s.v, ur)), dtype=float)
+            const = self._window_vectors(
+                self._off_grid, self._sparse, t, self._ref0, rows, *self._kargs
+            )
+        return const
 
     def _solve(self, q, l, u) -> QPResult:
         prm = self.params
         if prm.solver == "osqp":
             if self._warm_U is not None:
                 self._osqp.warm_start(x=self._warm_U, y=self._warm_y)
-            self._osqp.update(q=q, l=l, u=u)
+            if self._bounds_sent and not self._bounds_vary:
+                self._osqp.update(q=q)  # l, u as the last step's: the same numbers
+            else:
+                self._osqp.update(q=q, l=l, u=u)
+                self._bounds_sent = True
             return osqp_result(self._osqp.solve(raise_error=False))
         if prm.solver == "active_set":
             t0 = time.perf_counter()
@@ -266,44 +389,33 @@ class LinearMPC(PresetMixin, Controller):
         """Build this step's QP vectors and solve it.
 
         Returns the :class:`QPResult`, the cost's constant, and the box bounds ``lo``, ``hi``
-        over the horizon ((N, n_dof) N each).
+        over the horizon ((N, n_dof) N each): views of the controller's arrays, overwritten by
+        the next step (copy them to keep them).
         """
-        prm, ctx, N = self.params, self._ctx, self._N
-        ref = horizon_reference(
-            ctx, obs, self._times, prm.preview, prm.extrapolation, self._ref_table
-        )
-        Rx = np.hstack((ref.p[1:], ref.v[1:]))  # (N, 2n): targets for x_1..x_N
-        Ur = wrench_reference(prm.input_reference, ctx.rig, ref.a[:N])
-        lo, hi = bounds_over(
-            ctx.box_bounds, obs.t + self._times[:N], self._box_varies, self._box_cache
-        )
-        self._last_ur0 = Ur[0]
-        x0 = np.concatenate((obs.p, obs.v))
-        q, l, u, const = self._qp_vectors(x0, Rx, Ur, lo, hi)
-        return self._solve(q, l, u), const, lo, hi
+        const = self._assemble(obs)
+        return self._solve(self._q, self._l, self._u), const, self._lo, self._hi
 
     def step(self, obs: Observation) -> Command:
-        N, n = self._N, self._n
+        N, n, u0 = self._N, self._n, self._u0
         res, const, lo, hi = self.solve_qp(obs)
         if res.ok:
-            U = res.x[self._u0 : self._u0 + N * n].reshape(N, n)
-            self._plan.store(U)
-            w, fallback = U[0], 0.0
-            # Warm start of the next step: the solution shifted by one stage.
-            if self.params.formulation == "sparse":
-                self._warm_U = res.x[self._zshift]
-                self._warm_y = None if res.y is None else res.y[self._yshift]
-            else:
-                self._warm_U = np.concatenate((res.x[n:], res.x[-n:]))
-                self._warm_y = None if res.y is None else np.concatenate((res.y[n:], res.y[-n:]))
+            x = np.ascontiguousarray(res.x, dtype=float)  # as the entry point reads it
+            self._plan.store(x[u0 : u0 + N * n].reshape(N, n))
+            # The warm start of the next step (the solution shifted by one stage) and the
+            # first input, clipped into the box: the solver meets the bounds to its
+            # tolerance, the command meets them exactly.
+            w = self._finish(x, self._zshift, self._warm_x, u0, self._lo0, self._hi0)
+            self._warm_U, fallback = self._warm_x, 0.0
+            self._warm_y = None
+            if res.y is not None:
+                self._warm_y = np.take(res.y, self._yshift, out=self._warm_yb)
         else:
             w = self._plan.next_input()
             if w is None:
-                w = self._last_ur0  # the input reference: a safe, bounded fallback
+                w = self._ur[:n]  # the input reference: a safe, bounded fallback
+            w = np.minimum(np.maximum(w, lo[0]), hi[0])
             fallback = 1.0
             self._warm_U = self._warm_y = None
-        # The solver meets the bounds to its tolerance; the command meets them exactly.
-        w = np.minimum(np.maximum(w, lo[0]), hi[0])
         return Command(
             w,
             "wrench",
@@ -316,3 +428,13 @@ class LinearMPC(PresetMixin, Controller):
                 "cost": res.obj + const,
             },
         )
+
+
+def _schedule_rows(box, side: str, n: int) -> np.ndarray:
+    """A box's ``lower`` or ``upper`` schedule as (k, 1 + n) rows ``[t, values]`` (s, N), as
+    :func:`controllers.mpc_linear_kernel.qp_vectors` reads it; no box is one row of +-inf."""
+    if box is None:
+        return np.array([[0.0] + [-np.inf if side == "lower" else np.inf] * n])
+    sched = getattr(box, side)
+    vals = np.broadcast_to(sched.values.reshape(sched.times.size, -1), (sched.times.size, n))
+    return np.ascontiguousarray(np.column_stack((sched.times, vals)))
