@@ -61,6 +61,8 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from pydantic import Field, model_validator
 
+from plants.compile_note import announce_kernels
+
 from ._params import per_dof
 from ._qp import (
     OSQP_ACCURATE,
@@ -299,6 +301,7 @@ class LinearMPC(PresetMixin, Controller):
         self._kargs = (self._box, self._model, self._weights, self._work, self._q, self._l, self._u)
         # Every array argument is the controller's own, allocated above: their types are
         # fixed, so the kernels' compiled entry points can be called directly.
+        announce_kernels((mk.qp_vectors, mk.shift_and_clip), "the linear MPC's kernels", 15.0)
         self._vectors = mk.entry_point(
             mk.qp_vectors, mk.REF_HOLD, sparse, 0.0, self._ref0, self._rows, *self._kargs
         )

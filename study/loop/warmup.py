@@ -13,8 +13,9 @@ workspace check at load); the line is said once per process.
 
 from __future__ import annotations
 
-import os
 import sys
+
+from plants.compile_note import busy_factor, compile_line, is_cached
 
 __all__ = [
     "announce_compile",
@@ -54,20 +55,6 @@ PLANT_WORDS = {
 _STATE = {"announced": False, "said": set()}
 
 
-def is_cached(kernel) -> bool:
-    """Whether numba's disk cache holds machine code of ``kernel`` for this machine and this
-    source (any signature). Reads numba's cache index, as numba does before it compiles;
-    True when that cannot be read (numba's internals moved): then nothing is announced."""
-    try:
-        cache = kernel._cache
-        index = cache._cache_file._load_index()  # {} when missing, stale or another numba's
-        # The index key is (signature, CPU and OS, hashes of the bytecode): all but the first.
-        want = cache._index_key(None, kernel.targetctx.codegen())[1:]
-        return any(key[1:] == want for key in index)
-    except Exception:
-        return True
-
-
 def shared_cached() -> bool:
     """Whether the kernels every configuration shares (the tension QPs, compiled into
     :func:`plants.kernels.distribute_qp`) are in numba's disk cache."""
@@ -96,31 +83,6 @@ def config_line(config, busy: float = 1.0, shared: bool = True) -> str:
     """The line said before ``config``'s kernel compiles."""
     what = f"a simulation kernel ({config_words(config)})"
     return compile_line(compile_estimate(config, busy, shared), what)
-
-
-def busy_factor() -> float:
-    """How many times slower than on an idle machine a compile (one thread) runs now: the
-    1-minute load average over the cores, at least 1; 1 where the load is not known.
-
-    A compile is one busy thread: with more runnable threads than cores it gets about a
-    core's ``cores / load`` (a compile measured at 57 s idle took 166 s at a load of 7 on
-    2 cores: 2.9x, the load said 3.5x).
-    """
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        cores = os.cpu_count() or 1
-    try:
-        return max(1.0, os.getloadavg()[0] / cores)
-    except (AttributeError, OSError):  # no load average (Windows)
-        return 1.0
-
-
-def compile_line(seconds: float, what: str = "the simulation kernels") -> str:
-    """The one line said before a compile: ``compiling the simulation kernels (first run
-    only, ~55 s)``; the estimate rounded to 5 s (to 1 s below 10 s)."""
-    step = 5 if seconds >= 10 else 1
-    return f"compiling {what} (first run only, ~{max(1, round(seconds / step) * step)} s)"
 
 
 def compiling_note(seconds: float) -> str:
