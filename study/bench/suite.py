@@ -19,6 +19,7 @@ run, compile time, the loop's overhead for a Python controller.
 
 from __future__ import annotations
 
+import json
 import platform
 import time
 from collections.abc import Callable
@@ -185,15 +186,33 @@ def bench_study(quick: bool) -> list[dict]:
             t0 = time.perf_counter()
             res = run_study(resolved, Path(tmp) / "out", jobs=jobs, progress=False)
             walls[jobs] = time.perf_counter() - t0
+            # the floor: the runs' own time, shared by the workers (issue 27: <= 1.2x)
+            manifest = json.loads((Path(tmp) / "out" / "manifest.json").read_text())
+            own = sum(r["wall_time"] for r in manifest["runs"].values()) / jobs
+            report_s = _report_seconds(Path(tmp) / "out") if jobs == 2 else None
         rows.append(
             {
                 "item": f"{path.name} ({len(resolved.runs)} runs), {jobs} worker(s)",
                 "wall_s": walls[jobs],
                 "speedup": walls[1] / walls[jobs],
+                "runs_own_s": own,
+                "ratio": walls[jobs] / own,
+                "gate": "<= 1.2x" if jobs == 2 else "",
+                "report_s": report_s,
+                "report_gate": "<= 5 s" if jobs == 2 else "",
                 "statuses": ", ".join(f"{n} {s}" for s, n in sorted(res.counts().items())),
             }
         )
     return rows
+
+
+def _report_seconds(results: Path) -> float:
+    """Wall time of the study's report (PDF and figures) from its results folder, s."""
+    from reports import make_report
+
+    t0 = time.perf_counter()
+    make_report(results)
+    return time.perf_counter() - t0
 
 
 def bench_envelope_run(repeats: int) -> list[dict]:
