@@ -176,13 +176,17 @@ def _run_exit_code(rows) -> int:
 
 
 def _saved_count(saved_runs) -> tuple[int, int] | None:
-    """``(saved, total)`` of a study's runs (records in its results folder), or None."""
+    """``(saved, total)`` of a study's runs, or None: a run is saved when its record is in the
+    results folder or, for a run the study keeps no record of, its row is (``summary.csv``
+    or the journal) with a status a rerun keeps."""
     if not saved_runs:
         return None
+    from .runs.runner import saved_rows
+
     out, ids = saved_runs
     try:
-        runs = Path(out) / "runs"
-        return sum((runs / f"{i}.npz").is_file() for i in ids), len(ids)
+        runs, rows = Path(out) / "runs", saved_rows(Path(out))
+        return sum(i in rows or (runs / f"{i}.npz").is_file() for i in ids), len(ids)
     except OSError:
         return None
 

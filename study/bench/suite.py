@@ -207,11 +207,14 @@ def bench_study(quick: bool) -> list[dict]:
 
 
 def _report_seconds(results: Path) -> float:
-    """Wall time of the study's report (PDF and figures) from its results folder, s."""
-    from reports import make_report
+    """Wall time of ``cdr-study report`` of the study's results folder (PDF and figures, a
+    fresh process: as a user waits for it), s."""
+    import subprocess
+    import sys
 
     t0 = time.perf_counter()
-    make_report(results)
+    cmd = [sys.executable, "-m", "study", "report", str(results)]
+    subprocess.run(cmd, check=True, capture_output=True)
     return time.perf_counter() - t0
 
 

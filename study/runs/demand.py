@@ -89,8 +89,10 @@ class DemandBook:
         for group in groups if isinstance(groups, list) else []:
             if not isinstance(group, dict) or not isinstance(group.get("runs"), list):
                 continue
+            key = group.get("key")
+            if not isinstance(key, str) or not key:
+                continue  # an older runner's group: its runs' demands are computed again
             demand = {k: v for k, v in group.items() if k not in ("runs", "key")}
-            key = str(group.get("key", ""))
             for rid in group["runs"]:
                 if rid in run_ids:
                     self.add(rid, key, demand)

@@ -38,7 +38,10 @@ class Journal:
         """Append one finished run's row, manifest entry and ``(set-up key, demand)``
         (:mod:`study.runs.demand`), flushed."""
         if self._fh is None:
+            cut = _cut_short(self.path)
             self._fh = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 (closed in close)
+            if cut:  # a kill cut the last line: end it, or this one would be glued to it
+                self._fh.write("\n")
         entry = {"id": run_id, "row": row, "info": info, "demand": list(demand)}
         line = json.dumps(entry, default=json_default)
         self._fh.write(line + "\n")
@@ -59,6 +62,19 @@ class Journal:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _cut_short(path: Path) -> bool:
+    """Whether the file at ``path`` exists and does not end with a newline."""
+    try:
+        with open(path, "rb") as fh:
+            fh.seek(0, 2)
+            if fh.tell() == 0:
+                return False
+            fh.seek(-1, 2)
+            return fh.read(1) != b"\n"
+    except OSError:
+        return False
 
 
 def read_journal(out: Path) -> tuple[dict[str, dict], dict[str, dict], dict[str, tuple]]:

@@ -127,6 +127,7 @@ __all__ = [
     "DEFAULT_RUN_TIMEOUT",
     "MAX_JOBS",
     "ResultsError",
+    "saved_rows",
 ]
 
 EXECUTORS = ("local", "dask")
@@ -735,8 +736,8 @@ def _dask_batches(client, tasks: list[Task], n_workers: int, fn: Callable, timeo
         left = None if deadline == math.inf else max(deadline - time.monotonic(), 0.0)
         try:
             done, _ = dask_wait(list(futures), timeout=left, return_when="FIRST_COMPLETED")
-        except TimeoutError:  # dask's wait raises at its timeout (Python's TimeoutError)
-            done = set()
+        except TimeoutError:  # dask's wait raises at its timeout, even on a done future
+            done = {f for f in futures if f.done()}
         if not done:  # past the study's budget: every run not done is late
             for fut, batch in futures.items():
                 fut.cancel()
@@ -1137,6 +1138,8 @@ def _receive(p: _Pass, results: Iterator[Result], bar, count: _BarCount) -> None
         metrics = res.metrics or {}
         kept = keeps_record(records, res.status)
         p.demand.add(run.id, res.demand_key, res.demand)
+        if not kept:  # an earlier pass's record of it (a fault since fixed) is stale now
+            (p.runs_dir / f"{run.id}.npz").unlink(missing_ok=True)
         if rec is not None:
             if kept:
                 rec.save(p.runs_dir / f"{run.id}.npz", sync=False)  # as the workers do
@@ -1519,6 +1522,31 @@ def _progress(total: int, initial: int, enabled: bool | None):
     return tqdm(total=total, initial=initial, unit="run", file=sys.stderr, **size)
 
 
+def saved_rows(out: Path) -> set[str]:
+    """Ids of the runs whose summary row (``summary.csv`` or the journal) is a result a rerun
+    keeps (not a fault it retries): what an interrupted sweep that keeps no records saved."""
+    rows: dict[str, dict] = {}
+    if (out / "summary.csv").is_file():
+        with contextlib.suppress(ResultsError):
+            rows = _read_rows(out / "summary.csv")
+    rows.update(read_journal(out)[0])
+    policy = _records_policy(out)
+    return {
+        i
+        for i, r in rows.items()
+        if (status := str(r.get("status", ""))) not in RETRIED_STATUSES
+        and not keeps_record(policy, status)
+    }
+
+
+def _records_policy(out: Path) -> str:
+    """The ``records`` of the study in results folder ``out`` (``all`` when unknown)."""
+    try:
+        return str(read_resolved_config(out / "config.resolved.yaml").get("records", "all"))
+    except (ResultsError, AttributeError):
+        return "all"
+
+
 def _read_json(path: Path) -> dict:
     """A manifest for display: {} when it is missing or unusable (never a traceback)."""
     try:
@@ -1602,10 +1630,15 @@ class Results:
         path = self.out / "runs" / f"{ids[0]}.npz"
         if not path.is_file():
             row = next(r for r in self.rows if r["id"] == ids[0])
+            policy = _records_policy(self.out)
+            why = (
+                f"the study keeps records: {policy}"
+                if policy != "all"
+                else "the run failed before it made one"
+            )
             raise FileNotFoundError(
-                f"{path}: run {ids[0]} ({row['status']}) has no record: its study keeps "
-                "records of 'all', 'failed' or 'none' of its runs (the key 'records'), or the "
-                "run failed before it made one; its summary row holds its metrics"
+                f"{path}: run {ids[0]} ({row['status']}) has no record: {why}; its summary "
+                "row holds its metrics (rerun with records: all to get the records)"
             )
         return Record.load(path)
 
