@@ -17,7 +17,7 @@ from scenarios import one_cable_sine
 from test_runner import RaiseAt5  # hovers, raises at control step 5
 
 import study
-from study.runs.journal import JOURNAL, read_journal
+from study.runs.journal import JOURNAL, read_journal, read_worker_rows
 from study.runs.metrics import TIMING_METRICS
 from study.schemas.yamlio import ConfigError
 
@@ -90,7 +90,8 @@ def test_a_bad_records_value_is_one_clear_error(tmp_path):
     assert "s.yaml" in text and "records" in text and "'all'" in text and "'none'" in text
 
 
-def test_a_kill_9_loses_no_row_of_a_study_that_keeps_no_record(tmp_path):
+@pytest.mark.parametrize("how", ["kill -9", "ctrl-c"])
+def test_an_interrupt_loses_no_row_of_a_study_that_keeps_no_record(tmp_path, how):
     doc = _study("none", seeds=list(range(12)), duration=2.0)  # 48 runs
     path = tmp_path / "s.yaml"
     path.write_text(yaml.safe_dump(doc))
@@ -98,33 +99,42 @@ def test_a_kill_9_loses_no_row_of_a_study_that_keeps_no_record(tmp_path):
     out = tmp_path / "cut"
     cmd = [sys.executable, "-m", "study", "run", str(path), "--out", str(out), "--jobs", "1"]
     proc = subprocess.Popen(
-        [*cmd, "--quiet", "--no-report"],
+        [*cmd, "--no-report"],
         cwd=ROOT,
         start_new_session=True,
         stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
         env={**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{ROOT / 'tests'}"},
     )
     deadline = time.monotonic() + 120
 
-    def journaled() -> dict:
-        return read_journal(out)[0] if (out / JOURNAL).exists() else {}
+    def finished() -> set:  # what the runner's journal and the worker's row file hold
+        journal = read_journal(out)[0] if (out / JOURNAL).exists() else {}
+        return set(journal) | set(read_worker_rows(out / "runs"))
 
-    while time.monotonic() < deadline and len(journaled()) < 3 and proc.poll() is None:
+    # the worker's first chunk is 12 runs: its first runs end long before it comes back
+    while time.monotonic() < deadline and len(finished()) < 3 and proc.poll() is None:
         time.sleep(0.02)
-    os.killpg(proc.pid, signal.SIGKILL)  # the runner and its workers, mid-sweep
-    proc.wait()
-    done = set(journaled())
+    if how == "kill -9":
+        os.killpg(proc.pid, signal.SIGKILL)  # the runner and its worker, mid-chunk
+        proc.wait()
+    else:
+        proc.send_signal(signal.SIGINT)
+        err = proc.communicate(timeout=60)[1]
+        saved = int(err.split(" of 48 run(s) are saved")[0].rsplit(" ", 1)[-1])
+        assert saved >= 3, err[-500:]
+    # what the pass kept: the summary after a ctrl-c, the journal and row files after a kill
+    done = finished() or {r["id"] for r in study.Results.load(out).rows}
     assert 3 <= len(done) < 48, len(done)
-    assert not (out / "summary.csv").exists()  # killed before it wrote one: the journal has it
     res = study.run(path, out=out, jobs=2, progress=False)
     man = json.loads((out / "manifest.json").read_text())
     resumed = {i for i, r in man["runs"].items() if r.get("resumed")}
-    # every journaled run that is a result is kept (a controller_error is run again)
-    kept = {i for i in done if journaled_status(full, i) == "ok"}
-    assert kept <= resumed and resumed <= done
+    # every finished run that is a result is kept (a controller_error is run again)
+    assert {i for i in done if journaled_status(full, i) == "ok"} <= resumed
     assert _rows(res) == _rows(full)
-    assert not (out / JOURNAL).exists() and _records(out) == set()
+    assert not (out / JOURNAL).exists() and not read_worker_rows(out / "runs")
+    assert _records(out) == set()
 
 
 def journaled_status(res, run_id: str) -> str:

@@ -21,7 +21,14 @@ from typing import IO
 
 from ..core.record import json_default
 
-__all__ = ["JOURNAL", "Journal", "read_journal"]
+__all__ = [
+    "JOURNAL",
+    "Journal",
+    "read_journal",
+    "read_worker_rows",
+    "remove_worker_rows",
+    "write_worker_row",
+]
 
 #: The journal's file name in a results folder.
 JOURNAL = "journal.jsonl"
@@ -100,3 +107,46 @@ def read_journal(out: Path) -> tuple[dict[str, dict], dict[str, dict], dict[str,
                 if isinstance(demand, list) and len(demand) == 2 and isinstance(demand[1], dict):
                     demands[rid] = (str(demand[0]), demand[1])
     return rows, info, demands
+
+
+# ---------------------------------------------------------------------------- workers' rows
+#: A local worker's file of the results it did not keep a record of, in the ``runs/`` folder.
+WORKER_ROWS = "rows-{pid}.jsonl"
+
+
+def write_worker_row(folder: Path, result: dict) -> None:
+    """Append a finished run's result (``id``, ``status``, ``message``, ``wall``, ``metrics``,
+    ``demand_key``, ``demand``) to this worker's file in ``folder``: a run that keeps no
+    record is safe on disk as soon as it ends, as a record is, before its chunk comes back
+    to the runner (an interrupt, a killed chunk, a ``kill -9`` of the runner lose nothing)."""
+    import os
+
+    path = Path(folder) / WORKER_ROWS.format(pid=os.getpid())
+    cut = _cut_short(path)
+    with open(path, "a", encoding="utf-8") as fh:
+        fh.write(("\n" if cut else "") + json.dumps(result, default=json_default) + "\n")
+
+
+def read_worker_rows(folder: Path) -> dict[str, dict]:
+    """The results the workers' files in ``folder`` hold, by run id (a later line wins; a
+    line cut short is skipped)."""
+    out: dict[str, dict] = {}
+    for path in sorted(Path(folder).glob(WORKER_ROWS.format(pid="*"))):
+        try:
+            lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+        except OSError:
+            continue
+        for line in lines:
+            try:
+                entry = json.loads(line)
+            except ValueError:
+                continue
+            if isinstance(entry, dict) and isinstance(entry.get("id"), str):
+                out[entry["id"]] = entry
+    return out
+
+
+def remove_worker_rows(folder: Path) -> None:
+    """Delete the workers' files: the summary holds their rows now."""
+    for path in Path(folder).glob(WORKER_ROWS.format(pid="*")):
+        path.unlink(missing_ok=True)

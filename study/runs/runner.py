@@ -111,7 +111,14 @@ from ..schemas.study import ResolvedStudy, StudyRun
 from ._threads import single_threaded_blas
 from .defaults import DEFAULT_RUN_TIMEOUT, MAX_JOBS
 from .demand import DemandBook, scenario_demand
-from .journal import JOURNAL, Journal, read_journal
+from .journal import (
+    JOURNAL,
+    Journal,
+    read_journal,
+    read_worker_rows,
+    remove_worker_rows,
+    write_worker_row,
+)
 from .metrics import run_metrics
 from .tasks import Result, Task, keeps_record, run_scenario
 
@@ -212,6 +219,26 @@ def _result(task: Task, rec: Record, wall: float) -> Result:
         res.metrics = run_metrics(rec, task.band, task.band_angle)
     with contextlib.suppress(Exception):  # no demand is no reason to lose the run
         res.demand_key, res.demand = scenario_demand(task.scenario)
+    if res.record is None and not saved and task.save_to is not None:
+        # No record holds it: its row goes to disk now, as a record would (journal.py).
+        write_worker_row(Path(task.save_to).parent, _as_row(res))
+    return res
+
+
+def _as_row(res: Result) -> dict:
+    """A result without its record, as a worker's row file holds it."""
+    keys = ("id", "status", "message", "wall", "metrics", "demand_key", "demand")
+    return {k: getattr(res, k) for k in keys}
+
+
+def _from_row(entry: dict) -> Result | None:
+    """The result a worker's row file holds (None for an unusable entry)."""
+    try:
+        res = Result(entry["id"], None, str(entry["status"]), str(entry.get("message") or ""),
+                     _float(entry.get("wall")), dict(entry.get("metrics") or {}))  # fmt: skip
+    except (KeyError, TypeError, ValueError):
+        return None
+    res.demand_key, res.demand = str(entry.get("demand_key") or ""), entry.get("demand")
     return res
 
 
@@ -404,6 +431,12 @@ def _salvage(task, since: float) -> Result | None:
     path = getattr(task, "save_to", None)
     if path is None:
         return None
+    if not keeps_record(getattr(task, "records", "all"), "ok"):
+        # a run that may keep no record: its row, if its worker wrote one
+        entry = read_worker_rows(Path(path).parent).get(task.id)
+        res = None if entry is None else _from_row(entry)
+        if res is not None:
+            return res
     try:
         if Path(path).stat().st_mtime < since:
             return None  # a record of an earlier pass: not this run's
@@ -1070,8 +1103,14 @@ def _resume(p: _Pass, executor: str) -> tuple[list[Task], int]:
     how many records were set aside to run again (:data:`RETRIED_STATUSES`)."""
     metrics, records = p.resolved.study.metrics, p.resolved.study.records
     todo, retried = [], 0
+    side = read_worker_rows(p.runs_dir)  # runs a killed pass's workers finished
     for run in p.resolved.runs:
+        if _keep_worker_row(p, run, side.get(run.id), records, resumed=True):
+            continue
         rec = _load_existing(p.runs_dir / f"{run.id}.npz", run.id)
+        old = p.old_rows.get(run.id, {}).get("status")
+        if rec is None and old in RETRIED_STATUSES and not keeps_record(records, str(old)):
+            retried += 1  # a fault without a record (records: none): run again, counted
         if rec is not None and rec.status in RETRIED_STATUSES:
             # A fault of the code (a controller that raised, a run that timed out) is not
             # a result: after the user fixes it, rerunning the study must run it again.
@@ -1099,6 +1138,18 @@ def _resume(p: _Pass, executor: str) -> tuple[list[Task], int]:
     # summary keeps the study's order whatever the completion order.
     todo.sort(key=lambda t: -t.steps)
     return todo, retried
+
+
+def _keep_worker_row(p: _Pass, run: StudyRun, entry, records: str, resumed: bool) -> bool:
+    """Keep the run's row from its worker's row file (a run that kept no record and whose
+    result never reached the runner); False when there is none to keep."""
+    res = None if entry is None else _from_row(entry)
+    if res is None or res.status in RETRIED_STATUSES or keeps_record(records, res.status):
+        return False
+    p.demand.add(run.id, res.demand_key, res.demand)
+    p.keep(run, res.status, res.message, res.wall, res.metrics or {},
+           message=res.message, wall_time=res.wall, resumed=resumed)  # fmt: skip
+    return True
 
 
 def _row_only(p: _Pass, run_id: str, records: str) -> bool:
@@ -1166,8 +1217,9 @@ def _read_back_finished(p: _Pass) -> None:
     A worker writes its record before the runner hears of it: a run whose record is on disk
     is finished, and its row is kept too.
     """
+    side, records = read_worker_rows(p.runs_dir), p.resolved.study.records
     for run in p.resolved.runs:
-        if run.id in p.rows:
+        if run.id in p.rows or _keep_worker_row(p, run, side.get(run.id), records, False):
             continue
         rec = _load_existing(p.runs_dir / f"{run.id}.npz", run.id)
         if rec is None or rec.status in RETRIED_STATUSES:
@@ -1344,6 +1396,7 @@ def run_study(
                 p.demand.write(out / "demand.json", [r.id for r in resolved.runs], _atomic_write)
                 _write_manifest(p, interrupted, compile_s, (n_resumed, retried), settings)
                 p.journal.remove()  # the summary and the manifest hold its rows now
+                remove_worker_rows(p.runs_dir)
     return Results.load(out)
 
 
