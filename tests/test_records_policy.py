@@ -113,8 +113,13 @@ def test_an_interrupt_loses_no_row_of_a_study_that_keeps_no_record(tmp_path, how
         journal = read_journal(out)[0] if (out / JOURNAL).exists() else {}
         return set(journal) | set(read_worker_rows(out / "runs"))
 
-    # the worker's first chunk is 12 runs: its first runs end long before it comes back
-    while time.monotonic() < deadline and len(finished()) < 3 and proc.poll() is None:
+    # the worker's first chunk is 12 runs: its first runs end long before it comes back,
+    # and only the worker's own row file holds them then
+    while (
+        time.monotonic() < deadline
+        and len(read_worker_rows(out / "runs")) < 3
+        and proc.poll() is None
+    ):
         time.sleep(0.02)
     if how == "kill -9":
         os.killpg(proc.pid, signal.SIGKILL)  # the runner and its worker, mid-chunk
