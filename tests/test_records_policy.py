@@ -236,3 +236,18 @@ def test_each_runs_demand_comes_from_the_worker_and_survives_a_resume(tmp_path):
     again = study.run(_study("none"), out=out, jobs=2, progress=False)
     assert {r["id"]: (r["demand_time"], r["demand_intervals"]) for r in again.rows} == expect
     assert json.loads((out / "demand.json").read_text())["groups"] == groups
+
+
+def test_force_keeps_the_rows_of_the_runs_both_studies_have(tmp_path, capsys):
+    out = tmp_path / "o"
+    first = study.run(_study("none", seeds=(0, 1)), out=out, jobs=2, progress=False)
+    more = study.run(_study("none", seeds=(0, 1, 2)), out=out, jobs=2, progress=False, force=True)
+    assert "keeping the rows of its 8 run(s) that are this study's" in capsys.readouterr().err
+    man = json.loads((out / "manifest.json").read_text())
+    resumed = {i for i, r in man["runs"].items() if r.get("resumed")}
+    ok = {r["id"] for r in first.rows if r["status"] == "ok"}
+    assert resumed == ok and len(more) == 12  # seed 2's runs and the faults ran
+    assert json.loads(_rows(first))  # the kept rows are the first pass's
+    assert {i: r for i, r in json.loads(_rows(more)).items() if i in ok} == {
+        i: r for i, r in json.loads(_rows(first)).items() if i in ok
+    }

@@ -1485,8 +1485,11 @@ def _claim(out: Path, resolved: ResolvedStudy, force: bool) -> tuple[dict, dict[
         sorted(p for p in runs_dir.glob("*.npz") if p.name not in keep) if runs_dir.is_dir() else []
     )
     others = [p.name for p in entries if p.name not in (*_OWN_FILES, "runs")]
+    ids = {r.id for r in resolved.runs}
+    rows, info = _rows_of(out, ids)  # a run id fixes its scenario: these rows are results
     print(
         f"--force: {problem}; discarding its summary and manifest"
+        + (f", keeping the rows of its {len(rows)} run(s) that are this study's" if rows else "")
         + (f", {len(orphans)} record(s) of runs not in this study" if orphans else "")
         + (f" (left in place, not the runner's: {', '.join(sorted(others))})" if others else ""),
         file=sys.stderr,
@@ -1496,7 +1499,23 @@ def _claim(out: Path, resolved: ResolvedStudy, force: bool) -> tuple[dict, dict[
     for name in ("summary.csv", "manifest.json", JOURNAL):
         with contextlib.suppress(OSError):
             (out / name).unlink()
-    return {}, {}
+    return {"runs": info}, rows
+
+
+def _rows_of(out: Path, ids: set[str]) -> tuple[dict[str, dict], dict[str, dict]]:
+    """The summary rows and manifest entries (the journal's too) of the runs ``ids`` that a
+    folder holds, whatever study it holds them for (unreadable files: none)."""
+    rows: dict[str, dict] = {}
+    info: dict[str, dict] = {}
+    with contextlib.suppress(ResultsError, OSError):
+        if (out / "summary.csv").exists():
+            rows = _read_rows(out / "summary.csv")
+        if (out / "manifest.json").exists():
+            info = dict(read_manifest(out / "manifest.json").get("runs") or {})
+    j_rows, j_info, _ = read_journal(out)
+    rows.update(j_rows)
+    info.update(j_info)
+    return {i: r for i, r in rows.items() if i in ids}, {i: e for i, e in info.items() if i in ids}
 
 
 def _runs_part(doc: Any) -> Any:
