@@ -230,7 +230,7 @@ def _print_ending(results, pdf: Path | None, resolved=None) -> None:
         sweep_keys = [c for c in results.columns if c in set(resolved.sweep_keys)]
         case_keys = case_only_keys(resolved.document.get("sweep"))
     if not verdict and resolved is not None and not resolved.study.claims:
-        verdict = result_table(results.rows, sweep_keys, case_keys, _dof_units(results))
+        verdict = result_table(results.rows, sweep_keys, case_keys, _dof_units(results, resolved))
     for line in verdict:
         print(line)
     line = chatter_line(results.rows, sweep_keys, case_keys)
@@ -242,12 +242,26 @@ def _print_ending(results, pdf: Path | None, resolved=None) -> None:
         _print_outputs(pdf)
 
 
-def _dof_units(results) -> dict[str, str]:
-    """DOF name -> unit of the study's rig(s), from each rig's first record ({} if none is
+def _dof_units(results, resolved=None) -> dict[str, str]:
+    """DOF name -> unit of the study's rig(s): from its runs' rigs (a study that keeps no
+    records has only their specs), else from each rig's first record ({} if none is
     readable: every DOF is then shown in m)."""
     from .core.record import Record, RecordError
 
     out: dict[str, str] = {}
+    seen: set[str] = set()
+    for run in getattr(resolved, "runs", None) or []:
+        spec = run.spec.rig if run.spec is not None else None
+        key = str(run.scenario["rig"].get("name") or run.scenario["rig"].get("preset"))
+        if spec is None or key in seen:  # one rig of each name (the summary's "rig")
+            continue
+        seen.add(key)
+        with contextlib.suppress(Exception):  # a rig that does not build: its DOF stay in m
+            rig = spec.build()
+            units = getattr(rig, "dof_units", None) or ("m",) * rig.n_dof
+            out.update({str(n): str(u) for n, u in zip(rig.dof_names, units, strict=True)})
+    if out:
+        return out
     firsts = {r.get("rig"): r for r in reversed(results.rows) if r.get("status") == "ok"}
     for row in firsts.values():
         try:

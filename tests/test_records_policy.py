@@ -251,3 +251,20 @@ def test_force_keeps_the_rows_of_the_runs_both_studies_have(tmp_path, capsys):
     assert {i: r for i, r in json.loads(_rows(more)).items() if i in ok} == {
         i: r for i, r in json.loads(_rows(first)).items() if i in ok
     }
+
+
+def test_the_result_tables_units_come_from_the_rigs_without_records(tmp_path):
+    from types import SimpleNamespace
+
+    from study.cli import _dof_units
+    from study.schemas.scenario import RigSpec
+
+    def run(preset):
+        return SimpleNamespace(spec=SimpleNamespace(rig=RigSpec(preset=preset)),
+                               scenario={"rig": {"preset": preset}})  # fmt: skip
+
+    resolved = SimpleNamespace(runs=[run("cogiro"), run("two_cable"), run("cogiro")])
+    results = SimpleNamespace(out=tmp_path, rows=[])  # no record to read units from
+    units = _dof_units(results, resolved)
+    assert units["x"] == units["z"] == "m"
+    assert units["phi"] == units["theta"] == units["psi"] == "rad"
