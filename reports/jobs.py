@@ -11,6 +11,7 @@ import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from . import claims as C
 from .applies import applies_to, does_not_apply
@@ -146,3 +147,36 @@ def _na_note(rows, col: str) -> str:
     has = {str(r.get("label")) for r in rows if not does_not_apply(col, r)}
     na = [lab for lab in dict.fromkeys(str(r.get("label")) for r in rows) if lab not in has]
     return f" n/a (no line) for {', '.join(na)}: the metric needs {need}." if na else ""
+
+
+def record_paths(payload) -> list[str]:
+    """The record files (``.npz`` paths) a job's payload names, anywhere inside it."""
+    out, stack = [], [payload]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, dict):
+            stack.extend(v.values())
+        elif isinstance(v, list | tuple):
+            stack.extend(v)
+        elif isinstance(v, str) and v.endswith(".npz"):
+            out.append(v)
+    return out
+
+
+def without_unkept(jobs: list[FigJob], config: Mapping) -> tuple[list[FigJob], str]:
+    """The jobs a study that keeps no record of some runs (``records: none`` or ``failed``)
+    can draw, and a note of the others: a figure that needs a record the study chose not to
+    keep is left out, not a figure that failed (the summary's figures and tables hold every
+    run)."""
+    policy = str(config.get("records") or "all")
+    if policy == "all":
+        return jobs, ""
+    kept = [j for j in jobs if all(Path(p).is_file() for p in record_paths(j.payload))]
+    n = len(jobs) - len(kept)
+    if not n:
+        return jobs, ""
+    return kept, (
+        f"{n} figure(s) of single runs are not drawn: the study keeps no records of "
+        + ("its runs" if policy == "none" else "the runs that ended ok")
+        + f" (records: {policy}); the summary's figures and tables hold every run."
+    )

@@ -69,7 +69,16 @@ from .document import atomic_write, compile_pdf  # noqa: E402
 from .draw import _draw, _draw_all, figure_of  # noqa: E402, F401  (re-exported)
 from .errors import ReportError  # noqa: E402
 from .factors import figure_rows  # noqa: E402
-from .jobs import COMPARE_LABELS, MAX_PANELS, FigJob, _lab, _rid, _slug, metric_label  # noqa: E402, F401
+from .jobs import (  # noqa: E402, F401
+    COMPARE_LABELS,
+    MAX_PANELS,
+    FigJob,
+    _lab,
+    _rid,
+    _slug,
+    metric_label,
+    without_unkept,  # noqa: E402
+)
 from .outputs import write_outputs  # noqa: E402
 from .pages import _Context, _document  # noqa: E402
 from .panels import (  # noqa: E402, F401  (re-exported: the tests read them here)
@@ -210,10 +219,11 @@ def _figure_jobs(results_dir, config, drawn, roles, panels, palette, claims, col
         + grid_jobs
         + jobs_list
     )
+    jobs_list, unkept = without_unkept(jobs_list, config)
     _page_one_figure(jobs_list)
     for k, j in enumerate(jobs_list, 1):
         j.number = k
-    return jobs_list, grid_jobs, facts, answer
+    return jobs_list, grid_jobs, facts, answer, unkept
 
 
 def _panel_notes(left_out, picks, all_panels, panels, roles, err_col, grid: bool) -> tuple:
@@ -260,13 +270,13 @@ def _compose(results_dir: Path, rows, out: Path, jobs, say, formats) -> tuple:
     picks = panel_picks(all_panels, roles, err_col)
     panels, left_out = _panels(drawn, roles, err_col, picks)
     cols = (band, band_angle, err_col, settle_col)
-    jobs_list, grid_jobs, facts, answer = _figure_jobs(
+    jobs_list, grid_jobs, facts, answer, unkept = _figure_jobs(
         results_dir, config, drawn, roles, panels, palette, claims, cols, picks
     )
     say(f"{len(rows)} runs, {len(panels)} panel(s), {len(jobs_list)} figures")
     failed = _draw_all(jobs_list, out / "figures", palette.colors(), jobs, say, formats)
     tables = _write_tables(out, rows, roles)
-    notes = _left_out_records(results_dir, rows)
+    notes = _left_out_records(results_dir, rows) + ([unkept] if unkept else [])
     notes += [f"Figure {n} could not be drawn: {why}" for n, why in failed]
     more, glance_note = _panel_notes(
         left_out, picks, all_panels, panels, roles, err_col, bool(grid_jobs)

@@ -268,3 +268,19 @@ def test_the_result_tables_units_come_from_the_rigs_without_records(tmp_path):
     units = _dof_units(results, resolved)
     assert units["x"] == units["z"] == "m"
     assert units["phi"] == units["theta"] == units["psi"] == "rad"
+
+
+@pytest.mark.parametrize("records", ["none", "failed"])
+def test_the_report_of_a_study_without_records_leaves_their_figures_out_not_failed(
+    tmp_path, records
+):
+    from reports import make_report
+
+    out = tmp_path / "o"
+    study.run(_study(records), out=out, jobs=2, progress=False)
+    pdf = make_report(out)
+    contents = json.loads((pdf.parent / "contents.json").read_text())
+    assert not [c for c in contents if c.get("kind") == "failed figure"]
+    text = (pdf.parent / "report.typ").read_text()
+    assert f"(records: {records}); the summary's figures and tables hold every run" in text
+    assert pdf.is_file() and any(c.get("kind") == "figure" for c in contents)
