@@ -162,6 +162,12 @@ def _read_optional(reader, path: Path) -> dict:
 def _summary_rows(results_dir: Path) -> list[dict]:
     summary = results_dir / "summary.csv"
     if not summary.is_file():
+        if (results_dir / "journal.jsonl").is_file():  # a runner stopped before it wrote one
+            raise ReportError(
+                f"{summary}: no summary.csv yet: the sweep was stopped before it wrote one "
+                "(its finished runs are in journal.jsonl); run the same `cdr-study run` again "
+                "to finish it and write the summary"
+            )
         raise ReportError(f"{summary}: no summary.csv (is {results_dir} a results folder?)")
     rows = read_summary(summary)
     if not rows:
