@@ -151,16 +151,9 @@ def _na_note(rows, col: str) -> str:
 
 def record_paths(payload) -> list[str]:
     """The record files (``.npz`` paths) a job's payload names, anywhere inside it."""
-    out, stack = [], [payload]
-    while stack:
-        v = stack.pop()
-        if isinstance(v, dict):
-            stack.extend(v.values())
-        elif isinstance(v, list | tuple):
-            stack.extend(v)
-        elif isinstance(v, str) and v.endswith(".npz"):
-            out.append(v)
-    return out
+    from study.core.nested import leaves
+
+    return [v for v in leaves(payload) if isinstance(v, str) and v.endswith(".npz")]
 
 
 def without_unkept(jobs: list[FigJob], config: Mapping) -> tuple[list[FigJob], str]:

@@ -806,21 +806,15 @@ def beyond_sanity(value: Any, path: KeyPath = ()) -> tuple[KeyPath, str] | None:
 def _all_sane(value: Any) -> bool:
     """No number in ``value`` (nested dicts, lists, tuples) is beyond the bound (a walk with
     a stack: every scenario of a large sweep is checked at load)."""
-    stack = [value]
-    while stack:
-        v = stack.pop()
-        if isinstance(v, dict):
-            stack.extend(v.values())
-        elif isinstance(v, list | tuple):
-            stack.extend(v)
-        elif (
-            isinstance(v, int | float)
-            and not isinstance(v, bool)
-            and abs(v) > MAX_MAGNITUDE
-            and math.isfinite(v)
-        ):
-            return False
-    return True
+    from ..core.nested import leaves
+
+    return not any(
+        isinstance(v, int | float)
+        and not isinstance(v, bool)
+        and abs(v) > MAX_MAGNITUDE
+        and math.isfinite(v)
+        for v in leaves(value)
+    )
 
 
 def _first_insane(value: Any, path: KeyPath = ()) -> tuple[KeyPath, str] | None:
