@@ -78,26 +78,28 @@ def _floor(path: Path) -> float:
     return max(o["kernel_s"] for o in outs)
 
 
-def _sweep(path: Path, out: Path) -> tuple[float, int]:
-    """``cdr-study run --jobs 2 --no-report`` of the study: wall time, s, and peak memory of
-    the runner and its workers together, bytes (sampled every 0.1 s)."""
-    from .suite import _tree_rss
+def _sweep(path: Path, out: Path) -> tuple[float, int, int]:
+    """``cdr-study run --jobs 2 --no-report`` of the study: wall time, s, and the peaks of
+    the RSS sum and of the PSS sum of the runner and its processes (workers, their group
+    keepers), bytes, sampled every 0.1 s (:func:`study.bench.suite._tree_memory`)."""
+    from .suite import _tree_memory
 
     cmd = [sys.executable, "-m", "study", "run", str(path), "--out", str(out)]
     t0 = time.perf_counter()
     proc = subprocess.Popen([*cmd, "--jobs", "2", "--no-report", "--quiet"])
-    peak = 0
+    peak_rss = peak_pss = 0
     while proc.poll() is None:
-        peak = max(peak, _tree_rss(proc.pid))
+        rss, pss = _tree_memory(proc.pid)
+        peak_rss, peak_pss = max(peak_rss, rss), max(peak_pss, pss)
         time.sleep(0.1)
     if proc.returncode:
         raise RuntimeError(f"cdr-study run failed ({proc.returncode})")
-    return time.perf_counter() - t0, peak
+    return time.perf_counter() - t0, peak_rss, peak_pss
 
 
 def bench_monte_carlo(n_runs: int) -> list[dict]:
     """The sweep's wall time against its kernel floor (gate 1.5x) and its peak memory (gate
-    1 GB), the two measured one after the other."""
+    1 GB, on the PSS sum), the two measured one after the other."""
     import yaml
 
     with tempfile.TemporaryDirectory(prefix="cdr-bench-mc-") as tmp:
@@ -105,7 +107,7 @@ def bench_monte_carlo(n_runs: int) -> list[dict]:
         doc = monte_carlo_study(n_runs)
         path.write_text(yaml.safe_dump(doc, sort_keys=False))
         floor = _floor(path)
-        wall, peak = _sweep(path, Path(tmp) / "out")
+        wall, peak_rss, peak_pss = _sweep(path, Path(tmp) / "out")
         n = sum(1 for _ in open(Path(tmp) / "out" / "summary.csv")) - 1
         kept = len(list((Path(tmp) / "out" / "runs").glob("*.npz")))
     return [
@@ -115,8 +117,11 @@ def bench_monte_carlo(n_runs: int) -> list[dict]:
             "wall_s": wall,
             "ratio": wall / floor,
             "gate": "<= 1.5x",
-            "peak_rss_mb": peak / 2**20,
+            # forked processes share most pages: their PSS sum is the memory used; the RSS
+            # sum counts each shared page once per process (both shown)
+            "peak_pss_mb": peak_pss / 2**20,
             "peak_gate": "<= 1024 MB",
+            "peak_rss_sum_mb": peak_rss / 2**20,
             "records_kept": kept,
         }
     ]

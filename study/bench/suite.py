@@ -410,20 +410,46 @@ def write_markdown(result: dict, path: str | Path) -> Path:
 # ---------------------------------------------------------------------------- a large sweep
 def _tree_rss(pid: int) -> int:
     """Resident memory of ``pid`` and all its descendants, bytes (0 once it is gone)."""
+    return _tree_memory(pid)[0]
+
+
+def _tree_memory(pid: int) -> tuple[int, int]:
+    """``(RSS, PSS)`` of ``pid`` and all its descendants, bytes.
+
+    The RSS sum counts every page a forked worker shares with its parent (the loaded
+    kernels, the libraries) once per process; the PSS (proportional set size, Linux's
+    ``smaps_rollup``) counts a shared page's share in each, so its sum is the memory the
+    tree uses. Where ``smaps_rollup`` is missing the PSS is the RSS.
+    """
     import os
 
-    total, todo = 0, [pid]
+    rss = pss = 0
+    todo = [pid]
     while todo:
         p = todo.pop()
         try:
             with open(f"/proc/{p}/statm") as fh:
-                total += int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+                own = int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+            rss += own
+            pss += _pss(p, own)
             for task in os.listdir(f"/proc/{p}/task"):
                 with open(f"/proc/{p}/task/{task}/children") as fh:
                     todo += [int(c) for c in fh.read().split()]
         except (OSError, ValueError):
             continue
-    return total
+    return rss, pss
+
+
+def _pss(pid: int, rss: int) -> int:
+    """The proportional set size of ``pid``, bytes (``rss`` where Linux does not say it)."""
+    try:
+        with open(f"/proc/{pid}/smaps_rollup") as fh:
+            for line in fh:
+                if line.startswith("Pss:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError):
+        pass
+    return rss
 
 
 def sweep_study(n_cases: int) -> dict:
