@@ -518,7 +518,20 @@ class Scenario(Strict):
             return rig, limits, build_controller(*args), reference
         self._load_checks(keys, rig, limits, reference, file, lines, parts)
         controller = self._timed_controller(keys, rig, file, lines, parts)
+        # Last: the workspace check may compile the tension QPs (tens of seconds on a first
+        # run), and a run the budget refuses must be refused at once.
+        self._workspace_check(keys, rig, limits, reference, file, parts)
         return rig, limits, controller, reference
+
+    def _workspace_check(self, keys, rig, limits, reference, file: str, parts) -> None:
+        """Warned at load, for a scenario read from a file; a study's workers rebuild its
+        checked scenarios from dicts and only record the warning (see run())."""
+        if file == "<dict>":
+            return
+        key = self._workspace_key(keys[0], keys[1])
+        check = lambda: self.workspace_warnings(rig, limits, reference)  # noqa: E731
+        for msg in parts.workspace(key, check):
+            _warn_once(f"warning: {file}: {msg}")
 
     def _keys(self) -> tuple[str, str, str]:
         """The rig's, the reference's and the effects' keys in ``BuiltParts`` (JSON, made
@@ -541,7 +554,8 @@ class Scenario(Strict):
         return rig, limits, reference
 
     def _load_checks(self, keys, rig, limits, reference, file: str, lines: dict, parts) -> None:
-        """The checks at load: the start, a move the run cuts, the workspace, the effects."""
+        """The checks at load: the start, a move the run cuts, the effects (the workspace's
+        comes after the controller's and the budget's, :meth:`_workspace_check`)."""
         rig_key, ref_key, effects_key = keys
         parts.once(
             ("start", rig_key, ref_key, repr(self.x0)),
@@ -552,13 +566,6 @@ class Scenario(Strict):
                 ("moves", ref_key, self.duration),
                 lambda: self._note_cut_move(reference, file),
             )
-        if file != "<dict>":
-            # Warned at load, for a scenario read from a file; a study's workers rebuild its
-            # checked scenarios from dicts and only record the warning (see run()).
-            key = self._workspace_key(rig_key, ref_key)
-            check = lambda: self.workspace_warnings(rig, limits, reference)  # noqa: E731
-            for msg in parts.workspace(key, check):
-                _warn_once(f"warning: {file}: {msg}")
         noise = (self.noise.position_std, self.noise.velocity_std)
         parts.once(
             ("effects", rig_key, effects_key, self.seed, noise),
