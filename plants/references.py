@@ -39,8 +39,9 @@ class Reference:
         their reference), read-only: a caller that must change them copies them.
         """
         t_arr = np.asarray(t, dtype=float)
-        if t_arr.ndim == 1 and t_arr.size > 1:
-            memo = self.__dict__.get("_grid_sample") if hasattr(self, "__dict__") else None
+        grid = t_arr.ndim == 1 and t_arr.size > 1 and hasattr(self, "__dict__")
+        if grid:
+            memo = self.__dict__.get("_grid_sample")
             if memo is not None and np.array_equal(memo[0], t_arr):
                 return memo[1]
         col = t_arr.reshape(-1, 1)
@@ -48,7 +49,7 @@ class Reference:
         if t_arr.ndim == 0:
             return RefSample(p[0], v[0], a[0])
         out = RefSample(p, v, a)
-        if t_arr.ndim == 1 and t_arr.size > 1 and hasattr(self, "__dict__"):
+        if grid:
             for arr in out:
                 arr.flags.writeable = False
             # the reference's own cache (frozen dataclasses set attributes this way)
