@@ -255,8 +255,40 @@ def test_a_worker_reuses_parts_only_for_equal_values(tmp_path):
     old = T.PARTS_MAX
     try:
         T.PARTS_MAX = 2
-        first = T._worker_parts()
+        first = T.worker_parts()
         execute_run(task(0.7, 5.2, 1.2))
-        assert T._worker_parts() is not first  # more than PARTS_MAX parts: a new store
+        assert T.worker_parts() is not first  # more than PARTS_MAX parts: a new store
     finally:
         T.PARTS_MAX = old
+
+
+def test_a_workers_demand_check_takes_the_objects_its_run_built(monkeypatch):
+    """The demand check of a run in a worker uses the rig, limits and reference the run built
+    (so the reference's samples on the run's grid are the run's), and gives the demand an
+    independent build of the same scenario gives."""
+    from study.runs import demand as D
+    from study.runs import tasks as T
+    from study.runs.runner import execute_run
+    from study.schemas.scenario import validate_scenario
+
+    spec = validate_scenario(
+        {
+            "rig": {"preset": "one_cable", "mass": 0.53},
+            "limits": {"box": {"lower": [None], "upper": [5.3]}},  # below the lift's demand
+            "reference": {"kind": "quintic", "start": 0.5, "end": 1.5, "t0": 0.1, "t1": 0.6},
+            "controller": {"name": "envelope", "params": {"preset": "one_cable"}},
+            "duration": 0.8,
+        }
+    )
+    seen = []
+    check = M.demand_check
+    monkeypatch.setattr(M, "demand_check", lambda *a, **k: seen.append(a) or check(*a, **k))
+    D._CACHE.clear()
+    res = execute_run(T.Task("demand_parts", spec, "s", "ENV", records="none"))
+    assert res.status == "ok" and len(seen) == 1
+    built = spec.shared_parts(T.worker_parts())  # what the run built, from the worker's store
+    assert all(a is b for a, b in zip(seen[0][:3], built, strict=True))
+    rig = spec.rig.build()  # an independent build: the same demand
+    alone = check(rig, spec.limits.build(rig), spec.reference.build(), spec.duration, spec.dt)
+    assert res.demand["infeasible_time"] == alone.infeasible_time > 0
+    assert res.demand["intervals"] == alone.intervals

@@ -35,10 +35,17 @@ def demand_key(scenario) -> str:
     return run_id(doc)
 
 
-def scenario_demand(scenario) -> tuple[str, dict]:
+def scenario_demand(scenario, parts=None) -> tuple[str, dict]:
     """``(set-up key, demand)`` of a validated scenario: the demand check's JSON
     (:meth:`~study.runs.metrics.DemandResult.to_json`) on the plain rig (no realism effects:
-    the reference's own demand), cached per set-up in this process."""
+    the reference's own demand), cached per set-up in this process.
+
+    ``parts`` (:class:`~study.schemas.scenario.BuiltParts`): where the run of this scenario
+    built its rig, limits and reference (a worker's). The check takes the same objects, so
+    that the reference's samples on the run's grid are the run's (``Reference.sample`` keeps
+    its last grid's) and nothing is built twice; without ``parts`` they are built here.
+    """
+    from ..schemas.scenario import BuiltParts
     from .metrics import demand_check
 
     key = demand_key(scenario)
@@ -46,9 +53,8 @@ def scenario_demand(scenario) -> tuple[str, dict]:
     if hit is None:
         if len(_CACHE) >= CACHE_MAX:
             _CACHE.clear()
-        rig = scenario.rig.build()
-        limits = scenario.limits.build(rig)
-        res = demand_check(rig, limits, scenario.reference.build(), scenario.duration, scenario.dt)
+        rig, limits, reference = scenario.shared_parts(BuiltParts() if parts is None else parts)
+        res = demand_check(rig, limits, reference, scenario.duration, scenario.dt)
         hit = _CACHE[key] = {"rig": rig.name, **res.to_json()}
     return key, hit
 

@@ -120,7 +120,7 @@ from .journal import (
     write_worker_row,
 )
 from .metrics import run_metrics
-from .tasks import Result, Task, keeps_record, run_scenario
+from .tasks import Result, Task, keeps_record, run_scenario, worker_parts
 
 __all__ = [
     "run_study",
@@ -218,7 +218,7 @@ def _result(task: Task, rec: Record, wall: float) -> Result:
     if res.record is None or saved:
         res.metrics = run_metrics(rec, task.band, task.band_angle)
     with contextlib.suppress(Exception):  # no demand is no reason to lose the run
-        res.demand_key, res.demand = scenario_demand(task.scenario)
+        res.demand_key, res.demand = scenario_demand(task.scenario, worker_parts())
     if res.record is None and not saved and task.save_to is not None:
         # No record holds it: its row goes to disk now, as a record would (journal.py).
         write_worker_row(Path(task.save_to).parent, _as_row(res))

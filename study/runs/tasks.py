@@ -121,7 +121,8 @@ _PARTS = BuiltParts()
 PARTS_MAX = 1024
 
 
-def _worker_parts() -> BuiltParts:
+def worker_parts() -> BuiltParts:
+    """The parts store of this process's runs (a new one past :data:`PARTS_MAX`)."""
     global _PARTS
     if len(_PARTS) > PARTS_MAX:
         _PARTS = BuiltParts()
@@ -154,7 +155,7 @@ def run_scenario(
     from .. import loop  # looked up at call time: the bench patches loop.simulate
 
     lines = dict(lines or {})
-    parts = _worker_parts() if checked else None
+    parts = worker_parts() if checked else None
     rig, limits, controller, reference = scenario.build(file, lines, parts, checked=checked)
     x0 = None if scenario.x0 is None else np.asarray(scenario.x0, dtype=float)
     dump = scenario.model_dump(mode="json")

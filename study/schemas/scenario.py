@@ -539,6 +539,12 @@ class Scenario(Strict):
         effects_key = "null" if self.effects is None else self.effects.model_dump_json()
         return self.rig.model_dump_json(), self.reference.model_dump_json(), effects_key
 
+    def shared_parts(self, parts: BuiltParts) -> tuple:
+        """``(rig, limits, reference)`` of this validated scenario from ``parts``: the objects
+        its run built there (a worker's :func:`study.runs.tasks.run_scenario`), made there if
+        absent. The demand check takes them so that it reuses the run's reference samples."""
+        return self._shared_parts(self._keys(), "<dict>", {}, parts)
+
     def _shared_parts(self, keys, file: str, lines: dict, parts: BuiltParts) -> tuple:
         """The rig, limits and reference, built once per distinct value in ``parts``."""
         rig_key, ref_key, _ = keys
