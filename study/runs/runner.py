@@ -66,6 +66,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import errno
+import gc
 import io
 import json
 import math
@@ -282,6 +283,10 @@ def _worker_init(runner_pid: int, board=None) -> None:
     """
     global _BOARD
     _BOARD = board
+    # What the worker inherits from the runner (a study's every resolved run) is never its
+    # garbage: frozen, it is out of the collector's sight (a 10,000-run sweep's worker spent
+    # 0.5 s of 800 runs' time in collections walking it, 0.3 s frozen).
+    gc.freeze()
     if hasattr(os, "setsid"):
         with contextlib.suppress(OSError):
             os.setsid()  # a new session: no controlling terminal, so no SIGTTOU either
