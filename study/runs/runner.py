@@ -87,6 +87,7 @@ from concurrent.futures import TimeoutError as FutureTimeout
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
+from functools import cached_property
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -223,6 +224,7 @@ def _result(task: Task, rec: Record, wall: float) -> Result:
     if res.record is None and not saved and task.save_to is not None:
         # No record holds it: its row goes to disk now, as a record would (journal.py).
         write_worker_row(Path(task.save_to).parent, _as_row(res))
+        res.row_saved = True
     return res
 
 
@@ -938,6 +940,15 @@ def _git_commit() -> dict[str, Any]:
 RETRIED_STATUSES = frozenset({"controller_error", "error", "timeout", "crashed"})
 
 
+def _record_names(folder: Path) -> set[str]:
+    """The names of the records (``*.npz``) in ``folder`` (empty when there is none)."""
+    try:
+        with os.scandir(folder) as entries:
+            return {e.name for e in entries if e.name.endswith(".npz")}
+    except OSError:
+        return set()
+
+
 def _load_existing(path: Path, rid: str) -> Record | None:
     if not path.is_file():
         return None
@@ -950,6 +961,8 @@ def _load_existing(path: Path, rid: str) -> Record | None:
 
 # ---------------------------------------------------------------------------- summary rows
 def _cell(v: Any) -> str:
+    if type(v) is float:  # most cells: metrics (a sweep's summary has ~10^6 of them)
+        return repr(v)
     if v is None:
         return ""
     if isinstance(v, bool):
@@ -1032,8 +1045,10 @@ class _Pass:
     started: str = field(default_factory=_now)
     t0: float = field(default_factory=time.perf_counter)
     journal: Journal | None = None
+    #: The records (file names) in ``runs/`` when this pass started running (:func:`_resume`).
+    records_found: set[str] = field(default_factory=set)
 
-    @property
+    @cached_property
     def runs_dir(self) -> Path:
         return self.out / "runs"
 
@@ -1109,10 +1124,12 @@ def _resume(p: _Pass, executor: str) -> tuple[list[Task], int]:
     metrics, records = p.resolved.study.metrics, p.resolved.study.records
     todo, retried = [], 0
     side = read_worker_rows(p.runs_dir)  # runs a killed pass's workers finished
+    p.records_found = _record_names(p.runs_dir)  # one listing, not a look-up per run
     for run in p.resolved.runs:
         if _keep_worker_row(p, run, side.get(run.id), records, resumed=True):
             continue
-        rec = _load_existing(p.runs_dir / f"{run.id}.npz", run.id)
+        name = f"{run.id}.npz"
+        rec = _load_existing(p.runs_dir / name, run.id) if name in p.records_found else None
         old = p.old_rows.get(run.id, {}).get("status")
         if rec is None and old in RETRIED_STATUSES and not keeps_record(records, str(old)):
             retried += 1  # a fault without a record (records: none): run again, counted
@@ -1194,7 +1211,8 @@ def _receive(p: _Pass, results: Iterator[Result], bar, count: _BarCount) -> None
         metrics = res.metrics or {}
         kept = keeps_record(records, res.status)
         p.demand.add(run.id, res.demand_key, res.demand)
-        if not kept:  # an earlier pass's record of it (a fault since fixed) is stale now
+        if not kept and f"{run.id}.npz" in p.records_found:
+            # an earlier pass's record of it (a fault since fixed) is stale now
             (p.runs_dir / f"{run.id}.npz").unlink(missing_ok=True)
         if rec is not None:
             if kept:
@@ -1204,8 +1222,9 @@ def _receive(p: _Pass, results: Iterator[Result], bar, count: _BarCount) -> None
             run, res.status, res.message, res.wall, metrics,
             message=res.message, wall_time=res.wall, resumed=False,
         )  # fmt: skip
-        if not kept and p.journal is not None:
-            # No record holds this run: its row is journaled until the summary is written.
+        if not kept and p.journal is not None and not res.row_saved:
+            # No record holds this run (nor its worker's row file: Dask's, a crash's): its
+            # row is journaled until the summary is written.
             demand = p.demand.key.get(run.id, ""), p.demand.demand.get(run.id)
             p.journal.write(run.id, p.rows[run.id], p.info[run.id], demand)
         failed += res.status != "ok"

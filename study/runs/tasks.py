@@ -91,6 +91,10 @@ class Result:
     demand_key, demand : str, dict or None
         The run's set-up and its demand check (:mod:`study.runs.demand`), computed in the
         worker; None when it could not be.
+    row_saved : bool
+        The worker wrote this result to its row file (:func:`study.runs.journal.write_worker_row`:
+        a local run that keeps no record), where a later pass finds it: the runner's journal
+        need not hold it too.
     """
 
     id: str
@@ -101,6 +105,7 @@ class Result:
     metrics: dict | None = None
     demand_key: str = ""
     demand: dict | None = None
+    row_saved: bool = False
 
     @classmethod
     def failed(cls, task: Task, status: str, message: str, wall: float = float("nan")) -> Result:
