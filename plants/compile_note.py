@@ -13,7 +13,14 @@ from __future__ import annotations
 import os
 import sys
 
-__all__ = ["announce_kernels", "busy_factor", "compile_line", "is_cached"]
+__all__ = [
+    "announce_kernels",
+    "busy_factor",
+    "compile_line",
+    "compile_seconds",
+    "is_cached",
+    "track_compiles",
+]
 
 #: What this process has said (one line per kind of kernel).
 _SAID: set[str] = set()
@@ -68,3 +75,26 @@ def announce_kernels(kernels, what: str, seconds: float) -> None:
     if all(is_cached(k) for k in kernels):
         return
     print(compile_line(seconds * busy_factor(), what), file=sys.stderr, flush=True)
+
+
+#: numba's compile timer in this process (:func:`track_compiles`); None before it starts.
+_TIMER = None
+
+
+def track_compiles() -> None:
+    """Time every numba compile in this process from now on (numba's ``numba:compile``
+    event: a kernel loaded from the disk cache is no compile), for :func:`compile_seconds`.
+    Imports numba; a second call does nothing."""
+    global _TIMER
+    if _TIMER is None:
+        from numba.core import event
+
+        timer = event.TimingListener()  # nested compiles (a kernel's callees) count once
+        event.register("numba:compile", timer)
+        _TIMER = timer
+
+
+def compile_seconds() -> float:
+    """Wall seconds this process has spent in numba compiles since :func:`track_compiles`
+    (0.0 before it, or when nothing compiled)."""
+    return _TIMER.duration if _TIMER is not None and _TIMER.done else 0.0

@@ -92,14 +92,16 @@ def _cmd_simulate(args) -> int:
         scenario, lines = load_scenario(args.config)
     out = out or Path("results") / f"{scenario.name}.npz"
     check_target(out)  # before the run: a FIFO, a device, a link or a folder is refused
-    from .loop.generate import compiled_seconds
+    from plants.compile_note import compile_seconds, track_compiles
+
     from .loop.warmup import compiling_note
     from .runs.tasks import run_scenario
 
-    before = compiled_seconds()  # a first run says on stderr that it compiles, and times it
+    track_compiles()  # a first run says on stderr that it compiles, and times it (all kernels)
+    before = compile_seconds()
     t0 = time.perf_counter()
     rec = run_scenario(scenario, str(args.config), lines)
-    compile_s = compiled_seconds() - before
+    compile_s = compile_seconds() - before
     wall = time.perf_counter() - t0 - compile_s
     names = rec.meta["rig"]["dof_names"]
     rec.save(out)
@@ -125,12 +127,18 @@ def _cmd_simulate(args) -> int:
 
 
 def _cmd_run(args) -> int:
+    from plants.compile_note import compile_seconds, track_compiles
+
     from .runs.runner import run_study
     from .schemas.study import load_study
 
     out = _out_path(args.out, "results folder")
+    # The load's checks may compile kernels (the tension distribution's, an MPC's) before
+    # any run: the last line counts them with the loop's.
+    track_compiles()
     with _file_kind_hint(args.study, "study"):
         resolved = load_study(args.study, args.set or ())
+    load_compile_s = compile_seconds()
     n = len(resolved.runs)
     # for the interrupt line: how many of this study's runs are saved (main's handler)
     args.saved_runs = (out, [r.id for r in resolved.runs])
@@ -159,7 +167,7 @@ def _cmd_run(args) -> int:
             print("making the report (figures, tables, report.pdf) ...", file=sys.stderr)
         pdf = make_report(results.out)
     if not args.quiet:
-        _print_ending(results, pdf, resolved)
+        _print_ending(results, pdf, resolved, load_compile_s)
     faults = _report_faults(pdf) if pdf is not None else 0
     return max(_run_exit_code(results.rows), 1 if faults else 0)
 
@@ -201,22 +209,30 @@ def _print_runs(results, resolved, *, verbose: bool) -> None:
         print(line)
 
 
-def _print_ending(results, pdf: Path | None, resolved=None) -> None:
+def _print_ending(results, pdf: Path | None, resolved=None, load_compile_s: float = 0.0) -> None:
     """The last lines of ``cdr-study run``: runs by status, the verdict of the study's claims
     (a few lines each) or, for a study that states none, a short table of the tracking
-    results (``study.runs.console.result_table``), then where the files are."""
+    results (``study.runs.console.result_table``), then where the files are.
+
+    ``load_compile_s``: seconds the study's load spent compiling kernels (before the pass,
+    so outside its elapsed time), stated with the pass's own compile."""
     from reports.claims import verdict_lines
 
     from .runs.console import counts_line
 
     man = results.manifest()
+    elapsed, compile_s = man.get("elapsed", float("nan")), man.get("compile_s", 0.0)
+    if not isinstance(compile_s, float) or not 0 < compile_s <= elapsed:
+        compile_s = 0.0  # none, or an old manifest's
+    if isinstance(elapsed, float) and load_compile_s > 0:
+        elapsed, compile_s = elapsed + load_compile_s, compile_s + load_compile_s
     print(
         counts_line(
             man.get("study", results.out.name),
             results.counts(),
             man.get("n_resumed", 0),
-            man.get("elapsed", float("nan")),
-            man.get("compile_s", 0.0),
+            elapsed,
+            compile_s,
         )
     )
     try:

@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from plants import compile_note
 from study.cli import main
 from study.loop import generate, warmup
 from study.loop.generate import KernelConfig
@@ -140,12 +141,16 @@ def test_simulate_says_it_compiles_first_and_states_the_run_apart(
     fresh, monkeypatch, tmp_path, capsys
 ):
     _cold(monkeypatch)
+    # numba's clock of compiles (the kernels are cached for real: their load is no compile):
+    # 3 s of compiles during the run
+    clock = iter([0.0, 3.0])
+    monkeypatch.setattr(compile_note, "compile_seconds", lambda: next(clock))
     assert main(["simulate", str(CONFIG), "--out", str(tmp_path / "r.npz")]) == 0
     captured = capsys.readouterr()
     lines = captured.err.splitlines()  # stderr, not a terminal
     assert _said_compiles(lines), lines
     last = captured.out.splitlines()[-1]
-    assert last.startswith("  run in ") and last.endswith(" s compiling the kernels once)")
+    assert last.startswith("  run in ") and last.endswith(" (plus 3 s compiling the kernels once)")
 
 
 def test_simulate_on_a_warm_cache_says_nothing_of_compiling(fresh, tmp_path, capsys):

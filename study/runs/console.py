@@ -14,6 +14,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 from ..loop.warmup import compiling_note
+from .chatter import CHATTER_RATE
 
 __all__ = [
     "case_only_keys",
@@ -32,7 +33,15 @@ REASON_WIDTH = 120
 
 
 def _cut(text: str, width: int) -> str:
-    return text if len(text) <= width else text[: width - 3].rstrip() + "..."
+    """``text`` in at most ``width`` characters: cut at a space (not inside a number) when
+    one is in the second half, with ``...``."""
+    if len(text) <= width:
+        return text
+    head = text[: width - 3]
+    space = head.rfind(" ")
+    if space >= width // 2:
+        head = head[:space]
+    return head.rstrip(" ,;:") + "..."
 
 
 def short_value(v: Any, width: int = VALUE_WIDTH) -> str:
@@ -302,5 +311,6 @@ def chatter_line(
     more = f" and {len(flagged) - 3} more" if len(flagged) > 3 else ""
     return (
         f"chattering: {len(flagged)} of {len(rows)} run(s), the command reverses on most control "
-        f"steps (docs/metrics.md): {names}{more}"
+        f"steps and travels more than {CHATTER_RATE:g} platform weights a second "
+        f"(docs/metrics.md): {names}{more}"
     )

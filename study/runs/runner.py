@@ -1063,7 +1063,7 @@ class _Pass:
 
         row = self.rows[run_id]
         case_keys = case_only_keys(self.resolved.document.get("sweep"))
-        return run_line(row, run_name(row, self.resolved.sweep_keys, case_keys))[:160]
+        return run_line(row, run_name(row, self.resolved.sweep_keys, case_keys))
 
     def keep(self, run: StudyRun, status: str, message, wall: float, metrics, /, **info) -> None:
         """The run's summary row and its manifest entry (``info``: after title and status)."""
@@ -1229,10 +1229,12 @@ def _receive(p: _Pass, results: Iterator[Result], bar, count: _BarCount) -> None
             p.journal.write(run.id, p.rows[run.id], p.info[run.id], demand)
         failed += res.status != "ok"
         if bar is not None:
+            # the count first: the bar is drawn again under a line written above it, and
+            # when the run is counted (it would show the count before this run's failure)
+            bar.set_postfix_str(f"failed {failed}", refresh=False)
             if res.status != "ok":  # named as it happens: an interrupt must not lose it
                 bar.write(p.failure_line(run.id))
             count.received_one()
-            bar.set_postfix_str(f"failed {failed}", refresh=False)
 
 
 def _read_back_finished(p: _Pass) -> None:

@@ -489,6 +489,7 @@ class Scenario(Strict):
         parts: BuiltParts | None = None,
         *,
         checked: bool = False,
+        case: str = "",
     ):
         """Build ``(rig, limits, controller, reference)``; errors name their key.
 
@@ -502,6 +503,8 @@ class Scenario(Strict):
         the checks of its values that building does not need (where the reference starts, the
         effects, the controller's parameters against their input) are skipped: they passed
         then, on the same values.
+
+        ``case``: the study's case this scenario is a run of, named in the load's notes.
         """
         lines = lines or {}
         parts = BuiltParts() if parts is None else parts
@@ -516,7 +519,7 @@ class Scenario(Strict):
             # built by the run itself, study.runs.tasks).
             args = (self.controller, file, lines, ("controller",), parts, True)
             return rig, limits, build_controller(*args), reference
-        self._load_checks(keys, rig, limits, reference, file, lines, parts)
+        self._load_checks(keys, rig, limits, reference, file, lines, parts, case)
         controller = self._timed_controller(keys, rig, file, lines, parts)
         # Last: the workspace check may compile the tension QPs (tens of seconds on a first
         # run), and a run the budget refuses must be refused at once.
@@ -559,7 +562,9 @@ class Scenario(Strict):
         )
         return rig, limits, reference
 
-    def _load_checks(self, keys, rig, limits, reference, file: str, lines: dict, parts) -> None:
+    def _load_checks(
+        self, keys, rig, limits, reference, file: str, lines: dict, parts, case: str = ""
+    ) -> None:
         """The checks at load: the start, a move the run cuts, the effects (the workspace's
         comes after the controller's and the budget's, :meth:`_workspace_check`)."""
         rig_key, ref_key, effects_key = keys
@@ -569,8 +574,8 @@ class Scenario(Strict):
         )
         if file != "<dict>":
             parts.once(
-                ("moves", ref_key, self.duration),
-                lambda: self._note_cut_move(reference, file),
+                ("moves", ref_key, self.duration, case),
+                lambda: self._note_cut_move(reference, file, case),
             )
         noise = (self.noise.position_std, self.noise.velocity_std)
         parts.once(
@@ -642,13 +647,14 @@ class Scenario(Strict):
                     "(each sample must be held a whole number of plant steps)",
                 )
 
-    def _note_cut_move(self, reference, file: str) -> None:
+    def _note_cut_move(self, reference, file: str, case: str = "") -> None:
         """A note when the runs end before the reference's last move does: recovery and
-        settling after it are then never reached."""
+        settling after it are then never reached. ``case``: the study's case, named."""
         end = reference.moves_until()
         if end is not None and end > self.duration:
+            runs = f"case {case!r}: runs" if case else "runs"
             _warn_once(
-                f"note: {file}: runs of {self.duration:g} s end before the reference's last "
+                f"note: {file}: {runs} of {self.duration:g} s end before the reference's last "
                 f"move does (t={end:g} s): recovery and settling after it are not measured"
             )
 

@@ -1247,7 +1247,7 @@ def _one_run(
     if seed is not None:
         scen["seed"] = seed
         applied["seed"] = seed
-    ctx = _RunContext(file, origins, cpath, parsed, where, applied, label)
+    ctx = _RunContext(file, origins, cpath, parsed, where, applied, label, case=case)
     ctx.has_bool = base_bools or any(_has_bool(v) for v in applied.values())
     resolved, validated = _validate_and_build(scen, ctx, checks)
     return StudyRun(run_id(resolved), resolved, label, case, applied, validated)
@@ -1307,6 +1307,8 @@ class _RunContext:
     label: str
     #: Whether the run's document holds a boolean (else the boolean check is skipped).
     has_bool: bool = True
+    #: The run's sweep case ("" without cases), named in the notes of the load's checks.
+    case: str = ""
 
     def sweep_shape(self) -> tuple:
         """The controller and the shapes of this run's sweep values (see :func:`_shape`)."""
@@ -1378,7 +1380,7 @@ def _validate_and_build(
         raise ctx.locate(ConfigError(ctx.file, *found))
     parts = checks.parts if checks is not None else None
     try:
-        rig, limits, controller, reference = scenario.build(ctx.file, {}, parts)
+        rig, limits, controller, reference = scenario.build(ctx.file, {}, parts, case=ctx.case)
     except ConfigError as exc:
         raise ctx.locate(exc) from None
     except BaseException as exc:  # a user's controller may raise anything while being built
