@@ -245,3 +245,24 @@ def test_a_scenario_files_controller_problems_come_with_its_schema_problems(tmp_
         f"  {path}:5: hold: Input should be 'tension' or 'wrench', got 'wrnch'; "
         "did you mean 'wrench'?",
     ]
+
+
+def test_an_unknown_parameter_of_a_controller_with_many_lists_some_of_them(tmp_path):
+    # the envelope controller has 17 parameters: none close to "k1", all of them listed
+    text = STUDY.replace("{name: pd, label: A}", '{name: envelope, label: A, params: {k1: "x"}}')
+    err = load_error(write(tmp_path, text))
+    assert err.path == ("controllers", 0, "params", "k1")
+    assert "unknown key; the keys here are period, preset, " in err.message
+    assert "theta_margin" in err.message and "spelling" not in err.message
+
+
+def test_a_list_given_for_a_number_is_shown(tmp_path):
+    text = STUDY.replace("{name: pd, label: A}", "{name: pd, label: A, params: {period: [1, 2]}}")
+    err = load_error(write(tmp_path, text))
+    assert err.path == ("controllers", 0, "params", "period")
+    assert err.message.endswith("got a list [1, 2]"), err.message
+    long = list(range(40))
+    params = f"{{name: pd, label: A, params: {{period: {long}}}}}"
+    text = STUDY.replace("{name: pd, label: A}", params)
+    err = load_error(write(tmp_path, text))
+    assert err.message.endswith(", got a list"), err.message  # too long to show

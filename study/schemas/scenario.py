@@ -1039,8 +1039,12 @@ def _describe_error(err: dict) -> str:
         listed = f"the kinds are {', '.join(tags)}" if tags else ""
         return "; ".join(t for t in (f"unknown kind {ctx.get('tag')!r}", hint or listed) if t)
     inp = err.get("input")
-    if inp is not None and not isinstance(inp, dict | list) and err["type"] != "value_error":
-        msg = f"{msg}, got {inp!r}"
+    if inp is not None and err["type"] != "value_error":
+        if not isinstance(inp, dict | list):
+            msg = f"{msg}, got {inp!r}"
+        else:  # a list or mapping where a value was expected: shown when short
+            kind, shown = ("a list" if isinstance(inp, list) else "a mapping"), repr(inp)
+            msg += f", got {kind} {shown}" if len(shown) <= SHOWN_INPUT else f", got {kind}"
     if err["type"] == "literal_error":
         hint = did_you_mean(inp, _choices(str(ctx.get("expected", ""))))
         msg += f"; {hint}" if hint else ""
@@ -1102,8 +1106,11 @@ def known_keys(model: type[BaseModel] | None, loc: tuple) -> list[str]:
     return list(dict.fromkeys(names))
 
 
-#: Most keys an unknown key's message lists when none is close to it.
-LISTED_KEYS = 12
+#: Most keys an unknown key's message lists when none is close to it (the first of them
+#: beyond, and how many more).
+LISTED_KEYS = 20
+#: Longest text of a list or mapping given where a value was expected, shown in its message.
+SHOWN_INPUT = 40
 
 
 def _unknown_key(key: object, known: list[str], missing: set[str]) -> tuple[str, str | None]:
@@ -1116,6 +1123,10 @@ def _unknown_key(key: object, known: list[str], missing: set[str]) -> tuple[str,
         return f"unknown key; {hint}", None
     if known and len(known) <= LISTED_KEYS:
         return f"unknown key; the keys here are {', '.join(known)}", None
+    if known:
+        more = len(known) - LISTED_KEYS // 2
+        listed = ", ".join(known[: LISTED_KEYS // 2])
+        return f"unknown key; the keys here are {listed} and {more} more (cdr-study schema)", None
     return "unknown key (not in the schema: check its spelling)", None
 
 
