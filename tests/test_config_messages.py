@@ -266,3 +266,18 @@ def test_a_list_given_for_a_number_is_shown(tmp_path):
     text = STUDY.replace("{name: pd, label: A}", params)
     err = load_error(write(tmp_path, text))
     assert err.message.endswith(", got a list"), err.message  # too long to show
+
+
+def test_a_bad_value_every_run_overrides_is_warned_of(tmp_path, capsys, monkeypatch):
+    from study.schemas import scenario as scenario_mod
+
+    monkeypatch.setattr(scenario_mod, "_WARNED", set())
+    text = STUDY.replace("{name: pd, label: A}", '{name: pd, label: A, params: {kd: "fast"}}')
+    text += 'sweep:\n  grid:\n    "A:controller.params.kd": [30.0, 40.0]\n'
+    assert len(load_study(write(tmp_path, text)).runs) == 3  # every run is valid
+    err = capsys.readouterr().err
+    assert "study.yaml:7: controllers[0].params.kd: Input should be a valid number" in err, err
+    assert "(as written; every run sets it from the sweep)" in err
+    fine = text.replace('kd: "fast"', "kd: 35.0")
+    load_study(write(tmp_path, fine, "fine.yaml"))
+    assert "as written" not in capsys.readouterr().err

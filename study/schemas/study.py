@@ -81,6 +81,7 @@ from .scenario import (
     Strict,
     _warn_once,
     bool_as_number,
+    build_controller,
     controller_problems,
     hushed_warnings,
     pydantic_to_config_error,
@@ -1108,7 +1109,27 @@ def _resolve_runs(
         runs, merged = _expand(
             study, base, specs, labels, ctrl_paths, points, parsed, origins, file, probe
         )
+    if not probe:
+        _note_overridden_problems(specs, ctrl_paths, origins, file)
     return runs, sweep_keys, merged
+
+
+def _note_overridden_problems(specs, ctrl_paths: list[KeyPath], origins: Origins, file: str):
+    """Warn of a controller's parameters that are not valid as the file writes them though
+    every run is (the sweep sets each of them in every run, so none runs with them): a
+    mistake left in the file, which a later edit of the sweep would bring back."""
+    for spec, path in zip(specs, ctrl_paths, strict=True):
+        if not spec.params:
+            continue
+        try:
+            build_controller(spec, file, {}, path)
+        except ConfigError as err:
+            for problem in _relocate(err, origins, file).problems():
+                _warn_once(
+                    f"warning: {problem.one()} (as written; every run sets it from the sweep)"
+                )
+        except Exception:  # noqa: BLE001 - only a note: the runs themselves built
+            continue
 
 
 @contextlib.contextmanager
