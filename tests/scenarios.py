@@ -84,3 +84,23 @@ def two_cable_sway(t0: float, t1: float) -> dict:
             {"kind": "quintic", "start": 0.78, "end": 0.88, "t0": t0, "t1": t1},
         ],
     }
+
+
+def tiny_study(tmp_path, **scenario) -> str:
+    """A study file in ``tmp_path`` (its path): one PD run holding the one-cable rig at 1 m
+    for 0.05 s; ``scenario`` keys added."""
+    import yaml
+
+    doc = {
+        "name": "tiny",
+        "scenario": {
+            "rig": "one_cable",
+            "reference": {"kind": "constant", "position": 1.0},
+            "duration": 0.05,
+            **scenario,
+        },
+        "controllers": [{"name": "pd"}],
+    }
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return str(path)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import yaml
+from scenarios import tiny_study
 
 from plants import compile_note
 from study.cli import main
@@ -40,28 +41,12 @@ def test_compile_seconds_count_real_compiles_only():
     assert compile_note.compile_seconds() > once
 
 
-def _tiny(tmp_path, **scenario) -> str:
-    doc = {
-        "name": "tiny",
-        "scenario": {
-            "rig": "one_cable",
-            "reference": {"kind": "constant", "position": 1.0},
-            "duration": 0.05,
-            **scenario,
-        },
-        "controllers": [{"name": "pd"}],
-    }
-    path = tmp_path / "tiny.yaml"
-    path.write_text(yaml.safe_dump(doc))
-    return str(path)
-
-
 def test_the_last_line_counts_the_compiles_of_the_load(tmp_path, monkeypatch, capsys):
     # As if the load's checks had compiled for 5 s (the clock of numba's compiles says so
     # from the load on; the loop's kernels are cached, so the pass compiles nothing).
     monkeypatch.setattr(compile_note, "compile_seconds", lambda: 5.0)
     out = tmp_path / "out"
-    assert main(["run", _tiny(tmp_path), "--out", str(out), "--no-report", "--jobs", "1"]) == 0
+    assert main(["run", tiny_study(tmp_path), "--out", str(out), "--no-report", "--jobs", "1"]) == 0
     counts = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("tiny: "))
     assert counts.endswith(" s (plus 5 s compiling the kernels once)"), counts
 
@@ -119,7 +104,7 @@ class _Bar:
 
 
 def test_the_bar_counts_a_failure_when_it_names_it(tmp_path):
-    resolved = load_study(yaml.safe_load(open(_tiny(tmp_path))))
+    resolved = load_study(yaml.safe_load(open(tiny_study(tmp_path))))
     (tmp_path / "o" / "runs").mkdir(parents=True)
     p = runner._Pass(resolved, tmp_path / "o", DemandBook(), {}, {})
     run = resolved.runs[0]

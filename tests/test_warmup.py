@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 import pytest
-import yaml
+from scenarios import tiny_study
 
 from plants import compile_note
 from study.cli import main
@@ -161,19 +161,8 @@ def test_simulate_on_a_warm_cache_says_nothing_of_compiling(fresh, tmp_path, cap
 
 def test_run_says_it_compiles_before_the_runs(fresh, monkeypatch, tmp_path, capsys):
     _cold(monkeypatch)
-    doc = {
-        "name": "tiny",
-        "scenario": {
-            "rig": "one_cable",
-            "reference": {"kind": "constant", "position": 1.0},
-            "duration": 0.05,
-        },
-        "controllers": [{"name": "pd"}],
-    }
-    path = tmp_path / "tiny.yaml"
-    path.write_text(yaml.safe_dump(doc))
     out = tmp_path / "out"
-    assert main(["run", str(path), "--out", str(out), "--no-report", "--jobs", "1"]) == 0
+    assert main(["run", tiny_study(tmp_path), "--out", str(out), "--no-report", "--jobs", "1"]) == 0
     captured = capsys.readouterr()
     err = captured.err.splitlines()
     # once, at load (the workspace check comes first) or before the runs, a terminal or not
