@@ -1,6 +1,7 @@
 """Drawing the report's figures: :func:`figure_of` (a job's figure, not written, by its kind
 in the registry :data:`reports.figkinds.FIGURES`) and the writers that save each figure
-atomically, on a worker pool when there are many.
+atomically, on a worker pool when there are many, skipping those the figure cache holds
+unchanged (:mod:`reports.figcache`).
 """
 
 from __future__ import annotations
@@ -14,11 +15,21 @@ import matplotlib
 matplotlib.use("Agg")  # no display: the report only ever writes files
 
 
-from study.core.record import Record  # noqa: E402
+from study.core.record import Record, RecordError  # noqa: E402
 
 from .document import atomic_write  # noqa: E402
+from .figcache import (  # noqa: E402
+    CACHE_FILE,
+    cache_text,
+    cached_size,
+    code_key,
+    figure_key,
+    file_digest,
+    new_entry,
+    read_cache,
+)
 from .figkinds import FIGURES  # noqa: E402
-from .jobs import FigJob  # noqa: E402
+from .jobs import FigJob, record_paths  # noqa: E402
 from .style import Palette, literal_text, user_texts  # noqa: E402
 
 #: Figures drawn on a worker pool when there are at least this many (and jobs > 1).
@@ -32,12 +43,68 @@ PNG_DPI = 200
 def _draw_all(
     jobs: list[FigJob], folder: Path, colors: dict, n_jobs, say, formats=("svg",)
 ) -> list:
-    """Draw every job into ``folder/<name>.svg`` (and the other ``formats``); returns
-    [(number, why)] of those that failed (a figure that cannot be drawn is noted, it does not
-    take the report down)."""
-    n_jobs = n_jobs if n_jobs is not None else min(2, os.cpu_count() or 1)
+    """Draw every job into ``folder/<name>.svg`` (and the other ``formats``) but those the
+    figure cache holds unchanged (:mod:`reports.figcache`: same inputs, same code, files
+    intact), and write the cache's index beside ``folder``; returns [(number, why)] of those
+    that failed (a figure that cannot be drawn is noted, it does not take the report down)."""
     extra = tuple(f for f in formats if f != "svg")
-    tasks = [(j.kind, j.payload, str(folder / f"{j.name}.svg"), colors, extra) for j in jobs]
+    out = folder.parent
+    old = read_cache(out)
+    keys = _keys(jobs, colors)
+    entries: dict[str, dict] = {}
+    todo = []
+    for j, key in zip(jobs, keys, strict=True):
+        size = None if key is None else cached_size(old.get(j.name), key, _svg(folder, j), extra)
+        if size is None:
+            todo.append(j)
+        else:  # unchanged: its files stay, the document needs only its size
+            j.width, j.height = size
+            entries[j.name] = old[j.name]
+    if len(todo) < len(jobs):
+        say(f"figures: {len(jobs) - len(todo)} of {len(jobs)} unchanged (figure cache)")
+    failed = _draw_jobs(todo, folder, colors, n_jobs, say, extra)
+    bad = {n for n, _ in failed}
+    drawn = {id(j) for j in todo}
+    for j, key in zip(jobs, keys, strict=True):
+        if id(j) in drawn and j.number not in bad and key is not None:
+            entries[j.name] = new_entry(key, _svg(folder, j), extra, (j.width, j.height))
+    atomic_write(out / CACHE_FILE, cache_text(entries))
+    return sorted(failed)
+
+
+def _svg(folder: Path, job: FigJob) -> Path:
+    return folder / f"{job.name}.svg"
+
+
+def _keys(jobs: Sequence[FigJob], colors: dict) -> list[str | None]:
+    """Each job's cache key (:func:`reports.figcache.figure_key`), or None when one of its
+    records cannot be read or is not its folder's run (then it is drawn, and fails as it
+    would without the cache). Each record is read (hashed) once."""
+    base = code_key()
+    digests: dict[str, str | None] = {}
+
+    def digest(path: str) -> str | None:
+        if path not in digests:
+            try:
+                Record.read_meta(path, checked=True)  # the check Record.load makes
+                digests[path] = file_digest(path)
+            except (OSError, RecordError):
+                digests[path] = None
+        return digests[path]
+
+    keys = []
+    for j in jobs:
+        recs = [digest(p) for p in record_paths(j.payload)]
+        ok = all(d is not None for d in recs)
+        keys.append(figure_key(base, j.kind, j.payload, colors, recs) if ok else None)
+    return keys
+
+
+def _draw_jobs(jobs: list[FigJob], folder: Path, colors: dict, n_jobs, say, extra) -> list:
+    """Draw ``jobs`` (on a pool of ``n_jobs`` forked workers when there are many); returns
+    [(number, why)] of those that failed, and sets each drawn job's width and height."""
+    n_jobs = n_jobs if n_jobs is not None else min(2, os.cpu_count() or 1)
+    tasks = [(j.kind, j.payload, str(_svg(folder, j)), colors, extra) for j in jobs]
     # Figures of the same runs (a panel's comparison, tensions and control input all start
     # with its reference run) are drawn together, so each record is read once.
     bundles: dict[str, list[int]] = {}
@@ -72,7 +139,7 @@ def _draw_all(
         for ks in bundles.values():
             for k, result in zip(ks, _draw_bundle([tasks[k] for k in ks]), strict=True):
                 report(k, result)
-    return sorted(failed)
+    return failed
 
 
 def _draw_bundle(tasks: Sequence[tuple]) -> list[tuple[str, float, float]]:

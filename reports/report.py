@@ -15,6 +15,8 @@ Output, under ``RESULTS/report/``::
     report.pdf, report.typ         the document and its Typst source
     index.md                       the same content as a web page
     contents.json                  sections, figures and tables in order, with their numbers
+    figure_cache.json              what each figure was drawn from (reports.figcache): a
+                                   report made again draws only the figures that changed
     figures/<name>.svg             each figure (vector; what report.pdf embeds)
     figures/<name>.png, .pdf       with ``formats=``: each figure also as PNG (200 dpi) / PDF
     tables/<name>.md, .csv, .tex   each table (LaTeX with booktabs)
@@ -69,6 +71,7 @@ from .document import atomic_write, compile_pdf  # noqa: E402
 from .draw import _draw, _draw_all, figure_of  # noqa: E402, F401  (re-exported)
 from .errors import ReportError  # noqa: E402
 from .factors import figure_rows  # noqa: E402
+from .figcache import CACHE_FILE  # noqa: E402
 from .jobs import (  # noqa: E402, F401
     COMPARE_LABELS,
     MAX_PANELS,
@@ -559,6 +562,7 @@ def _written(ctx, gifs, pdf_path: Path) -> list[Path]:
     ]
     tabs = [out / "tables" / f"{s}.{ext}" for s, _ in ctx.tables for ext in ("md", "csv", "tex")]
     own = [pdf_path, pdf_path.with_suffix(".typ"), out / "index.md", out / "contents.json"]
+    own.append(out / CACHE_FILE)  # the figure cache's index (reports.figcache)
     return [*own, *figs, *tabs, *gifs]
 
 

@@ -10,6 +10,7 @@ colour chosen by a hash of the label (:func:`home_color`).
 from __future__ import annotations
 
 import contextlib
+import functools
 import re
 import zlib
 from collections.abc import Iterable, Iterator, Sequence
@@ -215,11 +216,37 @@ def text_length(text: str, size: str | float = "font.size") -> float:
     """The length (in) of ``text`` set in the paper style at ``size`` (points, or an rcParams
     key such as ``"axes.labelsize"``): what a figure must leave room for, e.g. a y label
     along a short axes."""
+    with style():
+        pt = float(mpl.rcParams[size]) if isinstance(size, str) else float(size)
+        fonts = tuple((k, repr(mpl.rcParams[k])) for k in _FONT_KEYS)
+    return _text_length(text, pt, fonts)
+
+
+#: The settings a text's outline depends on (with its string and size): the key of
+#: :func:`_text_length`'s memory.
+_FONT_KEYS = (
+    "font.family",
+    "font.serif",
+    "font.style",
+    "font.variant",
+    "font.weight",
+    "font.stretch",
+    "mathtext.fontset",
+    "mathtext.default",
+    "text.usetex",
+)
+
+
+@functools.lru_cache(maxsize=4096)
+def _text_length(text: str, pt: float, fonts: tuple) -> float:
+    """:func:`text_length` of ``text`` at ``pt`` points under the font settings ``fonts``.
+    Remembered: the extents of a text's glyph outlines take ~10-30 ms to compute (every
+    Bezier segment's extrema), and a report asks for the same legend entries in figure after
+    figure."""
     from matplotlib.font_manager import FontProperties
     from matplotlib.textpath import TextPath
 
     with style():
-        pt = float(mpl.rcParams[size]) if isinstance(size, str) else float(size)
         path = TextPath((0, 0), text, size=pt, prop=FontProperties())
     return float(path.get_extents().width) / 72.0
 
