@@ -518,7 +518,9 @@ def _add_report(sub) -> None:
         help="figures, tables and report.pdf from a results folder",
         description="Make the report of a results folder written by 'cdr-study run' "
         "(its summary.csv, records and resolved config): figures, tables and report.pdf "
-        "in <results>/report/. Nothing is simulated again.",
+        "in <results>/report/. Nothing is simulated again; a figure whose inputs (its runs'"
+        " records and summary rows, the code) did not change since the last report is kept,"
+        " not drawn again (<results>/report/figure_cache.json).",
     )
     p.add_argument("results", help="results folder written by 'cdr-study run'")
     p.add_argument("--gif", action="store_true", help="also write an animation of each group")

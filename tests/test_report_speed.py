@@ -201,3 +201,20 @@ def test_text_length_remembers_the_outline_it_measured():
         assert text_length(text, 7.0) == pytest.approx(width / 72.0, rel=1e-12)
         assert _text_length.cache_info().hits == hits + 1
     assert text_length("ENV 1 ms", 7.0) < text_length("ENV 1 ms", 8.0)
+
+
+def test_a_record_no_longer_its_folders_run_is_not_taken_from_the_cache(fresh, drawn):
+    # The same bytes, but the folder now says it holds another study: its records are not
+    # its runs (study.core.record.foreign), and a figure of them must say so, as without
+    # the cache, not show the figure drawn before.
+    manifest = fresh / "manifest.json"
+    doc = json.loads(manifest.read_text())
+    doc["study"] = "another study"
+    manifest.write_text(json.dumps(doc))
+    make_report(fresh, jobs=1)
+    # the figures kept are those the index still holds (it drops a figure that failed)
+    svgs = {p.stem for p in (fresh / "report" / "figures").glob("*.svg")}
+    failed = svgs - set(FC.read_cache(fresh / "report"))
+    assert drawn, "the record figures are drawn (and fail)"
+    assert set(drawn) == failed
+    assert "could not be drawn" in (fresh / "report" / "report.typ").read_text()
