@@ -94,8 +94,8 @@ def _keys(jobs: Sequence[FigJob], colors: dict) -> list[str | None]:
 
     keys = []
     for j in jobs:
-        recs = [digest(p) for p in record_paths(j.payload)]
-        ok = all(d is not None for d in recs)
+        recs = {p: digest(p) for p in record_paths(j.payload)}
+        ok = all(d is not None for d in recs.values())
         keys.append(figure_key(base, j.kind, j.payload, colors, recs) if ok else None)
     return keys
 

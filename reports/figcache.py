@@ -7,8 +7,9 @@ style that draw it (:func:`reports.draw.figure_of`). Its *key* is a SHA-256 of a
 
 - the job's kind and payload (as JSON, in its order: the summary rows, labels, captions it
   draws),
-- the **content** (bytes) of every record file its payload names (a re-run run, a record
-  written again, another record copied in its place: a new key),
+- the **content** (bytes) of every record file its payload names, in place of its path (a
+  re-run run, a record written again, another record copied in its place: a new key; the
+  results folder moved or copied elsewhere: the same key),
 - the palette (label -> colour),
 - the drawing code: the source of the packages a figure can import (``reports``, ``plants``,
   ``controllers``, ``study``), the matplotlib and numpy versions, the matplotlib settings in
@@ -29,7 +30,7 @@ import functools
 import hashlib
 import importlib.util
 import json
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 __all__ = [
@@ -111,7 +112,7 @@ def _canonical(obj) -> str:
 
 
 def figure_key(
-    base: str, kind: str, payload: Mapping, colors: Mapping[str, str], records: Iterable[str]
+    base: str, kind: str, payload: Mapping, colors: Mapping[str, str], records: Mapping[str, str]
 ) -> str:
     """The cache key of one figure (SHA-256 hex).
 
@@ -125,11 +126,18 @@ def figure_key(
         The job's plain data.
     colors : mapping str -> str
         The report's palette (label -> colour).
-    records : iterable of str
-        The digests (:func:`file_digest`) of the record files the payload names, in order.
+    records : mapping str -> str
+        The record files the payload names (its paths, as written there) -> their digests
+        (:func:`file_digest`). A record enters the key by its content, not by where it lies:
+        in the payload's text each path is replaced by its digest, so a results folder moved
+        or copied elsewhere keeps its figures (a figure never shows a record's path).
     """
+    text = _canonical(payload)
+    # each path replaced whole: quoted, as JSON writes it (no path inside another string)
+    for path in records:
+        text = text.replace(json.dumps(path), json.dumps(f"<record {records[path]}>"))
     h = hashlib.sha256()
-    for part in (base, kind, _canonical(payload), _canonical(colors), *records):
+    for part in (base, kind, text, _canonical(colors)):
         h.update(part.encode())
         h.update(b"\0")
     return h.hexdigest()

@@ -164,26 +164,47 @@ def test_a_format_not_written_before_draws_the_figures_again(fresh, drawn):
 
 def test_the_key_names_every_input():
     base = FC.code_key()
-    runs = {"soft": "a.npz", "stiff": "b.npz"}
+    runs = {"soft": "/r/runs/a.npz", "stiff": "/r/runs/b.npz"}
     colors = {"soft": "#0072B2", "stiff": "#D55E00"}
-    key = FC.figure_key(base, "compare", {"runs": runs}, colors, ["d1", "d2"])
-    assert key == FC.figure_key(base, "compare", {"runs": dict(runs)}, dict(colors), ["d1", "d2"])
+    recs = {"/r/runs/a.npz": "d1", "/r/runs/b.npz": "d2"}
+
+    def key(kind="compare", payload=None, colors=colors, recs=recs, base=base):
+        return FC.figure_key(
+            base, kind, {"runs": runs} if payload is None else payload, colors, recs
+        )
+
+    assert key() == key(payload={"runs": dict(runs)}, colors=dict(colors))
     others = [
-        FC.figure_key("other code", "compare", {"runs": runs}, colors, ["d1", "d2"]),
-        FC.figure_key(base, "tensions", {"runs": runs}, colors, ["d1", "d2"]),
-        # the runs' order is the legend's order
-        FC.figure_key(
-            base, "compare", {"runs": dict(reversed(runs.items()))}, colors, ["d1", "d2"]
-        ),
-        FC.figure_key(base, "compare", {"runs": runs, "band": 0.01}, colors, ["d1", "d2"]),
-        FC.figure_key(base, "compare", {"runs": runs}, {**colors, "soft": "#000000"}, ["d1", "d2"]),
-        FC.figure_key(base, "compare", {"runs": runs}, colors, ["d1", "d3"]),
-        FC.figure_key(base, "compare", {"runs": runs, "v": float("nan")}, colors, ["d1", "d2"]),
+        key(base="other code"),
+        key(kind="tensions"),
+        key(payload={"runs": dict(reversed(runs.items()))}),  # the runs' order: the legend's
+        key(payload={"runs": runs, "band": 0.01}),
+        key(colors={**colors, "soft": "#000000"}),
+        key(recs={**recs, "/r/runs/b.npz": "d3"}),  # a record's content
+        key(payload={"runs": runs, "v": float("nan")}),
     ]
-    assert len({key, *others}) == len(others) + 1
+    assert len({key(), *others}) == len(others) + 1
+    # the same records elsewhere (the folder moved): the same key
+    moved = {lab: p.replace("/r/", "/moved/r/") for lab, p in runs.items()}
+    there = {p.replace("/r/", "/moved/r/"): d for p, d in recs.items()}
+    assert key(payload={"runs": moved}, recs=there) == key()
+    # a path inside another ("a.npz" in "aa.npz") is replaced whole
+    longer = {"soft": "/r/runs/aa.npz", "stiff": "/r/runs/a.npz"}
+    assert key(
+        payload={"runs": longer}, recs={"/r/runs/aa.npz": "d2", "/r/runs/a.npz": "d1"}
+    ) != key(payload={"runs": longer}, recs={"/r/runs/aa.npz": "d1", "/r/runs/a.npz": "d2"})
     # a payload JSON cannot hold as it is (numpy scalars, tuple keys) still has a key
     odd = {"v": np.float64(1.5), "m": {(1, 2): "x"}}
-    assert FC.figure_key(base, "k", odd, colors, []) == FC.figure_key(base, "k", odd, colors, [])
+    assert key(payload=odd, recs={}) == key(payload=odd, recs={})
+
+
+def test_a_moved_results_folder_keeps_its_figures(fresh, drawn, tmp_path):
+    import shutil
+
+    moved = tmp_path / "elsewhere" / "res"
+    shutil.move(fresh, moved)
+    make_report(moved, jobs=1)
+    assert drawn == []
 
 
 def test_text_length_remembers_the_outline_it_measured():
