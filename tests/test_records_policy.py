@@ -284,3 +284,42 @@ def test_the_report_of_a_study_without_records_leaves_their_figures_out_not_fail
     text = (pdf.parent / "report.typ").read_text()
     assert f"(records: {records}); the summary's figures and tables hold every run" in text
     assert pdf.is_file() and any(c.get("kind") == "figure" for c in contents)
+
+
+def _killed_after_its_runs(monkeypatch):
+    """A pass that ends as a kill -9 right after its last result would: nothing of its end
+    (summary, manifest, demand, the journal's and workers' files removed) is written."""
+    from study.runs import journal, runner
+
+    for name in ("_write_summary_rows", "_write_manifest", "remove_worker_rows"):
+        monkeypatch.setattr(runner, name, lambda *a, **k: None)
+    monkeypatch.setattr(runner.DemandBook, "write", lambda *a, **k: None)
+    monkeypatch.setattr(journal.Journal, "remove", lambda self: self.close())
+
+
+def test_a_faults_row_outlives_a_killed_pass_and_an_interrupted_rerun(tmp_path, monkeypatch):
+    # records: none, a run that raises: a fault (run again) whose row is all there is of it
+    from study.runs import runner
+    from study.runs.runner import saved_rows
+
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(_study("none", seeds=[0])))
+    out = tmp_path / "o"
+    resolved = study.load_study(path)
+    with monkeypatch.context() as m:
+        _killed_after_its_runs(m)
+        with pytest.raises(Exception):  # noqa: B017 - the summary a pass ends with is missing
+            runner.run_study(resolved, out, jobs=1, progress=False)
+    faults = {r.id for r in resolved.runs if r.label == "raises"}
+    assert saved_rows(out) == {r.id for r in resolved.runs} - faults  # the results, not faults
+
+    def interrupted(*args, **kwargs):  # Ctrl-C as the runs start
+        raise KeyboardInterrupt
+        yield
+
+    monkeypatch.setattr(runner, "_start_runs", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        runner.run_study(resolved, out, jobs=1, progress=False)
+    rows = {r["id"]: r["status"] for r in study.Results.load(out).rows}
+    assert set(rows) == {r.id for r in resolved.runs}
+    assert {rows[i] for i in faults} == {"controller_error"}

@@ -70,7 +70,19 @@ def test_the_note_of_a_run_cut_mid_move_names_its_case(tmp_path, monkeypatch, ca
     load_study(path)
     notes = [ln for ln in capsys.readouterr().err.splitlines() if "last move" in ln]
     assert len(notes) == 1, notes
-    assert "case 'short': runs of 1 s end before the reference's last move" in notes[0]
+    assert "runs of 1 s (case short) end before the reference's last move" in notes[0]
+    # cut in every case (they set a gain): one note, no case named
+    monkeypatch.setattr(scenario_mod, "_WARNED", set())
+    doc["sweep"]["cases"] = [
+        {"label": f"kp{k}", "set": {"controller.params.kp": float(k)}} for k in (100, 200, 300)
+    ]
+    path.write_text(yaml.safe_dump(doc))
+    load_study(path)
+    notes = [ln for ln in capsys.readouterr().err.splitlines() if "last move" in ln]
+    assert notes == [
+        f"note: {path}: runs of 1 s end before the reference's last move does (t=3 s): "
+        "recovery and settling after it are not measured"
+    ], notes
 
 
 def test_a_long_reason_is_cut_at_a_space_not_inside_a_number():

@@ -224,7 +224,10 @@ def _result(task: Task, rec: Record, wall: float) -> Result:
     if res.record is None and not saved and task.save_to is not None:
         # No record holds it: its row goes to disk now, as a record would (journal.py).
         write_worker_row(Path(task.save_to).parent, _as_row(res))
-        res.row_saved = True
+        # A fault's row is no result (a later pass runs it again): the runner journals it
+        # as before, where the next pass counts it as one to run again and keeps its row
+        # until then; a result's row the worker's file alone keeps.
+        res.row_saved = res.status not in RETRIED_STATUSES
     return res
 
 
@@ -1513,9 +1516,11 @@ def _claim(out: Path, resolved: ResolvedStudy, force: bool) -> tuple[dict, dict[
     others = [p.name for p in entries if p.name not in (*_OWN_FILES, "runs")]
     ids = {r.id for r in resolved.runs}
     rows, info = _rows_of(out, ids)  # a run id fixes its scenario: these rows are results
+    # and the rows of its workers' files (a killed pass's), which the pass keeps (_resume)
+    kept = len(rows.keys() | (read_worker_rows(out / "runs").keys() & ids))
     print(
         f"--force: {problem}; discarding its summary and manifest"
-        + (f", keeping the rows of its {len(rows)} run(s) that are this study's" if rows else "")
+        + (f", keeping the rows of its {kept} run(s) that are this study's" if kept else "")
         + (f", {len(orphans)} record(s) of runs not in this study" if orphans else "")
         + (f" (left in place, not the runner's: {', '.join(sorted(others))})" if others else ""),
         file=sys.stderr,
@@ -1628,6 +1633,7 @@ def saved_rows(out: Path) -> set[str]:
         with contextlib.suppress(ResultsError):
             rows = _read_rows(out / "summary.csv")
     rows.update(read_journal(out)[0])
+    rows.update(read_worker_rows(out / "runs"))  # a killed pass's workers' (the only copy)
     policy = _records_policy(out)
     return {
         i

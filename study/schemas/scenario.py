@@ -575,7 +575,7 @@ class Scenario(Strict):
         if file != "<dict>":
             parts.once(
                 ("moves", ref_key, self.duration, case),
-                lambda: self._note_cut_move(reference, file, case),
+                lambda: self._note_cut_move(reference, file, case, parts),
             )
         noise = (self.noise.position_std, self.noise.velocity_std)
         parts.once(
@@ -647,16 +647,18 @@ class Scenario(Strict):
                     "(each sample must be held a whole number of plant steps)",
                 )
 
-    def _note_cut_move(self, reference, file: str, case: str = "") -> None:
+    def _note_cut_move(self, reference, file: str, case: str = "", parts=None) -> None:
         """A note when the runs end before the reference's last move does: recovery and
-        settling after it are then never reached. ``case``: the study's case, named."""
+        settling after it are then never reached. A study's case (``case``) is kept in
+        ``parts`` instead, so that the study notes each cut once with the cases it is in
+        (:meth:`BuiltParts.note_cut_moves`)."""
         end = reference.moves_until()
-        if end is not None and end > self.duration:
-            runs = f"case {case!r}: runs" if case else "runs"
-            _warn_once(
-                f"note: {file}: {runs} of {self.duration:g} s end before the reference's last "
-                f"move does (t={end:g} s): recovery and settling after it are not measured"
-            )
+        if end is None or not end > self.duration:
+            return
+        if case and parts is not None:
+            parts.cut_moves.setdefault((self.duration, end), []).append(case)
+        else:
+            _warn_once(cut_move_note(file, self.duration, end))
 
     def _check_start(self, rig, reference, file: str, lines: dict) -> None:
         """The reference fits the rig, and the run starts inside the rig's frame."""
@@ -708,6 +710,15 @@ class Scenario(Strict):
         return list(_WORKSPACE_CACHE[key])
 
 
+def cut_move_note(file: str, duration: float, end: float, where: str = "") -> str:
+    """The note of runs of ``duration`` s that end before their reference's last move (at
+    ``end`` s); ``where``: which of a study's cases, in words."""
+    return (
+        f"note: {file}: runs of {duration:g} s{where} end before the reference's last move does "
+        f"(t={end:g} s): recovery and settling after it are not measured"
+    )
+
+
 class BuiltParts:
     """The parts of scenarios built so far, shared by the runs of one study at load.
 
@@ -736,6 +747,8 @@ class BuiltParts:
         self._parts: dict[tuple, Any] = {}
         self._checked: set[tuple] = set()
         self._warnings: dict[str, list[str]] = {}
+        #: (duration s, end of the reference's last move s) -> the cases whose runs it cuts
+        self.cut_moves: dict[tuple[float, float], list[str]] = {}
 
     def __len__(self) -> int:
         """Parts held (built and checks made)."""
@@ -759,6 +772,20 @@ class BuiltParts:
         if key not in self._checked:
             check()
             self._checked.add(key)
+
+    def note_cut_moves(self, file: str, cases: list[str]) -> None:
+        """Say the runs cut before their reference's last move, once per cut, naming its
+        cases unless it is in every one of the study's ``cases``."""
+        for (duration, end), cut in self.cut_moves.items():
+            cut = list(dict.fromkeys(cut))
+            if set(cut) >= set(cases):
+                where = ""
+            elif len(cut) == 1:
+                where = f" (case {cut[0]})"
+            else:
+                shown = ", ".join(cut[:5]) + (f" and {len(cut) - 5} more" if len(cut) > 5 else "")
+                where = f" (cases {shown})"
+            _warn_once(cut_move_note(file, duration, end, where))
 
     def workspace(self, key: str, check) -> list[str]:
         """The warnings of ``check()`` for a new set-up while the budget lasts, else ``[]``.

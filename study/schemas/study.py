@@ -1125,6 +1125,11 @@ def _note_overridden_problems(specs, ctrl_paths: list[KeyPath], origins: Origins
             build_controller(spec, file, {}, path)
         except ConfigError as err:
             for problem in _relocate(err, origins, file).problems():
+                key = problem.path[len(path) + 1 : len(path) + 2]  # after "params"
+                if problem.path[: len(path) + 1] != (*path, "params") or not key:
+                    continue
+                if key[0] not in spec.params:
+                    continue  # not written (a required one the sweep alone gives): no mistake
                 _warn_once(
                     f"warning: {problem.one()} (as written; every run sets it from the sweep)"
                 )
@@ -1209,6 +1214,7 @@ def _expand(
     if probe:
         return list(runs.values()), ()  # a search for problems: no notes on what it built
     checks.note_unchecked()
+    checks.parts.note_cut_moves(file, list(dict.fromkeys(c for c, _, _ in points)))
     _warn_same_seeds(seeds, runs, file)
     own = {(r.label, r.case) for r in runs.values()}
     merged = tuple((lab, c, o) for (lab, c), o in elsewhere.items() if (lab, c) not in own)
