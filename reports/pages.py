@@ -374,18 +374,8 @@ def _glance(pages: _Pages) -> None:
     ctx, figs = pages.ctx, pages.figs["glance"]
     pages.section("Results at a glance", "sec-glance", "glance")
     if figs:
-        heat = any(j.kind == "heatmap" for j in figs)
         pages.doc.para(
-            (
-                "First the main metric over the whole grid of the sweep, a heat map; then "
-                if heat
-                else ""
-            )  # fmt: skip
-            + ("one figure per grid point shown" if heat else "One figure per case")
-            + ": each controller's worst error and the time after which "
-            "it stays back within the band, with the differences to the reference "
-            "controller printed beside each dot; then each swept setting against the "
-            "reference."
+            _glance_lead({j.kind for j in figs})
             + (" The first of them is on page 1." if _moved(pages) else "")
             + (f" {ctx.glance_note}" if ctx.glance_note else "")
         )
@@ -399,6 +389,33 @@ def _glance(pages: _Pages) -> None:
         )
     for j in figs:
         pages.figure(j)
+
+
+#: What each kind of at-a-glance figure shows, in the order the section draws them.
+_GLANCE_WORDS = (
+    ("robustness", "each metric against each effect's level, one line per controller"),
+    ("heatmap", "the main metric over the whole grid of the sweep, a heat map"),
+    ("trend", "the trend claims, the metric along each claim's cases"),
+    ("headroom", "who wins over the box headroom, a map per metric"),
+    ("glance", ""),  # its own words: per case or per grid point (below)
+    ("sweep", "each swept setting against the reference"),
+)
+
+
+def _glance_lead(kinds: set[str]) -> str:
+    """The section's opening sentence: the figures it holds, in their order, and only those
+    (a study of cases x controllers has no effect-level or sweep figure to announce)."""
+    per = "grid point shown" if "heatmap" in kinds else "case"
+    dots = (
+        f"one figure per {per}: each controller's worst error and the time after which it "
+        "stays back within the band, with the differences to the reference controller "
+        "printed beside each dot"
+    )
+    parts = [dots if k == "glance" else w for k, w in _GLANCE_WORDS if k in kinds]
+    if not parts:
+        return ""
+    text = parts[0] if len(parts) == 1 else "First " + "; then ".join(parts)
+    return text[0].upper() + text[1:] + "."
 
 
 def _moved(pages: _Pages) -> bool:

@@ -46,6 +46,7 @@ __all__ = [
     "Family",
     "effect_families",
     "sweeps_effects",
+    "sets_effects",
     "plot_robustness",
     "ROBUSTNESS_METRICS",
     "OFF",
@@ -65,7 +66,16 @@ ROBUSTNESS_METRICS = (
     "t_end",
 )
 #: Line styles of the settings (rigs), in summary order.
-_DASHES = ("-", "--", ":", "-.")
+_DASHES = (
+    "-",
+    "--",
+    ":",
+    "-.",
+    (0, (1, 3)),
+    (0, (6, 2)),
+    (0, (4, 1, 1, 1, 1, 1)),
+    (0, (8, 2, 2, 2)),
+)
 
 
 @dataclass(frozen=True)
@@ -123,9 +133,43 @@ def _tick(v) -> str:
     return f"{v:g}"
 
 
+def _is_effect(key: str) -> bool:
+    return key.startswith("effects.")
+
+
+def _swept_cases(cases: Sequence[Mapping] | None) -> list[Mapping]:
+    """The cases that sweep an effect's level: those that set the same keys to the same
+    values but for ``effects.*`` ones (the same rig, limits, reference, controllers'
+    parameters), at least two of them, told apart by their effects alone. A case that sets
+    effects on top of its own rig and limits (section IV-B's bench cases: the sensor and the
+    drive of the torque rigs) is a case, not a level: against another rig's case its "off"
+    would be a different experiment, not the effect taken away."""
+    groups: dict[str, list[tuple[Mapping, dict]]] = {}
+    for c in cases or ():
+        leaves = _flatten(c.get("set") or {})
+        base = {k: v for k, v in leaves.items() if not _is_effect(k)}
+        groups.setdefault(repr(sorted(base.items(), key=lambda kv: kv[0])), []).append((c, leaves))
+    swept: list[Mapping] = []
+    for members in groups.values():
+        effects = {
+            repr(sorted((k, v) for k, v in lv.items() if _is_effect(k))) for _, lv in members
+        }
+        if len(members) > 1 and len(effects) > 1:
+            swept += [c for c, _ in members]
+    order = {id(c): i for i, c in enumerate(cases or ())}
+    return sorted(swept, key=lambda c: order[id(c)])
+
+
+def sets_effects(cases: Sequence[Mapping] | None) -> bool:
+    """True when some case sets an ``effects.*`` key (a level of a sweep, or a case's own
+    sensor and drive)."""
+    return any(_is_effect(k) for c in cases or () for k in _flatten(c.get("set") or {}))
+
+
 def sweeps_effects(cases: Sequence[Mapping] | None) -> bool:
-    """True when some case sets an ``effects.*`` key (the study is a robustness study)."""
-    return any(k.startswith("effects.") for c in cases or () for k in _flatten(c.get("set") or {}))
+    """True when some cases sweep an effect's level (the study is a robustness study): two
+    or more cases alike but for their ``effects.*`` keys (:func:`_swept_cases`)."""
+    return bool(_swept_cases(cases))
 
 
 def effect_families(cases: Sequence[Mapping]) -> list[Family]:
@@ -134,9 +178,10 @@ def effect_families(cases: Sequence[Mapping]) -> list[Family]:
     Parameters
     ----------
     cases : sequence of mappings
-        The study's ``sweep.cases``: ``{"label": str, "set": mapping}`` each.
+        The study's ``sweep.cases``: ``{"label": str, "set": mapping}`` each. Only the
+        cases that sweep an effect's level (:func:`_swept_cases`) make families.
     """
-    leaves = {str(c["label"]): _flatten(c.get("set") or {}) for c in cases}
+    leaves = {str(c["label"]): _flatten(c.get("set") or {}) for c in _swept_cases(cases)}
     zero = [lab for lab, lv in leaves.items() if not any(k.startswith("effects.") for k in lv)]
     groups: dict[frozenset, list[str]] = {}
     for lab, lv in leaves.items():
@@ -225,7 +270,7 @@ def _family_lines(ax, fi: int, labels, settings, points, palette, dash, scale) -
             y = scale * np.array([p[1] for p in pts], float)
             ok = np.array([p[2] for p in pts], bool)
             yl = np.where(ok, y, np.nan)  # no line through a run that stopped
-            ax.plot(x, yl, dash[s], color=c, lw=1.1, marker="o", ms=2.5, zorder=2)
+            ax.plot(x, yl, ls=dash[s], color=c, lw=1.1, marker="o", ms=2.5, zorder=2)
             if (~ok).any():
                 broke = True
                 ax.plot(x[~ok], y[~ok], "x", color=c, ms=5, mew=1.2, zorder=3)
@@ -259,19 +304,35 @@ def _robustness_legend(fig, labels, settings, points, palette, dash, broke: bool
     handles = [Line2D([], [], color=palette(lab), lw=1.1, label=lab) for lab in shown]
     if len(settings) > 1:
         handles += [
-            Line2D([], [], color="#444444", ls=dash[s], lw=1.1, label=_short(s)) for s in settings
+            Line2D([], [], color="#444444", ls=dash[s], lw=1.1, label=t)
+            for s, t in zip(settings, _setting_texts(settings), strict=True)
         ]
     if broke:
         handles.append(
             Line2D([], [], color="#444444", ls="", marker="x", ms=5, label="run stopped")
         )
-    fig.legend(
-        handles=handles,
-        loc="outside upper center",
-        ncols=min(len(handles), 8),
-        fontsize=6.5,
-        frameon=False,
-    )
+    # As many columns as fit the figure's width: a legend wider than the figure is cut at
+    # both edges (the first column's samples, the last column's texts).
+    for ncols in range(min(len(handles), 8), 0, -1):
+        leg = fig.legend(
+            handles=handles, loc="outside upper center", ncols=ncols, fontsize=6.5, frameon=False
+        )
+        if ncols == 1 or leg.get_window_extent().width <= 0.98 * fig.bbox.width:
+            break
+        leg.remove()
+
+
+def _setting_texts(settings: Sequence[str]) -> list[str]:
+    """The settings' legend texts: the rig alone where that tells them apart (a two-rig
+    sweep), else each setting in full, so that no two line styles read the same."""
+    short = [_short(s) for s in settings]
+    if len(set(short)) == len(short):
+        return short
+    return [
+        ", ".join(_short(p) if p.startswith("rig=") else p for p in s.split(", "))
+        or "(the scenario)"
+        for s in settings
+    ]
 
 
 def plot_robustness(

@@ -155,12 +155,15 @@ def _robustness_jobs(config, rows, panels, results_dir, claims=()) -> list[FigJo
     from . import robustness as RB
     from .plan import _claim_margins
 
-    cases = (config.get("sweep") or {}).get("cases")
-    if not RB.sweeps_effects(cases):
-        return []
+    cases = (config.get("sweep") or {}).get("cases") or ()
+    if not RB.sets_effects(cases):
+        return []  # no case sets an effect: no drive of a case's own either
+    # The figures against each effect's level only where cases sweep one (robustness.yaml);
+    # a study whose cases set effects of their own (section IV-B's bench) is cases x
+    # controllers: its glance figures are per case.
     fams = [vars(f) for f in RB.effect_families(cases)]
     jobs = []
-    for m in RB.ROBUSTNESS_METRICS:
+    for m in RB.ROBUSTNESS_METRICS if fams else ():
         vals = {_f(r.get(m)) for r in rows} - {math.nan}
         if len({v for v in vals if not math.isnan(v)}) < 2:
             continue  # the same for every run: the tables say it

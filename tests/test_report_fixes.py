@@ -1,0 +1,101 @@
+"""A new user's section IV-B report (cases x controllers, no effect swept) and own-controller
+study: what the report chooses to draw and say for a study of that shape."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import yaml  # noqa: E402
+
+from reports import robustness as RB  # noqa: E402
+
+
+def _cases(path: str) -> list[dict]:
+    with open(path) as fh:
+        return yaml.safe_load(fh)["sweep"]["cases"]
+
+
+# ------------------------------------------------------------- 1. results at a glance
+def test_section4b_sweeps_no_effect_level_but_the_robustness_study_does():
+    # section IV-B's torque cases set the bench's sensor and drive on their own rig, limits
+    # and reference: a case, not a level; their "off" would be another rig's box case.
+    s4b = _cases("configs/section4b.yaml")
+    assert RB.sets_effects(s4b)
+    assert not RB.sweeps_effects(s4b)
+    assert RB.effect_families(s4b) == []
+    fams = {f.key: f for f in RB.effect_families(_cases("configs/robustness.yaml"))}
+    assert fams["effects.sensor.delay"].levels == ("off", "1", "3", "10")
+    assert len(fams) == 7
+
+
+def test_a_case_with_effects_of_its_own_next_to_a_plain_case_is_no_family():
+    cases = [
+        {"label": "box", "set": {"rig": "two_cable"}},
+        {"label": "bench", "set": {"rig": "four_cable", "effects": {"sensor": {"delay": 1}}}},
+    ]
+    assert not RB.sweeps_effects(cases)
+    # the same rig for both: the bench is the box case with an effect, a level
+    cases[1]["set"]["rig"] = "two_cable"
+    (fam,) = RB.effect_families(cases)
+    assert fam.cases == ("box", "bench") and fam.levels == ("off", "bench")
+
+
+def _torque_rows():
+    rows = []
+    for case, rig in (("two_printed", "two_cable"), ("two_torque", "two_cable")):
+        for lab in ("ENV", "MPC"):
+            rows.append({
+                "id": f"{lab}-{case}", "label": lab, "case": case, "rig": rig, "status": "ok",
+                "max_err_z": 0.01 if lab == "ENV" else 0.02,
+                "torque_index_max": 40.0 if case == "two_torque" else "",
+            })  # fmt: skip
+    return rows
+
+
+def test_section4b_plans_no_effect_level_figure_and_keeps_its_torque_index(tmp_path):
+    from reports.sweepjobs import _robustness_jobs
+
+    config = {"sweep": {"cases": _cases("configs/section4b.yaml")}}
+    jobs = _robustness_jobs(config, _torque_rows(), {}, tmp_path)
+    assert [j.kind for j in jobs] == ["torque_index"]
+
+
+def test_the_glance_lead_names_only_the_figures_the_section_holds():
+    from reports.pages import _glance_lead
+
+    lead = _glance_lead({"glance"})
+    assert lead.startswith("One figure per case: each controller's worst error")
+    assert "swept" not in lead and "effect" not in lead
+    both = _glance_lead({"robustness", "glance", "sweep"})
+    assert both.startswith("First each metric against each effect's level")
+    assert both.index("one figure per case") < both.index("each swept setting")
+
+
+def test_robustness_legend_fits_the_figure_and_tells_its_settings_apart():
+    from reports.style import Palette
+
+    rows = []
+    for case in ("ideal", "delay_1"):
+        for lab in ("ENV 1 ms", "ENV 10 ms", "MPC (preview)", "MPC (no preview)", "PID", "LQR"):
+            for q in ("100.0", "1000.0", "10000.0"):
+                for rig in ("two_cable", "four_cable"):
+                    rows.append({
+                        "id": f"{lab}{q}{rig}{case}", "label": lab, "case": case, "rig": rig,
+                        "status": "ok", "message": "", "q_pos": q, "wall_time": 1.0,
+                        "max_err_z": 0.01 * len(lab),
+                    })  # fmt: skip
+    cases = [{"label": "ideal", "set": {}}, {"label": "delay_1", "set": {"effects": {"sensor":
+             {"delay": 1}}}}]  # fmt: skip
+    fig = RB.plot_robustness(rows, "max_err_z", RB.effect_families(cases), palette=Palette())
+    fig.draw_without_rendering()
+    (leg,) = fig.legends
+    box, page = leg.get_window_extent(), fig.bbox
+    assert box.x0 >= page.x0 - 0.5 and box.x1 <= page.x1 + 0.5  # no entry cut at an edge
+    texts = [t.get_text() for t in leg.get_texts()]
+    assert "two-cable, q_pos=100.0" in texts  # six settings: rig and weight
+    assert len(set(texts)) == len(texts)
+    # colour and dash pattern (a custom pattern's get_linestyle reads "--" for all of them)
+    styles = [(h.get_color(), repr(h._unscaled_dash_pattern)) for h in leg.legend_handles]
+    assert len(set(styles)) == len(styles)  # every entry its own sample
