@@ -364,6 +364,23 @@ def _where(cases: list[str], facts: Mapping[str, CaseFacts], n_kind: int) -> tup
     return f"in {len(cases)} of {n_kind}", names
 
 
+def _tie_margins(group: list[CaseAnswer], unit: str, scale: float) -> str:
+    """The margins the ties of ``group`` are within, as Table 1 prints them: ``"within the
+    margin of 0.1 mm"`` when it is one, else per margin the number of cases (``"each within
+    its case's margin: 0.1 mm in 3, 4.55 mm in 1"``): a case's margin scales with its values,
+    and the largest alone would say a two-cable tie is 4.55 mm wide."""
+    u = f" {unit}" if unit else ""
+    lims = sorted(a.within * scale for a in group if math.isfinite(a.within))
+    if not lims:
+        return "within the margin"
+    counts = Counter(_fmt(v, unit) for v in lims)  # sorted: the smallest first
+    if len(counts) == 1:
+        return f"within the margin of {next(iter(counts))}{u}"
+    return "each within its case's margin: " + ", ".join(
+        f"{m}{u} in {k}" for m, k in counts.items()
+    )
+
+
 def _metric_clause(answers: list[CaseAnswer], facts, n_kind: int) -> str:
     metric = answers[0].metric
     better, worse, name = _words(metric)
@@ -377,12 +394,7 @@ def _metric_clause(answers: list[CaseAnswer], facts, n_kind: int) -> str:
         if len(group) > MAX_NAMED:  # the figure and the table below name them
             names = ""
         if outcome == T.TIE:
-            lim = max((a.within for a in group if math.isfinite(a.within)), default=math.nan)
-            amt = (
-                f"within the margin of {_fmt(lim * scale, unit)}{' ' + unit if unit else ''}"
-                if math.isfinite(lim)
-                else "within the margin"
-            )
+            amt = _tie_margins(group, unit, scale)
             both = sum(bool(a.failed) for a in group)  # a tie of failures: both failed
             if both == len(group):
                 amt = "both runs failed"

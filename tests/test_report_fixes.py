@@ -99,3 +99,27 @@ def test_robustness_legend_fits_the_figure_and_tells_its_settings_apart():
     # colour and dash pattern (a custom pattern's get_linestyle reads "--" for all of them)
     styles = [(h.get_color(), repr(h._unscaled_dash_pattern)) for h in leg.legend_handles]
     assert len(set(styles)) == len(styles)  # every entry its own sample
+
+
+# ------------------------------------------------------------- 2. page 1's tie margins
+def _tie(case: str, metric: str, within: float):
+    from reports import claimtypes as T
+    from reports.answer import CaseAnswer
+
+    return CaseAnswer(case, metric, "ENV", "MPC", 0.1, 0.1, 0.0, T.TIE, within)
+
+
+def test_the_verdict_says_each_ties_margin_as_the_table_prints_it():
+    from reports.answer import _cell, _metric_clause
+
+    # section IV-B: three two-cable ties at +-0.1 mm, one four-cable tie at +-4.55 mm
+    group = [_tie(f"c{k}", "max_err_z", 1e-4) for k in range(3)]
+    group.append(_tie("c3", "max_err_z", 4.55e-3))
+    text = _metric_clause(group, {}, 9)
+    assert "each within its case's margin: 0.1 mm in 3, 4.55 mm in 1" in text
+    assert "within the margin of 4.55 mm" not in text
+    for a in group:  # the table's cell, the same number
+        m = "0.1" if a.within < 1e-3 else "4.55"
+        assert f"±{m} mm" in _cell(a)
+    one = _metric_clause([_tie("c0", "settle_z", 0.01), _tie("c1", "settle_z", 0.01)], {}, 5)
+    assert "within the margin of 0.01 s" in one
