@@ -104,31 +104,67 @@ def _difference_text(ax, v, ref_v, yi, col, unit, margins, scale, x_right) -> No
     ax.text(x_right, yi, txt, va="center", fontsize=6, color=col_t)
 
 
+def _status(row: Mapping) -> str:
+    """A run's end: ``"ok"``, or how it stopped (``"diverged"``, ``"hit_floor"`` ...)."""
+    return str(row.get("status") or "ok")
+
+
+def _failed_text(ax, x: float, yi: float, status: str, ref: tuple[str, str]) -> None:
+    """The text beside a row where the run or the reference ``ref`` (label, status) failed:
+    the claims' rule, a run that failed loses and two that failed tie
+    (:func:`reports.claimeval`), never a difference of what it measured until it stopped.
+    Blue: the reference wins; vermillion: it loses; grey: both failed."""
+    from .claimtypes import STATUS_WORDS
+
+    def words(st: str) -> str:
+        return STATUS_WORDS.get(st, st.replace("_", " "))
+
+    _, ref_status = ref
+    if status != "ok" and ref_status != "ok":
+        txt, col = "both failed: tie", TIE_GREY
+    elif status != "ok":
+        txt, col = f"{words(status)}: loses", _WIN
+    else:
+        txt, col = f"wins: ref. {words(ref_status)}", _LOSE
+    ax.text(x, yi, txt, va="center", fontsize=6, color=col)
+
+
 def _glance_panel(ax, metric: GlanceMetric, runs, reference: str, palette, margins) -> None:
     """One metric's dot chart: a row per run, the reference's value dashed, the differences
-    to it printed; a run without a value an open "never" marker at the right."""
+    to it printed; a run without a value an open "never" marker at the right; a run that
+    failed a cross at what it measured until it stopped (at the right if nothing), its row
+    labelled as lost, never as a difference."""
     col, xlabel, scale, unit = metric
     n = len(runs)
     y = np.arange(n)[::-1]
     vals = np.array([_num(r.get(col)) * scale for _, r in runs])
-    ref_v = next((v for (lab, _), v in zip(runs, vals, strict=True) if lab == reference), math.nan)
+    ref_i = next((i for i, (lab, _) in enumerate(runs) if lab == reference), None)
+    ref_v = vals[ref_i] if ref_i is not None else math.nan
+    ref_st = _status(runs[ref_i][1]) if ref_i is not None else "ok"
     lo, hi, span, floor = _glance_span(col, vals[np.isfinite(vals)], margins, scale)
     # Room on the right for the difference labels and the "never" markers.
     x0, x1 = lo - 0.08 * span, hi + 0.55 * span
     never_x = hi + 0.12 * span
     if math.isfinite(ref_v):
         ax.axvline(ref_v, color=palette(reference), lw=0.9, ls="--", zorder=1)
-    for yi, (lab, _), v in zip(y, runs, vals, strict=True):
-        c = palette(lab)
-        is_ref = lab == reference
-        if math.isfinite(v):
+    for yi, (lab, row), v in zip(y, runs, vals, strict=True):
+        c, st, is_ref = palette(lab), _status(row), lab == reference
+        xv = v if math.isfinite(v) else never_x
+        if st != "ok":  # its own marker: a cross where it stopped
+            ax.plot([xv], [yi], "x", ms=5, mew=1.2, color=c, zorder=3)
+        elif math.isfinite(v):
             ax.plot([v], [yi], "o", ms=5 if is_ref else 4, color=c, zorder=3)
         else:
             ax.plot([never_x], [yi], "o", ms=4, color=c, mfc="white", mec=c, zorder=3)
+        if st == "ok" and not math.isfinite(v):
             ax.text(never_x + 0.03 * span, yi, "never", va="center", fontsize=6)
             continue
-        if not (is_ref or not math.isfinite(ref_v)):
-            x_right = max(v, ref_v) + 0.04 * span
+        if is_ref:
+            continue
+        x_right = max(xv, ref_v if math.isfinite(ref_v) else xv) + 0.04 * span
+        if st != "ok" or ref_st != "ok":
+            _failed_text(ax, x_right, yi, st, (reference, ref_st))
+        elif math.isfinite(ref_v):
             _difference_text(ax, v, ref_v, yi, col, unit, margins, scale, x_right)
     ax.set_xlim(x0, x1)
     # The y axis is categorical: its span is the rows (one row fills none of it).

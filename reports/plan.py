@@ -94,7 +94,7 @@ def _glance_caption(where, pname, labels, roles, ref, metrics, settle_col, words
             if gone and gone[0][0] == settle_col
             else ""
         )
-        + _unfinished(labels, roles)
+        + _unfinished(labels, roles, glance=True)
     )
     return caption
 
@@ -418,9 +418,10 @@ def _glance_metrics(err_col, settle_col) -> list:
     return out
 
 
-def _unfinished(labels: Mapping[str, Mapping], roles) -> str:
+def _unfinished(labels: Mapping[str, Mapping], roles, glance: bool = False) -> str:
     """A caption's note on the runs of a panel that did not finish (their values are what
-    they measured until they stopped), or ""."""
+    they measured until they stopped), or ""; ``glance``: the dot chart's cross, and the
+    claims' rule its labels follow (a run that failed loses)."""
     st = roles["status"]
     if not st:
         return ""
@@ -434,7 +435,13 @@ def _unfinished(labels: Mapping[str, Mapping], roles) -> str:
     return (
         " Did not finish: "
         + "; ".join(f"{', '.join(labs)} ({s})" for s, labs in bad.items())
-        + ", drawn with what they measured until they stopped."
+        + (
+            ", drawn as a cross at what they measured until they stopped; a run that failed "
+            "loses, whatever it measured"
+            if glance
+            else ", drawn with what they measured until they stopped"
+        )
+        + "."
     )
 
 

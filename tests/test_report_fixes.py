@@ -7,6 +7,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
 from reports import robustness as RB  # noqa: E402
@@ -123,3 +124,37 @@ def test_the_verdict_says_each_ties_margin_as_the_table_prints_it():
         assert f"±{m} mm" in _cell(a)
     one = _metric_clause([_tie("c0", "settle_z", 0.01), _tie("c1", "settle_z", 0.01)], {}, 5)
     assert "within the margin of 0.01 s" in one
+
+
+# ------------------------------------------------------------- 3. a failed run loses
+def _texts(ax) -> dict[str, str]:
+    return {t.get_text(): t.get_color() for t in ax.texts}
+
+
+def test_a_diverged_run_is_drawn_as_failed_and_loses_in_the_glance():
+    from figrules import check_figure
+
+    from reports import glance as G
+
+    # section IV-B, four_printed: ENV 10 ms diverged at 0.26 s having moved ~0 mm; every
+    # finished run is ~450 mm off. Its 0 mm is no win: the claims' rule, a failed run loses.
+    runs = [
+        ("ENV 1 ms", {"status": "ok", "max_err_z": 0.4508}),
+        ("ENV 10 ms", {"status": "diverged", "max_err_z": 1e-5}),
+        ("MPC", {"status": "ok", "max_err_z": 0.4510}),
+    ]
+    metric = [("max_err_z", "max |e_z| (mm)", 1e3, "mm")]
+    fig = G.plot_glance(runs, metric, "ENV 1 ms")
+    assert not check_figure(fig)
+    ax = fig.axes[0]
+    texts = _texts(ax)
+    assert not [t for t in texts if "450" in t]  # no difference of what it measured
+    assert texts["diverged: loses"] == G._WIN
+    (cross,) = [ln for ln in ax.get_lines() if ln.get_marker() == "x"]
+    np.testing.assert_allclose(cross.get_xydata(), [[1e-2, 1.0]])  # where it stopped, its row
+    # the reference failed: it loses to a run that finished; two failed runs tie
+    runs2 = [("ENV 10 ms", {"status": "diverged", "max_err_z": 1e-5}), runs[0],
+             ("PID", {"status": "hit_floor", "max_err_z": 0.2})]  # fmt: skip
+    texts2 = _texts(G.plot_glance(runs2, metric, "ENV 10 ms").axes[0])
+    assert texts2["wins: ref. diverged"] == G._LOSE
+    assert texts2["both failed: tie"] == G.TIE_GREY
