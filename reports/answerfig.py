@@ -26,7 +26,9 @@ from .answer import KIND_WORDS
 #: Marker per rig, line style per hold; colours from the colour-blind-safe palette every
 #: figure uses (Okabe-Ito blue and vermillion for the rigs, its greys for ties and margins).
 _MARKERS = {"two_cable": "o", "four_cable": "s"}
-_STYLES = {"force": "-", "tensions": "--"}
+#: Tensions held: a short dash, so that the legend's sample (its gaps not hidden under the
+#: marker in its middle, :func:`_finish`) reads dashed beside the solid force held.
+_STYLES = {"force": "-", "tensions": (0, (2.2, 1.6))}
 _COLORS = {"two_cable": "#0072B2", "four_cable": "#D55E00"}
 #: Other rigs (the spatial ones) in the order they come: the palette's next colours, markers.
 _MORE_COLORS = ("#009E73", "#CC79A7", "#E69F00", "#56B4E9")
@@ -135,6 +137,10 @@ def _headroom_axis(ax, heads: list[float]) -> None:
     big, small = max(abs(lo), abs(hi)), min((abs(v) for v in h if v), default=0.0)
     if small and big / small > 10 or (lo < 0 < hi and big > 1):
         ax.set_xscale("symlog", linthresh=0.1)
+        # padded like the linear axis, in its own measure: a factor beyond the decade
+        # (4 N -> 7 N), a step inside the linear part, so that no end marker is cut
+        ax.set_xlim(*(v * 1.8 if abs(v) > 0.1 else v + math.copysign(0.05, v or -1)
+                      for v in (lo, hi)))  # fmt: skip
         return
     pad = max(0.15 * (hi - lo), 0.25 * big, 0.05)
     ax.set_xlim(lo - pad, hi + pad)
@@ -154,8 +160,9 @@ def _finish(fig, axes, handles: list, bottom: float):
         Line2D([], [], color=_MARGIN, lw=4, label="± margin"),
     ]
     _panel_labels(list(np.ravel(axes)))
+    # a long sample: a dashed line shows its dashes on both sides of the marker
     fig.legend(handles=handles, loc="lower center", ncol=min(4, len(handles)), fontsize=6.5,
-               frameon=False)  # fmt: skip
+               frameon=False, handlelength=3.6)  # fmt: skip
     fig.tight_layout(rect=(0, bottom, 1, 1))
     return fig
 
@@ -178,16 +185,19 @@ def plot_answer(payload: dict):
             mine = [p for p in pts if p["kind"] == kind and p["metric"] == metric]
             heads = [p["headroom"] for p in pts if p["kind"] == kind] or [0.0]
             finite = [abs(p["diff"]) for p in mine if abs(p["diff"]) < 1e8]
-            top = max(finite + [p["within"] for p in mine] + [1e-6]) * 1.25
+            data = max(finite + [p["within"] for p in mine] + [1e-6]) * 1.1
+            # the axis beyond the data: room for an infinite difference's triangle (whole,
+            # inside) and above it the corner words, clear of every point
+            top, edge = 1.5 * data, 1.12 * data
             groups: dict[tuple, list] = {}
             for p in mine:
                 groups.setdefault((p["rig"], p["hold"]), []).append(p)
             for (rig, hold), g in groups.items():
                 g = sorted(g, key=lambda p: p["headroom"])
                 x = np.array([p["headroom"] for p in g], float)
-                y = np.array([np.clip(p["diff"], -top, top) for p in g], float)
+                y = np.array([np.clip(p["diff"], -edge, edge) for p in g], float)
                 c, m = _rig_style(rig, rigs)
-                ax.plot(x, y, _STYLES.get(hold, ":"), color=c, lw=1.0, alpha=0.7)
+                ax.plot(x, y, ls=_STYLES.get(hold, ":"), color=c, lw=1.0, alpha=0.7)
                 for p, xi, yi in zip(g, x, y, strict=True):
                     tie = p["outcome"] == "tie"
                     if p["within"]:

@@ -158,3 +158,77 @@ def test_a_diverged_run_is_drawn_as_failed_and_loses_in_the_glance():
     texts2 = _texts(G.plot_glance(runs2, metric, "ENV 10 ms").axes[0])
     assert texts2["wins: ref. diverged"] == G._LOSE
     assert texts2["both failed: tie"] == G.TIE_GREY
+
+
+# ------------------------------------------------------------- 4. page 1's figure
+def _point(kind, metric, rig, hold, head, diff, outcome="fails", within=1e-4):
+    return {
+        "case": f"{rig}{hold}{head}", "metric": metric, "kind": kind, "rig": rig,
+        "hold": hold, "headroom": head, "label": "", "diff": diff, "within": within,
+        "outcome": outcome, "best": "MPC", "why": "",
+    }  # fmt: skip
+
+
+def _s4b_payload() -> dict:
+    """Section IV-B's page 1 (mm, s): box headrooms -0.06 .. 4 N, the four-cable under both
+    holds, ties hollow at +4 N; under the torque limit ENV never back on the two-cable rig."""
+    pts = []
+    for m, big in (("max_err_z", 90.0), ("settle_z", 1.7)):
+        pts += [_point("box", m, "two_cable", "force", h, d)
+                for h, d in ((0.02, big * 0.03), (0.1, big * 0.07))]  # fmt: skip
+        pts += [_point("box", m, "two_cable", "force", h, 0.0, "tie", 0.1)
+                for h in (0.45, 1.0, 4.0)]  # fmt: skip
+        pts += [_point("box", m, "four_cable", "tensions", -0.06, 0.0, "tie", 4.55),
+                _point("box", m, "four_cable", "force", 0.2, big)]  # fmt: skip
+    pts += [_point("torque", "max_err_z", "two_cable", "tensions", 0.26, 18.7),
+            _point("torque", "max_err_z", "four_cable", "tensions", 0.45, 12.1),
+            _point("torque", "settle_z", "two_cable", "tensions", 0.26, 1e9),
+            _point("torque", "settle_z", "four_cable", "tensions", 0.45, 1.22)]  # fmt: skip
+    metrics = {"max_err_z": "max |e_z| (mm)", "settle_z": "return time, z (s)"}
+    return {"points": pts, "metrics": metrics, "subject": "ENV 1 ms", "cases": {}}
+
+
+def _marker_boxes(ax):
+    """Display boxes (px) of the markers drawn in ``ax``."""
+    from matplotlib.transforms import Bbox
+
+    dpi = ax.figure.dpi
+    out = []
+    for ln in ax.get_lines():
+        if ln.get_marker() in (None, "", "None", " ") or not ln.get_visible():
+            continue
+        h = ln.get_markersize() * dpi / 72 / 2 + ln.get_markeredgewidth() * dpi / 72 / 2
+        for x, y in ax.transData.transform(np.column_stack(ln.get_data()).astype(float)):
+            out.append(Bbox([[x - h, y - h], [x + h, y + h]]))
+    return out
+
+
+def test_page_one_figure_keeps_its_markers_whole_and_clear_of_the_corner_words():
+    from reports.answerfig import plot_answer
+
+    fig = plot_answer({**_s4b_payload(), "axis": "headroom"})
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    for ax in fig.axes:
+        box = ax.bbox
+        corner = [t.get_window_extent(r) for t in ax.texts if "↑" in t.get_text() or
+                  "↓" in t.get_text()]  # fmt: skip
+        assert len(corner) == 2
+        for m in _marker_boxes(ax):
+            assert box.x0 - 0.5 <= m.x0 and m.x1 <= box.x1 + 0.5, ax.get_title(loc="left")
+            assert box.y0 - 0.5 <= m.y0 and m.y1 <= box.y1 + 0.5, ax.get_title(loc="left")
+            assert not any(m.overlaps(c) for c in corner), ax.get_title(loc="left")
+
+
+def test_page_one_legend_tells_the_holds_apart():
+    from reports.answerfig import plot_answer
+
+    fig = plot_answer({**_s4b_payload(), "axis": "headroom"})
+    (leg,) = fig.legends
+    by = {t.get_text(): h for t, h in zip(leg.get_texts(), leg.legend_handles, strict=True)}
+    force, tens = by["four-cable, force held"], by["four-cable, tensions held"]
+    assert force._unscaled_dash_pattern[1] is None  # solid
+    on, off = tens._unscaled_dash_pattern[1]
+    # a gap shows beside the marker: each side of it is longer than one dash and one gap
+    side = (leg.handlelength * leg.prop.get_size_in_points() - tens.get_markersize()) / 2
+    assert side > (on + off) * tens.get_linewidth()
