@@ -97,6 +97,35 @@ def fmt_value(v, big: float = 1e3) -> str:
     return str(v)
 
 
+def own_sweep_labels(rows: Sequence[Mapping], label: str, params: Sequence[str]) -> list[str]:
+    """Names of one label's runs at one point of a study: the label, and where the label's
+    own sweep (``"grav PD:controller.params.kp": [100, 400]``) gives it several runs there,
+    the swept values that tell them apart (``"grav PD kp=100"``), so that no figure or
+    sentence speaks of two runs as one.
+
+    Parameters
+    ----------
+    rows : the label's rows at the point (a panel, a sweep point), in order
+    label : its label
+    params : the summary's swept columns (``classify_columns(rows)["params"]``)
+    """
+    keys = [
+        p
+        for p in params
+        if p.partition(":")[0] == label and ":" in p and len({repr(r.get(p)) for r in rows}) > 1
+    ]
+    if not keys:
+        return [label] * len(rows)
+
+    def value(v) -> str:
+        x = _num(v)
+        return fmt_value(x) if math.isfinite(x) else str(v)
+
+    return [
+        f"{label} " + ", ".join(f"{short_key(p)}={value(r.get(p))}" for p in keys) for r in rows
+    ]
+
+
 def run_setting(row: Mapping, cols: Sequence[str]) -> str:
     """The setting of one run: its values of the swept columns it has (``q_pos=1e4``)."""
     parts = []

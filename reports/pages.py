@@ -375,7 +375,8 @@ def _glance(pages: _Pages) -> None:
     pages.section("Results at a glance", "sec-glance", "glance")
     if figs:
         pages.doc.para(
-            _glance_lead({j.kind for j in figs})
+            # the dot charts lead even where their first moved to page 1 (said next)
+            _glance_lead({j.kind for j in figs} | ({"glance"} if _moved(pages) else set()))
             + (" The first of them is on page 1." if _moved(pages) else "")
             + (f" {ctx.glance_note}" if ctx.glance_note else "")
         )

@@ -18,6 +18,7 @@ from study.core.bands import rotational
 from study.core.record import Record, RecordError
 
 from . import claims as C
+from .claimrows import own_sweep_labels
 from .jobs import (
     MAX_LABELS,
     MAX_PANELS,
@@ -57,12 +58,20 @@ def _panel_key(r: Mapping, roles) -> str:
 
 def _all_panels(rows, roles) -> dict[str, dict[str, Mapping]]:
     """``{panel name: {label: row}}``: per (rig, case, grid point), the first row of each
-    label, every panel."""
+    label, every panel; a label's own sweep (``"grav PD:controller.params.kp"``) names each
+    of its runs there by its value (``"grav PD kp=100"``, :func:`reports.claimrows.
+    own_sweep_labels`), so that two runs never read as one."""
     lab_k = roles["label"]
-    panels: dict[str, dict[str, Mapping]] = {}
+    by_label: dict[str, dict[str, list[Mapping]]] = {}
     for r in rows:
-        labels = panels.setdefault(_panel_key(r, roles), {})
-        labels.setdefault(str(r.get(lab_k) or "run") if lab_k else "run", r)
+        labels = by_label.setdefault(_panel_key(r, roles), {})
+        labels.setdefault(str(r.get(lab_k) or "run") if lab_k else "run", []).append(r)
+    panels: dict[str, dict[str, Mapping]] = {}
+    for key, labels in by_label.items():
+        panel = panels.setdefault(key, {})
+        for lab, rs in labels.items():
+            for name, r in zip(own_sweep_labels(rs, lab, roles["params"]), rs, strict=True):
+                panel.setdefault(name, r)
     return panels
 
 

@@ -70,19 +70,32 @@ class _Where:
         return str(self.runs_dir / f"{_rid(r)}.npz")
 
 
-def _glance_caption(where, pname, labels, roles, ref, metrics, settle_col, words) -> str:
+def _glance_caption(
+    where, pname, labels, roles, ref, metrics, settle_col, words, margins=None
+) -> str:
     """The glance figure's caption, and the metrics it shows: only those some controller has
     a value of get a panel (plot_glance drops the others); the caption says why one is
-    missing."""
+    missing. ``margins``: the claims' (:func:`_claim_margins`); a metric no claim is on is
+    greyed within its resolution and 1 % (:func:`reports.glance.margin_floor`), and the
+    caption says which."""
     shown = [m for m in metrics if any(_is_num(r.get(m[0])) for r in labels.values())]
     gone = [m for m in metrics if m not in shown]
     shown = shown or metrics[:1]
+    claimed = bool(margins) and all(m[0] in margins for m in shown)
+    margin = (
+        "the claim's margin"
+        if claimed
+        else "the margin of practical equivalence (the claim's where a claim is on the "
+        "metric, else the metric's resolution and 1 %)"
+        if margins
+        else "the margin of practical equivalence (the metric's resolution and 1 %)"
+    )
     caption = (
         f"{where.title(pname)}: every controller's {shown[0][1].split(' (')[0]}"
         + (f" and {shown[1][1].split(' (')[0]}" if len(shown) > 1 else "")
         + f", against {ref} (dashed line; the differences to it are printed, blue "
-        f"where {ref} is better, grey where the difference is within the claim's "
-        "margin: equal within the margin)."
+        f"where {ref} is better, grey where the difference is within {margin}: equal "
+        "within the margin)."
         + (
             f" Return time: from when |e| stays within the {words} band; open marker: never back."
             if len(shown) > 1
@@ -111,7 +124,17 @@ def _glance_jobs(where, panels, refs, roles, metrics, settle_col, claims, bands)
         jobs.append(
             FigJob(
                 f"glance_{_slug(pname)}",
-                _glance_caption(where, pname, labels, roles, ref, metrics, settle_col, words),
+                _glance_caption(
+                    where,
+                    pname,
+                    labels,
+                    roles,
+                    ref,
+                    metrics,
+                    settle_col,
+                    words,
+                    _claim_margins(claims),
+                ),  # fmt: skip
                 "glance",
                 "glance",
                 {

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
+from .claimrows import own_sweep_labels
 from .paper import SECTION_4B_CLAIMS
 from .tables import Column, classify_columns, row_value
 
@@ -55,9 +56,25 @@ def compare_group(
     }
 
 
-def _error_sentence(ranked) -> str:
+def _error_sentence(ranked, col: str = "max_err_z") -> str:
+    """Who had the lower max error, and by how much; runs whose errors are within the margin
+    of practical equivalence of the lowest (``col``'s resolution and 1 %, the rule the
+    at-a-glance figures write "equal within the margin" by: :func:`reports.glance.
+    margin_floor`) are said to be equal, never lower."""
+    from .glance import margin_floor
+
     if len(ranked) < 2:
         return ""
+    vb = ranked[0][1]
+    tied = [p for p in ranked if p[1] - vb <= margin_floor(col, (vb, p[1]))]
+    if len(tied) > 1:
+        names = ", ".join(lab for lab, _ in tied[:-1]) + f" and {tied[-1][0]}"
+        vals = " vs ".join(f"{v:.3g} m" for _, v in tied)
+        text = f"{names} had max errors equal within the margin ({vals})"
+        rest = ranked[len(tied) :]
+        if rest:
+            text += "; then " + ", ".join(f"{lab} {v:.3g} m" for lab, v in rest)
+        return text
     (b, vb), (n, vn) = ranked[0], ranked[1]
     ratio = _margin(vb, vn)
     est = "lower" if len(ranked) == 2 else "lowest"
@@ -117,12 +134,20 @@ def _settle_sentence(
     return "; ".join(parts)
 
 
-def _first_per_label(rows: Sequence[Mapping], label_key: str) -> list[Mapping]:
-    # A sweep aimed at one label gives it several runs at a point: its first run speaks for it
-    # (the one the comparison figures draw).
-    seen: dict[str, Mapping] = {}
+def _first_per_label(
+    rows: Sequence[Mapping], label_key: str, params: Sequence[str] = ()
+) -> list[Mapping]:
+    """One row per run name at a point: a sweep aimed at one label gives it several runs
+    there, each named by its swept value (``"grav PD kp=100"``, as the figures name them:
+    :func:`reports.claimrows.own_sweep_labels`); runs that share a name (seeds) are spoken
+    for by the first."""
+    by: dict[str, list[Mapping]] = {}
     for r in rows:
-        seen.setdefault(str(r.get(label_key)), r)
+        by.setdefault(str(r.get(label_key)), []).append(r)
+    seen: dict[str, Mapping] = {}
+    for lab, rs in by.items():
+        for name, r in zip(own_sweep_labels(rs, lab, params), rs, strict=True):
+            seen.setdefault(name, {**r, label_key: name} if name != lab else r)
     return list(seen.values())
 
 
@@ -148,7 +173,7 @@ def _point_sentence(rig: str, where: str, group, res, lab, cols, bands) -> str:
     parts = [
         p
         for p in (
-            _error_sentence(res["error"]),
+            _error_sentence(res["error"], err_cols[0].name if err_cols else "max_err_z"),
             _settle_sentence(group, lab, settle_cols, *bands),
             _recovery_sentence(res["recovery"]),
         )
@@ -177,7 +202,7 @@ def _rig_sentences(rig: str, rrows, rows, roles, cols, bands, claims) -> list[st
         groups.setdefault(tuple(repr(r.get(p)) for p in point_keys), []).append(r)
     for g in groups.values():
         _count_claims(g, lab, err_cols, settle_cols or rec_cols, claims)
-    groups = {k: _first_per_label(g, lab) for k, g in groups.items()}
+    groups = {k: _first_per_label(g, lab, roles["params"]) for k, g in groups.items()}
     ranked = {k: compare_group(g, lab, err_cols, rec_cols) for k, g in groups.items()}
     if len({str(r.get(lab)) for r in rrows}) < 2:
         only = rrows[0].get(lab)

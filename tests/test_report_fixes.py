@@ -232,3 +232,59 @@ def test_page_one_legend_tells_the_holds_apart():
     # a gap shows beside the marker: each side of it is longer than one dash and one gap
     side = (leg.handlelength * leg.prop.get_size_in_points() - tens.get_markersize()) / 2
     assert side > (on + off) * tens.get_linewidth()
+
+
+# ------------------------------------------------------------- 5. a label's own sweep
+def _pd_rows() -> list[dict]:
+    """The user's own-controller study: PD's kp swept 100, 400 beside ENV (its summary)."""
+    base = {"case": "", "rig": "one_cable", "seed": "0", "status": "ok", "message": ""}
+    return [
+        {"id": "a", "label": "grav PD", "controller": "my_pd:GravPD", **base,
+         "grav PD:controller.params.kp": "100.0", "wall_time": 0.9,
+         "max_err_z": 0.3910088670804839, "settle_z": 5.397},
+        {"id": "b", "label": "grav PD", "controller": "my_pd:GravPD", **base,
+         "grav PD:controller.params.kp": "400.0", "wall_time": 1.1,
+         "max_err_z": 0.3906959586298908, "settle_z": 4.894},
+        {"id": "c", "label": "ENV", "controller": "envelope", **base,
+         "grav PD:controller.params.kp": "", "wall_time": 0.04,
+         "max_err_z": 0.389117454215947, "settle_z": 5.785},
+    ]  # fmt: skip
+
+
+def test_a_labels_own_sweep_gives_each_run_a_row_of_its_own():
+    from reports.columns import classify_columns
+    from reports.panels import _all_panels
+
+    rows = _pd_rows()
+    roles = classify_columns(rows)
+    (panel,) = _all_panels(rows, roles).values()
+    assert list(panel) == ["grav PD kp=100", "grav PD kp=400", "ENV"]
+    assert [panel[k]["id"] for k in panel] == ["a", "b", "c"]
+
+
+def test_the_no_claims_summary_names_each_swept_run_and_ties_within_the_margin():
+    from reports.summary import summarise
+
+    text = " ".join(summarise(_pd_rows()))
+    assert "grav PD kp=100" in text and "grav PD kp=400" in text
+    # 0.389 vs 0.391 m: 0.5 % apart, within 1 %: the figure's "equal within the margin"
+    assert "equal within the margin" in text
+    assert "lower max error" not in text and "% lower" not in text
+    assert "grav PD kp=400 at 4.89 s" in text  # each run its own return time
+
+
+def test_the_glance_caption_of_a_study_without_claims_names_no_claim():
+    from reports.columns import classify_columns
+    from reports.panels import _all_panels
+    from reports.plan import _glance_jobs, _glance_metrics, _Where
+
+    rows = _pd_rows()
+    roles = classify_columns(rows)
+    panels = _all_panels(rows, roles)
+    refs = {k: "ENV" for k in panels}
+    metrics = _glance_metrics("max_err_z", "settle_z")
+    where = _Where(__import__("pathlib").Path("/nonexistent"), {})
+    (job,) = _glance_jobs(where, panels, refs, roles, metrics, "settle_z", (), (0.01, None))
+    assert "claim" not in job.caption
+    assert "resolution and 1 %" in job.caption
+    assert [lab for lab, _ in job.payload["runs"]] == ["ENV", "grav PD kp=100", "grav PD kp=400"]
