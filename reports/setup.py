@@ -190,11 +190,54 @@ def controller_table(config: Mapping) -> tuple[list[str], list[list[str]]]:
     for c in ctrls:
         params = c.get("params") or {}
         ptxt = ", ".join(f"{k} {_fmt_num(v)}" for k, v in params.items()) or "defaults"
+        label = str(c.get("label") or c.get("name"))
+        per_case = _per_case_text(_case_params(config, label))
+        if per_case:  # the weights a case sets (section IV-B's frozen and detuned ones)
+            ptxt = per_case if ptxt == "defaults" else f"{ptxt}; {per_case}"
         only = c.get("cases") or []
         if only:
             ptxt += "; only in " + ", ".join([only] if isinstance(only, str) else map(str, only))
-        rows.append([str(c.get("label") or c.get("name")), str(c.get("name")), ptxt])
+        rows.append([label, str(c.get("name")), ptxt])
     return ["label", "controller", "parameters set by the study"], rows
+
+
+def _leaves(value, prefix: str = "") -> dict[str, object]:
+    """A ``set:`` mapping's leaves by dotted path (lists are leaves: a value as a whole)."""
+    if not isinstance(value, Mapping):
+        return {prefix: value}
+    out: dict[str, object] = {}
+    for k, v in value.items():
+        out.update(_leaves(v, f"{prefix}.{k}" if prefix else str(k)))
+    return out
+
+
+def _case_params(config: Mapping, label: str) -> dict[str, list[tuple[str, object]]]:
+    """``{param: [(case, value), ...]}``: the controller parameters the study's cases set for
+    ``label`` (keys ``"<label>:controller.params.<param>"``), in the cases' order."""
+    head = f"{label}:controller.params."
+    out: dict[str, list[tuple[str, object]]] = {}
+    for case in (config.get("sweep") or {}).get("cases") or ():
+        for key, v in _leaves(case.get("set") or {}).items():
+            if key.startswith(head):
+                out.setdefault(key.removeprefix(head), []).append((str(case.get("label")), v))
+    return out
+
+
+def _per_case_text(params: Mapping[str, list[tuple[str, object]]]) -> str:
+    """The per-case parameters in words: ``"per case: q_pos 1e4 (two_torque), 1e5
+    (four_torque), 100 (the other 9)"``, a value most cases share said last and counted."""
+    parts = []
+    for name, pairs in params.items():
+        by: dict[str, list[str]] = {}
+        for case, v in pairs:
+            by.setdefault(C.fmt_value(v) if isinstance(v, float) else _fmt_num(v), []).append(case)
+        common = max(by, key=lambda k: len(by[k]))
+        many = len(by) > 1 and len(by[common]) > 2
+        named = [f"{v} ({', '.join(cs)})" for v, cs in by.items() if not (many and v == common)]
+        if many:
+            named.append(f"{common} (the other {len(by[common])})")
+        parts.append(f"{name} " + ", ".join(named))
+    return ("per case: " + "; ".join(parts)) if parts else ""
 
 
 def sweep_lines(config: Mapping) -> list[str]:

@@ -288,3 +288,38 @@ def test_the_glance_caption_of_a_study_without_claims_names_no_claim():
     assert "claim" not in job.caption
     assert "resolution and 1 %" in job.caption
     assert [lab for lab, _ in job.payload["runs"]] == ["ENV", "grav PD kp=100", "grav PD kp=400"]
+
+
+# ------------------------------------------------------------- 6. Table 3's detuned weights
+def _q_pos_per_case(text: str, cases: list[str]) -> dict[str, float]:
+    """Read ``"q_pos 1e3 (two_printed, four_feasible), 100 (the other 9)"`` back per case."""
+    import re
+
+    part = text.split("q_pos ", 1)[1].split(";", 1)[0]
+    out: dict[str, float] = {}
+    for value, names in re.findall(r"([-+.\de]+) \(([^)]*)\)", part):
+        if names.startswith("the other"):
+            rest = [c for c in cases if c not in out]
+            assert len(rest) == int(names.split()[-1])
+            out.update(dict.fromkeys(rest, float(value)))
+        else:
+            out.update(dict.fromkeys(names.split(", "), float(value)))
+    return out
+
+
+def test_table_3_shows_each_detuned_weight_per_case():
+    from reports.setup import controller_table
+
+    with open("configs/section4b.yaml") as fh:
+        config = yaml.safe_load(fh)
+    cases = [c["label"] for c in config["sweep"]["cases"]]
+    rows = {r[0]: r[2] for r in controller_table(config)[1]}
+    assert rows["MPC (preview) x10"] != rows["MPC (preview)"] != rows["MPC (preview) /10"]
+    for fam in ("MPC (preview)", "MPC (no preview)", "tension MPC"):
+        base = _q_pos_per_case(rows[fam], cases)
+        # the frozen weight of each case, from the study file itself
+        for c in config["sweep"]["cases"]:
+            assert base[c["label"]] == c["set"][f"{fam}:controller.params.q_pos"]
+        for tag, k in (("x10", 10.0), ("/10", 0.1)):
+            det = _q_pos_per_case(rows[f"{fam} {tag}"], cases)
+            assert det and all(np.isclose(v, k * base[c]) for c, v in det.items()), (fam, tag)
