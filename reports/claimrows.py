@@ -109,11 +109,12 @@ def own_sweep_labels(rows: Sequence[Mapping], label: str, params: Sequence[str])
     label : its label
     params : the summary's swept columns (``classify_columns(rows)["params"]``)
     """
-    keys = [
-        p
-        for p in params
-        if p.partition(":")[0] == label and ":" in p and len({repr(r.get(p)) for r in rows}) > 1
-    ]
+    keys: list[str] = []
+    for p in params:
+        if p.partition(":")[0] != label or ":" not in p or len({repr(r.get(p)) for r in rows}) < 2:
+            continue
+        if not any(_lockstep(rows, k, p) for k in keys):  # a zip's q_vel goes with q_pos
+            keys.append(p)
     if not keys:
         return [label] * len(rows)
 

@@ -249,6 +249,16 @@ def _rig_jobs(where, rigs: dict[str, tuple[str, str, str]]) -> list[FigJob]:
     ]
 
 
+def _one_per_controller(where, runs: Mapping[str, Mapping]) -> dict[str, str]:
+    """``{label: record path}``, one run per controller label: a label's own sweep
+    (``"grav PD kp=100"``, ``"grav PD kp=400"``) steps in the same time, its first run
+    speaks for it (the step-time figure's legend stays one entry per controller)."""
+    out: dict[str, str] = {}
+    for lab, r in runs.items():
+        out.setdefault(str(r.get("label") or lab), where.path(r))
+    return out
+
+
 def _solve_time_jobs(where, panels) -> list[FigJob]:
     first_panel = next(iter(panels.values()), {})
     if not first_panel:
@@ -262,7 +272,7 @@ def _solve_time_jobs(where, panels) -> list[FigJob]:
             "time per control step.",
             "appendix",
             "solve_times",
-            {"runs": {lab: where.path(r) for lab, r in first_panel.items()}},
+            {"runs": _one_per_controller(where, first_panel)},
         )
     ]
 

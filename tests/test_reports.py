@@ -845,6 +845,9 @@ def test_every_label_in_the_glance_figure(many_dir):
     svg = (many_dir / "report" / "figures" / "glance_two_cable.svg").read_text()
     labels = {r["label"] for r in read_summary(many_dir / "summary.csv")}
     assert len(labels) == 9
+    # MPC's own sweep: each of its 3 runs a row of its own, named by its q_pos (q_vel goes
+    # with it in lock-step), never one "MPC" row with its first run's values
+    labels = labels - {"MPC"} | {"MPC q_pos=100", "MPC q_pos=1e4", "MPC q_pos=1e6"}
     # every label is a tick of the dot chart (SVG text is drawn as glyph paths: check the plan)
     plan = report._plan(
         many_dir, read_summary(many_dir / "summary.csv"), *_plan_args(many_dir, report)
@@ -892,8 +895,11 @@ def test_zip_sweep_for_one_label_gets_a_plot(many_dir):
 def test_summary_settle_sentence_and_targeted_sweep(many_dir):
     rows = read_summary(many_dir / "summary.csv")
     text = " ".join(summarise(rows, band=0.01))
-    # One sweep point (the MPC-only keys do not split it): its first run speaks for MPC.
-    assert "returned within 1 cm for good: envelope at 1 s, MPC at 1.1 s, c0 at 1.2 s" in text
+    # One sweep point (the MPC-only keys do not split it); each MPC run named by its q_pos.
+    assert (
+        "returned within 1 cm for good: envelope at 1 s, MPC q_pos=100 at 1.1 s, "
+        "MPC q_pos=1e4 at 1.11 s" in text
+    )
     assert "envelope had the lowest max error" in text
     # The envelope's first run against each of the 3 MPC runs.
     assert "holds in 3 of 3" in text
