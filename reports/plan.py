@@ -70,19 +70,32 @@ class _Where:
         return str(self.runs_dir / f"{_rid(r)}.npz")
 
 
-def _glance_caption(where, pname, labels, roles, ref, metrics, settle_col, words) -> str:
+def _glance_caption(
+    where, pname, labels, roles, ref, metrics, settle_col, words, margins=None
+) -> str:
     """The glance figure's caption, and the metrics it shows: only those some controller has
     a value of get a panel (plot_glance drops the others); the caption says why one is
-    missing."""
+    missing. ``margins``: the claims' (:func:`_claim_margins`); a metric no claim is on is
+    greyed within its resolution and 1 % (:func:`reports.glance.margin_floor`), and the
+    caption says which."""
     shown = [m for m in metrics if any(_is_num(r.get(m[0])) for r in labels.values())]
     gone = [m for m in metrics if m not in shown]
     shown = shown or metrics[:1]
+    claimed = bool(margins) and all(m[0] in margins for m in shown)
+    margin = (
+        "the claim's margin"
+        if claimed
+        else "the margin of practical equivalence (the claim's where a claim is on the "
+        "metric, else the metric's resolution and 1 %)"
+        if margins
+        else "the margin of practical equivalence (the metric's resolution and 1 %)"
+    )
     caption = (
         f"{where.title(pname)}: every controller's {shown[0][1].split(' (')[0]}"
         + (f" and {shown[1][1].split(' (')[0]}" if len(shown) > 1 else "")
         + f", against {ref} (dashed line; the differences to it are printed, blue "
-        f"where {ref} is better, grey where the difference is within the claim's "
-        "margin: equal within the margin)."
+        f"where {ref} is better, grey where the difference is within {margin}: equal "
+        "within the margin)."
         + (
             f" Return time: from when |e| stays within the {words} band; open marker: never back."
             if len(shown) > 1
@@ -94,7 +107,7 @@ def _glance_caption(where, pname, labels, roles, ref, metrics, settle_col, words
             if gone and gone[0][0] == settle_col
             else ""
         )
-        + _unfinished(labels, roles)
+        + _unfinished(labels, roles, glance=True)
     )
     return caption
 
@@ -111,7 +124,17 @@ def _glance_jobs(where, panels, refs, roles, metrics, settle_col, claims, bands)
         jobs.append(
             FigJob(
                 f"glance_{_slug(pname)}",
-                _glance_caption(where, pname, labels, roles, ref, metrics, settle_col, words),
+                _glance_caption(
+                    where,
+                    pname,
+                    labels,
+                    roles,
+                    ref,
+                    metrics,
+                    settle_col,
+                    words,
+                    _claim_margins(claims),
+                ),  # fmt: skip
                 "glance",
                 "glance",
                 {
@@ -226,6 +249,16 @@ def _rig_jobs(where, rigs: dict[str, tuple[str, str, str]]) -> list[FigJob]:
     ]
 
 
+def _one_per_controller(where, runs: Mapping[str, Mapping]) -> dict[str, str]:
+    """``{label: record path}``, one run per controller label: a label's own sweep
+    (``"grav PD kp=100"``, ``"grav PD kp=400"``) steps in the same time, its first run
+    speaks for it (the step-time figure's legend stays one entry per controller)."""
+    out: dict[str, str] = {}
+    for lab, r in runs.items():
+        out.setdefault(str(r.get("label") or lab), where.path(r))
+    return out
+
+
 def _solve_time_jobs(where, panels) -> list[FigJob]:
     first_panel = next(iter(panels.values()), {})
     if not first_panel:
@@ -239,7 +272,7 @@ def _solve_time_jobs(where, panels) -> list[FigJob]:
             "time per control step.",
             "appendix",
             "solve_times",
-            {"runs": {lab: where.path(r) for lab, r in first_panel.items()}},
+            {"runs": _one_per_controller(where, first_panel)},
         )
     ]
 
@@ -418,9 +451,10 @@ def _glance_metrics(err_col, settle_col) -> list:
     return out
 
 
-def _unfinished(labels: Mapping[str, Mapping], roles) -> str:
+def _unfinished(labels: Mapping[str, Mapping], roles, glance: bool = False) -> str:
     """A caption's note on the runs of a panel that did not finish (their values are what
-    they measured until they stopped), or ""."""
+    they measured until they stopped), or ""; ``glance``: the dot chart's cross, and the
+    claims' rule its labels follow (a run that failed loses)."""
     st = roles["status"]
     if not st:
         return ""
@@ -434,7 +468,13 @@ def _unfinished(labels: Mapping[str, Mapping], roles) -> str:
     return (
         " Did not finish: "
         + "; ".join(f"{', '.join(labs)} ({s})" for s, labs in bad.items())
-        + ", drawn with what they measured until they stopped."
+        + (
+            ", drawn as a cross at what they measured until they stopped; a run that failed "
+            "loses, whatever it measured"
+            if glance
+            else ", drawn with what they measured until they stopped"
+        )
+        + "."
     )
 
 
