@@ -292,3 +292,43 @@ def test_a_workers_demand_check_takes_the_objects_its_run_built(monkeypatch):
     alone = check(rig, spec.limits.build(rig), spec.reference.build(), spec.duration, spec.dt)
     assert res.demand["infeasible_time"] == alone.infeasible_time > 0
     assert res.demand["intervals"] == alone.intervals
+
+
+def test_the_sanity_walk_tells_what_a_plain_walk_over_every_value_tells():
+    """``_all_sane`` (types told by ``type`` first) against the definition: no int or float
+    (not a bool) beyond MAX_MAGNITUDE and finite, among all values of nested containers."""
+    import math
+    import random
+    from collections import OrderedDict
+
+    from study.core.nested import leaves
+    from study.schemas.scenario import MAX_MAGNITUDE, _all_sane
+
+    def plain(value) -> bool:
+        return not any(
+            isinstance(v, int | float)
+            and not isinstance(v, bool)
+            and abs(v) > MAX_MAGNITUDE
+            and math.isfinite(v)
+            for v in leaves(value)
+        )
+
+    big = MAX_MAGNITUDE * 2
+    values = [1.0, -big, big, float("inf"), float("nan"), True, None, "x", 7, 10**16,
+              np.float64(big), np.int64(5), MAX_MAGNITUDE, -MAX_MAGNITUDE - 1]  # fmt: skip
+    rng = random.Random(0)
+
+    def nested(depth: int = 0):
+        r = rng.random()
+        if depth < 4 and r < 0.3:
+            return {f"k{i}": nested(depth + 1) for i in range(rng.randint(0, 4))}
+        if depth < 4 and r < 0.5:
+            return [nested(depth + 1) for _ in range(rng.randint(0, 4))]
+        if depth < 4 and r < 0.55:
+            return tuple(nested(depth + 1) for _ in range(rng.randint(0, 3)))
+        if depth < 4 and r < 0.58:
+            return OrderedDict(a=nested(depth + 1))  # a dict subclass
+        return rng.choice(values)
+
+    told = [plain(v := nested()) == _all_sane(v) or v for _ in range(5000)]
+    assert all(t is True for t in told), [t for t in told if t is not True][:3]

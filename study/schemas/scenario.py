@@ -851,16 +851,30 @@ def beyond_sanity(value: Any, path: KeyPath = ()) -> tuple[KeyPath, str] | None:
 
 def _all_sane(value: Any) -> bool:
     """No number in ``value`` (nested dicts, lists, tuples) is beyond the bound (a walk with
-    a stack: every scenario of a large sweep is checked at load)."""
-    from ..core.nested import leaves
-
-    return not any(
-        isinstance(v, int | float)
-        and not isinstance(v, bool)
-        and abs(v) > MAX_MAGNITUDE
-        and math.isfinite(v)
-        for v in leaves(value)
-    )
+    a stack: every scenario of a large sweep is checked at load, about 50 values each). The
+    plain types are told by ``type`` first (the walk's cost); any other by ``isinstance``,
+    as :func:`_first_insane` tells them."""
+    stack = [value]
+    while stack:
+        v = stack.pop()
+        t = type(v)
+        if t is float or t is int:
+            if abs(v) > MAX_MAGNITUDE and math.isfinite(v):
+                return False
+        elif t is dict:
+            stack.extend(v.values())
+        elif t is list or t is tuple:
+            stack.extend(v)
+        elif t is str or t is bool or v is None:
+            continue
+        elif isinstance(v, dict):
+            stack.extend(v.values())
+        elif isinstance(v, list | tuple):
+            stack.extend(v)
+        elif isinstance(v, int | float) and not isinstance(v, bool):
+            if abs(v) > MAX_MAGNITUDE and math.isfinite(v):
+                return False
+    return True
 
 
 def _first_insane(value: Any, path: KeyPath = ()) -> tuple[KeyPath, str] | None:
