@@ -7,14 +7,19 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+from pathlib import Path  # noqa: E402
+
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
 from reports import robustness as RB  # noqa: E402
 
+#: The repository's root: the shipped configs are read from there, wherever pytest runs.
+ROOT = Path(__file__).resolve().parents[1]
+
 
 def _cases(path: str) -> list[dict]:
-    with open(path) as fh:
+    with open(ROOT / path) as fh:
         return yaml.safe_load(fh)["sweep"]["cases"]
 
 
@@ -310,7 +315,7 @@ def _q_pos_per_case(text: str, cases: list[str]) -> dict[str, float]:
 def test_table_3_shows_each_detuned_weight_per_case():
     from reports.setup import controller_table
 
-    with open("configs/section4b.yaml") as fh:
+    with open(ROOT / "configs" / "section4b.yaml") as fh:
         config = yaml.safe_load(fh)
     cases = [c["label"] for c in config["sweep"]["cases"]]
     rows = {r[0]: r[2] for r in controller_table(config)[1]}
