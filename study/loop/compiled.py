@@ -7,7 +7,9 @@ it hands back.
 * a controller written in Python is called once per control period (with the same checks of
   its answer as on the readable loop), the plant steps between in the kernel;
 * the tension distribution's QPs (a redundant rig with a bound active, an unreachable wrench)
-  are solved inside the kernel (:func:`plants.kernels.distribute_qp`); a step they cannot take
+  are solved inside the kernel (:func:`plants.kernels.distribute_qp`), by a function compiled
+  apart from every kernel and only once a run needs it (:mod:`study.loop.actuation`: the kernel
+  stops with ``NEED_QP``, the driver binds it and the step is taken again); a step they cannot take
   (non-finite input, a failed active-set solve, which OSQP then answers) is actuated by the
   readable :class:`plants.Actuator` and handed back; ``meta["loop"]["readable_steps"]`` counts
   them.
@@ -30,6 +32,7 @@ from plants.actuator import bounds_on_grid, on_bound
 from plants.rig import RigGeometryError
 
 from ..core.interrupts import is_user_interrupt
+from . import actuation
 from . import layout as lay
 from .components import (
     PlantPack,
@@ -149,6 +152,8 @@ def _pack(run: Run, law) -> _Kernel:
     cfg[lay.C_BOX] = run.limits.box is not None
     cfg[lay.C_RECHECK] = t_varies or run.limits.box is not None
     cfg[lay.C_TVAR], cfg[lay.C_BVAR], cfg[lay.C_GAP] = t_varies, b_varies, gap is not None
+    # the QP completion's address once this process has it (else the kernel asks: _drive)
+    cfg[lay.C_QP] = actuation.address() if actuation.is_bound() else 0
     dist = np.zeros((1, n))
     if run.disturbance is not None:
         forces = np.asarray(run.disturbance.table(run.A["t"]), float)
@@ -235,6 +240,10 @@ def _drive(run: Run, kn: _Kernel) -> tuple[int, str, str, int, float]:
             status, why = why_stopped(rig, st[L["state"]].copy())
             message = f"t={t:.6g} s: {why}"
             break
+        if rc == lay.NEED_QP:  # the step needs the QPs: bind them and take the step again
+            kn.ib[lay.C_QP] = _bind_qp()
+            mode = lay.MODE_COMMAND
+            continue
         if rc == lay.NEED_COMMAND:
             p_obs, v_obs = run.sensor.observe(j, t, st[s_p], st[s_v])
             obs = observation(
@@ -270,6 +279,22 @@ def _drive(run: Run, kn: _Kernel) -> tuple[int, str, str, int, float]:
         readable_steps += 1
         mode = lay.MODE_ACTUATION
     return k, status, message, readable_steps, t_kernel
+
+
+def _bind_qp() -> int:
+    """The QP completion's address, compiled (said first, timed as a kernel compile) or loaded
+    on this process's first need."""
+    from .generate import add_compiled
+    from .warmup import announce_qp
+
+    cold = not actuation.is_cached()
+    if cold:
+        announce_qp()
+    t0 = time.perf_counter()
+    addr = actuation.address()
+    if cold:
+        add_compiled(time.perf_counter() - t0)
+    return addr
 
 
 def _law_record(run: Run, kn: _Kernel, law, k_done: int, t_kernel: float) -> None:

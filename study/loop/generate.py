@@ -26,12 +26,13 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["KernelConfig", "compiled_seconds", "kernel_dir", "kernel_for", "load"]
+__all__ = ["KernelConfig", "compiled_seconds", "kernel_dir", "kernel_for", "leaf_module", "load"]
 
 #: Every module whose code a generated kernel compiles in, besides its stages' own.
 _COMMON = (
     "study.loop.step",
     "study.loop.layout",
+    "study.loop.actuation",  # its call_qp intrinsic
     "plants.kernels",
     # the modules whose constants the kernels freeze in (tolerances, the shortest cable)
     "plants.tension",
@@ -44,6 +45,9 @@ _COMMON = (
     "plants.sensing_kernel",
     "study.loop.stages",
 )
+#: The modules the QP completion (study.loop.actuation) compiles in besides its own: the QPs
+#: and the tolerances they freeze in (an edit of the loop's step or a plant stage leaves it).
+_LEAF_COMMON = ("plants.kernels", "plants.tension", "plants.actuator")
 _BLOCK = re.compile(r"# ---- stages:.*?\n(.*?)# ---- end of stages\n", re.S)
 #: Seconds this process spent compiling kernels (what a run's end line states apart).
 _COMPILED = {"seconds": 0.0}
@@ -168,17 +172,39 @@ def load(config: KernelConfig):
     """``config``'s kernel module, generated into :func:`kernel_dir` when missing, imported;
     returns its ``advance`` (numba dispatcher, not compiled yet)."""
     stem, text = _text(config)
+    return _import(f"cdr_study_kernel_{stem}", stem, text).advance
+
+
+def leaf_module(name: str):
+    """The generated copy of module ``name`` (:mod:`study.loop.actuation`), imported: named,
+    as a kernel is, by a digest of its source and of every module it compiles in
+    (:data:`_LEAF_COMMON`), so that numba never loads its machine code for other sources
+    (numba keys a function's cache by its file)."""
+    text = _source(name).decode()
+    digest = hashlib.sha256(text.encode())
+    for mod in _LEAF_COMMON:
+        digest.update(_source(mod))
+    stem = f"leaf_{name.rsplit('.', 1)[-1]}_{digest.hexdigest()[:16]}"
+    return _import(f"cdr_study_{stem}", stem, text)
+
+
+def _import(name: str, stem: str, text: str):
+    """The module ``name`` of the generated file ``stem`` (source ``text``), written when
+    missing and imported once per process."""
     try:
         path = _write(kernel_dir(), stem, text)
     except OSError:  # the folder cannot be written: this user's temporary one
         path = _write(_fallback_dir(), stem, text)
-    name = f"cdr_study_kernel_{stem}"
     if name not in sys.modules:
         spec = importlib.util.spec_from_file_location(name, path)
         module = importlib.util.module_from_spec(spec)
         sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[name].advance
+        try:
+            spec.loader.exec_module(module)
+        except BaseException:
+            del sys.modules[name]  # a failed import (a compile error) is not a module
+            raise
+    return sys.modules[name]
 
 
 def _write(folder: Path, stem: str, text: str) -> Path:
@@ -215,6 +241,11 @@ def kernel_for(config: KernelConfig, announce=None):
         _COMPILED["seconds"] += time.perf_counter() - t0
     _LOADED[config] = advance
     return advance
+
+
+def add_compiled(seconds: float) -> None:
+    """Count ``seconds`` of compiling outside :func:`kernel_for` (the QP completion's)."""
+    _COMPILED["seconds"] += seconds
 
 
 def compiled_seconds() -> float:

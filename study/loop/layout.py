@@ -37,12 +37,16 @@ from plants.kernels import state_slices
 # ---------------------------------------------------------------------------- codes
 #: What a kernel call returns: the run is done, it diverged, it needs a command or an
 #: actuation from Python, the command or the tensions are not finite, a rigid platform's step
-#: reached pitch +-90 deg (recorded; the state not advanced).
-DONE, DIVERGED, NEED_COMMAND, NEED_ACTUATION, BAD_COMMAND, NONFINITE, PITCH = range(7)
+#: reached pitch +-90 deg (recorded; the state not advanced), the step needs the QP completion
+#: and ``cfg[C_QP]`` is 0 (:mod:`study.loop.actuation`: nothing of the step is kept but the
+#: state check and the command; it is taken again from its wrench matrix on).
+DONE, DIVERGED, NEED_COMMAND, NEED_ACTUATION, BAD_COMMAND, NONFINITE, PITCH, NEED_QP = range(8)
 
-# cfg indices (flags and sizes: read at run time; the components are compiled in)
+# cfg indices (flags and sizes: read at run time; the components are compiled in); C_QP: the
+# address of the QP completion (study.loop.actuation), 0 until a run needs it
 C_N, C_M, C_K, C_RATIO, C_WRENCH_HOLD, C_BOX, C_RECHECK, C_TVAR, C_BVAR, C_DIST, C_GAP = range(11)
-N_CFG = 11
+C_QP = 11
+N_CFG = 12
 # modes of advance() at k0: nothing done, the command given, the actuation given
 MODE_FRESH, MODE_COMMAND, MODE_ACTUATION = 0, 1, 2
 

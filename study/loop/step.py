@@ -30,13 +30,12 @@ from plants.kernels import (
     DIST_REACHABLE,
     borrowed,
     from_tension,
-    from_tension_qp,
     from_wrench,
-    from_wrench_qp,
     matvec,
     on_bound_or,
 )
 from plants.rig import MIN_CABLE_LENGTH
+from study.loop.actuation import call_qp
 from study.loop.layout import (
     BAD_COMMAND,
     C_BOX,
@@ -46,6 +45,7 @@ from study.loop.layout import (
     C_K,
     C_M,
     C_N,
+    C_QP,
     C_RATIO,
     C_RECHECK,
     C_TVAR,
@@ -56,6 +56,7 @@ from study.loop.layout import (
     MODE_FRESH,
     NEED_ACTUATION,
     NEED_COMMAND,
+    NEED_QP,
     NONFINITE,
     PITCH,
     O_CODE,
@@ -97,8 +98,11 @@ COMPILED_LAW = False
 def _actuate(ctrl, cfg, st, o, W, Wd, blo, bhi, tlo, thi, preload, F, wa, binding, scratch):
     """The actuation of one plant step into ``F``, ``wa``, ``binding``: a fresh command at a
     control step (``ctrl``), else the held one. Returns a DIST_* status (DIST_PYTHON: the
-    readable actuator must answer). Each actuation kernel is called from one place (a call
-    site is compiled code: numba compiles a kernel into every caller)."""
+    readable actuator must answer; DIST_QP: the QP completion is needed and not bound, nothing
+    of the loop's data changed but what the step takes again). Each actuation kernel is called
+    from one place (a call site is compiled code: numba compiles a kernel into every caller);
+    the QP completions are not compiled in but called by their address (study.loop.actuation).
+    """
     n, m, gap, has_box = cfg[C_N], cfg[C_M], cfg[C_GAP], cfg[C_BOX]
     o_wc, o_fh, o_bh, o_kind, o_cmd = o[0], o[1], o[2], o[3], o[4]
     wc_v, fh_v, bh_v = st[o_wc : o_wc + n], st[o_fh : o_fh + m], st[o_bh : o_bh + n]
@@ -120,13 +124,19 @@ def _actuate(ctrl, cfg, st, o, W, Wd, blo, bhi, tlo, thi, preload, F, wa, bindin
     if distribute:
         ds = from_wrench(Wd, wc_v, has_box, blo, bhi, tlo, thi, preload, F, wa, binding, scratch)
         if ds == DIST_QP:  # completed here: see plants.kernels' speed rule
-            ds = from_wrench_qp(Wd, wc_v, has_box, preload, tlo, thi, F, wa, binding, scratch)
+            if cfg[C_QP] == 0:
+                return DIST_QP
+            ds = call_qp(cfg[C_QP], 0, n, m, has_box, Wd, wc_v, blo, bhi, tlo, thi, preload, F, wa,
+                         binding, scratch)  # fmt: skip
         if gap and ds != DIST_PYTHON:
             matvec(W, F, wa)  # what the platform gets
     elif clip:
         ds = from_tension(W, fh_v, has_box, blo, bhi, tlo, thi, preload, F, wa, binding, scratch)
         if ds == DIST_QP:
-            ds = from_tension_qp(W, fh_v, blo, bhi, tlo, thi, preload, F, wa, binding, scratch)
+            if cfg[C_QP] == 0:
+                return DIST_QP
+            ds = call_qp(cfg[C_QP], 1, n, m, has_box, W, fh_v, blo, bhi, tlo, thi, preload, F, wa,
+                         binding, scratch)  # fmt: skip
     else:
         for j in range(m):
             F[j] = fh_v[j]
@@ -270,6 +280,8 @@ def advance(k0, mode, ib, fb):
                           binding, scratch)  # fmt: skip
             if ds == DIST_PYTHON:
                 return k, NEED_ACTUATION
+            if ds == DIST_QP:
+                return k, NEED_QP
             reach = ds == DIST_REACHABLE
         for j in range(m):
             if not np.isfinite(F[j]):

@@ -20,6 +20,7 @@ from plants.compile_note import busy_factor, compile_line, is_cached
 __all__ = [
     "announce_compile",
     "announce_config",
+    "announce_qp",
     "busy_factor",
     "compile_estimate",
     "compile_line",
@@ -112,6 +113,20 @@ def announce_compile() -> None:
     _STATE["said"].add("shared")
     seconds = SHARED_COMPILE_S * busy_factor()
     line = compile_line(seconds, "the tension distribution's kernels")
+    print(line, file=sys.stderr, flush=True)
+
+
+#: Seconds to compile the QP completion of the kernels (study.loop.actuation), when not cached.
+QP_COMPILE_S = 15.0
+
+
+def announce_qp() -> None:
+    """Say that the kernels' QP completion compiles (a run's first step that needs the tension
+    distribution's QPs, when they are not cached), once per process."""
+    if _STATE["announced"] or "qp" in _STATE["said"]:
+        return
+    _STATE["said"].add("qp")
+    line = compile_line(QP_COMPILE_S * busy_factor(), "the tension distribution's QP kernels")
     print(line, file=sys.stderr, flush=True)
 
 
