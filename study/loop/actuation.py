@@ -22,6 +22,7 @@ keys a cache by its file alone.
 
 from __future__ import annotations
 
+import sys
 from types import SimpleNamespace
 
 from numba import carray, cfunc, types
@@ -31,7 +32,16 @@ from numba.np.arrayobj import make_array
 
 from plants.kernels import from_tension_qp, from_wrench_qp
 
-__all__ = ["QP_SIGNATURE", "address", "call_qp", "compile_qp", "is_bound", "is_cached"]
+__all__ = [
+    "QP_SIGNATURE",
+    "address",
+    "call_qp",
+    "compile_qp",
+    "fail",
+    "failed",
+    "is_bound",
+    "is_cached",
+]
 
 _P = types.CPointer(types.float64)
 #: ``actuate_qp(tension, n, m, has_box, W, cmd, blo, bhi, tlo, thi, preload, F, wrench,
@@ -121,6 +131,23 @@ def is_cached() -> bool:
         )
     except Exception:
         return True
+
+
+def failed() -> bool:
+    """Whether compiling the QP completion failed in this process (:func:`fail`)."""
+    return "failed" in _BOUND
+
+
+def fail(exc: BaseException) -> None:
+    """Record that compiling the QP completion failed, and say so once on stderr: the
+    kernels' QP steps are then answered by the readable actuator (slower, same QPs)."""
+    _BOUND["failed"] = exc
+    print(
+        f"warning: the tension distribution's QP kernel did not compile ({type(exc).__name__}: "
+        f"{exc}); the steps that need it run on the readable actuator",
+        file=sys.stderr,
+        flush=True,
+    )
 
 
 def address() -> int:

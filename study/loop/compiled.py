@@ -241,9 +241,12 @@ def _drive(run: Run, kn: _Kernel) -> tuple[int, str, str, int, float]:
             message = f"t={t:.6g} s: {why}"
             break
         if rc == lay.NEED_QP:  # the step needs the QPs: bind them and take the step again
-            kn.ib[lay.C_QP] = _bind_qp()
-            mode = lay.MODE_COMMAND
-            continue
+            addr = _bind_qp()
+            if addr:
+                kn.ib[lay.C_QP] = addr
+                mode = lay.MODE_COMMAND
+                continue
+            rc = lay.NEED_ACTUATION  # none in this process: the readable actuator answers
         if rc == lay.NEED_COMMAND:
             p_obs, v_obs = run.sensor.observe(j, t, st[s_p], st[s_v])
             obs = observation(
@@ -283,17 +286,25 @@ def _drive(run: Run, kn: _Kernel) -> tuple[int, str, str, int, float]:
 
 def _bind_qp() -> int:
     """The QP completion's address, compiled (said first, timed as a kernel compile) or loaded
-    on this process's first need."""
+    on this process's first need; 0 when it cannot be compiled (said once: the readable
+    actuator then answers the steps that need the QPs, as for a failed QP)."""
     from .generate import add_compiled
     from .warmup import announce_qp
 
+    if actuation.failed():
+        return 0
     cold = not actuation.is_cached()
     if cold:
         announce_qp()
     t0 = time.perf_counter()
-    addr = actuation.address()
-    if cold:
-        add_compiled(time.perf_counter() - t0)
+    try:
+        addr = actuation.address()
+    except Exception as exc:  # a compile error: the run goes on, slower, on the readable one
+        actuation.fail(exc)
+        return 0
+    finally:
+        if cold:
+            add_compiled(time.perf_counter() - t0)
     return addr
 
 

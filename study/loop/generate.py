@@ -180,12 +180,17 @@ def leaf_module(name: str):
     as a kernel is, by a digest of its source and of every module it compiles in
     (:data:`_LEAF_COMMON`), so that numba never loads its machine code for other sources
     (numba keys a function's cache by its file)."""
+    stem, text = _leaf_text(name)
+    return _import(f"cdr_study_{stem}", stem, text)
+
+
+def _leaf_text(name: str) -> tuple[str, str]:
+    """``(file stem, source)`` of module ``name``'s generated copy."""
     text = _source(name).decode()
     digest = hashlib.sha256(text.encode())
     for mod in _LEAF_COMMON:
         digest.update(_source(mod))
-    stem = f"leaf_{name.rsplit('.', 1)[-1]}_{digest.hexdigest()[:16]}"
-    return _import(f"cdr_study_{stem}", stem, text)
+    return f"leaf_{name.rsplit('.', 1)[-1]}_{digest.hexdigest()[:16]}", text
 
 
 def _import(name: str, stem: str, text: str):
