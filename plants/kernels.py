@@ -437,9 +437,12 @@ _VIOL_TOL = 1e-12
 _DEP_TOL = 1e-20
 # Relative size of R's diagonal below which a least-squares matrix counts as rank deficient.
 _RANK_TOL = 1e-13
+# The QPs and their helpers are separate functions, each compiled once (not inline="always":
+# numba copies and types an inlined function again at each call site, 2 to 6 here; the QP
+# completion's cold compile, study.loop.actuation, measured 18 s inlined, 13.8 s not).
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _house(A, p, q, beta, diag):
     """Householder QR of ``A[:p, :q]`` (p >= q) in place: R's strict upper triangle in ``A``,
     its diagonal in ``diag``, reflector ``k`` as ``A[k:p, k]`` with factor ``beta[k]``.
@@ -471,7 +474,7 @@ def _house(A, p, q, beta, diag):
     return True
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _apply(A, p, q, beta, b, transposed):
     """``b[:p] <- Q^T b`` (``transposed``) or ``Q b`` for the reflectors of :func:`_house`:
     the same reflections, in the two orders."""
@@ -485,7 +488,7 @@ def _apply(A, p, q, beta, b, transposed):
             b[i] -= t * A[i, k]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _back(A, q, diag, b):
     """``b[:q] <- R^-1 b`` (R of :func:`_house`)."""
     for i in range(q - 1, -1, -1):
@@ -495,7 +498,7 @@ def _back(A, q, diag, b):
         b[i] = s / diag[i]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _forward_rt(A, q, diag, b):
     """``b[:q] <- R^-T b`` (R of :func:`_house`)."""
     for i in range(q):
@@ -515,7 +518,7 @@ def _factor_free(W, free, nf, A, beta, diag):
     return _house(A, nf, n, beta, diag)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def redundant_qp(W, w, lo, hi, preload, F):
     """``min ||F - F_pre||^2  s.t.  W F = w, lo <= F <= hi`` for a redundant rig (n < m).
 
@@ -541,7 +544,9 @@ def redundant_qp(W, w, lo, hi, preload, F):
     y = np.empty(m)
     x = F
     for it in range(_QP_ITER):
-        nf = 0
+        # np.int64, not 0: a literal 0 is typed Literal[int](0) at its first use, and numba
+        # compiles _factor_free (and _house) once more for that type
+        nf = np.int64(0)
         for j in range(m):
             if act[j] == 0:
                 free[nf] = j
@@ -630,7 +635,7 @@ def redundant_qp(W, w, lo, hi, preload, F):
             # drop the bound whose multiplier reached zero; p stays the target
             act[kdrop] = 0
             u[kdrop] = 0.0
-            nf = 0
+            nf = np.int64(0)
             for j in range(m):
                 if act[j] == 0:
                     free[nf] = j
@@ -642,7 +647,7 @@ def redundant_qp(W, w, lo, hi, preload, F):
     else:
         return QP_FAILED
     # Recompute from the active set: bounds exact, the free cables nearest F_pre on W F = w.
-    nf = 0
+    nf = np.int64(0)
     for j in range(m):
         if act[j] == 0:
             free[nf] = j
@@ -665,7 +670,7 @@ def redundant_qp(W, w, lo, hi, preload, F):
     return QP_SOLVED
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def nearest_qp(W, w, lo, hi, preload, delta, F):
     """``min ||W F - w||^2 + delta ||F - F_pre||^2  s.t.  lo <= F <= hi`` (any m >= 1).
 
@@ -701,7 +706,7 @@ def nearest_qp(W, w, lo, hi, preload, delta, F):
     for j in range(m):
         gs += delta * abs(preload[j])
     for _it in range(_QP_ITER):
-        nf = 0
+        nf = np.int64(0)  # not 0: see redundant_qp
         for j in range(m):
             if fix[j] == 0:
                 free[nf] = j
