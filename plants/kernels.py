@@ -23,7 +23,8 @@ hands its kernels :func:`borrowed` views, which carry no reference count. The cl
 that the code of the common step stays small. :func:`actuate_wrench` and
 :func:`actuate_tension` join them (the kernel tests call them); the loop calls the two parts
 itself, because the extra call level costs about a tenth of a plant step (measured: 16.5 ms
-against 18.5 ms on the 20 s two-cable run).
+against 18.5 ms on the 20 s two-cable run): the closed forms compiled in, the QP completions
+through :mod:`study.loop.actuation` (compiled once, apart from every kernel).
 
 Flags are float arrays (1.0 true, 0.0 false) so that one state vector carries everything.
 """

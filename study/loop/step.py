@@ -14,7 +14,9 @@ between the ``stages`` markers below; :mod:`study.loop.generate` writes a copy o
 per configuration with that block replaced, so that a kernel holds only the components its
 runs use (and compiles only those). This file's own block (the point mass, exact sensing, a
 Python controller) is the default configuration's. Stage signatures:
-:mod:`study.loop.components`. The buffers: :mod:`study.loop.layout`.
+:mod:`study.loop.components`. The buffers: :mod:`study.loop.layout`. The actuation's QP
+completions, the same in every configuration, are not compiled in: the kernel calls them by
+their address (:mod:`study.loop.actuation`), and asks for it (``NEED_QP``) when it has none.
 """
 
 # isort: skip_file
