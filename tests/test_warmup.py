@@ -51,14 +51,16 @@ LATER = warmup.config_line(KernelConfig(), 1.0, False)
 
 
 def _said_compiles(lines: list[str]) -> bool:
-    """Said once: the first kernel with the shared ones (~30 s), or the shared kernels' line
-    (the load-time workspace check calls them first) and then the kernel's own (~15 s)."""
-    shared = warmup.compile_line(SHARED, "the tension distribution's kernels")
+    """Said once: the first kernel with the shared ones, or the shared kernels' line (the
+    load-time workspace check calls them first) and then the kernel's own."""
+    shared = warmup.compile_line(SHARED + warmup.QP_COMPILE_S, "the tension distribution's kernels")
     kernel = "compiling a simulation kernel (point mass, "
     own = [ln for ln in lines if ln.startswith(kernel)]
     if len(own) != 1 or len(lines) > 2:
         return False
-    estimate = "~30 s)" if len(lines) == 1 else "~15 s)"  # the shared part said with it or not
+    # the shared part said with the kernel or before it
+    seconds = POINT + SHARED if len(lines) == 1 else POINT
+    estimate = "~" + warmup.compile_line(seconds).rsplit("~", 1)[1]  # rounded as the line is
     return own[0].endswith(estimate) and (len(lines) == 1 or lines[0] == shared)
 
 
@@ -71,7 +73,7 @@ def test_the_estimate_is_a_constant_per_plant_kind():
     assert warmup.compile_estimate(KernelConfig(), busy=3.0, shared=False) == 3 * POINT  # loaded
     assert warmup.compile_estimate(KernelConfig(), busy=0.2, shared=False) == POINT  # >= idle
     line = "compiling a simulation kernel (point mass, controller in Python)"
-    assert FIRST == f"{line} (first run only, ~30 s)"
+    assert FIRST == f"{line} (first run only, ~20 s)"
     assert warmup.busy_factor() >= 1.0
 
 
@@ -178,7 +180,7 @@ def test_a_step_before_the_warm_up_says_it_first_and_once(fresh, monkeypatch, ca
     _cold(monkeypatch)
     warmup.announce_compile()
     warmup.announce_compile()
-    shared = warmup.compile_line(SHARED, "the tension distribution's kernels")
+    shared = warmup.compile_line(SHARED + warmup.QP_COMPILE_S, "the tension distribution's kernels")
     assert capsys.readouterr().err == shared + "\n"
     warm = [lambda: generate.kernel_for(KernelConfig(), warmup.announce_config)]
     assert warmup.warm_kernels(warm) > 0.0

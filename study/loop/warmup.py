@@ -32,19 +32,21 @@ __all__ = [
 
 # The estimates are constants measured here (2-core x86_64, numba 0.68, Python 3.11, empty
 # caches, CPU time): a configuration's own kernel (the loop's step with its stages, about
-# 15 s for the point mass; the winches' and the rigid platform's code add to it), and, once
-# per machine, the kernels every configuration shares (the tension distribution's QPs and the
-# RK4: about 15 s more). A busy machine takes longer (:func:`busy_factor`): the line says "~".
+# 12 s for the point mass; the winches' and the rigid platform's code add to it), and, once
+# per machine, the kernels every configuration shares (the RK4 and the tension distribution's
+# closed forms: about 8 s more; the first point-mass study's compile measured 20-22 s of CPU).
+# The QPs compile apart, when a run first needs them (:data:`QP_COMPILE_S`). A busy machine
+# takes longer (:func:`busy_factor`): the line says "~".
 #: Seconds to compile one configuration's own kernel, by plant stage module.
 CONFIG_COMPILE_S = {
-    "plants.point_kernel": 15.0,
+    "plants.point_kernel": 12.0,
     "plants.driven_kernel": 20.0,
     "plants.rigid_kernels": 25.0,
 }
 #: For a plant kind not in :data:`CONFIG_COMPILE_S`.
 OTHER_COMPILE_S = 20.0
 #: Seconds to compile the kernels every configuration shares, when they are not cached.
-SHARED_COMPILE_S = 15.0
+SHARED_COMPILE_S = 8.0
 #: Plant stage module -> the words a compile line says.
 PLANT_WORDS = {
     "plants.point_kernel": "point mass",
@@ -111,13 +113,13 @@ def announce_compile() -> None:
     if _STATE["announced"] or _STATE["said"] or shared_cached():
         return
     _STATE["said"].add("shared")
-    seconds = SHARED_COMPILE_S * busy_factor()
+    seconds = (SHARED_COMPILE_S + QP_COMPILE_S) * busy_factor()  # the distribution with its QPs
     line = compile_line(seconds, "the tension distribution's kernels")
     print(line, file=sys.stderr, flush=True)
 
 
 #: Seconds to compile the QP completion of the kernels (study.loop.actuation), when not cached.
-QP_COMPILE_S = 15.0
+QP_COMPILE_S = 14.0
 
 
 def announce_qp() -> None:
