@@ -68,7 +68,10 @@ def _draw_all(
     for j, key in zip(jobs, keys, strict=True):
         if id(j) in drawn and j.number not in bad and key is not None:
             entries[j.name] = new_entry(key, _svg(folder, j), extra, (j.width, j.height))
-    atomic_write(out / CACHE_FILE, cache_text(entries))
+    try:
+        atomic_write(out / CACHE_FILE, cache_text(entries))
+    except Exception as exc:  # noqa: BLE001 - only a cache: the report goes on without it
+        say(f"figures: the figure cache was not written ({exc}); the next report draws all")
     return sorted(failed)
 
 

@@ -7,6 +7,7 @@ A job is plain data (labels, record paths, summary rows) so that it can go to a 
 
 from __future__ import annotations
 
+import hashlib
 import math
 import re
 from collections.abc import Mapping
@@ -37,8 +38,19 @@ COMPARE_LABELS = 4
 TENSION_LABELS = 3
 
 
+#: Longest slug kept as written; a longer one is cut and told apart by a digest of the text.
+SLUG_CHARS = 40
+
+
 def _slug(text: str) -> str:
-    return re.sub(r"[^a-z0-9]+", "_", text.lower()).strip("_")[:40] or "x"
+    """``text`` as a file-name part: lower-case letters, digits and ``_``. One longer than
+    :data:`SLUG_CHARS` is cut there and ends with 6 hex digits of the whole text, so that two
+    panels alike in their first 40 characters never name one figure file."""
+    slug = re.sub(r"[^a-z0-9]+", "_", text.lower()).strip("_") or "x"
+    if len(slug) <= SLUG_CHARS:
+        return slug
+    digest = hashlib.sha256(text.encode("utf-8")).hexdigest()[:6]
+    return f"{slug[:SLUG_CHARS].rstrip('_')}_{digest}"
 
 
 def _reference_label(labels: Mapping[str, Mapping]) -> str:

@@ -219,7 +219,8 @@ def text_length(text: str, size: str | float = "font.size") -> float:
     with style():
         pt = float(mpl.rcParams[size]) if isinstance(size, str) else float(size)
         fonts = tuple((k, repr(mpl.rcParams[k])) for k in _FONT_KEYS)
-    return _text_length(text, pt, fonts)
+    # Under literal_text a user's "$" is escaped, which changes the outline: part of the key.
+    return _text_length(text, pt, fonts, tuple(_LITERAL))
 
 
 #: The settings a text's outline depends on (with its string and size): the key of
@@ -237,8 +238,12 @@ _FONT_KEYS = (
 )
 
 
+#: The user texts :func:`literal_text` draws as written now (innermost last).
+_LITERAL: list[tuple[str, ...]] = []
+
+
 @functools.lru_cache(maxsize=4096)
-def _text_length(text: str, pt: float, fonts: tuple) -> float:
+def _text_length(text: str, pt: float, fonts: tuple, literal: tuple = ()) -> float:
     """:func:`text_length` of ``text`` at ``pt`` points under the font settings ``fonts``.
     Remembered: the extents of a text's glyph outlines take ~10-30 ms to compute (every
     Bezier segment's extrema), and a report asks for the same legend entries in figure after
@@ -296,7 +301,9 @@ def literal_text(texts: Sequence[str]) -> Iterator[None]:
         return original(self, s)
 
     Text._preprocess_math = preprocess
+    _LITERAL.append(tuple(users))
     try:
         yield
     finally:
+        _LITERAL.pop()
         Text._preprocess_math = original

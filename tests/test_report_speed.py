@@ -239,3 +239,38 @@ def test_a_record_no_longer_its_folders_run_is_not_taken_from_the_cache(fresh, d
     assert drawn, "the record figures are drawn (and fail)"
     assert set(drawn) == failed
     assert "could not be drawn" in (fresh / "report" / "report.typ").read_text()
+
+
+def test_text_length_under_literal_text_is_the_escaped_texts():
+    # A user's "$" drawn as written is wider than its mathtext: the memory must not give
+    # one for the other.
+    from reports.style import _text_length, literal_text, text_length
+
+    label = r"$\alpha$ PD"
+    _text_length.cache_clear()
+    outside = text_length(label, 7.0)
+    with literal_text([label]):
+        inside = text_length(label, 7.0)
+    _text_length.cache_clear()
+    with literal_text([label]):
+        assert inside == text_length(label, 7.0)  # measured afresh: the same
+    assert inside > outside
+    assert text_length(label, 7.0) == outside
+
+
+def test_a_cache_index_that_cannot_be_written_leaves_the_report_made(fresh, drawn):
+    index = fresh / "report" / FC.CACHE_FILE
+    index.unlink()
+    index.mkdir()  # a folder where the index goes: it cannot be replaced
+    pdf = make_report(fresh, jobs=1)
+    assert pdf.is_file() and drawn  # every figure drawn, the report made, the index not
+
+
+def test_panels_alike_in_their_first_40_characters_name_two_figures():
+    from reports.jobs import _slug
+
+    a = "four_cable/anchors_offset_x_3cm_and_mass_plus_20 position_std=1e-4"
+    b = "four_cable/anchors_offset_x_3cm_and_mass_plus_20 position_std=1e-3"
+    assert _slug(a) != _slug(b) and _slug(a) == _slug(a)
+    assert _slug("two_cable/box 0.2 N") == "two_cable_box_0_2_n"  # short ones as written
+    assert len(_slug(a)) <= 40 + 7
