@@ -124,3 +124,33 @@ def test_a_qp_completion_that_does_not_compile_leaves_its_steps_to_the_readable_
     assert run.meta["loop"]["readable_steps"] > 0
     assert capsys.readouterr().err.count("planted compile error") == 1
     assert_same_run(sim(rig, limits, ComputedTorquePD(), REF, 0.3, compiled=False), run)
+
+
+def test_a_study_that_may_need_the_qps_warms_them_before_its_workers_fork(monkeypatch):
+    """The runner's warm-up binds the QP completion for a study with a redundant rig or
+    tension limits (its forked workers inherit it: one compile, not one per worker), and
+    not for a square rig under a box alone."""
+    from study.runs.tasks import Task, warm_ups
+    from study.schemas.scenario import validate_scenario
+
+    def tasks(rig, limits):
+        spec = validate_scenario(
+            {
+                "rig": rig,
+                "limits": limits,
+                "reference": {"kind": "constant", "position": [0.0, 0.8]},
+                "controller": {"name": "pd"},
+                "duration": 0.01,
+            }
+        )
+        return [Task("t", spec, "s", "PD")]
+
+    box = {"box": {"lower": [None, None], "upper": [None, 6.0]}}
+    assert compiled.warm_qp not in warm_ups(tasks("two_cable", box))
+    assert compiled.warm_qp in warm_ups(tasks("four_cable", box))
+    tension = {"tension": {"upper": 30.0}}
+    assert compiled.warm_qp in warm_ups(tasks("two_cable", tension))
+    monkeypatch.setattr(actuation, "_BOUND", {})
+    for fn in warm_ups(tasks("four_cable", box)):
+        fn()
+    assert actuation.is_bound()

@@ -284,6 +284,12 @@ def _drive(run: Run, kn: _Kernel) -> tuple[int, str, str, int, float]:
     return k, status, message, readable_steps, t_kernel
 
 
+def warm_qp() -> None:
+    """Compile (said first) or load the QP completion in this process before any run needs it
+    (a runner's warm-up: its forked workers then have it; see :func:`_bind_qp`)."""
+    _bind_qp()
+
+
 def _bind_qp() -> int:
     """The QP completion's address, compiled (said first, timed as a kernel compile) or loaded
     on this process's first need; 0 when it cannot be compiled (said once: the readable

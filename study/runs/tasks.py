@@ -233,7 +233,31 @@ def warm_ups(tasks) -> list:
         seen.setdefault(kernel_signature(task.scenario), task.scenario)
         if len(seen) >= MAX_WARM:
             break
-    return [lambda s=s: _warm_run(s) for s in seen.values()]
+    warm = [lambda s=s: _warm_run(s) for s in seen.values()]
+    if any(_may_need_qp(t.scenario) for t in tasks[:MAX_QP_LOOK]):
+        # The kernels' QP completion compiles apart, on a run's first step that needs it
+        # (study.loop.actuation): here, once, rather than in every forked worker at once.
+        from ..loop.compiled import warm_qp
+
+        warm.append(warm_qp)
+    return warm
+
+
+#: Tasks looked at for a rig or limit that may need the tension distribution's QPs.
+MAX_QP_LOOK = 256
+
+
+def _may_need_qp(scenario) -> bool:
+    """Whether a run of ``scenario`` may reach the tension distribution's QPs: a rig with
+    more cables than DOF (the wrench's tensions nearest the preload, within bounds) or
+    tension limits (a command beyond them)."""
+    if scenario.limits.tension is not None:
+        return True
+    try:
+        rig = scenario.rig.build()
+    except Exception:  # noqa: BLE001 - only a warm-up: the run says what is wrong
+        return False
+    return rig.n_cables > rig.n_dof
 
 
 def _builtin_controller(name: str) -> bool:
