@@ -105,8 +105,10 @@ def quicklook(
         F.plot_tensions(one, fig=ten, title="cable tensions")
         _relabel(fig)
         name = ((record.meta or {}).get("scenario") or {}).get("name") or ""
+        case = (record.meta or {}).get("case") or ""
         status = "" if record.status == "ok" else f", status {record.status}"
-        fig.suptitle(f"{name}: {label}{status}" if name else f"{label}{status}")
+        run = f"{label} / {case}" if case else label  # named as the run's line names it
+        fig.suptitle(f"{name}: {run}{status}" if name else f"{run}{status}")
     return fig
 
 

@@ -83,3 +83,17 @@ def test_bad_input_is_one_line_exit_2(make, args, message, record_path, tmp_path
     assert main(["plot", *args]) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_study_runs_title_names_its_case(tmp_path):
+    # A study's record keeps its run's case (the worker's meta): the title names the run as
+    # the end of `cdr-study run` does, label / case.
+    from study.runs.runner import execute_run
+    from study.runs.tasks import Task
+
+    spec = validate_scenario(SCENARIO)
+    rec = execute_run(Task("r1", spec, "s", "ENV", case="two_printed")).record
+    assert rec.meta["case"] == "two_printed"
+    assert quicklook(rec)._suptitle.get_text() == "ql: ENV / two_printed"
+    rec = execute_run(Task("r2", spec, "s", "ENV")).record  # no case: none named
+    assert "case" not in rec.meta and quicklook(rec)._suptitle.get_text() == "ql: ENV"

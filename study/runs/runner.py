@@ -188,6 +188,8 @@ def execute_run(task: Task) -> Result:
     t0 = time.perf_counter()
     try:
         meta = {"run_id": task.id, "study": task.study, "label": task.label}
+        if task.case:
+            meta["case"] = task.case
         # A task's scenario was built at load (load_study): its checks are not made again.
         rec = run_scenario(task.scenario, meta=meta, checked=True)
         wall = time.perf_counter() - t0
@@ -1152,7 +1154,7 @@ def _resume(p: _Pass, executor: str) -> tuple[list[Task], int]:
             todo.append(
                 Task(
                     run.id, spec, p.resolved.name, run.label, save_to,
-                    metrics.band, metrics.band_angle, records,
+                    metrics.band, metrics.band_angle, records, run.case,
                 )
             )  # fmt: skip
             continue

@@ -52,6 +52,8 @@ class Task:
         The study's ``records``: whether this run's record is kept (:func:`keeps_record`).
         A record not kept is neither written nor sent back: the worker computes its metrics
         and returns the summary row's worth.
+    case : str
+        The run's sweep case ("" without cases), kept in the record's metadata.
     """
 
     id: str
@@ -62,6 +64,7 @@ class Task:
     band: float = BAND
     band_angle: float = BAND_ANGLE
     records: str = "all"
+    case: str = ""
 
     @property
     def steps(self) -> int:
