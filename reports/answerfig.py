@@ -288,8 +288,9 @@ def plot_answer_cases(payload: dict):
                 ax.annotate(_edge_text(p, subj), (x, i), fontsize=6, va="center",
                             xytext=(-7 if x > 0 else 7, 0), textcoords="offset points",
                             ha="right" if x > 0 else "left")  # fmt: skip
-            elif p.get("why"):  # a tie of failures
-                ax.annotate(f"both failed ({p['why']})", (x, i), fontsize=6, va="center",
+            elif p.get("why"):  # a tie of failures; how each failed is in Table 1 (the
+                # words from the centre would run past the panel's edge)
+                ax.annotate("both failed: a tie", (x, i), fontsize=6, va="center",
                             xytext=(7, 0), textcoords="offset points")  # fmt: skip
         ax.axvline(0, color=_TIE, lw=0.6)
         ax.set_xlim(-top, top)
