@@ -75,6 +75,19 @@ def _all_panels(rows, roles) -> dict[str, dict[str, Mapping]]:
     return panels
 
 
+def figure_names(rows: Sequence[Mapping], roles) -> list[str]:
+    """Every name a figure gives a run or a controller: each label (the sweep and solve-time
+    figures draw a label as one), and each name a panel gives a run of a label's own sweep
+    (``"grav PD kp=100"``, :func:`_all_panels`). The report's palette is built from these, so
+    that a run has one colour in every figure; from the labels alone, each figure would give
+    a swept run whatever colour was free when it asked (:class:`reports.style.Palette`)."""
+    lab_k = roles["label"]
+    names = {str(r.get(lab_k) or "run") if lab_k else "run" for r in rows}
+    for panel in _all_panels(rows, roles).values():
+        names.update(panel)
+    return sorted(names)
+
+
 def _panels(
     rows, roles, metric: str | None = None, picks: dict[str, list[str]] | None = None
 ) -> tuple[dict[str, dict[str, Mapping]], list[str]]:

@@ -45,13 +45,23 @@ def _binds_clause(limits: Sequence[str]) -> str:
     return f" and the intervals {words}" if words else ""
 
 
-def _featured(labels: list[str], ref: str, wanted: Sequence[str]) -> list[str]:
-    """The reference, then the labels the claims compare it with (in summary order), then the
-    rest: the order in which the paper-style figures take controllers."""
+def _featured(
+    panel: Mapping[str, Mapping], ref: str, wanted: Sequence[str], label_key: str | None
+) -> list[str]:
+    """The reference, then the runs the claims compare it with (in summary order), then the
+    rest: the order in which the paper-style figures take controllers. A run is named by the
+    panel (``"grav PD kp=100"`` for a label's own sweep) and matched by that name or by its
+    row's label (``"grav PD"``): a claim ``against: ["grav PD"]`` speaks of each of its runs."""
     import fnmatch
 
-    hit = [lab for lab in labels if lab != ref and any(fnmatch.fnmatchcase(lab, p) for p in wanted)]
-    return [ref, *hit, *[lab for lab in labels if lab != ref and lab not in hit]]
+    def claimed(name: str) -> bool:
+        own = str(panel[name].get(label_key) or "") if label_key else ""
+        return any(fnmatch.fnmatchcase(name, p) or (own and fnmatch.fnmatchcase(own, p))
+                   for p in wanted)  # fmt: skip
+
+    names = list(panel)
+    hit = [n for n in names if n != ref and claimed(n)]
+    return [ref, *hit, *[n for n in names if n != ref and n not in hit]]
 
 
 class _Where:
@@ -154,7 +164,7 @@ def _compare_jobs(where, panels, refs, roles, wanted, bands, limits) -> list[Fig
     jobs = []
     for pname, labels in panels.items():
         ref = refs[pname]
-        group = _featured(list(labels), ref, wanted)[:COMPARE_LABELS]
+        group = _featured(labels, ref, wanted, roles["label"])[:COMPARE_LABELS]
         runs = {lab: where.path(labels[lab]) for lab in group}
         rest = len(labels) - len(group)
         words = band_words(band, band_angle, _has_angles(runs.values()))
@@ -192,7 +202,7 @@ def _input_jobs(where, panels, refs, roles, wanted, limits) -> tuple[list[FigJob
     jobs = []
     rigs: dict[str, tuple[str, str, str]] = {}
     for pname, labels in panels.items():
-        group = _featured(list(labels), refs[pname], wanted)[:COMPARE_LABELS]
+        group = _featured(labels, refs[pname], wanted, roles["label"])[:COMPARE_LABELS]
         jobs.append(
             FigJob(
                 f"control_input_{_slug(pname)}",

@@ -93,6 +93,7 @@ from .panels import (  # noqa: E402, F401  (re-exported: the tests read them her
     _panel_records,
     _panels,
     _picks_note,
+    figure_names,
     label_groups,
     panel_params,
     panel_picks,
@@ -274,7 +275,7 @@ def _compose(results_dir: Path, rows, out: Path, jobs, say, formats) -> tuple:
     # The tuning factor's detuned runs are in the factor table and the tables, in no per-case
     # figure (reports/factors.py, figure_rows); every other run is drawn as before.
     drawn = figure_rows(config, rows, parsed)
-    palette = Palette(_lab(r, roles) for r in drawn)  # every figure (and report) agrees
+    palette = Palette(figure_names(drawn, roles))  # every figure (and report) agrees
     all_panels = _all_panels(drawn, roles)
     picks = panel_picks(all_panels, roles, err_col)
     panels, left_out = _panels(drawn, roles, err_col, picks)

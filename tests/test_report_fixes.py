@@ -328,3 +328,49 @@ def test_table_3_shows_each_detuned_weight_per_case():
         for tag, k in (("x10", 10.0), ("/10", 0.1)):
             det = _q_pos_per_case(rows[f"{fam} {tag}"], cases)
             assert det and all(np.isclose(v, k * base[c]) for c, v in det.items()), (fam, tag)
+
+
+def _marker_colors(fig) -> dict[str, str]:
+    """Each glance row's marker colour, by the row's name (the y tick labels, top down)."""
+    ax = fig.axes[0]
+    names = [t.get_text() for t in ax.get_yticklabels()]
+    dots = [ln for ln in ax.get_lines() if ln.get_marker() in ("o", "x")]
+    by_y = {round(float(ln.get_ydata()[0])): ln.get_color() for ln in dots}
+    n = len(names)
+    return {name: str(by_y[n - 1 - i]).lower() for i, name in enumerate(names)}
+
+
+def test_a_swept_run_has_one_colour_in_every_figure():
+    from reports.columns import classify_columns
+    from reports.glance import plot_glance
+    from reports.panels import figure_names
+    from reports.style import Palette
+
+    # kp=10 and kp=400 hash to one colour: a palette of the labels alone left each figure to
+    # give it to whichever of them it asked for first.
+    rows = _pd_rows()
+    rows[0]["grav PD:controller.params.kp"] = "10.0"
+    roles = classify_columns(rows)
+    colors = Palette(figure_names(rows, roles)).colors()  # what the report hands the figures
+    metric = [("max_err_z", "max |e_z| (mm)", 1e3, "mm")]
+    a, b, env = (("grav PD kp=10", rows[0]), ("grav PD kp=400", rows[1]), ("ENV", rows[2]))
+    # two figures, as figure_of draws them: a palette rebuilt from the report's names
+    one = _marker_colors(plot_glance([env, a, b], metric, "ENV", palette=Palette(colors)))
+    two = _marker_colors(plot_glance([env, b], metric, "ENV", palette=Palette(colors)))
+    assert one["grav PD kp=400"] == two["grav PD kp=400"]
+    assert len(set(one.values())) == 3  # the two runs and ENV told apart
+    # the label itself (the sweep and solve-time figures draw it) is none of its runs' colours
+    assert colors["grav PD"] not in (colors["grav PD kp=10"], colors["grav PD kp=400"])
+
+
+def test_a_claim_against_a_label_features_each_of_its_swept_runs():
+    from reports.columns import classify_columns
+    from reports.plan import _featured
+
+    rows = [{**_pd_rows()[2], "id": "p", "label": "PID"}, *_pd_rows()]
+    roles = classify_columns(rows)
+    (panel,) = __import__("reports.panels").panels._all_panels(rows, roles).values()
+    assert list(panel) == ["PID", "grav PD kp=100", "grav PD kp=400", "ENV"]
+    order = _featured(panel, "ENV", ["grav PD"], roles["label"])
+    assert order == ["ENV", "grav PD kp=100", "grav PD kp=400", "PID"]
+    assert _featured(panel, "ENV", ["grav PD kp=4*"], roles["label"])[1] == "grav PD kp=400"
