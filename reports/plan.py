@@ -260,13 +260,14 @@ def _rig_jobs(where, rigs: dict[str, tuple[str, str, str]]) -> list[FigJob]:
 
 
 def _one_per_controller(where, runs: Mapping[str, Mapping]) -> dict[str, str]:
-    """``{label: record path}``, one run per controller label: a label's own sweep
+    """``{run name: record path}``, one run per controller label: a label's own sweep
     (``"grav PD kp=100"``, ``"grav PD kp=400"``) steps in the same time, its first run
-    speaks for it (the step-time figure's legend stays one entry per controller)."""
-    out: dict[str, str] = {}
-    for lab, r in runs.items():
-        out.setdefault(str(r.get("label") or lab), where.path(r))
-    return out
+    speaks for it (the step-time figure's legend stays one entry per controller), under its
+    panel name and so in its colour in every other figure."""
+    out: dict[str, tuple[str, str]] = {}
+    for name, r in runs.items():
+        out.setdefault(str(r.get("label") or name), (name, where.path(r)))
+    return dict(out.values())
 
 
 def _solve_time_jobs(where, panels) -> list[FigJob]:

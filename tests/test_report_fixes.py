@@ -374,3 +374,15 @@ def test_a_claim_against_a_label_features_each_of_its_swept_runs():
     order = _featured(panel, "ENV", ["grav PD"], roles["label"])
     assert order == ["ENV", "grav PD kp=100", "grav PD kp=400", "PID"]
     assert _featured(panel, "ENV", ["grav PD kp=4*"], roles["label"])[1] == "grav PD kp=400"
+
+
+def test_the_step_time_figure_names_a_swept_label_by_the_run_it_draws():
+    from reports.columns import classify_columns
+    from reports.panels import _all_panels
+    from reports.plan import _solve_time_jobs, _Where
+
+    rows = _pd_rows()
+    panels = _all_panels(rows, classify_columns(rows))
+    (job,) = _solve_time_jobs(_Where(Path("/runs"), {}), panels)
+    # one entry per controller, the kp=100 run's: under its name, so in its panel colour
+    assert job.payload["runs"] == {"grav PD kp=100": "/runs/runs/a.npz", "ENV": "/runs/runs/c.npz"}
