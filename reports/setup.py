@@ -191,10 +191,10 @@ def controller_table(config: Mapping) -> tuple[list[str], list[list[str]]]:
         params = c.get("params") or {}
         ptxt = ", ".join(f"{k} {_fmt_num(v)}" for k, v in params.items()) or "defaults"
         label = str(c.get("label") or c.get("name"))
-        per_case = _per_case_text(_case_params(config, label))
+        only = c.get("cases") or []
+        per_case = _per_case_text(_every_case(config, label, only, params))
         if per_case:  # the weights a case sets (section IV-B's frozen and detuned ones)
             ptxt = per_case if ptxt == "defaults" else f"{ptxt}; {per_case}"
-        only = c.get("cases") or []
         if only:
             ptxt += "; only in " + ", ".join([only] if isinstance(only, str) else map(str, only))
         rows.append([label, str(c.get("name")), ptxt])
@@ -220,6 +220,26 @@ def _case_params(config: Mapping, label: str) -> dict[str, list[tuple[str, objec
         for key, v in _leaves(case.get("set") or {}).items():
             if key.startswith(head):
                 out.setdefault(key.removeprefix(head), []).append((str(case.get("label")), v))
+    return out
+
+
+def _every_case(
+    config: Mapping, label: str, only, base: Mapping
+) -> dict[str, list[tuple[str, object]]]:
+    """:func:`_case_params` with every case ``label`` runs in (``only``: its ``cases``, else
+    all): a case that does not set a parameter some case sets runs with the controller's
+    value (``base``), else its default, and is said so; "the other N" then counts every case
+    that runs with that value, never only those that set it."""
+    set_by = _case_params(config, label)
+    cases = [str(c.get("label")) for c in (config.get("sweep") or {}).get("cases") or ()]
+    if only:
+        keep = {only} if isinstance(only, str) else set(map(str, only))
+        cases = [c for c in cases if c in keep]
+    out: dict[str, list[tuple[str, object]]] = {}
+    for name, pairs in set_by.items():
+        own = dict(pairs)
+        fallback = base[name] if name in base else "its default"
+        out[name] = [(c, own.get(c, fallback)) for c in cases] if cases else pairs
     return out
 
 

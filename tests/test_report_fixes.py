@@ -386,3 +386,25 @@ def test_the_step_time_figure_names_a_swept_label_by_the_run_it_draws():
     (job,) = _solve_time_jobs(_Where(Path("/runs"), {}), panels)
     # one entry per controller, the kp=100 run's: under its name, so in its panel colour
     assert job.payload["runs"] == {"grav PD kp=100": "/runs/runs/a.npz", "ENV": "/runs/runs/c.npz"}
+
+
+def test_table_3_counts_the_cases_that_keep_the_controllers_own_weight():
+    from reports.setup import controller_table
+
+    # A sets 10, B-D set 100, E and F set nothing and run with the controller's 400: "100
+    # (the other 3)" beside only A named read as B-F at 100.
+    key = "M:controller.params.q_pos"
+    cases = [{"label": "A", "set": {key: 10}}, *({"label": c, "set": {key: 100}} for c in "BCD")]
+    config = {
+        "controllers": [{"name": "mpc", "label": "M", "params": {"q_pos": 400}}],
+        "sweep": {"cases": [*cases, {"label": "E"}, {"label": "F", "set": {"M:x": 1}}]},
+    }
+    (row,) = controller_table(config)[1]
+    assert row[2].startswith("q_pos 400; per case: ")
+    got = _q_pos_per_case(row[2].split("per case: ", 1)[1], list("ABCDEF"))
+    assert got == {"A": 10, "B": 100, "C": 100, "D": 100, "E": 400, "F": 400}
+    # a controller of its own cases: only those are counted
+    config["controllers"][0]["cases"] = ["A", "B", "E"]
+    (row,) = controller_table(config)[1]
+    got = _q_pos_per_case(row[2].split("per case: ", 1)[1], ["A", "B", "E"])
+    assert got == {"A": 10, "B": 100, "E": 400}
