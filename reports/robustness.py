@@ -8,7 +8,9 @@ position_std``) as the level, and the case that sets no effect (``ideal``) as th
 "off" at the head of every family. A case whose keys are a subset of a family's, agreeing
 on them, joins that family at the level "0" of the missing key (``vel_diff``: a velocity
 estimate and no noise, the first step of the noise family). A case that fits no family is a
-family of its own, its tick the case label.
+family of its own, its tick the case label. Cases that sweep the effects on more than one
+rig (or other setting) make families per rig, each with its own "off" and its ``where``
+(``rig=two_cable``) in its axis label: a rig is never a level.
 
 :func:`plot_robustness` draws one metric of the summary rows: one panel per family, the
 levels along x (evenly spaced, in the study's order: the levels of one effect span decades),
@@ -91,15 +93,21 @@ class Family:
         Case labels, the zero (no-effect) case first, then in the study file's order.
     levels : tuple of str
         One x tick per case (``"off"``, ``"0"``, ``"1e-05"``, ...).
+    where : str
+        What its cases share but the effect (``"rig=two_cable"``) where the cases sweep
+        effects on several rigs or settings, each its own families; else "".
     """
 
     key: str
     cases: tuple[str, ...]
     levels: tuple[str, ...]
+    #: What its cases share but the effect, where the study's cases sweep effects on more
+    #: than one rig (or other setting): ``"rig=two_cable"``; else "".
+    where: str = ""
 
     @property
     def xlabel(self) -> str:
-        return human_label(self.key)
+        return human_label(self.key) + (f" ({self.where})" if self.where else "")
 
 
 def _flatten(value, prefix: str = "") -> dict[str, object]:
@@ -137,27 +145,32 @@ def _is_effect(key: str) -> bool:
     return key.startswith("effects.")
 
 
-def _swept_cases(cases: Sequence[Mapping] | None) -> list[Mapping]:
-    """The cases that sweep an effect's level: those that set the same keys to the same
-    values but for ``effects.*`` ones (the same rig, limits, reference, controllers'
-    parameters), at least two of them, told apart by their effects alone. A case that sets
-    effects on top of its own rig and limits (section IV-B's bench cases: the sensor and the
-    drive of the torque rigs) is a case, not a level: against another rig's case its "off"
-    would be a different experiment, not the effect taken away."""
+def _swept_groups(cases: Sequence[Mapping] | None) -> list[list[Mapping]]:
+    """The cases that sweep an effect's level, per group: those that set the same keys to
+    the same values but for ``effects.*`` ones (the same rig, limits, reference, controllers'
+    parameters), at least two of them, told apart by their effects alone; in the study's
+    order. A case that sets effects on top of its own rig and limits (section IV-B's bench
+    cases: the sensor and the drive of the torque rigs) is a case, not a level: against
+    another rig's case its "off" would be a different experiment, not the effect taken away."""
     groups: dict[str, list[tuple[Mapping, dict]]] = {}
     for c in cases or ():
         leaves = _flatten(c.get("set") or {})
         base = {k: v for k, v in leaves.items() if not _is_effect(k)}
         groups.setdefault(repr(sorted(base.items(), key=lambda kv: kv[0])), []).append((c, leaves))
-    swept: list[Mapping] = []
+    swept: list[list[Mapping]] = []
     for members in groups.values():
         effects = {
             repr(sorted((k, v) for k, v in lv.items() if _is_effect(k))) for _, lv in members
         }
         if len(members) > 1 and len(effects) > 1:
-            swept += [c for c, _ in members]
+            swept.append([c for c, _ in members])
+    return swept
+
+
+def _swept_cases(cases: Sequence[Mapping] | None) -> list[Mapping]:
+    """Every case of :func:`_swept_groups`, in the study's order."""
     order = {id(c): i for i, c in enumerate(cases or ())}
-    return sorted(swept, key=lambda c: order[id(c)])
+    return sorted((c for g in _swept_groups(cases) for c in g), key=lambda c: order[id(c)])
 
 
 def sets_effects(cases: Sequence[Mapping] | None) -> bool:
@@ -175,14 +188,38 @@ def sweeps_effects(cases: Sequence[Mapping] | None) -> bool:
 def effect_families(cases: Sequence[Mapping]) -> list[Family]:
     """The families of a robustness study's cases (see the module docstring).
 
+    Each group of :func:`_swept_groups` (the cases alike but for their effects: one rig's)
+    makes its own families, with its own "off" and its own levels: two rigs' noise cases are
+    a noise family per rig (each told by its ``where``), never an axis of rigs.
+
     Parameters
     ----------
     cases : sequence of mappings
         The study's ``sweep.cases``: ``{"label": str, "set": mapping}`` each. Only the
         cases that sweep an effect's level (:func:`_swept_cases`) make families.
     """
-    leaves = {str(c["label"]): _flatten(c.get("set") or {}) for c in _swept_cases(cases)}
-    zero = [lab for lab, lv in leaves.items() if not any(k.startswith("effects.") for k in lv)]
+    groups = _swept_groups(cases)
+    order = {str(c["label"]): i for i, c in enumerate(cases or ())}
+    fams: list[Family] = []
+    for group in groups:
+        leaves = {str(c["label"]): _flatten(c.get("set") or {}) for c in group}
+        base = {k: v for k, v in next(iter(leaves.values())).items() if not _is_effect(k)}
+        where = _where(base) if len(groups) > 1 else ""
+        effects = {
+            lab: {k: v for k, v in lv.items() if _is_effect(k)} for lab, lv in leaves.items()
+        }
+        fams += _group_families(effects, where)
+    return sorted(fams, key=lambda f: order[f.cases[1] if f.levels[0] == OFF else f.cases[0]])
+
+
+def _where(base: Mapping[str, object]) -> str:
+    """What a group of cases shares but its effects, in a few words (``rig=two_cable``)."""
+    return ", ".join(f"{k.rsplit('.', 1)[-1]}={_tick(v)}" for k, v in sorted(base.items()))
+
+
+def _group_families(leaves: Mapping[str, Mapping[str, object]], where: str) -> list[Family]:
+    """One group's families (``leaves``: its cases' effect keys, by label, in order)."""
+    zero = [lab for lab, lv in leaves.items() if not lv]
     groups: dict[frozenset, list[str]] = {}
     for lab, lv in leaves.items():
         if lab not in zero:
@@ -200,7 +237,6 @@ def effect_families(cases: Sequence[Mapping]) -> list[Family]:
                 olabs.insert(0, labs[0])
                 del groups[sig]
                 break
-    order = {lab: i for i, lab in enumerate(leaves)}
     fams = []
     for sig, labs in groups.items():
         full = [lab for lab in labs if frozenset(leaves[lab]) == sig]
@@ -212,9 +248,8 @@ def effect_families(cases: Sequence[Mapping]) -> list[Family]:
         else:  # one case: its label is its level
             ticks = list(labs)
             name = ".".join(sorted(sig)[0].split(".")[:2])
-        fam = Family(name, tuple(zero[:1] + labs), tuple([OFF] * bool(zero) + ticks))
-        fams.append((order[labs[0]], fam))
-    return [f for _, f in sorted(fams, key=lambda p: p[0])]
+        fams.append(Family(name, tuple(zero[:1] + labs), tuple([OFF] * bool(zero) + ticks), where))
+    return fams
 
 
 def _num(v) -> float:

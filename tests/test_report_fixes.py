@@ -408,3 +408,32 @@ def test_table_3_counts_the_cases_that_keep_the_controllers_own_weight():
     (row,) = controller_table(config)[1]
     got = _q_pos_per_case(row[2].split("per case: ", 1)[1], ["A", "B", "E"])
     assert got == {"A": 10, "B": 100, "E": 400}
+
+
+def test_two_rigs_noise_cases_are_a_noise_family_per_rig_never_an_axis_of_rigs():
+    noise = {"effects": {"sensor": {"position_std": 1e-4}}}
+    cases = [
+        {"label": "ideal_two", "set": {"rig": "two_cable"}},
+        {"label": "noise_two", "set": {"rig": "two_cable", **noise}},
+        {"label": "ideal_four", "set": {"rig": "four_cable"}},
+        {"label": "noise_four", "set": {"rig": "four_cable", **noise}},
+    ]
+    fams = RB.effect_families(cases)
+    # each rig's noise case against its own ideal case: never ideal_two beside four_cable
+    assert [f.cases for f in fams] == [("ideal_two", "noise_two"), ("ideal_four", "noise_four")]
+    assert [f.where for f in fams] == ["rig=two_cable", "rig=four_cable"]
+    assert all(f.key.startswith("effects.") and f.levels[0] == RB.OFF for f in fams)
+    # two levels per rig: each rig's family has the noise as its axis and both its levels
+    more = {"effects": {"sensor": {"position_std": 1e-3}}}
+    cases += [
+        {"label": "noise3_two", "set": {"rig": "two_cable", **more}},
+        {"label": "noise3_four", "set": {"rig": "four_cable", **more}},
+    ]
+    fams = RB.effect_families(cases)
+    assert [(f.key, f.cases, f.levels) for f in fams] == [
+        ("effects.sensor.position_std", ("ideal_two", "noise_two", "noise3_two"),
+         ("off", "1e-4", "1e-3")),
+        ("effects.sensor.position_std", ("ideal_four", "noise_four", "noise3_four"),
+         ("off", "1e-4", "1e-3")),
+    ]  # fmt: skip
+    assert fams[0].xlabel != fams[1].xlabel and "two_cable" in fams[0].xlabel
