@@ -92,6 +92,19 @@ def _glance_span(col: str, finite: np.ndarray, margins, scale: float) -> tuple:
     return lo, hi, max(span, hi - lo), floor
 
 
+#: The gap between a row's marker (or the reference's line) and its label, pt: in points,
+#: so that a panel widened for a long label (:func:`_fit_labels`) keeps it.
+LABEL_GAP = 5.0
+
+
+def _beside(ax, x: float, yi: float, txt: str, color: str | None = None) -> None:
+    """A row's label, :data:`LABEL_GAP` right of the data x ``x``."""
+    from matplotlib.transforms import ScaledTranslation
+
+    gap = ScaledTranslation(LABEL_GAP / 72, 0, ax.figure.dpi_scale_trans)
+    ax.text(x, yi, txt, va="center", fontsize=6, color=color, transform=ax.transData + gap)
+
+
 def _difference_text(ax, v, ref_v, yi, col, unit, margins, scale, x_right) -> None:
     """The difference of one controller's value to the reference's, beside its dot; grey
     "equal within the margin" inside the margin of practical equivalence."""
@@ -101,7 +114,7 @@ def _difference_text(ax, v, ref_v, yi, col, unit, margins, scale, x_right) -> No
         txt, col_t = "equal within the margin", TIE_GREY
     else:
         txt, col_t = _diff_text(d, unit), (_WIN if d > 0 else _LOSE)
-    ax.text(x_right, yi, txt, va="center", fontsize=6, color=col_t)
+    _beside(ax, x_right, yi, txt, col_t)
 
 
 def _status(row: Mapping) -> str:
@@ -109,11 +122,14 @@ def _status(row: Mapping) -> str:
     return str(row.get("status") or "ok")
 
 
-def _failed_text(ax, x: float, yi: float, status: str, ref: tuple[str, str]) -> None:
+def _failed_text(
+    ax, x: float, yi: float, status: str, ref: tuple[str, str], head: str = ""
+) -> None:
     """The text beside a row where the run or the reference ``ref`` (label, status) failed:
     the claims' rule, a run that failed loses and two that failed tie
     (:func:`reports.claimeval`), never a difference of what it measured until it stopped.
-    Blue: the reference wins; vermillion: it loses; grey: both failed."""
+    Blue: the reference wins; vermillion: it loses; grey: both failed. ``head`` goes first
+    (``"never back; "``: a run that finished without a value still wins)."""
     from .claimtypes import STATUS_WORDS
 
     def words(st: str) -> str:
@@ -126,7 +142,7 @@ def _failed_text(ax, x: float, yi: float, status: str, ref: tuple[str, str]) -> 
         txt, col = f"{words(status)}: loses", _WIN
     else:
         txt, col = f"wins: ref. {words(ref_status)}", _LOSE
-    ax.text(x, yi, txt, va="center", fontsize=6, color=col)
+    _beside(ax, x, yi, head + txt, col)
 
 
 def _glance_panel(ax, metric: GlanceMetric, runs, reference: str, palette, margins) -> None:
@@ -142,7 +158,8 @@ def _glance_panel(ax, metric: GlanceMetric, runs, reference: str, palette, margi
     ref_v = vals[ref_i] if ref_i is not None else math.nan
     ref_st = _status(runs[ref_i][1]) if ref_i is not None else "ok"
     lo, hi, span, floor = _glance_span(col, vals[np.isfinite(vals)], margins, scale)
-    # Room on the right for the difference labels and the "never" markers.
+    # Room on the right for the difference labels and the "never" markers (a longer label
+    # widens it: _fit_labels).
     x0, x1 = lo - 0.08 * span, hi + 0.55 * span
     never_x = hi + 0.12 * span
     if math.isfinite(ref_v):
@@ -157,11 +174,14 @@ def _glance_panel(ax, metric: GlanceMetric, runs, reference: str, palette, margi
         else:
             ax.plot([never_x], [yi], "o", ms=4, color=c, mfc="white", mec=c, zorder=3)
         if st == "ok" and not math.isfinite(v):
-            ax.text(never_x + 0.03 * span, yi, "never", va="center", fontsize=6)
+            if not is_ref and ref_st != "ok":  # never back, yet it finished: the claims' win
+                _failed_text(ax, never_x, yi, st, (reference, ref_st), "never back; ")
+            else:
+                _beside(ax, never_x, yi, "never")
             continue
         if is_ref:
             continue
-        x_right = max(xv, ref_v if math.isfinite(ref_v) else xv) + 0.04 * span
+        x_right = max(xv, ref_v if math.isfinite(ref_v) else xv)
         if st != "ok" or ref_st != "ok":
             _failed_text(ax, x_right, yi, st, (reference, ref_st))
         elif math.isfinite(ref_v):
@@ -231,7 +251,38 @@ def plot_glance(
         axes[0].set_ylim(-0.7, n - 0.3)  # n + 0.4 rows: the declared y span
         if title:
             fig.suptitle(title, fontsize=8)
+        _fit_labels(fig, axes)
     return fig
+
+
+def _fit_labels(fig: Figure, axes, pad: float = 3.0) -> None:
+    """Widen each panel's x range on the right until its row labels end inside it, ``pad``
+    px short of its edge ("never back; wins: ref. ended in a controller error" is longer
+    than the room a difference takes). A label starts ``g`` px right of a data x ``xs`` and
+    is ``w`` px wide: with the range ``[x0, X]`` over ``W`` px it ends inside when ``X >= x0
+    + (xs - x0) W / (W - pad - w - g)``. Twice: the layout moves the panels as ticks change."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    if not isinstance(fig.canvas, FigureCanvasAgg):
+        FigureCanvasAgg(fig)  # a canvas to measure on (savefig picks its own per format)
+    for _ in range(2):
+        fig.get_layout_engine().execute(fig)
+        renderer = fig.canvas.get_renderer()
+        for ax in axes:
+            box = ax.get_window_extent(renderer)
+            x0, x1 = ax.get_xlim()
+            need = x1
+            for t in ax.texts:
+                ext = t.get_window_extent(renderer)
+                xs = t.get_position()[0]
+                off = ext.x0 - ax.transData.transform((xs, 0.0))[0]  # its gap, px
+                room = box.width - pad - ext.width - off
+                if room > 0:
+                    need = max(need, x0 + (xs - x0) * box.width / room)
+            if need > x1:
+                ax.set_xlim(x0, need)
+                if "x" in getattr(ax, "_min_span", {}):
+                    ax._min_span["x"] = need - x0  # the declared span: the widened one
 
 
 def plot_headroom_map(

@@ -437,3 +437,31 @@ def test_two_rigs_noise_cases_are_a_noise_family_per_rig_never_an_axis_of_rigs()
          ("off", "1e-4", "1e-3")),
     ]  # fmt: skip
     assert fams[0].xlabel != fams[1].xlabel and "two_cable" in fams[0].xlabel
+
+
+def test_a_run_never_back_wins_when_the_reference_failed():
+    from figrules import check_figure
+
+    from reports import glance as G
+
+    # the claims' rule: a run that finished beats a reference that failed, back or not
+    runs = [
+        ("ENV 10 ms", {"status": "diverged", "settle_z": 0.2, "max_err_z": 1e-3}),
+        ("MPC", {"status": "ok", "settle_z": float("nan"), "max_err_z": 0.3}),  # never back
+        ("PID", {"status": "ok", "settle_z": 3.0, "max_err_z": 0.2}),
+    ]
+    metric = [("settle_z", "return time, z (s)", 1.0, "s")]
+    two = [("max_err_z", "max |e_z| (mm)", 1e3, "mm"), *metric]  # as page 1: two panels
+    fig = G.plot_glance(runs, two, "ENV 10 ms")
+    assert not check_figure(fig)
+    texts = _texts(fig.axes[1])
+    assert texts["never back; wins: ref. diverged"] == G._LOSE
+    fig.canvas.draw()  # the longer label still ends inside its axes
+    ax = fig.axes[1]
+    (t,) = [t for t in ax.texts if t.get_text().startswith("never back")]
+    assert t.get_window_extent().x1 <= ax.get_window_extent().x1
+    assert texts["wins: ref. diverged"] == G._LOSE
+    assert "never" not in texts
+    # the reference finished: never back is just that
+    ok = [("ENV", {"status": "ok", "settle_z": 2.0}), runs[1]]
+    assert "never" in _texts(G.plot_glance(ok, metric, "ENV").axes[0])
