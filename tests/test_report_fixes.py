@@ -328,3 +328,140 @@ def test_table_3_shows_each_detuned_weight_per_case():
         for tag, k in (("x10", 10.0), ("/10", 0.1)):
             det = _q_pos_per_case(rows[f"{fam} {tag}"], cases)
             assert det and all(np.isclose(v, k * base[c]) for c, v in det.items()), (fam, tag)
+
+
+def _marker_colors(fig) -> dict[str, str]:
+    """Each glance row's marker colour, by the row's name (the y tick labels, top down)."""
+    ax = fig.axes[0]
+    names = [t.get_text() for t in ax.get_yticklabels()]
+    dots = [ln for ln in ax.get_lines() if ln.get_marker() in ("o", "x")]
+    by_y = {round(float(ln.get_ydata()[0])): ln.get_color() for ln in dots}
+    n = len(names)
+    return {name: str(by_y[n - 1 - i]).lower() for i, name in enumerate(names)}
+
+
+def test_a_swept_run_has_one_colour_in_every_figure():
+    from reports.columns import classify_columns
+    from reports.glance import plot_glance
+    from reports.panels import figure_names
+    from reports.style import Palette
+
+    # kp=10 and kp=400 hash to one colour: a palette of the labels alone left each figure to
+    # give it to whichever of them it asked for first.
+    rows = _pd_rows()
+    rows[0]["grav PD:controller.params.kp"] = "10.0"
+    roles = classify_columns(rows)
+    colors = Palette(figure_names(rows, roles)).colors()  # what the report hands the figures
+    metric = [("max_err_z", "max |e_z| (mm)", 1e3, "mm")]
+    a, b, env = (("grav PD kp=10", rows[0]), ("grav PD kp=400", rows[1]), ("ENV", rows[2]))
+    # two figures, as figure_of draws them: a palette rebuilt from the report's names
+    one = _marker_colors(plot_glance([env, a, b], metric, "ENV", palette=Palette(colors)))
+    two = _marker_colors(plot_glance([env, b], metric, "ENV", palette=Palette(colors)))
+    assert one["grav PD kp=400"] == two["grav PD kp=400"]
+    assert len(set(one.values())) == 3  # the two runs and ENV told apart
+    # the label itself (the sweep and solve-time figures draw it) is none of its runs' colours
+    assert colors["grav PD"] not in (colors["grav PD kp=10"], colors["grav PD kp=400"])
+
+
+def test_a_claim_against_a_label_features_each_of_its_swept_runs():
+    from reports.columns import classify_columns
+    from reports.plan import _featured
+
+    rows = [{**_pd_rows()[2], "id": "p", "label": "PID"}, *_pd_rows()]
+    roles = classify_columns(rows)
+    (panel,) = __import__("reports.panels").panels._all_panels(rows, roles).values()
+    assert list(panel) == ["PID", "grav PD kp=100", "grav PD kp=400", "ENV"]
+    order = _featured(panel, "ENV", ["grav PD"], roles["label"])
+    assert order == ["ENV", "grav PD kp=100", "grav PD kp=400", "PID"]
+    assert _featured(panel, "ENV", ["grav PD kp=4*"], roles["label"])[1] == "grav PD kp=400"
+
+
+def test_the_step_time_figure_names_a_swept_label_by_the_run_it_draws():
+    from reports.columns import classify_columns
+    from reports.panels import _all_panels
+    from reports.plan import _solve_time_jobs, _Where
+
+    rows = _pd_rows()
+    panels = _all_panels(rows, classify_columns(rows))
+    (job,) = _solve_time_jobs(_Where(Path("/runs"), {}), panels)
+    # one entry per controller, the kp=100 run's: under its name, so in its panel colour
+    assert job.payload["runs"] == {"grav PD kp=100": "/runs/runs/a.npz", "ENV": "/runs/runs/c.npz"}
+
+
+def test_table_3_counts_the_cases_that_keep_the_controllers_own_weight():
+    from reports.setup import controller_table
+
+    # A sets 10, B-D set 100, E and F set nothing and run with the controller's 400: "100
+    # (the other 3)" beside only A named read as B-F at 100.
+    key = "M:controller.params.q_pos"
+    cases = [{"label": "A", "set": {key: 10}}, *({"label": c, "set": {key: 100}} for c in "BCD")]
+    config = {
+        "controllers": [{"name": "mpc", "label": "M", "params": {"q_pos": 400}}],
+        "sweep": {"cases": [*cases, {"label": "E"}, {"label": "F", "set": {"M:x": 1}}]},
+    }
+    (row,) = controller_table(config)[1]
+    assert row[2].startswith("q_pos 400; per case: ")
+    got = _q_pos_per_case(row[2].split("per case: ", 1)[1], list("ABCDEF"))
+    assert got == {"A": 10, "B": 100, "C": 100, "D": 100, "E": 400, "F": 400}
+    # a controller of its own cases: only those are counted
+    config["controllers"][0]["cases"] = ["A", "B", "E"]
+    (row,) = controller_table(config)[1]
+    got = _q_pos_per_case(row[2].split("per case: ", 1)[1], ["A", "B", "E"])
+    assert got == {"A": 10, "B": 100, "E": 400}
+
+
+def test_two_rigs_noise_cases_are_a_noise_family_per_rig_never_an_axis_of_rigs():
+    noise = {"effects": {"sensor": {"position_std": 1e-4}}}
+    cases = [
+        {"label": "ideal_two", "set": {"rig": "two_cable"}},
+        {"label": "noise_two", "set": {"rig": "two_cable", **noise}},
+        {"label": "ideal_four", "set": {"rig": "four_cable"}},
+        {"label": "noise_four", "set": {"rig": "four_cable", **noise}},
+    ]
+    fams = RB.effect_families(cases)
+    # each rig's noise case against its own ideal case: never ideal_two beside four_cable
+    assert [f.cases for f in fams] == [("ideal_two", "noise_two"), ("ideal_four", "noise_four")]
+    assert [f.where for f in fams] == ["rig=two_cable", "rig=four_cable"]
+    assert all(f.key.startswith("effects.") and f.levels[0] == RB.OFF for f in fams)
+    # two levels per rig: each rig's family has the noise as its axis and both its levels
+    more = {"effects": {"sensor": {"position_std": 1e-3}}}
+    cases += [
+        {"label": "noise3_two", "set": {"rig": "two_cable", **more}},
+        {"label": "noise3_four", "set": {"rig": "four_cable", **more}},
+    ]
+    fams = RB.effect_families(cases)
+    assert [(f.key, f.cases, f.levels) for f in fams] == [
+        ("effects.sensor.position_std", ("ideal_two", "noise_two", "noise3_two"),
+         ("off", "1e-4", "1e-3")),
+        ("effects.sensor.position_std", ("ideal_four", "noise_four", "noise3_four"),
+         ("off", "1e-4", "1e-3")),
+    ]  # fmt: skip
+    assert fams[0].xlabel != fams[1].xlabel and "two_cable" in fams[0].xlabel
+
+
+def test_a_run_never_back_wins_when_the_reference_failed():
+    from figrules import check_figure
+
+    from reports import glance as G
+
+    # the claims' rule: a run that finished beats a reference that failed, back or not
+    runs = [
+        ("ENV 10 ms", {"status": "diverged", "settle_z": 0.2, "max_err_z": 1e-3}),
+        ("MPC", {"status": "ok", "settle_z": float("nan"), "max_err_z": 0.3}),  # never back
+        ("PID", {"status": "ok", "settle_z": 3.0, "max_err_z": 0.2}),
+    ]
+    metric = [("settle_z", "return time, z (s)", 1.0, "s")]
+    two = [("max_err_z", "max |e_z| (mm)", 1e3, "mm"), *metric]  # as page 1: two panels
+    fig = G.plot_glance(runs, two, "ENV 10 ms")
+    assert not check_figure(fig)
+    texts = _texts(fig.axes[1])
+    assert texts["never back; wins: ref. diverged"] == G._LOSE
+    fig.canvas.draw()  # the longer label still ends inside its axes
+    ax = fig.axes[1]
+    (t,) = [t for t in ax.texts if t.get_text().startswith("never back")]
+    assert t.get_window_extent().x1 <= ax.get_window_extent().x1
+    assert texts["wins: ref. diverged"] == G._LOSE
+    assert "never" not in texts
+    # the reference finished: never back is just that
+    ok = [("ENV", {"status": "ok", "settle_z": 2.0}), runs[1]]
+    assert "never" in _texts(G.plot_glance(ok, metric, "ENV").axes[0])
