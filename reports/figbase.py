@@ -447,9 +447,17 @@ class _Key:
         self.style("target", _proxy_line(**TARGET_STYLE))
 
     def band(self, owner: str, color: str, cut: bool = False) -> None:
+        """``owner``'s envelope band, one entry however many panels draw it: "cut at 3x max
+        |e|" when it is cut in any of them (a panel per DOF, each cut or not)."""
         name = "envelope band" if owner.lower() == "envelope" else f"{owner} envelope"
-        name += " (cut at 3x max |e|)" if cut else ""
-        self.style(name, _proxy_patch(color=color, alpha=BAND_ALPHA, linewidth=0))
+        cut_name = f"{name} (cut at 3x max |e|)"
+        if cut_name in self.styles:
+            return  # said cut by an earlier panel
+        handle = _proxy_patch(color=color, alpha=BAND_ALPHA, linewidth=0)
+        if cut and name in self.styles:  # an earlier panel's uncut entry, in its place
+            self.styles = {(cut_name if k == name else k): v for k, v in self.styles.items()}
+            return
+        self.style(cut_name if cut else name, handle)
 
     def shading(self, several: bool) -> None:
         if several:

@@ -97,3 +97,19 @@ def test_a_study_runs_title_names_its_case(tmp_path):
     assert quicklook(rec)._suptitle.get_text() == "ql: ENV / two_printed"
     rec = execute_run(Task("r2", spec, "s", "ENV")).record  # no case: none named
     assert "case" not in rec.meta and quicklook(rec)._suptitle.get_text() == "ql: ENV"
+
+
+def test_an_envelope_cut_in_one_panel_is_one_legend_entry():
+    # One panel per DOF draws the band, cut at 3x max |e| in one of them: the legend has one
+    # entry for it (said cut), in either order of the panels.
+    from reports.figbase import _Key
+
+    for cuts in ((False, True), (True, False), (True, True), (False, False)):
+        key = _Key()
+        key.target()
+        for cut in cuts:
+            key.band("ENV 10 ms", "#0077bb", cut=cut)
+        bands = [n for n in key.styles if "envelope" in n]
+        name = "ENV 10 ms envelope" + (" (cut at 3x max |e|)" if any(cuts) else "")
+        assert bands == [name], (cuts, bands)
+        assert list(key.styles)[0] == "target"  # the entries' order is kept
