@@ -437,15 +437,17 @@ def _take_chunk(pending: deque, jobs: int) -> list:
     return chunk
 
 
-def _salvage(task, since: float) -> Result | None:
+def _salvage(task, since: float, rows: dict | None = None) -> Result | None:
     """The result of a task of a lost chunk whose worker wrote its record after ``since``
-    (``time.time``), read back from the disk; None if there is no such record."""
+    (``time.time``), read back from the disk; None if there is no such record. ``rows``: the
+    workers' row files of its folder, read once for a chunk (:func:`read_worker_rows`)."""
     path = getattr(task, "save_to", None)
     if path is None:
         return None
     if not keeps_record(getattr(task, "records", "all"), "ok"):
         # a run that may keep no record: its row, if its worker wrote one
-        entry = read_worker_rows(Path(path).parent).get(task.id)
+        rows = read_worker_rows(Path(path).parent) if rows is None else rows
+        entry = rows.get(task.id)
         res = None if entry is None else _from_row(entry)
         if res is not None:
             return res
@@ -545,8 +547,10 @@ class _Flight:
         and the tasks to run again (a run whose record is not there is run again)."""
         chunk, _, _, since = self.inflight[fut]
         back, again = [], []
+        folder = next((Path(t.save_to).parent for t in chunk if getattr(t, "save_to", None)), None)
+        rows = read_worker_rows(folder) if folder is not None else {}  # once, not per run
         for task in chunk[:finished]:
-            res = _salvage(task, since)
+            res = _salvage(task, since, rows)
             (back.append(res) if res is not None else again.append(task))
         return back, again + chunk[finished:]
 
