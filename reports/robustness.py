@@ -477,12 +477,16 @@ def _y_range(values: np.ndarray, margin: float) -> tuple[float, float, bool]:
     """A panel's y limits: the data padded by 10 %, at least 2 ``margin`` wide (the glance
     figures' rule, :func:`reports.glance.margin_floor`: values closer than the margin are
     equal within it and drawn flat). A non-negative metric's axis stays at 0 or above but for
-    a sliver. A flat metric with no margin (a count: any whole difference counts) gets a span
-    of its own. Returns (low, high, whether widened to that least span)."""
+    a sliver. A flat metric (one value at every level: a count, the time simulated) gets a span
+    of its own, 10 % of its value, at least the 2 margins: 2 margins of a tiny resolution about
+    6 s would read 5.9999995 .. 6.0000010. Returns (low, high, whether widened to that least
+    span)."""
     lo, hi = float(values.min()), float(values.max())
     pad = 0.1 * (hi - lo)
     y0, y1 = lo - pad, hi + pad
-    least = 2 * margin if margin > 0 else (0.0 if hi > lo else max(abs(hi) * 0.1, 0.1))
+    least = 2 * margin if margin > 0 else 0.0
+    if hi == lo:
+        least = max(least, abs(hi) * 0.1, 0.1)
     if y1 - y0 >= least:
         return y0, y1, False
     y0 = 0.5 * (lo + hi - least)

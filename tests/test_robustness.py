@@ -169,3 +169,14 @@ def test_the_report_plans_robustness_figures_only_for_a_study_sweeping_effects(t
     assert err == "" and width == pytest.approx(7.16) and (tmp_path / "r.svg").is_file()
     plain = [{"label": "ideal", "set": {}}, {"label": "q", "set": {"controller": {"r": 1.0}}}]
     assert _robustness_jobs({"sweep": {"cases": plain}}, rows, {}, tmp_path) == []
+
+
+def test_a_flat_metric_gets_a_readable_span_whatever_its_margin():
+    # The time simulated, 6 s at every level, under a margin of a tiny resolution: the axis is
+    # 10 % of the value wide, not 2 margins (ticks 5.9999995 .. 6.0000010).
+    from reports.robustness import _y_range
+
+    y0, y1, widened = _y_range(np.array([6.0, 6.0, 6.0]), 1e-7)
+    assert widened and y1 - y0 == pytest.approx(0.6) and y0 < 6.0 < y1
+    y0, y1, _ = _y_range(np.array([50.0, 50.4]), 1.0)  # a spread within the margin: 2 margins
+    assert y1 - y0 == pytest.approx(2.0)
